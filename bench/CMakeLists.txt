@@ -1,0 +1,6 @@
+# Benchmarks: built with -DDSM_BUILD_BENCH=ON, never run as tests. Each prints throughput
+# side by side with its baseline from the same process.
+find_package(benchmark REQUIRED)
+
+add_executable(dsm_bench_core BenchCore.cpp)
+target_link_libraries(dsm_bench_core PRIVATE dsm::core benchmark::benchmark dsm_warnings)

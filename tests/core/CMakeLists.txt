@@ -1,0 +1,11 @@
+dsm_add_test_executable(dsm_core_tests
+  SOURCES
+    TestTransmittanceFunction.cpp
+    TestSurfaceTransmittance.cpp
+    TestVolumeTransmittance.cpp
+    TestProductMerge.cpp
+    TestVisibilityMerge.cpp
+    TestCompressor.cpp
+    TestMath.cpp
+  LIBS dsm::core
+  LABELS core)

@@ -1,0 +1,149 @@
+#include "core/Error.h"
+#include "core/TransmittanceFunction.h"
+
+#include "Reference.h"
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+using namespace dsm;
+
+TEST_CASE("TransmittanceFunction: linear between nodes, constant outside, right value at a step",
+          "[core][function]")
+{
+    TransmittanceFunction f(1);
+    f.appendUniform(1.0f, 1.0f);
+    f.appendUniform(3.0f, 0.5f);
+    f.appendUniform(3.0f, 0.25f); // a step at z = 3
+    f.appendUniform(5.0f, 0.0f);
+
+    CHECK(f.evaluate(0.0) == 1.0f);                 // before the first node: its value
+    CHECK(f.evaluate(2.0) == Approx(0.75));         // halfway from 1 to 0.5
+    CHECK(f.evaluate(3.0) == 0.25f);                // at the step: the value after it
+    CHECK(f.evaluate(4.0) == Approx(0.125));
+    CHECK(f.evaluate(1e9) == 0.0f);                 // after the last node: its value
+    float before;
+    f.evaluateBefore(3.0, &before);
+    CHECK(before == 0.5f);                          // the left limit at the step
+
+    // Discrete: the staircase of 3Delight's volumeinterpretation "discrete".
+    CHECK(f.evaluate(2.0, 0, Interpretation::Discrete) == 1.0f);
+    CHECK(f.evaluate(4.99, 0, Interpretation::Discrete) == 0.25f);
+    CHECK(f.evaluate(5.0, 0, Interpretation::Discrete) == 0.0f);
+}
+
+TEST_CASE("TransmittanceFunction: empty is fully lit, a single node is constant", "[core][function]")
+{
+    TransmittanceFunction empty(3);
+    float rgb[3] = {0, 0, 0};
+    EvaluationCursor cursor;
+    empty.evaluate(7.0, rgb, cursor);
+    CHECK(rgb[0] == 1.0f);
+    CHECK(rgb[1] == 1.0f);
+    CHECK(rgb[2] == 1.0f);
+    CHECK_NOTHROW(empty.validate());
+
+    TransmittanceFunction single(1);
+    single.appendUniform(2.0f, 0.3f);
+    CHECK(single.evaluate(-5.0) == 0.3f);
+    CHECK(single.evaluate(2.0) == 0.3f);
+    CHECK(single.evaluate(50.0) == 0.3f);
+}
+
+TEST_CASE("TransmittanceFunction: channel count is 1 or 3", "[core][function]")
+{
+    CHECK_THROWS_AS(TransmittanceFunction(2), ValueError);
+    CHECK_THROWS_AS(TransmittanceFunction(0), ValueError);
+    TransmittanceFunction rgb(3);
+    const float v[3] = {1.0f, 0.5f, 0.25f};
+    rgb.append(1.0f, v);
+    CHECK(rgb.channels() == 3);
+    CHECK(rgb.value(0, 2) == 0.25f);
+}
+
+TEST_CASE("TransmittanceFunction: validate names the offending node", "[core][function]")
+{
+    TransmittanceFunction f(1);
+    f.appendUniform(1.0f, 1.0f);
+    f.appendUniform(0.5f, 0.5f);
+    CHECK_THROWS_WITH(f.validate(), Catch::Contains("node 1") && Catch::Contains("must not decrease"));
+
+    TransmittanceFunction rising(1);
+    rising.appendUniform(1.0f, 0.5f);
+    rising.appendUniform(2.0f, 0.6f);
+    CHECK_THROWS_WITH(rising.validate(), Catch::Contains("must not increase"));
+
+    TransmittanceFunction nan(1);
+    nan.appendUniform(1.0f, std::numeric_limits<float>::quiet_NaN());
+    CHECK_THROWS_AS(nan.validate(), ValueError);
+
+    TransmittanceFunction above(1);
+    above.appendUniform(1.0f, 1.5f);
+    CHECK_THROWS_WITH(above.validate(), Catch::Contains("[0, 1]"));
+}
+
+TEST_CASE("TransmittanceFunction: evaluation with a cursor hint equals the linear-scan reference",
+          "[core][function][property]")
+{
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> depth(-2.0, 18.0);
+    for (int trial = 0; trial < 2000; ++trial) {
+        const int channels = trial % 3 == 0 ? 3 : 1;
+        const TransmittanceFunction f = test::randomFunction(rng, channels, 40);
+        EvaluationCursor coherent;
+        EvaluationCursor stale;
+        stale.node = static_cast<std::size_t>(trial); // far past the end: must be clamped
+        std::vector<double> zs = test::probeDepths({&f});
+        for (int i = 0; i < 20; ++i) {
+            zs.push_back(depth(rng));
+        }
+        for (double z : zs) {
+            float withHint[3], fresh[3], before[3];
+            f.evaluate(z, withHint, coherent);
+            EvaluationCursor reset;
+            f.evaluate(z, fresh, reset);
+            f.evaluateBefore(z, before);
+            float staleOut[3];
+            f.evaluate(z, staleOut, stale);
+            for (int c = 0; c < channels; ++c) {
+                const double expected = test::referenceValue(f, z, c);
+                REQUIRE(withHint[c] == fresh[c]);
+                REQUIRE(staleOut[c] == fresh[c]);
+                REQUIRE(fresh[c] == Approx(expected).margin(1e-6));
+                REQUIRE(before[c] == Approx(test::referenceValueBefore(f, z, c)).margin(1e-6));
+            }
+        }
+    }
+}
+
+TEST_CASE("TransmittanceFunction: depth precision from 1e-4 to 1e6 in one function", "[core][function][extreme]")
+{
+    // float32 depth keeps a relative spacing of 2^-24: 1.2e-11 at 1e-4 and 0.06 at 1e6. Both
+    // ends of one function evaluate exactly at their nodes and interpolate correctly between.
+    TransmittanceFunction f(1);
+    f.appendUniform(1e-4f, 1.0f);
+    f.appendUniform(2e-4f, 0.5f);
+    f.appendUniform(5e5f, 0.5f);
+    f.appendUniform(1e6f, 0.0f);
+    CHECK(f.evaluate(1e-4) == 1.0f);
+    CHECK(f.evaluate(1.5e-4) == Approx(0.75).epsilon(1e-6));
+    CHECK(f.evaluate(7.5e5) == Approx(0.25).epsilon(1e-6));
+    CHECK(f.evaluate(1e6) == 0.0f);
+    CHECK_NOTHROW(f.validate());
+}
+
+TEST_CASE("maxAbsDifference sees steps and differences between nodes", "[core][function]")
+{
+    TransmittanceFunction a(1), b(1);
+    a.appendUniform(1.0f, 1.0f);
+    a.appendUniform(1.0f, 0.5f);
+    b.appendUniform(0.0f, 1.0f);
+    b.appendUniform(2.0f, 0.5f);
+    // Just after z = 1: a is 0.5, b is 0.75.
+    CHECK(maxAbsDifference(a, b) == Approx(0.25));
+    CHECK(maxAbsDifference(a, a) == 0.0);
+    CHECK(maxAbsDifference(TransmittanceFunction(1), TransmittanceFunction(3)) == 0.0);
+}
