@@ -4,3 +4,6 @@ find_package(benchmark REQUIRED)
 
 add_executable(dsm_bench_core BenchCore.cpp)
 target_link_libraries(dsm_bench_core PRIVATE dsm::core benchmark::benchmark dsm_warnings)
+
+add_executable(dsm_bench_io BenchDtex.cpp)
+target_link_libraries(dsm_bench_io PRIVATE dsm::io benchmark::benchmark dsm_warnings)

@@ -7,6 +7,7 @@ add_library(dsm_core
   VisibilityMerge.cpp
   Compressor.cpp
   Math.cpp
+  PixelFilter.cpp
 )
 add_library(dsm::core ALIAS dsm_core)
 target_include_directories(dsm_core PUBLIC

@@ -24,7 +24,11 @@ TransmittanceFunction::TransmittanceFunction(int channels) : mChannels(channels)
 void TransmittanceFunction::append(float z, const float* values)
 {
     mDepths.push_back(z);
-    mValues.insert(mValues.end(), values, values + mChannels);
+    mValues.push_back(values[0]);
+    if (mChannels == 3) {
+        mValues.push_back(values[1]);
+        mValues.push_back(values[2]);
+    }
 }
 
 void TransmittanceFunction::appendUniform(float z, float value)
@@ -45,6 +49,15 @@ void TransmittanceFunction::clear()
     mValues.clear();
 }
 
+void TransmittanceFunction::reset(int channels)
+{
+    if (channels != 1 && channels != 3) {
+        DSM_THROW(ValueError, "a transmittance function has 1 or 3 channels, not " << channels);
+    }
+    mChannels = channels;
+    clear();
+}
+
 void TransmittanceFunction::popBack()
 {
     mDepths.pop_back();
@@ -59,7 +72,7 @@ void TransmittanceFunction::setValues(std::size_t i, const float* values)
 std::size_t TransmittanceFunction::findSegment(double z, EvaluationCursor& cursor) const
 {
     const std::size_t n = mDepths.size();
-    if (n == 0 || z < mDepths[0]) {
+    if (n == 0 || !(z >= mDepths[0])) { // NaN reads as "before the first node", never loops
         return n;
     }
     // Bracket [lo, hi) with depth(lo) <= z < depth(hi) (hi = n meaning "past the end"),

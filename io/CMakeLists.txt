@@ -1,1 +1,25 @@
-# dsm_io: the DTEX format (writer, reader, tile cache, lookups). Depends on core only.
+# dsm_io: the DTEX format (writer, reader, tile cache, lookups). Depends on core only, plus
+# zlib and zstd for tile compression, so another renderer can link the reader alone.
+find_package(ZLIB REQUIRED)
+find_package(zstd CONFIG REQUIRED)
+if(TARGET zstd::libzstd_shared)
+  set(DSM_ZSTD_TARGET zstd::libzstd_shared)
+else()
+  set(DSM_ZSTD_TARGET zstd::libzstd_static)
+endif()
+
+add_library(dsm_io
+  Crc32.cpp
+  DeepShadowMap.cpp
+  DeepTile.cpp
+  DtexFormat.cpp
+  DtexWriter.cpp
+  Half.cpp
+  LookupContext.cpp
+  TileCache.cpp
+  TileCodec.cpp
+  TileSource.cpp
+)
+add_library(dsm::io ALIAS dsm_io)
+target_link_libraries(dsm_io PUBLIC dsm::core PRIVATE ZLIB::ZLIB ${DSM_ZSTD_TARGET} dsm_warnings)
+target_compile_definitions(dsm_io PRIVATE DSM_VERSION_STRING="${PROJECT_VERSION}")

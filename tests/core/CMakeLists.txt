@@ -7,5 +7,6 @@ dsm_add_test_executable(dsm_core_tests
     TestVisibilityMerge.cpp
     TestCompressor.cpp
     TestMath.cpp
+    TestPixelFilter.cpp
   LIBS dsm::core
   LABELS core)

@@ -147,3 +147,15 @@ TEST_CASE("maxAbsDifference sees steps and differences between nodes", "[core][f
     CHECK(maxAbsDifference(a, a) == 0.0);
     CHECK(maxAbsDifference(TransmittanceFunction(1), TransmittanceFunction(3)) == 0.0);
 }
+
+TEST_CASE("TransmittanceFunction: a NaN depth evaluates as before the first node", "[core][function][extreme]")
+{
+    TransmittanceFunction f(1);
+    f.appendUniform(1.0f, 1.0f);
+    f.appendUniform(2.0f, 0.5f);
+    EvaluationCursor cursor;
+    cursor.node = 1;
+    float v;
+    f.evaluate(std::numeric_limits<double>::quiet_NaN(), &v, cursor);
+    CHECK(v == 1.0f);
+}

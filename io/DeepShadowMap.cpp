@@ -1,0 +1,289 @@
+#include "io/DeepShadowMap.h"
+
+#include "core/Error.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <vector>
+
+namespace dsm {
+
+namespace {
+
+std::atomic<std::uint64_t> gNextMapId{1};
+
+// Footprints up to this many pixels a side keep their weights on the stack.
+constexpr int STACK_FOOTPRINT = 64;
+
+} // namespace
+
+DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions& options)
+    : mSource(std::make_shared<TileSource>(path)), mId(gNextMapId++)
+{
+    mCache = std::make_unique<TileCache>(mSource, options.cacheBytes);
+    const DtexHeader& h = mSource->header();
+    mWidth = static_cast<int>(h.width);
+    mHeight = static_cast<int>(h.height);
+    mChannels = h.channels;
+    mTileWidth = static_cast<int>(h.tileWidth);
+    mTileHeight = static_cast<int>(h.tileHeight);
+    mTilesX = static_cast<int>(h.tilesX);
+    mInterpretation = h.interpretation;
+    mEmptyTile.resize(h.tileCount);
+    for (std::uint32_t t = 0; t < h.tileCount; ++t) {
+        mEmptyTile[t] = mSource->isEmpty(static_cast<int>(t)) ? 1 : 0;
+    }
+}
+
+DeepShadowMap::~DeepShadowMap()
+{
+    LookupContext& context = threadContext();
+    if (context.mMapId == mId) {
+        context.reset();
+    }
+}
+
+LookupContext& DeepShadowMap::threadContext()
+{
+    static thread_local LookupContext context;
+    return context;
+}
+
+void DeepShadowMap::bindContext(LookupContext& context) const
+{
+    if (context.mMapId != mId) {
+        context.reset();
+        context.mMapId = mId;
+    }
+}
+
+RasterPoint DeepShadowMap::worldToRaster(const Vec3& p) const
+{
+    RasterPoint r;
+    const Vec3 cam = worldToLight().transformPoint(p);
+    const auto& m = lightToRaster().m;
+    const double hx = m[0][0] * cam.x + m[0][1] * cam.y + m[0][2] * cam.z + m[0][3];
+    const double hy = m[1][0] * cam.x + m[1][1] * cam.y + m[1][2] * cam.z + m[1][3];
+    const double hw = m[3][0] * cam.x + m[3][1] * cam.y + m[3][2] * cam.z + m[3][3];
+    r.depth = cam.z;
+    // hw <= 0 is behind a perspective light: the projection would mirror it into the image.
+    if (!(hw > 0.0) || !std::isfinite(cam.z)) {
+        return r;
+    }
+    r.x = hx / hw;
+    r.y = hy / hw;
+    r.valid = std::isfinite(r.x) && std::isfinite(r.y);
+    return r;
+}
+
+const DeepTile* DeepShadowMap::tileFor(int tileIndex, LookupContext& context) const
+{
+    for (const LookupContext::TileSlot& slot : context.mTiles) {
+        if (slot.index == tileIndex) {
+            return slot.tile.get();
+        }
+    }
+    LookupContext::TileSlot& slot = context.mTiles[context.mNextTileSlot++ % LookupContext::TILE_SLOTS];
+    slot.tile = mCache->tile(tileIndex);
+    slot.index = tileIndex;
+    return slot.tile.get();
+}
+
+void DeepShadowMap::evaluatePixelInImage(int i, int j, double z, float* out, LookupContext& context) const
+{
+    const int tx = i / mTileWidth;
+    const int ty = j / mTileHeight;
+    const int tileIndex = ty * mTilesX + tx;
+    if (mEmptyTile[static_cast<std::size_t>(tileIndex)]) {
+        std::fill(out, out + mChannels, 1.0f);
+        return;
+    }
+    const DeepTile* tile = tileFor(tileIndex, context);
+    const PixelNodes nodes = tile->pixel(i - tx * mTileWidth, j - ty * mTileHeight);
+    LookupContext::CursorSlot& slot = context.mCursors[static_cast<std::size_t>((i & 15) | ((j & 15) << 4))];
+    const std::int64_t key = static_cast<std::int64_t>(j) * mWidth + i;
+    if (slot.pixel != key) {
+        slot.pixel = key;
+        slot.node = nodes.count / 2; // no history: start in the middle, i.e. plain bisection
+    }
+    EvaluationCursor cursor;
+    cursor.node = slot.node;
+    evaluatePixel(nodes, z, out, cursor, mInterpretation);
+    slot.node = static_cast<std::uint32_t>(cursor.node);
+}
+
+void DeepShadowMap::pixelVisibility(int i, int j, double z, float* out, LookupContext& context) const
+{
+    if (i < 0 || j < 0 || i >= mWidth || j >= mHeight) {
+        std::fill(out, out + mChannels, 1.0f);
+        return;
+    }
+    bindContext(context);
+    evaluatePixelInImage(i, j, z, out, context);
+}
+
+float DeepShadowMap::pixelVisibility(int i, int j, double z) const
+{
+    float v[MAX_CHANNELS];
+    pixelVisibility(i, j, z, v, threadContext());
+    return mChannels == 1 ? v[0] : (v[0] + v[1] + v[2]) / 3.0f;
+}
+
+void DeepShadowMap::lookupRaster(double x, double y, double depth, const LookupOptions& options, LookupContext& context,
+                                 float* out) const
+{
+    const PixelFilter& filter = options.filter;
+    const double r = filter.radius();
+    // Entirely outside the image (or NaN): lit. This also keeps the casts below in range.
+    if (!(x > -r - 1.0 && x < mWidth + r + 1.0 && y > -r - 1.0 && y < mHeight + r + 1.0)) {
+        std::fill(out, out + mChannels, 1.0f);
+        return;
+    }
+    bindContext(context);
+    const double z = depth - options.bias;
+    // Pixels whose centres (i + 0.5, j + 0.5) lie within [x - r, x + r] x [y - r, y + r].
+    const int i0 = static_cast<int>(std::ceil(x - r - 0.5));
+    const int i1 = static_cast<int>(std::floor(x + r - 0.5));
+    const int j0 = static_cast<int>(std::ceil(y - r - 0.5));
+    const int j1 = static_cast<int>(std::floor(y + r - 0.5));
+    const int nx = std::max(0, i1 - i0 + 1);
+    const int ny = std::max(0, j1 - j0 + 1);
+    double stackX[STACK_FOOTPRINT], stackY[STACK_FOOTPRINT];
+    std::vector<double> heapX, heapY;
+    double* wx = stackX;
+    double* wy = stackY;
+    if (nx > STACK_FOOTPRINT || ny > STACK_FOOTPRINT) {
+        heapX.resize(static_cast<std::size_t>(nx));
+        heapY.resize(static_cast<std::size_t>(ny));
+        wx = heapX.data();
+        wy = heapY.data();
+    }
+    for (int k = 0; k < nx; ++k) {
+        wx[k] = filter.weight1d(i0 + k + 0.5 - x);
+    }
+    for (int k = 0; k < ny; ++k) {
+        wy[k] = filter.weight1d(j0 + k + 0.5 - y);
+    }
+    double sum[MAX_CHANNELS] = {0.0, 0.0, 0.0};
+    double weightSum = 0.0;
+    float v[MAX_CHANNELS];
+    for (int b = 0; b < ny; ++b) {
+        if (wy[b] == 0.0) {
+            continue;
+        }
+        const int j = j0 + b;
+        const bool rowInside = j >= 0 && j < mHeight;
+        for (int a = 0; a < nx; ++a) {
+            const double w = wx[a] * wy[b];
+            if (w == 0.0) {
+                continue;
+            }
+            const int i = i0 + a;
+            weightSum += w;
+            if (rowInside && i >= 0 && i < mWidth) {
+                evaluatePixelInImage(i, j, z, v, context);
+                for (int c = 0; c < mChannels; ++c) {
+                    sum[c] += w * v[c];
+                }
+            } else {
+                for (int c = 0; c < mChannels; ++c) {
+                    sum[c] += w;
+                }
+            }
+        }
+    }
+    if (weightSum > 0.0) {
+        for (int c = 0; c < mChannels; ++c) {
+            out[c] = static_cast<float>(std::min(1.0, sum[c] / weightSum));
+        }
+        return;
+    }
+    // A footprint that catches no pixel centre with non-zero weight (a narrow tent exactly
+    // between centres): fall back to the pixel containing the point.
+    pixelVisibility(static_cast<int>(std::floor(x)), static_cast<int>(std::floor(y)), z, out, context);
+}
+
+float DeepShadowMap::visibility(const Vec3& worldPoint, const LookupOptions& options, LookupContext& context) const
+{
+    const RasterPoint rp = worldToRaster(worldPoint);
+    if (!rp.valid) {
+        return 1.0f;
+    }
+    float v[MAX_CHANNELS];
+    lookupRaster(rp.x, rp.y, rp.depth, options, context, v);
+    return mChannels == 1 ? v[0] : (v[0] + v[1] + v[2]) / 3.0f;
+}
+
+float DeepShadowMap::visibility(const Vec3& worldPoint, const LookupOptions& options) const
+{
+    return visibility(worldPoint, options, threadContext());
+}
+
+std::array<float, 3> DeepShadowMap::visibilityRgb(const Vec3& worldPoint, const LookupOptions& options,
+                                                  LookupContext& context) const
+{
+    std::array<float, 3> rgb = {1.0f, 1.0f, 1.0f};
+    const RasterPoint rp = worldToRaster(worldPoint);
+    if (!rp.valid) {
+        return rgb;
+    }
+    lookupRaster(rp.x, rp.y, rp.depth, options, context, rgb.data());
+    if (mChannels == 1) {
+        rgb[1] = rgb[2] = rgb[0];
+    }
+    return rgb;
+}
+
+std::array<float, 3> DeepShadowMap::visibilityRgb(const Vec3& worldPoint, const LookupOptions& options) const
+{
+    return visibilityRgb(worldPoint, options, threadContext());
+}
+
+DepthRange DeepShadowMap::depthRange(int i, int j) const
+{
+    if (i < 0 || j < 0 || i >= mWidth || j >= mHeight) {
+        DSM_THROW(ValueError, path() << ": pixel (" << i << ", " << j << ") is outside the " << mWidth << "x" << mHeight
+                                     << " map");
+    }
+    DepthRange range;
+    const int tx = i / mTileWidth;
+    const int ty = j / mTileHeight;
+    const int tileIndex = ty * mTilesX + tx;
+    if (mEmptyTile[static_cast<std::size_t>(tileIndex)]) {
+        return range;
+    }
+    const std::shared_ptr<const DeepTile> tile = mCache->tile(tileIndex);
+    const PixelNodes nodes = tile->pixel(i - tx * mTileWidth, j - ty * mTileHeight);
+    if (nodes.count > 0) {
+        range.nearest = nodes.depths[0];
+        range.farthest = nodes.depths[nodes.count - 1];
+    }
+    return range;
+}
+
+VisibilityFunction DeepShadowMap::pixelFunction(int i, int j) const
+{
+    if (i < 0 || j < 0 || i >= mWidth || j >= mHeight) {
+        DSM_THROW(ValueError, path() << ": pixel (" << i << ", " << j << ") is outside the " << mWidth << "x" << mHeight
+                                     << " map");
+    }
+    const int tx = i / mTileWidth;
+    const int ty = j / mTileHeight;
+    const int tileIndex = ty * mTilesX + tx;
+    if (mEmptyTile[static_cast<std::size_t>(tileIndex)]) {
+        return VisibilityFunction(mChannels);
+    }
+    return mCache->tile(tileIndex)->function(i - tx * mTileWidth, j - ty * mTileHeight);
+}
+
+void DeepShadowMap::validateAllTiles() const
+{
+    for (int t = 0; t < mSource->tileCount(); ++t) {
+        if (!mEmptyTile[static_cast<std::size_t>(t)]) {
+            mSource->loadTile(t);
+        }
+    }
+}
+
+} // namespace dsm

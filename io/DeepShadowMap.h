@@ -1,0 +1,163 @@
+#pragma once
+/// @file DeepShadowMap.h
+/// @brief Opening a DTEX deep shadow map and looking up visibility: the renderer-facing API.
+
+#include "core/Math.h"
+#include "core/PixelFilter.h"
+#include "core/TransmittanceFunction.h"
+#include "io/DtexFormat.h"
+#include "io/LookupContext.h"
+#include "io/TileCache.h"
+#include "io/TileSource.h"
+
+#include <array>
+#include <cstddef>
+#include <limits>
+#include <memory>
+#include <string>
+
+namespace dsm {
+
+/// Options for opening a map.
+struct DeepShadowMapOptions
+{
+    std::size_t cacheBytes = TileCache::DEFAULT_BUDGET_BYTES; ///< tile cache budget
+};
+
+/// How a lookup filters and biases.
+struct LookupOptions
+{
+    /// The footprint around the projected point, in map pixels (default: a width-1 box,
+    /// i.e. the one pixel containing the point). Use a width-2 triangle for bilinear,
+    /// a width-3 box for 3x3 percentage-closer-style averaging.
+    PixelFilter filter;
+    /// Subtracted from the point's depth before evaluation, against self-shadowing: a
+    /// surface exactly at a step would otherwise shadow itself (evaluation returns the
+    /// value after a step). In light-space depth units.
+    double bias = 0.0;
+};
+
+/// A pixel's depth range: its first and last node depths.
+struct DepthRange
+{
+    float nearest = std::numeric_limits<float>::infinity();
+    float farthest = -std::numeric_limits<float>::infinity();
+    /// True for an empty pixel (no nodes: V = 1 at every depth).
+    bool empty() const { return !(nearest <= farthest); }
+};
+
+/// A world point projected into the map.
+struct RasterPoint
+{
+    double x = 0; ///< raster x: pixel i covers [i, i + 1)
+    double y = 0; ///< raster y: pixel j covers [j, j + 1), j = 0 the top row
+    double depth = 0; ///< light camera-space z (distance along the light's +z viewing axis)
+    bool valid = false; ///< false behind a perspective light (w <= 0) or for non-finite input
+};
+
+/// @brief An open deep shadow map: the header, a tile cache, and visibility lookups.
+///
+/// Conventions (docs/FORMAT.md, "Coordinates"): light camera space looks down +z, so the
+/// depth of a point is its light camera-space z, positive in front of the light. A world
+/// point p maps to cam = worldToLight * p, depth = cam.z, and (x, y) = lightToRaster * cam
+/// (with the homogeneous divide), where pixel (i, j) covers [i, i+1) x [j, j+1) and j = 0
+/// is the top row. Pixels outside the image count as fully lit (V = 1): a shadow map casts
+/// no shadow beyond its extent. Points behind a perspective light are lit.
+///
+/// Visibility at pixel (i, j) and depth z is the stored function V(z) read with the map's
+/// interpretation (continuous: linear between nodes; discrete: a staircase), constant
+/// before the first node and after the last, 1 for an empty pixel. A filtered lookup is
+/// sum_k w_k V_k(z - bias) / sum_k w_k over the pixels whose centres fall in the footprint.
+///
+/// All lookups are const and safe to call from many threads at once; each thread passes
+/// its own LookupContext (or uses the overloads without one, which use a thread_local
+/// context). Tiles are validated when they are loaded into the cache, so lookups check
+/// nothing; a corrupt tile makes the lookup that loads it throw FormatError (call
+/// validateAllTiles() after opening to find that out up front).
+///
+/// @code
+/// DeepShadowMap map("key.dtex");
+/// LookupOptions opts;
+/// opts.filter = PixelFilter(FilterType::Box, 3.0);  // 3x3 pixels
+/// opts.bias = 0.01;
+/// LookupContext ctx;                                 // one per thread
+/// float v = map.visibility(worldPoint, opts, ctx);   // 0: in shadow, 1: lit
+/// @endcode
+class DeepShadowMap
+{
+public:
+    /// @throw IoError if the file cannot be read; FormatError if it is not a valid DTEX map
+    explicit DeepShadowMap(const std::string& path, const DeepShadowMapOptions& options = {});
+    /// Releases the calling thread's thread_local context if it follows this map. Other
+    /// threads' thread_local contexts keep their few tiles until they use another map or exit.
+    ~DeepShadowMap();
+    DeepShadowMap(const DeepShadowMap&) = delete;
+    DeepShadowMap& operator=(const DeepShadowMap&) = delete;
+
+    const std::string& path() const { return mSource->path(); }
+    const DtexHeader& header() const { return mSource->header(); }
+    int width() const { return mWidth; }
+    int height() const { return mHeight; }
+    int channels() const { return mChannels; }
+    Interpretation interpretation() const { return mInterpretation; }
+    const Matrix4& worldToLight() const { return header().worldToLight; }
+    const Matrix4& lightToRaster() const { return header().lightToRaster; }
+    float epsilon() const { return header().epsilon; }
+    const DtexMetadata& metadata() const { return header().metadata; }
+    TileCache& cache() const { return *mCache; }
+    const TileSource& source() const { return *mSource; }
+
+    /// Projects a world point into the map (see the class comment for the conventions).
+    RasterPoint worldToRaster(const Vec3& worldPoint) const;
+
+    /// @brief Filtered grey visibility at a world point: for an RGB map, the mean of the
+    /// channels. Hot path: no validation.
+    /// @throw FormatError only if a tile it loads is corrupt
+    float visibility(const Vec3& worldPoint, const LookupOptions& options, LookupContext& context) const;
+    float visibility(const Vec3& worldPoint, const LookupOptions& options = LookupOptions()) const;
+
+    /// Filtered RGB visibility at a world point; a grey map gives three equal values.
+    /// Hot path: no validation.
+    std::array<float, 3> visibilityRgb(const Vec3& worldPoint, const LookupOptions& options,
+                                       LookupContext& context) const;
+    std::array<float, 3> visibilityRgb(const Vec3& worldPoint, const LookupOptions& options = LookupOptions()) const;
+
+    /// @brief Filtered visibility at raster position (x, y) and light-space depth @a depth,
+    /// into out[0 .. channels()-1]: for renderers that project points themselves.
+    /// Hot path: no validation.
+    void lookupRaster(double x, double y, double depth, const LookupOptions& options, LookupContext& context,
+                      float* out) const;
+
+    /// @brief V(i, j, z) of one pixel into out[0 .. channels()-1]; 1 outside the image.
+    /// Hot path: no validation.
+    void pixelVisibility(int i, int j, double z, float* out, LookupContext& context) const;
+    /// Grey V(i, j, z) (the channel mean for RGB maps), with a thread_local context.
+    float pixelVisibility(int i, int j, double z) const;
+
+    /// @brief The depth range of pixel (i, j) (RenderMan's DtexGetZRange).
+    /// @throw ValueError if the pixel is outside the image
+    DepthRange depthRange(int i, int j) const;
+
+    /// @brief A copy of pixel (i, j)'s stored function.
+    /// @throw ValueError if the pixel is outside the image
+    VisibilityFunction pixelFunction(int i, int j) const;
+
+    /// @brief Loads and checks every stored tile, bypassing the cache.
+    /// @throw FormatError at the first corrupt tile
+    void validateAllTiles() const;
+
+private:
+    const DeepTile* tileFor(int tileIndex, LookupContext& context) const;
+    void evaluatePixelInImage(int i, int j, double z, float* out, LookupContext& context) const;
+    void bindContext(LookupContext& context) const;
+    static LookupContext& threadContext();
+
+    std::shared_ptr<TileSource> mSource;
+    std::unique_ptr<TileCache> mCache;
+    std::vector<std::uint8_t> mEmptyTile; // per tile: 1 if stored as offset 0
+    std::uint64_t mId;
+    int mWidth, mHeight, mChannels, mTileWidth, mTileHeight, mTilesX;
+    Interpretation mInterpretation;
+};
+
+} // namespace dsm

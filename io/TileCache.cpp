@@ -1,0 +1,160 @@
+#include "io/TileCache.h"
+
+#include "core/Error.h"
+
+namespace dsm {
+
+TileCache::TileCache(std::shared_ptr<const TileSource> source, std::size_t budgetBytes)
+    : mSource(std::move(source)), mBudget(budgetBytes)
+{
+    if (!mSource) {
+        DSM_THROW(ValueError, "TileCache needs a tile source, got null");
+    }
+    // The source's table already costs 48 bytes a tile; a slot is a fraction of that.
+    mSlots.resize(static_cast<std::size_t>(mSource->tileCount()));
+}
+
+std::shared_ptr<const DeepTile> TileCache::tile(int index)
+{
+    if (index < 0 || index >= static_cast<int>(mSlots.size())) {
+        DSM_THROW(ValueError, mSource->path() << ": tile index " << index << " is outside [0, " << mSlots.size() << ")");
+    }
+    Slot& slot = mSlots[static_cast<std::size_t>(index)];
+    Stripe& stripe = stripeOf(index);
+    {
+        std::lock_guard<std::mutex> lock(stripe.mutex);
+        if (slot.tile) {
+            ++stripe.hits;
+            slot.referenced = true;
+            return slot.tile;
+        }
+        ++stripe.misses;
+    }
+
+    std::unique_lock<std::mutex> miss(mMissMutex);
+    {
+        // Another thread may have finished loading it while we took the miss lock.
+        std::lock_guard<std::mutex> lock(stripe.mutex);
+        if (slot.tile) {
+            slot.referenced = true;
+            return slot.tile;
+        }
+    }
+    auto loading = mLoading.find(index);
+    if (loading != mLoading.end()) {
+        // Another thread is reading this tile: wait for its result rather than read twice.
+        std::shared_future<TilePtr> pending = loading->second;
+        miss.unlock();
+        return pending.get();
+    }
+    std::promise<TilePtr> promise;
+    mLoading.emplace(index, promise.get_future().share());
+    miss.unlock();
+
+    TilePtr loaded;
+    try {
+        loaded = mSource->loadTile(index);
+    } catch (...) {
+        promise.set_exception(std::current_exception());
+        miss.lock();
+        mLoading.erase(index);
+        throw;
+    }
+    promise.set_value(loaded);
+
+    miss.lock();
+    mLoading.erase(index);
+    {
+        std::lock_guard<std::mutex> lock(stripe.mutex);
+        slot.tile = loaded;
+        // Unmarked until it is hit again: a tile used once (a scan) goes before one reused.
+        slot.referenced = false;
+    }
+    slot.residentPos = mResident.size();
+    mResident.push_back(index);
+    mBytes += loaded->byteSize();
+    evictLocked(index);
+    return loaded;
+}
+
+void TileCache::evictLocked(int keep)
+{
+    // Each pass over a tile either clears its mark or evicts it, so two full sweeps suffice.
+    std::size_t steps = 2 * mResident.size() + 2;
+    while (mBytes > mBudget && mResident.size() > 1 && steps-- > 0) {
+        if (mHand >= mResident.size()) {
+            mHand = 0;
+        }
+        const int index = mResident[mHand];
+        if (index == keep) {
+            ++mHand;
+            continue;
+        }
+        Slot& slot = mSlots[static_cast<std::size_t>(index)];
+        TilePtr victim;
+        {
+            std::lock_guard<std::mutex> lock(stripeOf(index).mutex);
+            if (slot.referenced) {
+                slot.referenced = false;
+                ++mHand;
+                continue;
+            }
+            victim = std::move(slot.tile);
+            slot.tile.reset();
+        }
+        mBytes -= victim->byteSize();
+        ++mEvictions;
+        // Swap-remove from the resident list; the hand now points at the moved tile.
+        const int moved = mResident.back();
+        mResident[mHand] = moved;
+        mSlots[static_cast<std::size_t>(moved)].residentPos = mHand;
+        mResident.pop_back();
+        // victim is destroyed here, outside the stripe lock (if no caller still holds it).
+    }
+}
+
+void TileCache::setBudget(std::size_t budgetBytes)
+{
+    std::lock_guard<std::mutex> miss(mMissMutex);
+    mBudget = budgetBytes;
+    evictLocked(-1);
+}
+
+std::size_t TileCache::budget() const
+{
+    std::lock_guard<std::mutex> miss(mMissMutex);
+    return mBudget;
+}
+
+void TileCache::clear()
+{
+    std::lock_guard<std::mutex> miss(mMissMutex);
+    for (int index : mResident) {
+        Slot& slot = mSlots[static_cast<std::size_t>(index)];
+        TilePtr victim;
+        std::lock_guard<std::mutex> lock(stripeOf(index).mutex);
+        victim = std::move(slot.tile);
+        slot.tile.reset();
+        slot.referenced = false;
+    }
+    mResident.clear();
+    mBytes = 0;
+    mHand = 0;
+}
+
+TileCache::Stats TileCache::stats() const
+{
+    Stats s;
+    for (Stripe& stripe : mStripes) {
+        std::lock_guard<std::mutex> lock(stripe.mutex);
+        s.hits += stripe.hits;
+        s.misses += stripe.misses;
+    }
+    std::lock_guard<std::mutex> miss(mMissMutex);
+    s.evictions = mEvictions;
+    s.bytes = mBytes;
+    s.tiles = mResident.size();
+    return s;
+}
+
+} // namespace dsm

@@ -1,0 +1,106 @@
+#pragma once
+/// @file TileCache.h
+/// @brief A byte-bounded, thread-safe cache of loaded tiles (CLOCK, a cheap LRU approximation).
+
+#include "io/DeepTile.h"
+#include "io/TileSource.h"
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <future>
+#include <memory>
+#include <mutex>
+#include <unordered_map>
+#include <vector>
+
+namespace dsm {
+
+/// @brief Keeps recently used tiles of one TileSource in memory, within a byte budget.
+///
+/// Policy: CLOCK (second chance), the usual approximation of least-recently-used. A hit
+/// marks its tile as referenced (a new tile starts unmarked, so a tile used once goes
+/// before one used again); when the decoded tiles exceed the budget, a hand sweeps
+/// the resident tiles, clearing marks and evicting the first unmarked tile, until the
+/// cache fits. The tile just loaded is always kept, even if it alone exceeds the budget.
+///
+/// Concurrency: hits take only one of 64 striped mutexes (tile index modulo 64), so
+/// threads hitting different tiles do not contend; misses, loads and eviction take one
+/// more mutex. Tiles are read and decoded outside every lock, and threads missing on the
+/// same tile wait for a single load instead of reading it twice. A load that fails (a
+/// corrupt tile) is not cached: the FormatError reaches every waiting caller, and the next
+/// request tries again.
+///
+/// Tiles are handed out as shared_ptr, so an evicted tile stays alive while a caller (or a
+/// LookupContext) still holds it; the budget bounds what the cache holds, not those.
+///
+/// @code
+/// TileCache cache(source, 64 << 20);            // 64 MiB
+/// std::shared_ptr<const DeepTile> t = cache.tile(5);
+/// @endcode
+class TileCache
+{
+public:
+    /// The default budget: 256 MiB of decoded tiles.
+    static constexpr std::size_t DEFAULT_BUDGET_BYTES = std::size_t(256) << 20;
+
+    /// @throw ValueError if @a source is null
+    explicit TileCache(std::shared_ptr<const TileSource> source, std::size_t budgetBytes = DEFAULT_BUDGET_BYTES);
+
+    /// @brief Tile @a index (row-major), loading it on a miss. Thread-safe.
+    /// @throw FormatError / IoError from the load, ValueError for an index outside the grid
+    std::shared_ptr<const DeepTile> tile(int index);
+
+    /// Changes the budget, evicting at once if needed. Thread-safe.
+    void setBudget(std::size_t budgetBytes);
+    std::size_t budget() const;
+    /// Drops every cached tile (a cold cache for benchmarks). Thread-safe.
+    void clear();
+
+    struct Stats
+    {
+        std::uint64_t hits = 0;
+        std::uint64_t misses = 0; ///< requests that loaded (or waited for) a tile
+        std::uint64_t evictions = 0;
+        std::size_t bytes = 0; ///< decoded bytes held now
+        std::size_t tiles = 0; ///< tiles held now
+    };
+    Stats stats() const;
+
+    const TileSource& source() const { return *mSource; }
+
+private:
+    using TilePtr = std::shared_ptr<const DeepTile>;
+    static constexpr std::size_t STRIPES = 64;
+
+    struct Slot // guarded by its stripe's mutex (residentPos: by mMissMutex)
+    {
+        TilePtr tile;
+        bool referenced = false;
+        std::size_t residentPos = 0;
+    };
+    struct alignas(64) Stripe // one cache line each: no false sharing between stripes
+    {
+        std::mutex mutex;
+        std::uint64_t hits = 0;
+        std::uint64_t misses = 0;
+    };
+
+    Stripe& stripeOf(int index) const { return mStripes[static_cast<std::size_t>(index) % STRIPES]; }
+    // With mMissMutex held: evict until within budget, never @a keep.
+    void evictLocked(int keep);
+
+    std::shared_ptr<const TileSource> mSource;
+    std::vector<Slot> mSlots; // one per tile of the source
+    mutable std::array<Stripe, STRIPES> mStripes;
+
+    mutable std::mutex mMissMutex; // guards everything below
+    std::size_t mBudget;
+    std::size_t mBytes = 0;
+    std::vector<int> mResident; // indices of cached tiles, swept by the clock hand
+    std::size_t mHand = 0;
+    std::unordered_map<int, std::shared_future<TilePtr>> mLoading;
+    std::uint64_t mEvictions = 0;
+};
+
+} // namespace dsm

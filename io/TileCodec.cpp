@@ -1,0 +1,67 @@
+#include "io/TileCodec.h"
+
+#include "core/Error.h"
+
+#include <zlib.h>
+#include <zstd.h>
+
+#include <limits>
+
+namespace dsm {
+namespace detail {
+
+bool compressionSupported(TileCompression compression)
+{
+    return compression == TileCompression::None || compression == TileCompression::Zlib ||
+           compression == TileCompression::Zstd;
+}
+
+std::vector<std::uint8_t> compressBytes(TileCompression compression, int level, const std::uint8_t* data,
+                                        std::size_t size)
+{
+    std::vector<std::uint8_t> out;
+    if (compression == TileCompression::Zlib) {
+        // Tiles are capped at 1 GiB, well inside uLong.
+        uLongf bound = compressBound(static_cast<uLong>(size));
+        out.resize(bound);
+        const int rc = compress2(out.data(), &bound, data, static_cast<uLong>(size),
+                                 level == 0 ? Z_DEFAULT_COMPRESSION : level);
+        if (rc != Z_OK) {
+            DSM_THROW(IoError, "zlib compression of a " << size << "-byte tile failed (code " << rc << ")");
+        }
+        out.resize(bound);
+    } else if (compression == TileCompression::Zstd) {
+        out.resize(ZSTD_compressBound(size));
+        const std::size_t n = ZSTD_compress(out.data(), out.size(), data, size, level == 0 ? 3 : level);
+        if (ZSTD_isError(n)) {
+            DSM_THROW(IoError, "zstd compression of a " << size << "-byte tile failed: " << ZSTD_getErrorName(n));
+        }
+        out.resize(n);
+    } else {
+        out.assign(data, data + size);
+    }
+    return out;
+}
+
+bool decompressBytes(TileCompression compression, const std::uint8_t* data, std::size_t size, std::uint8_t* out,
+                     std::size_t expectedSize)
+{
+    if (compression == TileCompression::Zlib) {
+        if (size > std::numeric_limits<uLong>::max() || expectedSize > std::numeric_limits<uLong>::max()) {
+            return false;
+        }
+        uLongf produced = static_cast<uLongf>(expectedSize);
+        uLong consumed = static_cast<uLong>(size);
+        // uncompress2 reports how much input was used: trailing bytes mean a corrupt tile.
+        const int rc = uncompress2(out, &produced, data, &consumed);
+        return rc == Z_OK && produced == expectedSize && consumed == size;
+    }
+    if (compression == TileCompression::Zstd) {
+        const std::size_t n = ZSTD_decompress(out, expectedSize, data, size);
+        return !ZSTD_isError(n) && n == expectedSize;
+    }
+    return false;
+}
+
+} // namespace detail
+} // namespace dsm

@@ -1,0 +1,13 @@
+dsm_add_test_executable(dsm_io_tests
+  SOURCES
+    TestHalf.cpp
+    TestCrc32.cpp
+    TestDeepTile.cpp
+    TestDtexWriter.cpp
+    TestTileSource.cpp
+    TestTileCache.cpp
+    TestDeepShadowMap.cpp
+  LIBS dsm::io
+  LABELS io)
+find_package(Threads REQUIRED)
+target_link_libraries(dsm_io_tests PRIVATE Threads::Threads)

@@ -1,0 +1,279 @@
+#include "io/DeepShadowMap.h"
+
+#include "IoTestUtil.h"
+#include "core/Error.h"
+
+#include <catch2/catch.hpp>
+
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+using namespace dsm;
+using namespace dsm::test;
+
+namespace {
+
+// The slow obvious reference: loop over every pixel of the image and beyond, weight each
+// pixel centre by the filter, evaluate the written function with core's evaluate.
+double referenceLookup(const RandomMap& map, const PixelFilter& filter, double x, double y, double z, int channel,
+                       Interpretation interpretation)
+{
+    const int pad = 3 + static_cast<int>(filter.radius());
+    double sum = 0, weights = 0;
+    for (int j = -pad; j < map.settings.height + pad; ++j) {
+        for (int i = -pad; i < map.settings.width + pad; ++i) {
+            const double w = filter.weight(i + 0.5 - x, j + 0.5 - y);
+            if (w == 0) {
+                continue;
+            }
+            weights += w;
+            const bool inside = i >= 0 && j >= 0 && i < map.settings.width && j < map.settings.height;
+            sum += inside ? w * map.at(i, j).evaluate(z, channel, interpretation) : w;
+        }
+    }
+    return sum / weights;
+}
+
+struct MapFixture
+{
+    TempFile file;
+    RandomMap map;
+    explicit MapFixture(const DtexWriterSettings& s, const std::string& name, std::uint32_t seed = 5)
+        : file(name), map(randomMap(seed, s, 16, 0.15))
+    {
+        writeMap(file.path, map);
+    }
+};
+
+} // namespace
+
+TEST_CASE("DeepShadowMap: filtered lookups match a brute-force reference", "[io][lookup]")
+{
+    DtexWriterSettings s = basicSettings(19, 13, 4);
+    s.channels = 3;
+    MapFixture fx(s, "lookup_ref.dtex");
+    DeepShadowMap map(fx.file.path);
+    std::mt19937 rng(17);
+    std::uniform_real_distribution<double> ux(-3.0, 22.0), uy(-3.0, 16.0), uz(-1.0, 40.0);
+    const PixelFilter filters[] = {PixelFilter(), PixelFilter(FilterType::Box, 3.0), PixelFilter(FilterType::Triangle, 2.0),
+                                   PixelFilter(FilterType::Gaussian, 3.0), PixelFilter(FilterType::Gaussian, 4.5)};
+    LookupContext context;
+    for (const PixelFilter& filter : filters) {
+        INFO(filter);
+        LookupOptions options;
+        options.filter = filter;
+        for (int k = 0; k < 400; ++k) {
+            const double x = ux(rng), y = uy(rng), z = uz(rng);
+            float out[3];
+            map.lookupRaster(x, y, z, options, context, out);
+            for (int c = 0; c < 3; ++c) {
+                REQUIRE(out[c] == Approx(referenceLookup(fx.map, filter, x, y, z, c, Interpretation::Continuous))
+                                      .margin(1e-6));
+            }
+        }
+    }
+}
+
+TEST_CASE("DeepShadowMap: analytic lookups", "[io][lookup]")
+{
+    // Pixel (i, j) holds one step at depth 10 down to i / 10 + j / 100, so each pixel's value
+    // beyond depth 10 is known in closed form.
+    DtexWriterSettings s = basicSettings(8, 6, 4);
+    RandomMap data;
+    data.settings = s;
+    for (int j = 0; j < 6; ++j) {
+        for (int i = 0; i < 8; ++i) {
+            VisibilityFunction f(1);
+            f.appendUniform(10.0f, 1.0f);
+            f.appendUniform(10.0f, static_cast<float>(i) / 10.0f + static_cast<float>(j) / 100.0f);
+            data.pixels.push_back(f);
+        }
+    }
+    TempFile file("analytic.dtex");
+    writeMap(file.path, data);
+    DeepShadowMap map(file.path);
+    LookupContext ctx;
+    float v;
+    LookupOptions box1;
+    map.lookupRaster(3.2, 2.9, 11.0, box1, ctx, &v);
+    CHECK(v == Approx(0.32f)); // a width-1 box is the pixel containing the point: (3, 2)
+    map.lookupRaster(3.0, 2.0, 11.0, box1, ctx, &v);
+    CHECK(v == Approx(0.32f)); // pixel (3, 2) covers [3, 4) x [2, 3)
+    map.lookupRaster(3.2, 2.9, 9.0, box1, ctx, &v);
+    CHECK(v == 1.0f); // in front of the occluder
+
+    LookupOptions bilinear;
+    bilinear.filter = PixelFilter::parse("bilinear", 2.0);
+    // Between centres (3.5, 2.5) and (4.5, 3.5): tx = 0.25, ty = 0.5; the value is linear
+    // in i and j, so bilinear interpolation gives it exactly at i = 3.25, j = 2.5.
+    map.lookupRaster(3.75, 3.0, 11.0, bilinear, ctx, &v);
+    CHECK(v == Approx(0.325f + 0.025f));
+
+    LookupOptions box3;
+    box3.filter = PixelFilter(FilterType::Box, 3.0);
+    map.lookupRaster(4.5, 3.5, 11.0, box3, ctx, &v);
+    CHECK(v == Approx(0.4f + 0.03f)); // mean over i = 3..5, j = 2..4
+    // At the corner, 5 of the 9 pixels lie outside the image and count as lit (V = 1).
+    map.lookupRaster(0.5, 0.5, 11.0, box3, ctx, &v);
+    CHECK(v == Approx((5.0 + 0.0 + 0.1 + 0.01 + 0.11) / 9.0));
+    map.lookupRaster(-10.0, 3.0, 11.0, box3, ctx, &v);
+    CHECK(v == 1.0f);
+    map.lookupRaster(std::nan(""), 3.0, 11.0, box3, ctx, &v);
+    CHECK(v == 1.0f);
+    map.lookupRaster(1e300, -1e300, 11.0, box3, ctx, &v);
+    CHECK(v == 1.0f);
+
+    // Bias: at exactly the step's depth the lookup returns the value after the step (the
+    // surface shadows itself); a small bias moves the query in front of it.
+    map.lookupRaster(3.5, 2.5, 10.0, box1, ctx, &v);
+    CHECK(v == Approx(0.32f));
+    LookupOptions biased;
+    biased.bias = 0.01;
+    map.lookupRaster(3.5, 2.5, 10.0, biased, ctx, &v);
+    CHECK(v == 1.0f);
+
+    CHECK(map.pixelVisibility(7, 5, 11.0) == Approx(0.75f));
+    CHECK(map.pixelVisibility(8, 5, 11.0) == 1.0f); // outside: lit
+    CHECK(map.pixelVisibility(-1, 0, 11.0) == 1.0f);
+    const DepthRange range = map.depthRange(2, 2);
+    CHECK(range.nearest == 10.0f);
+    CHECK(range.farthest == 10.0f);
+    CHECK_FALSE(range.empty());
+    CHECK_THROWS_AS(map.depthRange(8, 0), ValueError);
+    CHECK_THROWS_AS(map.pixelFunction(0, 6), ValueError);
+}
+
+TEST_CASE("DeepShadowMap: world points go through the stored light matrices", "[io][lookup]")
+{
+    // A light at (0, 0, -5) looking down +z (world z = light z - 5), and a perspective
+    // projection x_r = 4 + 4 x / z, y_r = 4 - 4 y / z onto an 8x8 map (j = 0 the top row).
+    DtexWriterSettings s = basicSettings(8, 8, 4);
+    s.worldToLight = Matrix4::translate(Vec3(0, 0, 5));
+    Matrix4 proj;
+    proj.m = {{{4, 0, 4, 0}, {0, -4, 4, 0}, {0, 0, 1, 0}, {0, 0, 1, 0}}};
+    s.lightToRaster = proj;
+    RandomMap data;
+    data.settings = s;
+    for (int p = 0; p < 64; ++p) {
+        VisibilityFunction f(1);
+        f.appendUniform(6.0f, 1.0f);
+        f.appendUniform(6.0f, static_cast<float>(p) / 100.0f); // pixel p = 8 j + i
+        data.pixels.push_back(f);
+    }
+    TempFile file("world.dtex");
+    writeMap(file.path, data);
+    DeepShadowMap map(file.path);
+
+    // World (1, 1, 3): light (1, 1, 8): raster (4.5, 3.5): pixel (4, 3), depth 8 > 6.
+    const RasterPoint rp = map.worldToRaster(Vec3(1, 1, 3));
+    CHECK(rp.valid);
+    CHECK(rp.x == Approx(4.5));
+    CHECK(rp.y == Approx(3.5));
+    CHECK(rp.depth == Approx(8.0));
+    CHECK(map.visibility(Vec3(1, 1, 3)) == Approx(0.28f));
+    CHECK(map.visibility(Vec3(0.1, 0.1, -0.5)) == 1.0f); // depth 4.5: in front of the step
+    CHECK(map.visibility(Vec3(0, 0, -6)) == 1.0f);        // behind the light: lit
+    CHECK_FALSE(map.worldToRaster(Vec3(0, 0, -6)).valid);
+    const std::array<float, 3> rgb = map.visibilityRgb(Vec3(1, 1, 3));
+    CHECK(rgb[0] == Approx(0.28f));
+    CHECK(rgb[2] == rgb[0]);
+}
+
+TEST_CASE("DeepShadowMap: RGB maps and the grey mean", "[io][lookup]")
+{
+    DtexWriterSettings s = basicSettings(2, 2, 2);
+    s.channels = 3;
+    RandomMap data;
+    data.settings = s;
+    data.pixels.assign(4, VisibilityFunction(3));
+    const float tint[3] = {0.9f, 0.6f, 0.3f};
+    data.pixels[0].appendUniform(1.0f, 1.0f);
+    data.pixels[0].append(1.0f, tint);
+    TempFile file("rgb.dtex");
+    writeMap(file.path, data);
+    DeepShadowMap map(file.path);
+    LookupContext ctx;
+    const auto rgb = map.visibilityRgb(Vec3(0.5, 0.5, 2.0), LookupOptions(), ctx);
+    CHECK(rgb[0] == 0.9f);
+    CHECK(rgb[1] == 0.6f);
+    CHECK(rgb[2] == 0.3f);
+    CHECK(map.visibility(Vec3(0.5, 0.5, 2.0), LookupOptions(), ctx) == Approx(0.6f));
+}
+
+TEST_CASE("DeepShadowMap: many threads through one small cache agree with one thread", "[io][lookup][threads]")
+{
+    DtexWriterSettings s = basicSettings(48, 40, 8);
+    s.compression = TileCompression::Zstd;
+    MapFixture fx(s, "threads.dtex", 21);
+    DeepShadowMapOptions options;
+    options.cacheBytes = 4096; // a couple of tiles: constant eviction under contention
+    DeepShadowMap map(fx.file.path, options);
+    LookupOptions lookup;
+    lookup.filter = PixelFilter(FilterType::Gaussian, 3.0);
+    lookup.bias = 0.05;
+
+    constexpr int N = 1500;
+    std::vector<Vec3> points;
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> ux(-2.0, 50.0), uy(-2.0, 42.0), uz(0.0, 40.0);
+    for (int k = 0; k < N; ++k) {
+        points.emplace_back(ux(rng), uy(rng), uz(rng)); // identity matrices: raster = world
+    }
+    std::vector<float> expected(N);
+    {
+        LookupContext ctx;
+        for (int k = 0; k < N; ++k) {
+            expected[static_cast<std::size_t>(k)] = map.visibility(points[static_cast<std::size_t>(k)], lookup, ctx);
+        }
+    }
+    std::atomic<int> mismatches{0};
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 8; ++t) {
+        threads.emplace_back([&, t]() {
+            LookupContext ctx;
+            for (int pass = 0; pass < 2; ++pass) {
+                for (int k = 0; k < N; ++k) {
+                    // Each thread walks the points in its own order; odd threads use the
+                    // thread_local context.
+                    const std::size_t idx = static_cast<std::size_t>((k * (2 * t + 1) + t) % N);
+                    const float v = (t % 2) ? map.visibility(points[idx], lookup)
+                                            : map.visibility(points[idx], lookup, ctx);
+                    if (v != expected[idx]) {
+                        ++mismatches;
+                    }
+                }
+            }
+        });
+    }
+    for (std::thread& th : threads) {
+        th.join();
+    }
+    CHECK(mismatches == 0);
+    CHECK(map.cache().stats().evictions > 0);
+}
+
+TEST_CASE("DeepShadowMap: one context used with two maps", "[io][lookup]")
+{
+    DtexWriterSettings s = basicSettings(6, 6, 3);
+    MapFixture a(s, "ctx_a.dtex", 1), b(s, "ctx_b.dtex", 2);
+    DeepShadowMap mapA(a.file.path), mapB(b.file.path);
+    LookupContext ctx;
+    for (int k = 0; k < 200; ++k) {
+        const int i = k % 6, j = (k / 6) % 6;
+        const double z = (k % 37) * 0.5;
+        float va, vb;
+        mapA.pixelVisibility(i, j, z, &va, ctx);
+        mapB.pixelVisibility(i, j, z, &vb, ctx);
+        REQUIRE(va == a.map.at(i, j).evaluate(z));
+        REQUIRE(vb == b.map.at(i, j).evaluate(z));
+    }
+}
+
+TEST_CASE("DeepShadowMap: opening reports bad files", "[io][lookup]")
+{
+    CHECK_THROWS_AS(DeepShadowMap(tmpPath("missing.dtex")), IoError);
+    TempFile text("text.dtex");
+    writeBytes(text.path, std::vector<std::uint8_t>(1000, 'a'));
+    CHECK_THROWS_AS(DeepShadowMap(text.path), FormatError);
+}
