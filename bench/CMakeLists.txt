@@ -7,3 +7,9 @@ target_link_libraries(dsm_bench_core PRIVATE dsm::core benchmark::benchmark dsm_
 
 add_executable(dsm_bench_io BenchDtex.cpp)
 target_link_libraries(dsm_bench_io PRIVATE dsm::io benchmark::benchmark dsm_warnings)
+
+if(TARGET dsm_surface)
+  find_package(embree 3.13 REQUIRED)
+  add_executable(dsm_bench_surface BenchSurface.cpp)
+  target_link_libraries(dsm_bench_surface PRIVATE dsm::surface embree benchmark::benchmark dsm_warnings)
+endif()

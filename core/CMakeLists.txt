@@ -7,6 +7,8 @@ add_library(dsm_core
   VisibilityMerge.cpp
   Compressor.cpp
   Math.cpp
+  LightProjection.cpp
+  SamplePattern.cpp
   PixelFilter.cpp
 )
 add_library(dsm::core ALIAS dsm_core)

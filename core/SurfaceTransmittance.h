@@ -34,4 +34,7 @@ struct SurfaceHit
 TransmittanceFunction surfaceTransmittance(std::vector<SurfaceHit>& hits, int channels,
                                            float cutoff = 0.0f);
 
+/// The same into @a out, reusing its memory (the bake's hot path: no allocation per ray).
+void surfaceTransmittance(std::vector<SurfaceHit>& hits, int channels, float cutoff, TransmittanceFunction& out);
+
 } // namespace dsm

@@ -11,7 +11,9 @@ PACKAGES=(
   libopenexr-dev
   zlib1g-dev libzstd-dev libpng-dev
   catch2 libbenchmark-dev
-  libcli11-dev nlohmann-json3-dev libtinyobjloader-dev
+  libcli11-dev nlohmann-json3-dev
+  libassimp-dev libtinyxml2-dev          # mesh (OBJ, PLY) and Embree XML hair loaders
+  embree-tools                           # furBall_A hair for tests and the example
 )
 
 missing=()

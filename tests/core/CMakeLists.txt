@@ -7,6 +7,8 @@ dsm_add_test_executable(dsm_core_tests
     TestVisibilityMerge.cpp
     TestCompressor.cpp
     TestMath.cpp
+    TestLightProjection.cpp
+    TestSamplePattern.cpp
     TestPixelFilter.cpp
   LIBS dsm::core
   LABELS core)

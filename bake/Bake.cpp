@@ -1,0 +1,332 @@
+#include "bake/Bake.h"
+
+#include "core/Compressor.h"
+#include "core/Error.h"
+#include "core/ProductMerge.h"
+#include "core/SamplePattern.h"
+#include "core/VisibilityMerge.h"
+#include "io/DtexWriter.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <filesystem>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+namespace dsm {
+
+std::string BakeSummary::toString() const
+{
+    std::ostringstream os;
+    os << width << " x " << height << " pixels, " << channels << (channels == 1 ? " channel" : " channels") << "\n"
+       << "rays " << rays << ", surface hits " << surface.hits << " (" << surface.duplicates
+       << " duplicates removed, " << surface.cappedRays << " rays at the hit cap)";
+    if (volume.samples > 0 || volume.rays > 0) {
+        os << ", volume samples " << volume.samples << " on " << volume.rays << " rays";
+    }
+    os << "\nnodes " << nodesBeforeCompression << " before compression, " << nodesAfterCompression << " after ("
+       << (nodesBeforeCompression ? 100.0 * double(nodesAfterCompression) / double(nodesBeforeCompression) : 100.0)
+       << "%), largest compression error " << maxCompressionError << "\n"
+       << "file " << fileBytes << " bytes, " << seconds << " s";
+    return os.str();
+}
+
+namespace {
+
+void checkSettings(const BakeSettings& s)
+{
+    if (s.width < 1 || s.height < 1 || s.width > (1 << 20) || s.height > (1 << 20)) {
+        DSM_THROW(ValueError, "map resolution is " << s.width << " x " << s.height << "; expected 1 to 1048576 per side");
+    }
+    if (s.samples < 1 || s.samples > 64) {
+        DSM_THROW(ValueError, "samples is " << s.samples << "; expected 1 to 64 (n x n samples per pixel)");
+    }
+    if (!(s.epsilon >= 0.0f && s.epsilon <= 1.0f)) {
+        DSM_THROW(ValueError, "epsilon is " << s.epsilon << "; expected a value in [0, 1]");
+    }
+    if (!(s.volumeStep > 0.0) || !std::isfinite(s.volumeStep)) {
+        DSM_THROW(ValueError, "volume step is " << s.volumeStep << "; expected a finite value > 0");
+    }
+    if (!(s.cutoff >= 0.0f && s.cutoff < 1.0f)) {
+        DSM_THROW(ValueError, "cutoff is " << s.cutoff << "; expected a value in [0, 1)");
+    }
+    if (s.tileSize < 1 || s.tileSize > 1024) {
+        DSM_THROW(ValueError, "tile size is " << s.tileSize << "; expected 1 to 1024");
+    }
+    if (s.filter.width() < 1.0) {
+        DSM_THROW(ValueError, "filter width is " << s.filter.width() << " pixels; expected at least 1, so every "
+                                                 "pixel's own samples count");
+    }
+    if (s.threads < 0) {
+        DSM_THROW(ValueError, "threads is " << s.threads << "; expected 0 (all) or more");
+    }
+}
+
+// One thread's tracing state and scratch buffers, reused bucket after bucket.
+struct Worker
+{
+    std::unique_ptr<SurfaceHitTracer> tracer;
+    std::unique_ptr<VolumeMarcher> marcher;
+    VolumeTransmittanceBuilder builder;
+    std::vector<TransmittanceFunction> samples; // region pixels x samples per pixel
+    TransmittanceFunction surface;              // scratch when volumes follow
+    std::vector<Ray> rays;
+    std::vector<std::vector<SurfaceHit>> hits;
+    std::vector<const TransmittanceFunction*> footprint;
+    std::vector<float> weights;
+
+    std::uint64_t rays_ = 0, sampleNodes = 0, nodesBefore = 0, nodesAfter = 0, pixels = 0;
+    double maxError = 0;
+
+    Worker(int volumeChannels, float cutoff) : builder(volumeChannels, cutoff) {}
+};
+
+struct Bucket
+{
+    int x0, y0, x1, y1;
+};
+
+class Baker
+{
+public:
+    Baker(const BakeScene& scene, const BakeSettings& settings)
+        : mScene(scene), mSettings(settings), mLight(scene.light, settings.width, settings.height),
+          mPattern(settings.samples, settings.seed, settings.jitter)
+    {
+        mSurfaceChannels = scene.surfaces ? scene.surfaces->channels() : 1;
+        mVolumeChannels = scene.volumes ? scene.volumes->channels() : 1;
+        mChannels = std::max(mSurfaceChannels, mVolumeChannels);
+        // Samples of pixels this far outside a bucket still reach its pixels through the filter.
+        mMargin = std::max(0, static_cast<int>(std::ceil(settings.filter.radius() - 0.5)));
+    }
+
+    const LightProjection& light() const { return mLight; }
+    int channels() const { return mChannels; }
+
+    void bakeBucket(const Bucket& b, Worker& w, DtexWriter& writer) const
+    {
+        const int spp = mPattern.samplesPerPixel();
+        const int rx0 = b.x0 - mMargin, ry0 = b.y0 - mMargin;
+        const int rw = b.x1 - b.x0 + 2 * mMargin, rh = b.y1 - b.y0 + 2 * mMargin;
+        w.samples.resize(static_cast<std::size_t>(rw) * rh * spp, TransmittanceFunction(1));
+        for (int py = 0; py < rh; ++py) {
+            for (int px = 0; px < rw; ++px) {
+                traceSamplesOfPixel(rx0 + px, ry0 + py, &w.samples[(static_cast<std::size_t>(py) * rw + px) * spp], w);
+            }
+        }
+        const double radius = mSettings.filter.radius();
+        for (int j = b.y0; j < b.y1; ++j) {
+            for (int i = b.x0; i < b.x1; ++i) {
+                w.footprint.clear();
+                w.weights.clear();
+                const double cx = i + 0.5, cy = j + 0.5;
+                for (int py = j - mMargin; py <= j + mMargin; ++py) {
+                    for (int px = i - mMargin; px <= i + mMargin; ++px) {
+                        const std::size_t base = (static_cast<std::size_t>(py - ry0) * rw + (px - rx0)) * spp;
+                        for (int s = 0; s < spp; ++s) {
+                            double u, v;
+                            mPattern.offset(px, py, s, u, v);
+                            // Offsets from the sample to the centre: the box filter's
+                            // half-open (-r, r] then keeps a sample at u = 0, which pixel
+                            // [i, i + 1) owns.
+                            const double dx = cx - (px + u), dy = cy - (py + v);
+                            if (std::abs(dx) > radius || std::abs(dy) > radius) {
+                                continue;
+                            }
+                            const double weight = mSettings.filter.weight(dx, dy);
+                            if (weight > 0.0) {
+                                w.footprint.push_back(&w.samples[base + s]);
+                                w.weights.push_back(static_cast<float>(weight));
+                            }
+                        }
+                    }
+                }
+                const VisibilityFunction visibility = mergeVisibility(w.footprint, w.weights);
+                VisibilityFunction compressed = compress(visibility, mSettings.epsilon);
+                w.maxError = std::max(w.maxError, maxAbsDifference(visibility, compressed));
+                w.nodesBefore += visibility.size();
+                w.nodesAfter += compressed.size();
+                ++w.pixels;
+                writer.writePixel(i, j, std::move(compressed));
+            }
+        }
+    }
+
+private:
+    // The transmittance of every sample of pixel (px, py), 16 rays to a packet.
+    void traceSamplesOfPixel(int px, int py, TransmittanceFunction* out, Worker& w) const
+    {
+        const int spp = mPattern.samplesPerPixel();
+        w.rays.resize(SurfaceHitTracer::PACKET_SIZE);
+        w.hits.resize(SurfaceHitTracer::PACKET_SIZE);
+        for (int first = 0; first < spp; first += SurfaceHitTracer::PACKET_SIZE) {
+            const int count = std::min(SurfaceHitTracer::PACKET_SIZE, spp - first);
+            for (int k = 0; k < count; ++k) {
+                double u, v;
+                mPattern.offset(px, py, first + k, u, v);
+                w.rays[k] = mLight.ray(px + u, py + v);
+            }
+            if (w.tracer) {
+                w.tracer->trace(w.rays.data(), count, w.hits.data());
+            }
+            for (int k = 0; k < count; ++k) {
+                TransmittanceFunction& result = out[first + k];
+                // Without volumes the surface function goes straight into the sample's slot,
+                // reusing its memory from the previous bucket.
+                TransmittanceFunction& surface = w.marcher ? w.surface : result;
+                surface.reset(mSurfaceChannels);
+                if (w.tracer) {
+                    surfaceTransmittance(w.hits[k], mSurfaceChannels, mSettings.cutoff, surface);
+                }
+                if (w.marcher) {
+                    Ray ray = w.rays[k];
+                    // Nothing behind the point where the surfaces block the light matters.
+                    if (!surface.empty()) {
+                        const float* last = surface.values(surface.size() - 1);
+                        if (*std::max_element(last, last + mSurfaceChannels) <= mSettings.cutoff) {
+                            ray.tMax = std::min(ray.tMax, surface.depth(surface.size() - 1) / ray.depthScale);
+                        }
+                    }
+                    w.marcher->march(ray, w.builder);
+                    result = multiply(surface, w.builder.finish());
+                }
+                w.sampleNodes += result.size();
+            }
+            w.rays_ += static_cast<std::uint64_t>(count);
+        }
+    }
+
+    const BakeScene& mScene;
+    const BakeSettings& mSettings;
+    LightProjection mLight;
+    SamplePattern mPattern;
+    int mSurfaceChannels = 1, mVolumeChannels = 1, mChannels = 1;
+    int mMargin = 0;
+};
+
+std::string describeSettings(const BakeSettings& s)
+{
+    std::ostringstream os;
+    os << "samples " << s.samples << "x" << s.samples << ", filter " << s.filter.toString() << ", epsilon " << s.epsilon
+       << ", volume step " << s.volumeStep << ", cutoff " << s.cutoff << ", seed " << s.seed;
+    return os.str();
+}
+
+} // namespace
+
+BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std::string& outputPath,
+                 const BakeProgressCallback& progress)
+{
+    const auto start = std::chrono::steady_clock::now();
+    checkSettings(settings);
+    const Baker baker(scene, settings);
+
+    DtexWriterSettings ws;
+    ws.width = settings.width;
+    ws.height = settings.height;
+    ws.tileWidth = ws.tileHeight = settings.tileSize;
+    ws.channels = baker.channels();
+    ws.valueEncoding = settings.valueEncoding;
+    ws.compression = settings.compression;
+    ws.worldToLight = baker.light().worldToLight();
+    ws.lightToRaster = baker.light().lightToRaster();
+    ws.epsilon = settings.epsilon;
+    ws.interpretation = settings.interpretation;
+    ws.metadata = settings.metadata;
+    ws.metadata.emplace_back("bake", describeSettings(settings));
+    ws.metadata.emplace_back("light", baker.light().toString());
+    DtexWriter writer(outputPath, ws);
+
+    std::vector<Bucket> buckets;
+    for (int y = 0; y < settings.height; y += settings.tileSize) {
+        for (int x = 0; x < settings.width; x += settings.tileSize) {
+            buckets.push_back(
+                {x, y, std::min(settings.width, x + settings.tileSize), std::min(settings.height, y + settings.tileSize)});
+        }
+    }
+    const int threadCount = settings.threads > 0 ? settings.threads
+                                                 : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+
+    BakeSummary summary;
+    summary.width = settings.width;
+    summary.height = settings.height;
+    summary.channels = baker.channels();
+    std::atomic<std::size_t> nextBucket{0};
+    std::atomic<bool> failed{false};
+    std::mutex mutex; // guards summary, firstError, done and the progress callback
+    std::exception_ptr firstError;
+    std::size_t done = 0;
+
+    auto work = [&]() {
+        try {
+            Worker w(scene.volumes ? scene.volumes->channels() : 1, settings.cutoff);
+            if (scene.surfaces) {
+                w.tracer = scene.surfaces->makeTracer(settings.trace);
+            }
+            if (scene.volumes) {
+                w.marcher = scene.volumes->makeMarcher(settings.volumeStep);
+            }
+            // Buckets are taken in row-major order, so tiles complete nearly in file order
+            // and the writer buffers few of them.
+            while (!failed) {
+                const std::size_t b = nextBucket++;
+                if (b >= buckets.size()) {
+                    break;
+                }
+                baker.bakeBucket(buckets[b], w, writer);
+                std::lock_guard<std::mutex> lock(mutex);
+                ++done;
+                if (progress) {
+                    progress({done, buckets.size(),
+                              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()});
+                }
+            }
+            std::lock_guard<std::mutex> lock(mutex);
+            summary.rays += w.rays_;
+            summary.pixels += w.pixels;
+            summary.sampleNodes += w.sampleNodes;
+            summary.nodesBeforeCompression += w.nodesBefore;
+            summary.nodesAfterCompression += w.nodesAfter;
+            summary.maxCompressionError = std::max(summary.maxCompressionError, w.maxError);
+            if (w.tracer) {
+                summary.surface += w.tracer->stats();
+            }
+            if (w.marcher) {
+                summary.volume.rays += w.marcher->stats().rays;
+                summary.volume.samples += w.marcher->stats().samples;
+                summary.volume.earlyExits += w.marcher->stats().earlyExits;
+            }
+        } catch (...) {
+            failed = true;
+            std::lock_guard<std::mutex> lock(mutex);
+            if (!firstError) {
+                firstError = std::current_exception();
+            }
+        }
+    };
+    if (threadCount == 1) {
+        work();
+    } else {
+        std::vector<std::thread> threads;
+        for (int t = 0; t < threadCount; ++t) {
+            threads.emplace_back(work);
+        }
+        for (std::thread& t : threads) {
+            t.join();
+        }
+    }
+    if (firstError) {
+        std::rethrow_exception(firstError); // the writer's destructor removes its temporary file
+    }
+    writer.finish();
+    std::error_code ec;
+    summary.fileBytes = std::filesystem::file_size(outputPath, ec);
+    summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return summary;
+}
+
+} // namespace dsm

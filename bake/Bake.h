@@ -1,0 +1,93 @@
+#pragma once
+/// @file Bake.h
+/// @brief Baking a deep shadow map: light rays through every subpixel sample, surface and
+/// volume transmittance, filtered visibility, compression, and the DTEX writer.
+///
+/// The bake sees surfaces and volumes only through core's SurfaceSource and VolumeSource, so
+/// this module includes neither Embree nor OpenVDB.
+
+#include "core/LightProjection.h"
+#include "core/PixelFilter.h"
+#include "core/SurfaceSource.h"
+#include "core/TransmittanceFunction.h"
+#include "core/VolumeSource.h"
+#include "io/DtexFormat.h"
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+namespace dsm {
+
+/// The speed/accuracy knobs of a bake (the scene file's `map` block).
+struct BakeSettings
+{
+    int width = 512;
+    int height = 512;
+    int samples = 4;               ///< n: n x n stratified jittered samples per pixel
+    std::uint32_t seed = 0;        ///< jitter seed: the same seed gives the same file
+    bool jitter = true;
+    PixelFilter filter{FilterType::Gaussian, 2.0}; ///< samples of neighbouring pixels count where it reaches
+    float epsilon = 0.01f;         ///< compression tolerance (absolute, in visibility)
+    double volumeStep = 0.05;      ///< volume sample spacing along each ray, world units
+    float cutoff = 0.0f;           ///< stop a ray once its transmittance is <= this
+    int tileSize = 32;             ///< DTEX tile and bucket size, pixels
+    int threads = 0;               ///< 0: all hardware threads
+    SurfaceTraceSettings trace;
+    ValueEncoding valueEncoding = ValueEncoding::Float32;
+    TileCompression compression = TileCompression::None;
+    Interpretation interpretation = Interpretation::Continuous;
+    DtexMetadata metadata;         ///< extra records for the file (bake settings are added)
+};
+
+/// What a bake looks at. Either source may be null: no surfaces, or no volumes (then no
+/// volume work is done at all).
+struct BakeScene
+{
+    LightDesc light;
+    const SurfaceSource* surfaces = nullptr;
+    const VolumeSource* volumes = nullptr;
+};
+
+/// Reported after each finished bucket, from the worker that finished it (calls are serialised).
+struct BakeProgress
+{
+    std::size_t bucketsDone = 0;
+    std::size_t bucketsTotal = 0;
+    double seconds = 0; ///< since the bake started
+};
+
+/// What a bake did.
+struct BakeSummary
+{
+    int width = 0, height = 0, channels = 1;
+    std::uint64_t pixels = 0;
+    std::uint64_t rays = 0;             ///< sample rays traced (including filter margins)
+    SurfaceTraceStats surface;
+    VolumeMarchStats volume;
+    std::uint64_t sampleNodes = 0;      ///< nodes of all sample transmittance functions
+    std::uint64_t nodesBeforeCompression = 0; ///< pixel visibility nodes before compression
+    std::uint64_t nodesAfterCompression = 0;
+    double maxCompressionError = 0;     ///< measured: max over pixels of |V_compressed - V|
+    std::uint64_t fileBytes = 0;
+    double seconds = 0;
+    std::string toString() const;
+};
+
+using BakeProgressCallback = std::function<void(const BakeProgress&)>;
+
+/// @brief Bakes the map of @a scene's light into @a outputPath.
+///
+/// The image is cut into buckets of tileSize x tileSize pixels, baked in parallel in roughly
+/// row-major order (so the writer holds few tiles). A bucket traces the samples of its pixels
+/// plus a margin as wide as the filter reaches, in 16-ray packets per pixel; each sample's
+/// surface transmittance is multiplied with its volume transmittance; each pixel's visibility
+/// is the filter-weighted merge of the samples it reaches, compressed with epsilon. The output
+/// is byte-identical whatever the thread count.
+///
+/// @throw ValueError for bad settings; SceneError from the sources; IoError from the writer.
+/// On any error no file is left under @a outputPath.
+BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std::string& outputPath,
+                 const BakeProgressCallback& progress = {});
+
+} // namespace dsm

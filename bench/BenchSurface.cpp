@@ -1,0 +1,265 @@
+// Surface stage throughput: rays/s and hits/s of the bake's surface stage (packet tracing with
+// the record-and-reject filter, duplicate removal, opacity lookup, and the transmittance
+// function) against a raw Embree all-hits loop over the same rays that only counts hits.
+// Scenes: Embree's furBall_A (455k round hair segments, from embree-tools) and a mesh scene of
+// 100k random triangles. Rays: an orthographic 512 x 512 grid, 16-ray packets, one thread.
+//
+// The raw baseline talks to Embree directly, which only surface/ and this benchmark do.
+
+#include "core/SurfaceTransmittance.h"
+#include "surface/HairLoader.h"
+#include "surface/SurfaceScene.h"
+
+#include <embree3/rtcore.h>
+
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <random>
+
+using namespace dsm;
+
+namespace {
+
+const char* FURBALL = "/usr/share/doc/embree3/models/furBall_A.xml";
+
+struct Fixture
+{
+    std::string name;
+    std::unique_ptr<SurfaceScene> scene;
+    RTCDevice device = nullptr;
+    RTCScene raw = nullptr;
+    std::vector<Ray> rays;
+};
+
+// The raw loops' filter: count every hit, record (t, geomID, primID) into the ray's buffer
+// when asked (the least an all-hits loop does to have the hits), and reject it.
+struct RawHit
+{
+    float t;
+    unsigned geomID, primID;
+};
+
+struct CountContext
+{
+    RTCIntersectContext base;
+    std::uint64_t hits;
+    std::vector<RawHit>* lanes; // null: count only
+};
+
+void countFilter(const RTCFilterFunctionNArguments* args)
+{
+    auto* context = reinterpret_cast<CountContext*>(args->context);
+    for (unsigned i = 0; i < args->N; ++i) {
+        if (args->valid[i] == -1) {
+            ++context->hits;
+            if (context->lanes) {
+                context->lanes[RTCRayN_id(args->ray, args->N, i)].push_back(
+                    {RTCRayN_tfar(args->ray, args->N, i), RTCHitN_geomID(args->hit, args->N, i),
+                     RTCHitN_primID(args->hit, args->N, i)});
+            }
+            args->valid[i] = 0;
+        }
+    }
+}
+
+void addRawMesh(RTCDevice device, RTCScene scene, const TriangleMesh& m)
+{
+    RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* v = static_cast<float*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 12, m.vertexCount()));
+    std::copy(m.positions.begin(), m.positions.end(), v);
+    auto* idx = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 12, m.triangles.size() / 3));
+    std::copy(m.triangles.begin(), m.triangles.end(), idx);
+    rtcSetGeometryIntersectFilterFunction(g, countFilter);
+    rtcCommitGeometry(g);
+    rtcAttachGeometry(scene, g);
+    rtcReleaseGeometry(g);
+}
+
+void addRawCurves(RTCDevice device, RTCScene scene, const CurveSet& c)
+{
+    RTCGeometry g = rtcNewGeometry(device, c.shape == CurveShape::Round ? RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE
+                                                                        : RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE);
+    auto* v = static_cast<float*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 16, c.vertexCount()));
+    std::copy(c.vertices.begin(), c.vertices.end(), v);
+    auto* idx = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, 4, c.segmentCount()));
+    std::copy(c.segments.begin(), c.segments.end(), idx);
+    rtcSetGeometryIntersectFilterFunction(g, countFilter);
+    rtcCommitGeometry(g);
+    rtcAttachGeometry(scene, g);
+    rtcReleaseGeometry(g);
+}
+
+// An orthographic grid of rays along -z covering the bounds' x-y extent.
+std::vector<Ray> gridRays(const Vec3& lo, const Vec3& hi, int n)
+{
+    std::vector<Ray> rays;
+    for (int j = 0; j < n; ++j) {
+        for (int i = 0; i < n; ++i) {
+            Ray r;
+            r.origin = {lo.x + (hi.x - lo.x) * (i + 0.5) / n, lo.y + (hi.y - lo.y) * (j + 0.5) / n, hi.z + 1.0};
+            r.direction = {0, 0, -1};
+            r.tMin = 0;
+            r.tMax = hi.z - lo.z + 2.0;
+            rays.push_back(r);
+        }
+    }
+    return rays;
+}
+
+Fixture* makeFixture(const std::string& name)
+{
+    auto* f = new Fixture;
+    f->name = name;
+    f->scene = std::make_unique<SurfaceScene>();
+    f->device = rtcNewDevice(nullptr);
+    f->raw = rtcNewScene(f->device);
+    rtcSetSceneFlags(f->raw, RTC_SCENE_FLAG_ROBUST);
+    if (name == "furball") {
+        if (!std::filesystem::exists(FURBALL)) {
+            return nullptr;
+        }
+        CurveSet hair = loadEmbreeXmlCurves(FURBALL);
+        hair.opacity = {0.2f, 0.2f, 0.2f};
+        addRawCurves(f->device, f->raw, hair);
+        f->scene->addCurves(std::move(hair));
+    } else {
+        std::mt19937 rng(1);
+        std::uniform_real_distribution<float> pos(-1.0f, 1.0f), small(-0.05f, 0.05f);
+        TriangleMesh mesh;
+        mesh.name = "random triangles";
+        for (std::uint32_t t = 0; t < 100000; ++t) {
+            const float cx = pos(rng), cy = pos(rng), cz = pos(rng);
+            for (int k = 0; k < 3; ++k) {
+                mesh.positions.insert(mesh.positions.end(), {cx + small(rng), cy + small(rng), cz + small(rng)});
+                mesh.triangles.push_back(3 * t + static_cast<std::uint32_t>(k));
+            }
+        }
+        mesh.opacity = {0.1f, 0.1f, 0.1f};
+        addRawMesh(f->device, f->raw, mesh);
+        f->scene->addMesh(std::move(mesh));
+    }
+    f->scene->commit();
+    rtcCommitScene(f->raw);
+    Vec3 lo, hi;
+    f->scene->bounds(lo, hi);
+    f->rays = gridRays(lo, hi, 512);
+    return f;
+}
+
+Fixture* fixture(const std::string& name)
+{
+    static std::map<std::string, std::unique_ptr<Fixture>> cache;
+    auto it = cache.find(name);
+    if (it == cache.end()) {
+        it = cache.emplace(name, std::unique_ptr<Fixture>(makeFixture(name))).first;
+    }
+    return it->second.get();
+}
+
+void BM_RawEmbreeAllHits(benchmark::State& state, const std::string& name, bool record)
+{
+    Fixture* f = fixture(name);
+    if (!f) {
+        state.SkipWithError("furBall_A.xml not installed (apt-get install embree-tools)");
+        return;
+    }
+    std::uint64_t hits = 0;
+    std::vector<RawHit> lanes[16];
+    for (auto _ : state) {
+        CountContext context;
+        rtcInitIntersectContext(&context.base);
+        context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+        context.hits = 0;
+        context.lanes = record ? lanes : nullptr;
+        for (std::size_t first = 0; first < f->rays.size(); first += 16) {
+            for (auto& lane : lanes) {
+                lane.clear();
+            }
+            alignas(64) RTCRayHit16 packet;
+            alignas(64) int valid[16];
+            for (int k = 0; k < 16; ++k) {
+                const Ray& r = f->rays[first + k];
+                valid[k] = -1;
+                packet.ray.org_x[k] = float(r.origin.x);
+                packet.ray.org_y[k] = float(r.origin.y);
+                packet.ray.org_z[k] = float(r.origin.z);
+                packet.ray.dir_x[k] = float(r.direction.x);
+                packet.ray.dir_y[k] = float(r.direction.y);
+                packet.ray.dir_z[k] = float(r.direction.z);
+                packet.ray.tnear[k] = float(r.tMin);
+                packet.ray.tfar[k] = float(r.tMax);
+                packet.ray.time[k] = 0;
+                packet.ray.mask[k] = 0xFFFFFFFFu;
+                packet.ray.id[k] = unsigned(k);
+                packet.ray.flags[k] = 0;
+                packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+            }
+            rtcIntersect16(valid, f->raw, &context.base, &packet);
+        }
+        hits = context.hits;
+    }
+    state.counters["rays/s"] = benchmark::Counter(double(f->rays.size()), benchmark::Counter::kIsIterationInvariantRate);
+    state.counters["hits/s"] = benchmark::Counter(double(hits), benchmark::Counter::kIsIterationInvariantRate);
+    state.counters["hits/ray"] = double(hits) / double(f->rays.size());
+}
+
+// The bake's surface stage: tracer (filter, sort, duplicates, opacity) + transmittance.
+void BM_SurfaceStage(benchmark::State& state, const std::string& name)
+{
+    Fixture* f = fixture(name);
+    if (!f) {
+        state.SkipWithError("furBall_A.xml not installed (apt-get install embree-tools)");
+        return;
+    }
+    auto tracer = f->scene->makeSurfaceTracer();
+    std::vector<SurfaceHit> hits[16];
+    std::uint64_t nodes = 0;
+    TransmittanceFunction transmittance(1);
+    for (auto _ : state) {
+        for (std::size_t first = 0; first < f->rays.size(); first += 16) {
+            tracer->trace(&f->rays[first], 16, hits);
+            for (auto& h : hits) {
+                surfaceTransmittance(h, 1, 0.0f, transmittance);
+                nodes += transmittance.size();
+            }
+        }
+    }
+    benchmark::DoNotOptimize(nodes);
+    const double iterations = double(state.iterations());
+    state.counters["rays/s"] = benchmark::Counter(double(f->rays.size()), benchmark::Counter::kIsIterationInvariantRate);
+    state.counters["raw hits/s"] =
+        benchmark::Counter(double(tracer->stats().rawHits) / iterations, benchmark::Counter::kIsIterationInvariantRate);
+    state.counters["hits/ray"] = double(tracer->stats().hits) / double(tracer->stats().rays);
+    state.counters["dups/ray"] = double(tracer->stats().duplicates) / double(tracer->stats().rays);
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+    for (const char* name : {"mesh", "furball"}) {
+        benchmark::RegisterBenchmark((std::string("RawEmbreeCountHits/") + name).c_str(), BM_RawEmbreeAllHits, name,
+                                     false)
+            ->Unit(benchmark::kMillisecond)->MinTime(1.0);
+        benchmark::RegisterBenchmark((std::string("RawEmbreeRecordHits/") + name).c_str(), BM_RawEmbreeAllHits, name,
+                                     true)
+            ->Unit(benchmark::kMillisecond)->MinTime(1.0);
+        benchmark::RegisterBenchmark((std::string("SurfaceStage/") + name).c_str(), BM_SurfaceStage, name)
+            ->Unit(benchmark::kMillisecond)->MinTime(1.0);
+    }
+    benchmark::Initialize(&argc, argv);
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    std::printf("\nSurfaceStage / RawEmbreeRecordHits (rays/s) is the surface stage's efficiency against a\n"
+                "loop that only collects the hits; against RawEmbreeCountHits it also pays for storing them.\n");
+    return 0;
+}

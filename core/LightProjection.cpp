@@ -1,0 +1,129 @@
+#include "core/LightProjection.h"
+
+#include "core/Error.h"
+
+#include <cmath>
+#include <ostream>
+#include <sstream>
+
+namespace dsm {
+
+const char* toString(LightType type)
+{
+    return type == LightType::Directional ? "directional" : "spot";
+}
+
+LightProjection::LightProjection(const LightDesc& desc, int width, int height)
+    : mDesc(desc), mWidth(width), mHeight(height)
+{
+    if (width <= 0 || height <= 0) {
+        DSM_THROW(ValueError, "the map resolution is " << width << " x " << height << ", expected positive sizes");
+    }
+    const Vec3 view = desc.to - desc.from;
+    if (!(length(view) > 0.0) || !std::isfinite(length(view))) {
+        DSM_THROW(ValueError, "the light looks from " << desc.from << " to " << desc.to
+                                                      << ": expected two different finite points");
+    }
+    const Vec3 zAxis = normalize(view);
+    const Vec3 side = cross(zAxis, desc.up);
+    if (!(length(side) > 1e-9 * length(desc.up))) {
+        DSM_THROW(ValueError, "the light's up vector " << desc.up << " is parallel to its view direction "
+                                                       << zAxis << "; choose another up vector");
+    }
+    // Camera axes: z forward, y up (up projected off z), x = z cross y: right in the image
+    // when looking down +z with y up. Like RenderMan's camera space this is left-handed.
+    const Vec3 yAxis = normalize(desc.up - zAxis * dot(desc.up, zAxis));
+    const Vec3 xAxis = cross(zAxis, yAxis);
+    Matrix4 rot;
+    rot.m[0] = {xAxis.x, xAxis.y, xAxis.z, 0};
+    rot.m[1] = {yAxis.x, yAxis.y, yAxis.z, 0};
+    rot.m[2] = {zAxis.x, zAxis.y, zAxis.z, 0};
+    mWorldToLight = rot * Matrix4::translate(-desc.from);
+    mLightToWorld = mWorldToLight.inverse();
+
+    if (!(desc.nearDepth >= 0.0 && desc.farDepth > desc.nearDepth) || !std::isfinite(desc.farDepth)) {
+        DSM_THROW(ValueError, "the light's depth range is near " << desc.nearDepth << ", far " << desc.farDepth
+                                                                 << "; expected 0 <= near < far, both finite");
+    }
+    const double w = width, h = height;
+    if (desc.type == LightType::Directional) {
+        if (!(desc.size[0] > 0.0 && desc.size[1] > 0.0) || !std::isfinite(desc.size[0] * desc.size[1])) {
+            DSM_THROW(ValueError, "a directional light's window is " << desc.size[0] << " x " << desc.size[1]
+                                                                     << "; expected a positive size");
+        }
+        mHalfExtent[0] = 0.5 * desc.size[0];
+        mHalfExtent[1] = 0.5 * desc.size[1];
+        // x_raster = (x / size_x + 1/2) W, y_raster = (1/2 - y / size_y) H.
+        mLightToRaster = Matrix4();
+        mLightToRaster.m[0] = {w / desc.size[0], 0, 0, 0.5 * w};
+        mLightToRaster.m[1] = {0, -h / desc.size[1], 0, 0.5 * h};
+        mLightToRaster.m[2] = {0, 0, 1, 0};
+    } else {
+        if (!(desc.fov > 0.0 && desc.fov < 180.0)) {
+            DSM_THROW(ValueError, "a spot light's fov is " << desc.fov << " degrees; expected a value in (0, 180)");
+        }
+        mTanHalf = std::tan(0.5 * desc.fov * 3.14159265358979323846 / 180.0);
+        const double wide = std::max(w, h);
+        mHalfExtent[0] = mTanHalf * w / wide;
+        mHalfExtent[1] = mTanHalf * h / wide;
+        // x_raster = (x / (z hx) + 1) W / 2 after dividing by w = z; z_raster = 1 / z (unused).
+        mLightToRaster = Matrix4();
+        mLightToRaster.m[0] = {0.5 * w / mHalfExtent[0], 0, 0.5 * w, 0};
+        mLightToRaster.m[1] = {0, -0.5 * h / mHalfExtent[1], 0.5 * h, 0};
+        mLightToRaster.m[2] = {0, 0, 0, 1};
+        mLightToRaster.m[3] = {0, 0, 1, 0};
+    }
+}
+
+Ray LightProjection::ray(double x, double y) const
+{
+    const double u = 2.0 * x / mWidth - 1.0;  // -1 at the left edge, 1 at the right
+    const double v = 1.0 - 2.0 * y / mHeight; // 1 at the top, -1 at the bottom
+    Ray r;
+    if (mDesc.type == LightType::Directional) {
+        r.origin = mLightToWorld.transformPoint({u * mHalfExtent[0], v * mHalfExtent[1], 0.0});
+        r.direction = normalize(mLightToWorld.transformVector({0, 0, 1}));
+        r.depthScale = 1.0;
+    } else {
+        const Vec3 cam = normalize(Vec3(u * mHalfExtent[0], v * mHalfExtent[1], 1.0));
+        r.origin = mDesc.from;
+        r.direction = normalize(mLightToWorld.transformVector(cam));
+        r.depthScale = cam.z; // depth = t cos(angle to the axis)
+    }
+    r.tMin = mDesc.nearDepth / r.depthScale;
+    r.tMax = mDesc.farDepth / r.depthScale;
+    return r;
+}
+
+LightProjection::RasterPosition LightProjection::project(const Vec3& world) const
+{
+    const Vec3 cam = mWorldToLight.transformPoint(world);
+    RasterPosition p;
+    p.depth = cam.z;
+    if (mDesc.type == LightType::Spot && !(cam.z > 0.0)) {
+        return p; // behind the light
+    }
+    const Vec3 raster = mLightToRaster.transformPoint(cam);
+    p.x = raster.x;
+    p.y = raster.y;
+    p.valid = std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.depth);
+    return p;
+}
+
+std::string LightProjection::toString() const
+{
+    std::ostringstream os;
+    os << "LightProjection(" << dsm::toString(mDesc.type) << ", from " << mDesc.from << " to " << mDesc.to << ", "
+       << mWidth << " x " << mHeight;
+    if (mDesc.type == LightType::Directional) {
+        os << ", window " << mDesc.size[0] << " x " << mDesc.size[1];
+    } else {
+        os << ", fov " << mDesc.fov;
+    }
+    os << ", depth " << mDesc.nearDepth << " to " << mDesc.farDepth << ")";
+    return os.str();
+}
+
+std::ostream& operator<<(std::ostream& os, const LightProjection& light) { return os << light.toString(); }
+
+} // namespace dsm

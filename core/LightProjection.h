@@ -1,0 +1,84 @@
+#pragma once
+/// @file LightProjection.h
+/// @brief How a light sees the scene: pixel -> light ray, world point -> (pixel, depth).
+
+#include "core/Math.h"
+#include "core/Ray.h"
+
+#include <iosfwd>
+#include <string>
+
+namespace dsm {
+
+enum class LightType {
+    Directional, ///< orthographic: parallel rays through a window of a given size
+    Spot,        ///< perspective: rays from the light's position within a field of view
+};
+
+const char* toString(LightType type);
+
+/// What a user says about a light (the scene file's `light` block).
+struct LightDesc
+{
+    LightType type = LightType::Directional;
+    Vec3 from{0, 10, 0};      ///< the light's position (for a directional light, the window centre)
+    Vec3 to{0, 0, 0};         ///< a point it looks at
+    Vec3 up{0, 0, 1};         ///< roughly up in the map; must not be parallel to to - from
+    double size[2] = {4, 4};  ///< directional: the window's width and height in world units
+    double fov = 45;          ///< spot: full angle in degrees across the wider image side
+    double nearDepth = 0.01;  ///< depth range of the map along the viewing axis
+    double farDepth = 1e4;
+};
+
+/// @brief The light's camera and raster transforms for a map of width x height pixels.
+///
+/// Light camera space: x right, y up, and +z along the viewing direction (from -> to), so a
+/// point's depth is its camera-space z. Raster space: pixel (i, j) covers [i, i+1) x [j, j+1),
+/// j = 0 the top row. These are the two matrices stored in the DTEX header; lookups use the
+/// same formulas (see io/DeepShadowMap.h).
+///
+/// @code
+/// LightProjection light(desc, 512, 512);
+/// Ray r = light.ray(10.5, 20.5);         // through the centre of pixel (10, 20)
+/// RasterPosition p = light.project(r.at(3.0));
+/// @endcode
+class LightProjection
+{
+public:
+    /// @throw ValueError if the light has no extent (zero size or fov outside (0, 180)),
+    ///        from == to, up parallel to the view, near/far not 0 <= near < far, or a zero
+    ///        resolution
+    LightProjection(const LightDesc& desc, int width, int height);
+
+    const LightDesc& desc() const { return mDesc; }
+    int width() const { return mWidth; }
+    int height() const { return mHeight; }
+    const Matrix4& worldToLight() const { return mWorldToLight; }
+    const Matrix4& lightToRaster() const { return mLightToRaster; }
+
+    /// @brief The light ray through raster position (x, y), e.g. (i + u, j + v) for a
+    /// subpixel sample (u, v) of pixel (i, j). tMin/tMax cover [near, far] in depth.
+    Ray ray(double x, double y) const;
+
+    /// Raster position and depth of a world point (x, y may fall outside the image; behind a
+    /// spot light, valid is false).
+    struct RasterPosition
+    {
+        double x = 0, y = 0, depth = 0;
+        bool valid = false;
+    };
+    RasterPosition project(const Vec3& world) const;
+
+    std::string toString() const;
+
+private:
+    LightDesc mDesc;
+    int mWidth, mHeight;
+    Matrix4 mWorldToLight, mLightToWorld, mLightToRaster;
+    double mTanHalf = 0;   // spot: tan(fov / 2) across the wider side
+    double mHalfExtent[2] = {0, 0}; // camera-space half width/height at depth 1 (spot) or of the window
+};
+
+std::ostream& operator<<(std::ostream& os, const LightProjection& light);
+
+} // namespace dsm

@@ -1,0 +1,39 @@
+#include "core/SamplePattern.h"
+
+#include "core/Error.h"
+
+namespace dsm {
+
+std::uint32_t hash32(std::uint32_t x)
+{
+    x ^= x >> 16;
+    x *= 0x7feb352dU;
+    x ^= x >> 15;
+    x *= 0x846ca68bU;
+    x ^= x >> 16;
+    return x;
+}
+
+SamplePattern::SamplePattern(int n, std::uint32_t seed, bool jitter) : mN(n), mSeed(seed), mJitter(jitter)
+{
+    if (n < 1 || n > 1024) {
+        DSM_THROW(ValueError, "samples per pixel side is " << n << "; expected 1 to 1024");
+    }
+}
+
+void SamplePattern::offset(int i, int j, int s, double& u, double& v) const
+{
+    const int sx = s % mN, sy = s / mN;
+    double ju = 0.5, jv = 0.5;
+    if (mJitter) {
+        std::uint32_t h = hash32(mSeed ^ hash32(static_cast<std::uint32_t>(i) ^
+                                                hash32(static_cast<std::uint32_t>(j) ^ hash32(static_cast<std::uint32_t>(s)))));
+        ju = (h >> 8) * (1.0 / 16777216.0);
+        h = hash32(h);
+        jv = (h >> 8) * (1.0 / 16777216.0);
+    }
+    u = (sx + ju) / mN;
+    v = (sy + jv) / mN;
+}
+
+} // namespace dsm

@@ -1,0 +1,34 @@
+#pragma once
+/// @file SamplePattern.h
+/// @brief Stratified, jittered subpixel samples, deterministic from pixel and seed.
+
+#include <cstdint>
+
+namespace dsm {
+
+/// @brief An N x N stratified jittered pattern: sample (sx, sy) of pixel (i, j) lies at a
+/// random point of its stratum [sx/N, (sx+1)/N) x [sy/N, (sy+1)/N). The jitter is a hash of
+/// (i, j, sx, sy, seed), so a bake gives the same samples, and the same file, whatever the
+/// thread count or bucket order. jitter = false places samples at stratum centres.
+class SamplePattern
+{
+public:
+    /// @param n samples per side (n x n per pixel), >= 1
+    SamplePattern(int n, std::uint32_t seed, bool jitter = true);
+
+    int samplesPerSide() const { return mN; }
+    int samplesPerPixel() const { return mN * mN; }
+
+    /// Offset in [0, 1)^2 within pixel (i, j) of sample s in [0, n*n): s = sy * n + sx.
+    void offset(int i, int j, int s, double& u, double& v) const;
+
+private:
+    int mN;
+    std::uint32_t mSeed;
+    bool mJitter;
+};
+
+/// A well-mixed 32-bit hash (the "lowbias32" integer hash).
+std::uint32_t hash32(std::uint32_t x);
+
+} // namespace dsm

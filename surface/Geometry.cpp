@@ -1,0 +1,266 @@
+#include "surface/Geometry.h"
+
+#include "core/Error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace dsm {
+
+namespace {
+
+std::string meshLabel(const TriangleMesh& mesh) { return mesh.name.empty() ? std::string("unnamed mesh") : mesh.name; }
+
+std::string curveLabel(const CurveSet& curves)
+{
+    return curves.name.empty() ? std::string("unnamed curve set") : curves.name;
+}
+
+bool inUnitInterval(float v) { return v >= 0.0f && v <= 1.0f; } // false for NaN
+
+void checkObjectOpacity(const std::string& label, const Rgb& opacity)
+{
+    for (int c = 0; c < 3; ++c) {
+        if (!inUnitInterval(opacity[c])) {
+            DSM_THROW(SceneError, label << ": opacity channel " << c << " is " << opacity[c]
+                                        << ", expected a value in [0, 1]");
+        }
+    }
+}
+
+void checkOpacityArray(const std::string& label, const std::vector<float>& values, std::size_t expected,
+                       const char* what, const char* element)
+{
+    if (values.empty()) {
+        return;
+    }
+    if (values.size() != expected) {
+        DSM_THROW(SceneError, label << ": " << what << " has " << values.size() << " values but there are "
+                                    << expected << " " << element << "s; give one per " << element
+                                    << " or none");
+    }
+    for (std::size_t i = 0; i < values.size(); ++i) {
+        if (!inUnitInterval(values[i])) {
+            DSM_THROW(SceneError, label << ": " << what << " of " << element << " " << i << " is " << values[i]
+                                        << ", expected a value in [0, 1]");
+        }
+    }
+}
+
+/// The factor curve radii scale by under @a m: the cube root of |det| of its linear part.
+double radiusScale(const Matrix4& m)
+{
+    const auto& a = m.m;
+    const double det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
+                       a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+                       a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+    return std::cbrt(std::abs(det));
+}
+
+void checkTransform(const Matrix4& m, const std::string& label)
+{
+    if (!m.isFinite()) {
+        DSM_THROW(ValueError, label << ": transform " << m << " has a non-finite entry");
+    }
+}
+
+void emptyBounds(Vec3& lo, Vec3& hi)
+{
+    const double inf = std::numeric_limits<double>::infinity();
+    lo = Vec3(inf, inf, inf);
+    hi = Vec3(-inf, -inf, -inf);
+}
+
+void grow(Vec3& lo, Vec3& hi, double x, double y, double z, double r)
+{
+    lo = Vec3(std::min(lo.x, x - r), std::min(lo.y, y - r), std::min(lo.z, z - r));
+    hi = Vec3(std::max(hi.x, x + r), std::max(hi.y, y + r), std::max(hi.z, z + r));
+}
+
+} // namespace
+
+// Strand indices are non-decreasing from 0 in steps of 0 or 1 (validate() checks it), so the
+// last segment's strand is the highest one; this keeps addStrand() O(strand length).
+std::size_t CurveSet::strandCount() const { return segmentStrand.empty() ? 0 : std::size_t(segmentStrand.back()) + 1; }
+
+void CurveSet::addStrand(const std::vector<float>& strandVertices, float strandOpacityValue)
+{
+    const std::size_t minVertices = basis == CurveBasis::Linear ? 2 : 4;
+    if (strandVertices.size() % 4 != 0) {
+        DSM_THROW(ValueError, curveLabel(*this) << ": a strand needs x y z radius per control vertex, got "
+                                                << strandVertices.size() << " floats (not a multiple of 4)");
+    }
+    const std::size_t n = strandVertices.size() / 4;
+    if (n < minVertices) {
+        DSM_THROW(ValueError, curveLabel(*this)
+                                  << ": a " << (basis == CurveBasis::Linear ? "linear" : "B-spline")
+                                  << " strand needs at least " << minVertices << " control vertices, got " << n);
+    }
+    const std::size_t base = vertexCount();
+    if (base + n > std::numeric_limits<std::uint32_t>::max()) {
+        DSM_THROW(ValueError, curveLabel(*this) << ": more than 2^32 - 1 control vertices");
+    }
+    const std::size_t strand = strandCount();
+    if (strandOpacityValue != 1.0f || !strandOpacity.empty()) {
+        strandOpacity.resize(strand, 1.0f); // earlier strands were fully opaque
+        strandOpacity.push_back(strandOpacityValue);
+    }
+    if (!vertexOpacity.empty()) {
+        vertexOpacity.resize(base + n, 1.0f); // keep one value per vertex
+    }
+    vertices.insert(vertices.end(), strandVertices.begin(), strandVertices.end());
+    const std::size_t segs = n - (minVertices - 1);
+    for (std::size_t k = 0; k < segs; ++k) {
+        segments.push_back(static_cast<std::uint32_t>(base + k));
+        segmentStrand.push_back(static_cast<std::uint32_t>(strand));
+    }
+}
+
+void transformMesh(TriangleMesh& mesh, const Matrix4& m)
+{
+    if (m == Matrix4::identity()) {
+        return;
+    }
+    checkTransform(m, meshLabel(mesh));
+    for (std::size_t i = 0; i + 2 < mesh.positions.size(); i += 3) {
+        const Vec3 p = m.transformPoint({mesh.positions[i], mesh.positions[i + 1], mesh.positions[i + 2]});
+        mesh.positions[i] = static_cast<float>(p.x);
+        mesh.positions[i + 1] = static_cast<float>(p.y);
+        mesh.positions[i + 2] = static_cast<float>(p.z);
+    }
+}
+
+void transformCurves(CurveSet& curves, const Matrix4& m)
+{
+    if (m == Matrix4::identity()) {
+        return;
+    }
+    checkTransform(m, curveLabel(curves));
+    const double s = radiusScale(m);
+    for (std::size_t i = 0; i + 3 < curves.vertices.size(); i += 4) {
+        const Vec3 p = m.transformPoint({curves.vertices[i], curves.vertices[i + 1], curves.vertices[i + 2]});
+        curves.vertices[i] = static_cast<float>(p.x);
+        curves.vertices[i + 1] = static_cast<float>(p.y);
+        curves.vertices[i + 2] = static_cast<float>(p.z);
+        curves.vertices[i + 3] = static_cast<float>(curves.vertices[i + 3] * s);
+    }
+}
+
+void validate(const TriangleMesh& mesh)
+{
+    const std::string label = meshLabel(mesh);
+    // 1. Array sizes.
+    if (mesh.positions.size() % 3 != 0) {
+        DSM_THROW(SceneError, label << ": " << mesh.positions.size()
+                                    << " position floats is not a multiple of 3 (x y z per vertex)");
+    }
+    if (mesh.triangles.size() % 3 != 0) {
+        DSM_THROW(SceneError, label << ": " << mesh.triangles.size()
+                                    << " triangle indices is not a multiple of 3");
+    }
+    if (mesh.quads.size() % 4 != 0) {
+        DSM_THROW(SceneError, label << ": " << mesh.quads.size() << " quad indices is not a multiple of 4");
+    }
+    // 2. Finite coordinates.
+    const std::size_t nv = mesh.vertexCount();
+    for (std::size_t v = 0; v < nv; ++v) {
+        const float* p = &mesh.positions[3 * v];
+        if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) {
+            DSM_THROW(SceneError, label << ": vertex " << v << " is (" << p[0] << ", " << p[1] << ", " << p[2]
+                                        << "), expected finite coordinates");
+        }
+    }
+    // 3. Indices in range.
+    for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+        if (mesh.triangles[i] >= nv) {
+            DSM_THROW(SceneError, label << ": triangle " << i / 3 << " uses vertex " << mesh.triangles[i]
+                                        << " but the mesh has " << nv << " vertices");
+        }
+    }
+    for (std::size_t i = 0; i < mesh.quads.size(); ++i) {
+        if (mesh.quads[i] >= nv) {
+            DSM_THROW(SceneError, label << ": quad " << i / 4 << " uses vertex " << mesh.quads[i]
+                                        << " but the mesh has " << nv << " vertices");
+        }
+    }
+    // 4. Opacities.
+    checkObjectOpacity(label, mesh.opacity);
+    checkOpacityArray(label, mesh.vertexOpacity, nv, "vertex opacity", "vertex");
+}
+
+void validate(const CurveSet& curves)
+{
+    const std::string label = curveLabel(curves);
+    // 1. Array sizes.
+    if (curves.vertices.size() % 4 != 0) {
+        DSM_THROW(SceneError, label << ": " << curves.vertices.size()
+                                    << " vertex floats is not a multiple of 4 (x y z radius per control vertex)");
+    }
+    if (curves.segmentStrand.size() != curves.segments.size()) {
+        DSM_THROW(SceneError, label << ": " << curves.segments.size() << " segments but "
+                                    << curves.segmentStrand.size() << " strand indices; give one per segment");
+    }
+    // 2. Finite control vertices with radius >= 0.
+    const std::size_t nv = curves.vertexCount();
+    for (std::size_t v = 0; v < nv; ++v) {
+        const float* p = &curves.vertices[4 * v];
+        if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) {
+            DSM_THROW(SceneError, label << ": control vertex " << v << " is (" << p[0] << ", " << p[1] << ", "
+                                        << p[2] << "), expected finite coordinates");
+        }
+        if (!(p[3] >= 0.0f) || !std::isfinite(p[3])) {
+            DSM_THROW(SceneError, label << ": control vertex " << v << " has radius " << p[3]
+                                        << ", expected a finite value >= 0");
+        }
+    }
+    // 3. Segments in range: a linear segment reads 2 control vertices, a B-spline one 4.
+    const std::size_t span = curves.basis == CurveBasis::Linear ? 2 : 4;
+    for (std::size_t s = 0; s < curves.segments.size(); ++s) {
+        const std::uint64_t first = curves.segments[s];
+        if (first + span > nv) {
+            DSM_THROW(SceneError, label << ": segment " << s << " uses control vertices " << first << ".."
+                                        << first + span - 1 << " but the set has " << nv << " vertices");
+        }
+    }
+    // 4. Strand indices: start at 0 and grow by 0 or 1 per segment (strands are contiguous).
+    for (std::size_t s = 0; s < curves.segmentStrand.size(); ++s) {
+        const std::uint64_t cur = curves.segmentStrand[s];
+        if (s == 0 && cur != 0) {
+            DSM_THROW(SceneError, label << ": segment 0 belongs to strand " << cur
+                                        << "; strand indices must start at 0 and grow by 0 or 1 per segment");
+        }
+        const std::uint64_t prev = s == 0 ? 0 : curves.segmentStrand[s - 1];
+        if (cur != prev && cur != prev + 1) {
+            DSM_THROW(SceneError, label << ": segment " << s << " belongs to strand " << cur
+                                        << " but the previous segment to strand " << prev
+                                        << "; strand indices must start at 0 and grow by 0 or 1 per segment");
+        }
+    }
+    // 5. Opacities.
+    checkObjectOpacity(label, curves.opacity);
+    checkOpacityArray(label, curves.strandOpacity, curves.strandCount(), "strand opacity", "strand");
+    checkOpacityArray(label, curves.vertexOpacity, nv, "vertex opacity", "control vertex");
+}
+
+void bounds(const TriangleMesh& mesh, Vec3& lo, Vec3& hi)
+{
+    emptyBounds(lo, hi);
+    for (std::size_t i = 0; i + 2 < mesh.positions.size(); i += 3) {
+        grow(lo, hi, mesh.positions[i], mesh.positions[i + 1], mesh.positions[i + 2], 0.0);
+    }
+}
+
+void bounds(const CurveSet& curves, Vec3& lo, Vec3& hi)
+{
+    // A curve point is an affine combination with weights in [0, 1] of control vertices and its
+    // radius the same combination of their radii, so the boxes around the control vertices,
+    // each grown by its radius, bound the swept curve for both bases.
+    emptyBounds(lo, hi);
+    for (std::size_t i = 0; i + 3 < curves.vertices.size(); i += 4) {
+        grow(lo, hi, curves.vertices[i], curves.vertices[i + 1], curves.vertices[i + 2],
+             std::abs(double(curves.vertices[i + 3])));
+    }
+}
+
+} // namespace dsm

@@ -1,0 +1,92 @@
+#pragma once
+/// @file Geometry.h
+/// @brief Surfaces a light sees: triangle/quad meshes and hair curves, with their opacity.
+///
+/// Plain data with no Embree types, so loaders and tests need not include Embree. World-space
+/// positions; transforms are applied when an object is loaded or built.
+
+#include "core/Math.h"
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace dsm {
+
+/// Opacity per channel; grey when all three are equal.
+using Rgb = std::array<float, 3>;
+
+inline bool isGrey(const Rgb& c) { return c[0] == c[1] && c[1] == c[2]; }
+
+/// @brief A mesh of triangles and/or quads.
+struct TriangleMesh
+{
+    std::string name;                     ///< for messages: the file or the scene object
+    std::vector<float> positions;         ///< x y z per vertex
+    std::vector<std::uint32_t> triangles; ///< 3 vertex indices per triangle
+    std::vector<std::uint32_t> quads;     ///< 4 vertex indices per quad (planar or not)
+    Rgb opacity{1.0f, 1.0f, 1.0f};        ///< the object's opacity
+    /// Optional, one value per vertex in [0, 1], multiplying the object's opacity
+    /// (interpolated across each face with its barycentric coordinates).
+    std::vector<float> vertexOpacity;
+
+    std::size_t vertexCount() const { return positions.size() / 3; }
+    std::size_t faceCount() const { return triangles.size() / 3 + quads.size() / 4; }
+};
+
+enum class CurveShape {
+    Flat,  ///< a ribbon always facing the ray: one hit per crossing (fast, for fine hair)
+    Round, ///< a tube: Embree reports entry and exit, merged into one crossing
+};
+
+enum class CurveBasis {
+    Linear,  ///< straight segments between consecutive control vertices
+    BSpline, ///< uniform cubic B-spline: each segment uses 4 consecutive control vertices
+};
+
+/// @brief Hair or fur: strands of control vertices with a radius each.
+///
+/// Embree's layout: `vertices` holds x y z radius per control vertex; `segments` holds the
+/// first control vertex of each segment (a linear segment uses 2 vertices, a B-spline
+/// segment 4). `segmentStrand` says which strand each segment belongs to, so hits at a joint
+/// between two segments of one strand count as one crossing.
+struct CurveSet
+{
+    std::string name;
+    CurveShape shape = CurveShape::Flat;
+    CurveBasis basis = CurveBasis::Linear;
+    std::vector<float> vertices;              ///< x y z radius per control vertex
+    std::vector<std::uint32_t> segments;      ///< first control vertex of each segment
+    std::vector<std::uint32_t> segmentStrand; ///< strand index of each segment
+    Rgb opacity{1.0f, 1.0f, 1.0f};            ///< the object's opacity
+    /// Optional, one value per strand in [0, 1], multiplying the object's opacity.
+    std::vector<float> strandOpacity;
+    /// Optional, one value per control vertex in [0, 1], multiplying the object's opacity
+    /// (interpolated along each segment).
+    std::vector<float> vertexOpacity;
+
+    std::size_t vertexCount() const { return vertices.size() / 4; }
+    std::size_t segmentCount() const { return segments.size(); }
+    std::size_t strandCount() const;
+
+    /// @brief Appends one strand of control vertices (x y z radius each, at least 2 for linear,
+    /// 4 for B-spline), making its segments.
+    void addStrand(const std::vector<float>& strandVertices, float strandOpacityValue = 1.0f);
+};
+
+/// Applies @a m to every position; curve radii scale by the cube root of |det| of m's
+/// linear part (exact for uniform scale).
+void transformMesh(TriangleMesh& mesh, const Matrix4& m);
+void transformCurves(CurveSet& curves, const Matrix4& m);
+
+/// @brief Checks sizes, indices in range, finite coordinates, radii >= 0, opacities in [0, 1].
+/// @throw SceneError naming the object (its name) and the first problem
+void validate(const TriangleMesh& mesh);
+void validate(const CurveSet& curves);
+
+/// World-space bounds (lo > hi when empty); curves include their radius.
+void bounds(const TriangleMesh& mesh, Vec3& lo, Vec3& hi);
+void bounds(const CurveSet& curves, Vec3& lo, Vec3& hi);
+
+} // namespace dsm

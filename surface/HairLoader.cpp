@@ -1,0 +1,641 @@
+#include "surface/HairLoader.h"
+
+#include "core/Error.h"
+
+#include <tinyxml2.h>
+#include <zlib.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <map>
+
+namespace dsm {
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Little-endian decoding (independent of the host's byte order).
+
+std::uint32_t readU32(const unsigned char* p)
+{
+    return std::uint32_t(p[0]) | (std::uint32_t(p[1]) << 8) | (std::uint32_t(p[2]) << 16) |
+           (std::uint32_t(p[3]) << 24);
+}
+
+std::uint16_t readU16(const unsigned char* p) { return static_cast<std::uint16_t>(p[0] | (p[1] << 8)); }
+
+float readF32(const unsigned char* p)
+{
+    const std::uint32_t bits = readU32(p);
+    float f;
+    std::memcpy(&f, &bits, sizeof f);
+    return f;
+}
+
+std::string lowerExtension(const std::string& path)
+{
+    const std::size_t slash = path.find_last_of('/');
+    const std::size_t dot = path.find_last_of('.');
+    if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) {
+        return "";
+    }
+    std::string ext = path.substr(dot);
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    return ext;
+}
+
+bool fileExists(const std::string& path)
+{
+    std::FILE* f = std::fopen(path.c_str(), "rb");
+    if (f) {
+        std::fclose(f);
+    }
+    return f != nullptr;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Embree XML
+
+/// What one curve element of the XML becomes, before merging.
+struct CurveElement
+{
+    const tinyxml2::XMLElement* element;
+    Matrix4 toWorld; // the caller's transform times the enclosing Transform nodes
+    CurveShape shape;
+    CurveBasis basis;
+};
+
+/// A data child (<positions> or <indices>) that lives in the binary file.
+struct BinaryRange
+{
+    std::uint64_t offset = 0;
+    std::uint64_t count = 0;
+};
+
+class XmlCurveReader
+{
+public:
+    XmlCurveReader(const std::string& xmlPath, const Matrix4& transform) : mPath(xmlPath), mTransform(transform) {}
+
+    CurveSet read()
+    {
+        // 1. Parse the document.
+        std::FILE* f = std::fopen(mPath.c_str(), "rb");
+        if (!f) {
+            const int err = errno;
+            DSM_THROW(IoError, "cannot open curves '" << mPath << "': " << std::strerror(err));
+        }
+        const tinyxml2::XMLError status = mDoc.LoadFile(f);
+        std::fclose(f);
+        if (status != tinyxml2::XML_SUCCESS) {
+            DSM_THROW(SceneError, "cannot parse Embree XML '" << mPath << "': " << mDoc.ErrorStr());
+        }
+        const tinyxml2::XMLElement* root = mDoc.RootElement();
+        if (!root) {
+            DSM_THROW(SceneError, "Embree XML '" << mPath << "' has no root element");
+        }
+
+        // 2. Collect assign ids, then walk the scene graph for curve elements.
+        collectAssigns(root, 0);
+        walk(root, mTransform, 0);
+        if (mCurves.empty()) {
+            DSM_THROW(SceneError, "Embree XML '" << mPath
+                                                 << "' contains no supported curves (RoundLineSegments, "
+                                                    "LineSegments, BSplineCurves, BSplineHair, Curves ...)");
+        }
+
+        // 3. Load the binary file once, as far as the largest range needs.
+        std::uint64_t needed = 0;
+        for (const CurveElement& c : mCurves) {
+            for (const char* child : {"positions", "indices"}) {
+                BinaryRange r;
+                if (binaryRange(c, child, r)) {
+                    needed = std::max(needed, r.offset + r.count * stride(child));
+                }
+            }
+        }
+        if (needed > 0) {
+            loadBinary(needed);
+        }
+
+        // 4. Convert and merge.
+        CurveSet out;
+        out.name = mPath;
+        out.shape = mCurves.front().shape;
+        out.basis = mCurves.front().basis;
+        for (const CurveElement& c : mCurves) {
+            if (c.shape != out.shape || c.basis != out.basis) {
+                DSM_THROW(SceneError, "Embree XML '" << mPath << "' mixes curve kinds (<"
+                                                     << mCurves.front().element->Name() << "> at line "
+                                                     << mCurves.front().element->GetLineNum() << " and <"
+                                                     << c.element->Name() << "> at line " << c.element->GetLineNum()
+                                                     << "); a CurveSet has one shape and basis: split the file");
+            }
+            append(out, c);
+        }
+        validate(out);
+        return out;
+    }
+
+private:
+    static std::uint64_t stride(const std::string& child) { return child == "positions" ? 16 : 4; }
+
+    std::string where(const tinyxml2::XMLElement* e) const
+    {
+        std::ostringstream os;
+        os << "Embree XML '" << mPath << "', <" << e->Name() << "> at line " << e->GetLineNum();
+        return os.str();
+    }
+
+    void collectAssigns(const tinyxml2::XMLElement* e, int depth)
+    {
+        if (depth > 256) {
+            DSM_THROW(SceneError, where(e) << ": elements nested more than 256 deep");
+        }
+        for (const tinyxml2::XMLElement* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
+            if (std::strcmp(c->Name(), "assign") == 0) {
+                const char* id = c->Attribute("id");
+                if (!id) {
+                    DSM_THROW(SceneError, where(c) << ": <assign> without an id");
+                }
+                mAssigns[id] = c;
+            } else {
+                collectAssigns(c, depth + 1);
+            }
+        }
+    }
+
+    void walk(const tinyxml2::XMLElement* e, const Matrix4& toWorld, int depth)
+    {
+        if (depth > 64) {
+            DSM_THROW(SceneError, where(e) << ": scene graph deeper than 64 levels (a <ref> cycle?)");
+        }
+        for (const tinyxml2::XMLElement* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
+            visit(c, toWorld, depth);
+        }
+    }
+
+    void visit(const tinyxml2::XMLElement* c, const Matrix4& toWorld, int depth)
+    {
+        const std::string tag = c->Name();
+        if (tag == "assign") {
+            return; // reached through <ref>
+        }
+        if (tag == "ref") {
+            const char* id = c->Attribute("id");
+            const auto it = id ? mAssigns.find(id) : mAssigns.end();
+            if (it == mAssigns.end()) {
+                DSM_THROW(SceneError, where(c) << ": refers to id '" << (id ? id : "") << "' that no <assign> defines");
+            }
+            walk(it->second, toWorld, depth + 1);
+            return;
+        }
+        if (tag == "Group" || tag == "Flatten" || tag == "scene") {
+            walk(c, toWorld, depth + 1);
+            return;
+        }
+        if (tag == "Transform") {
+            const tinyxml2::XMLElement* space = c->FirstChildElement("AffineSpace");
+            if (!space) {
+                DSM_THROW(SceneError, where(c) << ": <Transform> without an <AffineSpace>");
+            }
+            const std::vector<double> v = numbers(space);
+            if (v.size() != 12) {
+                DSM_THROW(SceneError, where(space) << ": expected 12 numbers (a row-major 3x4 matrix), found "
+                                                   << v.size());
+            }
+            Matrix4 m;
+            for (int r = 0; r < 3; ++r) {
+                for (int k = 0; k < 4; ++k) {
+                    m.m[r][k] = v[std::size_t(4 * r + k)];
+                }
+            }
+            walk(c, toWorld * m, depth + 1);
+            return;
+        }
+        if (tag == "extern" || tag == "TransformAnimation" || tag == "MultiTransform") {
+            DSM_THROW(SceneError, where(c) << ": <" << tag << "> is not supported by the curve loader");
+        }
+        CurveShape shape;
+        CurveBasis basis;
+        if (curveKind(c, shape, basis)) {
+            mCurves.push_back({c, toWorld, shape, basis});
+        }
+        // Anything else (meshes, points, lights, cameras, materials) is not hair: ignored.
+    }
+
+    /// Whether @a c is a curve element, and which kind; throws for curves we cannot represent.
+    bool curveKind(const tinyxml2::XMLElement* c, CurveShape& shape, CurveBasis& basis) const
+    {
+        const std::string tag = c->Name();
+        struct Kind
+        {
+            const char* tag;
+            CurveShape shape;
+            CurveBasis basis;
+        };
+        static const Kind kinds[] = {
+            {"RoundLineSegments", CurveShape::Round, CurveBasis::Linear},
+            {"LineSegments", CurveShape::Flat, CurveBasis::Linear},
+            {"FlatLineSegments", CurveShape::Flat, CurveBasis::Linear},
+            {"BSplineCurves", CurveShape::Round, CurveBasis::BSpline},
+            {"RoundBSplineCurves", CurveShape::Round, CurveBasis::BSpline},
+            {"BSplineHair", CurveShape::Flat, CurveBasis::BSpline},
+            {"FlatBSplineCurves", CurveShape::Flat, CurveBasis::BSpline},
+        };
+        for (const Kind& k : kinds) {
+            if (tag == k.tag) {
+                shape = k.shape;
+                basis = k.basis;
+                return true;
+            }
+        }
+        if (tag == "Curves") {
+            const char* type = c->Attribute("type");
+            const char* b = c->Attribute("basis");
+            const std::string typeName = type ? type : "round";
+            const std::string basisName = b ? b : "";
+            if (typeName == "round") {
+                shape = CurveShape::Round;
+            } else if (typeName == "flat") {
+                shape = CurveShape::Flat;
+            } else {
+                DSM_THROW(SceneError, where(c) << ": curve type '" << typeName
+                                               << "' is not supported; expected round or flat");
+            }
+            if (basisName == "linear") {
+                basis = CurveBasis::Linear;
+            } else if (basisName == "bspline") {
+                basis = CurveBasis::BSpline;
+            } else {
+                DSM_THROW(SceneError, where(c) << ": curve basis '" << basisName
+                                               << "' is not supported; expected linear or bspline");
+            }
+            return true;
+        }
+        if (tag.find("Bezier") != std::string::npos || tag.find("Hermite") != std::string::npos ||
+            tag.find("CatmullRom") != std::string::npos) {
+            DSM_THROW(SceneError, where(c) << ": this curve basis is not supported; convert the hair to linear "
+                                              "segments or B-splines");
+        }
+        return false;
+    }
+
+    /// The numbers in an element's text (comments skipped).
+    std::vector<double> numbers(const tinyxml2::XMLElement* e) const
+    {
+        std::string text;
+        for (const tinyxml2::XMLNode* n = e->FirstChild(); n; n = n->NextSibling()) {
+            if (const tinyxml2::XMLText* t = n->ToText()) {
+                text += t->Value();
+                text += ' ';
+            }
+        }
+        std::vector<double> out;
+        const char* p = text.c_str();
+        for (;;) {
+            while (*p && std::isspace(static_cast<unsigned char>(*p))) {
+                ++p;
+            }
+            if (!*p) {
+                break;
+            }
+            char* end = nullptr;
+            const double v = std::strtod(p, &end);
+            if (end == p) {
+                const char* q = p;
+                while (*q && !std::isspace(static_cast<unsigned char>(*q)) && q - p < 20) {
+                    ++q;
+                }
+                DSM_THROW(SceneError, where(e) << ": '" << std::string(p, q) << "' is not a number");
+            }
+            out.push_back(v);
+            p = end;
+        }
+        return out;
+    }
+
+    /// Whether the child @a name of @a c refers to the binary file, and where.
+    bool binaryRange(const CurveElement& c, const char* name, BinaryRange& r) const
+    {
+        const tinyxml2::XMLElement* d = c.element->FirstChildElement(name);
+        if (!d || !d->Attribute("ofs")) {
+            return false;
+        }
+        if (d->QueryUnsigned64Attribute("ofs", &r.offset) != tinyxml2::XML_SUCCESS ||
+            d->QueryUnsigned64Attribute("size", &r.count) != tinyxml2::XML_SUCCESS) {
+            DSM_THROW(SceneError, where(d) << ": expected unsigned integer attributes ofs (bytes) and size (count)");
+        }
+        // Bound both so the end offset cannot overflow (2^48 bytes is far beyond any real file).
+        if (r.offset > (std::uint64_t(1) << 48) || r.count > (std::uint64_t(1) << 40)) {
+            DSM_THROW(SceneError, where(d) << ": ofs " << r.offset << " / size " << r.count << " is implausibly large");
+        }
+        return true;
+    }
+
+    void loadBinary(std::uint64_t needed)
+    {
+        // Embree writes X.xml.bin; Debian's tutorial models come as X.bin.gz. gzread reads
+        // plain files unchanged, so one path serves all four names.
+        std::string stem = mPath;
+        if (lowerExtension(stem) == ".xml") {
+            stem.resize(stem.size() - 4);
+        }
+        const std::string candidates[] = {mPath + ".bin", stem + ".bin", mPath + ".bin.gz", stem + ".bin.gz"};
+        for (const std::string& c : candidates) {
+            if (fileExists(c)) {
+                mBinPath = c;
+                break;
+            }
+        }
+        if (mBinPath.empty()) {
+            DSM_THROW(IoError, "cannot open the binary data of Embree XML '"
+                                   << mPath << "': none of " << candidates[0] << ", " << candidates[1] << ", "
+                                   << candidates[2] << ", " << candidates[3] << " exists");
+        }
+        gzFile gz = gzopen(mBinPath.c_str(), "rb");
+        if (!gz) {
+            DSM_THROW(IoError, "cannot open '" << mBinPath << "': " << std::strerror(errno));
+        }
+        // Grow the buffer only as data actually arrives, so a hostile size attribute cannot make
+        // us allocate more than the file holds.
+        const unsigned chunk = 1u << 20;
+        while (mBin.size() < needed) {
+            const std::size_t want = std::size_t(std::min<std::uint64_t>(chunk, needed - mBin.size()));
+            const std::size_t old = mBin.size();
+            mBin.resize(old + want);
+            const int got = gzread(gz, mBin.data() + old, static_cast<unsigned>(want));
+            if (got < 0) {
+                int code = 0;
+                const std::string msg = gzerror(gz, &code);
+                gzclose(gz);
+                DSM_THROW(IoError, "cannot read '" << mBinPath << "': " << msg);
+            }
+            mBin.resize(old + std::size_t(got));
+            if (got == 0) {
+                break; // end of data
+            }
+        }
+        gzclose(gz);
+    }
+
+    void append(CurveSet& out, const CurveElement& c) const
+    {
+        const tinyxml2::XMLElement* pos = c.element->FirstChildElement("positions");
+        const tinyxml2::XMLElement* idx = c.element->FirstChildElement("indices");
+        if (!pos || !idx) {
+            DSM_THROW(SceneError, where(c.element) << ": needs <positions> and <indices>");
+        }
+
+        // 1. Control vertices: x y z radius.
+        CurveSet part;
+        part.name = mPath;
+        part.basis = c.basis;
+        BinaryRange r;
+        if (binaryRange(c, "positions", r)) {
+            const unsigned char* p = binaryData(pos, r, 16);
+            part.vertices.resize(std::size_t(r.count) * 4);
+            for (std::size_t i = 0; i < part.vertices.size(); ++i) {
+                part.vertices[i] = readF32(p + 4 * i);
+            }
+        } else {
+            const std::vector<double> v = numbers(pos);
+            if (v.size() % 4 != 0) {
+                DSM_THROW(SceneError, where(pos) << ": " << v.size()
+                                                 << " numbers is not a multiple of 4 (x y z radius per vertex)");
+            }
+            part.vertices.resize(v.size());
+            for (std::size_t i = 0; i < v.size(); ++i) {
+                part.vertices[i] = static_cast<float>(v[i]);
+            }
+        }
+
+        // 2. Segments: the first control vertex of each.
+        if (binaryRange(c, "indices", r)) {
+            const unsigned char* p = binaryData(idx, r, 4);
+            part.segments.resize(std::size_t(r.count));
+            for (std::size_t i = 0; i < part.segments.size(); ++i) {
+                part.segments[i] = readU32(p + 4 * i);
+            }
+        } else {
+            for (double v : numbers(idx)) {
+                if (!(v >= 0 && v <= double(std::numeric_limits<std::uint32_t>::max())) || v != std::floor(v)) {
+                    DSM_THROW(SceneError, where(idx) << ": index " << v << " is not an unsigned 32-bit integer");
+                }
+                part.segments.push_back(static_cast<std::uint32_t>(v));
+            }
+        }
+
+        // 3. Strands: a segment continues the previous one's strand when it starts one vertex later.
+        part.segmentStrand.resize(part.segments.size());
+        std::uint32_t strand = 0;
+        for (std::size_t k = 0; k < part.segments.size(); ++k) {
+            if (k > 0 && part.segments[k] != part.segments[k - 1] + 1) {
+                ++strand;
+            }
+            part.segmentStrand[k] = strand;
+        }
+        validate(part); // indices in range of this element's own vertices
+        transformCurves(part, c.toWorld);
+
+        // 4. Merge, renumbering vertices and strands.
+        const std::uint64_t vertexBase = out.vertexCount();
+        const std::uint64_t strandBase = out.strandCount();
+        if (vertexBase + part.vertexCount() > std::numeric_limits<std::uint32_t>::max()) {
+            DSM_THROW(SceneError, "Embree XML '" << mPath << "' has more than 2^32 - 1 control vertices");
+        }
+        out.vertices.insert(out.vertices.end(), part.vertices.begin(), part.vertices.end());
+        for (std::size_t k = 0; k < part.segments.size(); ++k) {
+            out.segments.push_back(static_cast<std::uint32_t>(vertexBase + part.segments[k]));
+            out.segmentStrand.push_back(static_cast<std::uint32_t>(strandBase + part.segmentStrand[k]));
+        }
+    }
+
+    const unsigned char* binaryData(const tinyxml2::XMLElement* d, const BinaryRange& r, std::uint64_t elementSize) const
+    {
+        const std::uint64_t end = r.offset + r.count * elementSize;
+        if (end > mBin.size()) {
+            DSM_THROW(SceneError, where(d) << ": needs bytes " << r.offset << ".." << end << " of '" << mBinPath
+                                           << "' but it holds only " << mBin.size()
+                                           << " bytes (uncompressed); the binary file is truncated or belongs to "
+                                              "another XML");
+        }
+        return mBin.data() + r.offset;
+    }
+
+    std::string mPath;
+    Matrix4 mTransform;
+    tinyxml2::XMLDocument mDoc;
+    std::map<std::string, const tinyxml2::XMLElement*> mAssigns;
+    std::vector<CurveElement> mCurves;
+    std::string mBinPath;
+    std::vector<unsigned char> mBin;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Cem Yuksel .hair
+
+constexpr std::size_t HAIR_HEADER_SIZE = 128;
+constexpr std::uint32_t HAIR_HAS_SEGMENTS = 1u << 0;
+constexpr std::uint32_t HAIR_HAS_POINTS = 1u << 1;
+constexpr std::uint32_t HAIR_HAS_THICKNESS = 1u << 2;
+constexpr std::uint32_t HAIR_HAS_TRANSPARENCY = 1u << 3;
+constexpr std::uint32_t HAIR_HAS_COLOR = 1u << 4;
+
+std::vector<unsigned char> readWholeFile(const std::string& path, const char* what)
+{
+    std::FILE* f = std::fopen(path.c_str(), "rb");
+    if (!f) {
+        const int err = errno;
+        DSM_THROW(IoError, "cannot open " << what << " '" << path << "': " << std::strerror(err));
+    }
+    // Read in chunks rather than trusting a size up front: the buffer never exceeds the data.
+    std::vector<unsigned char> data;
+    unsigned char buffer[1 << 16];
+    for (;;) {
+        const std::size_t got = std::fread(buffer, 1, sizeof buffer, f);
+        data.insert(data.end(), buffer, buffer + got);
+        if (got < sizeof buffer) {
+            break;
+        }
+    }
+    const bool failed = std::ferror(f) != 0;
+    std::fclose(f);
+    if (failed) {
+        DSM_THROW(IoError, "cannot read " << what << " '" << path << "': read error");
+    }
+    return data;
+}
+
+} // namespace
+
+CurveSet loadEmbreeXmlCurves(const std::string& xmlPath, const Matrix4& transform)
+{
+    XmlCurveReader reader(xmlPath, transform);
+    return reader.read();
+}
+
+CurveSet loadCyHair(const std::string& path, const Matrix4& transform, CurveShape shape, CurveBasis basis)
+{
+    const std::vector<unsigned char> data = readWholeFile(path, "hair file");
+    const std::uint64_t fileSize = data.size();
+
+    // 1. Header.
+    if (fileSize < HAIR_HEADER_SIZE) {
+        DSM_THROW(SceneError, "hair file '" << path << "' has " << fileSize << " bytes, less than the "
+                                            << HAIR_HEADER_SIZE << "-byte header: truncated or not a .hair file");
+    }
+    const unsigned char* h = data.data();
+    if (std::memcmp(h, "HAIR", 4) != 0) {
+        DSM_THROW(SceneError, "hair file '" << path << "' does not start with \"HAIR\": not a Cem Yuksel .hair file");
+    }
+    const std::uint64_t strands = readU32(h + 4);
+    const std::uint64_t points = readU32(h + 8);
+    const std::uint32_t flags = readU32(h + 12);
+    const std::uint64_t defaultSegments = readU32(h + 16);
+    const float defaultThickness = readF32(h + 20);
+    const float defaultTransparency = readF32(h + 24);
+    if (!(flags & HAIR_HAS_POINTS)) {
+        DSM_THROW(SceneError, "hair file '" << path << "' has no points array (flags " << flags << ")");
+    }
+
+    // 2. Array layout, checked against the file size before anything is allocated.
+    std::uint64_t at = HAIR_HEADER_SIZE;
+    const std::uint64_t segmentsAt = at;
+    at += (flags & HAIR_HAS_SEGMENTS) ? 2 * strands : 0;
+    const std::uint64_t pointsAt = at;
+    at += 12 * points;
+    const std::uint64_t thicknessAt = at;
+    at += (flags & HAIR_HAS_THICKNESS) ? 4 * points : 0;
+    const std::uint64_t transparencyAt = at;
+    at += (flags & HAIR_HAS_TRANSPARENCY) ? 4 * points : 0;
+    at += (flags & HAIR_HAS_COLOR) ? 12 * points : 0;
+    if (at > fileSize) {
+        DSM_THROW(SceneError, "hair file '" << path << "' claims " << strands << " strands and " << points
+                                            << " points (flags " << flags << "), which need " << at
+                                            << " bytes, but the file has " << fileSize
+                                            << ": it is truncated or corrupt");
+    }
+
+    // 3. Strand lengths must account for every point exactly.
+    std::uint64_t used = 0;
+    std::uint64_t counted = 0; // stop early once past the point count: strands may be 2^32 - 1
+    for (; counted < strands && used <= points; ++counted) {
+        const std::uint64_t n =
+            (flags & HAIR_HAS_SEGMENTS) ? readU16(h + segmentsAt + 2 * counted) : defaultSegments;
+        used += n + 1;
+    }
+    if (used != points) {
+        DSM_THROW(SceneError, "hair file '" << path << "': its " << strands << " strands use "
+                                            << (counted < strands ? "more than " : "") << used
+                                            << " points but the header says " << points << "; the file is corrupt");
+    }
+
+    // 4. Strands -> control vertices and segments.
+    CurveSet out;
+    out.name = path;
+    out.shape = shape;
+    out.basis = basis;
+    const std::uint64_t span = basis == CurveBasis::Linear ? 2 : 4;
+    const bool hasTransparency = (flags & HAIR_HAS_TRANSPARENCY) != 0;
+    out.vertices.reserve(std::size_t(points) * 4);
+    out.segments.reserve(std::size_t(points));
+    out.segmentStrand.reserve(std::size_t(points));
+    if (hasTransparency) {
+        out.vertexOpacity.reserve(std::size_t(points));
+    }
+    std::uint64_t first = 0;
+    std::uint32_t strandIndex = 0;
+    for (std::uint64_t s = 0; s < strands; ++s) {
+        const std::uint64_t n = ((flags & HAIR_HAS_SEGMENTS) ? readU16(h + segmentsAt + 2 * s) : defaultSegments) + 1;
+        if (n >= span) {
+            const std::size_t base = out.vertexCount();
+            for (std::uint64_t i = first; i < first + n; ++i) {
+                const unsigned char* p = h + pointsAt + 12 * i;
+                const float thickness = (flags & HAIR_HAS_THICKNESS) ? readF32(h + thicknessAt + 4 * i) : defaultThickness;
+                out.vertices.insert(out.vertices.end(), {readF32(p), readF32(p + 4), readF32(p + 8), 0.5f * thickness});
+                if (hasTransparency) {
+                    out.vertexOpacity.push_back(1.0f - readF32(h + transparencyAt + 4 * i));
+                }
+            }
+            for (std::uint64_t k = 0; k + span <= n; ++k) {
+                out.segments.push_back(static_cast<std::uint32_t>(base + k));
+                out.segmentStrand.push_back(strandIndex);
+            }
+            ++strandIndex;
+        }
+        first += n;
+    }
+    if (!hasTransparency) {
+        const float o = 1.0f - defaultTransparency;
+        out.opacity = {o, o, o};
+    }
+    if (out.segments.empty()) {
+        DSM_THROW(SceneError, "hair file '" << path << "' has no strand with at least " << span
+                                            << " points, so no curve segments");
+    }
+    transformCurves(out, transform);
+    validate(out);
+    return out;
+}
+
+CurveSet loadCurves(const std::string& path, const Matrix4& transform)
+{
+    const std::string ext = lowerExtension(path);
+    if (ext == ".xml") {
+        return loadEmbreeXmlCurves(path, transform);
+    }
+    if (ext == ".hair") {
+        return loadCyHair(path, transform);
+    }
+    DSM_THROW(SceneError, "cannot load curves '" << path << "': unknown extension '" << ext
+                                                 << "', expected .xml (Embree) or .hair (Cem Yuksel)");
+}
+
+} // namespace dsm

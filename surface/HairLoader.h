@@ -1,0 +1,78 @@
+#pragma once
+/// @file HairLoader.h
+/// @brief Reads hair and fur into a CurveSet: Embree's XML scene format (its curve subset) and
+/// Cem Yuksel's binary .hair format.
+///
+/// Every loader gives the set its file's path as `name`, applies the caller's transform (radii
+/// scale by the cube root of |det|), validates the result, and throws rather than returning a
+/// partial set.
+
+#include "core/Math.h"
+#include "surface/Geometry.h"
+
+#include <string>
+
+namespace dsm {
+
+/// @brief Loads the curves of an Embree XML scene (the format of Embree's tutorial models, such
+/// as `furBall_A.xml`).
+///
+/// Supported elements, anywhere below the root through `Group`, `Flatten`, `Transform` (its
+/// `AffineSpace`: 12 numbers, row-major 3x4) and `ref id` to an `assign id`:
+///   - `RoundLineSegments` (round, linear); `LineSegments`, `FlatLineSegments` (flat, linear)
+///   - `BSplineCurves`, `RoundBSplineCurves` (round, B-spline); `BSplineHair`, `FlatBSplineCurves`
+///     (flat, B-spline)
+///   - `Curves type="round|flat" basis="linear|bspline"` (type defaults to round)
+///
+/// Each needs `<positions>` (x y z radius per control vertex) and `<indices>` (the first
+/// control vertex of each segment), either inline as numbers or as `<positions ofs="bytes"
+/// size="count"/>` into the binary file beside the XML: the first of `X.xml.bin`, `X.bin`,
+/// `X.xml.bin.gz`, `X.bin.gz` that exists (gzipped or not, read through zlib; little-endian
+/// uint32 indices and float4 positions). All curve elements are merged into one set and must
+/// agree on shape and basis. Meshes, lights, cameras and materials in the file are ignored.
+///
+/// Strands: consecutive segments whose first vertices follow each other (index[k+1] ==
+/// index[k] + 1) belong to one strand; any other step starts a new strand.
+///
+/// Not supported (SceneError): Bezier, Hermite and Catmull-Rom bases, normal-oriented curves,
+/// `extern`, `TransformAnimation`, motion-blurred positions.
+///
+/// @throw IoError    if the XML or its binary file cannot be opened or read
+/// @throw SceneError if the XML is malformed, uses an unsupported element, points outside the
+///                   binary file, has no curves, or fails validate()
+CurveSet loadEmbreeXmlCurves(const std::string& xmlPath, const Matrix4& transform = Matrix4::identity());
+
+/// @brief Loads a Cem Yuksel .hair file (http://www.cemyuksel.com/research/hairmodels/).
+///
+/// Layout (little-endian): a 128-byte header ("HAIR", uint32 strand count, uint32 point count,
+/// uint32 flags, uint32 default segments, float default thickness, float default transparency,
+/// float[3] default colour, char[88] info), then the arrays the flags announce, in this order:
+/// bit 0 uint16 segments per strand, bit 1 float3 points (required), bit 2 float thickness per
+/// point, bit 3 float transparency per point, bit 4 float3 colour per point (ignored).
+///
+/// A strand of n segments uses n + 1 consecutive points, which become its control vertices;
+/// radius = thickness / 2 (thickness is a diameter). With a transparency array, vertexOpacity =
+/// 1 - transparency; without one, the object opacity is 1 - default transparency. Strands with
+/// too few points for @a basis (fewer than 2 linear, 4 B-spline) are dropped. With
+/// CurveBasis::BSpline the points are used as B-spline control points (the curve then does not
+/// pass through them). Every count is checked against the file size before anything is
+/// allocated.
+///
+/// @param shape, basis what the set is drawn as (the format does not say; fine hair is flat)
+/// @throw IoError    if the file cannot be opened or read
+/// @throw SceneError if it is not a .hair file, is truncated, its counts disagree, or the
+///                   result fails validate()
+CurveSet loadCyHair(const std::string& path, const Matrix4& transform = Matrix4::identity(),
+                    CurveShape shape = CurveShape::Flat, CurveBasis basis = CurveBasis::Linear);
+
+/// @brief Loads curves by extension: `.xml` through loadEmbreeXmlCurves(), `.hair` through
+/// loadCyHair() (flat linear). The shape can be changed afterwards by setting `shape`.
+/// @throw SceneError for another extension, else what the chosen loader throws
+///
+/// @code
+/// CurveSet fur = loadCurves("furBall_A.xml", Matrix4::scale({0.1, 0.1, 0.1}));
+/// fur.opacity = {0.3f, 0.3f, 0.3f};
+/// @endcode
+CurveSet loadCurves(const std::string& path, const Matrix4& transform = Matrix4::identity());
+
+} // namespace dsm

@@ -1,0 +1,36 @@
+#pragma once
+/// @file MeshLoader.h
+/// @brief Reads triangle meshes (OBJ, PLY and the other formats assimp reads) into a TriangleMesh.
+
+#include "core/Math.h"
+#include "surface/Geometry.h"
+
+#include <string>
+
+namespace dsm {
+
+/// @brief Loads every mesh of a file through assimp, merged into one triangulated TriangleMesh.
+///
+/// The node hierarchy is flattened (each mesh is placed by its node transforms), polygons are
+/// triangulated, identical vertices are joined, and points and lines are dropped. Then
+/// @a transform is applied to every position. `name` is @a path; `opacity` is 1; `quads` stays
+/// empty.
+///
+/// Per-vertex opacity: when the file carries per-vertex colours (the first colour set), their
+/// alpha becomes `vertexOpacity`, but only if some alpha is below 1 (an all-opaque alpha channel
+/// carries no information and is dropped). Vertices of meshes without colours get 1. Material
+/// opacity (OBJ `d`, ...) is ignored.
+///
+/// @param path      the mesh file; its extension (or content) selects the assimp importer
+/// @param transform applied to the positions after loading
+/// @throw IoError    if the file cannot be opened ("cannot open mesh 'x.ply': No such file or directory")
+/// @throw SceneError if assimp cannot read it (with assimp's message), it has no triangles, or the
+///                   result fails validate()
+///
+/// @code
+/// TriangleMesh bunny = loadMesh("bunny.ply", Matrix4::scale({10, 10, 10}));
+/// bunny.opacity = {0.5f, 0.5f, 0.5f};
+/// @endcode
+TriangleMesh loadMesh(const std::string& path, const Matrix4& transform = Matrix4::identity());
+
+} // namespace dsm

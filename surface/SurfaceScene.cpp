@@ -1,0 +1,480 @@
+// The only translation unit that talks to Embree for tracing.
+
+#include "surface/SurfaceScene.h"
+
+#include "core/Error.h"
+
+#include <embree3/rtcore.h>
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <string>
+
+namespace dsm {
+
+namespace {
+
+// What the tracer needs to know about one Embree geometry, by geomID.
+struct GeometryInfo
+{
+    bool isCurve = false;
+    bool opaque = false;            // opacity 1 everywhere: Embree may stop at it
+    Rgb opacity{1, 1, 1};
+    bool vertexOpacity = false;     // an interpolated attribute in slot 0
+    RTCGeometry geometry = nullptr;
+    const CurveSet* curves = nullptr;
+    unsigned curveVertices = 2;     // control vertices per segment
+};
+
+struct RawHit
+{
+    float t;
+    unsigned geomID;
+    unsigned primID;
+    float u, v;
+    float ng[3]; // geometric normal, only filled when a caller asked for normals
+};
+
+inline bool hitLess(const RawHit& a, const RawHit& b)
+{
+    if (a.t != b.t) {
+        return a.t < b.t;
+    }
+    if (a.geomID != b.geomID) {
+        return a.geomID < b.geomID;
+    }
+    return a.primID < b.primID;
+}
+
+std::string embreeErrorText(RTCError code)
+{
+    switch (code) {
+    case RTC_ERROR_NONE: return "no error";
+    case RTC_ERROR_INVALID_ARGUMENT: return "invalid argument";
+    case RTC_ERROR_INVALID_OPERATION: return "invalid operation";
+    case RTC_ERROR_OUT_OF_MEMORY: return "out of memory";
+    case RTC_ERROR_UNSUPPORTED_CPU: return "unsupported CPU";
+    case RTC_ERROR_CANCELLED: return "cancelled";
+    default: return "unknown error";
+    }
+}
+
+} // namespace
+
+struct SurfaceScene::Impl
+{
+    RTCDevice device = nullptr;
+    RTCScene scene = nullptr;
+    bool committed = false;
+    std::deque<TriangleMesh> meshes; // deques: stable addresses for GeometryInfo pointers
+    std::deque<CurveSet> curves;
+    std::vector<GeometryInfo> geometries;
+    std::size_t primitives = 0;
+    int channels = 1;
+    Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
+
+    void check(const char* what) const
+    {
+        const RTCError e = rtcGetDeviceError(device);
+        if (e != RTC_ERROR_NONE) {
+            DSM_THROW(SceneError, "Embree failed to " << what << ": " << embreeErrorText(e));
+        }
+    }
+
+    void grow(const Vec3& a, const Vec3& b)
+    {
+        lo = {std::min(lo.x, a.x), std::min(lo.y, a.y), std::min(lo.z, a.z)};
+        hi = {std::max(hi.x, b.x), std::max(hi.y, b.y), std::max(hi.z, b.z)};
+    }
+};
+
+struct SurfaceTracer::Impl
+{
+    // Embree passes this to the filter as its context; the base must come first.
+    struct Context
+    {
+        RTCIntersectContext base;
+        Impl* tracer;
+    };
+
+    const SurfaceScene::Impl* scene;
+    SurfaceTraceSettings settings;
+    std::vector<RawHit> lanes[PACKET_SIZE];
+    bool capped[PACKET_SIZE];
+    std::vector<RawHit> kept;
+    bool wantNormals = false;
+
+    void record(unsigned lane, const RawHit& hit)
+    {
+        std::vector<RawHit>& buffer = lanes[lane];
+        if (buffer.size() < settings.maxHitsPerRay) {
+            buffer.push_back(hit);
+            return;
+        }
+        // Full: keep the nearest hits (the set does not depend on traversal order).
+        capped[lane] = true;
+        auto farthest = std::max_element(buffer.begin(), buffer.end(),
+                                         [](const RawHit& a, const RawHit& b) { return hitLess(a, b); });
+        if (hitLess(hit, *farthest)) {
+            *farthest = hit;
+        }
+    }
+
+    static void filter(const RTCFilterFunctionNArguments* args)
+    {
+        Context* context = reinterpret_cast<Context*>(args->context);
+        for (unsigned i = 0; i < args->N; ++i) {
+            if (args->valid[i] != -1) {
+                continue;
+            }
+            RawHit hit{};
+            hit.t = RTCRayN_tfar(args->ray, args->N, i);
+            hit.geomID = RTCHitN_geomID(args->hit, args->N, i);
+            hit.primID = RTCHitN_primID(args->hit, args->N, i);
+            hit.u = RTCHitN_u(args->hit, args->N, i);
+            hit.v = RTCHitN_v(args->hit, args->N, i);
+            if (context->tracer->wantNormals) {
+                hit.ng[0] = RTCHitN_Ng_x(args->hit, args->N, i);
+                hit.ng[1] = RTCHitN_Ng_y(args->hit, args->N, i);
+                hit.ng[2] = RTCHitN_Ng_z(args->hit, args->N, i);
+            }
+            context->tracer->record(RTCRayN_id(args->ray, args->N, i), hit);
+            args->valid[i] = 0; // reject: traversal goes on and reports every hit
+        }
+    }
+
+    float curveRadius(const GeometryInfo& g, unsigned primID) const
+    {
+        const CurveSet& c = *g.curves;
+        const std::size_t first = c.segments[primID];
+        float r = 0.0f;
+        for (unsigned k = 0; k < g.curveVertices; ++k) {
+            r = std::max(r, c.vertices[(first + k) * 4 + 3]);
+        }
+        return r;
+    }
+
+    // Sorts one ray's hits and removes the duplicates Embree reports (shared mesh edges and
+    // vertices; a curve's entry and exit, and segments meeting at a joint), keeping
+    // coincident hits of different objects.
+    void finishRay(const Ray& ray, std::vector<RawHit>& raw, std::vector<SurfaceHit>& out, std::vector<Vec3>* normals,
+                   SurfaceTraceStats& stats)
+    {
+        if (normals) {
+            normals->clear();
+        }
+        // Embree reports hits roughly front to back: nearly sorted input.
+        std::sort(raw.begin(), raw.end(), [](const RawHit& a, const RawHit& b) { return hitLess(a, b); });
+        out.clear();
+        kept.clear(); // the raw hits behind out's entries, for the duplicate test
+        const std::vector<GeometryInfo>& geometries = scene->geometries;
+        for (const RawHit& h : raw) {
+            const GeometryInfo& g = geometries[h.geomID];
+            const double t = h.t;
+            double window;
+            unsigned strand = 0;
+            if (g.isCurve) {
+                window = settings.curveCrossingRadii * curveRadius(g, h.primID);
+                strand = g.curves->segmentStrand[h.primID];
+            } else {
+                window = settings.meshDuplicateTolerance * std::max(1.0, std::abs(t));
+            }
+            bool duplicate = false;
+            for (std::size_t j = kept.size(); j-- > 0;) {
+                const RawHit& k = kept[j];
+                if (t - k.t > window) {
+                    break;
+                }
+                if (k.geomID == h.geomID && (!g.isCurve || g.curves->segmentStrand[k.primID] == strand)) {
+                    duplicate = true;
+                    break;
+                }
+            }
+            if (duplicate) {
+                ++stats.duplicates;
+                continue;
+            }
+            kept.push_back(h);
+            float factor = 1.0f;
+            if (g.vertexOpacity) {
+                rtcInterpolate0(g.geometry, h.primID, h.u, h.v, RTC_BUFFER_TYPE_VERTEX_ATTRIBUTE, 0, &factor, 1);
+            }
+            if (g.isCurve && !g.curves->strandOpacity.empty()) {
+                factor *= g.curves->strandOpacity[strand];
+            }
+            SurfaceHit s;
+            s.z = static_cast<float>(ray.depth(t));
+            for (int c = 0; c < 3; ++c) {
+                s.opacity[c] = std::clamp(g.opacity[c] * factor, 0.0f, 1.0f);
+            }
+            out.push_back(s);
+            if (normals) {
+                const Vec3 n(h.ng[0], h.ng[1], h.ng[2]);
+                const double len = length(n);
+                normals->push_back(len > 0.0 ? n / len : Vec3(0, 0, 1));
+            }
+        }
+        stats.hits += out.size();
+    }
+};
+
+SurfaceTracer::SurfaceTracer(const SurfaceScene& scene, const SurfaceTraceSettings& settings)
+    : mImpl(std::make_unique<Impl>())
+{
+    mImpl->scene = scene.mImpl.get();
+    mImpl->settings = settings;
+    if (settings.maxHitsPerRay < 1) {
+        DSM_THROW(ValueError, "maxHitsPerRay is 0; expected at least 1");
+    }
+    for (auto& lane : mImpl->lanes) {
+        lane.reserve(std::min<std::size_t>(settings.maxHitsPerRay, 64));
+    }
+}
+
+SurfaceTracer::~SurfaceTracer() = default;
+
+void SurfaceTracer::trace(const Ray* rays, int count, std::vector<SurfaceHit>* hits)
+{
+    traceWithNormals(rays, count, hits, nullptr);
+}
+
+void SurfaceTracer::traceWithNormals(const Ray* rays, int count, std::vector<SurfaceHit>* hits,
+                                     std::vector<Vec3>* normals)
+{
+    Impl& impl = *mImpl;
+    impl.wantNormals = normals != nullptr;
+    alignas(64) RTCRayHit16 packet;
+    alignas(64) int valid[PACKET_SIZE];
+    for (int k = 0; k < PACKET_SIZE; ++k) {
+        impl.lanes[k].clear();
+        impl.capped[k] = false;
+        const Ray& r = rays[k < count ? k : 0];
+        valid[k] = k < count ? -1 : 0;
+        packet.ray.org_x[k] = static_cast<float>(r.origin.x);
+        packet.ray.org_y[k] = static_cast<float>(r.origin.y);
+        packet.ray.org_z[k] = static_cast<float>(r.origin.z);
+        packet.ray.dir_x[k] = static_cast<float>(r.direction.x);
+        packet.ray.dir_y[k] = static_cast<float>(r.direction.y);
+        packet.ray.dir_z[k] = static_cast<float>(r.direction.z);
+        packet.ray.tnear[k] = static_cast<float>(r.tMin);
+        packet.ray.tfar[k] = static_cast<float>(std::min(r.tMax, double(std::numeric_limits<float>::max())));
+        packet.ray.time[k] = 0.0f;
+        packet.ray.mask[k] = 0xFFFFFFFFu;
+        packet.ray.id[k] = static_cast<unsigned>(k);
+        packet.ray.flags[k] = 0;
+        packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+        packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+    }
+    Impl::Context context;
+    rtcInitIntersectContext(&context.base);
+    context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    context.tracer = &impl;
+    rtcIntersect16(valid, impl.scene->scene, &context.base, &packet);
+
+    for (int k = 0; k < count; ++k) {
+        // Opaque geometry has no filter: Embree keeps its nearest hit and culls what lies
+        // behind it, which is exact early termination (T = 0 there).
+        if (packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID) {
+            impl.record(static_cast<unsigned>(k),
+                        RawHit{packet.ray.tfar[k], packet.hit.geomID[k], packet.hit.primID[k], packet.hit.u[k],
+                               packet.hit.v[k], {packet.hit.Ng_x[k], packet.hit.Ng_y[k], packet.hit.Ng_z[k]}});
+            ++mStats.opaqueStops;
+        }
+        mStats.rawHits += impl.lanes[k].size();
+        mStats.cappedRays += impl.capped[k];
+        impl.finishRay(rays[k], impl.lanes[k], hits[k], normals ? &normals[k] : nullptr, mStats);
+    }
+    mStats.rays += static_cast<std::uint64_t>(count);
+}
+
+SurfaceScene::SurfaceScene() : mImpl(std::make_unique<Impl>())
+{
+    mImpl->device = rtcNewDevice(nullptr);
+    if (!mImpl->device) {
+        DSM_THROW(SceneError, "Embree could not create a device: " << embreeErrorText(rtcGetDeviceError(nullptr)));
+    }
+    mImpl->scene = rtcNewScene(mImpl->device);
+    // Robust traversal: no light leaks through the edges between triangles.
+    rtcSetSceneFlags(mImpl->scene, RTC_SCENE_FLAG_ROBUST);
+    // Not HIGH: its spatial splits can report one hit more than once.
+    rtcSetSceneBuildQuality(mImpl->scene, RTC_BUILD_QUALITY_MEDIUM);
+    mImpl->check("create a scene");
+}
+
+SurfaceScene::~SurfaceScene()
+{
+    if (mImpl->scene) {
+        rtcReleaseScene(mImpl->scene);
+    }
+    if (mImpl->device) {
+        rtcReleaseDevice(mImpl->device);
+    }
+}
+
+namespace {
+
+bool allOne(const std::vector<float>& values)
+{
+    return std::all_of(values.begin(), values.end(), [](float v) { return v >= 1.0f; });
+}
+
+} // namespace
+
+void SurfaceScene::addMesh(TriangleMesh mesh)
+{
+    Impl& impl = *mImpl;
+    if (impl.committed) {
+        DSM_THROW(SceneError, "cannot add mesh '" << mesh.name << "': the surface scene is already committed");
+    }
+    validate(mesh);
+    if (mesh.faceCount() == 0) {
+        return;
+    }
+    impl.meshes.push_back(std::move(mesh));
+    const TriangleMesh& m = impl.meshes.back();
+    Vec3 lo, hi;
+    dsm::bounds(m, lo, hi);
+    impl.grow(lo, hi);
+
+    // Triangles and quads are separate Embree geometries sharing the object's opacity.
+    auto attach = [&](bool quads) {
+        const std::vector<std::uint32_t>& indices = quads ? m.quads : m.triangles;
+        const unsigned corners = quads ? 4u : 3u;
+        if (indices.empty()) {
+            return;
+        }
+        RTCGeometry geom = rtcNewGeometry(impl.device, quads ? RTC_GEOMETRY_TYPE_QUAD : RTC_GEOMETRY_TYPE_TRIANGLE);
+        float* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
+            geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), m.vertexCount()));
+        std::copy(m.positions.begin(), m.positions.end(), vertices);
+        unsigned* index = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+            geom, RTC_BUFFER_TYPE_INDEX, 0, quads ? RTC_FORMAT_UINT4 : RTC_FORMAT_UINT3, corners * sizeof(unsigned),
+            indices.size() / corners));
+        std::copy(indices.begin(), indices.end(), index);
+
+        GeometryInfo info;
+        info.geometry = geom;
+        info.opacity = m.opacity;
+        info.vertexOpacity = !m.vertexOpacity.empty() && !allOne(m.vertexOpacity);
+        if (info.vertexOpacity) {
+            rtcSetGeometryVertexAttributeCount(geom, 1);
+            float* attribute = static_cast<float*>(rtcSetNewGeometryBuffer(
+                geom, RTC_BUFFER_TYPE_VERTEX_ATTRIBUTE, 0, RTC_FORMAT_FLOAT, sizeof(float), m.vertexCount()));
+            std::copy(m.vertexOpacity.begin(), m.vertexOpacity.end(), attribute);
+        }
+        info.opaque = m.opacity == Rgb{1, 1, 1} && !info.vertexOpacity;
+        impl.primitives += indices.size() / corners;
+        const unsigned id = static_cast<unsigned>(impl.geometries.size());
+        impl.geometries.push_back(info);
+        if (!info.opaque) {
+            rtcSetGeometryIntersectFilterFunction(geom, &SurfaceTracer::Impl::filter);
+        }
+        rtcCommitGeometry(geom);
+        rtcAttachGeometryByID(impl.scene, geom, id);
+        rtcReleaseGeometry(geom); // the scene holds it
+        impl.check(("add mesh '" + m.name + "'").c_str());
+    };
+    attach(false);
+    attach(true);
+    if (!isGrey(m.opacity)) {
+        impl.channels = 3;
+    }
+}
+
+void SurfaceScene::addCurves(CurveSet curves)
+{
+    Impl& impl = *mImpl;
+    if (impl.committed) {
+        DSM_THROW(SceneError, "cannot add curves '" << curves.name << "': the surface scene is already committed");
+    }
+    validate(curves);
+    if (curves.segmentCount() == 0) {
+        return;
+    }
+    impl.curves.push_back(std::move(curves));
+    const CurveSet& c = impl.curves.back();
+    Vec3 lo, hi;
+    dsm::bounds(c, lo, hi);
+    impl.grow(lo, hi);
+
+    RTCGeometryType type;
+    if (c.basis == CurveBasis::Linear) {
+        type = c.shape == CurveShape::Flat ? RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE : RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE;
+    } else {
+        type = c.shape == CurveShape::Flat ? RTC_GEOMETRY_TYPE_FLAT_BSPLINE_CURVE : RTC_GEOMETRY_TYPE_ROUND_BSPLINE_CURVE;
+    }
+    RTCGeometry geom = rtcNewGeometry(impl.device, type);
+    float* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4,
+                                                                  4 * sizeof(float), c.vertexCount()));
+    std::copy(c.vertices.begin(), c.vertices.end(), vertices);
+    unsigned* index = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned), c.segmentCount()));
+    std::copy(c.segments.begin(), c.segments.end(), index);
+
+    GeometryInfo info;
+    info.isCurve = true;
+    info.curves = &c;
+    info.curveVertices = c.basis == CurveBasis::Linear ? 2u : 4u;
+    info.geometry = geom;
+    info.opacity = c.opacity;
+    info.vertexOpacity = !c.vertexOpacity.empty() && !allOne(c.vertexOpacity);
+    if (info.vertexOpacity) {
+        rtcSetGeometryVertexAttributeCount(geom, 1);
+        float* attribute = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX_ATTRIBUTE, 0,
+                                                                       RTC_FORMAT_FLOAT, sizeof(float), c.vertexCount()));
+        std::copy(c.vertexOpacity.begin(), c.vertexOpacity.end(), attribute);
+    }
+    // Even opaque hair gets the filter: a round curve's two reports per crossing and the
+    // joints must be merged before Embree picks a nearest hit.
+    info.opaque = false;
+    impl.primitives += c.segmentCount();
+    const unsigned id = static_cast<unsigned>(impl.geometries.size());
+    impl.geometries.push_back(info);
+    rtcSetGeometryIntersectFilterFunction(geom, &SurfaceTracer::Impl::filter);
+    rtcCommitGeometry(geom);
+    rtcAttachGeometryByID(impl.scene, geom, id);
+    rtcReleaseGeometry(geom);
+    impl.check(("add curves '" + c.name + "'").c_str());
+    if (!isGrey(c.opacity)) {
+        impl.channels = 3;
+    }
+}
+
+void SurfaceScene::commit()
+{
+    if (mImpl->committed) {
+        return;
+    }
+    rtcCommitScene(mImpl->scene);
+    mImpl->check("build the surface acceleration structure");
+    mImpl->committed = true;
+}
+
+bool SurfaceScene::empty() const { return mImpl->geometries.empty(); }
+int SurfaceScene::channels() const { return mImpl->channels; }
+std::size_t SurfaceScene::meshCount() const { return mImpl->meshes.size(); }
+std::size_t SurfaceScene::curveSetCount() const { return mImpl->curves.size(); }
+std::size_t SurfaceScene::primitiveCount() const { return mImpl->primitives; }
+
+void SurfaceScene::bounds(Vec3& lo, Vec3& hi) const
+{
+    lo = mImpl->lo;
+    hi = mImpl->hi;
+}
+
+std::unique_ptr<SurfaceHitTracer> SurfaceScene::makeTracer(const SurfaceTraceSettings& settings) const
+{
+    return makeSurfaceTracer(settings);
+}
+
+std::unique_ptr<SurfaceTracer> SurfaceScene::makeSurfaceTracer(const SurfaceTraceSettings& settings) const
+{
+    if (!mImpl->committed) {
+        DSM_THROW(SceneError, "the surface scene must be committed before tracing");
+    }
+    return std::unique_ptr<SurfaceTracer>(new SurfaceTracer(*this, settings));
+}
+
+} // namespace dsm

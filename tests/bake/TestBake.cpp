@@ -1,0 +1,208 @@
+#include "bake/Bake.h"
+#include "core/Error.h"
+#include "io/DeepShadowMap.h"
+#include "surface/Shapes.h"
+#include "surface/SurfaceScene.h"
+
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+using namespace dsm;
+
+namespace {
+
+std::string tmpPath(const std::string& name) { return std::string(DSM_TEST_TMP_DIR) + "/" + name; }
+
+std::vector<char> readBytes(const std::string& path)
+{
+    std::ifstream in(path, std::ios::binary);
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// A directional light 10 units above the origin looking down -y over a window of w x h units.
+LightDesc lightAbove(double w, double h)
+{
+    LightDesc light;
+    light.type = LightType::Directional;
+    light.from = {0, 10, 0};
+    light.to = {0, 0, 0};
+    light.up = {0, 0, 1};
+    light.size[0] = w;
+    light.size[1] = h;
+    light.nearDepth = 0.0;
+    light.farDepth = 20.0;
+    return light;
+}
+
+BakeSettings exactSettings(int width, int height)
+{
+    BakeSettings s;
+    s.width = width;
+    s.height = height;
+    s.samples = 2;
+    s.filter = PixelFilter(FilterType::Box, 1.0);
+    s.epsilon = 0.0f;
+    s.tileSize = 4;
+    s.threads = 1;
+    return s;
+}
+
+} // namespace
+
+TEST_CASE("Bake: a stack of semi-transparent quads gives the product of (1 - alpha) at every depth",
+          "[bake][surface]")
+{
+    // Quads at y = 3, 2, 1 (depths 7, 8, 9 from the light at y = 10) with alpha 0.5, 0.2, 0.4,
+    // wider than the light's window: every sample sees all three.
+    SurfaceScene surfaces;
+    const float alpha[3] = {0.5f, 0.2f, 0.4f};
+    for (int k = 0; k < 3; ++k) {
+        surfaces.addMesh(makeQuad({0, 3.0 - k, 0}, {0, 1, 0}, {10, 10}, Rgb{alpha[k], alpha[k], alpha[k]}));
+    }
+    surfaces.commit();
+    BakeScene scene;
+    scene.light = lightAbove(4, 4);
+    scene.surfaces = &surfaces;
+    const std::string path = tmpPath("stack.dtex");
+    const BakeSummary summary = bake(scene, exactSettings(6, 5), path);
+    CHECK(summary.pixels == 30);
+    CHECK(summary.rays == 30 * 4);
+    CHECK(summary.surface.hits == 30 * 4 * 3);
+    CHECK(summary.maxCompressionError == 0.0);
+
+    const DeepShadowMap map(path);
+    REQUIRE(map.width() == 6);
+    REQUIRE(map.channels() == 1);
+    const double expected[4] = {1.0, 0.5, 0.5 * 0.8, 0.5 * 0.8 * 0.6};
+    for (int j = 0; j < 5; ++j) {
+        for (int i = 0; i < 6; ++i) {
+            CHECK(map.pixelVisibility(i, j, 6.5) == Approx(expected[0]));
+            CHECK(map.pixelVisibility(i, j, 7.5) == Approx(expected[1]));
+            CHECK(map.pixelVisibility(i, j, 8.5) == Approx(expected[2]));
+            CHECK(map.pixelVisibility(i, j, 100) == Approx(expected[3]));
+            REQUIRE(map.pixelFunction(i, j).size() == 6); // two nodes a plane, nothing else
+        }
+    }
+    // World-point lookups: a point between the planes at y = 2.5 is below the first one.
+    CHECK(map.visibility(Vec3{0.3, 2.5, -0.7}) == Approx(expected[1]));
+    CHECK(map.visibility(Vec3{-1.2, 1.5, 1.1}) == Approx(expected[2]));
+    CHECK(map.visibility(Vec3{1.0, 0.0, 0.0}) == Approx(expected[3]));
+    CHECK(map.visibility(Vec3{1.0, 5.0, 0.0}) == 1.0f);
+}
+
+TEST_CASE("Bake: a quad over half a pixel gives 1 - alpha / 2 behind it", "[bake][surface]")
+{
+    // One pixel of 2 x 2 world units; the quad covers world x in [0, 1] of it. With n x n
+    // stratified samples and the edge on a stratum boundary, exactly half the samples see it.
+    SurfaceScene surfaces;
+    const float alpha = 0.6f;
+    surfaces.addMesh(makeQuad({2.0, 3, 0}, {0, 1, 0}, {4, 4}, Rgb{alpha, alpha, alpha}));
+    surfaces.commit();
+    BakeScene scene;
+    scene.light = lightAbove(2, 2);
+    scene.surfaces = &surfaces;
+    BakeSettings settings = exactSettings(1, 1);
+    settings.samples = 8;
+    bake(scene, settings, tmpPath("half.dtex"));
+    const DeepShadowMap map(tmpPath("half.dtex"));
+    CHECK(map.pixelVisibility(0, 0, 7.5) == Approx(1.0 - alpha / 2));
+    CHECK(map.pixelVisibility(0, 0, 6.5) == 1.0f);
+}
+
+TEST_CASE("Bake: a hair strand of known width across a pixel gives its coverage", "[bake][curves]")
+{
+    // An opaque strand of radius 0.1 along z through a pixel 1 unit wide: it covers 0.2 of
+    // the pixel, so V behind it is 0.8, up to stratified sampling noise (32 x 32 samples).
+    for (CurveShape shape : {CurveShape::Flat, CurveShape::Round}) {
+        CurveSet hair;
+        hair.name = "strand";
+        hair.shape = shape;
+        hair.addStrand({0.1f, 3, -2, 0.1f, 0.1f, 3, 2, 0.1f});
+        SurfaceScene surfaces;
+        surfaces.addCurves(hair);
+        surfaces.commit();
+        BakeScene scene;
+        scene.light = lightAbove(1, 1);
+        scene.surfaces = &surfaces;
+        BakeSettings settings = exactSettings(1, 1);
+        settings.samples = 32;
+        bake(scene, settings, tmpPath("strand.dtex"));
+        const DeepShadowMap map(tmpPath("strand.dtex"));
+        CHECK(map.pixelVisibility(0, 0, 7.5) == Approx(0.8).margin(0.02));
+    }
+}
+
+TEST_CASE("Bake: 1 and 2 threads give byte-identical files", "[bake][determinism]")
+{
+    SurfaceScene surfaces;
+    surfaces.addMesh(makeSphere({0, 2, 0}, 1.0, 3, Rgb{0.4f, 0.4f, 0.4f}));
+    ProceduralHairDesc hair;
+    hair.center = {0, 1, 0};
+    hair.normal = {0, 1, 0};
+    hair.size = {3, 3};
+    hair.strandCount = 300;
+    hair.length = 1.5;
+    hair.directionJitter = 0.4;
+    hair.opacity = Rgb{0.3f, 0.3f, 0.3f};
+    surfaces.addCurves(makeProceduralHair(hair));
+    surfaces.commit();
+    BakeScene scene;
+    scene.light = lightAbove(4, 4);
+    scene.surfaces = &surfaces;
+    BakeSettings settings;
+    settings.width = 40;
+    settings.height = 36;
+    settings.samples = 3;
+    settings.tileSize = 8;
+    settings.epsilon = 0.01f;
+    settings.filter = PixelFilter(FilterType::Gaussian, 2.0);
+    settings.threads = 1;
+    const BakeSummary one = bake(scene, settings, tmpPath("one.dtex"));
+    settings.threads = 2;
+    const BakeSummary two = bake(scene, settings, tmpPath("two.dtex"));
+    CHECK(one.nodesAfterCompression == two.nodesAfterCompression);
+    CHECK(one.maxCompressionError <= 0.01 + 1e-6);
+    CHECK(one.surface.hits > 0);
+    CHECK(readBytes(tmpPath("one.dtex")) == readBytes(tmpPath("two.dtex")));
+}
+
+TEST_CASE("Bake: progress is reported per bucket; a failed bake leaves no file", "[bake]")
+{
+    SurfaceScene surfaces;
+    surfaces.addMesh(makeQuad({0, 3, 0}, {0, 1, 0}, {10, 10}, Rgb{0.5f, 0.5f, 0.5f}));
+    surfaces.commit();
+    BakeScene scene;
+    scene.light = lightAbove(4, 4);
+    scene.surfaces = &surfaces;
+    BakeSettings settings = exactSettings(8, 8);
+    std::vector<std::size_t> seen;
+    bake(scene, settings, tmpPath("progress.dtex"), [&](const BakeProgress& p) {
+        seen.push_back(p.bucketsDone);
+        CHECK(p.bucketsTotal == 4);
+    });
+    CHECK(seen == std::vector<std::size_t>{1, 2, 3, 4});
+
+    const std::string path = tmpPath("never.dtex");
+    std::filesystem::remove(path);
+    CHECK_THROWS_AS(bake(scene, settings, path, [](const BakeProgress&) { throw ValueError("stop"); }), ValueError);
+    CHECK_FALSE(std::filesystem::exists(path));
+
+    settings.samples = 0;
+    CHECK_THROWS_WITH(bake(scene, settings, path), Catch::Contains("samples"));
+    settings = exactSettings(8, 8);
+    settings.filter = PixelFilter(FilterType::Box, 0.5);
+    CHECK_THROWS_WITH(bake(scene, settings, path), Catch::Contains("filter width"));
+}
+
+TEST_CASE("Bake: an empty scene gives a fully lit map", "[bake]")
+{
+    BakeScene scene;
+    scene.light = lightAbove(4, 4);
+    const BakeSummary summary = bake(scene, exactSettings(5, 5), tmpPath("empty.dtex"));
+    CHECK(summary.nodesAfterCompression == 0);
+    const DeepShadowMap map(tmpPath("empty.dtex"));
+    CHECK(map.pixelVisibility(2, 2, 5.0) == 1.0f);
+}

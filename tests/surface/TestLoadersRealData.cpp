@@ -1,0 +1,91 @@
+// Loaders on real files from ../shared/data and Debian's embree-tools (ctest label realdata):
+// a user's checkout does not have them, so these tests skip with a warning when they are absent.
+
+#include "core/Math.h"
+#include "surface/Geometry.h"
+#include "surface/HairLoader.h"
+#include "surface/MeshLoader.h"
+
+#include <catch2/catch.hpp>
+
+#include <cstdio>
+#include <string>
+
+using namespace dsm;
+
+namespace {
+
+bool exists(const std::string& path)
+{
+    std::FILE* f = std::fopen(path.c_str(), "rb");
+    if (f) {
+        std::fclose(f);
+    }
+    return f != nullptr;
+}
+
+} // namespace
+
+TEST_CASE("realdata: tinyply bunny and icosahedron PLY", "[surface][loaders][realdata]")
+{
+    const std::string bunny = std::string(DSM_SHARED_DATA_DIR) + "/tinyply_bunny.ply";
+    const std::string ico = std::string(DSM_SHARED_DATA_DIR) + "/tinyply_icosahedron.ply";
+    if (!exists(bunny) || !exists(ico)) {
+        WARN("skipped: " << bunny << " or " << ico << " is missing");
+        return;
+    }
+    // The file has 35,947 vertices and 69,451 triangles, but 1,113 of its vertices are used by
+    // no face (counted independently with a script), and assimp's PLY importer keeps only the
+    // vertices that faces use: 34,834, all at distinct positions, so joining merges none.
+    const TriangleMesh b = loadMesh(bunny);
+    CHECK(b.vertexCount() == 35947 - 1113);
+    CHECK(b.triangles.size() / 3 == 69451);
+    CHECK(b.vertexOpacity.empty());
+    Vec3 lo, hi;
+    bounds(b, lo, hi);
+    // The Stanford bunny is about 0.16 units wide, with its base near y = 0.03.
+    CHECK(hi.x - lo.x == Approx(0.155).epsilon(0.05));
+    CHECK(lo.y == Approx(0.033).epsilon(0.05));
+
+    // Scaled by 10 and moved up by 1: bounds follow exactly.
+    const TriangleMesh s = loadMesh(bunny, Matrix4::translate({0, 1, 0}) * Matrix4::scale({10, 10, 10}));
+    Vec3 slo, shi;
+    bounds(s, slo, shi);
+    CHECK(slo.y == Approx(10 * lo.y + 1).epsilon(1e-6));
+    CHECK(shi.x == Approx(10 * hi.x).epsilon(1e-6));
+
+    const TriangleMesh i = loadMesh(ico);
+    CHECK(i.vertexCount() == 12);
+    CHECK(i.triangles.size() / 3 == 20);
+}
+
+TEST_CASE("realdata: Embree's furBall_A.xml with its gzipped .bin", "[surface][loaders][realdata]")
+{
+    const std::string xml = "/usr/share/doc/embree3/models/furBall_A.xml";
+    if (!exists(xml)) {
+        WARN("skipped: " << xml << " is missing (install Debian's embree-tools)");
+        return;
+    }
+    const CurveSet fur = loadCurves(xml);
+    CHECK(fur.shape == CurveShape::Round);
+    CHECK(fur.basis == CurveBasis::Linear);
+    CHECK(fur.segmentCount() == 455505);
+    CHECK(fur.vertexCount() == 485872);
+    // Each strand of n segments has n + 1 vertices, and the strands use every vertex:
+    // 485872 - 455505 = 30367 strands.
+    CHECK(fur.strandCount() == 30367);
+    CHECK(fur.segments.front() == 0);
+    CHECK(fur.segments.back() == 485870);
+    float minRadius = 1e30f, maxRadius = 0.0f;
+    for (std::size_t v = 0; v < fur.vertexCount(); ++v) {
+        minRadius = std::min(minRadius, fur.vertices[4 * v + 3]);
+        maxRadius = std::max(maxRadius, fur.vertices[4 * v + 3]);
+    }
+    CHECK(minRadius >= 0.0f);
+    CHECK(maxRadius > 0.0f);
+    Vec3 lo, hi;
+    bounds(fur, lo, hi);
+    CHECK(lo.x < hi.x);
+    INFO("furBall bounds " << lo << " .. " << hi << ", radii " << minRadius << " .. " << maxRadius);
+    CHECK(hi.y - lo.y > 0.0);
+}
