@@ -39,7 +39,7 @@ endif()
 if(DSM_WITH_VOLUME AND EXISTS ${PROJECT_SOURCE_DIR}/volume/CMakeLists.txt)
   add_subdirectory(volume)
 endif()
-if(DSM_BUILD_APPS)
+if(DSM_BUILD_APPS AND TARGET dsm_surface AND TARGET dsm_volume)
   add_subdirectory(apps)
 endif()
 if(DSM_BUILD_TESTS)
@@ -49,3 +49,24 @@ endif()
 if(DSM_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# The installed package: headers under include/dsm/<module>/, dsm::core and dsm::io, and a
+# config so that another renderer can find_package(dsm) and link dsm::io alone.
+include(CMakePackageConfigHelpers)
+set_target_properties(dsm_core PROPERTIES EXPORT_NAME core)
+set_target_properties(dsm_io PROPERTIES EXPORT_NAME io)
+set_target_properties(dsm_warnings PROPERTIES EXPORT_NAME warnings)
+install(TARGETS dsm_core dsm_io dsm_warnings EXPORT dsmTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+foreach(module core io)
+  file(GLOB module_headers ${PROJECT_SOURCE_DIR}/${module}/*.h)
+  install(FILES ${module_headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dsm/${module})
+endforeach()
+install(EXPORT dsmTargets NAMESPACE dsm:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dsm)
+configure_package_config_file(cmake/dsmConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/dsmConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dsm)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/dsmConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/dsmConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/dsmConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dsm)

@@ -1,20 +1,34 @@
 // dsm: the deep shadow map command line. The only place that reads argv, prints usage or exits.
 
+#include "apps/Example.h"
+#include "apps/MapExport.h"
+#include "apps/Renderer.h"
+#include "apps/SceneFile.h"
+#include "bake/Bake.h"
 #include "core/Compressor.h"
 #include "core/Error.h"
 #include "core/ProductMerge.h"
 #include "core/SurfaceTransmittance.h"
 #include "core/VisibilityMerge.h"
 #include "core/VolumeTransmittance.h"
+#include "io/DeepShadowMap.h"
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <sstream>
+#include <unistd.h>
 #include <vector>
 
 namespace {
+
+using namespace dsm;
+using nlohmann::json;
 
 // One pixel, N x N sample rays: a semi-transparent card covering the left half of the pixel
 // at z = 2, a smoke slab between z = 3 and z = 5 whose density rises across the pixel, and an
@@ -22,7 +36,6 @@ namespace {
 // and after compression.
 int runDemo(int samples, float epsilon, float step)
 {
-    using namespace dsm;
     std::vector<TransmittanceFunction> rays;
     std::vector<float> weights;
     for (int sy = 0; sy < samples; ++sy) {
@@ -37,14 +50,12 @@ int runDemo(int samples, float epsilon, float step)
                 hits.push_back({8.0f, {1.0f, 1.0f, 1.0f}});
             }
             const TransmittanceFunction surface = surfaceTransmittance(hits, 1);
-
             VolumeTransmittanceBuilder volume(1);
             volume.beginSegment();
             const float sigma = 0.2f + 0.6f * v;
             const int steps = static_cast<int>(std::ceil(2.0f / step));
             for (int i = 0; i <= steps; ++i) {
-                const double z = std::min(3.0 + i * static_cast<double>(step), 5.0);
-                volume.addSample(z, &sigma);
+                volume.addSample(std::min(3.0 + i * static_cast<double>(step), 5.0), &sigma);
             }
             rays.push_back(multiply(surface, volume.finish()));
             weights.push_back(1.0f);
@@ -61,12 +72,348 @@ int runDemo(int samples, float epsilon, float step)
     return 0;
 }
 
+// A progress bar with an ETA on a terminal, a line per 10% otherwise, nothing when quiet.
+class Progress
+{
+public:
+    explicit Progress(bool quiet) : mQuiet(quiet), mTerminal(::isatty(2) != 0) {}
+
+    void operator()(const BakeProgress& p)
+    {
+        if (mQuiet || p.bucketsTotal == 0) {
+            return;
+        }
+        const double fraction = double(p.bucketsDone) / double(p.bucketsTotal);
+        const double eta = fraction > 0 ? p.seconds * (1.0 - fraction) / fraction : 0.0;
+        if (mTerminal) {
+            const int width = 40, filled = static_cast<int>(fraction * width);
+            std::fprintf(stderr, "\r[%s%s] %3d%%  ETA %5.1f s ", std::string(filled, '#').c_str(),
+                         std::string(width - filled, '.').c_str(), static_cast<int>(100 * fraction), eta);
+            if (p.bucketsDone == p.bucketsTotal) {
+                std::fprintf(stderr, "\n");
+            }
+        } else {
+            const int tenth = static_cast<int>(10 * fraction);
+            if (tenth > mLastTenth) {
+                mLastTenth = tenth;
+                std::fprintf(stderr, "baking: %d%% (%zu/%zu buckets, %.1f s, ETA %.1f s)\n", 10 * tenth, p.bucketsDone,
+                             p.bucketsTotal, p.seconds, eta);
+            }
+        }
+    }
+
+private:
+    bool mQuiet, mTerminal;
+    int mLastTenth = 0;
+};
+
+std::string formatBytes(std::uint64_t bytes)
+{
+    std::ostringstream os;
+    os.precision(3);
+    if (bytes >= (1ull << 20)) {
+        os << double(bytes) / double(1ull << 20) << " MiB";
+    } else if (bytes >= 1024) {
+        os << double(bytes) / 1024.0 << " KiB";
+    } else {
+        os << bytes << " bytes";
+    }
+    return os.str();
+}
+
+struct BakeOptions
+{
+    std::string scene, output;
+    std::vector<int> resolution;
+    int samples = 0, threads = -1;
+    double epsilon = -1, step = -1;
+    long long seed = -1;
+    bool quiet = false;
+};
+
+int runBake(const BakeOptions& o)
+{
+    Scene scene = loadScene(o.scene);
+    for (const std::string& note : scene.notes) {
+        std::fprintf(stderr, "dsm: note: %s\n", note.c_str());
+    }
+    BakeSettings& s = scene.settings;
+    if (!o.resolution.empty()) {
+        s.width = o.resolution[0];
+        s.height = o.resolution[1];
+    }
+    if (o.samples > 0) {
+        s.samples = o.samples;
+    }
+    if (o.epsilon >= 0) {
+        s.epsilon = static_cast<float>(o.epsilon);
+    }
+    if (o.step > 0) {
+        s.volumeStep = o.step;
+    }
+    if (o.threads >= 0) {
+        s.threads = o.threads;
+    }
+    if (o.seed >= 0) {
+        s.seed = static_cast<std::uint32_t>(o.seed);
+    }
+    s.metadata.emplace_back("scene", std::filesystem::path(o.scene).filename().string());
+    Progress progress(o.quiet);
+    const BakeSummary summary = bake(scene.bakeScene(), s, o.output, std::ref(progress));
+    if (summary.surface.cappedRays > 0) {
+        std::fprintf(stderr, "dsm: warning: %llu rays reached the cap of %zu hits; raise map.max_hits\n",
+                     static_cast<unsigned long long>(summary.surface.cappedRays), s.trace.maxHitsPerRay);
+    }
+    if (!o.quiet) {
+        std::printf("baked %s: %d x %d, %d channel%s\n", o.output.c_str(), summary.width, summary.height,
+                    summary.channels, summary.channels > 1 ? "s" : "");
+        std::printf("rays %llu, surface hits %llu, volume samples %llu\n",
+                    static_cast<unsigned long long>(summary.rays), static_cast<unsigned long long>(summary.surface.hits),
+                    static_cast<unsigned long long>(summary.volume.samples));
+        std::printf("nodes %llu before compression, %llu after (%.1f%%), largest compression error %.3g (epsilon %g)\n",
+                    static_cast<unsigned long long>(summary.nodesBeforeCompression),
+                    static_cast<unsigned long long>(summary.nodesAfterCompression),
+                    summary.nodesBeforeCompression
+                        ? 100.0 * double(summary.nodesAfterCompression) / double(summary.nodesBeforeCompression)
+                        : 100.0,
+                    summary.maxCompressionError, double(s.epsilon));
+        std::printf("file %s, time %.2f s\n", formatBytes(summary.fileBytes).c_str(), summary.seconds);
+    }
+    return 0;
+}
+
+json headerJson(const DeepShadowMap& map)
+{
+    const DtexHeader& h = map.header();
+    json j;
+    j["file"] = map.path();
+    j["version"] = std::to_string(h.versionMajor) + "." + std::to_string(h.versionMinor);
+    j["resolution"] = {h.width, h.height};
+    j["tile_size"] = {h.tileWidth, h.tileHeight};
+    j["tiles"] = h.tileCount;
+    j["channels"] = h.channels;
+    j["encoding"] = h.valueEncoding == ValueEncoding::Float16 ? "float16" : "float32";
+    j["interpretation"] = toString(h.interpretation);
+    j["epsilon"] = h.epsilon;
+    j["file_size"] = h.fileSize;
+    j["data_size"] = h.dataSize;
+    json m = json::array();
+    for (int r = 0; r < 4; ++r) {
+        m.push_back({h.worldToLight.m[r][0], h.worldToLight.m[r][1], h.worldToLight.m[r][2], h.worldToLight.m[r][3]});
+    }
+    j["world_to_light"] = m;
+    m = json::array();
+    for (int r = 0; r < 4; ++r) {
+        m.push_back(
+            {h.lightToRaster.m[r][0], h.lightToRaster.m[r][1], h.lightToRaster.m[r][2], h.lightToRaster.m[r][3]});
+    }
+    j["light_to_raster"] = m;
+    json meta = json::object();
+    for (const auto& [k, v] : h.metadata) {
+        meta[k] = v;
+    }
+    j["metadata"] = meta;
+    return j;
+}
+
+int runInfo(const std::string& path, bool asJson)
+{
+    const DeepShadowMap map(path);
+    map.validateAllTiles(); // info promises the whole file is sound
+    const DtexHeader& h = map.header();
+    std::uint64_t emptyTiles = 0, nodes = 0, emptyPixels = 0, maxNodes = 0;
+    for (std::uint32_t t = 0; t < h.tileCount; ++t) {
+        const TileTableEntry& e = map.source().entry(static_cast<int>(t));
+        emptyTiles += e.empty();
+        nodes += e.nodeCount;
+    }
+    for (int j = 0; j < map.height(); ++j) {
+        for (int i = 0; i < map.width(); ++i) {
+            const std::uint64_t n = map.pixelFunction(i, j).size();
+            emptyPixels += n == 0;
+            maxNodes = std::max(maxNodes, n);
+        }
+    }
+    const double pixels = double(h.width) * h.height;
+    if (asJson) {
+        json j = headerJson(map);
+        j["empty_tiles"] = emptyTiles;
+        j["nodes"] = nodes;
+        j["empty_pixels"] = emptyPixels;
+        j["nodes_per_pixel"] = {{"mean", double(nodes) / pixels}, {"max", maxNodes}};
+        std::cout << j.dump(2) << "\n";
+        return 0;
+    }
+    std::printf("%s: DTEX %u.%u, %u x %u pixels, %u channel%s, %s values, %s interpretation, epsilon %g\n",
+                path.c_str(), h.versionMajor, h.versionMinor, h.width, h.height, unsigned(h.channels),
+                h.channels > 1 ? "s" : "", h.valueEncoding == ValueEncoding::Float16 ? "float16" : "float32",
+                toString(h.interpretation), double(h.epsilon));
+    std::printf("tiles: %u (%u x %u of %u x %u pixels), %llu empty\n", h.tileCount, h.tilesX, h.tilesY, h.tileWidth,
+                h.tileHeight, static_cast<unsigned long long>(emptyTiles));
+    std::printf("nodes: %llu, %.2f per pixel on average, %llu at most; %llu empty pixels\n",
+                static_cast<unsigned long long>(nodes), double(nodes) / pixels, static_cast<unsigned long long>(maxNodes),
+                static_cast<unsigned long long>(emptyPixels));
+    std::printf("size: %s (deep data %s)\n", formatBytes(h.fileSize).c_str(), formatBytes(h.dataSize).c_str());
+    for (const auto& [k, v] : h.metadata) {
+        std::printf("%s: %s\n", k.c_str(), v.c_str());
+    }
+    return 0;
+}
+
+int runDump(const std::string& path, int i, int j, bool asJson)
+{
+    const DeepShadowMap map(path);
+    if (i < 0 || j < 0 || i >= map.width() || j >= map.height()) {
+        DSM_THROW(ValueError, "pixel (" << i << ", " << j << ") is outside the " << map.width() << " x " << map.height()
+                                        << " map");
+    }
+    const VisibilityFunction f = map.pixelFunction(i, j);
+    if (asJson) {
+        json nodes = json::array();
+        for (std::size_t k = 0; k < f.size(); ++k) {
+            json v = json::array();
+            for (int c = 0; c < f.channels(); ++c) {
+                v.push_back(f.value(k, c));
+            }
+            nodes.push_back({{"z", f.depth(k)}, {"v", v}});
+        }
+        std::cout << json{{"pixel", {i, j}}, {"channels", f.channels()}, {"nodes", nodes}}.dump(2) << "\n";
+        return 0;
+    }
+    std::printf("pixel (%d, %d): %zu node%s%s\n", i, j, f.size(), f.size() == 1 ? "" : "s",
+                f.empty() ? " (fully lit)" : "");
+    for (std::size_t k = 0; k < f.size(); ++k) {
+        std::printf("  z %.9g:", double(f.depth(k)));
+        for (int c = 0; c < f.channels(); ++c) {
+            std::printf(" %.9g", double(f.value(k, c)));
+        }
+        std::printf("\n");
+    }
+    return 0;
+}
+
+struct LookupArgs
+{
+    std::string map, points;
+    std::vector<double> world;
+    std::string filter = "box";
+    double width = 1.0, bias = 0.0;
+    bool json = false;
+};
+
+int runLookup(const LookupArgs& a)
+{
+    const DeepShadowMap map(a.map);
+    LookupOptions options;
+    options.filter = PixelFilter::parse(a.filter, a.width);
+    options.bias = a.bias;
+    LookupContext context;
+    auto print = [&](const Vec3& p) {
+        const auto v = map.visibilityRgb(p, options, context);
+        if (a.json) {
+            json j = {{"point", {p.x, p.y, p.z}}};
+            if (map.channels() == 3) {
+                j["visibility"] = {v[0], v[1], v[2]};
+            } else {
+                j["visibility"] = v[0];
+            }
+            std::cout << j.dump() << "\n";
+        } else if (map.channels() == 3) {
+            std::printf("%.6g %.6g %.6g\n", double(v[0]), double(v[1]), double(v[2]));
+        } else {
+            std::printf("%.6g\n", double(v[0]));
+        }
+    };
+    if (!a.world.empty()) {
+        print({a.world[0], a.world[1], a.world[2]});
+        return 0;
+    }
+    std::ifstream file;
+    std::istream* in = &std::cin;
+    if (a.points != "-") {
+        file.open(a.points);
+        if (!file) {
+            DSM_THROW(IoError, "cannot open points file '" << a.points << "': " << std::strerror(errno));
+        }
+        in = &file;
+    }
+    std::string line;
+    for (int number = 1; std::getline(*in, line); ++number) {
+        if (line.find_first_not_of(" \t\r") == std::string::npos || line[line.find_first_not_of(" \t")] == '#') {
+            continue;
+        }
+        std::istringstream ss(line);
+        double x, y, z;
+        std::string rest;
+        if (!(ss >> x >> y >> z) || (ss >> rest) || !std::isfinite(x + y + z)) {
+            DSM_THROW(ValueError, (a.points == "-" ? std::string("standard input") : a.points)
+                                      << ": line " << number << ": expected three numbers \"x y z\", got \"" << line
+                                      << "\"");
+        }
+        print({x, y, z});
+    }
+    return 0;
+}
+
+struct RenderArgs
+{
+    std::string scene, map, output, shadows = "dsm", filter = "triangle";
+    double width = 2.0, bias = 0.02, step = -1;
+    int threads = 0;
+    bool compare = false;
+};
+
+int runRender(const RenderArgs& a)
+{
+    const Scene scene = loadScene(a.scene);
+    RenderSettings settings;
+    settings.threads = a.threads;
+    settings.volumeStep = a.step > 0 ? a.step : scene.settings.volumeStep;
+    settings.lookup.filter = PixelFilter::parse(a.filter, a.width);
+    settings.lookup.bias = a.bias;
+    settings.raytraceBias = a.bias;
+    if (a.shadows != "dsm" && a.shadows != "raytrace") {
+        DSM_THROW(ValueError, "--shadows is '" << a.shadows << "'; expected dsm or raytrace");
+    }
+    const bool needMap = a.shadows == "dsm" || a.compare;
+    std::unique_ptr<DeepShadowMap> map;
+    if (needMap) {
+        if (a.map.empty()) {
+            DSM_THROW(ValueError, "rendering with deep shadow map shadows needs --map MAP.dtex");
+        }
+        map = std::make_unique<DeepShadowMap>(a.map);
+    }
+    auto one = [&](ShadowMode mode, RenderStats& stats) {
+        settings.shadows = mode;
+        return render(scene, map.get(), settings, stats);
+    };
+    RenderStats stats;
+    const ShadowMode mode = a.shadows == "dsm" ? ShadowMode::Dsm : ShadowMode::Raytrace;
+    const Image image = one(mode, stats);
+    writeImage(image, a.output);
+    std::printf("rendered %s: %d x %d, %s shadows, %.2f s (%llu shading points)\n", a.output.c_str(), image.width,
+                image.height, a.shadows.c_str(), stats.seconds, static_cast<unsigned long long>(stats.shadingPoints));
+    if (a.compare) {
+        RenderStats other;
+        const ShadowMode otherMode = mode == ShadowMode::Dsm ? ShadowMode::Raytrace : ShadowMode::Dsm;
+        const Image second = one(otherMode, other);
+        double rms, maxAbs;
+        compareImages(image, second, rms, maxAbs);
+        const RenderStats& dsmStats = mode == ShadowMode::Dsm ? stats : other;
+        const RenderStats& rayStats = mode == ShadowMode::Dsm ? other : stats;
+        std::printf("compare: dsm %.2f s, raytrace %.2f s (%.1fx), difference rms %.4g, max %.4g\n", dsmStats.seconds,
+                    rayStats.seconds, rayStats.seconds / std::max(1e-9, dsmStats.seconds), rms, maxAbs);
+    }
+    return 0;
+}
+
 } // namespace
 
 int main(int argc, char** argv)
 {
     CLI::App app{"dsm: bake, inspect and look up deep shadow maps"};
     app.require_subcommand(1);
+    app.set_version_flag("--version", "dsm 0.1.0");
 
     int samples = 4;
     float epsilon = 0.01f;
@@ -76,13 +423,120 @@ int main(int argc, char** argv)
     demo->add_option("--epsilon", epsilon, "compression tolerance")->check(CLI::Range(0.0, 1.0));
     demo->add_option("--step", step, "volume step")->check(CLI::Range(1e-3, 10.0));
 
+    BakeOptions bakeOptions;
+    CLI::App* bakeCmd = app.add_subcommand("bake", "Bake a scene's deep shadow map");
+    bakeCmd->add_option("scene", bakeOptions.scene, "scene file (JSON, see docs/SCENE.md)")->required();
+    bakeCmd->add_option("-o,--output", bakeOptions.output, "the map to write (.dtex)")->required();
+    bakeCmd->add_option("--resolution", bakeOptions.resolution, "W H: map resolution")
+        ->expected(2)
+        ->check(CLI::Range(1, 65536));
+    bakeCmd->add_option("--samples", bakeOptions.samples, "N: N x N samples per pixel")->check(CLI::Range(1, 64));
+    bakeCmd->add_option("--epsilon", bakeOptions.epsilon, "compression tolerance")->check(CLI::Range(0.0, 1.0));
+    bakeCmd->add_option("--step", bakeOptions.step, "volume step, world units")->check(CLI::PositiveNumber);
+    bakeCmd->add_option("--threads", bakeOptions.threads, "worker threads (0: all)")->check(CLI::Range(0, 1024));
+    bakeCmd->add_option("--seed", bakeOptions.seed, "sample jitter seed")->check(CLI::Range(0LL, 2147483647LL));
+    bakeCmd->add_flag("-q,--quiet", bakeOptions.quiet, "print nothing but errors");
+
+    std::string mapPath;
+    bool asJson = false;
+    CLI::App* info = app.add_subcommand("info", "Describe a map: header, tiles, nodes per pixel, size");
+    info->add_option("map", mapPath, "a .dtex map")->required();
+    info->add_flag("--json", asJson, "print JSON");
+
+    std::vector<int> pixel;
+    CLI::App* dump = app.add_subcommand("dump", "Print one pixel's nodes");
+    dump->add_option("map", mapPath, "a .dtex map")->required();
+    dump->add_option("--pixel", pixel, "I J: the pixel")->expected(2)->required();
+    dump->add_flag("--json", asJson, "print JSON");
+
+    LookupArgs lookupArgs;
+    CLI::App* lookup = app.add_subcommand("lookup", "Filtered visibility at world points");
+    lookup->add_option("map", lookupArgs.map, "a .dtex map")->required();
+    auto* worldOpt = lookup->add_option("--world", lookupArgs.world, "X Y Z: one world point")->expected(3);
+    auto* pointsOpt = lookup->add_option("--points", lookupArgs.points, "file of 'x y z' lines, or - for stdin");
+    worldOpt->excludes(pointsOpt);
+    lookup->add_option("--filter", lookupArgs.filter, "box, triangle (bilinear) or gaussian");
+    lookup->add_option("--width", lookupArgs.width, "filter width in pixels")->check(CLI::Range(1e-3, 1024.0));
+    lookup->add_option("--bias", lookupArgs.bias, "depth bias against self-shadowing");
+    lookup->add_flag("--json", lookupArgs.json, "print JSON, one object a line");
+
+    RenderArgs renderArgs;
+    CLI::App* renderCmd = app.add_subcommand("render", "Render the scene's camera view with its shadows");
+    renderCmd->add_option("scene", renderArgs.scene, "scene file")->required();
+    renderCmd->add_option("--map", renderArgs.map, "the baked map (.dtex)");
+    renderCmd->add_option("-o,--output", renderArgs.output, "image to write (.exr or .png)")->required();
+    renderCmd->add_option("--shadows", renderArgs.shadows, "dsm (map lookups) or raytrace (trace every shadow ray)");
+    renderCmd->add_flag("--compare", renderArgs.compare, "render both ways; print times and the difference");
+    renderCmd->add_option("--filter", renderArgs.filter, "lookup filter: box, triangle or gaussian");
+    renderCmd->add_option("--width", renderArgs.width, "lookup filter width in pixels")->check(CLI::Range(1e-3, 64.0));
+    renderCmd->add_option("--bias", renderArgs.bias, "shadow depth bias")->check(CLI::Range(0.0, 1e6));
+    renderCmd->add_option("--step", renderArgs.step, "volume step for camera and shadow rays");
+    renderCmd->add_option("--threads", renderArgs.threads, "worker threads (0: all)")->check(CLI::Range(0, 1024));
+
+    double depth = 0;
+    std::string output;
+    CLI::App* slice = app.add_subcommand("slice", "A picture of V at one depth");
+    slice->add_option("map", mapPath, "a .dtex map")->required();
+    slice->add_option("--depth", depth, "light-space depth")->required();
+    slice->add_option("-o,--output", output, "PNG to write")->required();
+
+    CLI::App* exportCmd = app.add_subcommand("export", "Write a map as a deep scanline OpenEXR");
+    exportCmd->add_option("map", mapPath, "a .dtex map")->required();
+    exportCmd->add_option("-o,--output", output, "deep EXR to write")->required();
+
+    std::string exampleDir = "example";
+    CLI::App* example = app.add_subcommand("example", "Write the built-in example scene (procedural smoke)");
+    example->add_option("-o,--output", exampleDir, "folder to write it into");
+
     try {
         app.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        std::fprintf(stderr, "dsm: %s (see dsm --help)\n", e.what());
+        return 2;
+    }
+    try {
         if (demo->parsed()) {
             return runDemo(samples, epsilon, step);
         }
-    } catch (const CLI::ParseError& e) {
-        return app.exit(e);
+        if (bakeCmd->parsed()) {
+            return runBake(bakeOptions);
+        }
+        if (info->parsed()) {
+            return runInfo(mapPath, asJson);
+        }
+        if (dump->parsed()) {
+            return runDump(mapPath, pixel[0], pixel[1], asJson);
+        }
+        if (lookup->parsed()) {
+            if (lookupArgs.world.empty() && lookupArgs.points.empty()) {
+                DSM_THROW(ValueError, "lookup needs --world X Y Z or --points FILE");
+            }
+            return runLookup(lookupArgs);
+        }
+        if (renderCmd->parsed()) {
+            return runRender(renderArgs);
+        }
+        if (slice->parsed()) {
+            writeSlicePng(DeepShadowMap(mapPath), depth, output);
+            return 0;
+        }
+        if (exportCmd->parsed()) {
+            const DeepExrStats stats = exportDeepExr(DeepShadowMap(mapPath), output);
+            std::printf("exported %s: %llu deep samples in %llu pixels\n", output.c_str(),
+                        static_cast<unsigned long long>(stats.samples), static_cast<unsigned long long>(stats.pixels));
+            return 0;
+        }
+        if (example->parsed()) {
+            const std::string scene = writeExample(exampleDir);
+            std::printf("wrote the example scene %s\n", scene.c_str());
+            return 0;
+        }
     } catch (const dsm::Error& e) {
         std::fprintf(stderr, "dsm: %s\n", e.what());
         return 1;

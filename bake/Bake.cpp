@@ -74,6 +74,7 @@ struct Worker
     VolumeTransmittanceBuilder builder;
     std::vector<TransmittanceFunction> samples; // region pixels x samples per pixel
     TransmittanceFunction surface;              // scratch when volumes follow
+    TransmittanceFunction volume;               // scratch for the volume function
     std::vector<Ray> rays;
     std::vector<std::vector<SurfaceHit>> hits;
     std::vector<const TransmittanceFunction*> footprint;
@@ -192,7 +193,12 @@ private:
                         }
                     }
                     w.marcher->march(ray, w.builder);
-                    result = multiply(surface, w.builder.finish());
+                    if (surface.empty()) { // smoke alone: no product, no allocation
+                        w.builder.finish(result);
+                    } else {
+                        w.builder.finish(w.volume);
+                        result = multiply(surface, w.volume);
+                    }
                 }
                 w.sampleNodes += result.size();
             }

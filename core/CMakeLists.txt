@@ -14,5 +14,5 @@ add_library(dsm_core
 add_library(dsm::core ALIAS dsm_core)
 target_include_directories(dsm_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/dsm>)
 target_link_libraries(dsm_core PRIVATE dsm_warnings)

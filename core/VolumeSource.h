@@ -31,8 +31,10 @@ public:
 
     /// @brief Marches @a ray between ray.tMin and ray.tMax, adding extinction samples (at the
     /// depths ray.depth(t)) into @a builder, which the caller has reset and will finish.
-    /// Samples only inside volumes, at multiples of the step along the ray, plus the exact
-    /// entry and exit of each span; stops when builder.addSample returns false.
+    /// Samples only inside volumes, on a lattice of the step fixed in world space along the
+    /// ray's line (t_k = k step - dot(origin, direction), so where a ray or a span starts
+    /// moves no sample), plus the exact entry and exit of each span; stops when
+    /// builder.addSample returns false.
     virtual void march(const Ray& ray, VolumeTransmittanceBuilder& builder) = 0;
 
     virtual const VolumeMarchStats& stats() const = 0;

@@ -73,14 +73,21 @@ bool VolumeTransmittanceBuilder::addSample(double z, const float* sigma)
 TransmittanceFunction VolumeTransmittanceBuilder::finish()
 {
     TransmittanceFunction result(mFunction.channels());
-    std::swap(result, mFunction);
+    finish(result);
+    return result;
+}
+
+void VolumeTransmittanceBuilder::finish(TransmittanceFunction& out)
+{
+    const int channels = mFunction.channels();
+    std::swap(out, mFunction);
+    mFunction.reset(channels); // keeps out's old memory for the next ray
     mDone = false;
     mInSegment = false;
     mPrevZ = 0.0;
     std::fill(mPrevSigma, mPrevSigma + MAX_CHANNELS, 0.0);
     std::fill(mOpticalDepth, mOpticalDepth + MAX_CHANNELS, 0.0);
     std::fill(mTransmittance, mTransmittance + MAX_CHANNELS, 1.0);
-    return result;
 }
 
 } // namespace dsm

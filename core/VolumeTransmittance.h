@@ -54,6 +54,8 @@ public:
 
     /// Returns the function built so far and resets the builder for the next ray.
     TransmittanceFunction finish();
+    /// The same into @a out, trading buffers with it so that neither allocates per ray.
+    void finish(TransmittanceFunction& out);
 
 private:
     void emit(double z);

@@ -2,7 +2,7 @@ find_package(Catch2 2 REQUIRED)
 include(Catch)
 
 # One Catch2 executable per module; each test case becomes a ctest test.
-# dsm_add_test_executable(NAME SOURCES... LIBS ... [LABELS ...])
+# dsm_add_test_executable(NAME SOURCES... LIBS ... [LABELS label])
 function(dsm_add_test_executable name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${PROJECT_SOURCE_DIR}/tests/TestMain.cpp ${ARG_SOURCES})
@@ -11,10 +11,14 @@ function(dsm_add_test_executable name)
     DSM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
     DSM_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp")
   file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
+  # The cases of one executable share its tmp folder's file names, so they never run at the
+  # same time (RESOURCE_LOCK); different executables still run in parallel.
+  # One label per executable: discovery passes properties through a generated script that
+  # would split a list of labels into separate property names.
   if(ARG_LABELS)
-    catch_discover_tests(${name} PROPERTIES LABELS "${ARG_LABELS}")
+    catch_discover_tests(${name} PROPERTIES LABELS ${ARG_LABELS} RESOURCE_LOCK ${name})
   else()
-    catch_discover_tests(${name})
+    catch_discover_tests(${name} PROPERTIES RESOURCE_LOCK ${name})
   endif()
 endfunction()
 
@@ -26,3 +30,9 @@ foreach(module io bake surface volume apps)
     endif()
   endif()
 endforeach()
+
+# The installed package, used the way another renderer would: find_package(dsm), dsm::io.
+add_test(NAME install_package_find_package_dsm_io
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-test -P ${CMAKE_CURRENT_SOURCE_DIR}/install/RunInstallTest.cmake)
+set_tests_properties(install_package_find_package_dsm_io PROPERTIES LABELS install TIMEOUT 300)

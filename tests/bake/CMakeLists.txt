@@ -4,3 +4,13 @@ if(TARGET dsm_surface)
     LIBS dsm::bake dsm::surface
     LABELS bake)
 endif()
+if(TARGET dsm_surface AND TARGET dsm_volume)
+  dsm_add_test_executable(dsm_bake_volume_tests
+    SOURCES TestBakeVolume.cpp
+    LIBS dsm::bake dsm::surface dsm::volume
+    LABELS bake)
+  dsm_add_test_executable(dsm_bake_realdata_tests
+    SOURCES TestBakeRealData.cpp
+    LIBS dsm::bake dsm::volume
+    LABELS realdata)
+endif()

@@ -6,4 +6,4 @@ dsm_add_test_executable(dsm_surface_tests
 dsm_add_test_executable(dsm_surface_realdata_tests
   SOURCES TestLoadersRealData.cpp
   LIBS dsm::surface
-  LABELS "surface;realdata")
+  LABELS realdata)

@@ -1,0 +1,61 @@
+#include "apps/Example.h"
+
+#include "core/Error.h"
+#include "volume/ProceduralSmoke.h"
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+namespace dsm {
+
+std::string writeExample(const std::string& folder, bool withHair, int resolution)
+{
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    fs::create_directories(folder, ec);
+    if (ec) {
+        DSM_THROW(IoError, "cannot create the folder '" << folder << "': " << ec.message());
+    }
+    ProceduralSmokeDesc smoke;
+    smoke.base = {0, 0, 0};
+    smoke.height = 3.0;
+    smoke.radius = 0.4;
+    writeProceduralSmoke((fs::path(folder) / "smoke.vdb").string(), smoke);
+
+    using nlohmann::json;
+    json objects = json::array();
+    objects.push_back({{"type", "quad"}, {"center", {0, 0, 0}}, {"normal", {0, 1, 0}}, {"size", {12, 12}}});
+    objects.push_back({{"type", "vdb"}, {"file", "smoke.vdb"}, {"grid", "density"}, {"density_scale", 3.0}});
+    objects.push_back({{"type", "sphere"}, {"center", {1.5, 0.5, 1.0}}, {"radius", 0.5}, {"opacity", 0.6}});
+    if (withHair && fs::exists(FURBALL_PATH)) {
+        objects.push_back({{"type", "curves"},
+                           {"file", FURBALL_PATH},
+                           {"opacity", 0.35},
+                           {"transform", {{"translate", {-1.6, 0.75, 0.9}}, {"scale", 0.6}}}});
+    }
+    const json scene = {
+        {"light",
+         {{"type", "directional"}, {"from", {3, 9, 3}}, {"to", {0, 1, 0}}, {"up", {0, 1, 0}}, {"size", {6, 6}},
+          {"near", 0.1}, {"far", 30}}},
+        {"camera",
+         {{"from", {5.5, 3.2, 6.5}}, {"to", {0, 1.2, 0}}, {"up", {0, 1, 0}}, {"fov", 40}, {"resolution", {640, 480}}}},
+        {"map",
+         {{"resolution", {resolution, resolution}},
+          {"samples", 4},
+          {"filter", {{"type", "gaussian"}, {"width", 2}}},
+          {"epsilon", 0.01},
+          {"volume_step", 0.02},
+          {"tile_size", 32}}},
+        {"objects", objects}};
+    const std::string path = (fs::path(folder) / "scene.json").string();
+    std::ofstream out(path);
+    out << scene.dump(2) << "\n";
+    if (!out) {
+        DSM_THROW(IoError, "cannot write '" << path << "'");
+    }
+    return path;
+}
+
+} // namespace dsm

@@ -1,0 +1,175 @@
+#include "apps/MapExport.h"
+
+#include "core/Error.h"
+
+#include <ImfChannelList.h>
+#include <ImfDeepFrameBuffer.h>
+#include <ImfDeepScanLineOutputFile.h>
+#include <ImfHeader.h>
+#include <ImfPartType.h>
+#include <png.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <unistd.h>
+
+namespace dsm {
+
+namespace {
+
+// One pixel's deep samples, channel-major: z, zBack, then one alpha list per channel.
+struct PixelSamples
+{
+    std::vector<float> z, zBack, alpha[3];
+};
+
+void pixelSamples(const VisibilityFunction& f, int channels, PixelSamples& out)
+{
+    out.z.clear();
+    out.zBack.clear();
+    for (auto& a : out.alpha) {
+        a.clear();
+    }
+    for (std::size_t i = 0; i + 1 < f.size(); ++i) {
+        bool blocks = false, lit = false;
+        float a[3] = {0, 0, 0};
+        for (int c = 0; c < channels; ++c) {
+            const double v0 = f.value(i, c), v1 = f.value(i + 1, c);
+            lit = lit || v0 > 0.0;
+            if (v0 > 0.0) {
+                a[c] = static_cast<float>(std::clamp(1.0 - v1 / v0, 0.0, 1.0));
+                blocks = blocks || a[c] > 0.0f;
+            }
+        }
+        if (!lit) {
+            break; // nothing reaches further
+        }
+        if (!blocks) {
+            continue;
+        }
+        out.z.push_back(f.depth(i));
+        out.zBack.push_back(f.depth(i + 1));
+        for (int c = 0; c < channels; ++c) {
+            out.alpha[c].push_back(a[c]);
+        }
+    }
+}
+
+std::string temporaryName(const std::string& path)
+{
+    return path + ".partial-" + std::to_string(::getpid());
+}
+
+} // namespace
+
+DeepExrStats exportDeepExr(const DeepShadowMap& map, const std::string& path)
+{
+    const int w = map.width(), h = map.height(), channels = map.channels();
+    DeepExrStats stats;
+    const std::string temp = temporaryName(path);
+    try {
+        Imf::Header header(w, h);
+        header.setType(Imf::DEEPSCANLINE);
+        header.compression() = Imf::ZIPS_COMPRESSION;
+        header.channels().insert("Z", Imf::Channel(Imf::FLOAT));
+        header.channels().insert("ZBack", Imf::Channel(Imf::FLOAT));
+        const char* alphaNames[3] = {"AR", "AG", "AB"};
+        header.channels().insert("A", Imf::Channel(Imf::FLOAT));
+        if (channels == 3) {
+            for (const char* n : alphaNames) {
+                header.channels().insert(n, Imf::Channel(Imf::FLOAT));
+            }
+        }
+        Imf::DeepScanLineOutputFile file(temp.c_str(), header);
+        // One scanline at a time: memory stays at one row of samples.
+        std::vector<unsigned int> counts(static_cast<std::size_t>(w));
+        std::vector<PixelSamples> row(static_cast<std::size_t>(w));
+        std::vector<std::vector<float>> mean(static_cast<std::size_t>(w));
+        std::vector<float*> zPtr(w), zBackPtr(w), aPtr(w), cPtr[3] = {std::vector<float*>(w), std::vector<float*>(w),
+                                                                       std::vector<float*>(w)};
+        for (int y = 0; y < h; ++y) {
+            for (int x = 0; x < w; ++x) {
+                PixelSamples& s = row[x];
+                pixelSamples(map.pixelFunction(x, y), channels, s);
+                counts[x] = static_cast<unsigned int>(s.z.size());
+                stats.samples += s.z.size();
+                stats.pixels += !s.z.empty();
+                mean[x].resize(s.z.size());
+                for (std::size_t k = 0; k < s.z.size(); ++k) {
+                    mean[x][k] = channels == 3 ? (s.alpha[0][k] + s.alpha[1][k] + s.alpha[2][k]) / 3.0f : s.alpha[0][k];
+                }
+                zPtr[x] = s.z.data();
+                zBackPtr[x] = s.zBack.data();
+                aPtr[x] = mean[x].data();
+                for (int c = 0; c < 3 && channels == 3; ++c) {
+                    cPtr[c][x] = s.alpha[c].data();
+                }
+            }
+            // Slices address pixel (x, y) at base + x * xStride + y * yStride: shift the base
+            // back by y rows (in integer arithmetic) so that row y lands on our one-row arrays.
+            auto base = [&](void* first, std::size_t stride) {
+                return reinterpret_cast<char*>(reinterpret_cast<std::uintptr_t>(first) - std::size_t(y) * w * stride);
+            };
+            Imf::DeepFrameBuffer fb;
+            fb.insertSampleCountSlice(Imf::Slice(Imf::UINT, base(counts.data(), sizeof(unsigned int)),
+                                                 sizeof(unsigned int), sizeof(unsigned int) * w));
+            auto deepSlice = [&](const char* name, std::vector<float*>& ptrs) {
+                fb.insert(name, Imf::DeepSlice(Imf::FLOAT, base(ptrs.data(), sizeof(float*)), sizeof(float*),
+                                               sizeof(float*) * w, sizeof(float)));
+            };
+            deepSlice("Z", zPtr);
+            deepSlice("ZBack", zBackPtr);
+            deepSlice("A", aPtr);
+            if (channels == 3) {
+                for (int c = 0; c < 3; ++c) {
+                    deepSlice(alphaNames[c], cPtr[c]);
+                }
+            }
+            file.setFrameBuffer(fb);
+            file.writePixels(1);
+        }
+    } catch (const dsm::Error&) {
+        std::remove(temp.c_str());
+        throw;
+    } catch (const std::exception& e) {
+        std::remove(temp.c_str());
+        DSM_THROW(IoError, "cannot write deep EXR '" << path << "': " << e.what());
+    }
+    std::error_code ec;
+    std::filesystem::rename(temp, path, ec);
+    if (ec) {
+        std::remove(temp.c_str());
+        DSM_THROW(IoError, "cannot rename '" << temp << "' to '" << path << "': " << ec.message());
+    }
+    return stats;
+}
+
+void writeSlicePng(const DeepShadowMap& map, double depth, const std::string& path)
+{
+    const int w = map.width(), h = map.height(), channels = map.channels();
+    std::vector<unsigned char> bytes(std::size_t(w) * h * channels);
+    LookupContext context;
+    float v[3];
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            map.pixelVisibility(x, y, depth, v, context);
+            for (int c = 0; c < channels; ++c) {
+                bytes[(std::size_t(y) * w + x) * channels + c] =
+                    static_cast<unsigned char>(std::lround(std::clamp(v[c], 0.0f, 1.0f) * 255.0f));
+            }
+        }
+    }
+    png_image png{};
+    png.version = PNG_IMAGE_VERSION;
+    png.width = static_cast<png_uint_32>(w);
+    png.height = static_cast<png_uint_32>(h);
+    png.format = channels == 3 ? PNG_FORMAT_RGB : PNG_FORMAT_GRAY;
+    if (!png_image_write_to_file(&png, path.c_str(), 0, bytes.data(), 0, nullptr)) {
+        DSM_THROW(IoError, "cannot write PNG '" << path << "': " << png.message);
+    }
+}
+
+} // namespace dsm

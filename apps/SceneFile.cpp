@@ -1,0 +1,563 @@
+#include "apps/SceneFile.h"
+
+#include "core/Error.h"
+#include "surface/HairLoader.h"
+#include "surface/MeshLoader.h"
+#include "surface/Shapes.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <initializer_list>
+#include <sstream>
+
+namespace dsm {
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string describe(const json& j)
+{
+    std::string s = j.dump();
+    return s.size() > 60 ? s.substr(0, 57) + "..." : s;
+}
+
+// A JSON value with its path in the file, for messages that say where the problem is.
+class Value
+{
+public:
+    Value(const json& j, std::string where, const std::string& file) : mJ(j), mPath(std::move(where)), mFile(file) {}
+
+    [[noreturn]] void fail(const std::string& what) const
+    {
+        DSM_THROW(SceneError, mFile << ": " << mPath << ": " << what);
+    }
+
+    const json& raw() const { return mJ; }
+    const std::string& path() const { return mPath; }
+
+    void requireObject() const
+    {
+        if (!mJ.is_object()) {
+            fail("expected an object {...}, got " + describe(mJ));
+        }
+    }
+
+    /// Refuses keys not in @a allowed: a typo must not be silently ignored.
+    void onlyKeys(std::initializer_list<const char*> allowed) const
+    {
+        requireObject();
+        for (auto it = mJ.begin(); it != mJ.end(); ++it) {
+            bool known = false;
+            std::string list;
+            for (const char* k : allowed) {
+                known = known || it.key() == k;
+                list += std::string(list.empty() ? "" : ", ") + k;
+            }
+            if (!known) {
+                DSM_THROW(SceneError, mFile << ": " << child(it.key()) << ": unknown key; expected one of: " << list);
+            }
+        }
+    }
+
+    bool has(const char* key) const { return mJ.is_object() && mJ.contains(key); }
+
+    Value at(const char* key) const
+    {
+        requireObject();
+        if (!mJ.contains(key)) {
+            fail(std::string("missing key \"") + key + "\"");
+        }
+        return Value(mJ.at(key), child(key), mFile);
+    }
+
+    Value at(std::size_t i) const { return Value(mJ.at(i), mPath + "[" + std::to_string(i) + "]", mFile); }
+
+    double number(double lo = -INFINITY, double hi = INFINITY, const char* range = nullptr) const
+    {
+        if (!mJ.is_number()) {
+            fail("expected a number, got " + describe(mJ));
+        }
+        const double v = mJ.get<double>();
+        if (!std::isfinite(v) || v < lo || v > hi) {
+            std::ostringstream os;
+            os << "expected a finite number" << (range ? std::string(" ") + range : std::string()) << ", got " << v;
+            fail(os.str());
+        }
+        return v;
+    }
+
+    int integer(int lo, int hi) const
+    {
+        if (!mJ.is_number_integer()) {
+            fail("expected a whole number, got " + describe(mJ));
+        }
+        const long long v = mJ.get<long long>();
+        if (v < lo || v > hi) {
+            fail("expected a whole number from " + std::to_string(lo) + " to " + std::to_string(hi) + ", got " +
+                 std::to_string(v));
+        }
+        return static_cast<int>(v);
+    }
+
+    std::string string() const
+    {
+        if (!mJ.is_string()) {
+            fail("expected a string, got " + describe(mJ));
+        }
+        return mJ.get<std::string>();
+    }
+
+    bool boolean() const
+    {
+        if (!mJ.is_boolean()) {
+            fail("expected true or false, got " + describe(mJ));
+        }
+        return mJ.get<bool>();
+    }
+
+    std::vector<double> numbers(std::size_t n) const
+    {
+        if (!mJ.is_array() || mJ.size() != n) {
+            fail("expected an array of " + std::to_string(n) + " numbers, got " + describe(mJ));
+        }
+        std::vector<double> out;
+        for (std::size_t i = 0; i < n; ++i) {
+            out.push_back(at(i).number());
+        }
+        return out;
+    }
+
+    Vec3 vec3() const
+    {
+        const auto v = numbers(3);
+        return {v[0], v[1], v[2]};
+    }
+
+    /// A number, or [r, g, b], each in [lo, hi].
+    Rgb rgb(double lo, double hi, const char* range) const
+    {
+        if (mJ.is_number()) {
+            const float v = static_cast<float>(number(lo, hi, range));
+            return {v, v, v};
+        }
+        if (!mJ.is_array() || mJ.size() != 3) {
+            fail(std::string("expected a number ") + range + " or [r, g, b], got " + describe(mJ));
+        }
+        Rgb c;
+        for (std::size_t i = 0; i < 3; ++i) {
+            c[i] = static_cast<float>(at(i).number(lo, hi, range));
+        }
+        return c;
+    }
+
+    std::string child(const std::string& key) const { return mPath.empty() ? key : mPath + "." + key; }
+
+private:
+    const json& mJ;
+    std::string mPath;
+    const std::string& mFile;
+};
+
+LightDesc parseLight(const Value& v)
+{
+    v.onlyKeys({"type", "from", "to", "up", "size", "fov", "near", "far"});
+    LightDesc light;
+    const std::string type = v.has("type") ? v.at("type").string() : "directional";
+    if (type == "directional") {
+        light.type = LightType::Directional;
+        if (v.has("fov")) {
+            v.at("fov").fail("a directional light has a \"size\", not a \"fov\"");
+        }
+        const auto size = v.at("size").numbers(2);
+        for (std::size_t i = 0; i < 2; ++i) {
+            if (!(size[i] > 0.0)) {
+                v.at("size").fail("the light has no extent: expected both sizes > 0");
+            }
+        }
+        light.size[0] = size[0];
+        light.size[1] = size[1];
+    } else if (type == "spot") {
+        light.type = LightType::Spot;
+        if (v.has("size")) {
+            v.at("size").fail("a spot light has a \"fov\", not a \"size\"");
+        }
+        light.fov = v.at("fov").number(1e-6, 179.999, "in (0, 180) degrees");
+    } else {
+        v.at("type").fail("unknown light type \"" + type + "\"; expected \"directional\" or \"spot\"");
+    }
+    light.from = v.at("from").vec3();
+    light.to = v.at("to").vec3();
+    light.up = v.has("up") ? v.at("up").vec3() : Vec3(0, 1, 0);
+    light.nearDepth = v.has("near") ? v.at("near").number(0.0, INFINITY, ">= 0") : 0.01;
+    light.farDepth = v.has("far") ? v.at("far").number(0.0, INFINITY, "> near") : 1e4;
+    try {
+        LightProjection check(light, 1, 1); // from == to, parallel up, near >= far
+    } catch (const ValueError& e) {
+        v.fail(e.what());
+    }
+    return light;
+}
+
+CameraDesc parseCamera(const Value& v)
+{
+    v.onlyKeys({"from", "to", "up", "fov", "resolution"});
+    CameraDesc c;
+    c.from = v.at("from").vec3();
+    c.to = v.at("to").vec3();
+    if (v.has("up")) {
+        c.up = v.at("up").vec3();
+    }
+    if (v.has("fov")) {
+        c.fov = v.at("fov").number(1e-6, 179.999, "in (0, 180) degrees");
+    }
+    if (v.has("resolution")) {
+        const Value r = v.at("resolution");
+        if (!r.raw().is_array() || r.raw().size() != 2) {
+            r.fail("expected [width, height], got " + describe(r.raw()));
+        }
+        c.width = r.at(std::size_t(0)).integer(1, 16384);
+        c.height = r.at(std::size_t(1)).integer(1, 16384);
+    }
+    if (!(length(c.to - c.from) > 0.0)) {
+        v.fail("the camera looks from and to the same point");
+    }
+    return c;
+}
+
+void parseMap(const Value& v, BakeSettings& s)
+{
+    v.onlyKeys({"resolution", "samples", "filter", "epsilon", "volume_step", "tile_size", "cutoff", "seed",
+                "jitter", "encoding", "compression", "interpretation", "max_hits"});
+    if (v.has("resolution")) {
+        const Value r = v.at("resolution");
+        if (!r.raw().is_array() || r.raw().size() != 2) {
+            r.fail("expected [width, height], got " + describe(r.raw()));
+        }
+        s.width = r.at(std::size_t(0)).integer(1, 1 << 16);
+        s.height = r.at(std::size_t(1)).integer(1, 1 << 16);
+    }
+    if (v.has("samples")) {
+        s.samples = v.at("samples").integer(1, 64);
+    }
+    if (v.has("filter")) {
+        const Value f = v.at("filter");
+        f.onlyKeys({"type", "width"});
+        const std::string type = f.has("type") ? f.at("type").string() : "gaussian";
+        const double width = f.has("width") ? f.at("width").number(1.0, 64.0, "from 1 to 64 pixels") : 2.0;
+        try {
+            s.filter = PixelFilter::parse(type, width);
+        } catch (const ValueError& e) {
+            f.at("type").fail(e.what());
+        }
+    }
+    if (v.has("epsilon")) {
+        s.epsilon = static_cast<float>(v.at("epsilon").number(0.0, 1.0, "in [0, 1]"));
+    }
+    if (v.has("volume_step")) {
+        s.volumeStep = v.at("volume_step").number(1e-9, INFINITY, "> 0");
+    }
+    if (v.has("tile_size")) {
+        s.tileSize = v.at("tile_size").integer(1, 1024);
+    }
+    if (v.has("cutoff")) {
+        s.cutoff = static_cast<float>(v.at("cutoff").number(0.0, 0.999999, "in [0, 1)"));
+    }
+    if (v.has("seed")) {
+        s.seed = static_cast<std::uint32_t>(v.at("seed").integer(0, 2147483647));
+    }
+    if (v.has("jitter")) {
+        s.jitter = v.at("jitter").boolean();
+    }
+    if (v.has("max_hits")) {
+        s.trace.maxHitsPerRay = static_cast<std::size_t>(v.at("max_hits").integer(1, 1 << 24));
+    }
+    if (v.has("encoding")) {
+        const std::string e = v.at("encoding").string();
+        if (e == "float32") {
+            s.valueEncoding = ValueEncoding::Float32;
+        } else if (e == "float16") {
+            s.valueEncoding = ValueEncoding::Float16;
+        } else {
+            v.at("encoding").fail("unknown encoding \"" + e + "\"; expected \"float32\" or \"float16\"");
+        }
+    }
+    if (v.has("compression")) {
+        const std::string c = v.at("compression").string();
+        if (c == "none") {
+            s.compression = TileCompression::None;
+        } else if (c == "zlib") {
+            s.compression = TileCompression::Zlib;
+        } else if (c == "zstd") {
+            s.compression = TileCompression::Zstd;
+        } else {
+            v.at("compression").fail("unknown compression \"" + c + "\"; expected \"none\", \"zlib\" or \"zstd\"");
+        }
+    }
+    if (v.has("interpretation")) {
+        const std::string i = v.at("interpretation").string();
+        if (i == "continuous") {
+            s.interpretation = Interpretation::Continuous;
+        } else if (i == "discrete") {
+            s.interpretation = Interpretation::Discrete;
+        } else {
+            v.at("interpretation").fail("unknown interpretation \"" + i + "\"; expected \"continuous\" or \"discrete\"");
+        }
+    }
+}
+
+// "transform": a 4x4 row-major matrix (16 numbers or 4 rows), or
+// {"translate": [x, y, z], "rotate": [degrees, ax, ay, az], "scale": s or [sx, sy, sz]},
+// applied as translate * rotate * scale.
+Matrix4 parseTransform(const Value& v)
+{
+    Matrix4 m;
+    if (v.raw().is_array()) {
+        std::vector<double> e;
+        if (v.raw().size() == 16) {
+            e = v.numbers(16);
+        } else if (v.raw().size() == 4) {
+            for (std::size_t r = 0; r < 4; ++r) {
+                const auto row = v.at(r).numbers(4);
+                e.insert(e.end(), row.begin(), row.end());
+            }
+        } else {
+            v.fail("expected a 4x4 matrix (16 numbers or 4 rows of 4), got " + describe(v.raw()));
+        }
+        for (int i = 0; i < 16; ++i) {
+            m.m[i / 4][i % 4] = e[i];
+        }
+    } else {
+        v.onlyKeys({"translate", "rotate", "scale"});
+        Matrix4 t, r, s;
+        if (v.has("translate")) {
+            t = Matrix4::translate(v.at("translate").vec3());
+        }
+        if (v.has("rotate")) {
+            const auto a = v.at("rotate").numbers(4);
+            if (!(std::abs(a[1]) + std::abs(a[2]) + std::abs(a[3]) > 0.0)) {
+                v.at("rotate").fail("the rotation axis is zero");
+            }
+            r = Matrix4::rotate(a[0], {a[1], a[2], a[3]});
+        }
+        if (v.has("scale")) {
+            const Value sc = v.at("scale");
+            const Vec3 f = sc.raw().is_number() ? Vec3(sc.number(), sc.number(), sc.number()) : sc.vec3();
+            if (f.x == 0.0 || f.y == 0.0 || f.z == 0.0) {
+                sc.fail("a scale of 0 flattens the object");
+            }
+            s = Matrix4::scale(f);
+        }
+        m = t * r * s;
+    }
+    try {
+        (void)m.inverse();
+    } catch (const ValueError&) {
+        v.fail("the transform is singular (it flattens the object)");
+    }
+    return m;
+}
+
+std::string resolve(const Value& v, const std::string& sceneFile)
+{
+    const std::string name = v.string();
+    fs::path p(name);
+    if (p.is_relative()) {
+        p = fs::path(sceneFile).parent_path() / p;
+    }
+    if (!fs::exists(p)) {
+        v.fail("file \"" + name + "\" does not exist (looked for " + p.string() + ")");
+    }
+    return p.string();
+}
+
+// Runs a loader, prefixing its errors with where the object is in the scene file.
+template <class F> auto loading(const Value& v, F&& f) -> decltype(f())
+{
+    try {
+        return f();
+    } catch (const SceneError& e) {
+        v.fail(e.what());
+    } catch (const IoError& e) {
+        v.fail(e.what());
+    } catch (const ValueError& e) {
+        v.fail(e.what());
+    }
+}
+
+void parseObject(const Value& v, Scene& scene)
+{
+    v.requireObject();
+    const std::string type = v.at("type").string();
+    const std::string& file = scene.path;
+    const Matrix4 transform = v.has("transform") ? parseTransform(v.at("transform")) : Matrix4();
+    auto opacity = [&]() {
+        return v.has("opacity") ? v.at("opacity").rgb(0.0, 1.0, "in [0, 1]") : Rgb{1.0f, 1.0f, 1.0f};
+    };
+    auto surfaces = [&]() -> SurfaceScene& {
+        if (!scene.surfaces) {
+            scene.surfaces = std::make_unique<SurfaceScene>();
+        }
+        return *scene.surfaces;
+    };
+    auto volumes = [&]() -> VolumeScene& {
+        if (!scene.volumes) {
+            scene.volumes = std::make_unique<VolumeScene>();
+        }
+        return *scene.volumes;
+    };
+    if (type == "quad") {
+        v.onlyKeys({"type", "center", "normal", "size", "opacity", "transform", "name"});
+        const auto size = v.at("size").numbers(2);
+        TriangleMesh mesh = loading(v, [&] {
+            return makeQuad(v.at("center").vec3(), v.has("normal") ? v.at("normal").vec3() : Vec3(0, 1, 0),
+                            {size[0], size[1]}, opacity());
+        });
+        mesh.name = v.path();
+        transformMesh(mesh, transform);
+        loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
+    } else if (type == "sphere") {
+        v.onlyKeys({"type", "center", "radius", "opacity", "transform", "name"});
+        TriangleMesh mesh = loading(v, [&] {
+            return makeSphere(v.at("center").vec3(), v.at("radius").number(1e-12, INFINITY, "> 0"), 4, opacity());
+        });
+        mesh.name = v.path();
+        transformMesh(mesh, transform);
+        loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
+    } else if (type == "box") {
+        v.onlyKeys({"type", "min", "max", "opacity", "transform", "name"});
+        TriangleMesh mesh = loading(v, [&] { return makeBox(v.at("min").vec3(), v.at("max").vec3(), opacity()); });
+        mesh.name = v.path();
+        transformMesh(mesh, transform);
+        loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
+    } else if (type == "mesh") {
+        v.onlyKeys({"type", "file", "opacity", "transform", "name"});
+        const std::string path = resolve(v.at("file"), file);
+        TriangleMesh mesh = loading(v, [&] { return loadMesh(path, transform); });
+        const Rgb o = opacity();
+        mesh.opacity = o;
+        loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
+    } else if (type == "curves") {
+        v.onlyKeys({"type", "file", "opacity", "transform", "shape", "name"});
+        const std::string path = resolve(v.at("file"), file);
+        CurveSet curves = loading(v, [&] { return loadCurves(path, transform); });
+        curves.opacity = opacity();
+        if (v.has("shape")) {
+            const std::string shape = v.at("shape").string();
+            if (shape == "flat") {
+                curves.shape = CurveShape::Flat;
+            } else if (shape == "round") {
+                curves.shape = CurveShape::Round;
+            } else {
+                v.at("shape").fail("unknown curve shape \"" + shape + "\"; expected \"flat\" or \"round\"");
+            }
+        }
+        loading(v, [&] { surfaces().addCurves(std::move(curves)); });
+    } else if (type == "box_volume") {
+        v.onlyKeys({"type", "min", "max", "density", "transform", "name"});
+        BoxVolumeDesc box;
+        box.min = v.at("min").vec3();
+        box.max = v.at("max").vec3();
+        box.density = v.at("density").rgb(0.0, INFINITY, ">= 0");
+        box.transform = transform;
+        loading(v, [&] { volumes().addBox(box); });
+    } else if (type == "vdb") {
+        v.onlyKeys({"type", "file", "grid", "density_scale", "color", "level_set", "transform", "name"});
+        VdbVolumeDesc d;
+        d.file = resolve(v.at("file"), file);
+        if (v.has("grid")) {
+            d.grid = v.at("grid").string();
+        }
+        if (v.has("density_scale")) {
+            d.densityScale = static_cast<float>(v.at("density_scale").number(0.0, INFINITY, ">= 0"));
+        }
+        if (v.has("color")) {
+            d.color = v.at("color").rgb(0.0, INFINITY, ">= 0");
+        }
+        if (v.has("level_set")) {
+            const std::string policy = v.at("level_set").string();
+            if (policy == "refuse") {
+                d.levelSet = LevelSetPolicy::Refuse;
+            } else if (policy == "fog") {
+                d.levelSet = LevelSetPolicy::ConvertToFog;
+            } else {
+                v.at("level_set").fail("unknown level_set policy \"" + policy + "\"; expected \"refuse\" or \"fog\"");
+            }
+        }
+        d.transform = transform;
+        std::string note;
+        loading(v, [&] { volumes().addVdb(d, &note); });
+        if (!note.empty()) {
+            scene.notes.push_back(note);
+        }
+    } else {
+        v.at("type").fail("unknown object type \"" + type +
+                          "\"; expected quad, sphere, box, mesh, curves, box_volume or vdb");
+    }
+}
+
+} // namespace
+
+BakeScene Scene::bakeScene() const
+{
+    BakeScene b;
+    b.light = light;
+    b.surfaces = surfaces.get();
+    b.volumes = volumes.get();
+    return b;
+}
+
+Scene parseScene(const std::string& text, const std::string& path)
+{
+    json root;
+    try {
+        root = json::parse(text);
+    } catch (const json::exception& e) {
+        // nlohmann's message names the line and column ("[json.exception.parse_error.101]
+        // parse error at line 3, column 5: syntax error ..."); drop its bracketed prefix.
+        std::string what = e.what();
+        const auto close = what.find("] ");
+        DSM_THROW(SceneError, path << ": invalid JSON: " << (close == std::string::npos ? what : what.substr(close + 2)));
+    }
+    Scene scene;
+    scene.path = path;
+    const Value top(root, "", scene.path);
+    top.onlyKeys({"light", "camera", "map", "objects"});
+    scene.light = parseLight(top.at("light"));
+    if (top.has("camera")) {
+        scene.camera = parseCamera(top.at("camera"));
+    }
+    if (top.has("map")) {
+        parseMap(top.at("map"), scene.settings);
+    }
+    if (top.has("objects")) {
+        const Value objects = top.at("objects");
+        if (!objects.raw().is_array()) {
+            objects.fail("expected an array of objects, got " + describe(objects.raw()));
+        }
+        for (std::size_t i = 0; i < objects.raw().size(); ++i) {
+            parseObject(objects.at(i), scene);
+        }
+    }
+    if (scene.surfaces) {
+        scene.surfaces->commit();
+    }
+    return scene;
+}
+
+Scene loadScene(const std::string& path)
+{
+    std::ifstream in(path, std::ios::binary);
+    if (!in) {
+        DSM_THROW(IoError, "cannot open scene file '" << path << "': " << std::strerror(errno));
+    }
+    std::ostringstream text;
+    text << in.rdbuf();
+    return parseScene(text.str(), path);
+}
+
+} // namespace dsm

@@ -1,0 +1,62 @@
+#pragma once
+// Runs the real dsm binary and captures its exit code, standard output and standard error.
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <sys/wait.h>
+
+namespace dsm::test {
+
+struct RunResult
+{
+    int code = -1;
+    std::string out, err;
+};
+
+inline std::string tmpPath(const std::string& name) { return std::string(DSM_TEST_TMP_DIR) + "/" + name; }
+
+inline std::string readText(const std::string& path)
+{
+    std::ifstream in(path, std::ios::binary);
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+inline void writeText(const std::string& path, const std::string& text)
+{
+    std::ofstream(path, std::ios::binary) << text;
+}
+
+/// Runs `dsm ARGS` (a shell fragment; quote paths yourself), stdin from @a input if given.
+inline RunResult runDsm(const std::string& args, const std::string& input = "")
+{
+    static int counter = 0;
+    const std::string base = tmpPath("run" + std::to_string(++counter));
+    std::string command = std::string(DSM_EXE) + " " + args + " > '" + base + ".out' 2> '" + base + ".err'";
+    if (!input.empty()) {
+        writeText(base + ".in", input);
+        command += " < '" + base + ".in'";
+    } else {
+        command += " < /dev/null";
+    }
+    const int status = std::system(command.c_str());
+    RunResult r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    r.out = readText(base + ".out");
+    r.err = readText(base + ".err");
+    return r;
+}
+
+/// Number of lines in @a text (a last line without newline counts).
+inline int lineCount(const std::string& text)
+{
+    int n = 0;
+    for (char c : text) {
+        n += c == '\n';
+    }
+    return n + (!text.empty() && text.back() != '\n');
+}
+
+} // namespace dsm::test

@@ -1,0 +1,320 @@
+// End-to-end tests of the dsm command line: every command on small scenes, bad scenes, bad
+// maps and bad arguments, checking exit codes, outputs and messages.
+
+#include "CliTestUtil.h"
+
+#include <ImfDeepFrameBuffer.h>
+#include <ImfDeepScanLineInputFile.h>
+#include <ImfHeader.h>
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+
+using namespace dsm::test;
+using nlohmann::json;
+
+namespace {
+
+// A semi-transparent quad (opacity 0.5) at depth 5 over a homogeneous slab of extinction 0.5
+// between depths 7 and 9, under a directional light 10 units up: behind both, V is
+// 0.5 exp(-0.5 * 2).
+const char* SLAB_SCENE = R"({
+  "light": {"type": "directional", "from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1],
+            "size": [4, 4], "near": 0.1, "far": 20},
+  "camera": {"from": [6, 4, 6], "to": [0, 1, 0], "fov": 40, "resolution": [48, 32]},
+  "map": {"resolution": [16, 16], "samples": 2, "filter": {"type": "box", "width": 1},
+          "epsilon": 0, "volume_step": 0.01, "tile_size": 8},
+  "objects": [
+    {"type": "quad", "center": [0, 5, 0], "normal": [0, 1, 0], "size": [8, 8], "opacity": 0.5},
+    {"type": "box_volume", "min": [-3, 1, -3], "max": [3, 3, 3], "density": 0.5},
+    {"type": "quad", "center": [0, -0.5, 0], "normal": [0, 1, 0], "size": [12, 12]}
+  ]
+})";
+
+const double BEHIND_BOTH = 0.5 * std::exp(-1.0);
+
+std::string bakedSlabMap()
+{
+    static std::string map;
+    if (map.empty()) {
+        const std::string scene = tmpPath("slab.json");
+        writeText(scene, SLAB_SCENE);
+        map = tmpPath("slab.dtex");
+        const RunResult r = runDsm("bake '" + scene + "' -o '" + map + "' --quiet");
+        REQUIRE(r.code == 0);
+        REQUIRE(std::filesystem::exists(map));
+    }
+    return map;
+}
+
+} // namespace
+
+TEST_CASE("dsm bake prints a summary and writes the map", "[apps][bake]")
+{
+    const std::string scene = tmpPath("slab-bake.json");
+    writeText(scene, SLAB_SCENE);
+    const RunResult r = runDsm("bake '" + scene + "' -o '" + tmpPath("bake.dtex") + "' --threads 2 --seed 3");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK(r.out.find("rays 1024") != std::string::npos); // 16 x 16 pixels x 2 x 2 samples
+    CHECK(r.out.find("nodes") != std::string::npos);
+    CHECK(r.out.find("largest compression error") != std::string::npos);
+    CHECK(r.out.find("file ") != std::string::npos);
+    CHECK(r.err.find("100%") != std::string::npos); // progress lines when stderr is not a terminal
+    const RunResult quiet = runDsm("bake '" + scene + "' -o '" + tmpPath("bake.dtex") + "' -q");
+    CHECK(quiet.code == 0);
+    CHECK(quiet.out.empty());
+    CHECK(quiet.err.empty());
+}
+
+TEST_CASE("dsm info and dump describe the map", "[apps][info]")
+{
+    const std::string map = bakedSlabMap();
+    RunResult r = runDsm("info '" + map + "'");
+    REQUIRE(r.code == 0);
+    CHECK(r.out.find("16 x 16 pixels, 1 channel") != std::string::npos);
+    CHECK(r.out.find("tiles: 4") != std::string::npos);
+    r = runDsm("info '" + map + "' --json");
+    REQUIRE(r.code == 0);
+    const json info = json::parse(r.out);
+    CHECK(info["resolution"] == json::array({16, 16}));
+    CHECK(info["channels"] == 1);
+    CHECK(info["epsilon"] == 0.0);
+    CHECK(info["nodes_per_pixel"]["max"].get<int>() > 0);
+
+    r = runDsm("dump '" + map + "' --pixel 8 8");
+    REQUIRE(r.code == 0);
+    CHECK(r.out.find("pixel (8, 8)") != std::string::npos);
+    CHECK(r.out.find("z 5:") != std::string::npos); // the quad's step
+    r = runDsm("dump '" + map + "' --pixel 8 8 --json");
+    REQUIRE(r.code == 0);
+    const json dump = json::parse(r.out);
+    REQUIRE(dump["nodes"].size() >= 4);
+    CHECK(dump["nodes"][0]["z"].get<double>() == Approx(5.0));
+    CHECK(dump["nodes"][1]["v"][0].get<double>() == Approx(0.5));
+
+    r = runDsm("dump '" + map + "' --pixel 99 0");
+    CHECK(r.code == 1);
+    CHECK(r.err.find("outside the 16 x 16 map") != std::string::npos);
+}
+
+TEST_CASE("dsm lookup gives the analytic visibility at world points", "[apps][lookup]")
+{
+    const std::string map = bakedSlabMap();
+    RunResult r = runDsm("lookup '" + map + "' --world 0.3 0 0.2");
+    REQUIRE(r.code == 0);
+    CHECK(std::stod(r.out) == Approx(BEHIND_BOTH).margin(1e-4));
+    CHECK(lineCount(r.out) == 1);
+
+    // Between the quad and the slab, and in the middle of the slab.
+    writeText(tmpPath("points.txt"), "0.3 4 0.2\n# a comment\n\n-1 2 1\n1.5 0 -1.5\n");
+    r = runDsm("lookup '" + map + "' --points '" + tmpPath("points.txt") + "'");
+    REQUIRE(r.code == 0);
+    REQUIRE(lineCount(r.out) == 3);
+    double a, b, c;
+    REQUIRE(std::sscanf(r.out.c_str(), "%lf\n%lf\n%lf", &a, &b, &c) == 3);
+    CHECK(a == Approx(0.5).margin(1e-4));
+    CHECK(b == Approx(0.5 * std::exp(-0.5)).margin(1e-4));
+    CHECK(c == Approx(BEHIND_BOTH).margin(1e-4));
+
+    r = runDsm("lookup '" + map + "' --points - --filter gaussian --width 3 --json", "0.3 0 0.2\n");
+    REQUIRE(r.code == 0);
+    CHECK(json::parse(r.out)["visibility"].get<double>() == Approx(BEHIND_BOTH).margin(1e-3));
+
+    r = runDsm("lookup '" + map + "' --points -", "1 2\n");
+    CHECK(r.code == 1);
+    CHECK(lineCount(r.err) == 1);
+    CHECK(r.err.find("line 1") != std::string::npos);
+    r = runDsm("lookup '" + map + "'");
+    CHECK(r.code == 1);
+    CHECK(r.err.find("--world") != std::string::npos);
+}
+
+TEST_CASE("dsm slice writes a PNG and dsm export a deep EXR that OpenEXR reads back", "[apps][export]")
+{
+    const std::string map = bakedSlabMap();
+    RunResult r = runDsm("slice '" + map + "' --depth 8 -o '" + tmpPath("slice.png") + "'");
+    REQUIRE(r.code == 0);
+    CHECK(readText(tmpPath("slice.png")).substr(1, 3) == "PNG");
+
+    const std::string exr = tmpPath("deep.exr");
+    r = runDsm("export '" + map + "' -o '" + exr + "'");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    Imf::DeepScanLineInputFile file(exr.c_str());
+    REQUIRE(file.header().dataWindow().max.x == 15);
+    const int w = 16, h = 16;
+    std::vector<unsigned int> counts(w * h);
+    Imf::DeepFrameBuffer fb;
+    fb.insertSampleCountSlice(Imf::Slice(Imf::UINT, reinterpret_cast<char*>(counts.data()), sizeof(unsigned), sizeof(unsigned) * w));
+    file.setFrameBuffer(fb);
+    file.readPixelSampleCounts(0, h - 1);
+    std::vector<std::vector<float>> z(w * h), zBack(w * h), alpha(w * h);
+    std::vector<float*> zp(w * h), zbp(w * h), ap(w * h);
+    for (int i = 0; i < w * h; ++i) {
+        z[i].resize(counts[i]);
+        zBack[i].resize(counts[i]);
+        alpha[i].resize(counts[i]);
+        zp[i] = z[i].data();
+        zbp[i] = zBack[i].data();
+        ap[i] = alpha[i].data();
+    }
+    fb.insert("Z", Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(zp.data()), sizeof(float*), sizeof(float*) * w, sizeof(float)));
+    fb.insert("ZBack", Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(zbp.data()), sizeof(float*), sizeof(float*) * w, sizeof(float)));
+    fb.insert("A", Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(ap.data()), sizeof(float*), sizeof(float*) * w, sizeof(float)));
+    file.setFrameBuffer(fb);
+    file.readPixelSampleCounts(0, h - 1); // a new frame buffer forgets them
+    file.readPixels(0, h - 1);
+    // Compositing the samples of a pixel gives back its visibility: the first sample is the
+    // quad (a point sample at depth 5, A = 0.5), then volume samples, then the ground.
+    const int p = 8 * w + 8;
+    REQUIRE(counts[p] >= 3);
+    CHECK(z[p][0] == Approx(5.0));
+    CHECK(zBack[p][0] == z[p][0]);
+    CHECK(alpha[p][0] == Approx(0.5));
+    double transmitted = 1.0;
+    for (unsigned k = 0; k < counts[p]; ++k) {
+        CHECK(zBack[p][k] >= z[p][k]);
+        if (zBack[p][k] <= 9.0f + 1e-4f) {
+            transmitted *= 1.0 - alpha[p][k];
+        }
+    }
+    CHECK(transmitted == Approx(BEHIND_BOTH).margin(1e-4)); // the ground at depth 10.5 blocks the rest
+}
+
+TEST_CASE("dsm render draws the camera view with map or traced shadows", "[apps][render]")
+{
+    const std::string map = bakedSlabMap();
+    const std::string scene = tmpPath("slab.json");
+    RunResult r = runDsm("render '" + scene + "' --map '" + map + "' -o '" + tmpPath("render.png") + "' --compare");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK(r.out.find("rendered") != std::string::npos);
+    CHECK(r.out.find("compare: dsm") != std::string::npos);
+    CHECK(readText(tmpPath("render.png")).substr(1, 3) == "PNG");
+    r = runDsm("render '" + scene + "' --shadows raytrace -o '" + tmpPath("render.exr") + "'");
+    REQUIRE(r.code == 0);
+    CHECK(std::filesystem::file_size(tmpPath("render.exr")) > 100);
+    r = runDsm("render '" + scene + "' -o '" + tmpPath("render.png") + "'");
+    CHECK(r.code == 1);
+    CHECK(r.err.find("--map") != std::string::npos);
+    r = runDsm("render '" + scene + "' --map '" + map + "' -o '" + tmpPath("render.tif") + "'");
+    CHECK(r.code == 1);
+    CHECK(r.err.find(".png or .exr") != std::string::npos);
+}
+
+TEST_CASE("dsm refuses bad scenes with one line naming the file and the JSON path", "[apps][errors]")
+{
+    const std::string base = R"({"light": {"type": "directional", "from": [0, 10, 0], "to": [0, 0, 0],
+        "up": [0, 0, 1], "size": [4, 4]}, "map": {"resolution": [4, 4]}, "objects": [OBJ]})";
+    auto scene = [&](const std::string& objects) {
+        std::string s = base;
+        s.replace(s.find("OBJ"), 3, objects);
+        return s;
+    };
+    struct Case
+    {
+        const char* name;
+        std::string text;
+        const char* expected;
+    };
+    const std::vector<Case> cases = {
+        {"syntax", "{\"light\": {", "invalid JSON"},
+        {"unknown key", scene(R"({"type": "quad", "center": [0, 1, 0], "size": [1, 1], "opactiy": 0.5})"),
+         "objects[0].opactiy: unknown key"},
+        {"unknown type", scene(R"({"type": "teapot"})"), "objects[0].type: unknown object type"},
+        {"wrong type", scene(R"({"type": "quad", "center": "here", "size": [1, 1]})"), "objects[0].center: expected"},
+        {"missing file", scene(R"({"type": "mesh", "file": "nowhere.ply"})"), "objects[0].file: file \"nowhere.ply\""},
+        {"infinite", scene(R"({"type": "box_volume", "min": [0, 0, 0], "max": [1, 1, 1], "density": 1e999})"),
+         "number overflow parsing '1e999'"},
+        {"NaN", scene(R"({"type": "box_volume", "min": [0, 0, 0], "max": [1, 1, 1], "density": NaN})"),
+         "invalid JSON"},
+        {"negative density", scene(R"({"type": "box_volume", "min": [0, 0, 0], "max": [1, 1, 1], "density": -1})"),
+         "objects[0].density: expected a finite number >= 0"},
+        {"opacity", scene(R"({"type": "quad", "center": [0, 1, 0], "size": [1, 1], "opacity": 1.5})"),
+         "objects[0].opacity"},
+        {"rgb opacity", scene(R"({"type": "quad", "center": [0, 1, 0], "size": [1, 1], "opacity": [0.5, 2, 0]})"),
+         "objects[0].opacity[1]"},
+        {"zero resolution",
+         R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [4, 4]}, "map": {"resolution": [0, 4]}})",
+         "map.resolution[0]"},
+        {"no extent", R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [0, 4]}})",
+         "light.size: the light has no extent"},
+        {"spot fov", R"({"light": {"type": "spot", "from": [0, 10, 0], "to": [0, 0, 0], "fov": 0}})", "light.fov"},
+        {"parallel up", R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 1, 0], "size": [4, 4]}})",
+         "parallel"},
+        {"no light", R"({"objects": []})", "missing key \"light\""},
+    };
+    for (const Case& c : cases) {
+        INFO(c.name);
+        const std::string path = tmpPath("bad.json");
+        writeText(path, c.text);
+        const RunResult r = runDsm("bake '" + path + "' -o '" + tmpPath("bad.dtex") + "'");
+        INFO(r.err);
+        CHECK(r.code == 1);
+        CHECK(lineCount(r.err) == 1);
+        CHECK(r.err.find("bad.json") != std::string::npos);
+        CHECK(r.err.find(c.expected) != std::string::npos);
+        CHECK_FALSE(std::filesystem::exists(tmpPath("bad.dtex")));
+    }
+    const RunResult missing = runDsm("bake '" + tmpPath("no-such-scene.json") + "' -o x.dtex");
+    CHECK(missing.code == 1);
+    CHECK(missing.err.find("cannot open scene file") != std::string::npos);
+}
+
+TEST_CASE("dsm refuses bad maps and bad arguments with one line", "[apps][errors]")
+{
+    writeText(tmpPath("garbage.dtex"), "this is not a deep shadow map, just text\n");
+    RunResult r = runDsm("info '" + tmpPath("garbage.dtex") + "'");
+    CHECK(r.code == 1);
+    CHECK(lineCount(r.err) == 1);
+    CHECK(r.err.find("garbage.dtex") != std::string::npos);
+
+    // A valid map cut short.
+    const std::string map = bakedSlabMap();
+    const std::string bytes = readText(map);
+    writeText(tmpPath("cut.dtex"), bytes.substr(0, bytes.size() / 2));
+    for (const char* command : {"info", "export"}) {
+        r = runDsm(std::string(command) + " '" + tmpPath("cut.dtex") + "'" +
+                   (std::string(command) == "export" ? " -o '" + tmpPath("cut.exr") + "'" : ""));
+        CHECK(r.code == 1);
+        CHECK(lineCount(r.err) == 1);
+        CHECK(r.err.find("cut.dtex") != std::string::npos);
+    }
+    r = runDsm("lookup '" + tmpPath("missing.dtex") + "' --world 0 0 0");
+    CHECK(r.code == 1);
+    CHECK(r.err.find("missing.dtex") != std::string::npos);
+
+    r = runDsm("bake");
+    CHECK(r.code == 2);
+    CHECK(lineCount(r.err) == 1);
+    r = runDsm("frobnicate");
+    CHECK(r.code == 2);
+    r = runDsm("bake x.json -o y.dtex --samples 0");
+    CHECK(r.code == 2);
+    CHECK(r.err.find("samples") != std::string::npos);
+    r = runDsm("--help");
+    CHECK(r.code == 0);
+    CHECK(r.out.find("bake") != std::string::npos);
+}
+
+TEST_CASE("The built-in example bakes and renders", "[apps][example]")
+{
+    const std::string folder = tmpPath("example");
+    std::filesystem::remove_all(folder);
+    RunResult r = runDsm("example -o '" + folder + "'");
+    REQUIRE(r.code == 0);
+    REQUIRE(std::filesystem::exists(folder + "/smoke.vdb"));
+    r = runDsm("bake '" + folder + "/scene.json' -o '" + folder + "/map.dtex' --resolution 48 48 --samples 2 -q");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    r = runDsm("render '" + folder + "/scene.json' --map '" + folder + "/map.dtex' -o '" + folder + "/render.png'");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    r = runDsm("info '" + folder + "/map.dtex' --json");
+    REQUIRE(r.code == 0);
+    // The smoke and the ground shadow part of the map: some pixel ends below 1.
+    CHECK(json::parse(r.out)["nodes"].get<long long>() > 0);
+}

@@ -1,0 +1,56 @@
+#include "apps/SceneFile.h"
+#include "core/Error.h"
+
+#include <catch2/catch.hpp>
+
+using namespace dsm;
+
+TEST_CASE("Scene files: defaults, overrides and transforms", "[apps][scene]")
+{
+    const Scene s = parseScene(R"({
+      "light": {"type": "spot", "from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "fov": 60},
+      "map": {"resolution": [64, 32], "samples": 3, "filter": {"type": "triangle", "width": 2},
+              "epsilon": 0.02, "volume_step": 0.1, "encoding": "float16", "compression": "zstd"},
+      "objects": [
+        {"type": "quad", "center": [0, 0, 0], "size": [2, 2], "opacity": [0.5, 0.25, 0.125],
+         "transform": {"translate": [0, 1, 0], "rotate": [90, 1, 0, 0], "scale": 2}},
+        {"type": "box_volume", "min": [0, 0, 0], "max": [1, 1, 1], "density": 2}
+      ]})",
+                               "/tmp/inline.json");
+    CHECK(s.light.type == LightType::Spot);
+    CHECK(s.light.fov == 60);
+    CHECK(s.settings.width == 64);
+    CHECK(s.settings.height == 32);
+    CHECK(s.settings.samples == 3);
+    CHECK(s.settings.filter == PixelFilter(FilterType::Triangle, 2));
+    CHECK(s.settings.valueEncoding == ValueEncoding::Float16);
+    CHECK(s.settings.compression == TileCompression::Zstd);
+    REQUIRE(s.surfaces);
+    REQUIRE(s.volumes);
+    CHECK(s.surfaces->channels() == 3); // a coloured opacity makes the map RGB
+    CHECK(s.volumes->channels() == 1);
+    Vec3 lo, hi;
+    s.surfaces->bounds(lo, hi);
+    // The 2 x 2 quad in the xz plane, scaled by 2 and turned upright about x, then lifted by 1.
+    CHECK(hi.y - lo.y == Approx(4.0));
+    CHECK(lo.y == Approx(-1.0));
+    CHECK(!s.camera);
+
+    const Scene bare = parseScene(R"({"light": {"from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [1, 1]}})",
+                                  "/tmp/bare.json");
+    CHECK(!bare.surfaces); // nothing to trace
+    CHECK(!bare.volumes);  // no volume work at all
+    CHECK(bare.settings.samples == 4);
+}
+
+TEST_CASE("Scene files: a singular transform and a bad matrix are refused", "[apps][scene][errors]")
+{
+    const std::string head = R"({"light": {"from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [1, 1]},
+        "objects": [{"type": "quad", "center": [0, 0, 0], "size": [1, 1], "transform": )";
+    CHECK_THROWS_WITH(parseScene(head + R"({"scale": [1, 0, 1]}}]})", "s.json"),
+                      Catch::Contains("objects[0].transform.scale"));
+    CHECK_THROWS_WITH(parseScene(head + R"([1, 2, 3]}]})", "s.json"), Catch::Contains("4x4 matrix"));
+    CHECK_THROWS_WITH(parseScene(head + R"([0,0,0,0, 0,0,0,0, 0,0,0,0, 0,0,0,1]}]})", "s.json"),
+                      Catch::Contains("singular"));
+    CHECK_THROWS_AS(parseScene(head + R"({"spin": 3}}]})", "s.json"), SceneError);
+}

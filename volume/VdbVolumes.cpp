@@ -1,0 +1,424 @@
+#include "volume/VdbVolumes.h"
+
+#include "core/Error.h"
+#include "volume/detail/VolumeData.h"
+
+#include <openvdb/io/File.h>
+#include <openvdb/tools/ChangeBackground.h>
+#include <openvdb/tools/LevelSetUtil.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <mutex>
+#include <sstream>
+
+namespace dsm {
+
+using detail::VolumeData;
+
+struct VolumeScene::Impl
+{
+    detail::VolumeList volumes;
+    int channels = 1;
+};
+
+namespace {
+
+void initializeOpenVdb()
+{
+    static std::once_flag once;
+    std::call_once(once, [] { openvdb::initialize(); });
+}
+
+bool isAffine(const Matrix4& m)
+{
+    return m.m[3][0] == 0.0 && m.m[3][1] == 0.0 && m.m[3][2] == 0.0 && m.m[3][3] == 1.0;
+}
+
+/// Checks a scene transform and returns its inverse.
+Matrix4 checkedInverse(const Matrix4& m, const std::string& what)
+{
+    if (!m.isFinite()) {
+        DSM_THROW(SceneError, "the transform of " << what << " is not finite: " << m);
+    }
+    if (!isAffine(m)) {
+        DSM_THROW(SceneError, "the transform of " << what << " is not affine (last row " << m.m[3][0] << ' '
+                                                  << m.m[3][1] << ' ' << m.m[3][2] << ' ' << m.m[3][3]
+                                                  << ", expected 0 0 0 1): volumes take no projection");
+    }
+    Matrix4 inverse;
+    try {
+        inverse = m.inverse();
+    } catch (const ValueError&) {
+        DSM_THROW(SceneError, "the transform of " << what << " is singular (it flattens the volume): " << m);
+    }
+    if (!inverse.isFinite()) {
+        DSM_THROW(SceneError, "the transform of " << what << " is too close to singular: " << m);
+    }
+    return inverse;
+}
+
+bool allEqual(const float* v)
+{
+    return v[0] == v[1] && v[1] == v[2];
+}
+
+std::string gridClassName(openvdb::GridClass gridClass)
+{
+    switch (gridClass) {
+    case openvdb::GRID_LEVEL_SET: return "level set";
+    case openvdb::GRID_FOG_VOLUME: return "fog";
+    case openvdb::GRID_STAGGERED: return "staggered";
+    default: return "";
+    }
+}
+
+/// "density (float fog)", "vel (vec3s)".
+std::string describeGridMeta(const openvdb::GridBase& grid)
+{
+    std::string kind = grid.valueType();
+    const std::string cls = gridClassName(grid.getGridClass());
+    if (!cls.empty()) {
+        kind += " " + cls;
+    }
+    return grid.getName() + " (" + kind + ")";
+}
+
+std::string fileName(const std::string& path)
+{
+    return std::filesystem::path(path).filename().string();
+}
+
+openvdb::FloatGrid::Ptr toFloatGrid(const openvdb::GridBase::Ptr& base)
+{
+    if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) {
+        return f;
+    }
+    auto d = openvdb::gridPtrCast<openvdb::DoubleGrid>(base);
+    if (!d) {
+        return nullptr;
+    }
+    // The value-converting deep copy keeps the topology (voxels, tiles, active states).
+    auto tree = std::make_shared<openvdb::FloatTree>(d->tree());
+    openvdb::FloatGrid::Ptr f = openvdb::FloatGrid::create(tree);
+    f->setTransform(d->transform().copy());
+    f->setName(d->getName());
+    f->setGridClass(d->getGridClass());
+    return f;
+}
+
+} // namespace
+
+VolumeScene::VolumeScene() : mImpl(std::make_unique<Impl>()) {}
+VolumeScene::~VolumeScene() = default;
+VolumeScene::VolumeScene(VolumeScene&&) noexcept = default;
+VolumeScene& VolumeScene::operator=(VolumeScene&&) noexcept = default;
+
+void VolumeScene::addVdb(const VdbVolumeDesc& desc, std::string* note)
+{
+    if (note) {
+        note->clear();
+    }
+    std::vector<std::string> notes;
+    const std::string& path = desc.file;
+    const std::string label = path + ":" + desc.grid;
+
+    // 1. The description's own values.
+    if (!std::isfinite(desc.densityScale) || desc.densityScale < 0.0f) {
+        DSM_THROW(SceneError, "volume " << label << " has density scale " << desc.densityScale
+                                        << ", expected a finite number >= 0");
+    }
+    for (int c = 0; c < 3; ++c) {
+        const float v = desc.color[static_cast<std::size_t>(c)];
+        if (!std::isfinite(v) || v < 0.0f) {
+            DSM_THROW(SceneError, "volume " << label << " has colour " << desc.color[0] << ' ' << desc.color[1] << ' '
+                                            << desc.color[2] << ", expected finite numbers >= 0");
+        }
+    }
+    checkedInverse(desc.transform, "volume " + label);
+
+    // 2. The file.
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) {
+        DSM_THROW(IoError, "volume file '" << path << "' does not exist");
+    }
+    if (std::filesystem::is_directory(path, ec)) {
+        DSM_THROW(IoError, "volume file '" << path << "' is a directory, expected a .vdb file");
+    }
+    if (!std::ifstream(path, std::ios::binary)) {
+        DSM_THROW(IoError, "cannot open volume file '" << path << "' for reading: check its permissions");
+    }
+    initializeOpenVdb();
+    openvdb::io::File file(path);
+    try {
+        file.open(/*delayLoad=*/false);
+    } catch (const std::exception& e) {
+        DSM_THROW(FormatError, "'" << path << "' is not a readable OpenVDB file (" << e.what()
+                                   << "); expected a .vdb written by OpenVDB 3 or later");
+    }
+
+    // 3. The grid: by name, listing what is there when it is missing.
+    openvdb::GridBase::Ptr base;
+    try {
+        openvdb::GridPtrVecPtr metas = file.readAllGridMetadata();
+        openvdb::GridBase::Ptr meta;
+        for (const auto& m : *metas) {
+            if (m && m->getName() == desc.grid) {
+                meta = m;
+                break;
+            }
+        }
+        if (!meta) {
+            std::ostringstream have;
+            for (std::size_t i = 0; i < metas->size(); ++i) {
+                have << (i ? ", " : "") << describeGridMeta(*(*metas)[i]);
+            }
+            file.close();
+            if (metas->empty()) {
+                DSM_THROW(SceneError, fileName(path) << " has no grid '" << desc.grid << "'; it has no grids at all");
+            }
+            DSM_THROW(SceneError, fileName(path) << " has no grid '" << desc.grid << "'; it has: " << have.str());
+        }
+        if (meta->valueType() != "float" && meta->valueType() != "double") {
+            file.close();
+            DSM_THROW(SceneError, "grid '" << desc.grid << "' in " << fileName(path) << " holds " << meta->valueType()
+                                           << " values; a density must be a float or double scalar grid");
+        }
+        base = file.readGrid(desc.grid);
+        file.close();
+    } catch (const dsm::Error&) {
+        throw;
+    } catch (const std::exception& e) {
+        DSM_THROW(FormatError, "cannot read grid '" << desc.grid << "' from '" << path << "': " << e.what()
+                                                    << "; the file may be truncated or corrupt");
+    }
+    openvdb::FloatGrid::Ptr grid = toFloatGrid(base);
+    if (!grid) {
+        DSM_THROW(SceneError, "grid '" << desc.grid << "' in " << fileName(path) << " holds " << base->valueType()
+                                       << " values; a density must be a float or double scalar grid");
+    }
+    if (base->isType<openvdb::DoubleGrid>()) {
+        notes.push_back("converted double grid '" + desc.grid + "' in " + fileName(path) + " to float");
+    }
+
+    // 4. The grid's transform must be affine (index space to world by one matrix).
+    if (!grid->transform().isLinear()) {
+        DSM_THROW(SceneError, "grid '" << desc.grid << "' in " << fileName(path) << " has a "
+                                       << grid->transform().mapType()
+                                       << " transform; only linear (affine) grid transforms are supported: "
+                                          "resample it to a linear transform");
+    }
+
+    // 5. Level sets are distances, not densities.
+    if (grid->getGridClass() == openvdb::GRID_LEVEL_SET) {
+        if (desc.levelSet == LevelSetPolicy::Refuse) {
+            DSM_THROW(SceneError,
+                      "grid '" << desc.grid << "' in " << fileName(path)
+                               << " is a level set, not a density; convert it to a fog volume (Houdini: Convert "
+                                  "VDB, Convert To: Fog Volume; OpenVDB: tools::sdfToFogVolume) or set level_set: "
+                                  "fog to convert it on load");
+        }
+        float minValue = std::numeric_limits<float>::infinity();
+        for (auto it = grid->cbeginValueOn(); it; ++it) {
+            minValue = std::min(minValue, *it);
+        }
+        const float band = std::min(std::abs(minValue), grid->background());
+        openvdb::tools::sdfToFogVolume(*grid);
+        std::ostringstream os;
+        os << "converted level set '" << desc.grid << "' in " << fileName(path)
+           << " to fog: density ramps from 0 at the surface to 1 at " << band
+           << " world units inside (the inner half of the narrow band), 1 deeper inside";
+        notes.push_back(os.str());
+    } else if (grid->background() != 0.0f) {
+        // Only active regions are marched; inside them the inactive voxels would read the
+        // background, so a non-zero background would add density in patches.
+        const float bg = grid->background();
+        openvdb::tools::changeBackground(grid->tree(), 0.0f);
+        std::ostringstream os;
+        os << "grid '" << desc.grid << "' in " << fileName(path) << " has background " << bg
+           << "; inactive voxels are read as 0 (only active voxels carry density)";
+        notes.push_back(os.str());
+    }
+
+    // 6. NaN voxels would spread through trilinear interpolation: read them as 0.
+    std::size_t nanCount = 0;
+    for (auto it = grid->tree().beginValueAll(); it; ++it) {
+        if (std::isnan(*it)) {
+            it.setValue(0.0f);
+            ++nanCount;
+        }
+    }
+    if (nanCount > 0) {
+        std::ostringstream os;
+        os << "grid '" << desc.grid << "' in " << fileName(path) << " has " << nanCount
+           << " NaN values; they are read as 0 (empty)";
+        notes.push_back(os.str());
+    }
+
+    // 7. Index space to world: the file's own map, then the scene transform.
+    // OpenVDB's Mat4d acts on row vectors (p' = p M, translation in row 3): transpose it.
+    const openvdb::Mat4d gm = grid->transform().baseMap()->getAffineMap()->getMat4();
+    Matrix4 indexToGrid;
+    for (int r = 0; r < 4; ++r) {
+        for (int c = 0; c < 4; ++c) {
+            indexToGrid.m[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)] = gm(c, r);
+        }
+    }
+    auto data = std::make_shared<VolumeData>();
+    data->kind = VolumeData::Kind::Grid;
+    data->label = label;
+    data->localToWorld = desc.transform * indexToGrid;
+    data->worldToLocal = checkedInverse(data->localToWorld, "grid '" + desc.grid + "' in " + fileName(path) +
+                                                                " (its own transform times the scene's)");
+    for (int c = 0; c < 3; ++c) {
+        data->sigma[c] = desc.densityScale * desc.color[static_cast<std::size_t>(c)];
+    }
+    data->rgb = !allEqual(data->sigma);
+
+    const std::uint64_t voxels = grid->activeVoxelCount();
+    const openvdb::Vec3d voxelSize = grid->voxelSize();
+    data->hasDensity = !grid->empty() && grid->tree().activeVoxelCount() + grid->tree().activeTileCount() > 0;
+    if (data->hasDensity) {
+        const openvdb::CoordBBox box = grid->evalActiveVoxelBoundingBox();
+        // Trilinear density is non-zero only within one voxel of an active voxel's centre.
+        data->localMin = Vec3(box.min().x() - 1, box.min().y() - 1, box.min().z() - 1);
+        data->localMax = Vec3(box.max().x() + 1, box.max().y() + 1, box.max().z() + 1);
+        // Marching happens in index space: an identity-transform shallow copy (sharing the
+        // tree) lets the intersector accept grids with non-uniform voxels too.
+        // The marcher reads leaf buffers directly (TrilinearSampler.h): make sure every one
+        // is allocated and loaded now, on this thread.
+        for (auto leaf = grid->tree().beginLeaf(); leaf; ++leaf) {
+            leaf->buffer().data();
+        }
+        openvdb::FloatGrid::Ptr indexGrid = grid->copy();
+        indexGrid->setTransform(openvdb::math::Transform::createLinearTransform(1.0));
+        data->grid = indexGrid;
+        // Dilation 1: the trilinear stencil reads one voxel beyond the active ones.
+        data->intersector = std::make_shared<detail::GridIntersector>(*indexGrid, 1);
+    } else {
+        notes.push_back("grid '" + desc.grid + "' in " + fileName(path) + " has no active voxels: it adds no density");
+    }
+    std::ostringstream d;
+    d << label << ": " << (base->isType<openvdb::DoubleGrid>() ? "double" : "float") << " "
+      << gridClassName(grid->getGridClass()) << ", " << voxels << " active voxels, voxel size " << voxelSize.x();
+    if (voxelSize.x() != voxelSize.y() || voxelSize.x() != voxelSize.z()) {
+        d << " x " << voxelSize.y() << " x " << voxelSize.z();
+    }
+    d << ", extinction " << data->sigma[0];
+    if (data->rgb) {
+        d << ' ' << data->sigma[1] << ' ' << data->sigma[2];
+    }
+    d << " per unit density";
+    data->description = d.str();
+
+    mImpl->volumes.push_back(std::move(data));
+    if (mImpl->volumes.back()->rgb) {
+        mImpl->channels = 3;
+    }
+    if (note) {
+        for (std::size_t i = 0; i < notes.size(); ++i) {
+            *note += (i ? "; " : "") + notes[i];
+        }
+    }
+}
+
+void VolumeScene::addBox(const BoxVolumeDesc& desc)
+{
+    std::ostringstream labelStream;
+    labelStream << "box " << mImpl->volumes.size();
+    const std::string label = labelStream.str();
+    for (int a = 0; a < 3; ++a) {
+        if (!std::isfinite(desc.min[a]) || !std::isfinite(desc.max[a]) || desc.min[a] > desc.max[a]) {
+            DSM_THROW(SceneError, label << " has corners " << desc.min << " and " << desc.max
+                                        << ", expected finite corners with min <= max in every axis");
+        }
+    }
+    for (float v : desc.density) {
+        if (!std::isfinite(v) || v < 0.0f) {
+            DSM_THROW(SceneError, label << " has density " << desc.density[0] << ' ' << desc.density[1] << ' '
+                                        << desc.density[2] << ", expected finite numbers >= 0");
+        }
+    }
+    auto data = std::make_shared<VolumeData>();
+    data->kind = VolumeData::Kind::Box;
+    data->label = label;
+    data->localToWorld = desc.transform;
+    data->worldToLocal = checkedInverse(desc.transform, label);
+    data->localMin = desc.min;
+    data->localMax = desc.max;
+    for (int c = 0; c < 3; ++c) {
+        data->sigma[c] = desc.density[static_cast<std::size_t>(c)];
+    }
+    data->rgb = !allEqual(data->sigma);
+    std::ostringstream d;
+    d << label << ": homogeneous box " << desc.min << " - " << desc.max << ", extinction " << data->sigma[0];
+    if (data->rgb) {
+        d << ' ' << data->sigma[1] << ' ' << data->sigma[2];
+    }
+    data->description = d.str();
+    mImpl->volumes.push_back(std::move(data));
+    if (mImpl->volumes.back()->rgb) {
+        mImpl->channels = 3;
+    }
+}
+
+bool VolumeScene::empty() const
+{
+    return mImpl->volumes.empty();
+}
+
+std::size_t VolumeScene::size() const
+{
+    return mImpl->volumes.size();
+}
+
+int VolumeScene::channels() const
+{
+    return mImpl->channels;
+}
+
+std::unique_ptr<VolumeMarcher> VolumeScene::makeMarcher(double step) const
+{
+    return makeMarcher(step, VolumeMarchOptions());
+}
+
+std::unique_ptr<VolumeMarcher> VolumeScene::makeMarcher(double step, const VolumeMarchOptions& options) const
+{
+    if (!(std::isfinite(step) && step > 0.0)) {
+        DSM_THROW(ValueError, "volume step is " << step << ", expected a finite number of world units > 0");
+    }
+    return detail::makeSceneMarcher(mImpl->volumes, mImpl->channels, step, options);
+}
+
+void VolumeScene::bounds(Vec3& lo, Vec3& hi) const
+{
+    const double inf = std::numeric_limits<double>::infinity();
+    lo = Vec3(inf, inf, inf);
+    hi = Vec3(-inf, -inf, -inf);
+    for (const auto& v : mImpl->volumes) {
+        if (!v->hasDensity) {
+            continue;
+        }
+        for (int corner = 0; corner < 8; ++corner) {
+            const Vec3 p((corner & 1) ? v->localMax.x : v->localMin.x, (corner & 2) ? v->localMax.y : v->localMin.y,
+                         (corner & 4) ? v->localMax.z : v->localMin.z);
+            const Vec3 w = v->localToWorld.transformPoint(p);
+            lo = Vec3(std::min(lo.x, w.x), std::min(lo.y, w.y), std::min(lo.z, w.z));
+            hi = Vec3(std::max(hi.x, w.x), std::max(hi.y, w.y), std::max(hi.z, w.z));
+        }
+    }
+}
+
+std::vector<std::string> VolumeScene::describe() const
+{
+    std::vector<std::string> lines;
+    for (const auto& v : mImpl->volumes) {
+        lines.push_back(v->description);
+    }
+    return lines;
+}
+
+} // namespace dsm

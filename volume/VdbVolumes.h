@@ -1,0 +1,133 @@
+#pragma once
+/// @file VdbVolumes.h
+/// @brief The volumes of a scene (OpenVDB density grids and analytic boxes), marched into
+/// volume transmittance along light rays.
+///
+/// This header includes no OpenVDB header: the grids live behind a pimpl, so code that bakes
+/// volumes compiles without OpenVDB. See docs/VOLUME.md for the loading rules, the sample
+/// placement and the measured accuracy.
+///
+/// @code
+/// VolumeScene scene;
+/// VdbVolumeDesc smoke;
+/// smoke.file = "smoke.vdb";
+/// smoke.densityScale = 2.0f;
+/// std::string note;
+/// scene.addVdb(smoke, &note);          // note says what was converted, if anything
+/// auto marcher = scene.makeMarcher(0.1); // one per thread
+/// VolumeTransmittanceBuilder builder(scene.channels(), 1e-4f);
+/// marcher->march(ray, builder);
+/// TransmittanceFunction t = builder.finish();
+/// @endcode
+
+#include "core/Math.h"
+#include "core/VolumeSource.h"
+
+#include <array>
+#include <cstddef>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace dsm {
+
+/// What to do with a grid whose class is level set (a signed distance field, not a density).
+enum class LevelSetPolicy {
+    Refuse,       ///< throw SceneError saying how to convert it
+    ConvertToFog, ///< convert with OpenVDB's sdfToFogVolume and report it in the note
+};
+
+/// @brief One OpenVDB density grid placed in the scene.
+///
+/// Extinction per world unit at a point is density(point) * densityScale * color[c]. The grid
+/// is placed by its file's own transform (index to grid world) followed by @c transform (grid
+/// world to scene world).
+struct VdbVolumeDesc
+{
+    std::string file;                ///< path of the .vdb file
+    std::string grid = "density";    ///< name of the grid in the file
+    Matrix4 transform;               ///< scene transform, applied after the file's own (affine)
+    float densityScale = 1.0f;       ///< extinction multiplier, >= 0
+    /// Extinction colour multiplier per channel, each >= 0; if not all equal the scene is RGB.
+    std::array<float, 3> color{1.0f, 1.0f, 1.0f};
+    LevelSetPolicy levelSet = LevelSetPolicy::Refuse;
+};
+
+/// @brief A box of constant extinction between two corners in its local space, placed by an
+/// affine @c transform. For tests, examples and analytic checks.
+struct BoxVolumeDesc
+{
+    Vec3 min{0, 0, 0};
+    Vec3 max{1, 1, 1};
+    /// Extinction per world unit along the ray (as for grids, the transform does not scale
+    /// it), per channel, each >= 0; if not all equal the scene is RGB.
+    std::array<float, 3> density{1.0f, 1.0f, 1.0f};
+    Matrix4 transform; ///< local to world, affine and invertible
+};
+
+/// Options of a marcher beyond its step. The defaults are what the bake uses.
+struct VolumeMarchOptions
+{
+    /// Skip empty space with OpenVDB's hierarchical DDA (the default). Off, a grid is marched
+    /// over the whole bounding box of its active voxels: for benchmarks and tests only.
+    bool skipEmptySpace = true;
+};
+
+/// @brief All the volumes of a scene; a VolumeSource for the bake.
+///
+/// Build it on one thread (addVdb, addBox), then call makeMarcher once per thread. A marcher
+/// shares the loaded grids with the scene (read only) and keeps them alive, so it stays valid
+/// when the scene is changed or destroyed; volumes added after makeMarcher are not seen by it.
+class VolumeScene final : public VolumeSource
+{
+public:
+    VolumeScene();
+    ~VolumeScene() override;
+    VolumeScene(VolumeScene&&) noexcept;
+    VolumeScene& operator=(VolumeScene&&) noexcept;
+    VolumeScene(const VolumeScene&) = delete;
+    VolumeScene& operator=(const VolumeScene&) = delete;
+
+    /// @brief Loads grid @c desc.grid of @c desc.file and adds it to the scene.
+    ///
+    /// Float grids (also those stored as half) are used as they are; double grids are
+    /// converted to float. NaN voxels are read as 0 (and reported in the note). A level-set
+    /// grid is refused or converted to fog as @c desc.levelSet says.
+    /// @param note if not null, receives a line to print when something was converted or
+    ///             ignored (empty otherwise)
+    /// @throw IoError if the file does not exist or cannot be read
+    /// @throw FormatError if the file is not an OpenVDB file
+    /// @throw SceneError if the grid is missing (listing the grids there are), is not a
+    ///        scalar float/double grid, is a refused level set, has a non-affine (frustum)
+    ///        transform, or if densityScale, color or transform are invalid
+    void addVdb(const VdbVolumeDesc& desc, std::string* note = nullptr);
+
+    /// @brief Adds a homogeneous box.
+    /// @throw SceneError if a corner or density is not finite, min > max in some axis, a
+    ///        density is negative, or the transform is not affine and invertible
+    void addBox(const BoxVolumeDesc& desc);
+
+    /// True if no volume was added.
+    bool empty() const;
+    /// The number of volumes added (an empty grid counts, though it has no density).
+    std::size_t size() const;
+
+    int channels() const override;
+
+    /// @throw ValueError if @a step is not finite and > 0
+    std::unique_ptr<VolumeMarcher> makeMarcher(double step) const override;
+    /// @throw ValueError if @a step is not finite and > 0
+    std::unique_ptr<VolumeMarcher> makeMarcher(double step, const VolumeMarchOptions& options) const;
+
+    void bounds(Vec3& lo, Vec3& hi) const override;
+
+    /// One line per volume ("smoke.vdb:density float fog, 1049275 voxels, voxel 0.476, ...").
+    std::vector<std::string> describe() const;
+
+    struct Impl;
+
+private:
+    std::unique_ptr<Impl> mImpl;
+};
+
+} // namespace dsm

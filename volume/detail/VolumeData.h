@@ -1,0 +1,54 @@
+#pragma once
+/// @file VolumeData.h
+/// @brief Internals of volume/: the loaded volumes, shared read-only by the scene and its
+/// marchers. Private to volume/ (includes OpenVDB): never include it from another module.
+
+#include "core/Math.h"
+#include "core/VolumeSource.h"
+#include "volume/VdbVolumes.h"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/math/Ray.h>
+#include <openvdb/tools/RayIntersector.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace dsm {
+namespace detail {
+
+using IndexRay = openvdb::math::Ray<double>;
+using GridIntersector = openvdb::tools::VolumeRayIntersector<
+    openvdb::FloatGrid, openvdb::FloatTree::RootNodeType::ChildNodeType::LEVEL, IndexRay>;
+
+/// One volume of a scene, immutable once built.
+struct VolumeData
+{
+    enum class Kind { Box, Grid };
+
+    Kind kind = Kind::Box;
+    std::string label;          ///< for messages: "smoke.vdb:density" or "box 2"
+    float sigma[MAX_CHANNELS];  ///< extinction per world unit per unit density, per channel
+    bool rgb = false;           ///< sigma differs between channels
+    Matrix4 localToWorld;       ///< grid index space (or box local space) to world
+    Matrix4 worldToLocal;
+    /// Box: its corners. Grid: the index-space region where trilinear density can be non-zero
+    /// (the active voxel bbox grown by one voxel), used for bounds and unskipped marching.
+    Vec3 localMin, localMax;
+    bool hasDensity = true;     ///< false for a grid with no active voxels
+
+    // Grids only.
+    openvdb::FloatGrid::ConstPtr grid;            ///< identity transform: index space
+    std::shared_ptr<GridIntersector> intersector; ///< the master (owns the dilated mask)
+    std::string description;                       ///< for VolumeScene::describe()
+};
+
+using VolumeList = std::vector<std::shared_ptr<const VolumeData>>;
+
+/// The marcher of VolumeScene::makeMarcher (SceneMarcher.cpp).
+std::unique_ptr<VolumeMarcher> makeSceneMarcher(const VolumeList& volumes, int channels, double step,
+                                                const VolumeMarchOptions& options);
+
+} // namespace detail
+} // namespace dsm
