@@ -17,6 +17,9 @@
 #include <sstream>
 #include <thread>
 
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
 namespace dsm {
 
 std::string BakeSummary::toString() const
@@ -314,17 +317,11 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std
             }
         }
     };
-    if (threadCount == 1) {
-        work();
-    } else {
-        std::vector<std::thread> threads;
-        for (int t = 0; t < threadCount; ++t) {
-            threads.emplace_back(work);
-        }
-        for (std::thread& t : threads) {
-            t.join();
-        }
-    }
+    // TBB's workers (shared with Embree and OpenVDB, so nothing is oversubscribed), each
+    // pulling the next bucket: row-major completion, where TBB's own range splitting would
+    // hand the threads distant halves of the image and make the writer buffer them.
+    tbb::task_arena arena(threadCount);
+    arena.execute([&] { tbb::parallel_for(0, threadCount, [&](int) { work(); }, tbb::simple_partitioner()); });
     if (firstError) {
         std::rethrow_exception(firstError); // the writer's destructor removes its temporary file
     }

@@ -78,8 +78,8 @@ using BakeProgressCallback = std::function<void(const BakeProgress&)>;
 
 /// @brief Bakes the map of @a scene's light into @a outputPath.
 ///
-/// The image is cut into buckets of tileSize x tileSize pixels, baked in parallel in roughly
-/// row-major order (so the writer holds few tiles). A bucket traces the samples of its pixels
+/// The image is cut into buckets of tileSize x tileSize pixels, baked in parallel on TBB
+/// workers in roughly row-major order (so the writer holds few tiles). A bucket traces the samples of its pixels
 /// plus a margin as wide as the filter reaches, in 16-ray packets per pixel; each sample's
 /// surface transmittance is multiplied with its volume transmittance; each pixel's visibility
 /// is the filter-weighted merge of the samples it reaches, compressed with epsilon. The output

@@ -1,6 +1,6 @@
 # dsm_bake: the parallel bake from a light. Sees surfaces and volumes through core's
 # interfaces, so it includes neither Embree nor OpenVDB.
-find_package(Threads REQUIRED)
+find_package(TBB CONFIG REQUIRED COMPONENTS tbb)
 add_library(dsm_bake Bake.cpp)
 add_library(dsm::bake ALIAS dsm_bake)
-target_link_libraries(dsm_bake PUBLIC dsm::core dsm::io PRIVATE Threads::Threads dsm_warnings)
+target_link_libraries(dsm_bake PUBLIC dsm::core dsm::io PRIVATE TBB::tbb dsm_warnings)

@@ -131,11 +131,12 @@ void marchOurs(benchmark::State& state, const std::string& name, const VolumeMar
     VolumeTransmittanceBuilder builder(1, cutoff);
     std::uint64_t rays = 0;
     std::size_t nodes = 0;
+    TransmittanceFunction t(1); // reused, as the bake reuses each sample's function
     const auto start = std::chrono::steady_clock::now();
     for (auto _ : state) {
         for (const Ray& ray : f.rays) {
             marcher->march(ray, builder);
-            TransmittanceFunction t = builder.finish();
+            builder.finish(t);
             nodes += t.size();
             benchmark::DoNotOptimize(t);
         }

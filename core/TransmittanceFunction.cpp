@@ -69,20 +69,18 @@ void TransmittanceFunction::setValues(std::size_t i, const float* values)
     std::copy(values, values + mChannels, mValues.begin() + static_cast<std::ptrdiff_t>(i * mChannels));
 }
 
-std::size_t TransmittanceFunction::findSegment(double z, EvaluationCursor& cursor) const
+namespace {
+
+// The last node with depth <= z, given depths[0] <= z: exponential search outward from the
+// hint, then bisection inside the bracket. O(1) for coherent lookups, O(log n) at worst.
+std::size_t findNode(const float* depths, std::size_t n, double z, std::size_t hint)
 {
-    const std::size_t n = mDepths.size();
-    if (n == 0 || !(z >= mDepths[0])) { // NaN reads as "before the first node", never loops
-        return n;
-    }
-    // Bracket [lo, hi) with depth(lo) <= z < depth(hi) (hi = n meaning "past the end"),
-    // galloping outward from the hint, then binary search inside the bracket.
-    std::size_t lo = std::min(cursor.node, n - 1);
+    std::size_t lo = std::min(hint, n - 1);
     std::size_t hi;
-    if (mDepths[lo] <= z) {
+    if (depths[lo] <= z) {
         std::size_t step = 1;
         hi = lo + 1;
-        while (hi < n && mDepths[hi] <= z) {
+        while (hi < n && depths[hi] <= z) {
             lo = hi;
             hi = std::min(n, hi + step);
             step *= 2;
@@ -90,9 +88,9 @@ std::size_t TransmittanceFunction::findSegment(double z, EvaluationCursor& curso
     } else {
         std::size_t step = 1;
         hi = lo;
-        while (true) {
+        while (true) { // depths[0] <= z: stops at 0 at the latest
             const std::size_t next = hi > step ? hi - step : 0;
-            if (mDepths[next] <= z) {
+            if (depths[next] <= z) {
                 lo = next;
                 break;
             }
@@ -103,42 +101,58 @@ std::size_t TransmittanceFunction::findSegment(double z, EvaluationCursor& curso
     // Invariant: depth(lo) <= z, and hi == n or depth(hi) > z.
     while (hi - lo > 1) {
         const std::size_t mid = lo + (hi - lo) / 2;
-        if (mDepths[mid] <= z) {
+        if (depths[mid] <= z) {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    const std::size_t idx = lo;
-    cursor.node = idx;
-    return idx;
+    return lo;
+}
+
+} // namespace
+
+std::size_t TransmittanceFunction::findSegment(double z, EvaluationCursor& cursor) const
+{
+    const std::size_t n = mDepths.size();
+    if (n == 0 || !(z >= mDepths[0])) { // NaN reads as "before the first node", never loops
+        return n;
+    }
+    cursor.node = findNode(mDepths.data(), n, z, cursor.node);
+    return cursor.node;
+}
+
+void evaluateNodes(const float* depths, const float* values, std::size_t n, int channels, double z, float* out,
+                   EvaluationCursor& cursor, Interpretation interpretation)
+{
+    if (n == 0) {
+        std::fill(out, out + channels, 1.0f);
+        return;
+    }
+    if (!(z >= depths[0])) { // before the first node (or NaN)
+        std::copy(values, values + channels, out);
+        return;
+    }
+    const std::size_t i = findNode(depths, n, z, cursor.node);
+    cursor.node = i;
+    const float* a = values + i * channels;
+    if (i + 1 == n || interpretation == Interpretation::Discrete) {
+        std::copy(a, a + channels, out);
+        return;
+    }
+    const double z0 = depths[i];
+    const double z1 = depths[i + 1]; // > z >= z0, so z1 > z0: no division by zero
+    const double t = (z - z0) / (z1 - z0);
+    const float* b = a + channels;
+    for (int c = 0; c < channels; ++c) {
+        out[c] = static_cast<float>(a[c] + t * (static_cast<double>(b[c]) - a[c]));
+    }
 }
 
 void TransmittanceFunction::evaluate(double z, float* out, EvaluationCursor& cursor,
                                      Interpretation interpretation) const
 {
-    const std::size_t n = mDepths.size();
-    if (n == 0) {
-        std::fill(out, out + mChannels, 1.0f);
-        return;
-    }
-    const std::size_t i = findSegment(z, cursor);
-    if (i == n) { // before the first node
-        std::copy(values(0), values(0) + mChannels, out);
-        return;
-    }
-    const float* a = values(i);
-    if (i + 1 == n || interpretation == Interpretation::Discrete) {
-        std::copy(a, a + mChannels, out);
-        return;
-    }
-    const double z0 = mDepths[i];
-    const double z1 = mDepths[i + 1]; // > z >= z0, so z1 > z0: no division by zero
-    const double t = (z - z0) / (z1 - z0);
-    const float* b = values(i + 1);
-    for (int c = 0; c < mChannels; ++c) {
-        out[c] = static_cast<float>(a[c] + t * (static_cast<double>(b[c]) - a[c]));
-    }
+    evaluateNodes(mDepths.data(), mValues.data(), mDepths.size(), mChannels, z, out, cursor, interpretation);
 }
 
 float TransmittanceFunction::evaluate(double z, int channel, Interpretation interpretation) const

@@ -128,6 +128,13 @@ private:
     std::vector<float> mValues;
 };
 
+/// @brief Evaluation over raw node arrays (a function stored elsewhere, such as a pixel of a
+/// loaded DTEX tile), with exactly the rules of TransmittanceFunction::evaluate: empty is 1,
+/// constant outside the nodes, the value after a step, a NaN depth reads as "before the first
+/// node". @a depths has @a count entries, @a values count * channels. Hot path: no checks.
+void evaluateNodes(const float* depths, const float* values, std::size_t count, int channels, double z, float* out,
+                   EvaluationCursor& cursor, Interpretation interpretation = Interpretation::Continuous);
+
 /// A pixel's visibility is the same kind of function as a ray's transmittance.
 using VisibilityFunction = TransmittanceFunction;
 
