@@ -26,6 +26,8 @@ struct GeometryInfo
     RTCGeometry geometry = nullptr;
     const CurveSet* curves = nullptr;
     unsigned curveVertices = 2;     // control vertices per segment
+    const TriangleMesh* mesh = nullptr; // for face normals
+    bool quads = false;
 };
 
 struct RawHit
@@ -34,7 +36,6 @@ struct RawHit
     unsigned geomID;
     unsigned primID;
     float u, v;
-    float ng[3]; // geometric normal, only filled when a caller asked for normals
 };
 
 inline bool hitLess(const RawHit& a, const RawHit& b)
@@ -104,7 +105,6 @@ struct SurfaceTracer::Impl
     std::vector<RawHit> lanes[PACKET_SIZE];
     bool capped[PACKET_SIZE];
     std::vector<RawHit> kept;
-    bool wantNormals = false;
 
     void record(unsigned lane, const RawHit& hit)
     {
@@ -135,11 +135,6 @@ struct SurfaceTracer::Impl
             hit.primID = RTCHitN_primID(args->hit, args->N, i);
             hit.u = RTCHitN_u(args->hit, args->N, i);
             hit.v = RTCHitN_v(args->hit, args->N, i);
-            if (context->tracer->wantNormals) {
-                hit.ng[0] = RTCHitN_Ng_x(args->hit, args->N, i);
-                hit.ng[1] = RTCHitN_Ng_y(args->hit, args->N, i);
-                hit.ng[2] = RTCHitN_Ng_z(args->hit, args->N, i);
-            }
             context->tracer->record(RTCRayN_id(args->ray, args->N, i), hit);
             args->valid[i] = 0; // reject: traversal goes on and reports every hit
         }
@@ -156,6 +151,46 @@ struct SurfaceTracer::Impl
         return r;
     }
 
+    // Embree's traversal visits the nearer BVH child first, so hits arrive nearly front to
+    // back: insertion sort is close to linear on them (std::sort's partitioning is not).
+    static void sortHits(std::vector<RawHit>& raw)
+    {
+        if (raw.size() > 256) {
+            std::sort(raw.begin(), raw.end(), [](const RawHit& a, const RawHit& b) { return hitLess(a, b); });
+            return;
+        }
+        for (std::size_t i = 1; i < raw.size(); ++i) {
+            if (!hitLess(raw[i], raw[i - 1])) {
+                continue;
+            }
+            const RawHit h = raw[i];
+            std::size_t j = i;
+            do {
+                raw[j] = raw[j - 1];
+                --j;
+            } while (j > 0 && hitLess(h, raw[j - 1]));
+            raw[j] = h;
+        }
+    }
+
+    // A hit's unit normal for shading: the face normal of a mesh, or facing the ray for hair
+    // (computed here, after the fact, so that tracing for the bake never pays for it).
+    static Vec3 normal(const GeometryInfo& g, unsigned primID, const Ray& ray)
+    {
+        if (!g.mesh) {
+            return -ray.direction;
+        }
+        const std::uint32_t* corner = g.quads ? &g.mesh->quads[4 * std::size_t(primID)]
+                                              : &g.mesh->triangles[3 * std::size_t(primID)];
+        auto p = [&](int k) {
+            const float* v = &g.mesh->positions[3 * std::size_t(corner[k])];
+            return Vec3(v[0], v[1], v[2]);
+        };
+        const Vec3 n = cross(p(1) - p(0), p(2) - p(0));
+        const double len = length(n);
+        return len > 0.0 ? n / len : -ray.direction;
+    }
+
     // Sorts one ray's hits and removes the duplicates Embree reports (shared mesh edges and
     // vertices; a curve's entry and exit, and segments meeting at a joint), keeping
     // coincident hits of different objects.
@@ -165,8 +200,7 @@ struct SurfaceTracer::Impl
         if (normals) {
             normals->clear();
         }
-        // Embree reports hits roughly front to back: nearly sorted input.
-        std::sort(raw.begin(), raw.end(), [](const RawHit& a, const RawHit& b) { return hitLess(a, b); });
+        sortHits(raw);
         out.clear();
         kept.clear(); // the raw hits behind out's entries, for the duplicate test
         const std::vector<GeometryInfo>& geometries = scene->geometries;
@@ -211,9 +245,7 @@ struct SurfaceTracer::Impl
             }
             out.push_back(s);
             if (normals) {
-                const Vec3 n(h.ng[0], h.ng[1], h.ng[2]);
-                const double len = length(n);
-                normals->push_back(len > 0.0 ? n / len : Vec3(0, 0, 1));
+                normals->push_back(normal(g, h.primID, ray));
             }
         }
         stats.hits += out.size();
@@ -244,7 +276,6 @@ void SurfaceTracer::traceWithNormals(const Ray* rays, int count, std::vector<Sur
                                      std::vector<Vec3>* normals)
 {
     Impl& impl = *mImpl;
-    impl.wantNormals = normals != nullptr;
     alignas(64) RTCRayHit16 packet;
     alignas(64) int valid[PACKET_SIZE];
     for (int k = 0; k < PACKET_SIZE; ++k) {
@@ -277,9 +308,8 @@ void SurfaceTracer::traceWithNormals(const Ray* rays, int count, std::vector<Sur
         // Opaque geometry has no filter: Embree keeps its nearest hit and culls what lies
         // behind it, which is exact early termination (T = 0 there).
         if (packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID) {
-            impl.record(static_cast<unsigned>(k),
-                        RawHit{packet.ray.tfar[k], packet.hit.geomID[k], packet.hit.primID[k], packet.hit.u[k],
-                               packet.hit.v[k], {packet.hit.Ng_x[k], packet.hit.Ng_y[k], packet.hit.Ng_z[k]}});
+            impl.record(static_cast<unsigned>(k), RawHit{packet.ray.tfar[k], packet.hit.geomID[k],
+                                                         packet.hit.primID[k], packet.hit.u[k], packet.hit.v[k]});
             ++mStats.opaqueStops;
         }
         mStats.rawHits += impl.lanes[k].size();
@@ -356,6 +386,8 @@ void SurfaceScene::addMesh(TriangleMesh mesh)
 
         GeometryInfo info;
         info.geometry = geom;
+        info.mesh = &m;
+        info.quads = quads;
         info.opacity = m.opacity;
         info.vertexOpacity = !m.vertexOpacity.empty() && !allOne(m.vertexOpacity);
         if (info.vertexOpacity) {
