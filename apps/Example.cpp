@@ -45,9 +45,10 @@ std::string writeExample(const std::string& folder, bool withHair, int resolutio
          {{"resolution", {resolution, resolution}},
           {"samples", 4},
           {"filter", {{"type", "gaussian"}, {"width", 2}}},
-          {"epsilon", 0.01},
+          {"epsilon", 0.02}, // 3Delight's default tolerance
           {"volume_step", 0.02},
-          {"tile_size", 32}}},
+          {"tile_size", 32},
+          {"compression", "zstd"}}},
         {"objects", objects}};
     const std::string path = (fs::path(folder) / "scene.json").string();
     std::ofstream out(path);
