@@ -184,7 +184,7 @@ private:
                 TransmittanceFunction& surface = w.marcher ? w.surface : result;
                 surface.reset(mSurfaceChannels);
                 if (w.tracer) {
-                    surfaceTransmittance(w.hits[k], mSurfaceChannels, mSettings.cutoff, surface);
+                    surfaceTransmittanceOfSortedHits(w.hits[k], mSurfaceChannels, mSettings.cutoff, surface);
                 }
                 if (w.marcher) {
                     Ray ray = w.rays[k];

@@ -228,7 +228,7 @@ void BM_SurfaceStage(benchmark::State& state, const std::string& name)
         for (std::size_t first = 0; first < f->rays.size(); first += 16) {
             tracer->trace(&f->rays[first], 16, hits);
             for (auto& h : hits) {
-                surfaceTransmittance(h, 1, 0.0f, transmittance);
+                surfaceTransmittanceOfSortedHits(h, 1, 0.0f, transmittance);
                 nodes += transmittance.size();
             }
         }

@@ -68,6 +68,13 @@ void surfaceTransmittance(std::vector<SurfaceHit>& hits, int channels, float cut
     if (!std::is_sorted(hits.begin(), hits.end(), byDepth)) { // tracers hand them sorted
         std::stable_sort(hits.begin(), hits.end(), byDepth);
     }
+    surfaceTransmittanceOfSortedHits(hits, channels, cutoff, result);
+}
+
+void surfaceTransmittanceOfSortedHits(const std::vector<SurfaceHit>& hits, int channels, float cutoff,
+                                      TransmittanceFunction& result)
+{
+    result.reset(channels);
     result.reserve(2 * hits.size());
 
     if (channels == 1) {

@@ -37,4 +37,9 @@ TransmittanceFunction surfaceTransmittance(std::vector<SurfaceHit>& hits, int ch
 /// The same into @a out, reusing its memory (the bake's hot path: no allocation per ray).
 void surfaceTransmittance(std::vector<SurfaceHit>& hits, int channels, float cutoff, TransmittanceFunction& out);
 
+/// @brief The same for hits a SurfaceHitTracer returned: already sorted by depth, finite, with
+/// opacities in [0, 1]. Hot path: checks none of that (use surfaceTransmittance otherwise).
+void surfaceTransmittanceOfSortedHits(const std::vector<SurfaceHit>& hits, int channels, float cutoff,
+                                      TransmittanceFunction& out);
+
 } // namespace dsm

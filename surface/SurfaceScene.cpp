@@ -240,8 +240,12 @@ struct SurfaceTracer::Impl
             }
             SurfaceHit s;
             s.z = static_cast<float>(ray.depth(t));
-            for (int c = 0; c < 3; ++c) {
-                s.opacity[c] = std::clamp(g.opacity[c] * factor, 0.0f, 1.0f);
+            if (factor == 1.0f) {
+                s.opacity = g.opacity; // validated in [0, 1] when the object was added
+            } else {
+                for (int c = 0; c < 3; ++c) {
+                    s.opacity[c] = std::clamp(g.opacity[c] * factor, 0.0f, 1.0f);
+                }
             }
             out.push_back(s);
             if (normals) {

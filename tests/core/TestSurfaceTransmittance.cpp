@@ -118,6 +118,10 @@ TEST_CASE("Surface transmittance: random hits match the product of (1 - alpha) a
         const std::vector<SurfaceHit> original = hits;
         const TransmittanceFunction t = surfaceTransmittance(hits, 3);
         REQUIRE_NOTHROW(t.validate());
+        // The unchecked entry the bake uses gives the same function on the (now sorted) hits.
+        TransmittanceFunction fast(1);
+        surfaceTransmittanceOfSortedHits(hits, 3, 0.0f, fast);
+        REQUIRE(fast == t);
         for (int z = -1; z <= 21; ++z) {
             for (int c = 0; c < 3; ++c) {
                 double expected = 1.0;
