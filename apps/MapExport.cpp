@@ -26,7 +26,7 @@ struct PixelSamples
     std::vector<float> z, zBack, alpha[3];
 };
 
-void pixelSamples(const VisibilityFunction& f, int channels, PixelSamples& out)
+void pixelSamples(const VisibilityFunction& f, int channels, bool discrete, PixelSamples& out)
 {
     out.z.clear();
     out.zBack.clear();
@@ -50,7 +50,8 @@ void pixelSamples(const VisibilityFunction& f, int channels, PixelSamples& out)
         if (!blocks) {
             continue;
         }
-        out.z.push_back(f.depth(i));
+        // Read as a staircase (discrete), V drops at the next node: a point sample there.
+        out.z.push_back(discrete ? f.depth(i + 1) : f.depth(i));
         out.zBack.push_back(f.depth(i + 1));
         for (int c = 0; c < channels; ++c) {
             out.alpha[c].push_back(a[c]);
@@ -65,8 +66,25 @@ std::string temporaryName(const std::string& path)
 
 } // namespace
 
+namespace {
+
+// Pictures and deep EXRs of every pixel: refuse sizes no image tool would open, before
+// walking 2^40 pixels of a legal but enormous map.
+void checkPictureSize(const DeepShadowMap& map, const char* what)
+{
+    constexpr std::uint64_t MAX_PIXELS = 1ull << 28; // 16384 x 16384
+    const std::uint64_t pixels = static_cast<std::uint64_t>(map.width()) * map.height();
+    if (pixels > MAX_PIXELS) {
+        DSM_THROW(ValueError, map.path() << " is " << map.width() << " x " << map.height() << " pixels; " << what
+                                         << " supports at most 268435456 (16384 x 16384)");
+    }
+}
+
+} // namespace
+
 DeepExrStats exportDeepExr(const DeepShadowMap& map, const std::string& path)
 {
+    checkPictureSize(map, "deep EXR export");
     const int w = map.width(), h = map.height(), channels = map.channels();
     DeepExrStats stats;
     const std::string temp = temporaryName(path);
@@ -93,7 +111,7 @@ DeepExrStats exportDeepExr(const DeepShadowMap& map, const std::string& path)
         for (int y = 0; y < h; ++y) {
             for (int x = 0; x < w; ++x) {
                 PixelSamples& s = row[x];
-                pixelSamples(map.pixelFunction(x, y), channels, s);
+                pixelSamples(map.pixelFunction(x, y), channels, map.interpretation() == Interpretation::Discrete, s);
                 counts[x] = static_cast<unsigned int>(s.z.size());
                 stats.samples += s.z.size();
                 stats.pixels += !s.z.empty();
@@ -149,6 +167,7 @@ DeepExrStats exportDeepExr(const DeepShadowMap& map, const std::string& path)
 
 void writeSlicePng(const DeepShadowMap& map, double depth, const std::string& path)
 {
+    checkPictureSize(map, "a slice");
     const int w = map.width(), h = map.height(), channels = map.channels();
     std::vector<unsigned char> bytes(std::size_t(w) * h * channels);
     LookupContext context;

@@ -19,11 +19,12 @@ struct DeepExrStats
 ///
 /// Each pixel's function becomes deep samples front to back: a segment between two depths is
 /// a volume sample (Z = z_i, ZBack = z_i+1, A = 1 - V_i+1 / V_i), a step is a point sample
-/// (Z = ZBack, A = 1 - V_after / V_before). Segments that block nothing are left out, and so is
+/// (Z = ZBack, A = 1 - V_after / V_before); in a map read discretely (a staircase) every drop
+/// is a point sample at the node where it happens. Segments that block nothing are left out, and so is
 /// everything behind the point where V reaches 0. Compositing the samples over one another
 /// gives back 1 - V at every node depth. RGB maps write AR, AG, AB and their mean as A.
 /// Written to a temporary name and renamed into place.
-/// @throw IoError if writing fails
+/// @throw IoError if writing fails; ValueError for maps over 16384 x 16384 pixels
 DeepExrStats exportDeepExr(const DeepShadowMap& map, const std::string& path);
 
 /// Writes V at @a depth for every pixel as an 8-bit PNG (grey, or RGB for an RGB map).

@@ -65,6 +65,7 @@ struct RenderWorker
     LookupContext context;
     std::vector<SurfaceHit> hits[SurfaceHitTracer::PACKET_SIZE];
     std::vector<Vec3> normals[SurfaceHitTracer::PACKET_SIZE];
+    std::vector<SurfaceHit> shadowHits[SurfaceHitTracer::PACKET_SIZE]; // never the camera's
     std::uint64_t shadingPoints = 0;
 };
 
@@ -117,8 +118,8 @@ public:
         Ray ray = mLight.ray(rx, ry);
         TransmittanceFunction t(1);
         if (w.tracer) {
-            w.tracer->trace(&ray, 1, w.hits);
-            t = surfaceTransmittance(w.hits[0], mScene.surfaces->channels());
+            w.tracer->trace(&ray, 1, w.shadowHits);
+            t = surfaceTransmittance(w.shadowHits[0], mScene.surfaces->channels());
         }
         if (w.marcher) {
             ray.tMax = std::min(ray.tMax, depth / ray.depthScale);

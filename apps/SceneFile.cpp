@@ -192,7 +192,15 @@ LightDesc parseLight(const Value& v)
     }
     light.from = v.at("from").vec3();
     light.to = v.at("to").vec3();
-    light.up = v.has("up") ? v.at("up").vec3() : Vec3(0, 1, 0);
+    if (v.has("up")) {
+        light.up = v.at("up").vec3();
+    } else {
+        // World y is up in the map, except for a light looking straight up or down, where
+        // world z is.
+        const Vec3 view = light.to - light.from;
+        const double len = length(view);
+        light.up = len > 0.0 && std::abs(view.y) > 0.999 * len ? Vec3(0, 0, 1) : Vec3(0, 1, 0);
+    }
     light.nearDepth = v.has("near") ? v.at("near").number(0.0, INFINITY, ">= 0") : 0.01;
     light.farDepth = v.has("far") ? v.at("far").number(0.0, INFINITY, "> near") : 1e4;
     try {

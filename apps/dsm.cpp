@@ -222,16 +222,25 @@ int runInfo(const std::string& path, bool asJson)
     map.validateAllTiles(); // info promises the whole file is sound
     const DtexHeader& h = map.header();
     std::uint64_t emptyTiles = 0, nodes = 0, emptyPixels = 0, maxNodes = 0;
+    // Walk the pixels of stored tiles only: an empty tile's pixels are all empty, and a legal
+    // map can have 2^40 of them.
     for (std::uint32_t t = 0; t < h.tileCount; ++t) {
         const TileTableEntry& e = map.source().entry(static_cast<int>(t));
-        emptyTiles += e.empty();
+        const int x0 = static_cast<int>(e.tileX * h.tileWidth), y0 = static_cast<int>(e.tileY * h.tileHeight);
+        const int x1 = std::min(map.width(), x0 + static_cast<int>(h.tileWidth));
+        const int y1 = std::min(map.height(), y0 + static_cast<int>(h.tileHeight));
         nodes += e.nodeCount;
-    }
-    for (int j = 0; j < map.height(); ++j) {
-        for (int i = 0; i < map.width(); ++i) {
-            const std::uint64_t n = map.pixelFunction(i, j).size();
-            emptyPixels += n == 0;
-            maxNodes = std::max(maxNodes, n);
+        if (e.empty()) {
+            ++emptyTiles;
+            emptyPixels += static_cast<std::uint64_t>(x1 - x0) * static_cast<std::uint64_t>(y1 - y0);
+            continue;
+        }
+        for (int j = y0; j < y1; ++j) {
+            for (int i = x0; i < x1; ++i) {
+                const std::uint64_t n = map.pixelFunction(i, j).size();
+                emptyPixels += n == 0;
+                maxNodes = std::max(maxNodes, n);
+            }
         }
     }
     const double pixels = double(h.width) * h.height;

@@ -64,6 +64,15 @@ void checkSettings(const BakeSettings& s)
         DSM_THROW(ValueError, "filter width is " << s.filter.width() << " pixels; expected at least 1, so every "
                                                  "pixel's own samples count");
     }
+    // Every pixel merges the samples its filter reaches: (1 + 2 margin)^2 pixels of them.
+    const std::uint64_t reach = 1 + 2 * static_cast<std::uint64_t>(std::ceil(std::max(0.0, s.filter.radius() - 0.5)));
+    const std::uint64_t perPixel = reach * reach * static_cast<std::uint64_t>(s.samples) * s.samples;
+    if (perPixel > (1u << 20)) {
+        DSM_THROW(ValueError, "a filter " << s.filter.width() << " pixels wide with " << s.samples << " x " << s.samples
+                                          << " samples merges " << perPixel
+                                          << " sample functions into every pixel; expected at most 1048576: "
+                                             "use a narrower filter or fewer samples");
+    }
     if (s.threads < 0) {
         DSM_THROW(ValueError, "threads is " << s.threads << "; expected 0 (all) or more");
     }
@@ -109,6 +118,21 @@ public:
     }
 
     const LightProjection& light() const { return mLight; }
+
+    // The largest bucket side up to the tile size whose samples fit MAX_BUCKET_SAMPLES.
+    int bucketSize(int tileSize) const
+    {
+        constexpr std::uint64_t MAX_BUCKET_SAMPLES = 1u << 20; // about 60 MB of functions a worker
+        int size = tileSize;
+        auto samples = [&](int b) {
+            const std::uint64_t side = static_cast<std::uint64_t>(b) + 2 * static_cast<std::uint64_t>(mMargin);
+            return side * side * static_cast<std::uint64_t>(mPattern.samplesPerPixel());
+        };
+        while (size > 1 && samples(size) > MAX_BUCKET_SAMPLES) {
+            size = (size + 1) / 2;
+        }
+        return size;
+    }
     int channels() const { return mChannels; }
 
     void bakeBucket(const Bucket& b, Worker& w, DtexWriter& writer) const
@@ -147,6 +171,15 @@ public:
                                 w.weights.push_back(static_cast<float>(weight));
                             }
                         }
+                    }
+                }
+                if (w.footprint.empty()) {
+                    // Cannot happen with samples strictly inside their pixel and width >= 1,
+                    // but a pixel must never fail the bake: fall back to its own samples.
+                    const std::size_t base = (static_cast<std::size_t>(j - ry0) * rw + (i - rx0)) * spp;
+                    for (int s = 0; s < spp; ++s) {
+                        w.footprint.push_back(&w.samples[base + s]);
+                        w.weights.push_back(1.0f);
                     }
                 }
                 const VisibilityFunction visibility = mergeVisibility(w.footprint, w.weights);
@@ -250,11 +283,14 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std
     ws.metadata.emplace_back("light", baker.light().toString());
     DtexWriter writer(outputPath, ws);
 
+    // Buckets are tiles, or quarters, sixteenths... of tiles when a worker's sample functions
+    // (bucket plus filter margin, times samples per pixel) would exceed MAX_BUCKET_SAMPLES.
+    const int bucketSize = baker.bucketSize(settings.tileSize);
     std::vector<Bucket> buckets;
-    for (int y = 0; y < settings.height; y += settings.tileSize) {
-        for (int x = 0; x < settings.width; x += settings.tileSize) {
+    for (int y = 0; y < settings.height; y += bucketSize) {
+        for (int x = 0; x < settings.width; x += bucketSize) {
             buckets.push_back(
-                {x, y, std::min(settings.width, x + settings.tileSize), std::min(settings.height, y + settings.tileSize)});
+                {x, y, std::min(settings.width, x + bucketSize), std::min(settings.height, y + bucketSize)});
         }
     }
     const int threadCount = settings.threads > 0 ? settings.threads

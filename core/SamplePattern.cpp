@@ -26,11 +26,15 @@ void SamplePattern::offset(int i, int j, int s, double& u, double& v) const
     const int sx = s % mN, sy = s / mN;
     double ju = 0.5, jv = 0.5;
     if (mJitter) {
-        std::uint32_t h = hash32(mSeed ^ hash32(static_cast<std::uint32_t>(i) ^
-                                                hash32(static_cast<std::uint32_t>(j) ^ hash32(static_cast<std::uint32_t>(s)))));
-        ju = (h >> 8) * (1.0 / 16777216.0);
+        // The constant keeps hash(0) away from 0; the +0.5 keeps the jitter inside the open
+        // stratum, so no sample lies exactly on a pixel edge (where a triangle or Gaussian
+        // filter of radius 1/2 weighs it 0).
+        std::uint32_t h = hash32(0x9e3779b9u ^ mSeed ^
+                                 hash32(static_cast<std::uint32_t>(i) ^
+                                        hash32(static_cast<std::uint32_t>(j) ^ hash32(static_cast<std::uint32_t>(s)))));
+        ju = ((h >> 8) + 0.5) * (1.0 / 16777216.0);
         h = hash32(h);
-        jv = (h >> 8) * (1.0 / 16777216.0);
+        jv = ((h >> 8) + 0.5) * (1.0 / 16777216.0);
     }
     u = (sx + ju) / mN;
     v = (sy + jv) / mN;

@@ -7,7 +7,7 @@
 namespace dsm {
 
 /// @brief An N x N stratified jittered pattern: sample (sx, sy) of pixel (i, j) lies at a
-/// random point of its stratum [sx/N, (sx+1)/N) x [sy/N, (sy+1)/N). The jitter is a hash of
+/// random point strictly inside its stratum (sx/N, (sx+1)/N) x (sy/N, (sy+1)/N). The jitter is a hash of
 /// (i, j, sx, sy, seed), so a bake gives the same samples, and the same file, whatever the
 /// thread count or bucket order. jitter = false places samples at stratum centres.
 class SamplePattern

@@ -37,6 +37,9 @@ VisibilityFunction mergeVisibility(const std::vector<const TransmittanceFunction
         }
         total += weights[k];
     }
+    if (weights.empty()) {
+        DSM_THROW(ValueError, "visibility merge got no sample functions; expected at least one");
+    }
     if (!(total > 0.0)) {
         DSM_THROW(ValueError, "all " << weights.size() << " filter weights are 0; expected at least one positive weight");
     }

@@ -28,6 +28,7 @@ struct GeometryInfo
     unsigned curveVertices = 2;     // control vertices per segment
     const TriangleMesh* mesh = nullptr; // for face normals
     bool quads = false;
+    unsigned object = 0; // the scene object: a mesh's triangles and quads share it
 };
 
 struct RawHit
@@ -221,7 +222,8 @@ struct SurfaceTracer::Impl
                 if (t - k.t > window) {
                     break;
                 }
-                if (k.geomID == h.geomID && (!g.isCurve || g.curves->segmentStrand[k.primID] == strand)) {
+                if (geometries[k.geomID].object == g.object &&
+                    (!g.isCurve || g.curves->segmentStrand[k.primID] == strand)) {
                     duplicate = true;
                     break;
                 }
@@ -250,6 +252,11 @@ struct SurfaceTracer::Impl
             out.push_back(s);
             if (normals) {
                 normals->push_back(normal(g, h.primID, ray));
+            }
+            // Hits recorded before Embree reached an opaque one may lie behind it: no light
+            // gets there, so they are dropped rather than counted.
+            if (s.opacity[0] >= 1.0f && s.opacity[1] >= 1.0f && s.opacity[2] >= 1.0f) {
+                break;
             }
         }
         stats.hits += out.size();
@@ -390,6 +397,7 @@ void SurfaceScene::addMesh(TriangleMesh mesh)
 
         GeometryInfo info;
         info.geometry = geom;
+        info.object = static_cast<unsigned>(impl.meshes.size() + impl.curves.size());
         info.mesh = &m;
         info.quads = quads;
         info.opacity = m.opacity;
@@ -450,6 +458,7 @@ void SurfaceScene::addCurves(CurveSet curves)
     std::copy(c.segments.begin(), c.segments.end(), index);
 
     GeometryInfo info;
+    info.object = static_cast<unsigned>(impl.meshes.size() + impl.curves.size());
     info.isCurve = true;
     info.curves = &c;
     info.curveVertices = c.basis == CurveBasis::Linear ? 2u : 4u;

@@ -193,6 +193,11 @@ TEST_CASE("dsm render draws the camera view with map or traced shadows", "[apps]
     REQUIRE(r.code == 0);
     CHECK(r.out.find("rendered") != std::string::npos);
     CHECK(r.out.find("compare: dsm") != std::string::npos);
+    // Map lookups and traced shadows agree up to the map's resolution (16 x 16 pixels here):
+    // wrong shadows either way (or shading) would differ by far more.
+    const auto at = r.out.find("difference rms ");
+    REQUIRE(at != std::string::npos);
+    CHECK(std::stod(r.out.substr(at + 15)) < 0.05);
     CHECK(readText(tmpPath("render.png")).substr(1, 3) == "PNG");
     r = runDsm("render '" + scene + "' --shadows raytrace -o '" + tmpPath("render.exr") + "'");
     REQUIRE(r.code == 0);

@@ -189,12 +189,61 @@ TEST_CASE("Bake: progress is reported per bucket; a failed bake leaves no file",
     std::filesystem::remove(path);
     CHECK_THROWS_AS(bake(scene, settings, path, [](const BakeProgress&) { throw ValueError("stop"); }), ValueError);
     CHECK_FALSE(std::filesystem::exists(path));
+    for (const auto& entry : std::filesystem::directory_iterator(DSM_TEST_TMP_DIR)) {
+        CHECK(entry.path().filename().string().rfind("never.dtex.partial", 0) == std::string::npos);
+    }
 
     settings.samples = 0;
     CHECK_THROWS_WITH(bake(scene, settings, path), Catch::Contains("samples"));
     settings = exactSettings(8, 8);
     settings.filter = PixelFilter(FilterType::Box, 0.5);
     CHECK_THROWS_WITH(bake(scene, settings, path), Catch::Contains("filter width"));
+}
+
+TEST_CASE("Bake: one sample per pixel with a narrow triangle or Gaussian filter", "[bake]")
+{
+    // A sample on a pixel's edge would get weight 0 from these filters; samples lie strictly
+    // inside their stratum, so every pixel keeps its own sample.
+    SurfaceScene surfaces;
+    surfaces.addMesh(makeQuad({0, 3, 0}, {0, 1, 0}, {10, 10}, Rgb{0.5f, 0.5f, 0.5f}));
+    surfaces.commit();
+    BakeScene scene;
+    scene.light = lightAbove(4, 4);
+    scene.surfaces = &surfaces;
+    for (FilterType type : {FilterType::Triangle, FilterType::Gaussian, FilterType::Box}) {
+        BakeSettings settings = exactSettings(64, 64);
+        settings.samples = 1;
+        settings.filter = PixelFilter(type, 1.0);
+        for (std::uint32_t seed : {0u, 1u, 2u}) {
+            settings.seed = seed;
+            REQUIRE_NOTHROW(bake(scene, settings, tmpPath("one-sample.dtex")));
+            const DeepShadowMap map(tmpPath("one-sample.dtex"));
+            CHECK(map.pixelVisibility(0, 0, 8.0) == Approx(0.5));
+        }
+    }
+}
+
+TEST_CASE("Bake: huge filter footprints are refused, big buckets are split", "[bake]")
+{
+    SurfaceScene surfaces;
+    surfaces.addMesh(makeQuad({0, 3, 0}, {0, 1, 0}, {10, 10}, Rgb{0.5f, 0.5f, 0.5f}));
+    surfaces.commit();
+    BakeScene scene;
+    scene.light = lightAbove(4, 4);
+    scene.surfaces = &surfaces;
+    BakeSettings settings = exactSettings(8, 8);
+    settings.samples = 64;
+    settings.filter = PixelFilter(FilterType::Gaussian, 64);
+    CHECK_THROWS_WITH(bake(scene, settings, tmpPath("huge.dtex")), Catch::Contains("narrower filter"));
+    // 40 x 40 samples in 32-pixel tiles: the buckets shrink to fit the sample budget.
+    settings = exactSettings(32, 32);
+    settings.samples = 40;
+    settings.tileSize = 32;
+    std::size_t total = 0;
+    bake(scene, settings, tmpPath("split.dtex"), [&](const BakeProgress& p) { total = p.bucketsTotal; });
+    CHECK(total > 1);
+    const DeepShadowMap map(tmpPath("split.dtex"));
+    CHECK(map.pixelVisibility(31, 31, 8.0) == Approx(0.5));
 }
 
 TEST_CASE("Bake: an empty scene gives a fully lit map", "[bake]")
