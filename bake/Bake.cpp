@@ -92,7 +92,7 @@ struct Worker
     std::vector<const TransmittanceFunction*> footprint;
     std::vector<float> weights;
 
-    std::uint64_t rays_ = 0, sampleNodes = 0, nodesBefore = 0, nodesAfter = 0, pixels = 0;
+    std::uint64_t raysTraced = 0, sampleNodes = 0, nodesBefore = 0, nodesAfter = 0, pixels = 0;
     double maxError = 0;
 
     Worker(int volumeChannels, float cutoff) : builder(volumeChannels, cutoff) {}
@@ -107,7 +107,7 @@ class Baker
 {
 public:
     Baker(const BakeScene& scene, const BakeSettings& settings)
-        : mScene(scene), mSettings(settings), mLight(scene.light, settings.width, settings.height),
+        : mSettings(settings), mLight(scene.light, settings.width, settings.height),
           mPattern(settings.samples, settings.seed, settings.jitter)
     {
         mSurfaceChannels = scene.surfaces ? scene.surfaces->channels() : 1;
@@ -238,11 +238,10 @@ private:
                 }
                 w.sampleNodes += result.size();
             }
-            w.rays_ += static_cast<std::uint64_t>(count);
+            w.raysTraced += static_cast<std::uint64_t>(count);
         }
     }
 
-    const BakeScene& mScene;
     const BakeSettings& mSettings;
     LightProjection mLight;
     SamplePattern mPattern;
@@ -331,7 +330,7 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std
                 }
             }
             std::lock_guard<std::mutex> lock(mutex);
-            summary.rays += w.rays_;
+            summary.rays += w.raysTraced;
             summary.pixels += w.pixels;
             summary.sampleNodes += w.sampleNodes;
             summary.nodesBeforeCompression += w.nodesBefore;

@@ -32,7 +32,10 @@ foreach(module io bake surface volume apps)
 endforeach()
 
 # The installed package, used the way another renderer would: find_package(dsm), dsm::io.
-add_test(NAME install_package_find_package_dsm_io
-  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
-          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-test -P ${CMAKE_CURRENT_SOURCE_DIR}/install/RunInstallTest.cmake)
-set_tests_properties(install_package_find_package_dsm_io PROPERTIES LABELS install TIMEOUT 300)
+# (Not in sanitizer builds: the consumer would link instrumented libraries without the runtime.)
+if(NOT DSM_SANITIZE)
+  add_test(NAME install_package_find_package_dsm_io
+    COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+            -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-test -P ${CMAKE_CURRENT_SOURCE_DIR}/install/RunInstallTest.cmake)
+  set_tests_properties(install_package_find_package_dsm_io PROPERTIES LABELS install TIMEOUT 300)
+endif()

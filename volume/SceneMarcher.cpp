@@ -177,13 +177,18 @@ void SceneMarcher::collectSpans(const Ray& ray)
             if (!(t0 < t1)) {
                 continue;
             }
-            const IndexRay indexRay(s.origin, s.dir / len, t0, t1);
+            // OpenVDB's rays require positive times (it asserts so): start the index ray
+            // earlier along its line when tMin is 0, and shift the span times back.
+            const double shift = t0 > 0.0 ? 0.0 : 1.0 - t0;
+            const openvdb::Vec3d unit = s.dir / len;
+            const IndexRay indexRay(s.origin - unit * shift, unit, t0 + shift, t1 + shift);
             if (!s.intersector->setIndexRay(indexRay)) {
                 continue;
             }
             s.intersector->hits(mHits);
             for (const auto& h : mHits) {
-                const double a = std::max(h.t0 / len, ray.tMin), b = std::min(h.t1 / len, ray.tMax);
+                const double a = std::max((h.t0 - shift) / len, ray.tMin);
+                const double b = std::min((h.t1 - shift) / len, ray.tMax);
                 if (a < b) {
                     mSpans.push_back({a, b, index});
                 }
