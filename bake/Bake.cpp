@@ -85,10 +85,9 @@ struct Worker
     std::unique_ptr<VolumeMarcher> marcher;
     VolumeTransmittanceBuilder builder;
     std::vector<TransmittanceFunction> samples; // region pixels x samples per pixel
-    TransmittanceFunction surface;              // scratch when volumes follow
     TransmittanceFunction volume;               // scratch for the volume function
     std::vector<Ray> rays;
-    std::vector<std::vector<SurfaceHit>> hits;
+    std::vector<TransmittanceFunction> surfaces; // one packet's, when volumes follow
     std::vector<const TransmittanceFunction*> footprint;
     std::vector<float> weights;
 
@@ -199,7 +198,7 @@ private:
     {
         const int spp = mPattern.samplesPerPixel();
         w.rays.resize(SurfaceHitTracer::PACKET_SIZE);
-        w.hits.resize(SurfaceHitTracer::PACKET_SIZE);
+        w.surfaces.resize(SurfaceHitTracer::PACKET_SIZE, TransmittanceFunction(1));
         for (int first = 0; first < spp; first += SurfaceHitTracer::PACKET_SIZE) {
             const int count = std::min(SurfaceHitTracer::PACKET_SIZE, spp - first);
             for (int k = 0; k < count; ++k) {
@@ -207,18 +206,19 @@ private:
                 mPattern.offset(px, py, first + k, u, v);
                 w.rays[k] = mLight.ray(px + u, py + v);
             }
+            // Without volumes the surface functions go straight into the samples' slots,
+            // reusing their memory from the previous bucket.
+            TransmittanceFunction* surfaces = w.marcher ? w.surfaces.data() : out + first;
             if (w.tracer) {
-                w.tracer->trace(w.rays.data(), count, w.hits.data());
+                w.tracer->traceTransmittance(w.rays.data(), count, mSurfaceChannels, mSettings.cutoff, surfaces);
+            } else {
+                for (int k = 0; k < count; ++k) {
+                    surfaces[k].reset(mSurfaceChannels);
+                }
             }
             for (int k = 0; k < count; ++k) {
                 TransmittanceFunction& result = out[first + k];
-                // Without volumes the surface function goes straight into the sample's slot,
-                // reusing its memory from the previous bucket.
-                TransmittanceFunction& surface = w.marcher ? w.surface : result;
-                surface.reset(mSurfaceChannels);
-                if (w.tracer) {
-                    surfaceTransmittanceOfSortedHits(w.hits[k], mSurfaceChannels, mSettings.cutoff, surface);
-                }
+                const TransmittanceFunction& surface = surfaces[k];
                 if (w.marcher) {
                     Ray ray = w.rays[k];
                     // Nothing behind the point where the surfaces block the light matters.

@@ -221,15 +221,13 @@ void BM_SurfaceStage(benchmark::State& state, const std::string& name)
         return;
     }
     auto tracer = f->scene->makeSurfaceTracer();
-    std::vector<SurfaceHit> hits[16];
+    std::vector<TransmittanceFunction> functions(16, TransmittanceFunction(1));
     std::uint64_t nodes = 0;
-    TransmittanceFunction transmittance(1);
     for (auto _ : state) {
         for (std::size_t first = 0; first < f->rays.size(); first += 16) {
-            tracer->trace(&f->rays[first], 16, hits);
-            for (auto& h : hits) {
-                surfaceTransmittanceOfSortedHits(h, 1, 0.0f, transmittance);
-                nodes += transmittance.size();
+            tracer->traceTransmittance(&f->rays[first], 16, 1, 0.0f, functions.data());
+            for (const auto& t : functions) {
+                nodes += t.size();
             }
         }
     }

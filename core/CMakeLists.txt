@@ -9,6 +9,7 @@ add_library(dsm_core
   Math.cpp
   LightProjection.cpp
   SamplePattern.cpp
+  SurfaceSource.cpp
   PixelFilter.cpp
 )
 add_library(dsm::core ALIAS dsm_core)

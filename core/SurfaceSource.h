@@ -65,6 +65,12 @@ public:
     /// for surfaceTransmittance(). A ray's hits do not depend on the other rays traced with it.
     virtual void trace(const Ray* rays, int count, std::vector<SurfaceHit>* hits) = 0;
 
+    /// @brief Traces @a count <= PACKET_SIZE rays and builds each one's surface transmittance
+    /// (surfaceTransmittanceOfSortedHits of its hits) into out[k], reusing out[k]'s memory.
+    /// Tracers may do this without a list of hits and stop a ray's work at the cutoff; this
+    /// default calls trace().
+    virtual void traceTransmittance(const Ray* rays, int count, int channels, float cutoff, TransmittanceFunction* out);
+
     virtual const SurfaceTraceStats& stats() const = 0;
 };
 

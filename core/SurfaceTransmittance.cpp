@@ -7,38 +7,6 @@
 
 namespace dsm {
 
-namespace {
-
-inline double attenuate(double energy, float opacity)
-{
-    return opacity >= 1.0f ? 0.0 : energy * (1.0 - static_cast<double>(opacity));
-}
-
-// The grey case, the one almost every bake takes: the same walk with scalars.
-void applyGrey(const std::vector<SurfaceHit>& hits, float cutoff, TransmittanceFunction& result)
-{
-    double energy = 1.0;
-    const std::size_t n = hits.size();
-    std::size_t i = 0;
-    while (i < n) {
-        const float z = hits[i].z;
-        const float before = static_cast<float>(energy);
-        do {
-            energy = attenuate(energy, hits[i].opacity[0]);
-            ++i;
-        } while (i < n && hits[i].z == z);
-        const float after = static_cast<float>(energy);
-        if (after != before) {
-            result.appendStep(z, before, after);
-        }
-        if (after <= cutoff) {
-            break;
-        }
-    }
-}
-
-} // namespace
-
 TransmittanceFunction surfaceTransmittance(std::vector<SurfaceHit>& hits, int channels, float cutoff)
 {
     TransmittanceFunction result(channels);
@@ -74,41 +42,26 @@ void surfaceTransmittance(std::vector<SurfaceHit>& hits, int channels, float cut
 void surfaceTransmittanceOfSortedHits(const std::vector<SurfaceHit>& hits, int channels, float cutoff,
                                       TransmittanceFunction& result)
 {
-    result.reset(channels);
+    SurfaceTransmittanceBuilder builder;
+    builder.begin(result, channels, cutoff);
     result.reserve(2 * hits.size());
-
-    if (channels == 1) {
-        applyGrey(hits, cutoff, result);
-        return;
-    }
-    // Energy in double: 10,000 coincident layers of opacity 1e-4 must not drift.
-    double energy[MAX_CHANNELS] = {1.0, 1.0, 1.0};
-    float before[MAX_CHANNELS], after[MAX_CHANNELS];
-    std::size_t i = 0;
-    while (i < hits.size()) {
-        const float z = hits[i].z;
-        for (int c = 0; c < channels; ++c) {
-            before[c] = static_cast<float>(energy[c]);
-        }
-        // All hits at this depth share one pair of nodes.
-        for (; i < hits.size() && hits[i].z == z; ++i) {
-            for (int c = 0; c < channels; ++c) {
-                energy[c] = attenuate(energy[c], hits[i].opacity[c]);
-            }
-        }
-        for (int c = 0; c < channels; ++c) {
-            after[c] = static_cast<float>(energy[c]);
-        }
-        // The energy as stored decides: once a float channel reaches 0 it stays there.
-        const bool exhausted = *std::max_element(after, after + channels) <= cutoff;
-        if (!std::equal(before, before + channels, after)) { // else no change, or below float precision
-            result.append(z, before);
-            result.append(z, after);
-        }
-        if (exhausted) {
+    for (const SurfaceHit& hit : hits) {
+        if (!builder.addHit(hit.z, hit.opacity.data())) {
             break;
         }
     }
+    builder.finish();
+}
+
+void SurfaceTransmittanceBuilder::begin(TransmittanceFunction& out, int channels, float cutoff)
+{
+    out.reset(channels);
+    mOut = &out;
+    mChannels = channels;
+    mCutoff = cutoff;
+    std::fill(mEnergy, mEnergy + MAX_CHANNELS, 1.0); // in double: 10,000 layers must not drift
+    mPending = false;
+    mDone = false;
 }
 
 } // namespace dsm

@@ -4,6 +4,7 @@
 
 #include "core/TransmittanceFunction.h"
 
+#include <algorithm>
 #include <array>
 #include <vector>
 
@@ -36,6 +37,99 @@ TransmittanceFunction surfaceTransmittance(std::vector<SurfaceHit>& hits, int ch
 
 /// The same into @a out, reusing its memory (the bake's hot path: no allocation per ray).
 void surfaceTransmittance(std::vector<SurfaceHit>& hits, int channels, float cutoff, TransmittanceFunction& out);
+
+/// @brief Builds a surface transmittance hit by hit, for tracers that produce hits in depth
+/// order: the same function as surfaceTransmittanceOfSortedHits() without a list of hits in
+/// between, and it tells the tracer when later hits no longer matter.
+///
+/// @code
+/// SurfaceTransmittanceBuilder builder;
+/// builder.begin(function, 1, 0.0f);
+/// for (each hit in depth order) if (!builder.addHit(z, opacity)) break;
+/// builder.finish();
+/// @endcode
+class SurfaceTransmittanceBuilder
+{
+public:
+    /// Starts a ray's function in @a out, clearing it (its memory is reused).
+    void begin(TransmittanceFunction& out, int channels, float cutoff);
+
+    /// @brief Adds a hit at depth @a z (not before the previous hit) with @a opacity
+    /// (channels values in [0, 1]; not checked). Hits at one depth share one step.
+    /// @return false once the energy has fallen to the cutoff: this and later hits change nothing
+    bool addHit(float z, const float* opacity)
+    {
+        if (mDone) {
+            return false;
+        }
+        if (mPending && z != mZ) {
+            flush();
+            if (mDone) {
+                return false;
+            }
+        }
+        const int channels = mChannels == 1 ? 1 : MAX_CHANNELS; // a constant loop bound for grey
+        if (!mPending) {
+            mZ = z;
+            for (int c = 0; c < channels; ++c) {
+                mBefore[c] = static_cast<float>(mEnergy[c]);
+            }
+            mPending = true;
+        }
+        for (int c = 0; c < channels; ++c) {
+            mEnergy[c] = opacity[c] >= 1.0f ? 0.0 : mEnergy[c] * (1.0 - static_cast<double>(opacity[c]));
+        }
+        return true;
+    }
+
+    /// Completes the function (the last depth's step).
+    void finish()
+    {
+        if (mPending) {
+            flush();
+        }
+    }
+
+private:
+    // Emits the pending depth's step (the energy as stored decides: a float channel that
+    // reached 0 stays there) and notes whether the ray is done.
+    void flush()
+    {
+        if (mChannels == 1) { // the case almost every bake takes
+            const float after = static_cast<float>(mEnergy[0]);
+            if (after != mBefore[0]) {
+                mOut->append(mZ, mBefore);
+                mOut->append(mZ, &after);
+            }
+            mDone = after <= mCutoff;
+            mPending = false;
+            return;
+        }
+        float after[MAX_CHANNELS];
+        bool changed = false;
+        float brightest = 0.0f;
+        for (int c = 0; c < mChannels; ++c) {
+            after[c] = static_cast<float>(mEnergy[c]);
+            changed = changed || after[c] != mBefore[c];
+            brightest = std::max(brightest, after[c]);
+        }
+        if (changed) { // else no change, or below float precision: no nodes
+            mOut->append(mZ, mBefore);
+            mOut->append(mZ, after);
+        }
+        mDone = brightest <= mCutoff;
+        mPending = false;
+    }
+
+    TransmittanceFunction* mOut = nullptr;
+    int mChannels = 1;
+    float mCutoff = 0.0f;
+    double mEnergy[MAX_CHANNELS] = {1, 1, 1};
+    float mBefore[MAX_CHANNELS] = {1, 1, 1};
+    float mZ = 0.0f;
+    bool mPending = false;
+    bool mDone = false;
+};
 
 /// @brief The same for hits a SurfaceHitTracer returned: already sorted by depth, finite, with
 /// opacities in [0, 1]. Hot path: checks none of that (use surfaceTransmittance otherwise).

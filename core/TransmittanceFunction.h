@@ -72,19 +72,6 @@ public:
     void append(float z, const float* values);
     /// Appends a node with the same value in every channel.
     void appendUniform(float z, float value);
-    /// Appends a vertical step at z from @a before to @a after (two nodes), in every channel.
-    void appendStep(float z, float before, float after)
-    {
-        mDepths.push_back(z);
-        mDepths.push_back(z);
-        for (int c = 0; c < mChannels; ++c) {
-            mValues.push_back(before);
-        }
-        for (int c = 0; c < mChannels; ++c) {
-            mValues.push_back(after);
-        }
-    }
-
     void reserve(std::size_t nodes);
     /// Removes every node, keeping the memory for reuse.
     void clear();

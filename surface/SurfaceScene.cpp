@@ -106,6 +106,7 @@ struct SurfaceTracer::Impl
     std::vector<RawHit> lanes[PACKET_SIZE];
     bool capped[PACKET_SIZE];
     std::vector<RawHit> kept;
+    SurfaceTransmittanceBuilder builder;
 
     void record(unsigned lane, const RawHit& hit)
     {
@@ -192,18 +193,14 @@ struct SurfaceTracer::Impl
         return len > 0.0 ? n / len : -ray.direction;
     }
 
-    // Sorts one ray's hits and removes the duplicates Embree reports (shared mesh edges and
+    // Sorts one ray's hits, removes the duplicates Embree reports (shared mesh edges and
     // vertices; a curve's entry and exit, and segments meeting at a joint), keeping
-    // coincident hits of different objects.
-    void finishRay(const Ray& ray, std::vector<RawHit>& raw, std::vector<SurfaceHit>& out, std::vector<Vec3>* normals,
-                   SurfaceTraceStats& stats)
+    // coincident hits of different objects, and hands each kept hit to @a sink as
+    // (SurfaceHit, geometry, primID). The sink returns false when later hits no longer matter.
+    template <class Sink> void finishRay(const Ray& ray, std::vector<RawHit>& raw, SurfaceTraceStats& stats, Sink&& sink)
     {
-        if (normals) {
-            normals->clear();
-        }
         sortHits(raw);
-        out.clear();
-        kept.clear(); // the raw hits behind out's entries, for the duplicate test
+        kept.clear(); // the kept raw hits, for the duplicate test
         const std::vector<GeometryInfo>& geometries = scene->geometries;
         for (const RawHit& h : raw) {
             const GeometryInfo& g = geometries[h.geomID];
@@ -233,6 +230,7 @@ struct SurfaceTracer::Impl
                 continue;
             }
             kept.push_back(h);
+            ++stats.hits;
             float factor = 1.0f;
             if (g.vertexOpacity) {
                 rtcInterpolate0(g.geometry, h.primID, h.u, h.v, RTC_BUFFER_TYPE_VERTEX_ATTRIBUTE, 0, &factor, 1);
@@ -249,17 +247,57 @@ struct SurfaceTracer::Impl
                     s.opacity[c] = std::clamp(g.opacity[c] * factor, 0.0f, 1.0f);
                 }
             }
-            out.push_back(s);
-            if (normals) {
-                normals->push_back(normal(g, h.primID, ray));
-            }
             // Hits recorded before Embree reached an opaque one may lie behind it: no light
             // gets there, so they are dropped rather than counted.
-            if (s.opacity[0] >= 1.0f && s.opacity[1] >= 1.0f && s.opacity[2] >= 1.0f) {
+            const bool opaque = s.opacity[0] >= 1.0f && s.opacity[1] >= 1.0f && s.opacity[2] >= 1.0f;
+            if (!sink(s, g, h.primID) || opaque) {
                 break;
             }
         }
-        stats.hits += out.size();
+    }
+
+    // Builds the packet, traverses it once, and leaves each lane's raw hits in lanes[k].
+    void castPacket(const Ray* rays, int count, SurfaceTraceStats& stats)
+    {
+        alignas(64) RTCRayHit16 packet;
+        alignas(64) int valid[PACKET_SIZE];
+        for (int k = 0; k < PACKET_SIZE; ++k) {
+            lanes[k].clear();
+            capped[k] = false;
+            const Ray& r = rays[k < count ? k : 0];
+            valid[k] = k < count ? -1 : 0;
+            packet.ray.org_x[k] = static_cast<float>(r.origin.x);
+            packet.ray.org_y[k] = static_cast<float>(r.origin.y);
+            packet.ray.org_z[k] = static_cast<float>(r.origin.z);
+            packet.ray.dir_x[k] = static_cast<float>(r.direction.x);
+            packet.ray.dir_y[k] = static_cast<float>(r.direction.y);
+            packet.ray.dir_z[k] = static_cast<float>(r.direction.z);
+            packet.ray.tnear[k] = static_cast<float>(r.tMin);
+            packet.ray.tfar[k] = static_cast<float>(std::min(r.tMax, double(std::numeric_limits<float>::max())));
+            packet.ray.time[k] = 0.0f;
+            packet.ray.mask[k] = 0xFFFFFFFFu;
+            packet.ray.id[k] = static_cast<unsigned>(k);
+            packet.ray.flags[k] = 0;
+            packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+            packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+        }
+        Context context;
+        rtcInitIntersectContext(&context.base);
+        context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+        context.tracer = this;
+        rtcIntersect16(valid, scene->scene, &context.base, &packet);
+        for (int k = 0; k < count; ++k) {
+            // Opaque geometry has no filter: Embree keeps its nearest hit and culls what lies
+            // behind it, which is exact early termination (T = 0 there).
+            if (packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID) {
+                record(static_cast<unsigned>(k), RawHit{packet.ray.tfar[k], packet.hit.geomID[k], packet.hit.primID[k],
+                                                        packet.hit.u[k], packet.hit.v[k]});
+                ++stats.opaqueStops;
+            }
+            stats.rawHits += lanes[k].size();
+            stats.cappedRays += capped[k];
+        }
+        stats.rays += static_cast<std::uint64_t>(count);
     }
 };
 
@@ -287,47 +325,38 @@ void SurfaceTracer::traceWithNormals(const Ray* rays, int count, std::vector<Sur
                                      std::vector<Vec3>* normals)
 {
     Impl& impl = *mImpl;
-    alignas(64) RTCRayHit16 packet;
-    alignas(64) int valid[PACKET_SIZE];
-    for (int k = 0; k < PACKET_SIZE; ++k) {
-        impl.lanes[k].clear();
-        impl.capped[k] = false;
-        const Ray& r = rays[k < count ? k : 0];
-        valid[k] = k < count ? -1 : 0;
-        packet.ray.org_x[k] = static_cast<float>(r.origin.x);
-        packet.ray.org_y[k] = static_cast<float>(r.origin.y);
-        packet.ray.org_z[k] = static_cast<float>(r.origin.z);
-        packet.ray.dir_x[k] = static_cast<float>(r.direction.x);
-        packet.ray.dir_y[k] = static_cast<float>(r.direction.y);
-        packet.ray.dir_z[k] = static_cast<float>(r.direction.z);
-        packet.ray.tnear[k] = static_cast<float>(r.tMin);
-        packet.ray.tfar[k] = static_cast<float>(std::min(r.tMax, double(std::numeric_limits<float>::max())));
-        packet.ray.time[k] = 0.0f;
-        packet.ray.mask[k] = 0xFFFFFFFFu;
-        packet.ray.id[k] = static_cast<unsigned>(k);
-        packet.ray.flags[k] = 0;
-        packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-        packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
-    }
-    Impl::Context context;
-    rtcInitIntersectContext(&context.base);
-    context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    context.tracer = &impl;
-    rtcIntersect16(valid, impl.scene->scene, &context.base, &packet);
-
+    impl.castPacket(rays, count, mStats);
     for (int k = 0; k < count; ++k) {
-        // Opaque geometry has no filter: Embree keeps its nearest hit and culls what lies
-        // behind it, which is exact early termination (T = 0 there).
-        if (packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID) {
-            impl.record(static_cast<unsigned>(k), RawHit{packet.ray.tfar[k], packet.hit.geomID[k],
-                                                         packet.hit.primID[k], packet.hit.u[k], packet.hit.v[k]});
-            ++mStats.opaqueStops;
+        hits[k].clear();
+        if (normals) {
+            normals[k].clear();
         }
-        mStats.rawHits += impl.lanes[k].size();
-        mStats.cappedRays += impl.capped[k];
-        impl.finishRay(rays[k], impl.lanes[k], hits[k], normals ? &normals[k] : nullptr, mStats);
+        impl.finishRay(rays[k], impl.lanes[k], mStats,
+                       [&](const SurfaceHit& s, const GeometryInfo& g, unsigned primID) {
+                           hits[k].push_back(s);
+                           if (normals) {
+                               normals[k].push_back(Impl::normal(g, primID, rays[k]));
+                           }
+                           return true;
+                       });
     }
-    mStats.rays += static_cast<std::uint64_t>(count);
+}
+
+void SurfaceTracer::traceTransmittance(const Ray* rays, int count, int channels, float cutoff,
+                                       TransmittanceFunction* out)
+{
+    // The bake's path: kept hits go straight into the function, and a ray's remaining hits
+    // are skipped (no duplicate test, no opacity lookup) once its energy is at the cutoff.
+    Impl& impl = *mImpl;
+    impl.castPacket(rays, count, mStats);
+    for (int k = 0; k < count; ++k) {
+        impl.builder.begin(out[k], channels, cutoff);
+        out[k].reserve(2 * impl.lanes[k].size());
+        impl.finishRay(rays[k], impl.lanes[k], mStats, [&](const SurfaceHit& s, const GeometryInfo&, unsigned) {
+            return impl.builder.addHit(s.z, s.opacity.data());
+        });
+        impl.builder.finish();
+    }
 }
 
 SurfaceScene::SurfaceScene() : mImpl(std::make_unique<Impl>())

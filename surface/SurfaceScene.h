@@ -32,6 +32,11 @@ public:
     /// hits are sorted by (t, object, primitive) and Embree's duplicate reports removed.
     void trace(const Ray* rays, int count, std::vector<SurfaceHit>* hits) override;
 
+    /// trace() and surfaceTransmittanceOfSortedHits() in one pass: kept hits go straight into
+    /// each ray's function, and a ray's remaining hits are skipped once it is at the cutoff.
+    void traceTransmittance(const Ray* rays, int count, int channels, float cutoff,
+                            TransmittanceFunction* out) override;
+
     /// @brief trace(), also giving each kept hit's unit geometric normal (normals[k][h] for
     /// hits[k][h], facing either way): for shading camera rays in `dsm render`.
     void traceWithNormals(const Ray* rays, int count, std::vector<SurfaceHit>* hits, std::vector<Vec3>* normals);

@@ -203,3 +203,44 @@ TEST_CASE("SurfaceScene: misuse is reported", "[surface][errors]")
     scene.commit();
     CHECK_THROWS_AS(scene.addMesh(makeQuad({0, 0, 0}, {0, 1, 0}, {1, 1})), SceneError);
 }
+
+TEST_CASE("SurfaceScene: traceTransmittance equals trace() then the transmittance walk", "[surface]")
+{
+    // Hair over a translucent sphere over an opaque ground: steps, coincident crossings,
+    // early opaque stops. The one-pass path must give exactly the two-pass result, with and
+    // without a cutoff, as must the interface's default implementation.
+    SurfaceScene scene;
+    ProceduralHairDesc hair;
+    hair.center = {0, 2, 0};
+    hair.normal = {0, 1, 0};
+    hair.size = {2, 2};
+    hair.strandCount = 400;
+    hair.length = 1.0;
+    hair.directionJitter = 0.6;
+    hair.opacity = Rgb{0.3f, 0.3f, 0.3f};
+    scene.addCurves(makeProceduralHair(hair));
+    scene.addMesh(makeSphere({0, 1.5, 0}, 0.6, 3, HALF));
+    scene.addMesh(makeQuad({0, 0.5, 0}, {0, 1, 0}, {4, 4}));
+    scene.commit();
+    auto tracer = scene.makeSurfaceTracer();
+    for (float cutoff : {0.0f, 0.2f}) {
+        for (int row = 0; row < 40; ++row) {
+            Ray rays[SurfaceHitTracer::PACKET_SIZE];
+            for (int k = 0; k < SurfaceHitTracer::PACKET_SIZE; ++k) {
+                rays[k] = downAt(-1.0 + 0.125 * k + 0.003 * row, -1.0 + 0.05 * row);
+            }
+            std::vector<SurfaceHit> hits[SurfaceHitTracer::PACKET_SIZE];
+            tracer->trace(rays, SurfaceHitTracer::PACKET_SIZE, hits);
+            std::vector<TransmittanceFunction> fused(SurfaceHitTracer::PACKET_SIZE, TransmittanceFunction(1));
+            std::vector<TransmittanceFunction> generic(SurfaceHitTracer::PACKET_SIZE, TransmittanceFunction(1));
+            tracer->traceTransmittance(rays, SurfaceHitTracer::PACKET_SIZE, 1, cutoff, fused.data());
+            tracer->SurfaceHitTracer::traceTransmittance(rays, SurfaceHitTracer::PACKET_SIZE, 1, cutoff, generic.data());
+            for (int k = 0; k < SurfaceHitTracer::PACKET_SIZE; ++k) {
+                TransmittanceFunction expected(1);
+                surfaceTransmittanceOfSortedHits(hits[k], 1, cutoff, expected);
+                REQUIRE(fused[k] == expected);
+                REQUIRE(generic[k] == expected);
+            }
+        }
+    }
+}
