@@ -1,0 +1,42 @@
+// libFuzzer target for the DTEX reader: any bytes must open cleanly or throw dsm::Error, and
+// every lookup on a map that opened must work. Build with -DDSM_BUILD_FUZZ=ON and clang.
+
+#include "core/Error.h"
+#include "io/DeepShadowMap.h"
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <unistd.h>
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
+{
+    // The reader takes a path: a per-process scratch file.
+    static const std::string path = "/tmp/dsm-fuzz-dtex-" + std::to_string(::getpid()) + ".dtex";
+    FILE* f = std::fopen(path.c_str(), "wb");
+    if (!f) {
+        return 0;
+    }
+    std::fwrite(data, 1, size, f);
+    std::fclose(f);
+    try {
+        dsm::DeepShadowMapOptions options;
+        options.cacheBytes = 1 << 20;
+        const dsm::DeepShadowMap map(path, options);
+        map.validateAllTiles();
+        dsm::LookupContext context;
+        dsm::LookupOptions lookup;
+        lookup.filter = dsm::PixelFilter(dsm::FilterType::Gaussian, 3.0);
+        float out[3];
+        for (int j = 0; j < map.height() && j < 8; ++j) {
+            for (int i = 0; i < map.width() && i < 8; ++i) {
+                map.pixelVisibility(i, j, 1.0, out, context);
+                map.lookupRaster(i + 0.5, j + 0.5, 2.0, lookup, context, out);
+            }
+        }
+        (void)map.visibility(dsm::Vec3{0.1, 0.2, 0.3}, lookup, context);
+    } catch (const dsm::Error&) {
+        // Rejected with a message: what a bad file must do.
+    }
+    return 0;
+}
