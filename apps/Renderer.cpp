@@ -65,7 +65,7 @@ struct RenderWorker
     LookupContext context;
     std::vector<SurfaceHit> hits[SurfaceHitTracer::PACKET_SIZE];
     std::vector<Vec3> normals[SurfaceHitTracer::PACKET_SIZE];
-    std::vector<SurfaceHit> shadowHits[SurfaceHitTracer::PACKET_SIZE]; // never the camera's
+    TransmittanceFunction shadow{3}; // the traced shadow ray's; never the camera's hits
     std::uint64_t shadingPoints = 0;
 };
 
@@ -116,10 +116,10 @@ public:
         // Brute force: the light's own ray through this point's raster position, all its
         // surface hits and its volume march, read at the point's depth.
         Ray ray = mLight.ray(rx, ry);
-        TransmittanceFunction t(1);
+        TransmittanceFunction& t = w.shadow;
+        t.reset(3);
         if (w.tracer) {
-            w.tracer->trace(&ray, 1, w.shadowHits);
-            t = surfaceTransmittance(w.shadowHits[0], mScene.surfaces->channels());
+            w.tracer->traceTransmittance(&ray, 1, 3, 0.0f, &t);
         }
         if (w.marcher) {
             ray.tMax = std::min(ray.tMax, depth / ray.depthScale);
@@ -128,8 +128,7 @@ public:
         }
         float v[3];
         EvaluationCursor cursor;
-        TransmittanceFunction rgb = t.channels() == 3 ? t : multiply(t, TransmittanceFunction(3));
-        rgb.evaluate(depth - mSettings.raytraceBias, v, cursor);
+        t.evaluate(depth - mSettings.raytraceBias, v, cursor);
         for (int c = 0; c < 3; ++c) {
             out[c] = v[c];
         }

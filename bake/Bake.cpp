@@ -110,8 +110,7 @@ public:
           mPattern(settings.samples, settings.seed, settings.jitter)
     {
         mSurfaceChannels = scene.surfaces ? scene.surfaces->channels() : 1;
-        mVolumeChannels = scene.volumes ? scene.volumes->channels() : 1;
-        mChannels = std::max(mSurfaceChannels, mVolumeChannels);
+        mChannels = std::max(mSurfaceChannels, scene.volumes ? scene.volumes->channels() : 1);
         // Samples of pixels this far outside a bucket still reach its pixels through the filter.
         mMargin = std::max(0, static_cast<int>(std::ceil(settings.filter.radius() - 0.5)));
     }
@@ -245,7 +244,7 @@ private:
     const BakeSettings& mSettings;
     LightProjection mLight;
     SamplePattern mPattern;
-    int mSurfaceChannels = 1, mVolumeChannels = 1, mChannels = 1;
+    int mSurfaceChannels = 1, mChannels = 1;
     int mMargin = 0;
 };
 

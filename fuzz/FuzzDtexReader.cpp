@@ -4,21 +4,16 @@
 #include "core/Error.h"
 #include "io/DeepShadowMap.h"
 
+#include "FuzzUtil.h"
+
 #include <cstdint>
-#include <cstdio>
-#include <string>
-#include <unistd.h>
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
 {
-    // The reader takes a path: a per-process scratch file.
-    static const std::string path = "/tmp/dsm-fuzz-dtex-" + std::to_string(::getpid()) + ".dtex";
-    FILE* f = std::fopen(path.c_str(), "wb");
-    if (!f) {
+    const std::string path = dsm::fuzz::writeScratchFile("dtex", ".dtex", data, size);
+    if (path.empty()) {
         return 0;
     }
-    std::fwrite(data, 1, size, f);
-    std::fclose(f);
     try {
         dsm::DeepShadowMapOptions options;
         options.cacheBytes = 1 << 20;

@@ -4,20 +4,16 @@
 #include "core/Error.h"
 #include "surface/HairLoader.h"
 
+#include "FuzzUtil.h"
+
 #include <cstdint>
-#include <cstdio>
-#include <string>
-#include <unistd.h>
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
 {
-    static const std::string path = "/tmp/dsm-fuzz-hair-" + std::to_string(::getpid()) + ".hair";
-    FILE* f = std::fopen(path.c_str(), "wb");
-    if (!f) {
+    const std::string path = dsm::fuzz::writeScratchFile("hair", ".hair", data, size);
+    if (path.empty()) {
         return 0;
     }
-    std::fwrite(data, 1, size, f);
-    std::fclose(f);
     try {
         const dsm::CurveSet curves = dsm::loadCyHair(path);
         (void)curves.segmentCount();

@@ -6,49 +6,30 @@
 
 #include <catch2/catch.hpp>
 
+#include "BakeTestUtil.h"
+
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 
 using namespace dsm;
 
+using namespace dsm::test;
+
 namespace {
 
-std::string tmpPath(const std::string& name) { return std::string(DSM_TEST_TMP_DIR) + "/" + name; }
-
-std::vector<char> readBytes(const std::string& path)
+// A semi-transparent quad (alpha 0.5) at height 3, depth 7, wider than the light's window.
+struct HalfQuadScene
 {
-    std::ifstream in(path, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+    SurfaceScene surfaces;
+    BakeScene scene;
 
-// A directional light 10 units above the origin looking down -y over a window of w x h units.
-LightDesc lightAbove(double w, double h)
-{
-    LightDesc light;
-    light.type = LightType::Directional;
-    light.from = {0, 10, 0};
-    light.to = {0, 0, 0};
-    light.up = {0, 0, 1};
-    light.size[0] = w;
-    light.size[1] = h;
-    light.nearDepth = 0.0;
-    light.farDepth = 20.0;
-    return light;
-}
-
-BakeSettings exactSettings(int width, int height)
-{
-    BakeSettings s;
-    s.width = width;
-    s.height = height;
-    s.samples = 2;
-    s.filter = PixelFilter(FilterType::Box, 1.0);
-    s.epsilon = 0.0f;
-    s.tileSize = 4;
-    s.threads = 1;
-    return s;
-}
+    HalfQuadScene()
+    {
+        surfaces.addMesh(makeQuad({0, 3, 0}, {0, 1, 0}, {10, 10}, Rgb{0.5f, 0.5f, 0.5f}));
+        surfaces.commit();
+        scene.light = lightAbove(4, 4);
+        scene.surfaces = &surfaces;
+    }
+};
 
 } // namespace
 
@@ -171,12 +152,8 @@ TEST_CASE("Bake: 1 and 2 threads give byte-identical files", "[bake][determinism
 
 TEST_CASE("Bake: progress is reported per bucket; a failed bake leaves no file", "[bake]")
 {
-    SurfaceScene surfaces;
-    surfaces.addMesh(makeQuad({0, 3, 0}, {0, 1, 0}, {10, 10}, Rgb{0.5f, 0.5f, 0.5f}));
-    surfaces.commit();
-    BakeScene scene;
-    scene.light = lightAbove(4, 4);
-    scene.surfaces = &surfaces;
+    HalfQuadScene half;
+    const BakeScene& scene = half.scene;
     BakeSettings settings = exactSettings(8, 8);
     std::vector<std::size_t> seen;
     bake(scene, settings, tmpPath("progress.dtex"), [&](const BakeProgress& p) {
@@ -204,12 +181,8 @@ TEST_CASE("Bake: one sample per pixel with a narrow triangle or Gaussian filter"
 {
     // A sample on a pixel's edge would get weight 0 from these filters; samples lie strictly
     // inside their stratum, so every pixel keeps its own sample.
-    SurfaceScene surfaces;
-    surfaces.addMesh(makeQuad({0, 3, 0}, {0, 1, 0}, {10, 10}, Rgb{0.5f, 0.5f, 0.5f}));
-    surfaces.commit();
-    BakeScene scene;
-    scene.light = lightAbove(4, 4);
-    scene.surfaces = &surfaces;
+    HalfQuadScene half;
+    const BakeScene& scene = half.scene;
     for (FilterType type : {FilterType::Triangle, FilterType::Gaussian, FilterType::Box}) {
         BakeSettings settings = exactSettings(64, 64);
         settings.samples = 1;
@@ -225,12 +198,8 @@ TEST_CASE("Bake: one sample per pixel with a narrow triangle or Gaussian filter"
 
 TEST_CASE("Bake: huge filter footprints are refused, big buckets are split", "[bake]")
 {
-    SurfaceScene surfaces;
-    surfaces.addMesh(makeQuad({0, 3, 0}, {0, 1, 0}, {10, 10}, Rgb{0.5f, 0.5f, 0.5f}));
-    surfaces.commit();
-    BakeScene scene;
-    scene.light = lightAbove(4, 4);
-    scene.surfaces = &surfaces;
+    HalfQuadScene half;
+    const BakeScene& scene = half.scene;
     BakeSettings settings = exactSettings(8, 8);
     settings.samples = 64;
     settings.filter = PixelFilter(FilterType::Gaussian, 64);

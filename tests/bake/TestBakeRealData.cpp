@@ -6,13 +6,12 @@
 
 #include <catch2/catch.hpp>
 
+#include "BakeTestUtil.h"
+
 #include <filesystem>
 
 using namespace dsm;
-
-namespace {
-std::string tmpPath(const std::string& name) { return std::string(DSM_TEST_TMP_DIR) + "/" + name; }
-} // namespace
+using namespace dsm::test;
 
 TEST_CASE("Bake: the Houdini smoke plume gives sane visibility", "[bake][volume][realdata]")
 {

@@ -8,45 +8,19 @@
 
 #include <catch2/catch.hpp>
 
+#include "BakeTestUtil.h"
+
 #include <cmath>
-#include <filesystem>
-#include <fstream>
-#include <iterator>
 
 using namespace dsm;
+using namespace dsm::test;
 
 namespace {
 
-std::string tmpPath(const std::string& name) { return std::string(DSM_TEST_TMP_DIR) + "/" + name; }
-
-std::vector<char> readBytes(const std::string& path)
-{
-    std::ifstream in(path, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-LightDesc lightAbove()
-{
-    LightDesc light;
-    light.from = {0, 10, 0};
-    light.to = {0, 0, 0};
-    light.up = {0, 0, 1};
-    light.size[0] = light.size[1] = 4;
-    light.nearDepth = 0.0;
-    light.farDepth = 20.0;
-    return light;
-}
-
 BakeSettings exact()
 {
-    BakeSettings s;
-    s.width = s.height = 4;
-    s.samples = 2;
-    s.filter = PixelFilter(FilterType::Box, 1.0);
-    s.epsilon = 0.0f;
+    BakeSettings s = exactSettings(4, 4);
     s.volumeStep = 0.01;
-    s.tileSize = 4;
-    s.threads = 1;
     return s;
 }
 

@@ -5,6 +5,8 @@
 #include "surface/Geometry.h"
 #include "surface/Shapes.h"
 
+#include "SurfaceTestUtil.h"
+
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -14,26 +16,12 @@
 #include <utility>
 
 using namespace dsm;
+using dsm::test::throwsWith;
 
 namespace {
 
 Vec3 vertex(const TriangleMesh& m, std::uint32_t i) { return {m.positions[3 * i], m.positions[3 * i + 1], m.positions[3 * i + 2]}; }
 
-/// Whether evaluating @a f throws @a E with a message containing @a part.
-template <typename E, typename F>
-bool throwsWith(F&& f, const std::string& part)
-{
-    try {
-        f();
-    } catch (const E& e) {
-        if (std::string(e.what()).find(part) != std::string::npos) {
-            return true;
-        }
-        FAIL_CHECK("message '" << e.what() << "' lacks '" << part << "'");
-        return false;
-    }
-    return false;
-}
 
 /// Signed volume of a closed triangle mesh (divergence theorem); > 0 when wound outward.
 double signedVolume(const TriangleMesh& m)

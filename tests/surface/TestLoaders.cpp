@@ -6,6 +6,8 @@
 #include "surface/HairLoader.h"
 #include "surface/MeshLoader.h"
 
+#include "SurfaceTestUtil.h"
+
 #include <catch2/catch.hpp>
 
 #include <zlib.h>
@@ -20,6 +22,7 @@
 #include <vector>
 
 using namespace dsm;
+using dsm::test::throwsWith;
 
 namespace {
 
@@ -91,21 +94,6 @@ struct Bytes
     }
 };
 
-/// Whether evaluating @a f throws @a E (or a subclass) with a message containing @a part.
-template <typename E, typename F>
-bool throwsWith(F&& f, const std::string& part)
-{
-    try {
-        f();
-    } catch (const E& e) {
-        if (std::string(e.what()).find(part) != std::string::npos) {
-            return true;
-        }
-        FAIL_CHECK("message '" << e.what() << "' lacks '" << part << "'");
-        return false;
-    }
-    return false;
-}
 
 /// Throws SceneError or IoError naming @a path: the "one clean error" contract for bad files.
 template <typename F>

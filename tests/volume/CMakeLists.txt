@@ -1,18 +1,8 @@
 # Volume tests generate their grids in code (TestGrids.cpp; with TestTrilinearSampler.cpp the
 # only test files that include OpenVDB) and load them through the public API. Tests reading
 # ../shared/data are a separate executable labelled realdata.
-# OpenVDB's find module changes CMAKE_MODULE_PATH users and BUILD_SHARED_LIBS: call it in a
-# function so neither leaks (the imported target is still visible in this directory).
-function(dsm_find_openvdb_for_tests)
-  # TBB's own config first: OpenVDB's old FindTBB then reuses its targets, and a later
-  # find_package(TBB CONFIG) in this directory finds them all defined.
-  find_package(TBB CONFIG REQUIRED COMPONENTS tbb)
-  list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
-  find_package(OpenVDB REQUIRED)
-endfunction()
-if(NOT TARGET OpenVDB::openvdb)
-  dsm_find_openvdb_for_tests()
-endif()
+include(${PROJECT_SOURCE_DIR}/cmake/DsmFindOpenVDB.cmake)
+dsm_find_openvdb()
 find_package(Threads REQUIRED)
 
 add_library(dsm_volume_testgrids STATIC TestGrids.cpp)
