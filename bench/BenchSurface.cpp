@@ -14,8 +14,12 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -24,6 +28,8 @@
 using namespace dsm;
 
 namespace {
+
+int gGridSize = 512; // rays per side (--grid=N)
 
 const char* FURBALL = "/usr/share/doc/embree3/models/furBall_A.xml";
 
@@ -151,7 +157,7 @@ Fixture* makeFixture(const std::string& name)
     rtcCommitScene(f->raw);
     Vec3 lo, hi;
     f->scene->bounds(lo, hi);
-    f->rays = gridRays(lo, hi, 512);
+    f->rays = gridRays(lo, hi, gGridSize);
     return f;
 }
 
@@ -165,6 +171,55 @@ Fixture* fixture(const std::string& name)
     return it->second.get();
 }
 
+// One pass of the raw all-hits loop over the fixture's rays; returns the hits seen.
+std::uint64_t rawAllHits(Fixture& f, bool record, std::vector<RawHit>* lanes)
+{
+    CountContext context;
+    rtcInitIntersectContext(&context.base);
+    context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    context.hits = 0;
+    context.lanes = record ? lanes : nullptr;
+    for (std::size_t first = 0; first < f.rays.size(); first += 16) {
+        for (int k = 0; k < 16; ++k) {
+            lanes[k].clear();
+        }
+        alignas(64) RTCRayHit16 packet;
+        alignas(64) int valid[16];
+        for (int k = 0; k < 16; ++k) {
+            const Ray& r = f.rays[first + k];
+            valid[k] = -1;
+            packet.ray.org_x[k] = float(r.origin.x);
+            packet.ray.org_y[k] = float(r.origin.y);
+            packet.ray.org_z[k] = float(r.origin.z);
+            packet.ray.dir_x[k] = float(r.direction.x);
+            packet.ray.dir_y[k] = float(r.direction.y);
+            packet.ray.dir_z[k] = float(r.direction.z);
+            packet.ray.tnear[k] = float(r.tMin);
+            packet.ray.tfar[k] = float(r.tMax);
+            packet.ray.time[k] = 0;
+            packet.ray.mask[k] = 0xFFFFFFFFu;
+            packet.ray.id[k] = unsigned(k);
+            packet.ray.flags[k] = 0;
+            packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+        }
+        rtcIntersect16(valid, f.raw, &context.base, &packet);
+    }
+    return context.hits;
+}
+
+// One pass of the bake's surface stage over the fixture's rays; returns the nodes built.
+std::uint64_t surfaceStage(Fixture& f, SurfaceTracer& tracer, std::vector<TransmittanceFunction>& functions)
+{
+    std::uint64_t nodes = 0;
+    for (std::size_t first = 0; first < f.rays.size(); first += 16) {
+        tracer.traceTransmittance(&f.rays[first], 16, 1, 0.0f, functions.data());
+        for (const auto& t : functions) {
+            nodes += t.size();
+        }
+    }
+    return nodes;
+}
+
 void BM_RawEmbreeAllHits(benchmark::State& state, const std::string& name, bool record)
 {
     Fixture* f = fixture(name);
@@ -175,37 +230,7 @@ void BM_RawEmbreeAllHits(benchmark::State& state, const std::string& name, bool 
     std::uint64_t hits = 0;
     std::vector<RawHit> lanes[16];
     for (auto _ : state) {
-        CountContext context;
-        rtcInitIntersectContext(&context.base);
-        context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-        context.hits = 0;
-        context.lanes = record ? lanes : nullptr;
-        for (std::size_t first = 0; first < f->rays.size(); first += 16) {
-            for (auto& lane : lanes) {
-                lane.clear();
-            }
-            alignas(64) RTCRayHit16 packet;
-            alignas(64) int valid[16];
-            for (int k = 0; k < 16; ++k) {
-                const Ray& r = f->rays[first + k];
-                valid[k] = -1;
-                packet.ray.org_x[k] = float(r.origin.x);
-                packet.ray.org_y[k] = float(r.origin.y);
-                packet.ray.org_z[k] = float(r.origin.z);
-                packet.ray.dir_x[k] = float(r.direction.x);
-                packet.ray.dir_y[k] = float(r.direction.y);
-                packet.ray.dir_z[k] = float(r.direction.z);
-                packet.ray.tnear[k] = float(r.tMin);
-                packet.ray.tfar[k] = float(r.tMax);
-                packet.ray.time[k] = 0;
-                packet.ray.mask[k] = 0xFFFFFFFFu;
-                packet.ray.id[k] = unsigned(k);
-                packet.ray.flags[k] = 0;
-                packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-            }
-            rtcIntersect16(valid, f->raw, &context.base, &packet);
-        }
-        hits = context.hits;
+        hits = rawAllHits(*f, record, lanes);
     }
     state.counters["rays/s"] = benchmark::Counter(double(f->rays.size()), benchmark::Counter::kIsIterationInvariantRate);
     state.counters["hits/s"] = benchmark::Counter(double(hits), benchmark::Counter::kIsIterationInvariantRate);
@@ -224,12 +249,7 @@ void BM_SurfaceStage(benchmark::State& state, const std::string& name)
     std::vector<TransmittanceFunction> functions(16, TransmittanceFunction(1));
     std::uint64_t nodes = 0;
     for (auto _ : state) {
-        for (std::size_t first = 0; first < f->rays.size(); first += 16) {
-            tracer->traceTransmittance(&f->rays[first], 16, 1, 0.0f, functions.data());
-            for (const auto& t : functions) {
-                nodes += t.size();
-            }
-        }
+        nodes += surfaceStage(*f, *tracer, functions);
     }
     benchmark::DoNotOptimize(nodes);
     const double iterations = double(state.iterations());
@@ -240,10 +260,71 @@ void BM_SurfaceStage(benchmark::State& state, const std::string& name)
     state.counters["dups/ray"] = double(tracer->stats().duplicates) / double(tracer->stats().rays);
 }
 
+// The ratio the issue asks for, measured in pairs: each round times one raw pass and one
+// stage pass back to back (alternating which goes first), so that a slow spell of the machine
+// hits both; the median of the rounds' ratios is printed.
+void pairedRatio(const std::string& name, int rounds)
+{
+    Fixture* f = fixture(name);
+    if (!f || rounds <= 0) {
+        return;
+    }
+    auto tracer = f->scene->makeSurfaceTracer();
+    std::vector<TransmittanceFunction> functions(16, TransmittanceFunction(1));
+    std::vector<RawHit> lanes[16];
+    std::uint64_t sink = 0;
+    auto seconds = [&](auto&& pass) {
+        const auto start = std::chrono::steady_clock::now();
+        sink += pass();
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    };
+    auto raw = [&] { return rawAllHits(*f, true, lanes); };
+    auto stage = [&] { return surfaceStage(*f, *tracer, functions); };
+    seconds(raw); // warm both up
+    seconds(stage);
+    std::vector<double> ratios, rawTimes, stageTimes;
+    for (int r = 0; r < rounds; ++r) {
+        double tRaw, tStage;
+        if (r % 2 == 0) {
+            tRaw = seconds(raw);
+            tStage = seconds(stage);
+        } else {
+            tStage = seconds(stage);
+            tRaw = seconds(raw);
+        }
+        rawTimes.push_back(tRaw);
+        stageTimes.push_back(tStage);
+        ratios.push_back(tRaw / tStage); // throughput ratio: stage rays/s over raw rays/s
+    }
+    auto median = [](std::vector<double> v) {
+        std::sort(v.begin(), v.end());
+        return v[v.size() / 2];
+    };
+    const double rays = double(f->rays.size());
+    std::printf("paired %-8s raw %8.1fk rays/s   stage %8.1fk rays/s   ratio %.3f (median of %d rounds; "
+                "min %.3f, max %.3f)\n",
+                name.c_str(), rays / median(rawTimes) / 1e3, rays / median(stageTimes) / 1e3, median(ratios), rounds,
+                *std::min_element(ratios.begin(), ratios.end()), *std::max_element(ratios.begin(), ratios.end()));
+    benchmark::DoNotOptimize(sink);
+}
+
 } // namespace
 
 int main(int argc, char** argv)
 {
+    // Our own flags first: --grid=N rays per side (512), --rounds=N paired rounds (9; 0: none).
+    int rounds = 9;
+    int kept = 1;
+    for (int i = 1; i < argc; ++i) {
+        if (std::strncmp(argv[i], "--grid=", 7) == 0) {
+            gGridSize = std::max(16, std::atoi(argv[i] + 7));
+        } else if (std::strncmp(argv[i], "--rounds=", 9) == 0) {
+            rounds = std::max(0, std::atoi(argv[i] + 9));
+        } else {
+            argv[kept++] = argv[i];
+        }
+    }
+    argc = kept;
     for (const char* name : {"mesh", "furball"}) {
         benchmark::RegisterBenchmark((std::string("RawEmbreeCountHits/") + name).c_str(), BM_RawEmbreeAllHits, name,
                                      false)
@@ -257,7 +338,11 @@ int main(int argc, char** argv)
     benchmark::Initialize(&argc, argv);
     benchmark::RunSpecifiedBenchmarks();
     benchmark::Shutdown();
-    std::printf("\nSurfaceStage / RawEmbreeRecordHits (rays/s) is the surface stage's efficiency against a\n"
-                "loop that only collects the hits; against RawEmbreeCountHits it also pays for storing them.\n");
+    std::printf("\nSurface stage against the raw loop that records (t, geomID, primID) of every hit, %d x %d "
+                "rays, one thread:\n",
+                gGridSize, gGridSize);
+    for (const char* name : {"mesh", "furball"}) {
+        pairedRatio(name, rounds);
+    }
     return 0;
 }

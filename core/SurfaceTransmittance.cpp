@@ -43,8 +43,7 @@ void surfaceTransmittanceOfSortedHits(const std::vector<SurfaceHit>& hits, int c
                                       TransmittanceFunction& result)
 {
     SurfaceTransmittanceBuilder builder;
-    builder.begin(result, channels, cutoff);
-    result.reserve(2 * hits.size());
+    builder.begin(result, channels, cutoff, hits.size());
     for (const SurfaceHit& hit : hits) {
         if (!builder.addHit(hit.z, hit.opacity.data())) {
             break;
@@ -53,15 +52,34 @@ void surfaceTransmittanceOfSortedHits(const std::vector<SurfaceHit>& hits, int c
     builder.finish();
 }
 
-void SurfaceTransmittanceBuilder::begin(TransmittanceFunction& out, int channels, float cutoff)
+void SurfaceTransmittanceBuilder::begin(TransmittanceFunction& out, int channels, float cutoff,
+                                        std::size_t expectedHits)
 {
     out.reset(channels);
     mOut = &out;
     mChannels = channels;
     mCutoff = cutoff;
     std::fill(mEnergy, mEnergy + MAX_CHANNELS, 1.0); // in double: 10,000 layers must not drift
+    mBefore[0] = mBefore[1] = mBefore[2] = 1.0f;
     mPending = false;
     mDone = false;
+    mNodes = 0;
+    mCapacity = 0;
+    mDepths = mValues = nullptr;
+    if (expectedHits > 0) {
+        mCapacity = 2 * expectedHits; // a step is two nodes
+        out.resize(mCapacity);
+        mDepths = out.mutableDepths();
+        mValues = out.mutableValues();
+    }
+}
+
+void SurfaceTransmittanceBuilder::grow()
+{
+    mCapacity = std::max<std::size_t>(2 * mCapacity, 16);
+    mOut->resize(mCapacity); // keeps the nodes written so far
+    mDepths = mOut->mutableDepths();
+    mValues = mOut->mutableValues();
 }
 
 } // namespace dsm

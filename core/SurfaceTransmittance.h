@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstddef>
 #include <vector>
 
 namespace dsm {
@@ -51,8 +52,10 @@ void surfaceTransmittance(std::vector<SurfaceHit>& hits, int channels, float cut
 class SurfaceTransmittanceBuilder
 {
 public:
-    /// Starts a ray's function in @a out, clearing it (its memory is reused).
-    void begin(TransmittanceFunction& out, int channels, float cutoff);
+    /// @brief Starts a ray's function in @a out, clearing it (its memory is reused).
+    /// @a expectedHits sizes the function once for that many hits, so that adding them writes
+    /// nodes by index; more hits are still taken (the function then grows).
+    void begin(TransmittanceFunction& out, int channels, float cutoff, std::size_t expectedHits = 0);
 
     /// @brief Adds a hit at depth @a z (not before the previous hit) with @a opacity
     /// (channels values in [0, 1]; not checked). Hits at one depth share one step.
@@ -82,12 +85,13 @@ public:
         return true;
     }
 
-    /// Completes the function (the last depth's step).
+    /// Completes the function (the last depth's step) and trims it to the nodes written.
     void finish()
     {
         if (mPending) {
             flush();
         }
+        mOut->resize(mNodes);
     }
 
 private:
@@ -95,11 +99,17 @@ private:
     // reached 0 stays there) and notes whether the ray is done.
     void flush()
     {
+        if (mNodes + 2 > mCapacity) {
+            grow();
+        }
         if (mChannels == 1) { // the case almost every bake takes
             const float after = static_cast<float>(mEnergy[0]);
             if (after != mBefore[0]) {
-                mOut->append(mZ, mBefore);
-                mOut->append(mZ, &after);
+                mDepths[mNodes] = mZ;
+                mDepths[mNodes + 1] = mZ;
+                mValues[mNodes] = mBefore[0];
+                mValues[mNodes + 1] = after;
+                mNodes += 2;
             }
             mDone = after <= mCutoff;
             mPending = false;
@@ -108,20 +118,33 @@ private:
         float after[MAX_CHANNELS];
         bool changed = false;
         float brightest = 0.0f;
-        for (int c = 0; c < mChannels; ++c) {
+        for (int c = 0; c < MAX_CHANNELS; ++c) {
             after[c] = static_cast<float>(mEnergy[c]);
             changed = changed || after[c] != mBefore[c];
             brightest = std::max(brightest, after[c]);
         }
         if (changed) { // else no change, or below float precision: no nodes
-            mOut->append(mZ, mBefore);
-            mOut->append(mZ, after);
+            mDepths[mNodes] = mZ;
+            mDepths[mNodes + 1] = mZ;
+            float* values = mValues + MAX_CHANNELS * mNodes;
+            for (int c = 0; c < MAX_CHANNELS; ++c) {
+                values[c] = mBefore[c];
+                values[MAX_CHANNELS + c] = after[c];
+            }
+            mNodes += 2;
         }
         mDone = brightest <= mCutoff;
         mPending = false;
     }
 
+    // Makes room for more nodes than begin() was told of (out of line: rare).
+    void grow();
+
     TransmittanceFunction* mOut = nullptr;
+    float* mDepths = nullptr;   // mOut's storage, sized to mCapacity nodes
+    float* mValues = nullptr;
+    std::size_t mNodes = 0;     // nodes written
+    std::size_t mCapacity = 0;
     int mChannels = 1;
     float mCutoff = 0.0f;
     double mEnergy[MAX_CHANNELS] = {1, 1, 1};

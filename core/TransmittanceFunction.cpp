@@ -21,16 +21,6 @@ TransmittanceFunction::TransmittanceFunction(int channels) : mChannels(channels)
     }
 }
 
-void TransmittanceFunction::append(float z, const float* values)
-{
-    mDepths.push_back(z);
-    mValues.push_back(values[0]);
-    if (mChannels == 3) {
-        mValues.push_back(values[1]);
-        mValues.push_back(values[2]);
-    }
-}
-
 void TransmittanceFunction::appendUniform(float z, float value)
 {
     mDepths.push_back(z);

@@ -69,10 +69,35 @@ public:
     const std::vector<float>& valueData() const { return mValues; }
 
     /// Appends a node. Depths must not decrease (not checked here: see validate()).
-    void append(float z, const float* values);
+    void append(float z, const float* values)
+    {
+        mDepths.push_back(z);
+        mValues.push_back(values[0]);
+        if (mChannels == 3) {
+            mValues.push_back(values[1]);
+            mValues.push_back(values[2]);
+        }
+    }
+    /// Appends a node to a one-channel function (not checked).
+    void append(float z, float value)
+    {
+        mDepths.push_back(z);
+        mValues.push_back(value);
+    }
     /// Appends a node with the same value in every channel.
     void appendUniform(float z, float value);
     void reserve(std::size_t nodes);
+    /// @brief Sets the node count, keeping the first min(size(), nodes) nodes (new ones are
+    /// zero). With mutableDepths() and mutableValues(), lets a builder size a function once
+    /// and write nodes by index instead of appending them one at a time.
+    void resize(std::size_t nodes)
+    {
+        mDepths.resize(nodes);
+        mValues.resize(nodes * static_cast<std::size_t>(mChannels));
+    }
+    float* mutableDepths() { return mDepths.data(); }
+    /// Node-major, as valueData().
+    float* mutableValues() { return mValues.data(); }
     /// Removes every node, keeping the memory for reuse.
     void clear();
     /// Removes every node and sets the channel count (1 or 3), keeping the memory.

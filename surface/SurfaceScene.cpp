@@ -8,9 +8,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <deque>
 #include <limits>
 #include <string>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace dsm {
 
@@ -105,7 +110,8 @@ struct SurfaceTracer::Impl
     SurfaceTraceSettings settings;
     std::vector<RawHit> lanes[PACKET_SIZE];
     bool capped[PACKET_SIZE];
-    std::vector<RawHit> kept;
+    std::vector<std::uint64_t> order;  // one ray's hits in depth order (see sortHits)
+    std::vector<std::uint32_t> kept;   // indices of the hits kept so far, for the duplicate test
     SurfaceTransmittanceBuilder builder;
 
     void record(unsigned lane, const RawHit& hit)
@@ -127,18 +133,34 @@ struct SurfaceTracer::Impl
     static void filter(const RTCFilterFunctionNArguments* args)
     {
         Context* context = reinterpret_cast<Context*>(args->context);
-        for (unsigned i = 0; i < args->N; ++i) {
-            if (args->valid[i] != -1) {
-                continue;
-            }
-            RawHit hit{};
-            hit.t = RTCRayN_tfar(args->ray, args->N, i);
-            hit.geomID = RTCHitN_geomID(args->hit, args->N, i);
-            hit.primID = RTCHitN_primID(args->hit, args->N, i);
-            hit.u = RTCHitN_u(args->hit, args->N, i);
-            hit.v = RTCHitN_v(args->hit, args->N, i);
-            context->tracer->record(RTCRayN_id(args->ray, args->N, i), hit);
-            args->valid[i] = 0; // reject: traversal goes on and reports every hit
+        Impl& tracer = *context->tracer;
+        const unsigned n = args->N;
+        int* valid = args->valid;
+        // A call carries one primitive's hits for the packet, usually on one or two lanes:
+        // gather the valid lanes (-1) into a bit mask first, so that the loop below has no
+        // unpredictable branch per lane.
+        std::uint32_t lanesHit = 0;
+        unsigned first = 0;
+#if defined(__SSE2__)
+        for (; first + 4 <= n; first += 4) {
+            const __m128 four = _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(valid + first)));
+            lanesHit |= static_cast<std::uint32_t>(_mm_movemask_ps(four)) << first; // the sign bits
+        }
+#endif
+        for (unsigned i = first; i < n; ++i) {
+            lanesHit |= static_cast<std::uint32_t>(valid[i] == -1) << i;
+        }
+        while (lanesHit) {
+            const unsigned i = static_cast<unsigned>(__builtin_ctz(lanesHit));
+            lanesHit &= lanesHit - 1;
+            RawHit hit;
+            hit.t = RTCRayN_tfar(args->ray, n, i);
+            hit.geomID = RTCHitN_geomID(args->hit, n, i);
+            hit.primID = RTCHitN_primID(args->hit, n, i);
+            hit.u = RTCHitN_u(args->hit, n, i);
+            hit.v = RTCHitN_v(args->hit, n, i);
+            tracer.record(RTCRayN_id(args->ray, n, i), hit);
+            valid[i] = 0; // reject: traversal goes on and reports every hit
         }
     }
 
@@ -153,25 +175,56 @@ struct SurfaceTracer::Impl
         return r;
     }
 
-    // Embree's traversal visits the nearer BVH child first, so hits arrive nearly front to
-    // back: insertion sort is close to linear on them (std::sort's partitioning is not).
-    static void sortHits(std::vector<RawHit>& raw)
+    // Orders one ray's hits by depth into `order`, as 64-bit keys: the depth's bits (made
+    // order-preserving) above the hit's index in @a raw. Sorting keys moves 8 bytes instead
+    // of a whole hit, and one integer compare replaces three. Hits at exactly one depth are
+    // then put in (geomID, primID) order, which does not depend on the traversal.
+    void sortHits(const std::vector<RawHit>& raw)
     {
-        if (raw.size() > 256) {
-            std::sort(raw.begin(), raw.end(), [](const RawHit& a, const RawHit& b) { return hitLess(a, b); });
+        const std::size_t n = raw.size();
+        order.resize(n);
+        for (std::size_t i = 0; i < n; ++i) {
+            std::uint32_t bits;
+            std::memcpy(&bits, &raw[i].t, sizeof bits);
+            bits = (bits & 0x80000000u) ? ~bits : (bits | 0x80000000u);
+            order[i] = (std::uint64_t(bits) << 32) | std::uint64_t(i);
+        }
+        // Embree visits the nearer BVH child first, so hits arrive nearly front to back:
+        // insertion sort is close to linear on them (std::sort's partitioning is not).
+        auto depthBits = [](std::uint64_t key) { return key >> 32; };
+        bool ties = false; // hits at exactly one depth
+        if (n > 256) {
+            std::sort(order.begin(), order.end());
+            for (std::size_t i = 1; i < n; ++i) {
+                ties = ties || depthBits(order[i]) == depthBits(order[i - 1]);
+            }
+        } else {
+            for (std::size_t i = 1; i < n; ++i) {
+                const std::uint64_t key = order[i];
+                std::size_t j = i;
+                for (; j > 0 && key < order[j - 1]; --j) {
+                    order[j] = order[j - 1];
+                }
+                order[j] = key;
+                // A hit at the depth of an earlier one lands right after it (its index is larger).
+                ties = ties || (j > 0 && depthBits(order[j - 1]) == depthBits(key));
+            }
+        }
+        if (!ties) {
             return;
         }
-        for (std::size_t i = 1; i < raw.size(); ++i) {
-            if (!hitLess(raw[i], raw[i - 1])) {
-                continue;
+        for (std::size_t first = 0; first + 1 < n;) { // rare: coincident surfaces, a shared edge
+            std::size_t last = first + 1;
+            while (last < n && depthBits(order[last]) == depthBits(order[first])) {
+                ++last;
             }
-            const RawHit h = raw[i];
-            std::size_t j = i;
-            do {
-                raw[j] = raw[j - 1];
-                --j;
-            } while (j > 0 && hitLess(h, raw[j - 1]));
-            raw[j] = h;
+            if (last - first > 1) {
+                std::sort(order.begin() + std::ptrdiff_t(first), order.begin() + std::ptrdiff_t(last),
+                          [&](std::uint64_t a, std::uint64_t b) {
+                              return hitLess(raw[std::uint32_t(a)], raw[std::uint32_t(b)]);
+                          });
+            }
+            first = last;
         }
     }
 
@@ -200,9 +253,11 @@ struct SurfaceTracer::Impl
     template <class Sink> void finishRay(const Ray& ray, std::vector<RawHit>& raw, SurfaceTraceStats& stats, Sink&& sink)
     {
         sortHits(raw);
-        kept.clear(); // the kept raw hits, for the duplicate test
+        kept.clear();
         const std::vector<GeometryInfo>& geometries = scene->geometries;
-        for (const RawHit& h : raw) {
+        for (const std::uint64_t key : order) {
+            const std::uint32_t index = static_cast<std::uint32_t>(key);
+            const RawHit& h = raw[index];
             const GeometryInfo& g = geometries[h.geomID];
             const double t = h.t;
             double window;
@@ -215,7 +270,7 @@ struct SurfaceTracer::Impl
             }
             bool duplicate = false;
             for (std::size_t j = kept.size(); j-- > 0;) {
-                const RawHit& k = kept[j];
+                const RawHit& k = raw[kept[j]];
                 if (t - k.t > window) {
                     break;
                 }
@@ -229,7 +284,7 @@ struct SurfaceTracer::Impl
                 ++stats.duplicates;
                 continue;
             }
-            kept.push_back(h);
+            kept.push_back(index);
             ++stats.hits;
             float factor = 1.0f;
             if (g.vertexOpacity) {
@@ -350,8 +405,7 @@ void SurfaceTracer::traceTransmittance(const Ray* rays, int count, int channels,
     Impl& impl = *mImpl;
     impl.castPacket(rays, count, mStats);
     for (int k = 0; k < count; ++k) {
-        impl.builder.begin(out[k], channels, cutoff);
-        out[k].reserve(2 * impl.lanes[k].size());
+        impl.builder.begin(out[k], channels, cutoff, impl.lanes[k].size());
         impl.finishRay(rays[k], impl.lanes[k], mStats, [&](const SurfaceHit& s, const GeometryInfo&, unsigned) {
             return impl.builder.addHit(s.z, s.opacity.data());
         });

@@ -51,7 +51,7 @@ inline VisibilityFunction randomFunction(std::mt19937& rng, int channels, int ma
         if (k > 0 && u01(rng) > 0.3f) {
             z += u01(rng) * 2.0f; // else a step: same depth again
         }
-        float out[3];
+        float out[3] = {1.0f, 1.0f, 1.0f};
         for (int c = 0; c < channels; ++c) {
             v[c] *= 0.7f + 0.3f * u01(rng);
             out[c] = half ? quantizeToHalf(v[c]) : v[c];
