@@ -52,28 +52,6 @@ void surfaceTransmittanceOfSortedHits(const std::vector<SurfaceHit>& hits, int c
     builder.finish();
 }
 
-void SurfaceTransmittanceBuilder::begin(TransmittanceFunction& out, int channels, float cutoff,
-                                        std::size_t expectedHits)
-{
-    out.reset(channels);
-    mOut = &out;
-    mChannels = channels;
-    mCutoff = cutoff;
-    std::fill(mEnergy, mEnergy + MAX_CHANNELS, 1.0); // in double: 10,000 layers must not drift
-    mBefore[0] = mBefore[1] = mBefore[2] = 1.0f;
-    mPending = false;
-    mDone = false;
-    mNodes = 0;
-    mCapacity = 0;
-    mDepths = mValues = nullptr;
-    if (expectedHits > 0) {
-        mCapacity = 2 * expectedHits; // a step is two nodes
-        out.resize(mCapacity);
-        mDepths = out.mutableDepths();
-        mValues = out.mutableValues();
-    }
-}
-
 void SurfaceTransmittanceBuilder::grow()
 {
     mCapacity = std::max<std::size_t>(2 * mCapacity, 16);

@@ -52,10 +52,34 @@ void surfaceTransmittance(std::vector<SurfaceHit>& hits, int channels, float cut
 class SurfaceTransmittanceBuilder
 {
 public:
-    /// @brief Starts a ray's function in @a out, clearing it (its memory is reused).
+    /// @brief Starts a ray's function in @a out, reusing its memory; @a out holds the new
+    /// function once finish() has been called (until then its nodes are unspecified).
     /// @a expectedHits sizes the function once for that many hits, so that adding them writes
     /// nodes by index; more hits are still taken (the function then grows).
-    void begin(TransmittanceFunction& out, int channels, float cutoff, std::size_t expectedHits = 0);
+    void begin(TransmittanceFunction& out, int channels, float cutoff, std::size_t expectedHits = 0)
+    {
+        // Grown, never shrunk or cleared here: finish() trims the function to the nodes
+        // written, so the zero-filling of resize() only touches nodes no earlier ray needed.
+        if (out.channels() != channels) {
+            out.reset(channels);
+        }
+        mOut = &out;
+        mChannels = channels;
+        mCutoff = cutoff;
+        for (int c = 0; c < MAX_CHANNELS; ++c) {
+            mEnergy[c] = 1.0; // in double: 10,000 layers must not drift
+            mBefore[c] = 1.0f;
+        }
+        mPending = false;
+        mDone = false;
+        mNodes = 0;
+        if (out.size() < 2 * expectedHits) { // a step is two nodes
+            out.resize(2 * expectedHits);
+        }
+        mCapacity = out.size();
+        mDepths = out.mutableDepths();
+        mValues = out.mutableValues();
+    }
 
     /// @brief Adds a hit at depth @a z (not before the previous hit) with @a opacity
     /// (channels values in [0, 1]; not checked). Hits at one depth share one step.
@@ -103,12 +127,16 @@ private:
             grow();
         }
         if (mChannels == 1) { // the case almost every bake takes
+            // Members read into locals first: the stores below may alias them (all floats).
+            const float z = mZ, before = mBefore[0];
             const float after = static_cast<float>(mEnergy[0]);
-            if (after != mBefore[0]) {
-                mDepths[mNodes] = mZ;
-                mDepths[mNodes + 1] = mZ;
-                mValues[mNodes] = mBefore[0];
-                mValues[mNodes + 1] = after;
+            if (after != before) {
+                float* depths = mDepths + mNodes;
+                float* values = mValues + mNodes;
+                depths[0] = z;
+                depths[1] = z;
+                values[0] = before;
+                values[1] = after;
                 mNodes += 2;
             }
             mDone = after <= mCutoff;

@@ -28,6 +28,8 @@ struct GeometryInfo
     bool opaque = false;            // opacity 1 everywhere: Embree may stop at it
     Rgb opacity{1, 1, 1};
     bool vertexOpacity = false;     // an interpolated attribute in slot 0
+    bool plainOpacity = true;       // `opacity` is every hit's: no vertex or strand factor
+    bool stopsLight = false;        // plainOpacity and 1 in every channel
     RTCGeometry geometry = nullptr;
     const CurveSet* curves = nullptr;
     unsigned curveVertices = 2;     // control vertices per segment
@@ -42,6 +44,29 @@ struct RawHit
     unsigned geomID;
     unsigned primID;
     float u, v;
+};
+
+// A depth as an unsigned integer of the same order (the float's bits, sign handled).
+inline std::uint64_t depthKey(float t)
+{
+    std::uint32_t bits;
+    std::memcpy(&bits, &t, sizeof bits);
+    return (bits & 0x80000000u) ? ~bits : (bits | 0x80000000u);
+}
+
+// One ray's hits as the filter recorded them, and their sort keys: depthKey(t) above the
+// hit's index in `hits`. Sorting keys moves 8 bytes instead of a whole hit, and one integer
+// compare replaces three.
+struct LaneHits
+{
+    std::vector<RawHit> hits;
+    std::vector<std::uint64_t> keys;
+
+    void clear()
+    {
+        hits.clear();
+        keys.clear();
+    }
 };
 
 inline bool hitLess(const RawHit& a, const RawHit& b)
@@ -108,25 +133,36 @@ struct SurfaceTracer::Impl
 
     const SurfaceScene::Impl* scene;
     SurfaceTraceSettings settings;
-    std::vector<RawHit> lanes[PACKET_SIZE];
+    LaneHits lanes[PACKET_SIZE];
     bool capped[PACKET_SIZE];
-    std::vector<std::uint64_t> order;  // one ray's hits in depth order (see sortHits)
-    std::vector<std::uint32_t> kept;   // indices of the hits kept so far, for the duplicate test
+    // The hits kept so far, for the duplicate test: the index in LaneHits::hits, and the strand
+    // of a curve hit once it was needed.
+    struct KeptHit
+    {
+        std::uint32_t index;
+        std::uint32_t strand;
+    };
+    static constexpr std::uint32_t UNKNOWN_STRAND = 0xFFFFFFFFu;
+    std::vector<KeptHit> kept;
     SurfaceTransmittanceBuilder builder;
 
     void record(unsigned lane, const RawHit& hit)
     {
-        std::vector<RawHit>& buffer = lanes[lane];
-        if (buffer.size() < settings.maxHitsPerRay) {
-            buffer.push_back(hit);
+        LaneHits& buffer = lanes[lane];
+        const std::size_t count = buffer.hits.size();
+        if (count < settings.maxHitsPerRay) {
+            buffer.keys.push_back(depthKey(hit.t) << 32 | count);
+            buffer.hits.push_back(hit);
             return;
         }
         // Full: keep the nearest hits (the set does not depend on traversal order).
         capped[lane] = true;
-        auto farthest = std::max_element(buffer.begin(), buffer.end(),
+        auto farthest = std::max_element(buffer.hits.begin(), buffer.hits.end(),
                                          [](const RawHit& a, const RawHit& b) { return hitLess(a, b); });
         if (hitLess(hit, *farthest)) {
             *farthest = hit;
+            const std::size_t index = static_cast<std::size_t>(farthest - buffer.hits.begin());
+            buffer.keys[index] = depthKey(hit.t) << 32 | index; // keys are still in record order
         }
     }
 
@@ -175,39 +211,32 @@ struct SurfaceTracer::Impl
         return r;
     }
 
-    // Orders one ray's hits by depth into `order`, as 64-bit keys: the depth's bits (made
-    // order-preserving) above the hit's index in @a raw. Sorting keys moves 8 bytes instead
-    // of a whole hit, and one integer compare replaces three. Hits at exactly one depth are
-    // then put in (geomID, primID) order, which does not depend on the traversal.
-    void sortHits(const std::vector<RawHit>& raw)
+    // Orders one ray's keys by depth. Hits at exactly one depth are then put in (geomID,
+    // primID) order, which does not depend on the traversal.
+    static void sortHits(LaneHits& lane)
     {
-        const std::size_t n = raw.size();
-        order.resize(n);
-        for (std::size_t i = 0; i < n; ++i) {
-            std::uint32_t bits;
-            std::memcpy(&bits, &raw[i].t, sizeof bits);
-            bits = (bits & 0x80000000u) ? ~bits : (bits | 0x80000000u);
-            order[i] = (std::uint64_t(bits) << 32) | std::uint64_t(i);
-        }
+        const std::size_t n = lane.keys.size();
+        std::uint64_t* keys = lane.keys.data();
+        const std::vector<RawHit>& raw = lane.hits;
         // Embree visits the nearer BVH child first, so hits arrive nearly front to back:
         // insertion sort is close to linear on them (std::sort's partitioning is not).
         auto depthBits = [](std::uint64_t key) { return key >> 32; };
         bool ties = false; // hits at exactly one depth
         if (n > 256) {
-            std::sort(order.begin(), order.end());
+            std::sort(keys, keys + n);
             for (std::size_t i = 1; i < n; ++i) {
-                ties = ties || depthBits(order[i]) == depthBits(order[i - 1]);
+                ties = ties || depthBits(keys[i]) == depthBits(keys[i - 1]);
             }
         } else {
             for (std::size_t i = 1; i < n; ++i) {
-                const std::uint64_t key = order[i];
+                const std::uint64_t key = keys[i];
                 std::size_t j = i;
-                for (; j > 0 && key < order[j - 1]; --j) {
-                    order[j] = order[j - 1];
+                for (; j > 0 && key < keys[j - 1]; --j) {
+                    keys[j] = keys[j - 1];
                 }
-                order[j] = key;
+                keys[j] = key;
                 // A hit at the depth of an earlier one lands right after it (its index is larger).
-                ties = ties || (j > 0 && depthBits(order[j - 1]) == depthBits(key));
+                ties = ties || (j > 0 && depthBits(keys[j - 1]) == depthBits(key));
             }
         }
         if (!ties) {
@@ -215,11 +244,11 @@ struct SurfaceTracer::Impl
         }
         for (std::size_t first = 0; first + 1 < n;) { // rare: coincident surfaces, a shared edge
             std::size_t last = first + 1;
-            while (last < n && depthBits(order[last]) == depthBits(order[first])) {
+            while (last < n && depthBits(keys[last]) == depthBits(keys[first])) {
                 ++last;
             }
             if (last - first > 1) {
-                std::sort(order.begin() + std::ptrdiff_t(first), order.begin() + std::ptrdiff_t(last),
+                std::sort(keys + first, keys + last,
                           [&](std::uint64_t a, std::uint64_t b) {
                               return hitLess(raw[std::uint32_t(a)], raw[std::uint32_t(b)]);
                           });
@@ -249,66 +278,90 @@ struct SurfaceTracer::Impl
     // Sorts one ray's hits, removes the duplicates Embree reports (shared mesh edges and
     // vertices; a curve's entry and exit, and segments meeting at a joint), keeping
     // coincident hits of different objects, and hands each kept hit to @a sink as
-    // (SurfaceHit, geometry, primID). The sink returns false when later hits no longer matter.
-    template <class Sink> void finishRay(const Ray& ray, std::vector<RawHit>& raw, SurfaceTraceStats& stats, Sink&& sink)
+    // (depth, opacity[3], geometry, primID). The sink returns false when later hits no longer
+    // matter.
+    template <class Sink> void finishRay(const Ray& ray, LaneHits& lane, SurfaceTraceStats& stats, Sink&& sink)
     {
-        sortHits(raw);
-        kept.clear();
+        sortHits(lane);
+        const std::vector<RawHit>& raw = lane.hits;
+        if (kept.size() < raw.size()) {
+            kept.resize(raw.size()); // only grows: its first keptCount entries are this ray's
+        }
+        std::size_t keptCount = 0;
+        std::uint64_t hitsKept = 0, duplicates = 0; // counted here, not in stats: the sink's stores may alias it
         const std::vector<GeometryInfo>& geometries = scene->geometries;
-        for (const std::uint64_t key : order) {
+        for (const std::uint64_t key : lane.keys) {
             const std::uint32_t index = static_cast<std::uint32_t>(key);
             const RawHit& h = raw[index];
             const GeometryInfo& g = geometries[h.geomID];
             const double t = h.t;
-            double window;
-            unsigned strand = 0;
-            if (g.isCurve) {
-                window = settings.curveCrossingRadii * curveRadius(g, h.primID);
-                strand = g.curves->segmentStrand[h.primID];
-            } else {
-                window = settings.meshDuplicateTolerance * std::max(1.0, std::abs(t));
-            }
+            const double window = g.isCurve ? settings.curveCrossingRadii * curveRadius(g, h.primID)
+                                            : settings.meshDuplicateTolerance * std::max(1.0, std::abs(t));
+            // Strands are looked up only when a hit of the same object lies within the window
+            // (the table is large and not in cache, unlike the vertices Embree just read).
+            std::uint32_t strand = UNKNOWN_STRAND;
             bool duplicate = false;
-            for (std::size_t j = kept.size(); j-- > 0;) {
-                const RawHit& k = raw[kept[j]];
-                if (t - k.t > window) {
+            for (std::size_t j = keptCount; j-- > 0;) {
+                KeptHit& k = kept[j];
+                const RawHit& kh = raw[k.index];
+                if (t - kh.t > window) {
                     break;
                 }
-                if (geometries[k.geomID].object == g.object &&
-                    (!g.isCurve || g.curves->segmentStrand[k.primID] == strand)) {
+                if (geometries[kh.geomID].object != g.object) {
+                    continue;
+                }
+                if (!g.isCurve) {
+                    duplicate = true;
+                    break;
+                }
+                if (strand == UNKNOWN_STRAND) {
+                    strand = g.curves->segmentStrand[h.primID];
+                }
+                if (k.strand == UNKNOWN_STRAND) {
+                    k.strand = g.curves->segmentStrand[kh.primID]; // one object is one curve set
+                }
+                if (k.strand == strand) {
                     duplicate = true;
                     break;
                 }
             }
             if (duplicate) {
-                ++stats.duplicates;
+                ++duplicates;
                 continue;
             }
-            kept.push_back(index);
-            ++stats.hits;
+            ++hitsKept;
+            const float z = static_cast<float>(ray.depth(t));
+            if (g.plainOpacity) { // the usual case: the object's opacity, validated in [0, 1]
+                kept[keptCount++] = KeptHit{index, strand};
+                if (!sink(z, g.opacity.data(), g, h.primID) || g.stopsLight) {
+                    break;
+                }
+                continue;
+            }
             float factor = 1.0f;
             if (g.vertexOpacity) {
                 rtcInterpolate0(g.geometry, h.primID, h.u, h.v, RTC_BUFFER_TYPE_VERTEX_ATTRIBUTE, 0, &factor, 1);
             }
             if (g.isCurve && !g.curves->strandOpacity.empty()) {
+                if (strand == UNKNOWN_STRAND) {
+                    strand = g.curves->segmentStrand[h.primID];
+                }
                 factor *= g.curves->strandOpacity[strand];
             }
-            SurfaceHit s;
-            s.z = static_cast<float>(ray.depth(t));
-            if (factor == 1.0f) {
-                s.opacity = g.opacity; // validated in [0, 1] when the object was added
-            } else {
-                for (int c = 0; c < 3; ++c) {
-                    s.opacity[c] = std::clamp(g.opacity[c] * factor, 0.0f, 1.0f);
-                }
+            kept[keptCount++] = KeptHit{index, strand};
+            float opacity[MAX_CHANNELS];
+            for (int c = 0; c < MAX_CHANNELS; ++c) {
+                opacity[c] = std::clamp(g.opacity[c] * factor, 0.0f, 1.0f);
             }
             // Hits recorded before Embree reached an opaque one may lie behind it: no light
             // gets there, so they are dropped rather than counted.
-            const bool opaque = s.opacity[0] >= 1.0f && s.opacity[1] >= 1.0f && s.opacity[2] >= 1.0f;
-            if (!sink(s, g, h.primID) || opaque) {
+            const bool opaque = opacity[0] >= 1.0f && opacity[1] >= 1.0f && opacity[2] >= 1.0f;
+            if (!sink(z, opacity, g, h.primID) || opaque) {
                 break;
             }
         }
+        stats.hits += hitsKept;
+        stats.duplicates += duplicates;
     }
 
     // Builds the packet, traverses it once, and leaves each lane's raw hits in lanes[k].
@@ -349,7 +402,7 @@ struct SurfaceTracer::Impl
                                                         packet.hit.u[k], packet.hit.v[k]});
                 ++stats.opaqueStops;
             }
-            stats.rawHits += lanes[k].size();
+            stats.rawHits += lanes[k].hits.size();
             stats.cappedRays += capped[k];
         }
         stats.rays += static_cast<std::uint64_t>(count);
@@ -365,7 +418,8 @@ SurfaceTracer::SurfaceTracer(const SurfaceScene& scene, const SurfaceTraceSettin
         DSM_THROW(ValueError, "maxHitsPerRay is 0; expected at least 1");
     }
     for (auto& lane : mImpl->lanes) {
-        lane.reserve(std::min<std::size_t>(settings.maxHitsPerRay, 64));
+        lane.hits.reserve(std::min<std::size_t>(settings.maxHitsPerRay, 64));
+        lane.keys.reserve(std::min<std::size_t>(settings.maxHitsPerRay, 64));
     }
 }
 
@@ -387,7 +441,10 @@ void SurfaceTracer::traceWithNormals(const Ray* rays, int count, std::vector<Sur
             normals[k].clear();
         }
         impl.finishRay(rays[k], impl.lanes[k], mStats,
-                       [&](const SurfaceHit& s, const GeometryInfo& g, unsigned primID) {
+                       [&](float z, const float* opacity, const GeometryInfo& g, unsigned primID) {
+                           SurfaceHit s;
+                           s.z = z;
+                           std::copy(opacity, opacity + MAX_CHANNELS, s.opacity.begin());
                            hits[k].push_back(s);
                            if (normals) {
                                normals[k].push_back(Impl::normal(g, primID, rays[k]));
@@ -405,9 +462,9 @@ void SurfaceTracer::traceTransmittance(const Ray* rays, int count, int channels,
     Impl& impl = *mImpl;
     impl.castPacket(rays, count, mStats);
     for (int k = 0; k < count; ++k) {
-        impl.builder.begin(out[k], channels, cutoff, impl.lanes[k].size());
-        impl.finishRay(rays[k], impl.lanes[k], mStats, [&](const SurfaceHit& s, const GeometryInfo&, unsigned) {
-            return impl.builder.addHit(s.z, s.opacity.data());
+        impl.builder.begin(out[k], channels, cutoff, impl.lanes[k].hits.size());
+        impl.finishRay(rays[k], impl.lanes[k], mStats, [&](float z, const float* opacity, const GeometryInfo&, unsigned) {
+            return impl.builder.addHit(z, opacity);
         });
         impl.builder.finish();
     }
@@ -492,6 +549,8 @@ void SurfaceScene::addMesh(TriangleMesh mesh)
             std::copy(m.vertexOpacity.begin(), m.vertexOpacity.end(), attribute);
         }
         info.opaque = m.opacity == Rgb{1, 1, 1} && !info.vertexOpacity;
+        info.plainOpacity = !info.vertexOpacity;
+        info.stopsLight = info.opaque;
         impl.primitives += indices.size() / corners;
         const unsigned id = static_cast<unsigned>(impl.geometries.size());
         impl.geometries.push_back(info);
@@ -533,12 +592,14 @@ void SurfaceScene::addCurves(CurveSet curves)
         type = c.shape == CurveShape::Flat ? RTC_GEOMETRY_TYPE_FLAT_BSPLINE_CURVE : RTC_GEOMETRY_TYPE_ROUND_BSPLINE_CURVE;
     }
     RTCGeometry geom = rtcNewGeometry(impl.device, type);
-    float* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4,
-                                                                  4 * sizeof(float), c.vertexCount()));
-    std::copy(c.vertices.begin(), c.vertices.end(), vertices);
-    unsigned* index = static_cast<unsigned*>(
-        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned), c.segmentCount()));
-    std::copy(c.segments.begin(), c.segments.end(), index);
+    // Embree reads our vertex and index arrays in place (the deque keeps them alive and put):
+    // hair is the bulk of a fur scene's memory, and the duplicate test's radius lookups then
+    // find in cache the vertices Embree has just intersected. A float4 vertex is 16 bytes, the
+    // load Embree needs at the last element.
+    rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, c.vertices.data(), 0,
+                               4 * sizeof(float), c.vertexCount());
+    rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, c.segments.data(), 0,
+                               sizeof(std::uint32_t), c.segmentCount());
 
     GeometryInfo info;
     info.object = static_cast<unsigned>(impl.meshes.size() + impl.curves.size());
@@ -557,6 +618,8 @@ void SurfaceScene::addCurves(CurveSet curves)
     // Even opaque hair gets the filter: a round curve's two reports per crossing and the
     // joints must be merged before Embree picks a nearest hit.
     info.opaque = false;
+    info.plainOpacity = !info.vertexOpacity && c.strandOpacity.empty();
+    info.stopsLight = info.plainOpacity && c.opacity == Rgb{1, 1, 1};
     impl.primitives += c.segmentCount();
     const unsigned id = static_cast<unsigned>(impl.geometries.size());
     impl.geometries.push_back(info);
