@@ -138,3 +138,39 @@ TEST_CASE("Surface transmittance: random hits match the product of (1 - alpha) a
         }
     }
 }
+
+TEST_CASE("Surface transmittance builder: a reused function, any size hint and channel change give the "
+          "same function",
+          "[core][surface][property]")
+{
+    // The bake reuses one function per lane and sizes it from the raw hit count, which may be
+    // smaller (a hint of 0) or larger (duplicates dropped) than what is written: the builder
+    // must grow past the hint and trim what an earlier, longer ray left behind.
+    std::mt19937 rng(23);
+    std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+    std::uniform_int_distribution<int> depthGrid(0, 30);
+    SurfaceTransmittanceBuilder builder;
+    TransmittanceFunction reused(1);
+    for (int trial = 0; trial < 2000; ++trial) {
+        const int channels = trial % 3 == 0 ? 3 : 1;
+        std::vector<SurfaceHit> hits(static_cast<std::size_t>(rng() % 40));
+        for (SurfaceHit& h : hits) {
+            h.z = static_cast<float>(depthGrid(rng));
+            h.opacity = {unit(rng), unit(rng), unit(rng)};
+        }
+        const float cutoff = trial % 4 == 0 ? 0.05f : 0.0f;
+        const TransmittanceFunction expected = surfaceTransmittance(hits, channels, cutoff); // sorts hits
+        const std::size_t hints[] = {0, 1, hits.size() / 2, hits.size(), 3 * hits.size() + 7};
+        const std::size_t hint = hints[rng() % 5];
+        builder.begin(reused, channels, cutoff, hint);
+        for (const SurfaceHit& h : hits) {
+            if (!builder.addHit(h.z, h.opacity.data())) {
+                break;
+            }
+        }
+        builder.finish();
+        INFO("trial " << trial << ", " << hits.size() << " hits, hint " << hint << ", channels " << channels);
+        REQUIRE(reused.channels() == channels);
+        REQUIRE(reused == expected);
+    }
+}

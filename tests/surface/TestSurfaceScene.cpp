@@ -4,7 +4,11 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
+#include <string>
+#include <utility>
 
 using namespace dsm;
 
@@ -242,5 +246,121 @@ TEST_CASE("SurfaceScene: traceTransmittance equals trace() then the transmittanc
                 REQUIRE(generic[k] == expected);
             }
         }
+    }
+}
+
+namespace {
+
+// Every hit of a ray with a triangle, in double precision (Moller-Trumbore); false when the
+// ray misses, or passes so close to an edge that float traversal may decide either way.
+bool intersectReference(const Ray& ray, const float* a, const float* b, const float* c, double& t, bool& nearEdge)
+{
+    const Vec3 p0(a[0], a[1], a[2]), p1(b[0], b[1], b[2]), p2(c[0], c[1], c[2]);
+    const Vec3 e1 = p1 - p0, e2 = p2 - p0;
+    const Vec3 p = cross(ray.direction, e2);
+    const double det = dot(e1, p);
+    if (std::abs(det) < 1e-12) {
+        return false;
+    }
+    const Vec3 s = ray.origin - p0;
+    const double u = dot(s, p) / det;
+    const Vec3 q = cross(s, e1);
+    const double v = dot(ray.direction, q) / det;
+    const double w = 1.0 - u - v;
+    const double margin = 1e-4;
+    if (u > -margin && v > -margin && w > -margin && (u < margin || v < margin || w < margin)) {
+        nearEdge = true;
+    }
+    if (u < 0 || v < 0 || w < 0) {
+        return false;
+    }
+    t = dot(e2, q) / det;
+    return t >= ray.tMin && t <= ray.tMax;
+}
+
+} // namespace
+
+TEST_CASE("SurfaceScene: random triangle soups give every hit in depth order, as a brute-force reference",
+          "[surface][property]")
+{
+    // Several objects of random small triangles that cross each other, packets of random rays
+    // (many hits arrive out of depth order from the traversal), and a cap small enough to bite:
+    // the tracer must give exactly the reference's nearest hits, sorted, with their object's
+    // opacity.
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> pos(-1.0f, 1.0f), small(-0.4f, 0.4f), unit(0.0f, 1.0f);
+    SurfaceScene scene;
+    struct Triangle
+    {
+        float v[9];
+        float opacity;
+    };
+    std::vector<Triangle> soup;
+    for (int object = 0; object < 6; ++object) {
+        TriangleMesh mesh;
+        mesh.name = "soup " + std::to_string(object);
+        const float opacity = 0.05f + 0.5f * unit(rng);
+        mesh.opacity = {opacity, opacity, opacity};
+        for (std::uint32_t t = 0; t < 80; ++t) {
+            Triangle tri;
+            tri.opacity = opacity;
+            const float cx = pos(rng), cy = pos(rng), cz = pos(rng);
+            for (int k = 0; k < 3; ++k) {
+                tri.v[3 * k] = cx + small(rng);
+                tri.v[3 * k + 1] = cy + small(rng);
+                tri.v[3 * k + 2] = cz + small(rng);
+                mesh.positions.insert(mesh.positions.end(), {tri.v[3 * k], tri.v[3 * k + 1], tri.v[3 * k + 2]});
+                mesh.triangles.push_back(3 * t + static_cast<std::uint32_t>(k));
+            }
+            soup.push_back(tri);
+        }
+        scene.addMesh(std::move(mesh));
+    }
+    scene.commit();
+    for (std::size_t cap : {std::size_t(4096), std::size_t(5)}) {
+        SurfaceTraceSettings settings;
+        settings.maxHitsPerRay = cap;
+        auto tracer = scene.makeSurfaceTracer(settings);
+        int compared = 0;
+        for (int packet = 0; packet < 64; ++packet) {
+            Ray rays[SurfaceHitTracer::PACKET_SIZE];
+            for (Ray& r : rays) {
+                r.origin = {pos(rng), 3.0, pos(rng)};
+                r.direction = normalize(Vec3(0.3 * pos(rng), -1.0, 0.3 * pos(rng)));
+                r.tMin = 0;
+                r.tMax = 10;
+                r.depthScale = 0.5 + unit(rng);
+            }
+            std::vector<SurfaceHit> hits[SurfaceHitTracer::PACKET_SIZE];
+            tracer->trace(rays, SurfaceHitTracer::PACKET_SIZE, hits);
+            for (int k = 0; k < SurfaceHitTracer::PACKET_SIZE; ++k) {
+                std::vector<std::pair<double, float>> reference; // (t, opacity)
+                bool ambiguous = false;
+                for (const Triangle& tri : soup) {
+                    double t;
+                    if (intersectReference(rays[k], tri.v, tri.v + 3, tri.v + 6, t, ambiguous)) {
+                        reference.emplace_back(t, tri.opacity);
+                    }
+                }
+                std::sort(reference.begin(), reference.end());
+                for (std::size_t i = 1; i < reference.size(); ++i) {
+                    ambiguous = ambiguous || reference[i].first - reference[i - 1].first < 1e-5;
+                }
+                if (ambiguous) {
+                    continue;
+                }
+                if (reference.size() > cap) {
+                    reference.resize(cap);
+                }
+                ++compared;
+                INFO("cap " << cap << ", packet " << packet << ", lane " << k);
+                REQUIRE(hits[k].size() == reference.size());
+                for (std::size_t i = 0; i < reference.size(); ++i) {
+                    CHECK(hits[k][i].z == Approx(reference[i].first * rays[k].depthScale).margin(1e-5));
+                    CHECK(hits[k][i].opacity[0] == reference[i].second);
+                }
+            }
+        }
+        CHECK(compared > 900); // few rays are skipped as ambiguous
     }
 }
