@@ -1,8 +1,14 @@
 // Surface stage throughput: rays/s and hits/s of the bake's surface stage (packet tracing with
-// the record-and-reject filter, duplicate removal, opacity lookup, and the transmittance
-// function) against a raw Embree all-hits loop over the same rays that only counts hits.
+// the record-and-reject filter, sorting, duplicate removal, opacity lookup, and the
+// transmittance function) against raw Embree all-hits loops over the same rays that only count
+// the hits, or only record (t, geomID, primID) of each.
 // Scenes: Embree's furBall_A (455k round hair segments, from embree-tools) and a mesh scene of
 // 100k random triangles. Rays: an orthographic 512 x 512 grid, 16-ray packets, one thread.
+//
+// After Google Benchmark's runs, the stage / record-loop ratio is measured in back-to-back
+// pairs (robust to a machine whose speed drifts) and printed. Flags of our own: --grid=N rays
+// per side (512), --rounds=N pairs (9; 0 skips them), e.g. `--benchmark_filter=none --grid=64`
+// for a quick run or for callgrind.
 //
 // The raw baseline talks to Embree directly, which only surface/ and this benchmark do.
 

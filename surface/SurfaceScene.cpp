@@ -174,7 +174,7 @@ struct SurfaceTracer::Impl
         int* valid = args->valid;
         // A call carries one primitive's hits for the packet, usually on one or two lanes:
         // gather the valid lanes (-1) into a bit mask first, so that the loop below has no
-        // unpredictable branch per lane.
+        // unpredictable branch per lane. N <= 16: the tracer only casts rtcIntersect16.
         std::uint32_t lanesHit = 0;
         unsigned first = 0;
 #if defined(__SSE2__)
@@ -288,7 +288,7 @@ struct SurfaceTracer::Impl
             kept.resize(raw.size()); // only grows: its first keptCount entries are this ray's
         }
         std::size_t keptCount = 0;
-        std::uint64_t hitsKept = 0, duplicates = 0; // counted here, not in stats: the sink's stores may alias it
+        std::uint64_t hitsKept = 0, duplicates = 0; // not in stats directly: the sink's stores may alias it
         const std::vector<GeometryInfo>& geometries = scene->geometries;
         for (const std::uint64_t key : lane.keys) {
             const std::uint32_t index = static_cast<std::uint32_t>(key);
@@ -463,9 +463,10 @@ void SurfaceTracer::traceTransmittance(const Ray* rays, int count, int channels,
     impl.castPacket(rays, count, mStats);
     for (int k = 0; k < count; ++k) {
         impl.builder.begin(out[k], channels, cutoff, impl.lanes[k].hits.size());
-        impl.finishRay(rays[k], impl.lanes[k], mStats, [&](float z, const float* opacity, const GeometryInfo&, unsigned) {
-            return impl.builder.addHit(z, opacity);
-        });
+        impl.finishRay(rays[k], impl.lanes[k], mStats,
+                       [&](float z, const float* opacity, const GeometryInfo&, unsigned) {
+                           return impl.builder.addHit(z, opacity);
+                       });
         impl.builder.finish();
     }
 }
