@@ -1,6 +1,7 @@
 #include "apps/SceneFile.h"
 
 #include "core/Error.h"
+#include "core/InputFile.h"
 #include "surface/HairLoader.h"
 #include "surface/MeshLoader.h"
 #include "surface/Shapes.h"
@@ -9,7 +10,6 @@
 
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <initializer_list>
 #include <sstream>
 
@@ -388,11 +388,7 @@ template <class F> auto loading(const Value& v, F&& f) -> decltype(f())
 {
     try {
         return f();
-    } catch (const SceneError& e) {
-        v.fail(e.what());
-    } catch (const IoError& e) {
-        v.fail(e.what());
-    } catch (const ValueError& e) {
+    } catch (const Error& e) { // scene, file, format and value errors alike
         v.fail(e.what());
     }
 }
@@ -559,13 +555,8 @@ Scene parseScene(const std::string& text, const std::string& path)
 
 Scene loadScene(const std::string& path)
 {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) {
-        DSM_THROW(IoError, "cannot open scene file '" << path << "': " << std::strerror(errno));
-    }
-    std::ostringstream text;
-    text << in.rdbuf();
-    return parseScene(text.str(), path);
+    // 64 MiB is far more than any scene file (it names its data files); a pipe is fine.
+    return parseScene(readInputFile(path, "scene file", std::uint64_t(64) << 20), path);
 }
 
 } // namespace dsm

@@ -11,6 +11,7 @@ add_library(dsm_core
   SamplePattern.cpp
   SurfaceSource.cpp
   PixelFilter.cpp
+  InputFile.cpp
 )
 add_library(dsm::core ALIAS dsm_core)
 target_include_directories(dsm_core PUBLIC

@@ -1,6 +1,7 @@
 #include "surface/HairLoader.h"
 
 #include "core/Error.h"
+#include "core/InputFile.h"
 
 #include <tinyxml2.h>
 #include <zlib.h>
@@ -86,6 +87,7 @@ public:
     CurveSet read()
     {
         // 1. Parse the document.
+        checkInputFile(mPath, "curves");
         std::FILE* f = std::fopen(mPath.c_str(), "rb");
         if (!f) {
             const int err = errno;
@@ -490,6 +492,7 @@ constexpr std::uint32_t HAIR_HAS_COLOR = 1u << 4;
 
 std::vector<unsigned char> readWholeFile(const std::string& path, const char* what)
 {
+    checkInputFile(path, what);
     std::FILE* f = std::fopen(path.c_str(), "rb");
     if (!f) {
         const int err = errno;

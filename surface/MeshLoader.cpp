@@ -1,6 +1,7 @@
 #include "surface/MeshLoader.h"
 
 #include "core/Error.h"
+#include "core/InputFile.h"
 
 #include <assimp/Importer.hpp>
 #include <assimp/config.h>
@@ -17,15 +18,9 @@ namespace dsm {
 
 TriangleMesh loadMesh(const std::string& path, const Matrix4& transform)
 {
-    // 1. The file must exist and be readable: that is an IoError, not a format problem.
-    {
-        std::FILE* f = std::fopen(path.c_str(), "rb");
-        if (!f) {
-            const int err = errno;
-            DSM_THROW(IoError, "cannot open mesh '" << path << "': " << std::strerror(err));
-        }
-        std::fclose(f);
-    }
+    // 1. A readable regular file (not a directory or a pipe, on which assimp would hang or
+    //    riddle): that is an IoError, not a format problem.
+    checkInputFile(path, "mesh");
 
     // 2. Let assimp read, triangulate and flatten it; drop points and lines.
     Assimp::Importer importer;

@@ -1,6 +1,7 @@
 #include "volume/VdbVolumes.h"
 
 #include "core/Error.h"
+#include "core/InputFile.h"
 #include "volume/detail/VolumeData.h"
 
 #include <openvdb/io/File.h>
@@ -10,7 +11,6 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <mutex>
 #include <sstream>
@@ -141,16 +141,7 @@ void VolumeScene::addVdb(const VdbVolumeDesc& desc, std::string* note)
     checkedInverse(desc.transform, "volume " + label);
 
     // 2. The file.
-    std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) {
-        DSM_THROW(IoError, "volume file '" << path << "' does not exist");
-    }
-    if (std::filesystem::is_directory(path, ec)) {
-        DSM_THROW(IoError, "volume file '" << path << "' is a directory, expected a .vdb file");
-    }
-    if (!std::ifstream(path, std::ios::binary)) {
-        DSM_THROW(IoError, "cannot open volume file '" << path << "' for reading: check its permissions");
-    }
+    checkInputFile(path, "volume file");
     initializeOpenVdb();
     openvdb::io::File file(path);
     try {

@@ -251,6 +251,12 @@ TEST_CASE("dsm refuses bad scenes with one line naming the file and the JSON pat
         {"parallel up", R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 1, 0], "size": [4, 4]}})",
          "parallel"},
         {"no light", R"({"objects": []})", "missing key \"light\""},
+        // Files that are not files: named before any loader opens them (a pipe or a device
+        // would hang assimp or OpenVDB, a directory would give a parser's riddle).
+        {"mesh is a directory", scene(R"({"type": "mesh", "file": "."})"),
+         "objects[0]: cannot open mesh"},
+        {"volume on a device", scene(R"({"type": "vdb", "file": "/dev/zero"})"),
+         "objects[0]: cannot open volume file '/dev/zero': not a regular file"},
     };
     for (const Case& c : cases) {
         INFO(c.name);
@@ -267,6 +273,23 @@ TEST_CASE("dsm refuses bad scenes with one line naming the file and the JSON pat
     const RunResult missing = runDsm("bake '" + tmpPath("no-such-scene.json") + "' -o x.dtex");
     CHECK(missing.code == 1);
     CHECK(missing.err.find("cannot open scene file") != std::string::npos);
+    // A format error in a file the scene names is also placed in the scene.
+    writeText(tmpPath("not-a-volume.vdb"), "this is text\n");
+    writeText(tmpPath("bad.json"), scene(R"({"type": "vdb", "file": "not-a-volume.vdb"})"));
+    const RunResult notVdb = runDsm("bake '" + tmpPath("bad.json") + "' -o '" + tmpPath("bad.dtex") + "'");
+    CHECK(notVdb.code == 1);
+    CHECK(lineCount(notVdb.err) == 1);
+    CHECK(notVdb.err.find("bad.json: objects[0]: '") != std::string::npos);
+    CHECK(notVdb.err.find("not-a-volume.vdb' is not a readable OpenVDB file") != std::string::npos);
+    // A scene that is a directory or an endless device: one line, no hang, no huge read.
+    for (const std::string& notAScene : {std::string(DSM_TEST_TMP_DIR), std::string("/dev/zero")}) {
+        const RunResult r = runDsm("bake '" + notAScene + "' -o '" + tmpPath("bad.dtex") + "'");
+        INFO(r.err);
+        CHECK(r.code == 1);
+        CHECK(lineCount(r.err) == 1);
+        CHECK(r.err.find("cannot open scene file '" + notAScene + "'") != std::string::npos);
+        CHECK_FALSE(std::filesystem::exists(tmpPath("bad.dtex")));
+    }
 }
 
 TEST_CASE("dsm refuses bad maps and bad arguments with one line", "[apps][errors]")

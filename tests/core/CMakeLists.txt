@@ -10,5 +10,6 @@ dsm_add_test_executable(dsm_core_tests
     TestLightProjection.cpp
     TestSamplePattern.cpp
     TestPixelFilter.cpp
+    TestInputFile.cpp
   LIBS dsm::core
   LABELS core)

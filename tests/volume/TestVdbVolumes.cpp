@@ -49,7 +49,8 @@ TEST_CASE("VolumeScene: a missing file is an IoError naming it", "[volume]")
     d.file = tmpPath("no_such_smoke.vdb");
     const std::string msg = messageOf<IoError>([&] { scene.addVdb(d); });
     CHECK(msg.find("no_such_smoke.vdb") != std::string::npos);
-    CHECK(msg.find("does not exist") != std::string::npos);
+    CHECK(msg.find("cannot open volume file") != std::string::npos);
+    CHECK(msg.find("No such file") != std::string::npos);
     CHECK(scene.empty());
 }
 
