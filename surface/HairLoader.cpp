@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <filesystem>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -53,11 +54,8 @@ std::string lowerExtension(const std::string& path)
 
 bool fileExists(const std::string& path)
 {
-    std::FILE* f = std::fopen(path.c_str(), "rb");
-    if (f) {
-        std::fclose(f);
-    }
-    return f != nullptr;
+    std::error_code ec; // not fopen: opening a pipe would block
+    return std::filesystem::exists(path, ec);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -361,6 +359,7 @@ private:
                                    << mPath << "': none of " << candidates[0] << ", " << candidates[1] << ", "
                                    << candidates[2] << ", " << candidates[3] << " exists");
         }
+        checkInputFile(mBinPath, "binary curve data");
         gzFile gz = gzopen(mBinPath.c_str(), "rb");
         if (!gz) {
             DSM_THROW(IoError, "cannot open '" << mBinPath << "': " << std::strerror(errno));

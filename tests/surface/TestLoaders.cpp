@@ -10,6 +10,8 @@
 
 #include <catch2/catch.hpp>
 
+#include <sys/stat.h>
+
 #include <zlib.h>
 
 #include <cmath>
@@ -515,6 +517,15 @@ TEST_CASE("loadEmbreeXmlCurves: binary data beside the XML, plain or gzipped", "
         const std::string xml = files.add("fur6.xml");
         writeFile(xml, xmlWithBin("RoundLineSegments"));
         CHECK(throwsWith<IoError>([&] { loadEmbreeXmlCurves(xml); }, "cannot open the binary data of Embree XML '" + xml));
+    }
+    SECTION("binary data that is a pipe: refused, not read (it would block)")
+    {
+        const std::string xml = files.add("fur7.xml");
+        writeFile(xml, xmlWithBin("RoundLineSegments"));
+        const std::string fifo = files.add("fur7.bin");
+        REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
+        CHECK(throwsWith<IoError>([&] { loadEmbreeXmlCurves(xml); },
+                                  "cannot open binary curve data '" + fifo + "': not a regular file"));
     }
 }
 
