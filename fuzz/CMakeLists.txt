@@ -1,17 +1,23 @@
-# libFuzzer targets, one per parser (built on demand with clang: -DDSM_BUILD_FUZZ=ON).
+# libFuzzer targets, one per parser (built on demand with clang: -DDSM_BUILD_FUZZ=ON):
+# dsm_fuzz_dtex (DTEX reader), dsm_fuzz_hair (.hair), dsm_fuzz_embree_xml (Embree XML curves),
+# dsm_fuzz_scene (scene JSON; needs the apps, on by default).
 #   CXX=clang++ cmake -S . -B build-fuzz -DDSM_BUILD_FUZZ=ON -DDSM_BUILD_TESTS=OFF
 #   cmake --build build-fuzz --target dsm_fuzz_dtex && build-fuzz/fuzz/dsm_fuzz_dtex -max_total_time=60
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "DSM_BUILD_FUZZ needs clang (libFuzzer): configure with CXX=clang++")
 endif()
 set(fuzz_flags -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)
-add_executable(dsm_fuzz_dtex FuzzDtexReader.cpp)
-target_link_libraries(dsm_fuzz_dtex PRIVATE dsm::io)
-target_compile_options(dsm_fuzz_dtex PRIVATE ${fuzz_flags})
-target_link_options(dsm_fuzz_dtex PRIVATE ${fuzz_flags})
+function(dsm_add_fuzz_target name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ${ARGN})
+  target_compile_options(${name} PRIVATE ${fuzz_flags})
+  target_link_options(${name} PRIVATE ${fuzz_flags})
+endfunction()
+dsm_add_fuzz_target(dsm_fuzz_dtex FuzzDtexReader.cpp dsm::io)
 if(TARGET dsm_surface)
-  add_executable(dsm_fuzz_hair FuzzHairFile.cpp)
-  target_link_libraries(dsm_fuzz_hair PRIVATE dsm::surface)
-  target_compile_options(dsm_fuzz_hair PRIVATE ${fuzz_flags})
-  target_link_options(dsm_fuzz_hair PRIVATE ${fuzz_flags})
+  dsm_add_fuzz_target(dsm_fuzz_hair FuzzHairFile.cpp dsm::surface)
+  dsm_add_fuzz_target(dsm_fuzz_embree_xml FuzzEmbreeXml.cpp dsm::surface)
+endif()
+if(TARGET dsm_app) # needs -DDSM_BUILD_APPS=ON (the default) with surfaces and volumes
+  dsm_add_fuzz_target(dsm_fuzz_scene FuzzSceneFile.cpp dsm_app)
 endif()

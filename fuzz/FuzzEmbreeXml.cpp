@@ -1,0 +1,24 @@
+// libFuzzer target for the Embree XML curve loader: any bytes load or throw dsm::Error, never
+// a crash, a hang or a huge allocation. The binary data file beside it does not exist, so
+// inputs exercise the XML itself and its inline vertex and index data.
+
+#include "core/Error.h"
+#include "surface/HairLoader.h"
+
+#include "FuzzUtil.h"
+
+#include <cstdint>
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
+{
+    const std::string path = dsm::fuzz::writeScratchFile("embree", ".xml", data, size);
+    if (path.empty()) {
+        return 0;
+    }
+    try {
+        const dsm::CurveSet curves = dsm::loadEmbreeXmlCurves(path);
+        (void)curves.segmentCount();
+    } catch (const dsm::Error&) {
+    }
+    return 0;
+}
