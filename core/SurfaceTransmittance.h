@@ -58,8 +58,8 @@ public:
     /// nodes by index; more hits are still taken (the function then grows).
     void begin(TransmittanceFunction& out, int channels, float cutoff, std::size_t expectedHits = 0)
     {
-        // Grown, never shrunk or cleared here: finish() trims the function to the nodes
-        // written, so the zero-filling of resize() only touches nodes no earlier ray needed.
+        // Not cleared: the nodes are overwritten and finish() trims the rest. The vectors'
+        // capacity stays from ray to ray, so a bake allocates only for its longest ray.
         if (out.channels() != channels) {
             out.reset(channels);
         }

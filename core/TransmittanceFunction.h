@@ -78,11 +78,15 @@ public:
             mValues.push_back(values[2]);
         }
     }
-    /// Appends a node to a one-channel function (not checked).
+    /// Appends a node with @a value in every channel (as appendUniform(), inline).
     void append(float z, float value)
     {
         mDepths.push_back(z);
         mValues.push_back(value);
+        if (mChannels == 3) {
+            mValues.push_back(value);
+            mValues.push_back(value);
+        }
     }
     /// Appends a node with the same value in every channel.
     void appendUniform(float z, float value);

@@ -62,6 +62,14 @@ TEST_CASE("TransmittanceFunction: channel count is 1 or 3", "[core][function]")
     rgb.append(1.0f, v);
     CHECK(rgb.channels() == 3);
     CHECK(rgb.value(0, 2) == 0.25f);
+    rgb.append(2.0f, 0.125f); // one value: every channel
+    REQUIRE(rgb.size() == 2);
+    CHECK(rgb.value(1, 0) == 0.125f);
+    CHECK(rgb.value(1, 2) == 0.125f);
+    rgb.resize(1); // keeps the first node
+    CHECK(rgb.size() == 1);
+    CHECK(rgb.valueData().size() == 3);
+    CHECK(rgb.value(0, 1) == 0.5f);
 }
 
 TEST_CASE("TransmittanceFunction: validate names the offending node", "[core][function]")
