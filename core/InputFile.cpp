@@ -38,14 +38,9 @@ std::string sizeText(std::uint64_t bytes)
     return text;
 }
 
-} // namespace
-
-std::uint64_t checkInputFile(const std::string& path, const char* what, std::uint64_t maxBytes)
+// The size of a file known to be regular, checked against the limit and for readability.
+std::uint64_t checkRegularFile(const std::string& path, const char* what, std::uint64_t maxBytes)
 {
-    if (inputType(path, what) != fs::file_type::regular) {
-        DSM_THROW(IoError, "cannot open " << what << " '" << path
-                                          << "': not a regular file (a device, pipe or socket), expected a file");
-    }
     std::error_code ec;
     const std::uint64_t size = fs::file_size(path, ec);
     if (ec) {
@@ -65,11 +60,22 @@ std::uint64_t checkInputFile(const std::string& path, const char* what, std::uin
     return size;
 }
 
+} // namespace
+
+std::uint64_t checkInputFile(const std::string& path, const char* what, std::uint64_t maxBytes)
+{
+    if (inputType(path, what) != fs::file_type::regular) {
+        DSM_THROW(IoError, "cannot open " << what << " '" << path
+                                          << "': not a regular file (a device, pipe or socket), expected a file");
+    }
+    return checkRegularFile(path, what, maxBytes);
+}
+
 std::string readInputFile(const std::string& path, const char* what, std::uint64_t maxBytes)
 {
     const fs::file_type type = inputType(path, what);
     if (type == fs::file_type::regular) {
-        checkInputFile(path, what, maxBytes);
+        checkRegularFile(path, what, maxBytes);
     } else if (type != fs::file_type::fifo) {
         DSM_THROW(IoError, "cannot open " << what << " '" << path
                                           << "': not a regular file or pipe (a device or socket), expected a file");

@@ -44,8 +44,8 @@ struct EvaluationCursor
 ///
 /// @code
 /// TransmittanceFunction t(1);
-/// t.append(2.0f, 1.0f);   // fully lit up to z = 2
-/// t.append(2.0f, 0.5f);   // a surface of opacity 0.5 at z = 2
+/// t.appendUniform(2.0f, 1.0f);   // fully lit up to z = 2
+/// t.appendUniform(2.0f, 0.5f);   // a surface of opacity 0.5 at z = 2
 /// float v = t.evaluate(3.0);  // 0.5
 /// @endcode
 class TransmittanceFunction
@@ -76,16 +76,6 @@ public:
         if (mChannels == 3) {
             mValues.push_back(values[1]);
             mValues.push_back(values[2]);
-        }
-    }
-    /// Appends a node with @a value in every channel (as appendUniform(), inline).
-    void append(float z, float value)
-    {
-        mDepths.push_back(z);
-        mValues.push_back(value);
-        if (mChannels == 3) {
-            mValues.push_back(value);
-            mValues.push_back(value);
         }
     }
     /// Appends a node with the same value in every channel.

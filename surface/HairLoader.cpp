@@ -52,12 +52,6 @@ std::string lowerExtension(const std::string& path)
     return ext;
 }
 
-bool fileExists(const std::string& path)
-{
-    std::error_code ec; // not fopen: opening a pipe would block
-    return std::filesystem::exists(path, ec);
-}
-
 // ---------------------------------------------------------------------------------------------
 // Embree XML
 
@@ -349,7 +343,8 @@ private:
         }
         const std::string candidates[] = {mPath + ".bin", stem + ".bin", mPath + ".bin.gz", stem + ".bin.gz"};
         for (const std::string& c : candidates) {
-            if (fileExists(c)) {
+            std::error_code ec; // exists(), not fopen(): opening a pipe would block
+            if (std::filesystem::exists(c, ec)) {
                 mBinPath = c;
                 break;
             }

@@ -115,6 +115,10 @@ struct SurfaceScene::Impl
         }
     }
 
+    // Registers @a geom under the next geomID with its tracer info (the filter unless
+    // opaque), commits and attaches it; @a what names it in Embree's errors.
+    void attachGeometry(RTCGeometry geom, const GeometryInfo& info, const std::string& what);
+
     void grow(const Vec3& a, const Vec3& b)
     {
         lo = {std::min(lo.x, a.x), std::min(lo.y, a.y), std::min(lo.z, a.z)};
@@ -502,7 +506,34 @@ bool allOne(const std::vector<float>& values)
     return std::all_of(values.begin(), values.end(), [](float v) { return v >= 1.0f; });
 }
 
+// Gives @a geom per-vertex opacity as an interpolated attribute in slot 0, unless there is
+// none or it is 1 everywhere; returns whether it did.
+bool setVertexOpacity(RTCGeometry geom, const std::vector<float>& opacity)
+{
+    if (opacity.empty() || allOne(opacity)) {
+        return false;
+    }
+    rtcSetGeometryVertexAttributeCount(geom, 1);
+    float* attribute = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX_ATTRIBUTE, 0,
+                                                                   RTC_FORMAT_FLOAT, sizeof(float), opacity.size()));
+    std::copy(opacity.begin(), opacity.end(), attribute);
+    return true;
+}
+
 } // namespace
+
+void SurfaceScene::Impl::attachGeometry(RTCGeometry geom, const GeometryInfo& info, const std::string& what)
+{
+    const unsigned id = static_cast<unsigned>(geometries.size());
+    geometries.push_back(info);
+    if (!info.opaque) {
+        rtcSetGeometryIntersectFilterFunction(geom, &SurfaceTracer::Impl::filter);
+    }
+    rtcCommitGeometry(geom);
+    rtcAttachGeometryByID(scene, geom, id);
+    rtcReleaseGeometry(geom); // the scene holds it
+    check(what.c_str());
+}
 
 void SurfaceScene::addMesh(TriangleMesh mesh)
 {
@@ -542,26 +573,12 @@ void SurfaceScene::addMesh(TriangleMesh mesh)
         info.mesh = &m;
         info.quads = quads;
         info.opacity = m.opacity;
-        info.vertexOpacity = !m.vertexOpacity.empty() && !allOne(m.vertexOpacity);
-        if (info.vertexOpacity) {
-            rtcSetGeometryVertexAttributeCount(geom, 1);
-            float* attribute = static_cast<float*>(rtcSetNewGeometryBuffer(
-                geom, RTC_BUFFER_TYPE_VERTEX_ATTRIBUTE, 0, RTC_FORMAT_FLOAT, sizeof(float), m.vertexCount()));
-            std::copy(m.vertexOpacity.begin(), m.vertexOpacity.end(), attribute);
-        }
+        info.vertexOpacity = setVertexOpacity(geom, m.vertexOpacity);
         info.opaque = m.opacity == Rgb{1, 1, 1} && !info.vertexOpacity;
         info.plainOpacity = !info.vertexOpacity;
         info.stopsLight = info.opaque;
         impl.primitives += indices.size() / corners;
-        const unsigned id = static_cast<unsigned>(impl.geometries.size());
-        impl.geometries.push_back(info);
-        if (!info.opaque) {
-            rtcSetGeometryIntersectFilterFunction(geom, &SurfaceTracer::Impl::filter);
-        }
-        rtcCommitGeometry(geom);
-        rtcAttachGeometryByID(impl.scene, geom, id);
-        rtcReleaseGeometry(geom); // the scene holds it
-        impl.check(("add mesh '" + m.name + "'").c_str());
+        impl.attachGeometry(geom, info, "add mesh '" + m.name + "'");
     };
     attach(false);
     attach(true);
@@ -609,26 +626,14 @@ void SurfaceScene::addCurves(CurveSet curves)
     info.curveVertices = c.basis == CurveBasis::Linear ? 2u : 4u;
     info.geometry = geom;
     info.opacity = c.opacity;
-    info.vertexOpacity = !c.vertexOpacity.empty() && !allOne(c.vertexOpacity);
-    if (info.vertexOpacity) {
-        rtcSetGeometryVertexAttributeCount(geom, 1);
-        float* attribute = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX_ATTRIBUTE, 0,
-                                                                       RTC_FORMAT_FLOAT, sizeof(float), c.vertexCount()));
-        std::copy(c.vertexOpacity.begin(), c.vertexOpacity.end(), attribute);
-    }
+    info.vertexOpacity = setVertexOpacity(geom, c.vertexOpacity);
     // Even opaque hair gets the filter: a round curve's two reports per crossing and the
     // joints must be merged before Embree picks a nearest hit.
     info.opaque = false;
     info.plainOpacity = !info.vertexOpacity && c.strandOpacity.empty();
     info.stopsLight = info.plainOpacity && c.opacity == Rgb{1, 1, 1};
     impl.primitives += c.segmentCount();
-    const unsigned id = static_cast<unsigned>(impl.geometries.size());
-    impl.geometries.push_back(info);
-    rtcSetGeometryIntersectFilterFunction(geom, &SurfaceTracer::Impl::filter);
-    rtcCommitGeometry(geom);
-    rtcAttachGeometryByID(impl.scene, geom, id);
-    rtcReleaseGeometry(geom);
-    impl.check(("add curves '" + c.name + "'").c_str());
+    impl.attachGeometry(geom, info, "add curves '" + c.name + "'");
     if (!isGrey(c.opacity)) {
         impl.channels = 3;
     }

@@ -62,7 +62,7 @@ TEST_CASE("TransmittanceFunction: channel count is 1 or 3", "[core][function]")
     rgb.append(1.0f, v);
     CHECK(rgb.channels() == 3);
     CHECK(rgb.value(0, 2) == 0.25f);
-    rgb.append(2.0f, 0.125f); // one value: every channel
+    rgb.appendUniform(2.0f, 0.125f); // one value: every channel
     REQUIRE(rgb.size() == 2);
     CHECK(rgb.value(1, 0) == 0.125f);
     CHECK(rgb.value(1, 2) == 0.125f);
