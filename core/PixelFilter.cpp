@@ -31,7 +31,8 @@ PixelFilter::PixelFilter(FilterType type, double width, double gaussianAlpha)
         DSM_THROW(ValueError, "a Gaussian filter alpha of " << gaussianAlpha << " is invalid: expected a finite value > 0");
     }
     const double r = radius();
-    mGaussianFloor = std::exp(-mAlpha * r * r);
+    mGaussianScale = mAlpha / (r * r);
+    mGaussianFloor = std::exp(-mAlpha);
 }
 
 PixelFilter PixelFilter::parse(const std::string& name, double width)
@@ -63,7 +64,7 @@ double PixelFilter::weight1d(double d) const
         if (std::abs(d) >= r) {
             return 0.0;
         }
-        return std::max(0.0, std::exp(-mAlpha * d * d) - mGaussianFloor);
+        return std::max(0.0, std::exp(-mGaussianScale * d * d) - mGaussianFloor);
     }
     return 0.0;
 }

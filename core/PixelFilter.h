@@ -11,7 +11,7 @@ namespace dsm {
 enum class FilterType {
     Box,      ///< 1 inside the footprint, 0 outside
     Triangle, ///< a tent falling linearly to 0 at the radius ("bilinear" at width 2)
-    Gaussian, ///< exp(-alpha d^2) shifted down to reach 0 at the radius (pbrt-v3 style)
+    Gaussian, ///< exp(-alpha (d / radius)^2), shifted down to reach 0 at the radius
 };
 
 const char* toString(FilterType type);
@@ -27,8 +27,10 @@ const char* toString(FilterType type);
 ///   the position), never two.
 /// - Triangle: w(d) = max(0, 1 - |d| / radius). At width 2 (radius 1) a lookup with it is
 ///   exact bilinear interpolation between the four nearest pixel centres.
-/// - Gaussian: w(d) = max(0, exp(-alpha d^2) - exp(-alpha radius^2)), alpha = 2 per pixel^2
-///   by default (pbrt-v3's GaussianFilter), so it is continuous at the radius.
+/// - Gaussian: w(d) = max(0, exp(-alpha (d / radius)^2) - exp(-alpha)), alpha = 2 by default,
+///   so it is continuous at the radius. The falloff is measured in radii, so the width is the
+///   footprint and a wider filter is proportionally softer (as OpenImageIO's and RenderMan's
+///   Gaussians: at width 2, pbrt-v3's alpha-2 Gaussian exactly).
 ///
 /// @code
 /// PixelFilter f = PixelFilter::parse("gaussian", 3.0);
@@ -46,7 +48,7 @@ public:
     PixelFilter() = default;
 
     /// @throw ValueError if width is not finite and in (0, MAX_WIDTH], or alpha is not
-    ///        finite and > 0
+    ///        finite and > 0 (alpha is dimensionless: the falloff per radius squared)
     PixelFilter(FilterType type, double width, double gaussianAlpha = DEFAULT_GAUSSIAN_ALPHA);
 
     /// @brief A filter from its name: "box", "triangle" (or "bilinear", "tent"), "gaussian"
@@ -76,7 +78,8 @@ private:
     FilterType mType = FilterType::Box;
     double mWidth = 1.0;
     double mAlpha = DEFAULT_GAUSSIAN_ALPHA;
-    double mGaussianFloor = 0.0; // exp(-alpha radius^2), subtracted so w(radius) = 0
+    double mGaussianScale = 0.0; // alpha / radius^2: the falloff per pixel^2
+    double mGaussianFloor = 0.0; // exp(-alpha), subtracted so w(radius) = 0
 };
 
 std::ostream& operator<<(std::ostream& os, const PixelFilter& filter);
