@@ -122,7 +122,7 @@ public:
             w.tracer->traceTransmittance(&ray, 1, 3, 0.0f, &t);
         }
         if (w.marcher) {
-            ray.tMax = std::min(ray.tMax, depth / ray.depthScale);
+            ray.tMax = std::min(ray.tMax, ray.tAtDepth(depth));
             w.marcher->march(ray, w.builder);
             t = multiply(t, w.builder.finish());
         }

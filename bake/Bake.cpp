@@ -6,12 +6,14 @@
 #include "core/SamplePattern.h"
 #include "core/VisibilityMerge.h"
 #include "io/DtexWriter.h"
+#include "io/Half.h"
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <limits>
 #include <filesystem>
 #include <mutex>
 #include <sstream>
@@ -73,6 +75,12 @@ void checkSettings(const BakeSettings& s)
                                           << " sample functions into every pixel; expected at most 1048576: "
                                              "use a narrower filter or fewer samples");
     }
+    if (s.valueEncoding == ValueEncoding::Float16 && s.epsilon < HALF_ROUNDING_IN_UNIT_INTERVAL) {
+        DSM_THROW(ValueError, "epsilon is " << s.epsilon << " but float16 values round by up to "
+                                            << HALF_ROUNDING_IN_UNIT_INTERVAL
+                                            << " (2^-12), so the map could not be within epsilon: use encoding "
+                                               "float32, or epsilon >= 0.000244");
+    }
     if (s.threads < 0) {
         DSM_THROW(ValueError, "threads is " << s.threads << "; expected 0 (all) or more");
     }
@@ -106,9 +114,23 @@ class Baker
 {
 public:
     Baker(const BakeScene& scene, const BakeSettings& settings)
-        : mSettings(settings), mLight(scene.light, settings.width, settings.height),
-          mPattern(settings.samples, settings.seed, settings.jitter)
+        : mSettings(settings), mPattern(settings.samples, settings.seed, settings.jitter)
     {
+        // Rays start where they enter the scene's bounds, and depths count from just before
+        // them when the light is far (LightProjection::chooseDepthOrigin), so that neither
+        // float ray origins nor float depths lose the scene's own precision.
+        sceneBounds(scene, mBoundsLo, mBoundsHi);
+        mHaveBounds = mBoundsLo.x <= mBoundsHi.x && mBoundsLo.y <= mBoundsHi.y && mBoundsLo.z <= mBoundsHi.z;
+        mLight = LightProjection(scene.light, settings.width, settings.height,
+                                 LightProjection::chooseDepthOrigin(scene.light, mBoundsLo, mBoundsHi));
+        // Compressed in the map's interpretation and for the values the file stores, so the
+        // bound and the measured error hold for what readers get.
+        mCompression.epsilon = settings.epsilon;
+        mCompression.interpretation = settings.interpretation;
+        if (settings.valueEncoding == ValueEncoding::Float16) {
+            mCompression.quantize = quantizeToHalf;
+            mCompression.quantizationError = HALF_ROUNDING_IN_UNIT_INTERVAL;
+        }
         mSurfaceChannels = scene.surfaces ? scene.surfaces->channels() : 1;
         mChannels = std::max(mSurfaceChannels, scene.volumes ? scene.volumes->channels() : 1);
         // Samples of pixels this far outside a bucket still reach its pixels through the filter.
@@ -181,8 +203,9 @@ public:
                     }
                 }
                 const VisibilityFunction visibility = mergeVisibility(w.footprint, w.weights);
-                VisibilityFunction compressed = compress(visibility, mSettings.epsilon);
-                w.maxError = std::max(w.maxError, maxAbsDifference(visibility, compressed));
+                VisibilityFunction compressed = compress(visibility, mCompression);
+                w.maxError = std::max(w.maxError, maxAbsDifference(visibility, Interpretation::Continuous, compressed,
+                                                                   mSettings.interpretation));
                 w.nodesBefore += visibility.size();
                 w.nodesAfter += compressed.size();
                 ++w.pixels;
@@ -204,6 +227,9 @@ private:
                 double u, v;
                 mPattern.offset(px, py, first + k, u, v);
                 w.rays[k] = mLight.ray(px + u, py + v);
+                if (mHaveBounds) {
+                    w.rays[k].clipToBox(mBoundsLo, mBoundsHi);
+                }
             }
             // Without volumes the surface functions go straight into the samples' slots,
             // reusing their memory from the previous bucket.
@@ -224,7 +250,7 @@ private:
                     if (!surface.empty()) {
                         const float* last = surface.values(surface.size() - 1);
                         if (*std::max_element(last, last + mSurfaceChannels) <= mSettings.cutoff) {
-                            ray.tMax = std::min(ray.tMax, surface.depth(surface.size() - 1) / ray.depthScale);
+                            ray.tMax = std::min(ray.tMax, ray.tAtDepth(surface.depth(surface.size() - 1)));
                         }
                     }
                     w.marcher->march(ray, w.builder);
@@ -241,8 +267,43 @@ private:
         }
     }
 
+    // The union of the surfaces' and volumes' bounds, padded a little so that no geometry
+    // lies exactly where a clipped ray starts; empty (lo > hi) if the scene is.
+    static void sceneBounds(const BakeScene& scene, Vec3& lo, Vec3& hi)
+    {
+        const double inf = std::numeric_limits<double>::infinity();
+        lo = Vec3(inf, inf, inf);
+        hi = Vec3(-inf, -inf, -inf);
+        auto add = [&](const Vec3& a, const Vec3& b) {
+            if (a.x <= b.x && a.y <= b.y && a.z <= b.z) {
+                lo = Vec3(std::min(lo.x, a.x), std::min(lo.y, a.y), std::min(lo.z, a.z));
+                hi = Vec3(std::max(hi.x, b.x), std::max(hi.y, b.y), std::max(hi.z, b.z));
+            }
+        };
+        Vec3 a, b;
+        if (scene.surfaces) {
+            scene.surfaces->bounds(a, b);
+            add(a, b);
+        }
+        if (scene.volumes) {
+            scene.volumes->bounds(a, b);
+            add(a, b);
+        }
+        if (!(lo.x <= hi.x)) {
+            return;
+        }
+        const double magnitude = std::max({std::abs(lo.x), std::abs(lo.y), std::abs(lo.z), std::abs(hi.x),
+                                           std::abs(hi.y), std::abs(hi.z)});
+        const double pad = 1e-4 * length(hi - lo) + 1e-9 * (1.0 + magnitude);
+        lo = lo - Vec3(pad, pad, pad);
+        hi = hi + Vec3(pad, pad, pad);
+    }
+
     const BakeSettings& mSettings;
-    LightProjection mLight;
+    CompressionOptions mCompression;
+    Vec3 mBoundsLo, mBoundsHi;
+    bool mHaveBounds = false;
+    LightProjection mLight{LightDesc{}, 1, 1};
     SamplePattern mPattern;
     int mSurfaceChannels = 1, mChannels = 1;
     int mMargin = 0;
@@ -279,6 +340,12 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std
     ws.metadata = settings.metadata;
     ws.metadata.emplace_back("bake", describeSettings(settings));
     ws.metadata.emplace_back("light", baker.light().toString());
+    if (baker.light().depthOrigin() != 0.0) {
+        std::ostringstream origin;
+        origin.precision(17);
+        origin << baker.light().depthOrigin();
+        ws.metadata.emplace_back("depth_origin", origin.str());
+    }
     DtexWriter writer(outputPath, ws);
 
     // Buckets are tiles, or quarters, sixteenths... of tiles when a worker's sample functions

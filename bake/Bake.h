@@ -68,7 +68,7 @@ struct BakeSummary
     std::uint64_t sampleNodes = 0;      ///< nodes of all sample transmittance functions
     std::uint64_t nodesBeforeCompression = 0; ///< pixel visibility nodes before compression
     std::uint64_t nodesAfterCompression = 0;
-    double maxCompressionError = 0;     ///< measured: max over pixels of |V_compressed - V|
+    double maxCompressionError = 0;     ///< measured: max over pixels and depths of |V_stored - V|, as readers of the map evaluate what the file holds (its interpretation, its value encoding)
     std::uint64_t fileBytes = 0;
     double seconds = 0;
     std::string toString() const;

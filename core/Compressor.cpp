@@ -8,27 +8,31 @@
 
 namespace dsm {
 
-VisibilityFunction compress(const VisibilityFunction& input, float epsilon)
+namespace {
+
+float identity(float v) { return v; }
+
+// The slope-range algorithm (Compressor.h), keeping within eps of the input before the
+// emitted values are rounded by quantize; each origin is the rounded value, as stored.
+VisibilityFunction compressContinuous(const VisibilityFunction& input, double eps, float (*quantize)(float))
 {
-    if (!(epsilon >= 0.0f) || !std::isfinite(epsilon)) {
-        DSM_THROW(ValueError, "compression tolerance is " << epsilon << ", expected a finite value >= 0");
-    }
     const int channels = input.channels();
     const std::size_t n = input.size();
     VisibilityFunction out(channels);
     if (n == 0) {
         return out;
     }
-    const double eps = epsilon;
 
     // The origin: the last emitted node. Its value is on the output, which may differ from the
-    // input by up to eps.
+    // input by up to eps (plus the rounding).
     double zo = input.depth(0);
     double vo[MAX_CHANNELS];
+    float first[MAX_CHANNELS];
     for (int c = 0; c < channels; ++c) {
-        vo[c] = input.value(0, c);
+        first[c] = quantize(input.value(0, c));
+        vo[c] = first[c];
     }
-    out.append(input.depth(0), input.values(0));
+    out.append(input.depth(0), first);
 
     double lo[MAX_CHANNELS], hi[MAX_CHANNELS];
     bool haveWindow = false;
@@ -50,7 +54,7 @@ VisibilityFunction compress(const VisibilityFunction& input, float epsilon)
             // The line is within eps of the target by construction; clamping only removes
             // rounding (and makes eps = 0 exact).
             value = std::clamp(value, std::max(target - eps, 0.0), std::min(target + eps, 1.0));
-            v[c] = static_cast<float>(value);
+            v[c] = quantize(static_cast<float>(value));
             vo[c] = v[c];
         }
         out.append(input.depth(accepted), v);
@@ -75,7 +79,7 @@ VisibilityFunction compress(const VisibilityFunction& input, float epsilon)
                 float v[MAX_CHANNELS];
                 for (int c = 0; c < channels; ++c) {
                     const double after = input.value(r, c);
-                    vo[c] = std::abs(after - vo[c]) <= eps ? vo[c] : std::min(after, vo[c]);
+                    vo[c] = std::abs(after - vo[c]) <= eps ? vo[c] : quantize(static_cast<float>(std::min(after, vo[c])));
                     v[c] = static_cast<float>(vo[c]);
                 }
                 out.append(input.depth(r), v);
@@ -122,6 +126,149 @@ VisibilityFunction compress(const VisibilityFunction& input, float epsilon)
         emit(slope);
     }
     return out;
+}
+
+// The staircase for discrete readers (Compressor.h). A stair starts at depth zs and records
+// the range [lo, hi] of the input from zs up to the current depth; it holds the middle.
+VisibilityFunction compressDiscrete(const VisibilityFunction& input, double eps, float (*quantize)(float))
+{
+    const int channels = input.channels();
+    const std::size_t n = input.size();
+    VisibilityFunction out(channels);
+    if (n == 0) {
+        return out;
+    }
+    const double range = 2.0 * eps; // the most one stair may cover
+    double zs = input.depth(0);
+    double lo[MAX_CHANNELS], hi[MAX_CHANNELS];
+    auto startStair = [&](double z, const double* v) {
+        zs = z;
+        std::copy(v, v + channels, lo);
+        std::copy(v, v + channels, hi);
+    };
+    // Emits the stair started at zs. A stair of no length is dropped, except the first one:
+    // its value is what readers return before the first node.
+    auto endStair = [&](double zEnd) {
+        if (zEnd == zs && !out.empty()) {
+            return;
+        }
+        float v[MAX_CHANNELS];
+        bool same = !out.empty();
+        for (int c = 0; c < channels; ++c) {
+            v[c] = quantize(static_cast<float>(std::clamp(0.5 * (lo[c] + hi[c]), 0.0, 1.0)));
+            same = same && v[c] == out.value(out.size() - 1, c);
+        }
+        // A stair holding the value of the one before (rounding makes that common) is that
+        // stair continued: each is within epsilon of the input under the same value.
+        if (!same) {
+            out.append(static_cast<float>(zs), v);
+        }
+    };
+    auto include = [&](const double* v) {
+        for (int c = 0; c < channels; ++c) {
+            lo[c] = std::min(lo[c], v[c]);
+            hi[c] = std::max(hi[c], v[c]);
+        }
+    };
+    auto fits = [&](const double* v) {
+        for (int c = 0; c < channels; ++c) {
+            if (std::max(hi[c], v[c]) - std::min(lo[c], v[c]) > range) {
+                return false;
+            }
+        }
+        return true;
+    };
+
+    double vp[MAX_CHANNELS]; // the value after the previous node
+    for (int c = 0; c < channels; ++c) {
+        vp[c] = input.value(0, c);
+    }
+    // The first stair covers the value before the first node too (readers hold it there).
+    startStair(input.depth(0), vp);
+    double zp = input.depth(0);
+    for (std::size_t i = 1; i < n; ++i) {
+        const double zi = input.depth(i);
+        double vi[MAX_CHANNELS];
+        for (int c = 0; c < channels; ++c) {
+            vi[c] = input.value(i, c);
+        }
+        if (zi > zp && range > 0.0) {
+            // A sloped (or flat) segment from (zp, vp) to (zi, vi): while its end does not fit
+            // the stair, start a new stair where the first channel leaves the range.
+            while (!fits(vi)) {
+                double zCross = zi;
+                for (int c = 0; c < channels; ++c) {
+                    const double drop = vp[c] - vi[c];
+                    if (hi[c] - vi[c] > range && drop > 0.0) {
+                        const double t = (vp[c] - (hi[c] - range)) / drop;
+                        zCross = std::min(zCross, zp + std::max(t, 0.0) * (zi - zp));
+                    }
+                }
+                // The stored depth is a float: round down, so the stair ends before the
+                // input leaves its range; always move forward from the stair's start.
+                float zf = static_cast<float>(zCross);
+                if (zf > zCross) {
+                    zf = std::nextafter(zf, -std::numeric_limits<float>::infinity());
+                }
+                if (!(zf > zs)) {
+                    zf = std::nextafter(static_cast<float>(zs), std::numeric_limits<float>::infinity());
+                }
+                if (!(zf < zi)) {
+                    break; // steeper than float depths resolve: the stair ends at zi below
+                }
+                double v[MAX_CHANNELS];
+                const double t = (zf - zp) / (zi - zp);
+                for (int c = 0; c < channels; ++c) {
+                    v[c] = vp[c] + t * (vi[c] - vp[c]);
+                }
+                include(v); // the input is continuous at zf: the stair reaches v from above
+                endStair(zf);
+                startStair(zf, v);
+            }
+        }
+        if (!fits(vi)) {
+            // A step (or a segment that cannot be split): the stair ends here. A sloped
+            // segment's end still counts in its range, since the stair holds up to zi.
+            if (zi > zp) {
+                include(vi);
+            }
+            endStair(zi);
+            startStair(zi, vi);
+        } else {
+            include(vi);
+        }
+        zp = zi;
+        std::copy(vi, vi + channels, vp);
+    }
+    endStair(std::numeric_limits<double>::infinity());
+    return out;
+}
+
+} // namespace
+
+VisibilityFunction compress(const VisibilityFunction& input, float epsilon)
+{
+    CompressionOptions options;
+    options.epsilon = epsilon;
+    return compress(input, options);
+}
+
+VisibilityFunction compress(const VisibilityFunction& input, const CompressionOptions& options)
+{
+    const float epsilon = options.epsilon;
+    if (!(epsilon >= 0.0f) || !std::isfinite(epsilon)) {
+        DSM_THROW(ValueError, "compression tolerance is " << epsilon << ", expected a finite value >= 0");
+    }
+    if (!(options.quantizationError >= 0.0f && options.quantizationError <= epsilon)) {
+        DSM_THROW(ValueError, "the stored values round by up to " << options.quantizationError
+                                                                  << ", more than the compression tolerance "
+                                                                  << epsilon << ": the map could not be within it");
+    }
+    // Keep within what the rounding leaves of epsilon, so the stored values are within it.
+    const double eps = static_cast<double>(epsilon) - options.quantizationError;
+    float (*quantize)(float) = options.quantize ? options.quantize : identity;
+    return options.interpretation == Interpretation::Discrete ? compressDiscrete(input, eps, quantize)
+                                                               : compressContinuous(input, eps, quantize);
 }
 
 } // namespace dsm

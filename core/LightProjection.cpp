@@ -2,7 +2,9 @@
 
 #include "core/Error.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <ostream>
 #include <sstream>
 
@@ -13,9 +15,12 @@ const char* toString(LightType type)
     return type == LightType::Directional ? "directional" : "spot";
 }
 
-LightProjection::LightProjection(const LightDesc& desc, int width, int height)
-    : mDesc(desc), mWidth(width), mHeight(height)
+LightProjection::LightProjection(const LightDesc& desc, int width, int height, double depthOrigin)
+    : mDesc(desc), mWidth(width), mHeight(height), mDepthOrigin(depthOrigin)
 {
+    if (!std::isfinite(depthOrigin)) {
+        DSM_THROW(ValueError, "the map's depth origin is " << depthOrigin << ", expected a finite number");
+    }
     if (width <= 0 || height <= 0) {
         DSM_THROW(ValueError, "the map resolution is " << width << " x " << height << ", expected positive sizes");
     }
@@ -38,8 +43,8 @@ LightProjection::LightProjection(const LightDesc& desc, int width, int height)
     rot.m[0] = {xAxis.x, xAxis.y, xAxis.z, 0};
     rot.m[1] = {yAxis.x, yAxis.y, yAxis.z, 0};
     rot.m[2] = {zAxis.x, zAxis.y, zAxis.z, 0};
-    mWorldToLight = rot * Matrix4::translate(-desc.from);
-    mLightToWorld = mWorldToLight.inverse();
+    mWorldToCamera = rot * Matrix4::translate(-desc.from);
+    mCameraToWorld = mWorldToCamera.inverse();
 
     if (!(desc.nearDepth >= 0.0 && desc.farDepth > desc.nearDepth) || !std::isfinite(desc.farDepth)) {
         DSM_THROW(ValueError, "the light's depth range is near " << desc.nearDepth << ", far " << desc.farDepth
@@ -73,6 +78,34 @@ LightProjection::LightProjection(const LightDesc& desc, int width, int height)
         mLightToRaster.m[2] = {0, 0, 0, 1};
         mLightToRaster.m[3] = {0, 0, 1, 0};
     }
+    // The map's light space is the camera's, slid back along z by the depth origin; the raster
+    // transform slides it forward again first (a no-op for the orthographic window).
+    mWorldToLight = Matrix4::translate(Vec3(0, 0, -mDepthOrigin)) * mWorldToCamera;
+    mLightToRaster = mLightToRaster * Matrix4::translate(Vec3(0, 0, mDepthOrigin));
+}
+
+double LightProjection::chooseDepthOrigin(const LightDesc& desc, const Vec3& lo, const Vec3& hi)
+{
+    if (!(lo.x <= hi.x && lo.y <= hi.y && lo.z <= hi.z)) {
+        return 0.0;
+    }
+    const LightProjection light(desc, 1, 1);
+    double nearest = std::numeric_limits<double>::infinity(), farthest = -nearest;
+    for (int corner = 0; corner < 8; ++corner) {
+        const Vec3 p(corner & 1 ? hi.x : lo.x, corner & 2 ? hi.y : lo.y, corner & 4 ? hi.z : lo.z);
+        const double z = light.mWorldToCamera.transformPoint(p).z;
+        nearest = std::min(nearest, z);
+        farthest = std::max(farthest, z);
+    }
+    // The box's size, not its depth extent: a flat scene facing the light has no depth
+    // extent, but its detail is on the scale of its size.
+    const double size = length(hi - lo);
+    if (!(nearest > 16.0 * size) || !std::isfinite(nearest)) {
+        return 0.0;
+    }
+    // Just before the box, so every depth in it is positive; a margin of a thousandth of
+    // the size (and a few float steps of the depth) keeps rounding off the nearest surface.
+    return nearest - 1e-3 * size - 1e-6 * nearest;
 }
 
 Ray LightProjection::ray(double x, double y) const
@@ -81,17 +114,18 @@ Ray LightProjection::ray(double x, double y) const
     const double v = 1.0 - 2.0 * y / mHeight; // 1 at the top, -1 at the bottom
     Ray r;
     if (mDesc.type == LightType::Directional) {
-        r.origin = mLightToWorld.transformPoint({u * mHalfExtent[0], v * mHalfExtent[1], 0.0});
-        r.direction = normalize(mLightToWorld.transformVector({0, 0, 1}));
+        r.origin = mCameraToWorld.transformPoint({u * mHalfExtent[0], v * mHalfExtent[1], 0.0});
+        r.direction = normalize(mCameraToWorld.transformVector({0, 0, 1}));
         r.depthScale = 1.0;
     } else {
         const Vec3 cam = normalize(Vec3(u * mHalfExtent[0], v * mHalfExtent[1], 1.0));
         r.origin = mDesc.from;
-        r.direction = normalize(mLightToWorld.transformVector(cam));
+        r.direction = normalize(mCameraToWorld.transformVector(cam));
         r.depthScale = cam.z; // depth = t cos(angle to the axis)
     }
     r.tMin = mDesc.nearDepth / r.depthScale;
     r.tMax = mDesc.farDepth / r.depthScale;
+    r.depthOffset = -mDepthOrigin;
     return r;
 }
 
@@ -100,7 +134,7 @@ LightProjection::RasterPosition LightProjection::project(const Vec3& world) cons
     const Vec3 cam = mWorldToLight.transformPoint(world);
     RasterPosition p;
     p.depth = cam.z;
-    if (mDesc.type == LightType::Spot && !(cam.z > 0.0)) {
+    if (mDesc.type == LightType::Spot && !(cam.z + mDepthOrigin > 0.0)) {
         return p; // behind the light
     }
     const Vec3 raster = mLightToRaster.transformPoint(cam);
@@ -120,7 +154,11 @@ std::string LightProjection::toString() const
     } else {
         os << ", fov " << mDesc.fov;
     }
-    os << ", depth " << mDesc.nearDepth << " to " << mDesc.farDepth << ")";
+    os << ", depth " << mDesc.nearDepth << " to " << mDesc.farDepth;
+    if (mDepthOrigin != 0.0) {
+        os << ", depth origin " << mDepthOrigin;
+    }
+    os << ")";
     return os.str();
 }
 

@@ -47,8 +47,24 @@ class LightProjection
 public:
     /// @throw ValueError if the light has no extent (zero size or fov outside (0, 180)),
     ///        from == to, up parallel to the view, near/far not 0 <= near < far, or a zero
-    ///        resolution
-    LightProjection(const LightDesc& desc, int width, int height);
+    ///        resolution, or a non-finite depth origin
+    /// @param depthOrigin  subtracted from every depth (see depthOrigin())
+    LightProjection(const LightDesc& desc, int width, int height, double depthOrigin = 0.0);
+
+    /// @brief The depth a map's depth axis starts from: map depth = light camera z - origin.
+    ///
+    /// Float32 depths keep 2^-24 of their magnitude, 0.06 units at a light 1e6 away, where a
+    /// slab of smoke is a few units deep. Measuring depth from just before the scene keeps the
+    /// precision of the scene's own depth extent. worldToLight() and lightToRaster() include
+    /// the shift (the perspective divide adds it back), so any reader of the two matrices
+    /// gets map depths without knowing about it. See chooseDepthOrigin().
+    double depthOrigin() const { return mDepthOrigin; }
+
+    /// @brief The depth origin a map of the box [lo, hi] needs: 0 when the box's nearest depth
+    /// is within 16 times its size (its diagonal: float depths then lose at most 4 bits over
+    /// the scene's scale, and the map's depths are the light's own), else just before the
+    /// box's nearest depth. An empty box gives 0.
+    static double chooseDepthOrigin(const LightDesc& desc, const Vec3& lo, const Vec3& hi);
 
     const LightDesc& desc() const { return mDesc; }
     int width() const { return mWidth; }
@@ -57,11 +73,12 @@ public:
     const Matrix4& lightToRaster() const { return mLightToRaster; }
 
     /// @brief The light ray through raster position (x, y), e.g. (i + u, j + v) for a
-    /// subpixel sample (u, v) of pixel (i, j). tMin/tMax cover [near, far] in depth.
+    /// subpixel sample (u, v) of pixel (i, j). tMin/tMax cover [near, far] in the light's
+    /// depth; ray.depth(t) is the map depth (the light's depth minus depthOrigin()).
     Ray ray(double x, double y) const;
 
-    /// Raster position and depth of a world point (x, y may fall outside the image; behind a
-    /// spot light, valid is false).
+    /// Raster position and map depth of a world point (x, y may fall outside the image; behind
+    /// a spot light, valid is false).
     struct RasterPosition
     {
         double x = 0, y = 0, depth = 0;
@@ -74,7 +91,9 @@ public:
 private:
     LightDesc mDesc;
     int mWidth, mHeight;
-    Matrix4 mWorldToLight, mLightToWorld, mLightToRaster;
+    double mDepthOrigin = 0;
+    Matrix4 mWorldToCamera, mCameraToWorld; // the light's own camera, depth from the light
+    Matrix4 mWorldToLight, mLightToRaster;  // the map's: depth from mDepthOrigin
     double mTanHalf = 0;   // spot: tan(fov / 2) across the wider side
     double mHalfExtent[2] = {0, 0}; // camera-space half width/height at depth 1 (spot) or of the window
 };

@@ -86,7 +86,8 @@ public:
     /// A tracer for the calling thread.
     virtual std::unique_ptr<SurfaceHitTracer> makeTracer(const SurfaceTraceSettings& settings) const = 0;
 
-    /// World-space bounds of all surfaces; empty (lo > hi) if none.
+    /// @brief World-space bounds of all surfaces; empty (lo > hi) if none. A ray started
+    /// anywhere outside them (the bake starts rays where they enter them) sees every hit.
     virtual void bounds(Vec3& lo, Vec3& hi) const = 0;
 };
 

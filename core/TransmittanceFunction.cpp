@@ -231,37 +231,96 @@ std::ostream& operator<<(std::ostream& os, const TransmittanceFunction& function
     return os << function.toString();
 }
 
-double maxAbsDifference(const TransmittanceFunction& a, const TransmittanceFunction& b)
-{
-    const int channels = std::max(a.channels(), b.channels());
-    std::vector<double> depths(a.depths().begin(), a.depths().end());
-    depths.insert(depths.end(), b.depths().begin(), b.depths().end());
-    std::sort(depths.begin(), depths.end());
-    depths.erase(std::unique(depths.begin(), depths.end()), depths.end());
+namespace {
 
-    auto channelOf = [](const float* v, int channelCount, int c) { return v[channelCount == 1 ? 0 : c]; };
+// Walks one function's nodes in depth order for maxAbsDifference: at each depth of the walk
+// it gives the left limit (the value the function approaches from smaller depths) and the
+// value at the depth (after any step there), in the function's interpretation.
+class OrderedReader
+{
+public:
+    OrderedReader(const TransmittanceFunction& f, Interpretation interpretation)
+        : mF(f), mDiscrete(interpretation == Interpretation::Discrete)
+    {
+    }
+    bool done() const { return mNext == mF.size(); }
+    double nextDepth() const { return mF.depth(mNext); }
+
+    // Reads both limits at z (not below the previous call's z) and moves past z's nodes.
+    void read(double z, int c, double& before, double& at)
+    {
+        const std::size_t n = mF.size();
+        std::size_t k = mNext;
+        before = valueBefore(k, z, c);
+        while (k < n && mF.depth(k) == z) {
+            ++k;
+        }
+        at = k > mNext ? double(mF.value(k - 1, channelOf(c))) : before;
+    }
+    void advance(double z)
+    {
+        while (mNext < mF.size() && mF.depth(mNext) == z) {
+            ++mNext;
+        }
+    }
+
+private:
+    int channelOf(int c) const { return mF.channels() == 1 ? 0 : c; }
+    // The left limit at z, where node k is the first node at depth >= z.
+    double valueBefore(std::size_t k, double z, int c) const
+    {
+        const int cc = channelOf(c);
+        if (mF.empty()) {
+            return 1.0;
+        }
+        if (k == 0) {
+            return mF.value(0, cc);
+        }
+        if (k == mF.size() || mDiscrete) {
+            return mF.value(k - 1, cc); // the last node before z holds
+        }
+        if (mF.depth(k) == z) {
+            return mF.value(k, cc); // the segment arrives at the first node at z
+        }
+        const double z0 = mF.depth(k - 1), z1 = mF.depth(k);
+        const double a = mF.value(k - 1, cc);
+        return a + (z - z0) / (z1 - z0) * (double(mF.value(k, cc)) - a);
+    }
+
+    const TransmittanceFunction& mF;
+    bool mDiscrete;
+    std::size_t mNext = 0; // the first node not yet passed
+};
+
+} // namespace
+
+double maxAbsDifference(const TransmittanceFunction& a, Interpretation ia, const TransmittanceFunction& b,
+                        Interpretation ib)
+{
+    // Between consecutive depths of either function, each side is linear or constant, so the
+    // difference is linear there and its largest value is at an end: checking both limits at
+    // every node depth of both is exact.
+    const int channels = std::max(a.channels(), b.channels());
+    OrderedReader ra(a, ia), rb(b, ib);
     double worst = 0.0;
-    float va[MAX_CHANNELS], vb[MAX_CHANNELS];
-    auto compare = [&]() {
+    while (!ra.done() || !rb.done()) {
+        const double z = ra.done() ? rb.nextDepth() : rb.done() ? ra.nextDepth() : std::min(ra.nextDepth(), rb.nextDepth());
         for (int c = 0; c < channels; ++c) {
-            const double d = std::abs(static_cast<double>(channelOf(va, a.channels(), c)) -
-                                      channelOf(vb, b.channels(), c));
+            double a0, a1, b0, b1;
+            ra.read(z, c, a0, a1);
+            rb.read(z, c, b0, b1);
+            const double d = std::max(std::abs(a0 - b0), std::abs(a1 - b1));
             worst = std::max(worst, std::isnan(d) ? INFINITY : d);
         }
-    };
-    EvaluationCursor ca, cb;
-    for (double z : depths) {
-        a.evaluateBefore(z, va);
-        b.evaluateBefore(z, vb);
-        compare();
-        a.evaluate(z, va, ca);
-        b.evaluate(z, vb, cb);
-        compare();
-    }
-    if (depths.empty()) { // both empty: both 1 everywhere
-        return 0.0;
+        ra.advance(z);
+        rb.advance(z);
     }
     return worst;
+}
+
+double maxAbsDifference(const TransmittanceFunction& a, const TransmittanceFunction& b)
+{
+    return maxAbsDifference(a, Interpretation::Continuous, b, Interpretation::Continuous);
 }
 
 } // namespace dsm

@@ -152,4 +152,11 @@ std::ostream& operator<<(std::ostream& os, const TransmittanceFunction& function
 /// standing for the same value in every channel.
 double maxAbsDifference(const TransmittanceFunction& a, const TransmittanceFunction& b);
 
+/// @brief The largest |a(z) - b(z)| over all depths and channels, each function read in its
+/// own interpretation (e.g. the exact visibility, continuous, against a discrete map). Exact:
+/// between consecutive node depths of either the difference is linear, so both limits at
+/// every node depth are checked, in one ordered pass over both.
+double maxAbsDifference(const TransmittanceFunction& a, Interpretation aInterpretation, const TransmittanceFunction& b,
+                        Interpretation bInterpretation);
+
 } // namespace dsm

@@ -16,4 +16,8 @@ float halfToFloat(std::uint16_t bits);
 /// The value a float16 map stores for @a value: halfToFloat(floatToHalf(value)).
 inline float quantizeToHalf(float value) { return halfToFloat(floatToHalf(value)); }
 
+/// The most quantizeToHalf moves a value in [0, 1]: half the spacing of halves in [0.5, 1),
+/// 2^-12 (about 2.4e-4). A float16 map's compression keeps this much of its tolerance back.
+constexpr float HALF_ROUNDING_IN_UNIT_INTERVAL = 1.0f / 4096.0f;
+
 } // namespace dsm

@@ -601,7 +601,14 @@ void SurfaceScene::addCurves(CurveSet curves)
     const CurveSet& c = impl.curves.back();
     Vec3 lo, hi;
     dsm::bounds(c, lo, hi);
-    impl.grow(lo, hi);
+    // Embree ignores a flat curve closer to a ray's origin than its diameter (measured: no
+    // hit from 1.99 radii, a hit from 2), and the bake starts rays on these bounds: keep them
+    // two more radii out.
+    double maxRadius = 0.0;
+    for (std::size_t i = 3; i < c.vertices.size(); i += 4) {
+        maxRadius = std::max(maxRadius, std::abs(double(c.vertices[i])));
+    }
+    impl.grow(lo - Vec3(2 * maxRadius, 2 * maxRadius, 2 * maxRadius), hi + Vec3(2 * maxRadius, 2 * maxRadius, 2 * maxRadius));
 
     RTCGeometryType type;
     if (c.basis == CurveBasis::Linear) {

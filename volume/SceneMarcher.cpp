@@ -117,15 +117,15 @@ private:
                 return true;
             }
             mLastFedEmpty = true;
-            return builder.addSample(t * mDepthScale, sigma);
+            return builder.addSample(mDepthOffset + t * mDepthScale, sigma);
         }
         if (mPending) {
             const float zero[MAX_CHANNELS] = {0.0f, 0.0f, 0.0f};
-            builder.addSample(mPendingT * mDepthScale, zero); // cannot reach the cutoff: T unchanged
+            builder.addSample(mDepthOffset + mPendingT * mDepthScale, zero); // cannot reach the cutoff: T unchanged
             mPending = false;
         }
         mLastFedEmpty = false;
-        return builder.addSample(t * mDepthScale, sigma);
+        return builder.addSample(mDepthOffset + t * mDepthScale, sigma);
     }
 
     int mChannels;
@@ -141,6 +141,7 @@ private:
     std::vector<std::uint32_t> mPrevActive;
     int mRayChannels = 1;
     double mDepthScale = 1.0;
+    double mDepthOffset = 0.0; // the ray's depth at t = 0
     static constexpr int BATCH = 16;
     double mBatchT[BATCH];
     float mBatchSigma[BATCH * MAX_CHANNELS];
@@ -254,6 +255,7 @@ void SceneMarcher::march(const Ray& ray, VolumeTransmittanceBuilder& builder)
                                                   << mRayChannels << ": make it with VolumeSource::channels()");
     }
     mDepthScale = ray.depthScale;
+    mDepthOffset = ray.depthOffset;
     collectSpans(ray);
     if (mSpans.empty()) {
         return;

@@ -8,6 +8,7 @@
 
 #include "BakeTestUtil.h"
 
+#include <algorithm>
 #include <filesystem>
 
 using namespace dsm;
@@ -95,13 +96,16 @@ TEST_CASE("Bake: a quad over half a pixel gives 1 - alpha / 2 behind it", "[bake
 
 TEST_CASE("Bake: a hair strand of known width across a pixel gives its coverage", "[bake][curves]")
 {
-    // An opaque strand of radius 0.1 along z through a pixel 1 unit wide: it covers 0.2 of
-    // the pixel, so V behind it is 0.8, up to stratified sampling noise (32 x 32 samples).
+    // A strand of radius 0.1 and opacity 0.5 along z through a pixel 1 unit wide: it covers
+    // 0.2 of the pixel, so V behind it is 1 - 0.2 * 0.5 = 0.9, up to stratified sampling noise
+    // (32 x 32 samples: about 0.005). Counting a round strand's entry and exit as two
+    // crossings would give 1 - 0.2 * 0.75 = 0.85; an opaque strand could not tell.
     for (CurveShape shape : {CurveShape::Flat, CurveShape::Round}) {
         CurveSet hair;
         hair.name = "strand";
         hair.shape = shape;
         hair.addStrand({0.1f, 3, -2, 0.1f, 0.1f, 3, 2, 0.1f});
+        hair.opacity = Rgb{0.5f, 0.5f, 0.5f};
         SurfaceScene surfaces;
         surfaces.addCurves(hair);
         surfaces.commit();
@@ -112,7 +116,7 @@ TEST_CASE("Bake: a hair strand of known width across a pixel gives its coverage"
         settings.samples = 32;
         bake(scene, settings, tmpPath("strand.dtex"));
         const DeepShadowMap map(tmpPath("strand.dtex"));
-        CHECK(map.pixelVisibility(0, 0, 7.5) == Approx(0.8).margin(0.02));
+        CHECK(map.pixelVisibility(0, 0, 7.5) == Approx(0.9).margin(0.012));
     }
 }
 
@@ -223,4 +227,99 @@ TEST_CASE("Bake: an empty scene gives a fully lit map", "[bake]")
     CHECK(summary.nodesAfterCompression == 0);
     const DeepShadowMap map(tmpPath("empty.dtex"));
     CHECK(map.pixelVisibility(2, 2, 5.0) == 1.0f);
+}
+
+namespace {
+
+// The fraction of a tent's weight (centre c, radius r) that lies left of x, from the tent's
+// formula (not PixelFilter).
+double tentLeftFraction(double radius, double c, double x)
+{
+    const double s = (x - c) / radius;
+    if (s <= -1.0) return 0.0;
+    if (s >= 1.0) return 1.0;
+    return s < 0.0 ? 0.5 * (1.0 + s) * (1.0 + s) : 1.0 - 0.5 * (1.0 - s) * (1.0 - s);
+}
+
+// An opaque quad at depth 7 covering raster x >= edge of a 16 x 16 map over a 16-unit window
+// (a pixel is a world unit; raster x grows towards world -x, see LightProjection).
+struct EdgeScene
+{
+    SurfaceScene surfaces;
+    BakeScene scene;
+    explicit EdgeScene(double edge)
+    {
+        surfaces.addMesh(makeQuad({8.0 - edge - 50.0, 3, 0}, {0, 1, 0}, {100, 100}, Rgb{1, 1, 1}));
+        surfaces.commit();
+        scene.light = lightAbove(16, 16);
+        scene.surfaces = &surfaces;
+    }
+};
+
+} // namespace
+
+TEST_CASE("Bake: an edge inside a pixel gives the filter's analytic coverage in every pixel", "[bake][filter]")
+{
+    // The edge at raster x = 7.3 lies in pixel 7, next to the boundary of 4-pixel tiles, so a
+    // wrong margin, bucket or weight index shows in some pixel. 16 x 16 samples at stratum
+    // centres: the discrete sum differs from the continuous fraction by at most half a sample
+    // column's weight over the footprint's (1/32 of a pixel's weight 1). Samples outside the
+    // image are traced like any other, so footprints are never cut at the border.
+    const double edge = 7.3;
+    EdgeScene scene(edge);
+    BakeSettings settings = exactSettings(16, 16);
+    settings.samples = 16;
+    settings.jitter = false;
+    settings.tileSize = 4;
+    struct Case
+    {
+        FilterType type;
+        double width;
+        double margin;
+    };
+    for (const Case& c : {Case{FilterType::Box, 1.0, 1.0 / 32}, Case{FilterType::Box, 3.0, 1.0 / 96 + 1e-6},
+                          Case{FilterType::Triangle, 2.0, 1.0 / 32 + 1e-6}, Case{FilterType::Triangle, 4.0, 1.0 / 64 + 1e-6}}) {
+        INFO(toString(c.type) << " width " << c.width);
+        settings.filter = PixelFilter(c.type, c.width);
+        bake(scene.scene, settings, tmpPath("edge.dtex"));
+        const DeepShadowMap map(tmpPath("edge.dtex"));
+        for (int i = 0; i < 16; ++i) {
+            const double centre = i + 0.5;
+            const double expected = c.type == FilterType::Box
+                                        ? std::clamp((edge - (centre - 0.5 * c.width)) / c.width, 0.0, 1.0)
+                                        : tentLeftFraction(0.5 * c.width, centre, edge);
+            INFO("pixel " << i);
+            CHECK(map.pixelVisibility(i, 5, 8.0) == Approx(expected).margin(c.margin));
+        }
+    }
+}
+
+TEST_CASE("Bake: a wider Gaussian gives a proportionally wider penumbra", "[bake][filter]")
+{
+    // The 10-90% rise of V across an opaque edge, in pixels, for Gaussians of width 4 and 8:
+    // the width is the footprint, so doubling it doubles the penumbra (the Gaussian's falloff
+    // used to be fixed per pixel^2, and beyond width 3 a wider filter was no softer).
+    auto penumbra = [](double width) {
+        EdgeScene scene(8.25);
+        BakeSettings settings = exactSettings(16, 16);
+        settings.samples = 8;
+        settings.filter = PixelFilter(FilterType::Gaussian, width);
+        bake(scene.scene, settings, tmpPath("penumbra.dtex"));
+        const DeepShadowMap map(tmpPath("penumbra.dtex"));
+        // V falls from 1 (left) to 0 (right) along a row; interpolate the crossings.
+        auto crossing = [&](double level) {
+            for (int i = 0; i + 1 < 16; ++i) {
+                const double a = map.pixelVisibility(i, 8, 8.0), b = map.pixelVisibility(i + 1, 8, 8.0);
+                if (a >= level && b < level) {
+                    return i + (a - level) / (a - b);
+                }
+            }
+            return -1.0;
+        };
+        return crossing(0.1) - crossing(0.9);
+    };
+    const double narrow = penumbra(4.0), wide = penumbra(8.0);
+    INFO("penumbra " << narrow << " and " << wide << " pixels");
+    CHECK(narrow > 1.0);
+    CHECK(wide / narrow == Approx(2.0).epsilon(0.1));
 }

@@ -95,3 +95,140 @@ TEST_CASE("Bake: volumes and surfaces give byte-identical files for 1 and 2 thre
     CHECK(two.channels == 3);
     CHECK(readBytes(tmpPath("vol1.dtex")) == readBytes(tmpPath("vol2.dtex")));
 }
+
+namespace {
+
+// A map's pixel read as its interpretation says, by linear scan over the stored nodes (not
+// the library's evaluator): the value at z and the left limit at z.
+double readStored(const VisibilityFunction& f, Interpretation interpretation, double z, bool before)
+{
+    if (f.empty()) {
+        return 1.0;
+    }
+    std::size_t last = f.size(); // the last node at (or before, for the left limit) z
+    for (std::size_t k = 0; k < f.size(); ++k) {
+        if (before ? f.depth(k) < z : f.depth(k) <= z) {
+            last = k;
+        }
+    }
+    if (last == f.size()) {
+        return f.value(0);
+    }
+    if (interpretation == Interpretation::Discrete || last + 1 == f.size()) {
+        return f.value(last);
+    }
+    // Continuous: on the segment from node `last`; for the left limit at a node depth, that
+    // segment ends at the first node at z.
+    const double z0 = f.depth(last), z1 = f.depth(last + 1);
+    return f.value(last) + (z - z0) / (z1 - z0) * (double(f.value(last + 1)) - f.value(last));
+}
+
+// The largest difference between two maps' pixels, each read in its interpretation, probed
+// at both sides of every node depth of either and at midpoints.
+double mapDifference(const DeepShadowMap& a, const DeepShadowMap& b)
+{
+    double worst = 0.0;
+    for (int j = 0; j < a.height(); ++j) {
+        for (int i = 0; i < a.width(); ++i) {
+            const VisibilityFunction fa = a.pixelFunction(i, j), fb = b.pixelFunction(i, j);
+            std::vector<double> depths(fa.depths().begin(), fa.depths().end());
+            depths.insert(depths.end(), fb.depths().begin(), fb.depths().end());
+            std::sort(depths.begin(), depths.end());
+            const std::size_t n = depths.size();
+            for (std::size_t k = 0; k + 1 < n; ++k) {
+                depths.push_back(0.5 * (depths[k] + depths[k + 1]));
+            }
+            for (double z : depths) {
+                for (bool before : {false, true}) {
+                    worst = std::max(worst, std::abs(readStored(fa, a.header().interpretation, z, before) -
+                                                     readStored(fb, b.header().interpretation, z, before)));
+                }
+            }
+        }
+    }
+    return worst;
+}
+
+} // namespace
+
+TEST_CASE("Bake: a smoke slab is within epsilon of exp(-sigma d) in both interpretations and both encodings, "
+          "and the summary measures the file",
+          "[bake][volume][compress]")
+{
+    // Density 1 over depths 6 to 8 (y 4 down to 2) at step 0.05: nodes exact, the chord
+    // within (sigma h)^2 / 8 = 3.1e-4 of exp between them. A discrete map compressed as if
+    // it were continuous read 1.000 at 0.1 into the slab (exact 0.905), 0.419 at 1.5 (0.223).
+    VolumeScene volumes;
+    BoxVolumeDesc box;
+    box.min = {-5, 2, -5};
+    box.max = {5, 4, 5};
+    volumes.addBox(box);
+    BakeScene scene;
+    scene.light = lightAbove();
+    scene.volumes = &volumes;
+    BakeSettings settings = exactSettings(4, 4);
+    settings.samples = 1;
+    settings.volumeStep = 0.05;
+    bake(scene, settings, tmpPath("slab-lossless.dtex")); // epsilon 0, continuous, float32
+    const DeepShadowMap lossless(tmpPath("slab-lossless.dtex"));
+    const float eps = 0.01f;
+    for (Interpretation interpretation : {Interpretation::Continuous, Interpretation::Discrete}) {
+        for (ValueEncoding encoding : {ValueEncoding::Float32, ValueEncoding::Float16}) {
+            INFO(toString(interpretation) << ", " << toString(encoding));
+            settings.epsilon = eps;
+            settings.interpretation = interpretation;
+            settings.valueEncoding = encoding;
+            const BakeSummary summary = bake(scene, settings, tmpPath("slab.dtex"));
+            const DeepShadowMap map(tmpPath("slab.dtex"));
+            for (double z = 5.0; z <= 9.0; z += 0.0131) {
+                const double exact = std::exp(-std::clamp(z - 6.0, 0.0, 2.0));
+                REQUIRE(readStored(map.pixelFunction(1, 2), interpretation, z, false) ==
+                        Approx(exact).margin(eps + 3.2e-4));
+            }
+            // The summary's error is the file's, measured here against the lossless map.
+            const double measured = mapDifference(map, lossless);
+            CHECK(summary.maxCompressionError <= eps + 1e-6);
+            CHECK(summary.maxCompressionError == Approx(measured).margin(1e-6));
+            CHECK(measured > 0.005); // the tolerance is used, not wasted
+        }
+    }
+    // Float16 rounds by up to 2^-12: a tighter epsilon cannot be promised, and is refused.
+    settings.epsilon = 0.0f;
+    settings.valueEncoding = ValueEncoding::Float16;
+    CHECK_THROWS_WITH(bake(scene, settings, tmpPath("slab-half0.dtex")), Catch::Contains("float16"));
+}
+
+TEST_CASE("Bake: a slab under a light a million units away keeps its depth precision", "[bake][volume][far]")
+{
+    // Float32 depths near 1e6 are 0.0625 apart: without a depth origin a 2-unit slab of
+    // density 1 would be read up to 0.06 off. The map measures depth from just before the
+    // scene, and its matrices carry that shift, so world-point lookups still work.
+    VolumeScene volumes;
+    BoxVolumeDesc box;
+    box.min = {-5, 2, -5};
+    box.max = {5, 4, 5};
+    volumes.addBox(box);
+    SurfaceScene surfaces; // and a quad of opacity 0.5 just 0.03 below the slab
+    surfaces.addMesh(makeQuad({0, 1.97, 0}, {0, 1, 0}, {10, 10}, Rgb{0.5f, 0.5f, 0.5f}));
+    surfaces.commit();
+    BakeScene scene;
+    scene.light = lightAbove();
+    scene.light.from = {0, 1e6, 0};
+    scene.light.farDepth = 2e6;
+    scene.volumes = &volumes;
+    scene.surfaces = &surfaces;
+    BakeSettings settings = exactSettings(4, 4);
+    settings.samples = 1;
+    settings.volumeStep = 0.05;
+    settings.epsilon = 0.01f;
+    bake(scene, settings, tmpPath("far-slab.dtex"));
+    const DeepShadowMap map(tmpPath("far-slab.dtex"));
+    // World points at heights y: exact V = exp(-(4 - y) clamped to the slab) times the quad.
+    for (double y = 4.5; y >= 1.0; y -= 0.0173) {
+        const double exact = std::exp(-std::clamp(4.0 - y, 0.0, 2.0)) * (y < 1.97 ? 0.5 : 1.0);
+        INFO("y " << y);
+        if (std::abs(y - 1.97) > 1e-3) {
+            REQUIRE(map.visibility(Vec3{0.3, y, -0.2}) == Approx(exact).margin(0.01 + 3.2e-4));
+        }
+    }
+}

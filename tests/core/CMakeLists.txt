@@ -8,6 +8,7 @@ dsm_add_test_executable(dsm_core_tests
     TestCompressor.cpp
     TestMath.cpp
     TestLightProjection.cpp
+    TestDepthOrigin.cpp
     TestSamplePattern.cpp
     TestPixelFilter.cpp
     TestInputFile.cpp

@@ -180,3 +180,230 @@ TEST_CASE("Compressor: negative or NaN tolerance is rejected", "[core][compress]
     CHECK_THROWS_WITH(compress(f, -0.1f), Catch::Contains("tolerance"));
     CHECK_THROWS_AS(compress(f, std::numeric_limits<float>::quiet_NaN()), ValueError);
 }
+
+// ---------------------------------------------------------------------------------------
+// The bound in each interpretation, for the values stored, at depths from 1e-3 to 1e6.
+
+namespace {
+
+// A discrete reader, by linear scan: the value of the last node at or before z; before the
+// first node, the first node's value; empty is 1.
+double discreteValue(const TransmittanceFunction& f, double z, int c)
+{
+    const int cc = f.channels() == 1 ? 0 : c;
+    if (f.empty()) {
+        return 1.0;
+    }
+    double v = f.value(0, cc);
+    for (std::size_t k = 0; k < f.size(); ++k) {
+        if (f.depth(k) <= z) {
+            v = f.value(k, cc);
+        }
+    }
+    return v;
+}
+
+// The discrete left limit: the value of the last node strictly before z.
+double discreteValueBefore(const TransmittanceFunction& f, double z, int c)
+{
+    const int cc = f.channels() == 1 ? 0 : c;
+    if (f.empty()) {
+        return 1.0;
+    }
+    double v = f.value(0, cc);
+    for (std::size_t k = 0; k < f.size(); ++k) {
+        if (f.depth(k) < z) {
+            v = f.value(k, cc);
+        }
+    }
+    return v;
+}
+
+// The largest error of @a out read in @a interpretation against @a in read as a line
+// (the exact visibility), by probing both sides of every node depth of either and every
+// midpoint: exact, since between those depths the difference is linear.
+double storedError(const VisibilityFunction& in, const VisibilityFunction& out, Interpretation interpretation)
+{
+    const bool discrete = interpretation == Interpretation::Discrete;
+    double worst = 0.0;
+    for (double z : test::probeDepths({&in, &out})) {
+        for (int c = 0; c < in.channels(); ++c) {
+            const double at = discrete ? discreteValue(out, z, c) : test::referenceValue(out, z, c);
+            const double before = discrete ? discreteValueBefore(out, z, c) : test::referenceValueBefore(out, z, c);
+            worst = std::max(worst, std::abs(at - test::referenceValue(in, z, c)));
+            worst = std::max(worst, std::abs(before - test::referenceValueBefore(in, z, c)));
+        }
+    }
+    return worst;
+}
+
+// A test quantiser: multiples of 1/512 (error at most 1/1024), monotone and idempotent.
+float quantize512(float v) { return std::round(v * 512.0f) / 512.0f; }
+
+// Depths of @a f mapped to offset + scale * z, rounded to float as a map stores them.
+VisibilityFunction rescaled(const VisibilityFunction& f, double scale, double offset)
+{
+    VisibilityFunction out(f.channels());
+    for (std::size_t i = 0; i < f.size(); ++i) {
+        out.append(static_cast<float>(offset + scale * f.depth(i)), f.values(i));
+    }
+    return out;
+}
+
+// The most the input drops over one float step of depth: a discrete stair cannot end closer
+// than that to where the input leaves its range.
+double floatStepDrop(const VisibilityFunction& f)
+{
+    double worst = 0.0;
+    for (std::size_t i = 0; i + 1 < f.size(); ++i) {
+        const float z0 = f.depth(i), z1 = f.depth(i + 1);
+        if (z1 > z0) {
+            const double step = std::nextafter(z1, INFINITY) - z1;
+            for (int c = 0; c < f.channels(); ++c) {
+                worst = std::max(worst, (double(f.value(i, c)) - f.value(i + 1, c)) / (double(z1) - z0) * step);
+            }
+        }
+    }
+    return worst;
+}
+
+double totalDrop(const VisibilityFunction& f)
+{
+    double drop = 0.0;
+    for (int c = 0; c < f.channels(); ++c) {
+        drop += f.empty() ? 0.0 : 1.0 - f.value(f.size() - 1, c);
+    }
+    return drop;
+}
+
+} // namespace
+
+TEST_CASE("Compressor: both interpretations keep the bound at depths from 1e-3 to 1e6, with and without "
+          "quantised values",
+          "[core][compress][property]")
+{
+    std::mt19937 rng(7);
+    std::uniform_int_distribution<int> count(1, 6);
+    // (scale, offset): grid spacing 0.25 scale; 1e6 + 0.25 is 4 float steps apart.
+    const double placements[][2] = {{1e-4, 1e-3}, {1.0, 0.0}, {100.0, 50.0}, {1.0, 1e5}, {1e3, 1e6}, {1.0, 1e6}};
+    for (int trial = 0; trial < 1500; ++trial) {
+        const int channels = trial % 3 == 0 ? 3 : 1;
+        std::vector<TransmittanceFunction> samples;
+        const int n = count(rng);
+        for (int k = 0; k < n; ++k) {
+            samples.push_back(test::randomFunction(rng, channels, 16));
+        }
+        const VisibilityFunction merged = mergeVisibility(samples, std::vector<float>(samples.size(), 1.0f));
+        const double* placement = placements[trial % 6];
+        const VisibilityFunction in = rescaled(merged, placement[0], placement[1]);
+        for (Interpretation interpretation : {Interpretation::Continuous, Interpretation::Discrete}) {
+            for (float eps : {0.001f, 0.004f, 0.02f, 0.1f}) {
+                for (bool quantised : {false, true}) {
+                    CompressionOptions options;
+                    options.epsilon = eps;
+                    options.interpretation = interpretation;
+                    if (quantised && eps >= 2.0f / 1024) {
+                        options.quantize = quantize512;
+                        options.quantizationError = 1.0f / 1024;
+                    }
+                    const VisibilityFunction out = compress(in, options);
+                    INFO("input " << in << "\noutput " << out << "\neps " << eps << ", "
+                                  << toString(interpretation) << (options.quantize ? ", quantised" : ""));
+                    REQUIRE_NOTHROW(out.validate(0.0f)); // in [0, 1], non-increasing
+                    // Discrete stairs start at float depths: where the input drops more than
+                    // the tolerance within one float step (depths of 1e5 and beyond), by that.
+                    const double resolution =
+                        interpretation == Interpretation::Discrete ? floatStepDrop(in) : 0.0;
+                    REQUIRE(storedError(in, out, interpretation) <= eps + 1e-6 + resolution);
+                    // The library's own measurement agrees with the reference.
+                    REQUIRE(maxAbsDifference(in, Interpretation::Continuous, out, interpretation) ==
+                            Approx(storedError(in, out, interpretation)).margin(1e-6));
+                    if (options.quantize) {
+                        for (float v : out.valueData()) {
+                            REQUIRE(quantize512(v) == v); // what is stored is what was measured
+                        }
+                    }
+                    if (interpretation == Interpretation::Continuous) {
+                        REQUIRE(out.size() <= in.size());
+                    } else if (resolution < 2.0 * (eps - options.quantizationError)) {
+                        // Stairs end at input nodes, or where one channel has dropped by
+                        // 2 (eps - rounding) since the stair began, less what the stair's
+                        // end loses by being rounded down to a float depth.
+                        const double per = 2.0 * (eps - options.quantizationError) - resolution;
+                        REQUIRE(out.size() <= in.size() + static_cast<std::size_t>(totalDrop(in) / per) + 1);
+                    }
+                }
+            }
+        }
+    }
+}
+
+TEST_CASE("Compressor: a discrete map of a smoke slab follows exp(-sigma d) within epsilon",
+          "[core][compress]")
+{
+    // A slab of extinction 1 from depth 1 to 3 sampled every 0.05 (nodes exact, linear between:
+    // the chord is within (sigma h)^2 / 8 = 3.1e-4 of exp). The issue's numbers: 0.1 into the
+    // slab the exact V is 0.905; a continuously compressed map read discretely said 1.000.
+    VisibilityFunction slab(1);
+    for (int i = 0; i <= 40; ++i) {
+        const double d = 0.05 * i;
+        slab.appendUniform(static_cast<float>(1.0 + d), static_cast<float>(std::exp(-d)));
+    }
+    const float eps = 0.01f;
+    CompressionOptions options;
+    options.epsilon = eps;
+    options.interpretation = Interpretation::Discrete;
+    const VisibilityFunction out = compress(slab, options);
+    for (double d = -0.5; d <= 2.5; d += 0.0037) {
+        const double exact = std::exp(-std::clamp(d, 0.0, 2.0));
+        REQUIRE(discreteValue(out, 1.0 + d, 0) == Approx(exact).margin(eps + 3.2e-4));
+    }
+    // Read continuously, the same nodes would not be a staircase of the slab: the
+    // interpretation matters, so it is the one the map is compressed for.
+    const VisibilityFunction continuous = compress(slab, eps);
+    CHECK(std::abs(discreteValue(continuous, 1.1, 0) - std::exp(-0.1)) > 0.05);
+    // A staircase needs about (1 - e^-2) / (2 eps) = 43 stairs.
+    CHECK(out.size() >= 40);
+    CHECK(out.size() <= 50);
+}
+
+TEST_CASE("Compressor: discrete staircases keep steps at their depths and hold flat stretches exactly",
+          "[core][compress]")
+{
+    // Two opaque-ish surfaces: flat, step, flat, step. A discrete map is exact for them.
+    VisibilityFunction f(1);
+    f.appendUniform(2.0f, 1.0f);
+    f.appendUniform(2.0f, 0.5f);
+    f.appendUniform(5.0f, 0.5f);
+    f.appendUniform(5.0f, 0.2f);
+    CompressionOptions options;
+    options.epsilon = 0.01f;
+    options.interpretation = Interpretation::Discrete;
+    const VisibilityFunction out = compress(f, options);
+    CHECK(storedError(f, out, Interpretation::Discrete) == 0.0);
+    CHECK(out.size() == 3); // (2, 1) for before the first step, (2, 0.5), (5, 0.2)
+    CHECK(out.depth(1) == 2.0f);
+    CHECK(out.depth(2) == 5.0f);
+
+    // Epsilon 0 keeps every node; a slope is then held at its middle (error half its drop).
+    VisibilityFunction ramp(1);
+    ramp.appendUniform(0.0f, 1.0f);
+    ramp.appendUniform(1.0f, 0.5f);
+    options.epsilon = 0.0f;
+    const VisibilityFunction held = compress(ramp, options);
+    CHECK(held.size() == 2);
+    CHECK(maxAbsDifference(ramp, Interpretation::Continuous, held, Interpretation::Discrete) == Approx(0.25));
+}
+
+TEST_CASE("Compressor: quantisation larger than epsilon is refused", "[core][compress][errors]")
+{
+    CompressionOptions options;
+    options.epsilon = 0.0f;
+    options.quantize = quantize512;
+    options.quantizationError = 1.0f / 1024;
+    CHECK_THROWS_WITH(compress(smokeRamp(10), options), Catch::Contains("round by up to"));
+    // At epsilon = the rounding, the stored map is within epsilon: all of it is rounding.
+    options.epsilon = 1.0f / 1024;
+    const VisibilityFunction smoke = smokeRamp(100);
+    CHECK(storedError(smoke, compress(smoke, options), Interpretation::Continuous) <= 1.0 / 1024 + 1e-7);
+}
