@@ -3,7 +3,10 @@
 // them bake with.
 
 #include "bake/Bake.h"
+#include "io/DeepShadowMap.h"
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <iterator>
 #include <string>
@@ -48,6 +51,61 @@ inline BakeSettings exactSettings(int width, int height)
     s.tileSize = 4;
     s.threads = 1;
     return s;
+}
+
+/// A map's pixel read as its interpretation says, by linear scan over the stored nodes (not
+/// the library's evaluator): the value at z, or the left limit at z.
+inline double readStored(const VisibilityFunction& f, Interpretation interpretation, double z, bool before,
+                         int channel = 0)
+{
+    const int c = f.channels() == 1 ? 0 : channel;
+    if (f.empty()) {
+        return 1.0;
+    }
+    std::size_t last = f.size(); // the last node at (or before, for the left limit) z
+    for (std::size_t k = 0; k < f.size(); ++k) {
+        if (before ? f.depth(k) < z : f.depth(k) <= z) {
+            last = k;
+        }
+    }
+    if (last == f.size()) {
+        return f.value(0, c);
+    }
+    if (interpretation == Interpretation::Discrete || last + 1 == f.size()) {
+        return f.value(last, c);
+    }
+    // Continuous: on the segment from node `last`; for the left limit at a node depth, that
+    // segment ends at the first node at z.
+    const double z0 = f.depth(last), z1 = f.depth(last + 1);
+    return f.value(last, c) + (z - z0) / (z1 - z0) * (double(f.value(last + 1, c)) - f.value(last, c));
+}
+
+// The largest difference between two maps' pixels, each read in its interpretation, in every
+// channel, probed at both sides of every node depth of either and at midpoints.
+inline double mapDifference(const DeepShadowMap& a, const DeepShadowMap& b)
+{
+    double worst = 0.0;
+    for (int j = 0; j < a.height(); ++j) {
+        for (int i = 0; i < a.width(); ++i) {
+            const VisibilityFunction fa = a.pixelFunction(i, j), fb = b.pixelFunction(i, j);
+            std::vector<double> depths(fa.depths().begin(), fa.depths().end());
+            depths.insert(depths.end(), fb.depths().begin(), fb.depths().end());
+            std::sort(depths.begin(), depths.end());
+            const std::size_t n = depths.size();
+            for (std::size_t k = 0; k + 1 < n; ++k) {
+                depths.push_back(0.5 * (depths[k] + depths[k + 1]));
+            }
+            for (double z : depths) {
+                for (bool before : {false, true}) {
+                    for (int c = 0; c < std::max(fa.channels(), fb.channels()); ++c) {
+                        worst = std::max(worst, std::abs(readStored(fa, a.header().interpretation, z, before, c) -
+                                                         readStored(fb, b.header().interpretation, z, before, c)));
+                    }
+                }
+            }
+        }
+    }
+    return worst;
 }
 
 } // namespace dsm::test

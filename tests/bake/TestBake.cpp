@@ -149,7 +149,12 @@ TEST_CASE("Bake: 1 and 2 threads give byte-identical files", "[bake][determinism
     settings.threads = 2;
     const BakeSummary two = bake(scene, settings, tmpPath("two.dtex"));
     CHECK(one.nodesAfterCompression == two.nodesAfterCompression);
+    // The summary's error is the file's: measured here against a lossless bake.
+    settings.epsilon = 0.0f;
+    bake(scene, settings, tmpPath("lossless.dtex"));
+    const double measured = mapDifference(DeepShadowMap(tmpPath("one.dtex")), DeepShadowMap(tmpPath("lossless.dtex")));
     CHECK(one.maxCompressionError <= 0.01 + 1e-6);
+    CHECK(one.maxCompressionError == Approx(measured).margin(1e-6));
     CHECK(one.surface.hits > 0);
     CHECK(readBytes(tmpPath("one.dtex")) == readBytes(tmpPath("two.dtex")));
 }

@@ -46,6 +46,11 @@ TEST_CASE("Bake: the Houdini smoke plume gives sane visibility", "[bake][volume]
     CHECK(summary.volume.samples > 0);
     CHECK(summary.maxCompressionError <= 0.01 + 1e-6);
     const DeepShadowMap map(tmpPath("smoke.dtex"));
+    // The summary's error is the file's: measured here against a lossless bake.
+    settings.epsilon = 0.0f;
+    bake(scene, settings, tmpPath("smoke-lossless.dtex"));
+    CHECK(summary.maxCompressionError ==
+          Approx(mapDifference(map, DeepShadowMap(tmpPath("smoke-lossless.dtex")))).margin(1e-6));
     map.validateAllTiles(); // depths sorted, values in [0, 1], no NaN
     int shadowed = 0;
     for (int j = 0; j < 32; ++j) {
