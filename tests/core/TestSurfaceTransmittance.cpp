@@ -3,6 +3,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -106,34 +107,54 @@ TEST_CASE("Surface transmittance: opacities outside [0, 1] and NaN are rejected"
 TEST_CASE("Surface transmittance: random hits match the product of (1 - alpha) at every depth",
           "[core][surface][property]")
 {
+    // The expected value is written from the definition: the energy at depth z is the
+    // product of (1 - opacity) over the hits at or before z (a point on a surface is
+    // shadowed by it), computed here in double from the hits as generated, before any sort.
+    // Both entry points are checked against it, not against each other: the checked one on
+    // the shuffled hits, the bake's unchecked one on the same hits sorted here by depth.
+    // Depths lie on a grid of whole numbers, so probing at k - 0.5, k and k + 0.5 covers both
+    // sides of every step and the flat parts between; grey and RGB, in both interpretations
+    // (a staircase reads the same either way).
     std::mt19937 rng(11);
     std::uniform_real_distribution<float> unit(0.0f, 1.0f);
     std::uniform_int_distribution<int> depthGrid(0, 20);
     for (int trial = 0; trial < 1000; ++trial) {
+        const int channels = trial % 2 == 0 ? 3 : 1;
         std::vector<SurfaceHit> hits(static_cast<std::size_t>(trial % 12));
         for (SurfaceHit& h : hits) {
             h.z = static_cast<float>(depthGrid(rng));
             h.opacity = {unit(rng), unit(rng), unit(rng)};
+            if (unit(rng) < 0.1f) {
+                h.opacity[rng() % 3] = unit(rng) < 0.5f ? 0.0f : 1.0f; // clear and opaque hits too
+            }
         }
         const std::vector<SurfaceHit> original = hits;
-        const TransmittanceFunction t = surfaceTransmittance(hits, 3);
+        std::vector<SurfaceHit> sorted = hits;
+        std::stable_sort(sorted.begin(), sorted.end(),
+                         [](const SurfaceHit& a, const SurfaceHit& b) { return a.z < b.z; });
+        const TransmittanceFunction t = surfaceTransmittance(hits, channels);
         REQUIRE_NOTHROW(t.validate());
-        // The unchecked entry the bake uses gives the same function on the (now sorted) hits.
         TransmittanceFunction fast(1);
-        surfaceTransmittanceOfSortedHits(hits, 3, 0.0f, fast);
-        REQUIRE(fast == t);
-        for (int z = -1; z <= 21; ++z) {
-            for (int c = 0; c < 3; ++c) {
+        surfaceTransmittanceOfSortedHits(sorted, channels, 0.0f, fast);
+        REQUIRE(fast.channels() == channels);
+        for (int half = -3; half <= 43; ++half) {
+            const double z = 0.5 * half;
+            for (int c = 0; c < channels; ++c) {
                 double expected = 1.0;
                 for (const SurfaceHit& h : original) {
-                    if (h.z <= static_cast<float>(z)) {
-                        expected *= 1.0 - h.opacity[c];
+                    if (h.z <= z) {
+                        expected *= 1.0 - h.opacity[static_cast<std::size_t>(c)];
                     }
                 }
-                float v[3];
-                EvaluationCursor cursor;
-                t.evaluate(z, v, cursor, Interpretation::Discrete);
-                REQUIRE(v[c] == Approx(expected).margin(1e-6));
+                for (Interpretation interp : {Interpretation::Continuous, Interpretation::Discrete}) {
+                    INFO("trial " << trial << ", z " << z << ", channel " << c << ", " << toString(interp));
+                    float v[3], w[3];
+                    EvaluationCursor cursor, fastCursor;
+                    t.evaluate(z, v, cursor, interp);
+                    fast.evaluate(z, w, fastCursor, interp);
+                    REQUIRE(v[c] == Approx(expected).margin(1e-6));
+                    REQUIRE(w[c] == Approx(expected).margin(1e-6));
+                }
             }
         }
     }
