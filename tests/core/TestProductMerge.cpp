@@ -85,21 +85,45 @@ TEST_CASE("Product merge: a depth present in both appears once; steps survive", 
 
 TEST_CASE("Product merge: an empty function is 1; grey times RGB is RGB", "[core][merge]")
 {
-    TransmittanceFunction grey(1), rgb(3), empty(1);
+    TransmittanceFunction grey(1), rgb(3), empty(1), emptyRgb(3);
     grey.appendUniform(1.0f, 1.0f);
     grey.appendUniform(1.0f, 0.5f);
+    grey.appendUniform(3.0f, 0.25f); // a step at 1, then a ramp to 0.25 at 3
     const float c[3] = {0.9f, 0.6f, 0.3f};
     rgb.append(0.5f, c);
+    // Same channel counts: the other input comes back unchanged.
     CHECK(multiply(grey, empty) == grey);
+    CHECK(multiply(empty, grey) == grey);
     CHECK(multiply(empty, empty).empty());
-    const TransmittanceFunction widened = multiply(empty, grey);
-    CHECK(widened == grey);
+    CHECK(multiply(rgb, emptyRgb) == rgb);
+    CHECK(multiply(emptyRgb, rgb) == rgb);
+    CHECK(multiply(emptyRgb, empty).channels() == 3);
+    CHECK(multiply(emptyRgb, empty).empty());
+    // Grey times an empty RGB function (either order): the product is RGB (the wider input)
+    // and, since the empty one is 1, it is the grey function's nodes, same depths, with its
+    // value in every channel.
+    for (const TransmittanceFunction& widened : {multiply(grey, emptyRgb), multiply(emptyRgb, grey)}) {
+        REQUIRE(widened.channels() == 3);
+        REQUIRE(widened.size() == 3);
+        const float expectedDepth[] = {1.0f, 1.0f, 3.0f};
+        const float expectedValue[] = {1.0f, 0.5f, 0.25f};
+        for (std::size_t k = 0; k < 3; ++k) {
+            CHECK(widened.depth(k) == expectedDepth[k]);
+            for (int ch = 0; ch < 3; ++ch) {
+                CHECK(widened.value(k, ch) == expectedValue[k]);
+            }
+        }
+        CHECK(widened.evaluate(2.0, 1) == Approx(0.375)); // halfway along the ramp
+    }
+    // An RGB function times an empty grey one: the RGB function itself.
+    const TransmittanceFunction w = multiply(rgb, empty);
+    CHECK(w == rgb);
+    // Grey times RGB: the grey value multiplies every channel. Behind z = 3 grey is 0.25.
     const TransmittanceFunction t = multiply(grey, rgb);
     REQUIRE(t.channels() == 3);
-    CHECK(t.evaluate(2.0, 0) == Approx(0.45));
-    CHECK(t.evaluate(2.0, 2) == Approx(0.15));
-    const TransmittanceFunction w = multiply(rgb, TransmittanceFunction(1));
-    CHECK(w.channels() == 3);
+    CHECK(t.evaluate(4.0, 0) == Approx(0.9 * 0.25));
+    CHECK(t.evaluate(4.0, 1) == Approx(0.6 * 0.25));
+    CHECK(t.evaluate(4.0, 2) == Approx(0.3 * 0.25));
 }
 
 TEST_CASE("Product merge equals brute-force resampling on random inputs", "[core][merge][property]")
@@ -131,14 +155,19 @@ TEST_CASE("Product merge equals brute-force resampling on random inputs", "[core
                     REQUIRE(got == Approx(exact).margin(1e-6));
                     REQUIRE(gotBefore[c] == Approx(exactBefore).margin(1e-6));
                 } else {
-                    // Midway between the node depths d0 < d1 the merge is the chord of the
-                    // product: the mean of the product just after d0 and just before d1.
+                    // Between the node depths d0 < d1 both inputs are lines, changing by da and
+                    // db over the segment: a = a0 + da t, b = b0 + db t, t in [0, 1]. Their
+                    // product minus its chord is da db (t^2 - t), largest at the midpoint
+                    // t = 1/2, where it is exactly -da db / 4: that is the bound, and it is met.
                     const double d0 = probes[p - 1], d1 = probes[p + 1];
-                    const double chord = 0.5 * (test::referenceValue(a, d0, c) * test::referenceValue(b, d0, c) +
-                                                test::referenceValueBefore(a, d1, c) *
-                                                    test::referenceValueBefore(b, d1, c));
-                    REQUIRE(got == Approx(chord).margin(1e-6));
-                    REQUIRE(std::abs(got - exact) <= 0.25 + 1e-6); // the chord error |da db| / 4
+                    const double a0 = test::referenceValue(a, d0, c), a1 = test::referenceValueBefore(a, d1, c);
+                    const double b0 = test::referenceValue(b, d0, c), b1 = test::referenceValueBefore(b, d1, c);
+                    const double bound = std::abs((a1 - a0) * (b1 - b0)) / 4.0;
+                    INFO("trial " << trial << ", z " << z << ", channel " << c << ", bound " << bound);
+                    REQUIRE(std::abs(got - exact) <= bound + 1e-6);
+                    REQUIRE(std::abs(got - exact) == Approx(bound).margin(1e-6));
+                    // Which makes the merge the chord: the mean of the products at the ends.
+                    REQUIRE(got == Approx(0.5 * (a0 * b0 + a1 * b1)).margin(1e-6));
                 }
             }
         }
