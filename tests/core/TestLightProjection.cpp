@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <random>
+#include <vector>
 
 using namespace dsm;
 
@@ -55,8 +56,76 @@ TEST_CASE("LightProjection: a directional light looking down -y", "[core][light]
     CHECK(r.depthScale == 1.0);
     CHECK(r.tMin == Approx(0.1));
     CHECK(r.tMax == Approx(100));
-    // The window is 4 x 2 world units over 400 x 200 pixels: 0.01 units a pixel.
-    CHECK(std::abs(light.project({1, 0, 0}).x - 200) == Approx(100));
+    // The window is 4 x 2 world units over 400 x 200 pixels: 0.01 units a pixel, so a point
+    // 1 unit to the side is 100 pixels from the centre. Which side: the camera's x axis is
+    // "right when looking down +z with y up" (LightProjection.h). Looking down -y with +z at
+    // the top of the image, right is forward x up = (0, -1, 0) x (0, 0, 1) = (-1, 0, 0): world
+    // -x lands right of centre (raster x > W/2), world +x left of it.
+    CHECK(light.project({-1, 0, 0}).x == Approx(300));
+    CHECK(light.project({1, 0, 0}).x == Approx(100));
+}
+
+TEST_CASE("LightProjection: a point to the light's right lands right of the image centre", "[core][light]")
+{
+    // For an observer at `from` looking at `to` with `up` up, in a right-handed world, right is
+    // forward x up. Here that is worked out by hand for each light, not with the code's cross
+    // product. A point at the view axis's depth 5, one unit to the right, must land at raster
+    // x > W/2 (the image is not mirrored), and one unit up above the centre (y < H/2).
+    struct Case
+    {
+        const char* name;
+        LightDesc desc;
+        Vec3 right, up; // unit vectors, by hand
+        double xPerUnit, yPerUnit; // pixels per world unit at depth 5
+    };
+    LightDesc down = directional(); // from (0, 10, 0) down -y, up +z, window 4 x 2 on 400 x 200
+    LightDesc along = directional(); // from (0, 0, -10) along +z, up +y: right is (0,0,1) x (0,1,0) = -x
+    along.from = {0, 0, -10};
+    along.up = {0, 1, 0};
+    LightDesc sideways = directional(); // from (10, 0, 0) along -x, up +y: (-1,0,0) x (0,1,0) = (0,0,-1)
+    sideways.from = {10, 0, 0};
+    sideways.up = {0, 1, 0};
+    LightDesc spotDown = spot(); // from (0, 10, 0) down -y, up +z, fov 90 across the 400 pixels
+    spotDown.from = {0, 10, 0};
+    spotDown.up = {0, 0, 1};
+    spotDown.fov = 90;
+    LightDesc spotAlong = spotDown; // from (0, 0, -10) along +z, up +y: right is -x
+    spotAlong.from = {0, 0, -10};
+    spotAlong.up = {0, 1, 0};
+    // A directional window of 4 x 2 units on 400 x 200 pixels: 100 pixels a unit both ways.
+    // A spot of fov 90 spans half-width tan(45) = 1 per unit depth across 200 pixels, so at
+    // depth 5 one unit is 200 / 5 = 40 pixels, both ways (square pixels).
+    const std::vector<Case> cases = {
+        {"directional down", down, {-1, 0, 0}, {0, 0, 1}, 100, 100},
+        {"directional along +z", along, {-1, 0, 0}, {0, 1, 0}, 100, 100},
+        {"directional along -x", sideways, {0, 0, -1}, {0, 1, 0}, 100, 100},
+        {"spot down", spotDown, {-1, 0, 0}, {0, 0, 1}, 40, 40},
+        {"spot along +z", spotAlong, {-1, 0, 0}, {0, 1, 0}, 40, 40},
+    };
+    for (const Case& c : cases) {
+        INFO(c.name);
+        const LightProjection light(c.desc, 400, 200);
+        const Vec3 centre = c.desc.from + normalize(c.desc.to - c.desc.from) * 5.0;
+        const auto mid = light.project(centre);
+        REQUIRE(mid.valid);
+        CHECK(mid.x == Approx(200));
+        CHECK(mid.y == Approx(100));
+        CHECK(mid.depth == Approx(5));
+        const auto r = light.project(centre + c.right);
+        REQUIRE(r.valid);
+        CHECK(r.x > 200);
+        CHECK(r.x == Approx(200 + c.xPerUnit));
+        CHECK(r.y == Approx(100));
+        const auto u = light.project(centre + c.up);
+        CHECK(u.y == Approx(100 - c.yPerUnit));
+        CHECK(u.x == Approx(200));
+        // And the ray through raster x = 300, 100 pixels right of centre, is to the right by
+        // 100 / xPerUnit units at depth 5.
+        const Ray ray = light.ray(300, 100);
+        const Vec3 onRay = ray.at(5.0 / ray.depthScale);
+        CHECK(dot(onRay - centre, c.right) == Approx(100 / c.xPerUnit));
+        CHECK(dot(onRay - centre, c.up) == Approx(0).margin(1e-9));
+    }
 }
 
 TEST_CASE("LightProjection: ray(x, y) and project() are inverse for both light types", "[core][light][property]")
@@ -98,10 +167,16 @@ TEST_CASE("LightProjection: a spot light's fov spans the wider side; points behi
     CHECK(light.project({1, 0, 1}).x == Approx(0).margin(1e-9));
     CHECK(light.project({0, 0.5, 1}).y == Approx(0).margin(1e-9));
     CHECK_FALSE(light.project({0, 0, -1}).valid);
-    // Off-axis rays: depth is z, not distance.
+    // Off-axis rays: depth is z, not distance. The corner ray (0, 0) points, in light camera
+    // space, to (-1, 0.5, 1) at depth 1 (half width tan 45 = 1, half height 1 * 100 / 200),
+    // of length sqrt(1 + 0.25 + 1) = 1.5: depth per unit distance, depthScale, is 1 / 1.5.
     const Ray corner = light.ray(0, 0);
-    CHECK(corner.depthScale < 1.0);
-    CHECK(corner.tMin * corner.depthScale == Approx(d.nearDepth));
+    CHECK(corner.depthScale == Approx(1.0 / 1.5));
+    // So the near depth is 1.5 times as far along that ray, and the point there has depth near.
+    CHECK(corner.tMin == Approx(1.5 * d.nearDepth));
+    CHECK(corner.tMax == Approx(1.5 * d.farDepth));
+    CHECK(light.project(corner.at(corner.tMin)).depth == Approx(d.nearDepth));
+    CHECK(light.project(corner.at(2.25)).depth == Approx(1.5)); // distance 2.25 on it: depth 1.5
 }
 
 TEST_CASE("LightProjection: a light with no extent is refused", "[core][light][errors]")
