@@ -32,6 +32,43 @@ inline double referenceValue(const TransmittanceFunction& f, double z, int c)
     return f.value(i, cc) + t * (static_cast<double>(f.value(i + 1, cc)) - f.value(i, cc));
 }
 
+/// @brief V(z) of raw nodes by linear scan, written from the definition in docs/CORE.md and
+/// docs/FORMAT.md, not from evaluateNodes: no nodes is 1 everywhere; before the first node
+/// (and for a NaN z, which is at or after no node) the first node's value; otherwise node i is
+/// the last one at or before z, so on a step (several nodes at z) it is the last of them and
+/// the value after the step is returned. Discrete: node i's value. Continuous: linear from
+/// node i to node i + 1 (whose depth is then > z), constant after the last node.
+inline double referenceNodesValue(const float* depths, const float* values, std::size_t count, int channels,
+                                  double z, int c, Interpretation interpretation)
+{
+    if (count == 0) {
+        return 1.0;
+    }
+    std::size_t last = count; // none yet
+    for (std::size_t k = 0; k < count; ++k) {
+        if (static_cast<double>(depths[k]) <= z) {
+            last = k;
+        }
+    }
+    if (last == count) {
+        return values[c];
+    }
+    const double v0 = values[last * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c)];
+    if (interpretation == Interpretation::Discrete || last + 1 == count) {
+        return v0;
+    }
+    const double v1 = values[(last + 1) * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c)];
+    const double z0 = depths[last], z1 = depths[last + 1];
+    return v0 + (z - z0) / (z1 - z0) * (v1 - v0);
+}
+
+/// The same for a function (a grey function standing for every channel).
+inline double referenceValue(const TransmittanceFunction& f, double z, int c, Interpretation interpretation)
+{
+    return referenceNodesValue(f.depths().data(), f.valueData().data(), f.size(), f.channels(), z,
+                               f.channels() == 1 ? 0 : c, interpretation);
+}
+
 /// The left limit at z by linear scan: the value before any step at z.
 inline double referenceValueBefore(const TransmittanceFunction& f, double z, int c)
 {

@@ -1,6 +1,7 @@
 #include "io/DeepTile.h"
 
 #include "IoTestUtil.h"
+#include "tests/core/Reference.h"
 #include "core/Error.h"
 
 #include <catch2/catch.hpp>
@@ -26,10 +27,14 @@ DeepTile makeTile(const std::vector<VisibilityFunction>& functions, int w, int h
 
 } // namespace
 
-TEST_CASE("DeepTile: evaluatePixel matches TransmittanceFunction::evaluate", "[io][tile]")
+TEST_CASE("DeepTile: evaluatePixel matches a linear-scan reference in both interpretations", "[io][tile]")
 {
-    // The tile evaluates its flat arrays with its own search; it must agree bit for bit with
-    // core's evaluation for any depth and any starting cursor, in both interpretations.
+    // The expected value is test::referenceNodesValue: a linear scan written from the
+    // definition of V(z) (tests/core/Reference.h), sharing no code with evaluateNodes. It reads
+    // the functions the tile was packed from, so the tile's pixel indexing is checked too.
+    // Depths: random ones, every node depth (both sides of each step are then covered: the
+    // node itself returns the value after the step, and z just below it the value before),
+    // and midpoints between consecutive nodes; stale cursors are only hints.
     std::mt19937 rng(7);
     for (int channels : {1, 3}) {
         std::vector<VisibilityFunction> functions;
@@ -39,29 +44,74 @@ TEST_CASE("DeepTile: evaluatePixel matches TransmittanceFunction::evaluate", "[i
         const DeepTile tile = makeTile(functions, 4, 3, channels);
         std::uniform_real_distribution<double> zDist(-2.0, 80.0);
         for (int p = 0; p < 12; ++p) {
+            const VisibilityFunction& f = functions[static_cast<std::size_t>(p)];
             const PixelNodes nodes = tile.pixel(p % 4, p / 4);
-            REQUIRE(nodes.count == functions[static_cast<std::size_t>(p)].size());
+            REQUIRE(nodes.count == f.size());
+            std::vector<double> probes;
+            for (int k = 0; k < 200; ++k) {
+                probes.push_back(zDist(rng));
+            }
+            for (std::size_t k = 0; k < f.size(); ++k) {
+                probes.push_back(f.depth(k));
+                probes.push_back(std::nextafter(f.depth(k), -1e30f)); // just before a step
+                if (k + 1 < f.size()) {
+                    probes.push_back(0.5 * (static_cast<double>(f.depth(k)) + f.depth(k + 1)));
+                }
+            }
             for (Interpretation interp : {Interpretation::Continuous, Interpretation::Discrete}) {
-                EvaluationCursor tileCursor, coreCursor;
-                for (int k = 0; k < 300; ++k) {
-                    // Include the node depths themselves (steps) as query points.
-                    double z = zDist(rng);
-                    if (nodes.count > 0 && k % 3 == 0) {
-                        z = nodes.depths[static_cast<std::size_t>(k) % nodes.count];
-                    }
+                INFO("pixel " << p << ", " << channels << " channels, " << toString(interp) << ": " << f);
+                EvaluationCursor cursor;
+                for (std::size_t k = 0; k < probes.size(); ++k) {
+                    const double z = probes[k];
                     if (k % 50 == 0) {
-                        tileCursor.node = static_cast<std::size_t>(rng() % 1000); // stale hints are only hints
+                        cursor.node = static_cast<std::size_t>(rng() % 1000);
                     }
-                    float a[3], b[3];
-                    evaluatePixel(nodes, z, a, tileCursor, interp);
-                    functions[static_cast<std::size_t>(p)].evaluate(z, b, coreCursor, interp);
+                    float got[3];
+                    evaluatePixel(nodes, z, got, cursor, interp);
                     for (int c = 0; c < channels; ++c) {
-                        REQUIRE(a[c] == b[c]);
+                        INFO("z " << z << ", channel " << c);
+                        const double expected = test::referenceValue(f, z, c, interp);
+                        if (interp == Interpretation::Discrete) {
+                            REQUIRE(got[c] == static_cast<float>(expected)); // a stored value, exactly
+                        } else {
+                            REQUIRE(got[c] == Approx(expected).margin(1e-6));
+                        }
                     }
                 }
             }
         }
     }
+}
+
+TEST_CASE("DeepTile: both interpretations on a hand-made pixel", "[io][tile]")
+{
+    // Nodes (1, 0.9), (3, 0.5), (3, 0.2), (5, 0.1): a ramp, a step at 3, a ramp, then flat.
+    VisibilityFunction f(1);
+    f.appendUniform(1.0f, 0.9f);
+    f.appendUniform(3.0f, 0.5f);
+    f.appendUniform(3.0f, 0.2f);
+    f.appendUniform(5.0f, 0.1f);
+    const DeepTile tile = makeTile({f}, 1, 1, 1);
+    const PixelNodes nodes = tile.pixel(0, 0);
+    auto at = [&](double z, Interpretation interp) {
+        EvaluationCursor cursor;
+        float v;
+        evaluatePixel(nodes, z, &v, cursor, interp);
+        return v;
+    };
+    const Interpretation C = Interpretation::Continuous, D = Interpretation::Discrete;
+    CHECK(at(0.0, C) == 0.9f); // before the first node: its value (not 1)
+    CHECK(at(0.0, D) == 0.9f);
+    CHECK(at(2.0, C) == Approx(0.7)); // halfway from 0.9 to 0.5
+    CHECK(at(2.0, D) == 0.9f);        // the last node at or before 2 is (1, 0.9)
+    CHECK(at(2.999, C) == Approx(0.9 - 0.4 * 1.999 / 2.0));
+    CHECK(at(2.999, D) == 0.9f);
+    CHECK(at(3.0, C) == 0.2f); // on the step: the value after it
+    CHECK(at(3.0, D) == 0.2f);
+    CHECK(at(4.0, C) == Approx(0.15)); // halfway from 0.2 to 0.1
+    CHECK(at(4.0, D) == 0.2f);
+    CHECK(at(9.0, C) == 0.1f); // after the last node: its value
+    CHECK(at(9.0, D) == 0.1f);
 }
 
 TEST_CASE("DeepTile: analytic cases and NaN depth", "[io][tile]")
