@@ -1,10 +1,12 @@
 #include "io/DeepShadowMap.h"
 
 #include "IoTestUtil.h"
+#include "tests/core/Reference.h"
 #include "core/Error.h"
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <thread>
@@ -14,24 +16,47 @@ using namespace dsm::test;
 
 namespace {
 
-// The slow obvious reference: loop over every pixel of the image and beyond, weight each
-// pixel centre by the filter, evaluate the written function with core's evaluate.
-double referenceLookup(const RandomMap& map, const PixelFilter& filter, double x, double y, double z, int channel,
+// The filter weights, written here from the formulas in core/PixelFilter.h (not with
+// PixelFilter::weight), with r = width / 2, d an offset in pixels:
+//   box       w(d) = 1 for -r < d <= r, else 0
+//   triangle  w(d) = max(0, 1 - |d| / r)
+//   gaussian  w(d) = max(0, exp(-alpha (d / r)^2) - exp(-alpha)) for |d| < r, else 0; alpha = 2
+double referenceWeight1d(FilterType type, double width, double d)
+{
+    const double r = width / 2.0;
+    switch (type) {
+    case FilterType::Box:
+        return d > -r && d <= r ? 1.0 : 0.0;
+    case FilterType::Triangle:
+        return std::max(0.0, 1.0 - std::abs(d) / r);
+    case FilterType::Gaussian:
+        return std::abs(d) < r ? std::max(0.0, std::exp(-2.0 * (d / r) * (d / r)) - std::exp(-2.0)) : 0.0;
+    }
+    return 0.0;
+}
+
+// The slow obvious reference for a filtered lookup (docs/FORMAT.md, "Coordinates and
+// lookups"): every pixel whose centre (i + 0.5, j + 0.5) is near the footprint, weighted by
+// w(dx) w(dy); each pixel's written nodes read by a linear scan in the map's interpretation
+// (test::referenceValue, tests/core/Reference.h); pixels outside the image count as 1;
+// the weighted sum divided by the sum of the weights.
+double referenceLookup(const RandomMap& map, FilterType type, double width, double x, double y, double z, int channel,
                        Interpretation interpretation)
 {
-    const int pad = 3 + static_cast<int>(filter.radius());
+    const double r = width / 2.0;
     double sum = 0, weights = 0;
-    for (int j = -pad; j < map.settings.height + pad; ++j) {
-        for (int i = -pad; i < map.settings.width + pad; ++i) {
-            const double w = filter.weight(i + 0.5 - x, j + 0.5 - y);
+    for (int j = static_cast<int>(std::floor(y - r)) - 2; j <= static_cast<int>(std::ceil(y + r)) + 2; ++j) {
+        for (int i = static_cast<int>(std::floor(x - r)) - 2; i <= static_cast<int>(std::ceil(x + r)) + 2; ++i) {
+            const double w = referenceWeight1d(type, width, i + 0.5 - x) * referenceWeight1d(type, width, j + 0.5 - y);
             if (w == 0) {
                 continue;
             }
             weights += w;
             const bool inside = i >= 0 && j >= 0 && i < map.settings.width && j < map.settings.height;
-            sum += inside ? w * map.at(i, j).evaluate(z, channel, interpretation) : w;
+            sum += inside ? w * test::referenceValue(map.at(i, j), z, channel, interpretation) : w;
         }
     }
+    REQUIRE(weights > 0); // the random points never fall where a footprint catches no centre
     return sum / weights;
 }
 
@@ -50,26 +75,52 @@ struct MapFixture
 
 TEST_CASE("DeepShadowMap: filtered lookups match a brute-force reference", "[io][lookup]")
 {
-    DtexWriterSettings s = basicSettings(19, 13, 4);
-    s.channels = 3;
-    MapFixture fx(s, "lookup_ref.dtex");
-    DeepShadowMap map(fx.file.path);
-    std::mt19937 rng(17);
-    std::uniform_real_distribution<double> ux(-3.0, 22.0), uy(-3.0, 16.0), uz(-1.0, 40.0);
-    const PixelFilter filters[] = {PixelFilter(), PixelFilter(FilterType::Box, 3.0), PixelFilter(FilterType::Triangle, 2.0),
-                                   PixelFilter(FilterType::Gaussian, 3.0), PixelFilter(FilterType::Gaussian, 4.5)};
-    LookupContext context;
-    for (const PixelFilter& filter : filters) {
-        INFO(filter);
-        LookupOptions options;
-        options.filter = filter;
-        for (int k = 0; k < 400; ++k) {
-            const double x = ux(rng), y = uy(rng), z = uz(rng);
-            float out[3];
-            map.lookupRaster(x, y, z, options, context, out);
-            for (int c = 0; c < 3; ++c) {
-                REQUIRE(out[c] == Approx(referenceLookup(fx.map, filter, x, y, z, c, Interpretation::Continuous))
-                                      .margin(1e-6));
+    struct Filter
+    {
+        FilterType type;
+        double width;
+    };
+    const Filter filters[] = {{FilterType::Box, 1.0},      {FilterType::Box, 3.0},      {FilterType::Triangle, 2.0},
+                              {FilterType::Triangle, 3.5}, {FilterType::Gaussian, 3.0}, {FilterType::Gaussian, 4.5}};
+    for (Interpretation interp : {Interpretation::Continuous, Interpretation::Discrete}) {
+        for (int channels : {1, 3}) {
+            DtexWriterSettings s = basicSettings(19, 13, 4);
+            s.channels = channels;
+            s.interpretation = interp;
+            MapFixture fx(s, "lookup_ref.dtex", static_cast<std::uint32_t>(5 + channels));
+            DeepShadowMap map(fx.file.path);
+            REQUIRE(map.interpretation() == interp);
+            std::mt19937 rng(17);
+            std::uniform_real_distribution<double> ux(-3.0, 22.0), uy(-3.0, 16.0), uz(-1.0, 40.0);
+            LookupContext context;
+            for (const Filter& filter : filters) {
+                INFO(toString(interp) << ", " << channels << " channels, " << toString(filter.type) << " width "
+                                      << filter.width);
+                LookupOptions options;
+                options.filter = PixelFilter(filter.type, filter.width);
+                for (int k = 0; k < 300; ++k) {
+                    const double x = ux(rng), y = uy(rng), z = uz(rng);
+                    INFO("x " << x << ", y " << y << ", z " << z);
+                    float out[3];
+                    map.lookupRaster(x, y, z, options, context, out);
+                    for (int c = 0; c < channels; ++c) {
+                        REQUIRE(out[c] ==
+                                Approx(referenceLookup(fx.map, filter.type, filter.width, x, y, z, c, interp)).margin(1e-6));
+                    }
+                }
+            }
+            // Single pixels at their node depths (steps) and just behind them (where the two
+            // readings differ), and at random depths.
+            for (int k = 0; k < 300; ++k) {
+                const int i = static_cast<int>(rng() % 19), j = static_cast<int>(rng() % 13);
+                const VisibilityFunction& f = fx.map.at(i, j);
+                const double node = f.empty() ? 0.0 : f.depth(rng() % f.size());
+                const double z = f.empty() || k % 3 == 2 ? uz(rng) : node + (k % 3) * 0.25;
+                float out[3];
+                map.pixelVisibility(i, j, z, out, context);
+                for (int c = 0; c < channels; ++c) {
+                    REQUIRE(out[c] == Approx(test::referenceValue(f, z, c, interp)).margin(1e-6));
+                }
             }
         }
     }
@@ -265,8 +316,8 @@ TEST_CASE("DeepShadowMap: one context used with two maps", "[io][lookup]")
         float va, vb;
         mapA.pixelVisibility(i, j, z, &va, ctx);
         mapB.pixelVisibility(i, j, z, &vb, ctx);
-        REQUIRE(va == a.map.at(i, j).evaluate(z));
-        REQUIRE(vb == b.map.at(i, j).evaluate(z));
+        REQUIRE(va == Approx(test::referenceValue(a.map.at(i, j), z, 0, Interpretation::Continuous)).margin(1e-6));
+        REQUIRE(vb == Approx(test::referenceValue(b.map.at(i, j), z, 0, Interpretation::Continuous)).margin(1e-6));
     }
 }
 
