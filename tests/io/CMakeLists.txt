@@ -4,6 +4,7 @@ dsm_add_test_executable(dsm_io_tests
     TestCrc32.cpp
     TestDeepTile.cpp
     TestDtexWriter.cpp
+    TestDtexBytes.cpp
     TestTileSource.cpp
     TestTileCache.cpp
     TestDeepShadowMap.cpp
