@@ -26,15 +26,24 @@ std::string describe(const json& j)
     return s.size() > 60 ? s.substr(0, 57) + "..." : s;
 }
 
+// A SceneError whose message already names the scene file and the JSON path: passed on
+// as it is, never prefixed again (loading() below).
+class LocatedSceneError : public SceneError
+{
+public:
+    using SceneError::SceneError;
+};
+
 // A JSON value with its path in the file, for messages that say where the problem is.
 class Value
 {
 public:
     Value(const json& j, std::string where, const std::string& file) : mJ(j), mPath(std::move(where)), mFile(file) {}
 
+    /// Throws "file: path: what", or "file: what" for the top level (whose path is empty).
     [[noreturn]] void fail(const std::string& what) const
     {
-        DSM_THROW(SceneError, mFile << ": " << mPath << ": " << what);
+        DSM_THROW(LocatedSceneError, mFile << ": " << (mPath.empty() ? "" : mPath + ": ") << what);
     }
 
     const json& raw() const { return mJ; }
@@ -59,7 +68,8 @@ public:
                 list += std::string(list.empty() ? "" : ", ") + k;
             }
             if (!known) {
-                DSM_THROW(SceneError, mFile << ": " << child(it.key()) << ": unknown key; expected one of: " << list);
+                DSM_THROW(LocatedSceneError,
+                          mFile << ": " << child(it.key()) << ": unknown key; expected one of: " << list);
             }
         }
     }
@@ -388,6 +398,8 @@ template <class F> auto loading(const Value& v, F&& f) -> decltype(f())
 {
     try {
         return f();
+    } catch (const LocatedSceneError&) { // already names the file and the path (a bad key's value)
+        throw;
     } catch (const Error& e) { // scene, file, format and value errors alike
         v.fail(e.what());
     }

@@ -270,6 +270,19 @@ TEST_CASE("dsm refuses bad scenes with one line naming the file and the JSON pat
         CHECK(r.err.find(c.expected) != std::string::npos);
         CHECK_FALSE(std::filesystem::exists(tmpPath("bad.dtex")));
     }
+    // The exact line for two messages: one "file: JSON path:" prefix, and none but the file
+    // for a key missing at the top level.
+    {
+        const std::string path = tmpPath("bad.json");
+        writeText(path, scene(R"({"type": "quad", "center": [0, 1, 0], "size": [1, 1], "opacity": 1.5})"));
+        RunResult r = runDsm("bake '" + path + "' -o '" + tmpPath("bad.dtex") + "'");
+        CHECK(r.code == 1);
+        CHECK(r.err == "dsm: " + path + ": objects[0].opacity: expected a finite number in [0, 1], got 1.5\n");
+        writeText(path, R"({"objects": []})");
+        r = runDsm("bake '" + path + "' -o '" + tmpPath("bad.dtex") + "'");
+        CHECK(r.code == 1);
+        CHECK(r.err == "dsm: " + path + ": missing key \"light\"\n");
+    }
     const RunResult missing = runDsm("bake '" + tmpPath("no-such-scene.json") + "' -o x.dtex");
     CHECK(missing.code == 1);
     CHECK(missing.err.find("cannot open scene file") != std::string::npos);

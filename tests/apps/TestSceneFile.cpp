@@ -54,3 +54,28 @@ TEST_CASE("Scene files: a singular transform and a bad matrix are refused", "[ap
                       Catch::Contains("singular"));
     CHECK_THROWS_AS(parseScene(head + R"({"spin": 3}}]})", "s.json"), SceneError);
 }
+
+TEST_CASE("Scene files: a message names the file and the JSON path once", "[apps][scene][errors]")
+{
+    // The whole message, exactly: the file, then the JSON path, then what is wrong. A bad
+    // value inside an object the loader builds (a quad's opacity, a sphere's radius) must not
+    // be prefixed a second time with the object's path and the file again.
+    const std::string light = R"("light": {"from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [1, 1]})";
+    CHECK_THROWS_WITH(
+        parseScene("{" + light + R"(, "objects": [{"type": "quad", "center": [0, 0, 0], "size": [1, 1], "opacity": 1.5}]})",
+                   "/tmp/dir/scene.json"),
+        "/tmp/dir/scene.json: objects[0].opacity: expected a finite number in [0, 1], got 1.5");
+    CHECK_THROWS_WITH(parseScene("{" + light + R"(, "objects": [{"type": "quad", "center": [0, 0, 0], "size": [1, 1]},
+                                     {"type": "sphere", "center": [0, 0, 0], "radius": 1, "opacity": [0.5, 2, 0]}]})",
+                                 "s.json"),
+                      "s.json: objects[1].opacity[1]: expected a finite number in [0, 1], got 2");
+    CHECK_THROWS_WITH(parseScene("{" + light + R"(, "objects": [{"type": "sphere", "center": [0, 0], "radius": 1}]})",
+                                 "s.json"),
+                      "s.json: objects[0].center: expected an array of 3 numbers, got [0,0]");
+    // A key missing at the top level has no JSON path: the file alone.
+    CHECK_THROWS_WITH(parseScene(R"({"objects": []})", "scene.json"), "scene.json: missing key \"light\"");
+    CHECK_THROWS_WITH(parseScene(R"([1, 2])", "scene.json"), "scene.json: expected an object {...}, got [1,2]");
+    // Below the top level the path stays.
+    CHECK_THROWS_WITH(parseScene(R"({"light": {"from": [0, 5, 0], "up": [0, 0, 1], "size": [1, 1]}})", "scene.json"),
+                      "scene.json: light: missing key \"to\"");
+}
