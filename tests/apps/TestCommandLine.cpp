@@ -2,13 +2,16 @@
 // maps and bad arguments, checking exit codes, outputs and messages.
 
 #include "CliTestUtil.h"
+#include "core/Math.h"
 
 #include <ImfDeepFrameBuffer.h>
 #include <ImfDeepScanLineInputFile.h>
 #include <ImfHeader.h>
+#include <ImfRgbaFile.h>
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -34,6 +37,33 @@ const char* SLAB_SCENE = R"({
 })";
 
 const double BEHIND_BOTH = 0.5 * std::exp(-1.0);
+
+// An RGB image read back from an .exr that `dsm render` wrote (half floats, linear).
+struct RgbImage
+{
+    int width = 0, height = 0;
+    std::vector<float> rgb;
+    float at(int x, int y, int c) const { return rgb[3 * (static_cast<std::size_t>(y) * width + x) + c]; }
+};
+
+RgbImage readExr(const std::string& path)
+{
+    Imf::RgbaInputFile in(path.c_str());
+    const Imath::Box2i dw = in.dataWindow();
+    RgbImage image;
+    image.width = dw.max.x - dw.min.x + 1;
+    image.height = dw.max.y - dw.min.y + 1;
+    std::vector<Imf::Rgba> pixels(static_cast<std::size_t>(image.width) * image.height);
+    in.setFrameBuffer(pixels.data() - dw.min.x - static_cast<std::ptrdiff_t>(dw.min.y) * image.width, 1,
+                      static_cast<std::size_t>(image.width));
+    in.readPixels(dw.min.y, dw.max.y);
+    for (const Imf::Rgba& p : pixels) {
+        image.rgb.push_back(p.r);
+        image.rgb.push_back(p.g);
+        image.rgb.push_back(p.b);
+    }
+    return image;
+}
 
 std::string bakedSlabMap()
 {
@@ -208,6 +238,107 @@ TEST_CASE("dsm render draws the camera view with map or traced shadows", "[apps]
     r = runDsm("render '" + scene + "' --map '" + map + "' -o '" + tmpPath("render.tif") + "'");
     CHECK(r.code == 1);
     CHECK(r.err.find(".png or .exr") != std::string::npos);
+}
+
+TEST_CASE("dsm render: map shadows match traced shadows away from shadow edges", "[apps][render]")
+{
+    // --compare reports only image-wide numbers, which the edges dominate (the map is 16 x 16
+    // pixels and lookups filter over two of them). So both images are rendered here and
+    // compared where the traced image is flat: at a pixel whose 5 x 5 neighbourhood in the
+    // traced image is uniform, no shadow edge is within two camera pixels, and the map's
+    // lookups must give the traced visibility there (up to the map's own error: lossless
+    // compression, 2 x 2 samples of a uniform occluder, half-float output).
+    // The slab scene's map, rendered from its camera at 144 x 96 instead of 48 x 32 (the
+    // camera does not change the map), so the shadowed ground is several pixels wide.
+    const std::string map = bakedSlabMap();
+    const std::string scene = tmpPath("slab-large.json");
+    std::string text = SLAB_SCENE;
+    const std::string small = "\"resolution\": [48, 32]";
+    REQUIRE(text.find(small) != std::string::npos);
+    text.replace(text.find(small), small.size(), "\"resolution\": [144, 96]");
+    writeText(scene, text);
+    const int W = 144, H = 96;
+    RunResult r = runDsm("render '" + scene + "' --shadows raytrace -o '" + tmpPath("traced.exr") + "'");
+    REQUIRE(r.code == 0);
+    r = runDsm("render '" + scene + "' --map '" + map + "' -o '" + tmpPath("mapped.exr") + "'");
+    REQUIRE(r.code == 0);
+    const RgbImage traced = readExr(tmpPath("traced.exr"));
+    const RgbImage mapped = readExr(tmpPath("mapped.exr"));
+    REQUIRE(traced.width == W);
+    REQUIRE(traced.height == H);
+    REQUIRE(mapped.width == traced.width);
+    REQUIRE(mapped.height == traced.height);
+    // Flat in the traced image: every pixel of the 5 x 5 neighbourhood within 1e-3 of the
+    // centre in every channel, so no shadow edge, surface edge or volume gradient is within
+    // two camera pixels. (One pixel is not enough: along the light window's edge the map's
+    // lookups, a width-2 triangle over map pixels of 0.25 units, blend with the lit outside
+    // over a band wider than a camera pixel of about 0.08 units there.) On flat pixels the
+    // map must agree to 0.005: far below the 0.65 between the lit and the shadowed ground,
+    // and above half-float rounding (5e-4 at 0.85).
+    const int R = 2;
+    auto flat = [&](int x, int y) {
+        if (x < R || y < R || x + R >= W || y + R >= H) {
+            return false;
+        }
+        for (int dy = -R; dy <= R; ++dy) {
+            for (int dx = -R; dx <= R; ++dx) {
+                for (int c = 0; c < 3; ++c) {
+                    if (std::abs(traced.at(x + dx, y + dy, c) - traced.at(x, y, c)) > 1e-3f) {
+                        return false;
+                    }
+                }
+            }
+        }
+        return true;
+    };
+    int flatPixels = 0;
+    double worst = 0;
+    for (int y = 1; y + 1 < traced.height; ++y) {
+        for (int x = 1; x + 1 < traced.width; ++x) {
+            if (!flat(x, y)) {
+                continue;
+            }
+            ++flatPixels;
+            for (int c = 0; c < 3; ++c) {
+                INFO("pixel (" << x << ", " << y << ") channel " << c);
+                const double d = std::abs(mapped.at(x, y, c) - traced.at(x, y, c));
+                worst = std::max(worst, d);
+                CHECK(d <= 0.005);
+            }
+        }
+    }
+    INFO("largest difference on flat pixels " << worst);
+    CHECK(flatPixels >= W * H / 3); // much of the image: the test looks at something
+    // Flat pixels must include the shadow, not only the lit ground and the background. The
+    // camera (SCENE.md: a pinhole at from looking at to, fov 40 degrees vertical, up +y) sees
+    // the ground point (1.7, -0.5, 1.7) directly: on its ray x = 6 - 4.3 s, y = 4 - 4.5 s,
+    // so x < 3 only for y < 0.86, below the slab (y in [1, 3]). It lies under the light's
+    // 4 x 4 window, 0.3 units (1.2 map pixels) inside its edge, behind the quad and the
+    // slab: V = BEHIND_BOTH. The point (-1, -0.5, 3) lies outside the window (z > 2),
+    // lit, and is seen directly too (its ray keeps z >= 3, outside the slab).
+    const dsm::Vec3 from{6, 4, 6};
+    const dsm::Vec3 forward = dsm::normalize(dsm::Vec3(0, 1, 0) - from);
+    const dsm::Vec3 right = dsm::normalize(dsm::cross(forward, dsm::Vec3(0, 1, 0)));
+    const dsm::Vec3 up = dsm::cross(right, forward);
+    const double tanHalf = std::tan(20.0 * 3.14159265358979323846 / 180.0);
+    auto pixelOf = [&](const dsm::Vec3& p, int& x, int& y) {
+        const dsm::Vec3 d = p - from;
+        const double u = dsm::dot(d, right) / dsm::dot(d, forward), v = dsm::dot(d, up) / dsm::dot(d, forward);
+        x = static_cast<int>(std::floor((u / (tanHalf * W / H) + 1.0) * 0.5 * W));
+        y = static_cast<int>(std::floor((1.0 - v / tanHalf) * 0.5 * H));
+    };
+    int sx, sy, lx, ly;
+    pixelOf(dsm::Vec3(1.7, -0.5, 1.7), sx, sy);
+    pixelOf(dsm::Vec3(-1, -0.5, 3), lx, ly);
+    INFO("shadowed ground at pixel (" << sx << ", " << sy << "), lit ground at (" << lx << ", " << ly << ")");
+    REQUIRE((sx >= 1 && sx + 1 < W && sy >= 1 && sy + 1 < H && lx >= 1 && lx + 1 < W && ly >= 1 && ly + 1 < H));
+    CHECK(flat(sx, sy));
+    CHECK(flat(lx, ly));
+    // Both shaded as the same white ground facing the light, so their ratio is
+    // (ambient + V) / (ambient + 1) for the renderer's small ambient term: far below 1/2 for
+    // V = 0.18. The map agrees at both (checked above, as they are flat).
+    CHECK(traced.at(sx, sy, 0) < 0.5 * traced.at(lx, ly, 0));
+    CHECK(mapped.at(sx, sy, 0) < 0.5 * mapped.at(lx, ly, 0));
 }
 
 TEST_CASE("dsm refuses bad scenes with one line naming the file and the JSON path", "[apps][errors]")
