@@ -92,6 +92,23 @@ inline double referenceValueBefore(const TransmittanceFunction& f, double z, int
     return f.value(j - 1, cc) + t * (static_cast<double>(f.value(j, cc)) - f.value(j - 1, cc));
 }
 
+/// The discrete left limit at z by linear scan: the value of the last node strictly before z
+/// (the first node's value if none).
+inline double referenceDiscreteValueBefore(const TransmittanceFunction& f, double z, int c)
+{
+    const int cc = f.channels() == 1 ? 0 : c;
+    if (f.empty()) {
+        return 1.0;
+    }
+    double v = f.value(0, cc);
+    for (std::size_t k = 0; k < f.size(); ++k) {
+        if (f.depth(k) < z) {
+            v = f.value(k, cc);
+        }
+    }
+    return v;
+}
+
 /// Every depth where either function has a node, plus midpoints between consecutive ones and
 /// points before the first and after the last.
 inline std::vector<double> probeDepths(const std::vector<const TransmittanceFunction*>& functions)

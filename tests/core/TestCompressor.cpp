@@ -186,39 +186,6 @@ TEST_CASE("Compressor: negative or NaN tolerance is rejected", "[core][compress]
 
 namespace {
 
-// A discrete reader, by linear scan: the value of the last node at or before z; before the
-// first node, the first node's value; empty is 1.
-double discreteValue(const TransmittanceFunction& f, double z, int c)
-{
-    const int cc = f.channels() == 1 ? 0 : c;
-    if (f.empty()) {
-        return 1.0;
-    }
-    double v = f.value(0, cc);
-    for (std::size_t k = 0; k < f.size(); ++k) {
-        if (f.depth(k) <= z) {
-            v = f.value(k, cc);
-        }
-    }
-    return v;
-}
-
-// The discrete left limit: the value of the last node strictly before z.
-double discreteValueBefore(const TransmittanceFunction& f, double z, int c)
-{
-    const int cc = f.channels() == 1 ? 0 : c;
-    if (f.empty()) {
-        return 1.0;
-    }
-    double v = f.value(0, cc);
-    for (std::size_t k = 0; k < f.size(); ++k) {
-        if (f.depth(k) < z) {
-            v = f.value(k, cc);
-        }
-    }
-    return v;
-}
-
 // The largest error of @a out read in @a interpretation against @a in read as a line
 // (the exact visibility), by probing both sides of every node depth of either and every
 // midpoint: exact, since between those depths the difference is linear.
@@ -228,8 +195,8 @@ double storedError(const VisibilityFunction& in, const VisibilityFunction& out, 
     double worst = 0.0;
     for (double z : test::probeDepths({&in, &out})) {
         for (int c = 0; c < in.channels(); ++c) {
-            const double at = discrete ? discreteValue(out, z, c) : test::referenceValue(out, z, c);
-            const double before = discrete ? discreteValueBefore(out, z, c) : test::referenceValueBefore(out, z, c);
+            const double at = discrete ? test::referenceValue(out, z, c, Interpretation::Discrete) : test::referenceValue(out, z, c);
+            const double before = discrete ? test::referenceDiscreteValueBefore(out, z, c) : test::referenceValueBefore(out, z, c);
             worst = std::max(worst, std::abs(at - test::referenceValue(in, z, c)));
             worst = std::max(worst, std::abs(before - test::referenceValueBefore(in, z, c)));
         }
@@ -356,12 +323,12 @@ TEST_CASE("Compressor: a discrete map of a smoke slab follows exp(-sigma d) with
     const VisibilityFunction out = compress(slab, options);
     for (double d = -0.5; d <= 2.5; d += 0.0037) {
         const double exact = std::exp(-std::clamp(d, 0.0, 2.0));
-        REQUIRE(discreteValue(out, 1.0 + d, 0) == Approx(exact).margin(eps + 3.2e-4));
+        REQUIRE(test::referenceValue(out, 1.0 + d, 0, Interpretation::Discrete) == Approx(exact).margin(eps + 3.2e-4));
     }
     // Read continuously, the same nodes would not be a staircase of the slab: the
     // interpretation matters, so it is the one the map is compressed for.
     const VisibilityFunction continuous = compress(slab, eps);
-    CHECK(std::abs(discreteValue(continuous, 1.1, 0) - std::exp(-0.1)) > 0.05);
+    CHECK(std::abs(test::referenceValue(continuous, 1.1, 0, Interpretation::Discrete) - std::exp(-0.1)) > 0.05);
     // A staircase needs about (1 - e^-2) / (2 eps) = 43 stairs.
     CHECK(out.size() >= 40);
     CHECK(out.size() <= 50);
