@@ -100,12 +100,21 @@ struct SurfaceScene::Impl
     RTCDevice device = nullptr;
     RTCScene scene = nullptr;
     bool committed = false;
+    bool built = false; // the Embree geometries exist (commit() started)
     std::deque<TriangleMesh> meshes; // deques: stable addresses for GeometryInfo pointers
-    std::deque<CurveSet> curves;
+    std::deque<CurveSet> curves;     // vertices in local coordinates once built (Embree shares them)
+    // The objects in the order they were added (true: curves), built at commit(): the local
+    // origin is only known once everything is in.
+    std::vector<std::pair<bool, std::size_t>> objects;
     std::vector<GeometryInfo> geometries;
     std::size_t primitives = 0;
     int channels = 1;
-    Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
+    Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY}; // world space
+    // Embree works in float. Far from the world's origin (georeferenced sets at 7e5, where a
+    // float's step is 1/16) float world coordinates would move edges by more than a map
+    // pixel, so Embree gets everything relative to this local origin, the centre of the
+    // bounds: vertices and ray origins are translated in double, then rounded. t is unchanged.
+    Vec3 origin{0, 0, 0};
 
     void check(const char* what) const
     {
@@ -118,6 +127,9 @@ struct SurfaceScene::Impl
     // Registers @a geom under the next geomID with its tracer info (the filter unless
     // opaque), commits and attaches it; @a what names it in Embree's errors.
     void attachGeometry(RTCGeometry geom, const GeometryInfo& info, const std::string& what);
+    // Hand object @a object to Embree, in local coordinates.
+    void buildMesh(const TriangleMesh& m, unsigned object);
+    void buildCurves(CurveSet& c, unsigned object);
 
     void grow(const Vec3& a, const Vec3& b)
     {
@@ -373,14 +385,16 @@ struct SurfaceTracer::Impl
     {
         alignas(64) RTCRayHit16 packet;
         alignas(64) int valid[PACKET_SIZE];
+        const Vec3& origin = scene->origin;
         for (int k = 0; k < PACKET_SIZE; ++k) {
             lanes[k].clear();
             capped[k] = false;
             const Ray& r = rays[k < count ? k : 0];
             valid[k] = k < count ? -1 : 0;
-            packet.ray.org_x[k] = static_cast<float>(r.origin.x);
-            packet.ray.org_y[k] = static_cast<float>(r.origin.y);
-            packet.ray.org_z[k] = static_cast<float>(r.origin.z);
+            // In the scene's local coordinates, translated in double (see SurfaceScene::Impl).
+            packet.ray.org_x[k] = static_cast<float>(r.origin.x - origin.x);
+            packet.ray.org_y[k] = static_cast<float>(r.origin.y - origin.y);
+            packet.ray.org_z[k] = static_cast<float>(r.origin.z - origin.z);
             packet.ray.dir_x[k] = static_cast<float>(r.direction.x);
             packet.ray.dir_y[k] = static_cast<float>(r.direction.y);
             packet.ray.dir_z[k] = static_cast<float>(r.direction.z);
@@ -538,7 +552,7 @@ void SurfaceScene::Impl::attachGeometry(RTCGeometry geom, const GeometryInfo& in
 void SurfaceScene::addMesh(TriangleMesh mesh)
 {
     Impl& impl = *mImpl;
-    if (impl.committed) {
+    if (impl.committed || impl.built) {
         DSM_THROW(SceneError, "cannot add mesh '" << mesh.name << "': the surface scene is already committed");
     }
     validate(mesh);
@@ -547,10 +561,18 @@ void SurfaceScene::addMesh(TriangleMesh mesh)
     }
     impl.meshes.push_back(std::move(mesh));
     const TriangleMesh& m = impl.meshes.back();
+    impl.objects.emplace_back(false, impl.meshes.size() - 1);
     Vec3 lo, hi;
     dsm::bounds(m, lo, hi);
     impl.grow(lo, hi);
+    impl.primitives += m.faceCount();
+    if (!isGrey(m.opacity)) {
+        impl.channels = 3;
+    }
+}
 
+void SurfaceScene::Impl::buildMesh(const TriangleMesh& m, unsigned object)
+{
     // Triangles and quads are separate Embree geometries sharing the object's opacity.
     auto attach = [&](bool quads) {
         const std::vector<std::uint32_t>& indices = quads ? m.quads : m.triangles;
@@ -558,10 +580,13 @@ void SurfaceScene::addMesh(TriangleMesh mesh)
         if (indices.empty()) {
             return;
         }
-        RTCGeometry geom = rtcNewGeometry(impl.device, quads ? RTC_GEOMETRY_TYPE_QUAD : RTC_GEOMETRY_TYPE_TRIANGLE);
+        RTCGeometry geom = rtcNewGeometry(device, quads ? RTC_GEOMETRY_TYPE_QUAD : RTC_GEOMETRY_TYPE_TRIANGLE);
         float* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
             geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), m.vertexCount()));
-        std::copy(m.positions.begin(), m.positions.end(), vertices);
+        const double o[3] = {origin.x, origin.y, origin.z};
+        for (std::size_t i = 0; i < m.positions.size(); ++i) {
+            vertices[i] = static_cast<float>(double(m.positions[i]) - o[i % 3]);
+        }
         unsigned* index = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
             geom, RTC_BUFFER_TYPE_INDEX, 0, quads ? RTC_FORMAT_UINT4 : RTC_FORMAT_UINT3, corners * sizeof(unsigned),
             indices.size() / corners));
@@ -569,28 +594,24 @@ void SurfaceScene::addMesh(TriangleMesh mesh)
 
         GeometryInfo info;
         info.geometry = geom;
-        info.object = static_cast<unsigned>(impl.meshes.size() + impl.curves.size());
-        info.mesh = &m;
+        info.object = object;
+        info.mesh = &m; // world positions, for face normals and the duplicate test
         info.quads = quads;
         info.opacity = m.opacity;
         info.vertexOpacity = setVertexOpacity(geom, m.vertexOpacity);
         info.opaque = m.opacity == Rgb{1, 1, 1} && !info.vertexOpacity;
         info.plainOpacity = !info.vertexOpacity;
         info.stopsLight = info.opaque;
-        impl.primitives += indices.size() / corners;
-        impl.attachGeometry(geom, info, "add mesh '" + m.name + "'");
+        attachGeometry(geom, info, "add mesh '" + m.name + "'");
     };
     attach(false);
     attach(true);
-    if (!isGrey(m.opacity)) {
-        impl.channels = 3;
-    }
 }
 
 void SurfaceScene::addCurves(CurveSet curves)
 {
     Impl& impl = *mImpl;
-    if (impl.committed) {
+    if (impl.committed || impl.built) {
         DSM_THROW(SceneError, "cannot add curves '" << curves.name << "': the surface scene is already committed");
     }
     validate(curves);
@@ -599,17 +620,34 @@ void SurfaceScene::addCurves(CurveSet curves)
     }
     impl.curves.push_back(std::move(curves));
     const CurveSet& c = impl.curves.back();
+    impl.objects.emplace_back(true, impl.curves.size() - 1);
     Vec3 lo, hi;
     dsm::bounds(c, lo, hi);
     impl.grow(lo, hi);
+    impl.primitives += c.segmentCount();
+    if (!isGrey(c.opacity)) {
+        impl.channels = 3;
+    }
+}
 
+void SurfaceScene::Impl::buildCurves(CurveSet& c, unsigned object)
+{
     RTCGeometryType type;
     if (c.basis == CurveBasis::Linear) {
         type = c.shape == CurveShape::Flat ? RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE : RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE;
     } else {
         type = c.shape == CurveShape::Flat ? RTC_GEOMETRY_TYPE_FLAT_BSPLINE_CURVE : RTC_GEOMETRY_TYPE_ROUND_BSPLINE_CURVE;
     }
-    RTCGeometry geom = rtcNewGeometry(impl.device, type);
+    // To local coordinates in place (radii unchanged): the scene owns the set, and nothing
+    // else reads its positions.
+    const double o[3] = {origin.x, origin.y, origin.z};
+    for (std::size_t v = 0; v < c.vertexCount(); ++v) {
+        for (int a = 0; a < 3; ++a) {
+            float& x = c.vertices[4 * v + a];
+            x = static_cast<float>(double(x) - o[a]);
+        }
+    }
+    RTCGeometry geom = rtcNewGeometry(device, type);
     // Embree reads our vertex and index arrays in place (the deque keeps them alive and put):
     // hair is the bulk of a fur scene's memory, and the duplicate test's radius lookups then
     // find in cache the vertices Embree has just intersected. A float4 vertex is 16 bytes, the
@@ -620,7 +658,7 @@ void SurfaceScene::addCurves(CurveSet curves)
                                sizeof(std::uint32_t), c.segmentCount());
 
     GeometryInfo info;
-    info.object = static_cast<unsigned>(impl.meshes.size() + impl.curves.size());
+    info.object = object;
     info.isCurve = true;
     info.curves = &c;
     info.curveVertices = c.basis == CurveBasis::Linear ? 2u : 4u;
@@ -632,24 +670,39 @@ void SurfaceScene::addCurves(CurveSet curves)
     info.opaque = false;
     info.plainOpacity = !info.vertexOpacity && c.strandOpacity.empty();
     info.stopsLight = info.plainOpacity && c.opacity == Rgb{1, 1, 1};
-    impl.primitives += c.segmentCount();
-    impl.attachGeometry(geom, info, "add curves '" + c.name + "'");
-    if (!isGrey(c.opacity)) {
-        impl.channels = 3;
-    }
+    attachGeometry(geom, info, "add curves '" + c.name + "'");
 }
 
 void SurfaceScene::commit()
 {
-    if (mImpl->committed) {
+    Impl& impl = *mImpl;
+    if (impl.committed) {
         return;
     }
-    rtcCommitScene(mImpl->scene);
-    mImpl->check("build the surface acceleration structure");
-    mImpl->committed = true;
+    if (impl.built) {
+        DSM_THROW(SceneError, "the surface scene failed to commit before; build a new one");
+    }
+    impl.built = true;
+    // 1. The local origin, from the world bounds.
+    if (!impl.objects.empty()) {
+        impl.origin = (impl.lo + impl.hi) * 0.5;
+    }
+    // 2. Every object, in the order it was added (its object number).
+    for (std::size_t k = 0; k < impl.objects.size(); ++k) {
+        const auto [isCurves, index] = impl.objects[k];
+        if (isCurves) {
+            impl.buildCurves(impl.curves[index], static_cast<unsigned>(k));
+        } else {
+            impl.buildMesh(impl.meshes[index], static_cast<unsigned>(k));
+        }
+    }
+    // 3. The acceleration structure.
+    rtcCommitScene(impl.scene);
+    impl.check("build the surface acceleration structure");
+    impl.committed = true;
 }
 
-bool SurfaceScene::empty() const { return mImpl->geometries.empty(); }
+bool SurfaceScene::empty() const { return mImpl->objects.empty(); }
 int SurfaceScene::channels() const { return mImpl->channels; }
 std::size_t SurfaceScene::meshCount() const { return mImpl->meshes.size(); }
 std::size_t SurfaceScene::curveSetCount() const { return mImpl->curves.size(); }

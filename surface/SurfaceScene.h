@@ -53,6 +53,11 @@ private:
 
 /// @brief The surfaces of a scene: add meshes and curves, commit, then trace from many threads.
 ///
+/// Embree is given the geometry at commit(), relative to the centre of the scene's bounds
+/// (translated in double, then rounded to float), and every ray's origin likewise, so that
+/// scenes far from the world's origin keep their precision; bounds() and the hits' depths
+/// are in world terms.
+///
 /// @code
 /// SurfaceScene scene;
 /// scene.addMesh(makeQuad({0, 1, 0}, {0, 1, 0}, {4, 4}, {0.5f, 0.5f, 0.5f}));

@@ -14,3 +14,9 @@ if(TARGET dsm_surface AND TARGET dsm_volume)
     LIBS dsm::bake dsm::volume
     LABELS realdata)
 endif()
+if(TARGET dsm_surface)
+  dsm_add_test_executable(dsm_bake_far_surface_tests
+    SOURCES TestBakeFarSurfaces.cpp
+    LIBS dsm::bake dsm::surface
+    LABELS bake)
+endif()

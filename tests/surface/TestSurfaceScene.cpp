@@ -86,6 +86,117 @@ TEST_CASE("SurfaceScene: a ray through a shared edge or vertex sees the surface 
     CHECK(tracer->stats().rawHits >= tracer->stats().hits);
 }
 
+namespace {
+
+// A ray straight down (-y) from (x, y, z), unbounded: t is the height above what it hits.
+Ray downFrom(double x, double y, double z)
+{
+    Ray r;
+    r.origin = {x, y, z};
+    r.direction = {0, -1, 0};
+    r.tMin = 0;
+    return r;
+}
+
+// Within @a margin of @a value, nothing relative: Approx's default epsilon is a whole unit
+// at 1e6.
+Approx near(double value, double margin) { return Approx(value).epsilon(0).margin(margin); }
+
+} // namespace
+
+TEST_CASE("SurfaceScene: an edge far from the origin is where double precision puts it", "[surface][precision]")
+{
+    // A quad covering x <= X (its right edge at X) and rays 1/64 apart straddling the edge, at
+    // (X, Y, Z) = 0 and = 7e5, where a float's step is 1/16: rounding the rays' origins (or the
+    // vertices) to float would move them by up to a step and put several on the wrong side.
+    // A ray hits iff its double-precision origin has x <= X, whatever the world's offset, and
+    // depth, normal and the interpolated vertex opacity do not depend on the offset.
+    std::vector<SurfaceHit> atOrigin[SurfaceHitTracer::PACKET_SIZE];
+    for (bool opaque : {false, true}) {
+        for (double world : {0.0, 7e5}) {
+            INFO("world " << world << (opaque ? ", opaque" : ", semi-transparent"));
+            TriangleMesh quad = makeQuad({world - 0.5, world, world}, {0, 1, 0}, {1, 2}, opaque ? Rgb{1, 1, 1} : HALF);
+            if (!opaque) {
+                quad.vertexOpacity = {0.2f, 0.4f, 0.6f, 0.8f};
+            }
+            SurfaceScene scene;
+            scene.addMesh(quad);
+            scene.commit();
+            Vec3 lo, hi;
+            scene.bounds(lo, hi); // world coordinates, not the scene's local ones
+            CHECK(lo.x == world - 1.0);
+            CHECK(hi.x == world);
+            CHECK(lo.y == world);
+            CHECK(hi.z == world + 1.0);
+            Ray rays[SurfaceHitTracer::PACKET_SIZE];
+            for (int k = 0; k < SurfaceHitTracer::PACKET_SIZE; ++k) {
+                // Odd multiples of 1/128 from the edge: none is on it.
+                rays[k] = downFrom(world + (k - 7.5) / 64.0, world + 10.0, world + 0.3 - 0.01 * k);
+            }
+            auto tracer = scene.makeSurfaceTracer();
+            std::vector<SurfaceHit> hits[SurfaceHitTracer::PACKET_SIZE];
+            std::vector<Vec3> normals[SurfaceHitTracer::PACKET_SIZE];
+            tracer->traceWithNormals(rays, SurfaceHitTracer::PACKET_SIZE, hits, normals);
+            for (int k = 0; k < SurfaceHitTracer::PACKET_SIZE; ++k) {
+                INFO("ray " << k << " at x = X + " << (k - 7.5) / 64.0);
+                const bool covered = rays[k].origin.x <= world;
+                REQUIRE(hits[k].size() == (covered ? 1u : 0u));
+                if (!covered) {
+                    continue;
+                }
+                CHECK(hits[k][0].z == near(10.0, 1e-5));
+                REQUIRE(normals[k].size() == 1);
+                CHECK(std::abs(normals[k][0].y) == Approx(1.0));
+                if (world == 0.0) {
+                    atOrigin[k] = hits[k];
+                } else {
+                    CHECK(hits[k][0].opacity[0] == Approx(atOrigin[k][0].opacity[0]).epsilon(1e-6));
+                }
+            }
+        }
+    }
+    CHECK(atOrigin[0][0].opacity[0] == 1.0f); // the opaque pass ran last
+}
+
+TEST_CASE("SurfaceScene: shared vertices and spokes of a fan far from the origin count once", "[surface][precision]")
+{
+    // A fan of 8 triangles around a centre vertex at 7e5 (exact floats there, 1/16 apart):
+    // rays exactly through the centre vertex and through each spoke, exact in double but not
+    // in float, see it once.
+    TriangleMesh fan;
+    fan.name = "far fan";
+    fan.opacity = HALF;
+    const double c = 7e5;
+    fan.positions = {float(c), float(c), float(c)};
+    for (int k = 0; k < 8; ++k) {
+        const int dx[8] = {1, 1, 0, -1, -1, -1, 0, 1}, dz[8] = {0, 1, 1, 1, 0, -1, -1, -1};
+        fan.positions.insert(fan.positions.end(), {float(c + dx[k]), float(c + 0.0625 * (k % 2)), float(c + dz[k])});
+    }
+    for (std::uint32_t k = 0; k < 8; ++k) {
+        fan.triangles.insert(fan.triangles.end(), {0u, 1 + k, 1 + (k + 1) % 8});
+    }
+    SurfaceScene scene;
+    scene.addMesh(fan);
+    scene.commit();
+    Ray rays[9];
+    rays[0] = downFrom(c, c + 5.0, c);
+    for (int k = 0; k < 8; ++k) {
+        // 1/32 of the way out along spoke k: half a float step from the centre, exact in double.
+        const double x = fan.positions[3 * (1 + k)], z = fan.positions[3 * (1 + k) + 2];
+        rays[1 + k] = downFrom(c + (x - c) / 32, c + 5.0, c + (z - c) / 32);
+    }
+    auto tracer = scene.makeSurfaceTracer();
+    std::vector<SurfaceHit> hits[SurfaceHitTracer::PACKET_SIZE];
+    tracer->trace(rays, 9, hits);
+    for (int k = 0; k < 9; ++k) {
+        INFO("ray " << k);
+        REQUIRE(hits[k].size() == 1);
+        const double height = k == 0 ? 0.0 : 0.0625 * ((k - 1) % 2) / 32;
+        CHECK(hits[k][0].z == near(5.0 - height, 1e-5));
+    }
+    CHECK(tracer->stats().duplicates > 0);
+}
+
 TEST_CASE("SurfaceScene: coincident quads in different objects both count", "[surface][duplicates]")
 {
     SurfaceScene scene;
