@@ -21,8 +21,11 @@ struct SurfaceTraceSettings
     /// At most this many hits are kept per ray (the nearest ones); rays that reach the cap
     /// are counted, and the bake warns. Dense fur can need thousands.
     std::size_t maxHitsPerRay = 4096;
-    /// Merge window for duplicate hits of one triangle mesh, relative to max(1, |t|): a ray
-    /// through an edge or vertex shared by several triangles reports each of them.
+    /// A ray through an edge or vertex shared by several faces of one mesh reports each of
+    /// them: hits of faces sharing a vertex (by index or position) whose t differ by at most
+    /// this, relative to max(|t|, the scene's largest coordinate about its centre), are one.
+    /// Embree's t is float: 1e-6 is 8 to 17 float steps. Other faces of the mesh always count.
+    /// The same window widens the curve crossing below (at t = 1e6 a float step exceeds a hair).
     double meshDuplicateTolerance = 1e-6;
     /// A curve crossing is one hit: hits of one strand within this many radii along the ray
     /// (a round curve's entry and exit, two segments meeting at a joint) are merged.

@@ -115,6 +115,9 @@ struct SurfaceScene::Impl
     // pixel, so Embree gets everything relative to this local origin, the centre of the
     // bounds: vertices and ray origins are translated in double, then rounded. t is unchanged.
     Vec3 origin{0, 0, 0};
+    // The largest local coordinate of any vertex: with the ray's t, the scale of the float
+    // coordinates Embree computes a hit's t from.
+    float coordinateScale = 0.0f;
 
     void check(const char* what) const
     {
@@ -227,6 +230,34 @@ struct SurfaceTracer::Impl
         return r;
     }
 
+    // Whether two faces of one mesh (@a a and @a b are its triangle or quad geometries) share a
+    // corner: by index, or by position, since loaders keep separate vertices along material
+    // and normal seams and Embree reports a ray through such a seam once per face too.
+    static bool sharesVertex(const GeometryInfo& a, unsigned primA, const GeometryInfo& b, unsigned primB)
+    {
+        const TriangleMesh& m = *a.mesh;
+        const unsigned na = a.quads ? 4u : 3u, nb = b.quads ? 4u : 3u;
+        const std::uint32_t* ca = a.quads ? &m.quads[4 * std::size_t(primA)] : &m.triangles[3 * std::size_t(primA)];
+        const std::uint32_t* cb = b.quads ? &m.quads[4 * std::size_t(primB)] : &m.triangles[3 * std::size_t(primB)];
+        for (unsigned i = 0; i < na; ++i) {
+            for (unsigned j = 0; j < nb; ++j) {
+                if (ca[i] == cb[j]) {
+                    return true;
+                }
+            }
+        }
+        for (unsigned i = 0; i < na; ++i) {
+            const float* p = &m.positions[3 * std::size_t(ca[i])];
+            for (unsigned j = 0; j < nb; ++j) {
+                const float* q = &m.positions[3 * std::size_t(cb[j])];
+                if (p[0] == q[0] && p[1] == q[1] && p[2] == q[2]) {
+                    return true;
+                }
+            }
+        }
+        return false;
+    }
+
     // Orders one ray's keys by depth. Hits at exactly one depth are then put in (geomID,
     // primID) order, which does not depend on the traversal.
     static void sortHits(LaneHits& lane)
@@ -311,8 +342,15 @@ struct SurfaceTracer::Impl
             const RawHit& h = raw[index];
             const GeometryInfo& g = geometries[h.geomID];
             const double t = h.t;
-            const double window = g.isCurve ? settings.curveCrossingRadii * curveRadius(g, h.primID)
-                                            : settings.meshDuplicateTolerance * std::max(1.0, std::abs(t));
+            // Embree's duplicate reports of one point differ by the rounding of float
+            // arithmetic on coordinates as large as max(|t|, coordinateScale): a few float
+            // steps of that (measured up to 5; the default tolerance, 1e-6, is 8 to 17). A
+            // relative window of t alone misses large faces near the ray's origin; a fixed
+            // one merges separate surfaces far from the light. Curves add their crossing.
+            double window = settings.meshDuplicateTolerance * std::max(std::abs(h.t), scene->coordinateScale);
+            if (g.isCurve) {
+                window += settings.curveCrossingRadii * curveRadius(g, h.primID);
+            }
             // Strands are looked up only when a hit of the same object lies within the window
             // (the table is large and not in cache, unlike the vertices Embree just read).
             std::uint32_t strand = UNKNOWN_STRAND;
@@ -327,8 +365,14 @@ struct SurfaceTracer::Impl
                     continue;
                 }
                 if (!g.isCurve) {
-                    duplicate = true;
-                    break;
+                    // Rare: two faces of one mesh within float precision of each other. A
+                    // shared edge or vertex is reported once per face; other faces (the two
+                    // sides of a thin closed box far away, coincident layers) are surfaces.
+                    if (sharesVertex(g, h.primID, geometries[kh.geomID], kh.primID)) {
+                        duplicate = true;
+                        break;
+                    }
+                    continue;
                 }
                 if (strand == UNKNOWN_STRAND) {
                     strand = g.curves->segmentStrand[h.primID];
@@ -683,9 +727,11 @@ void SurfaceScene::commit()
         DSM_THROW(SceneError, "the surface scene failed to commit before; build a new one");
     }
     impl.built = true;
-    // 1. The local origin, from the world bounds.
+    // 1. The local origin and the scale of local coordinates, from the world bounds.
     if (!impl.objects.empty()) {
         impl.origin = (impl.lo + impl.hi) * 0.5;
+        const Vec3 half = (impl.hi - impl.lo) * 0.5;
+        impl.coordinateScale = static_cast<float>(std::max({half.x, half.y, half.z}));
     }
     // 2. Every object, in the order it was added (its object number).
     for (std::size_t k = 0; k < impl.objects.size(); ++k) {
