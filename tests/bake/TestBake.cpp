@@ -246,17 +246,18 @@ double tentLeftFraction(double radius, double c, double x)
     return s < 0.0 ? 0.5 * (1.0 + s) * (1.0 + s) : 1.0 - 0.5 * (1.0 - s) * (1.0 - s);
 }
 
-// An opaque quad at depth 7 covering raster x >= edge of a 16 x 16 map over a 16-unit window
-// (a pixel is a world unit; raster x grows towards world -x, see LightProjection).
+// An opaque quad at depth 7 covering raster x >= edge of a map as many pixels wide as its
+// window is in world units (a pixel is a world unit; raster x grows towards world -x, see
+// LightProjection).
 struct EdgeScene
 {
     SurfaceScene surfaces;
     BakeScene scene;
-    explicit EdgeScene(double edge)
+    explicit EdgeScene(double edge, double width = 16, double height = 16)
     {
-        surfaces.addMesh(makeQuad({8.0 - edge - 50.0, 3, 0}, {0, 1, 0}, {100, 100}, Rgb{1, 1, 1}));
+        surfaces.addMesh(makeQuad({0.5 * width - edge - 100.0, 3, 0}, {0, 1, 0}, {200, 200}, Rgb{1, 1, 1}));
         surfaces.commit();
-        scene.light = lightAbove(16, 16);
+        scene.light = lightAbove(width, height);
         scene.surfaces = &surfaces;
     }
 };
@@ -301,20 +302,37 @@ TEST_CASE("Bake: an edge inside a pixel gives the filter's analytic coverage in 
 
 TEST_CASE("Bake: a wider Gaussian gives a proportionally wider penumbra", "[bake][filter]")
 {
-    // The 10-90% rise of V across an opaque edge, in pixels, for Gaussians of width 4 and 8:
+    // The 10-90% rise of V across an opaque edge, in pixels, for Gaussians of width 8 and 16:
     // the width is the footprint, so doubling it doubles the penumbra (the Gaussian's falloff
-    // used to be fixed per pixel^2, and beyond width 3 a wider filter was no softer).
+    // used to be fixed per pixel^2, and beyond width 3 a wider filter was no softer). The
+    // expected width is the 10-90% width of the step response of w(d) = exp(-2 (2d / W)^2) -
+    // exp(-2), integrated here from that formula.
+    auto expectedPenumbra = [](double width) {
+        const int n = 100000;
+        const double r = 0.5 * width, dx = 2.0 * r / n;
+        std::vector<double> cumulative(n + 1, 0.0);
+        for (int i = 0; i < n; ++i) {
+            const double d = (-r + (i + 0.5) * dx) / r;
+            cumulative[i + 1] = cumulative[i] + (std::exp(-2.0 * d * d) - std::exp(-2.0)) * dx;
+        }
+        double x10 = 0, x90 = 0;
+        for (int i = 0; i <= n; ++i) {
+            x10 = cumulative[i] < 0.1 * cumulative[n] ? -r + i * dx : x10;
+            x90 = cumulative[i] < 0.9 * cumulative[n] ? -r + i * dx : x90;
+        }
+        return x90 - x10;
+    };
     auto penumbra = [](double width) {
-        EdgeScene scene(8.25);
-        BakeSettings settings = exactSettings(16, 16);
+        EdgeScene scene(24.25, 48, 2);
+        BakeSettings settings = exactSettings(48, 2);
         settings.samples = 8;
         settings.filter = PixelFilter(FilterType::Gaussian, width);
         bake(scene.scene, settings, tmpPath("penumbra.dtex"));
         const DeepShadowMap map(tmpPath("penumbra.dtex"));
         // V falls from 1 (left) to 0 (right) along a row; interpolate the crossings.
         auto crossing = [&](double level) {
-            for (int i = 0; i + 1 < 16; ++i) {
-                const double a = map.pixelVisibility(i, 8, 8.0), b = map.pixelVisibility(i + 1, 8, 8.0);
+            for (int i = 0; i + 1 < 48; ++i) {
+                const double a = map.pixelVisibility(i, 1, 8.0), b = map.pixelVisibility(i + 1, 1, 8.0);
                 if (a >= level && b < level) {
                     return i + (a - level) / (a - b);
                 }
@@ -323,8 +341,10 @@ TEST_CASE("Bake: a wider Gaussian gives a proportionally wider penumbra", "[bake
         };
         return crossing(0.1) - crossing(0.9);
     };
-    const double narrow = penumbra(4.0), wide = penumbra(8.0);
-    INFO("penumbra " << narrow << " and " << wide << " pixels");
-    CHECK(narrow > 1.0);
-    CHECK(wide / narrow == Approx(2.0).epsilon(0.1));
+    const double narrow = penumbra(8.0), wide = penumbra(16.0);
+    INFO("penumbra " << narrow << " and " << wide << " pixels, expected " << expectedPenumbra(8.0) << " and "
+                     << expectedPenumbra(16.0));
+    CHECK(narrow == Approx(expectedPenumbra(8.0)).epsilon(0.05));
+    CHECK(wide == Approx(expectedPenumbra(16.0)).epsilon(0.05));
+    CHECK(wide / narrow == Approx(2.0).epsilon(0.05));
 }
