@@ -55,12 +55,9 @@ TEST_CASE("SurfaceScene: every hit of a stack of planes, in depth order", "[surf
     }
 }
 
-TEST_CASE("SurfaceScene: a ray through a shared edge or vertex sees the surface once", "[surface][duplicates]")
+// Eight triangles of opacity 0.5 around a shared centre vertex (0, 1, 0), radius 1, at y = 1.
+static TriangleMesh makeFan()
 {
-    // makeQuad's two triangles share a diagonal through the centre; rays exactly on it and
-    // through the shared corner vertices of a fan.
-    SurfaceScene scene;
-    scene.addMesh(makeQuad({0, 2, 0}, {0, 1, 0}, {2, 2}, HALF));
     TriangleMesh fan;
     fan.name = "fan";
     fan.positions = {0, 1, 0};
@@ -72,6 +69,16 @@ TEST_CASE("SurfaceScene: a ray through a shared edge or vertex sees the surface 
         fan.triangles.insert(fan.triangles.end(), {0u, 1 + k, 1 + (k + 1) % 8});
     }
     fan.opacity = HALF;
+    return fan;
+}
+
+TEST_CASE("SurfaceScene: a ray through a shared edge or vertex sees the surface once", "[surface][duplicates]")
+{
+    // makeQuad's two triangles share a diagonal through the centre; rays exactly on it and
+    // through the shared corner vertices of a fan.
+    SurfaceScene scene;
+    scene.addMesh(makeQuad({0, 2, 0}, {0, 1, 0}, {2, 2}, HALF));
+    TriangleMesh fan = makeFan();
     scene.addMesh(fan);
     scene.commit();
     auto tracer = scene.makeSurfaceTracer();
@@ -191,17 +198,7 @@ TEST_CASE("SurfaceScene: shared edges, vertices and seams count once at any dist
     // vertex, and a seam: two triangles meeting along x = z with separate but equal vertices
     // (as loaders leave them at material or normal seams). Rays exactly on the diagonals,
     // spokes, seam and centre see each surface once, from near and from far.
-    TriangleMesh fan;
-    fan.name = "fan";
-    fan.positions = {0, 1, 0};
-    for (int k = 0; k < 8; ++k) {
-        const double a = k * 3.14159265358979 / 4;
-        fan.positions.insert(fan.positions.end(), {float(std::cos(a)), 1.0f, float(std::sin(a))});
-    }
-    for (std::uint32_t k = 0; k < 8; ++k) {
-        fan.triangles.insert(fan.triangles.end(), {0u, 1 + k, 1 + (k + 1) % 8});
-    }
-    fan.opacity = HALF;
+    TriangleMesh fan = makeFan();
     TriangleMesh seam;
     seam.name = "seam";
     seam.positions = {-1, 0, -1, 1, 0, -1, 1, 0, 1, /* second triangle */ -1, 0, -1, 1, 0, 1, -1, 0, 1};
