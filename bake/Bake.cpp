@@ -98,6 +98,8 @@ struct Worker
     std::vector<TransmittanceFunction> surfaces; // one packet's, when volumes follow
     std::vector<const TransmittanceFunction*> footprint;
     std::vector<float> weights;
+    VisibilityMerger merger;
+    VisibilityFunction visibility; // the pixel's exact visibility, reused pixel after pixel
 
     std::uint64_t raysTraced = 0, sampleNodes = 0, nodesBefore = 0, nodesAfter = 0, pixels = 0;
     double maxError = 0;
@@ -202,7 +204,8 @@ public:
                         w.weights.push_back(1.0f);
                     }
                 }
-                const VisibilityFunction visibility = mergeVisibility(w.footprint, w.weights);
+                w.merger.merge(w.footprint, w.weights, w.visibility);
+                const VisibilityFunction& visibility = w.visibility;
                 VisibilityFunction compressed = compress(visibility, mCompression);
                 w.maxError = std::max(w.maxError, maxAbsDifference(visibility, Interpretation::Continuous, compressed,
                                                                    mSettings.interpretation));

@@ -7,9 +7,14 @@
 #include "core/VisibilityMerge.h"
 #include "core/VolumeTransmittance.h"
 
+#include "HeapMerge.h"
+
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 using namespace dsm;
@@ -125,6 +130,78 @@ void BM_CompressSmoke(benchmark::State& state)
 }
 BENCHMARK(BM_CompressSmoke)->Arg(1000)->Arg(10000)->Arg(100000);
 
+void BM_VisibilityMerger(benchmark::State& state)
+{
+    // As the bake merges: one merger and one output function reused pixel after pixel.
+    const auto samples = makeSamples(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), 1);
+    std::vector<const TransmittanceFunction*> pointers;
+    for (const auto& f : samples) {
+        pointers.push_back(&f);
+    }
+    const std::vector<float> weights(samples.size(), 1.0f);
+    VisibilityMerger merger;
+    VisibilityFunction out(1);
+    for (auto _ : state) {
+        merger.merge(pointers, weights, out);
+        benchmark::DoNotOptimize(out);
+    }
+    state.SetItemsProcessed(state.iterations() * totalNodes(samples));
+}
+BENCHMARK(BM_VisibilityMerger)->ArgsProduct({{4, 16, 64, 144, 256}, {16, 64}});
+
+// The merger against the heap merge it replaced, side by side in this process: alternating
+// timed rounds of each, medians of 7, and the ratio (with a check that both agree bit for
+// bit). 144 functions is a width-2 Gaussian's 3 x 3 pixels of 4 x 4 samples.
+void printMergeRatios()
+{
+    std::printf("visibility merge: reused VisibilityMerger vs the heap of cursors (median of 7 rounds)\n");
+    std::printf("%10s %8s %14s %14s %8s\n", "functions", "nodes", "heap ns/node", "merger ns/node", "ratio");
+    for (int n : {16, 64, 144, 256}) {
+        const auto samples = makeSamples(n, 16, 3);
+        std::vector<const TransmittanceFunction*> pointers;
+        for (const auto& f : samples) {
+            pointers.push_back(&f);
+        }
+        const std::vector<float> weights(samples.size(), 1.0f);
+        VisibilityMerger merger;
+        VisibilityFunction out(1);
+        merger.merge(pointers, weights, out);
+        if (!(out == bench::heapMergeVisibility(pointers, weights))) {
+            std::printf("MISMATCH: the merger and the heap merge differ for %d functions\n", n);
+        }
+        const double nodes = static_cast<double>(totalNodes(samples));
+        const int reps = std::max(1, static_cast<int>(2e6 / nodes));
+        std::vector<double> heap, fast;
+        for (int round = 0; round < 7; ++round) {
+            auto t0 = std::chrono::steady_clock::now();
+            for (int r = 0; r < reps; ++r) {
+                benchmark::DoNotOptimize(bench::heapMergeVisibility(pointers, weights));
+            }
+            auto t1 = std::chrono::steady_clock::now();
+            for (int r = 0; r < reps; ++r) {
+                merger.merge(pointers, weights, out);
+                benchmark::DoNotOptimize(out);
+            }
+            auto t2 = std::chrono::steady_clock::now();
+            heap.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / (reps * nodes));
+            fast.push_back(std::chrono::duration<double, std::nano>(t2 - t1).count() / (reps * nodes));
+        }
+        std::sort(heap.begin(), heap.end());
+        std::sort(fast.begin(), fast.end());
+        std::printf("%10d %8.0f %14.2f %14.2f %8.3f\n", n, nodes, heap[3], fast[3], fast[3] / heap[3]);
+    }
+}
+
 } // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv)
+{
+    printMergeRatios();
+    benchmark::Initialize(&argc, argv);
+    if (benchmark::ReportUnrecognizedArguments(argc, argv)) {
+        return 1;
+    }
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    return 0;
+}

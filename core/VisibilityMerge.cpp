@@ -4,27 +4,38 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
-#include <queue>
+#include <cstring>
 #include <utility>
 
 namespace dsm {
 
 namespace {
 
-struct Track
+// An order-preserving integer for a float depth (negative depths too), -0 taken as +0 so that
+// depths equal as floats have equal keys.
+inline std::uint32_t depthBits(float z)
 {
-    const TransmittanceFunction* f;
-    double weight;
-    std::size_t next = 0;                 // next node to reach
-    double slope[MAX_CHANNELS] = {0, 0, 0}; // slope of the segment we are on
-    bool sloped = false;
-};
+    std::uint32_t u;
+    std::memcpy(&u, &z, sizeof u);
+    if (u == 0x80000000u) {
+        u = 0;
+    }
+    return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
+}
 
 } // namespace
 
 VisibilityFunction mergeVisibility(const std::vector<const TransmittanceFunction*>& functions,
                                    const std::vector<float>& weights)
+{
+    VisibilityMerger merger;
+    VisibilityFunction out(1);
+    merger.merge(functions, weights, out);
+    return out;
+}
+
+void VisibilityMerger::merge(const std::vector<const TransmittanceFunction*>& functions,
+                             const std::vector<float>& weights, VisibilityFunction& result)
 {
     if (functions.size() != weights.size()) {
         DSM_THROW(ValueError, "visibility merge got " << functions.size() << " functions but " << weights.size()
@@ -44,11 +55,13 @@ VisibilityFunction mergeVisibility(const std::vector<const TransmittanceFunction
         DSM_THROW(ValueError, "all " << weights.size() << " filter weights are 0; expected at least one positive weight");
     }
 
+    // 1. The tracks (weighted non-empty functions), the value before every node, and one key
+    // per distinct node depth of each track: a sorted run per track.
     int channels = 1;
     double value[MAX_CHANNELS] = {0, 0, 0}; // V at the current depth, just before its nodes
-    std::vector<Track> tracks;
-    tracks.reserve(functions.size());
-    std::size_t totalNodes = 0;
+    mTracks.clear();
+    mKeys.clear();
+    mRuns.clear();
     for (std::size_t k = 0; k < functions.size(); ++k) {
         if (weights[k] == 0.0f) {
             continue;
@@ -65,20 +78,43 @@ VisibilityFunction mergeVisibility(const std::vector<const TransmittanceFunction
         for (int c = 0; c < MAX_CHANNELS; ++c) {
             value[c] += w * f.value(0, f.channels() == 1 ? 0 : c);
         }
-        tracks.push_back(Track{&f, w});
-        totalNodes += f.size();
+        const std::uint64_t t = mTracks.size();
+        mTracks.push_back(Track{&f, w, 0, {0, 0, 0}, false});
+        mRuns.push_back(mKeys.size());
+        const float* z = f.depths().data();
+        for (std::size_t i = 0; i < f.size(); ++i) {
+            if (i == 0 || z[i] != z[i - 1]) {
+                mKeys.push_back(std::uint64_t(depthBits(z[i])) << 32 | t);
+            }
+        }
+    }
+    mRuns.push_back(mKeys.size());
+
+    // 2. Merge the runs pairwise into one sorted list: (depth, track), as the heap popped them.
+    mScratch.resize(mKeys.size());
+    while (mRuns.size() > 2) {
+        mRunsScratch.clear();
+        std::size_t r = 0;
+        for (; r + 2 < mRuns.size(); r += 2) {
+            std::merge(mKeys.begin() + std::ptrdiff_t(mRuns[r]), mKeys.begin() + std::ptrdiff_t(mRuns[r + 1]),
+                       mKeys.begin() + std::ptrdiff_t(mRuns[r + 1]), mKeys.begin() + std::ptrdiff_t(mRuns[r + 2]),
+                       mScratch.begin() + std::ptrdiff_t(mRuns[r]));
+            mRunsScratch.push_back(mRuns[r]);
+        }
+        if (r + 1 < mRuns.size()) { // an odd run out: copied as it is
+            std::copy(mKeys.begin() + std::ptrdiff_t(mRuns[r]), mKeys.begin() + std::ptrdiff_t(mRuns[r + 1]),
+                      mScratch.begin() + std::ptrdiff_t(mRuns[r]));
+            mRunsScratch.push_back(mRuns[r]);
+        }
+        mRunsScratch.push_back(mKeys.size());
+        mKeys.swap(mScratch);
+        mRuns.swap(mRunsScratch);
     }
 
-    VisibilityFunction result(channels);
-    result.reserve(totalNodes);
-    // Min-heap of (next depth, track); ties go to the lower track index, so the result does
-    // not depend on the heap's internals.
-    using Entry = std::pair<float, std::size_t>;
-    std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> heap;
-    for (std::size_t t = 0; t < tracks.size(); ++t) {
-        heap.emplace(tracks[t].f->depth(0), t);
-    }
-
+    // 3. The sweep: at each distinct depth the running value moves along the slope, then each
+    // track with nodes there adds its step and changes its slope, in O(1).
+    result.reset(channels);
+    result.reserve(2 * mKeys.size()); // a node per depth, two where something steps
     double slope[MAX_CHANNELS] = {0, 0, 0};
     std::size_t slopedTracks = 0;
     double z = 0.0;
@@ -93,8 +129,11 @@ VisibilityFunction mergeVisibility(const std::vector<const TransmittanceFunction
         }
     };
 
-    while (!heap.empty()) {
-        const float zf = heap.top().first;
+    const std::size_t keyCount = mKeys.size();
+    std::size_t k = 0;
+    while (k < keyCount) {
+        const Track& head = mTracks[static_cast<std::uint32_t>(mKeys[k])];
+        const float zf = head.f->depth(head.next);
         if (!first) {
             for (int c = 0; c < channels; ++c) {
                 value[c] += slope[c] * (zf - z);
@@ -105,10 +144,9 @@ VisibilityFunction mergeVisibility(const std::vector<const TransmittanceFunction
         store(value, before);
         double jump[MAX_CHANNELS] = {0, 0, 0};
         bool stepped = false;
-        while (!heap.empty() && heap.top().first == zf) {
-            Track& track = tracks[heap.top().second];
-            const std::size_t t = heap.top().second;
-            heap.pop();
+        const std::uint64_t depthKey = mKeys[k] >> 32;
+        for (; k < keyCount && (mKeys[k] >> 32) == depthKey; ++k) {
+            Track& track = mTracks[static_cast<std::uint32_t>(mKeys[k])];
             const TransmittanceFunction& f = *track.f;
             const int fc = f.channels();
             const std::size_t firstNode = track.next;
@@ -116,37 +154,34 @@ VisibilityFunction mergeVisibility(const std::vector<const TransmittanceFunction
             while (lastNode + 1 < f.size() && f.depth(lastNode + 1) == zf) {
                 ++lastNode;
             }
-            double newSlope[MAX_CHANNELS] = {0, 0, 0};
             const bool hasNext = lastNode + 1 < f.size();
+            const double dz = hasNext ? static_cast<double>(f.depth(lastNode + 1)) - zf : 0.0; // > 0
             bool sloped = false;
-            for (int c = 0; c < MAX_CHANNELS; ++c) {
+            for (int c = 0; c < channels; ++c) {
                 const int cc = fc == 1 ? 0 : c;
                 const double v0 = f.value(firstNode, cc), v1 = f.value(lastNode, cc);
                 if (v1 != v0) {
                     jump[c] += track.weight * (v1 - v0);
                     stepped = true;
                 }
+                double newSlope = 0.0;
                 if (hasNext) {
-                    const double dz = static_cast<double>(f.depth(lastNode + 1)) - zf; // > 0
-                    newSlope[c] = (f.value(lastNode + 1, cc) - v1) / dz;
-                    sloped = sloped || newSlope[c] != 0.0;
+                    newSlope = (f.value(lastNode + 1, cc) - v1) / dz;
+                    sloped = sloped || newSlope != 0.0;
                 }
-                slope[c] += track.weight * (newSlope[c] - track.slope[c]);
-                track.slope[c] = newSlope[c];
+                slope[c] += track.weight * (newSlope - track.slope[c]);
+                track.slope[c] = newSlope;
             }
             slopedTracks += static_cast<std::size_t>(sloped) - static_cast<std::size_t>(track.sloped);
             track.sloped = sloped;
             track.next = lastNode + 1;
-            if (hasNext) {
-                heap.emplace(f.depth(track.next), t);
-            }
         }
         if (slopedTracks == 0) {
             std::fill(slope, slope + MAX_CHANNELS, 0.0); // drop accumulated rounding exactly
         }
         result.append(zf, before);
         if (stepped) {
-            for (int c = 0; c < MAX_CHANNELS; ++c) {
+            for (int c = 0; c < channels; ++c) {
                 value[c] += jump[c];
             }
             store(value, after);
@@ -155,7 +190,6 @@ VisibilityFunction mergeVisibility(const std::vector<const TransmittanceFunction
             }
         }
     }
-    return result;
 }
 
 VisibilityFunction mergeVisibility(const std::vector<TransmittanceFunction>& functions,

@@ -4,6 +4,7 @@
 
 #include "core/TransmittanceFunction.h"
 
+#include <cstdint>
 #include <vector>
 
 namespace dsm {
@@ -28,5 +29,34 @@ VisibilityFunction mergeVisibility(const std::vector<const TransmittanceFunction
 /// Convenience overload for functions held by value.
 VisibilityFunction mergeVisibility(const std::vector<TransmittanceFunction>& functions,
                                    const std::vector<float>& weights);
+
+/// @brief mergeVisibility with reusable scratch memory: one per thread, never shared. The bake
+/// merges every pixel through one, so the hot path allocates nothing once it is warm.
+///
+/// Instead of a heap of cursors, every function contributes one sort key per distinct node
+/// depth, (depth, function index); each function's keys are already in order, so the runs
+/// are merged pairwise (log2 n streaming passes), then swept in order. Ties resolve as the
+/// heap did (by function index), so the result is bit for bit that of mergeVisibility.
+class VisibilityMerger
+{
+public:
+    /// Merges into @a out (reusing its memory). Same contract and exceptions as
+    /// mergeVisibility.
+    void merge(const std::vector<const TransmittanceFunction*>& functions, const std::vector<float>& weights,
+               VisibilityFunction& out);
+
+private:
+    struct Track
+    {
+        const TransmittanceFunction* f;
+        double weight;
+        std::size_t next;
+        double slope[MAX_CHANNELS];
+        bool sloped;
+    };
+    std::vector<Track> mTracks;
+    std::vector<std::uint64_t> mKeys, mScratch;
+    std::vector<std::size_t> mRuns, mRunsScratch;
+};
 
 } // namespace dsm

@@ -6,6 +6,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <random>
 #include <set>
 
@@ -131,4 +132,56 @@ TEST_CASE("Visibility: thousands of sample functions with thousands of layers st
     CHECK(v.evaluate(1e4) == Approx(std::pow(0.99, 200)).epsilon(1e-5));
     CHECK(v.evaluate(-1.0) == 1.0f);
     CHECK_NOTHROW(v.validate(0.0f));
+}
+
+TEST_CASE("Visibility: one merger reused over many pixels matches the reference, with negative depths and -0",
+          "[core][visibility][property]")
+{
+    // The bake reuses one merger per thread; its scratch must carry nothing from one pixel to
+    // the next. Depths are shifted to straddle 0 (maps with a depth origin have negative
+    // depths), and -0 and +0 must be one depth.
+    std::mt19937 rng(11);
+    std::uniform_int_distribution<int> count(1, 40);
+    std::uniform_real_distribution<float> weight(0.1f, 2.0f);
+    VisibilityMerger merger;
+    VisibilityFunction reused(1);
+    for (int trial = 0; trial < 1500; ++trial) {
+        const int n = count(rng);
+        std::vector<TransmittanceFunction> functions;
+        std::vector<float> weights;
+        for (int k = 0; k < n; ++k) {
+            const TransmittanceFunction f = test::randomFunction(rng, trial % 4 == 0 && k % 3 ? 3 : 1, 12);
+            TransmittanceFunction shifted(f.channels());
+            for (std::size_t i = 0; i < f.size(); ++i) {
+                const float z = f.depth(i) - 4.0f;
+                shifted.append(z == 0.0f && (k % 2) ? -0.0f : z, f.values(i));
+            }
+            functions.push_back(shifted);
+            weights.push_back(weight(rng));
+        }
+        std::vector<const TransmittanceFunction*> pointers;
+        for (const TransmittanceFunction& f : functions) {
+            pointers.push_back(&f);
+        }
+        merger.merge(pointers, weights, reused);
+        double total = 0.0;
+        for (float w : weights) {
+            total += w;
+        }
+        for (double z : test::probeDepths(pointers)) {
+            for (int c = 0; c < reused.channels(); ++c) {
+                double after = 0.0, before = 0.0;
+                for (std::size_t k = 0; k < functions.size(); ++k) {
+                    after += weights[k] / total * test::referenceValue(functions[k], z, c);
+                    before += weights[k] / total * test::referenceValueBefore(functions[k], z, c);
+                }
+                float gotBefore[3];
+                reused.evaluateBefore(z, gotBefore);
+                REQUIRE(reused.evaluate(z, c) == Approx(after).margin(2e-6));
+                REQUIRE(gotBefore[c] == Approx(before).margin(2e-6));
+            }
+        }
+        // -0 and +0 are one depth: at most the two sides of one step there.
+        REQUIRE(std::count(reused.depths().begin(), reused.depths().end(), 0.0f) <= 2);
+    }
 }
