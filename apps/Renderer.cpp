@@ -2,6 +2,7 @@
 
 #include "core/Error.h"
 #include "core/ProductMerge.h"
+#include "core/SceneBounds.h"
 
 #include <ImfRgbaFile.h>
 #include <png.h>
@@ -76,6 +77,12 @@ public:
         : mScene(scene), mMap(map), mSettings(settings), mCamera(*scene.camera),
           mLight(scene.light, map ? map->width() : scene.settings.width, map ? map->height() : scene.settings.height)
     {
+        // Traced shadows keep the precision the bake keeps: rays from where they enter the
+        // scene, depths from its depth origin (else a far light rounds a surface's own depth
+        // past the bias and it shadows itself).
+        mClip = rayStartBounds(scene.surfaces.get(), scene.volumes.get(), mClipLo, mClipHi);
+        mLight = LightProjection(scene.light, mLight.width(), mLight.height(),
+                                 LightProjection::chooseDepthOrigin(scene.light, mClipLo, mClipHi));
     }
 
     // The light reaching world point p, per channel, and the unit direction towards it.
@@ -116,6 +123,9 @@ public:
         // Brute force: the light's own ray through this point's raster position, all its
         // surface hits and its volume march, read at the point's depth.
         Ray ray = mLight.ray(rx, ry);
+        if (mClip) {
+            ray.clipToBox(mClipLo, mClipHi);
+        }
         TransmittanceFunction& t = w.shadow;
         t.reset(3);
         if (w.tracer) {
@@ -212,6 +222,8 @@ private:
     const RenderSettings& mSettings;
     Camera mCamera;
     LightProjection mLight;
+    Vec3 mClipLo, mClipHi; // where traced shadow rays start (rayStartBounds)
+    bool mClip = false;
 };
 
 } // namespace

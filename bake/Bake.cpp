@@ -4,6 +4,7 @@
 #include "core/Error.h"
 #include "core/ProductMerge.h"
 #include "core/SamplePattern.h"
+#include "core/SceneBounds.h"
 #include "core/VisibilityMerge.h"
 #include "io/DtexWriter.h"
 #include "io/Half.h"
@@ -41,6 +42,10 @@ std::string BakeSummary::toString() const
 }
 
 namespace {
+
+// Below this (after float16 rounding), a discrete map's staircase through smoke would take
+// more than 5,000 nodes per pixel and channel.
+constexpr double MIN_DISCRETE_EPSILON = 1e-4;
 
 void checkSettings(const BakeSettings& s)
 {
@@ -80,6 +85,19 @@ void checkSettings(const BakeSettings& s)
                                             << HALF_ROUNDING_IN_UNIT_INTERVAL
                                             << " (2^-12), so the map could not be within epsilon: use encoding "
                                                "float32, or epsilon >= 0.000244");
+    }
+    if (s.interpretation == Interpretation::Discrete) {
+        // A staircase within e of smoke needs a stair per 2 e of drop: bound the node count.
+        const double rounding = s.valueEncoding == ValueEncoding::Float16 ? HALF_ROUNDING_IN_UNIT_INTERVAL : 0.0;
+        const double e = static_cast<double>(s.epsilon) - rounding;
+        if (e > 0.0 && e < MIN_DISCRETE_EPSILON) {
+            DSM_THROW(ValueError, "epsilon is " << s.epsilon << ": a discrete map keeps its stairs within "
+                                                << e << ", which takes up to " << static_cast<long long>(0.5 / e)
+                                                << " nodes per pixel and channel through smoke; use epsilon >= "
+                                                << rounding + MIN_DISCRETE_EPSILON
+                                                << ", epsilon " << rounding
+                                                << " (every node kept), or the continuous interpretation");
+        }
     }
     if (s.threads < 0) {
         DSM_THROW(ValueError, "threads is " << s.threads << "; expected 0 (all) or more");
@@ -121,8 +139,7 @@ public:
         // Rays start where they enter the scene's bounds, and depths count from just before
         // them when the light is far (LightProjection::chooseDepthOrigin), so that neither
         // float ray origins nor float depths lose the scene's own precision.
-        sceneBounds(scene, mBoundsLo, mBoundsHi);
-        mHaveBounds = mBoundsLo.x <= mBoundsHi.x && mBoundsLo.y <= mBoundsHi.y && mBoundsLo.z <= mBoundsHi.z;
+        mHaveBounds = rayStartBounds(scene.surfaces, scene.volumes, mBoundsLo, mBoundsHi);
         mLight = LightProjection(scene.light, settings.width, settings.height,
                                  LightProjection::chooseDepthOrigin(scene.light, mBoundsLo, mBoundsHi));
         // Compressed in the map's interpretation and for the values the file stores, so the
@@ -268,38 +285,6 @@ private:
             }
             w.raysTraced += static_cast<std::uint64_t>(count);
         }
-    }
-
-    // The union of the surfaces' and volumes' bounds, padded a little so that no geometry
-    // lies exactly where a clipped ray starts; empty (lo > hi) if the scene is.
-    static void sceneBounds(const BakeScene& scene, Vec3& lo, Vec3& hi)
-    {
-        const double inf = std::numeric_limits<double>::infinity();
-        lo = Vec3(inf, inf, inf);
-        hi = Vec3(-inf, -inf, -inf);
-        auto add = [&](const Vec3& a, const Vec3& b) {
-            if (a.x <= b.x && a.y <= b.y && a.z <= b.z) {
-                lo = Vec3(std::min(lo.x, a.x), std::min(lo.y, a.y), std::min(lo.z, a.z));
-                hi = Vec3(std::max(hi.x, b.x), std::max(hi.y, b.y), std::max(hi.z, b.z));
-            }
-        };
-        Vec3 a, b;
-        if (scene.surfaces) {
-            scene.surfaces->bounds(a, b);
-            add(a, b);
-        }
-        if (scene.volumes) {
-            scene.volumes->bounds(a, b);
-            add(a, b);
-        }
-        if (!(lo.x <= hi.x)) {
-            return;
-        }
-        const double magnitude = std::max({std::abs(lo.x), std::abs(lo.y), std::abs(lo.z), std::abs(hi.x),
-                                           std::abs(hi.y), std::abs(hi.z)});
-        const double pad = 1e-4 * length(hi - lo) + 1e-9 * (1.0 + magnitude);
-        lo = lo - Vec3(pad, pad, pad);
-        hi = hi + Vec3(pad, pad, pad);
     }
 
     const BakeSettings& mSettings;

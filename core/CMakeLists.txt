@@ -10,6 +10,7 @@ add_library(dsm_core
   LightProjection.cpp
   SamplePattern.cpp
   SurfaceSource.cpp
+  SceneBounds.cpp
   PixelFilter.cpp
   InputFile.cpp
 )

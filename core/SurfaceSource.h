@@ -23,8 +23,9 @@ struct SurfaceTraceSettings
     std::size_t maxHitsPerRay = 4096;
     /// A ray through an edge or vertex shared by several faces of one mesh reports each of
     /// them: hits of faces sharing a vertex (by index or position) whose t differ by at most
-    /// this, relative to max(|t|, the scene's largest coordinate about its centre), are one.
-    /// Embree's t is float: 1e-6 is 8 to 17 float steps. Other faces of the mesh always count.
+    /// this, relative to max(|t|, the farthest corner of the two faces from the ray's origin),
+    /// are one: Embree computes t in float from those differences, and 1e-6 is 8 to 17 float
+    /// steps of them. Other faces of the mesh always count.
     /// The same window widens the curve crossing below (at t = 1e6 a float step exceeds a hair).
     double meshDuplicateTolerance = 1e-6;
     /// A curve crossing is one hit: hits of one strand within this many radii along the ray

@@ -305,12 +305,16 @@ double maxAbsDifference(const TransmittanceFunction& a, Interpretation ia, const
     double worst = 0.0;
     while (!ra.done() || !rb.done()) {
         const double z = ra.done() ? rb.nextDepth() : rb.done() ? ra.nextDepth() : std::min(ra.nextDepth(), rb.nextDepth());
+        if (std::isnan(z)) {
+            return INFINITY; // not a function of depth: as different as can be (and no walk past it)
+        }
         for (int c = 0; c < channels; ++c) {
             double a0, a1, b0, b1;
             ra.read(z, c, a0, a1);
             rb.read(z, c, b0, b1);
-            const double d = std::max(std::abs(a0 - b0), std::abs(a1 - b1));
-            worst = std::max(worst, std::isnan(d) ? INFINITY : d);
+            for (const double d : {std::abs(a0 - b0), std::abs(a1 - b1)}) {
+                worst = std::max(worst, std::isnan(d) ? INFINITY : d);
+            }
         }
         ra.advance(z);
         rb.advance(z);

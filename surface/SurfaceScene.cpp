@@ -258,6 +258,23 @@ struct SurfaceTracer::Impl
         return false;
     }
 
+    // How far a face's corners are from a ray's origin (max norm, world units): with t, the
+    // size of the float differences Embree computes a hit's t from, so the scale of the
+    // rounding two reports of one point on a shared edge can differ by. The scene-wide
+    // coordinate scale only bounds it; a small face in a large scene gets its own.
+    static double faceReach(const GeometryInfo& g, unsigned prim, const Vec3& origin)
+    {
+        const TriangleMesh& m = *g.mesh;
+        const unsigned n = g.quads ? 4u : 3u;
+        const std::uint32_t* corner = g.quads ? &m.quads[4 * std::size_t(prim)] : &m.triangles[3 * std::size_t(prim)];
+        double reach = 0.0;
+        for (unsigned i = 0; i < n; ++i) {
+            const float* p = &m.positions[3 * std::size_t(corner[i])];
+            reach = std::max({reach, std::abs(p[0] - origin.x), std::abs(p[1] - origin.y), std::abs(p[2] - origin.z)});
+        }
+        return reach;
+    }
+
     // Orders one ray's keys by depth. Hits at exactly one depth are then put in (geomID,
     // primID) order, which does not depend on the traversal.
     static void sortHits(LaneHits& lane)
@@ -368,7 +385,11 @@ struct SurfaceTracer::Impl
                     // Rare: two faces of one mesh within float precision of each other. A
                     // shared edge or vertex is reported once per face; other faces (the two
                     // sides of a thin closed box far away, coincident layers) are surfaces.
-                    if (sharesVertex(g, h.primID, geometries[kh.geomID], kh.primID)) {
+                    const GeometryInfo& kg = geometries[kh.geomID];
+                    if (sharesVertex(g, h.primID, kg, kh.primID) &&
+                        t - kh.t <= settings.meshDuplicateTolerance *
+                                        std::max({std::abs(t), faceReach(g, h.primID, ray.origin),
+                                                  faceReach(kg, kh.primID, ray.origin)})) {
                         duplicate = true;
                         break;
                     }

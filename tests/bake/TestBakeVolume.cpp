@@ -141,6 +141,17 @@ TEST_CASE("Bake: a smoke slab is within epsilon of exp(-sigma d) in both interpr
     settings.epsilon = 0.0f;
     settings.valueEncoding = ValueEncoding::Float16;
     CHECK_THROWS_WITH(bake(scene, settings, tmpPath("slab-half0.dtex")), Catch::Contains("float16"));
+    // A discrete staircase within 5e-5 would take 10,000 stairs per pixel: refused; at 0 it
+    // keeps the input's nodes (no stairs added) and says how far off that is.
+    settings.valueEncoding = ValueEncoding::Float32;
+    settings.interpretation = Interpretation::Discrete;
+    settings.epsilon = 5e-5f;
+    CHECK_THROWS_WITH(bake(scene, settings, tmpPath("slab-fine.dtex")), Catch::Contains("discrete map"));
+    settings.epsilon = 0.0f;
+    const BakeSummary held = bake(scene, settings, tmpPath("slab-held.dtex"));
+    CHECK(held.nodesAfterCompression <= held.nodesBeforeCompression);
+    // Half the largest drop between nodes 0.05 apart: (1 - e^-0.05) / 2 = 0.0244.
+    CHECK(held.maxCompressionError == Approx(0.5 * (1.0 - std::exp(-0.05))).epsilon(0.01));
 }
 
 TEST_CASE("Bake: a slab under a light a million units away keeps its depth precision", "[bake][volume][far]")

@@ -156,6 +156,40 @@ TEST_CASE("maxAbsDifference sees steps and differences between nodes", "[core][f
     CHECK(maxAbsDifference(TransmittanceFunction(1), TransmittanceFunction(3)) == 0.0);
 }
 
+TEST_CASE("maxAbsDifference reads each side in its interpretation and never hides a NaN", "[core][function]")
+{
+    // a: 1 until a step to 0.5 at z = 1, then linear to 0 at z = 3; b: a staircase.
+    TransmittanceFunction a(1), b(1);
+    a.appendUniform(1.0f, 1.0f);
+    a.appendUniform(1.0f, 0.5f);
+    a.appendUniform(3.0f, 0.0f);
+    b.appendUniform(1.0f, 0.5f);
+    b.appendUniform(2.0f, 0.25f);
+    // Continuous b before z = 1 is 0.5 (a is 1); discrete b holds 0.5 on [1, 2) where a falls
+    // to 0.25 at z = 2^-, and 0.25 on [2, inf) where a reaches 0: worst 0.5 before the first node.
+    CHECK(maxAbsDifference(a, Interpretation::Continuous, b, Interpretation::Discrete) == Approx(0.5));
+    b.popBack();
+    b.popBack();
+    b.appendUniform(0.0f, 1.0f);
+    b.appendUniform(1.0f, 1.0f);
+    b.appendUniform(1.0f, 0.5f);
+    b.appendUniform(2.0f, 0.25f);
+    // Discrete: on [1, 2) b is 0.5, a goes 0.5 -> 0.25 (0.25 at 2^-); on [2, 3) b is 0.25, a
+    // goes 0.25 -> 0 (0.25 at 3); behind 3, 0.25 against 0.
+    CHECK(maxAbsDifference(a, Interpretation::Continuous, b, Interpretation::Discrete) == Approx(0.25));
+    // Continuous b: equal up to 2, then 0.25 flat against a's line to 0.
+    CHECK(maxAbsDifference(a, Interpretation::Continuous, b, Interpretation::Continuous) == Approx(0.25));
+    // A NaN value (either side of a node) or a NaN depth is infinitely different, and returns.
+    TransmittanceFunction nanValue(1), nanDepth(1);
+    nanValue.appendUniform(1.0f, 1.0f);
+    nanValue.appendUniform(2.0f, NAN);
+    CHECK(maxAbsDifference(nanValue, Interpretation::Discrete, TransmittanceFunction(1), Interpretation::Discrete) ==
+          INFINITY);
+    nanDepth.appendUniform(1.0f, 1.0f);
+    nanDepth.appendUniform(NAN, 0.5f);
+    CHECK(maxAbsDifference(nanDepth, a) == INFINITY);
+}
+
 TEST_CASE("TransmittanceFunction: a NaN depth evaluates as before the first node", "[core][function][extreme]")
 {
     TransmittanceFunction f(1);

@@ -816,3 +816,25 @@ TEST_CASE("SurfaceScene: random triangle soups give every hit in depth order, as
         }
     }
 }
+
+TEST_CASE("SurfaceScene: a folded face in a large scene is two surfaces, however large the scene", "[surface][duplicates]")
+{
+    // Two triangles sharing the edge x = 0 (at y = 1) and reaching x = 1, one flat, one
+    // folded back over it and rising 0.01 there: a ray down at x = 0.5 crosses both, 0.005
+    // apart. A
+    // ground 1e5 wide elsewhere in the scene makes the scene's coordinate scale 5e4, whose
+    // 1e-6 (0.05) would call them one hit; the faces' own reach from the ray (about 10) does
+    // not. V behind the fold: 0.5 * 0.5.
+    TriangleMesh fold;
+    fold.name = "fold";
+    fold.positions = {0, 1, -1, 0, 1, 1, 1, 1, 0, 1, 1.01f, 0};
+    fold.triangles = {0, 1, 2, 0, 1, 3};
+    fold.opacity = HALF;
+    SurfaceScene scene;
+    scene.addMesh(fold);
+    scene.addMesh(makeQuad({0, -5, 0}, {0, 1, 0}, {1e5, 1e5}, Rgb{0.1f, 0.1f, 0.1f}));
+    scene.commit();
+    const std::vector<SurfaceHit> hits = traceOne(scene, downAt(0.5, 0.1));
+    REQUIRE(hits.size() == 3); // both faces of the fold, then the ground
+    CHECK(hits[1].z - hits[0].z == Approx(0.005).margin(1e-5));
+}
