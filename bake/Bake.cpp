@@ -17,6 +17,7 @@
 #include <limits>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -174,7 +175,8 @@ public:
     }
     int channels() const { return mChannels; }
 
-    void bakeBucket(const Bucket& b, Worker& w, DtexWriter& writer) const
+    // With no writer (BakeSettings::traceOnly) the samples are traced and nothing else.
+    void bakeBucket(const Bucket& b, Worker& w, DtexWriter* writer) const
     {
         const int spp = mPattern.samplesPerPixel();
         const int rx0 = b.x0 - mMargin, ry0 = b.y0 - mMargin;
@@ -184,6 +186,9 @@ public:
             for (int px = 0; px < rw; ++px) {
                 traceSamplesOfPixel(rx0 + px, ry0 + py, &w.samples[(static_cast<std::size_t>(py) * rw + px) * spp], w);
             }
+        }
+        if (!writer) {
+            return;
         }
         const double radius = mSettings.filter.radius();
         for (int j = b.y0; j < b.y1; ++j) {
@@ -229,7 +234,7 @@ public:
                 w.nodesBefore += visibility.size();
                 w.nodesAfter += compressed.size();
                 ++w.pixels;
-                writer.writePixel(i, j, std::move(compressed));
+                writer->writePixel(i, j, std::move(compressed));
             }
         }
     }
@@ -334,7 +339,10 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std
         origin << baker.light().depthOrigin();
         ws.metadata.emplace_back("depth_origin", origin.str());
     }
-    DtexWriter writer(outputPath, ws);
+    std::optional<DtexWriter> writer;
+    if (!settings.traceOnly) {
+        writer.emplace(outputPath, ws);
+    }
 
     // Buckets are tiles, or quarters, sixteenths... of tiles when a worker's sample functions
     // (bucket plus filter margin, times samples per pixel) would exceed MAX_BUCKET_SAMPLES.
@@ -375,7 +383,7 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std
                 if (b >= buckets.size()) {
                     break;
                 }
-                baker.bakeBucket(buckets[b], w, writer);
+                baker.bakeBucket(buckets[b], w, writer ? &*writer : nullptr);
                 std::lock_guard<std::mutex> lock(mutex);
                 ++done;
                 if (progress) {
@@ -414,9 +422,11 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std
     if (firstError) {
         std::rethrow_exception(firstError); // the writer's destructor removes its temporary file
     }
-    writer.finish();
-    std::error_code ec;
-    summary.fileBytes = std::filesystem::file_size(outputPath, ec);
+    if (writer) {
+        writer->finish();
+        std::error_code ec;
+        summary.fileBytes = std::filesystem::file_size(outputPath, ec);
+    }
     summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return summary;
 }

@@ -38,6 +38,10 @@ struct BakeSettings
     TileCompression compression = TileCompression::None;
     Interpretation interpretation = Interpretation::Continuous;
     DtexMetadata metadata;         ///< extra records for the file (bake settings are added)
+    /// Trace every ray the bake would (surfaces and volumes, margins included) and build
+    /// nothing else: no visibility, no compression, no file. The floor the bake's own work
+    /// is measured against (bench/BenchBake.cpp); the summary counts rays, hits and samples.
+    bool traceOnly = false;
 };
 
 /// What a bake looks at. Either source may be null: no surfaces, or no volumes (then no

@@ -22,3 +22,9 @@ if(TARGET dsm_volume)
   target_link_libraries(dsm_bench_volume PRIVATE dsm::volume OpenVDB::openvdb benchmark::benchmark dsm_warnings)
   target_compile_definitions(dsm_bench_volume PRIVATE DSM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 endif()
+
+# The whole bake against its trace-only floor, on the built-in example (needs the apps).
+if(TARGET dsm_app)
+  add_executable(dsm_bench_bake BenchBake.cpp)
+  target_link_libraries(dsm_bench_bake PRIVATE dsm_app dsm_warnings)
+endif()
