@@ -246,47 +246,43 @@ public:
     bool done() const { return mNext == mF.size(); }
     double nextDepth() const { return mF.depth(mNext); }
 
-    // Reads both limits at z (not below the previous call's z) and moves past z's nodes.
-    void read(double z, int c, double& before, double& at)
+    // Both limits at z (not below the previous call's z) in channels [0, channels), and moves
+    // past z's nodes.
+    void read(double z, int channels, double* before, double* at)
     {
         const std::size_t n = mF.size();
-        std::size_t k = mNext;
-        before = valueBefore(k, z, c);
-        while (k < n && mF.depth(k) == z) {
-            ++k;
+        const std::size_t k = mNext; // the first node at depth >= z
+        std::size_t end = k;         // past the nodes at z
+        while (end < n && mF.depth(end) == z) {
+            ++end;
         }
-        at = k > mNext ? double(mF.value(k - 1, channelOf(c))) : before;
-    }
-    void advance(double z)
-    {
-        while (mNext < mF.size() && mF.depth(mNext) == z) {
-            ++mNext;
+        mNext = end;
+        const int fc = mF.channels();
+        if (n == 0) {
+            std::fill(before, before + channels, 1.0);
+            std::fill(at, at + channels, 1.0);
+            return;
+        }
+        // The left limit: held from node k - 1, or arriving at node k (continuous).
+        const float* held = mF.values(k == 0 ? 0 : k - 1);
+        const float* next = k < n ? mF.values(k) : held;
+        double t = 0.0; // how far from node k - 1 towards node k
+        if (k == 0 || (!mDiscrete && k < n && mF.depth(k) == z)) {
+            held = next;
+        } else if (!mDiscrete && k < n) {
+            const double z0 = mF.depth(k - 1), z1 = mF.depth(k);
+            t = (z - z0) / (z1 - z0);
+        }
+        const float* after = end > k ? mF.values(end - 1) : nullptr;
+        for (int c = 0; c < channels; ++c) {
+            const int cc = fc == 1 ? 0 : c;
+            const double a = held[cc];
+            before[c] = t == 0.0 ? a : a + t * (double(next[cc]) - a);
+            at[c] = after ? double(after[cc]) : before[c];
         }
     }
 
 private:
-    int channelOf(int c) const { return mF.channels() == 1 ? 0 : c; }
-    // The left limit at z, where node k is the first node at depth >= z.
-    double valueBefore(std::size_t k, double z, int c) const
-    {
-        const int cc = channelOf(c);
-        if (mF.empty()) {
-            return 1.0;
-        }
-        if (k == 0) {
-            return mF.value(0, cc);
-        }
-        if (k == mF.size() || mDiscrete) {
-            return mF.value(k - 1, cc); // the last node before z holds
-        }
-        if (mF.depth(k) == z) {
-            return mF.value(k, cc); // the segment arrives at the first node at z
-        }
-        const double z0 = mF.depth(k - 1), z1 = mF.depth(k);
-        const double a = mF.value(k - 1, cc);
-        return a + (z - z0) / (z1 - z0) * (double(mF.value(k, cc)) - a);
-    }
-
     const TransmittanceFunction& mF;
     bool mDiscrete;
     std::size_t mNext = 0; // the first node not yet passed
@@ -308,16 +304,14 @@ double maxAbsDifference(const TransmittanceFunction& a, Interpretation ia, const
         if (std::isnan(z)) {
             return INFINITY; // not a function of depth: as different as can be (and no walk past it)
         }
+        double a0[MAX_CHANNELS], a1[MAX_CHANNELS], b0[MAX_CHANNELS], b1[MAX_CHANNELS];
+        ra.read(z, channels, a0, a1);
+        rb.read(z, channels, b0, b1);
         for (int c = 0; c < channels; ++c) {
-            double a0, a1, b0, b1;
-            ra.read(z, c, a0, a1);
-            rb.read(z, c, b0, b1);
-            for (const double d : {std::abs(a0 - b0), std::abs(a1 - b1)}) {
+            for (const double d : {std::abs(a0[c] - b0[c]), std::abs(a1[c] - b1[c])}) {
                 worst = std::max(worst, std::isnan(d) ? INFINITY : d);
             }
         }
-        ra.advance(z);
-        rb.advance(z);
     }
     return worst;
 }
