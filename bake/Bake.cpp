@@ -14,7 +14,6 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
-#include <limits>
 #include <filesystem>
 #include <mutex>
 #include <optional>

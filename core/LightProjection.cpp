@@ -90,12 +90,10 @@ double LightProjection::chooseDepthOrigin(const LightDesc& desc, const Vec3& lo,
         return 0.0;
     }
     const LightProjection light(desc, 1, 1);
-    double nearest = std::numeric_limits<double>::infinity(), farthest = -nearest;
+    double nearest = std::numeric_limits<double>::infinity();
     for (int corner = 0; corner < 8; ++corner) {
         const Vec3 p(corner & 1 ? hi.x : lo.x, corner & 2 ? hi.y : lo.y, corner & 4 ? hi.z : lo.z);
-        const double z = light.mWorldToCamera.transformPoint(p).z;
-        nearest = std::min(nearest, z);
-        farthest = std::max(farthest, z);
+        nearest = std::min(nearest, light.mWorldToCamera.transformPoint(p).z);
     }
     // The box's size, not its depth extent: a flat scene facing the light has no depth
     // extent, but its detail is on the scale of its size.
