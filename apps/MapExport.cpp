@@ -5,6 +5,7 @@
 #include <ImfChannelList.h>
 #include <ImfDeepFrameBuffer.h>
 #include <ImfDeepScanLineOutputFile.h>
+#include <ImfDoubleAttribute.h>
 #include <ImfHeader.h>
 #include <ImfPartType.h>
 #include <png.h>
@@ -13,6 +14,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <unistd.h>
 
@@ -99,6 +101,13 @@ DeepExrStats exportDeepExr(const DeepShadowMap& map, const std::string& path)
         if (channels == 3) {
             for (const char* n : alphaNames) {
                 header.channels().insert(n, Imf::Channel(Imf::FLOAT));
+            }
+        }
+        // A map under a far light stores depth from its depth origin (docs/FORMAT.md); Z is
+        // written as stored, where float keeps its precision, and the origin goes beside it.
+        for (const auto& [key, value] : map.metadata()) {
+            if (key == "depth_origin") {
+                header.insert("dsmDepthOrigin", Imf::DoubleAttribute(std::strtod(value.c_str(), nullptr)));
             }
         }
         Imf::DeepScanLineOutputFile file(temp.c_str(), header);

@@ -6,6 +6,7 @@
 
 #include <ImfDeepFrameBuffer.h>
 #include <ImfDeepScanLineInputFile.h>
+#include <ImfDoubleAttribute.h>
 #include <ImfHeader.h>
 #include <ImfRgbaFile.h>
 #include <catch2/catch.hpp>
@@ -489,4 +490,41 @@ TEST_CASE("The built-in example bakes and renders", "[apps][example]")
     REQUIRE(r.code == 0);
     // The smoke and the ground shadow part of the map: some pixel ends below 1.
     CHECK(json::parse(r.out)["nodes"].get<long long>() > 0);
+}
+
+TEST_CASE("dsm export: a map under a far light exports its depth origin beside the stored Z", "[apps][export]")
+{
+    // The slab scene with the light a million units up: the map measures depth from just
+    // before the scene, Z keeps float precision, and Z + dsmDepthOrigin is the light's depth.
+    std::string text = SLAB_SCENE;
+    text.replace(text.find("\"from\": [0, 10, 0]"), std::string("\"from\": [0, 10, 0]").size(), "\"from\": [0, 1000000, 0]");
+    text.replace(text.find("\"far\": 20"), std::string("\"far\": 20").size(), "\"far\": 2000000");
+    const std::string scene = tmpPath("far-slab.json"), map = tmpPath("far-slab.dtex"), exr = tmpPath("far-deep.exr");
+    writeText(scene, text);
+    REQUIRE(runDsm("bake '" + scene + "' -o '" + map + "' --quiet").code == 0);
+    const RunResult info = runDsm("info '" + map + "'");
+    CHECK(info.out.find("depth_origin") != std::string::npos);
+    REQUIRE(runDsm("export '" + map + "' -o '" + exr + "'").code == 0);
+    Imf::DeepScanLineInputFile file(exr.c_str());
+    const auto* origin = file.header().findTypedAttribute<Imf::DoubleAttribute>("dsmDepthOrigin");
+    REQUIRE(origin != nullptr);
+    const int w = 16, h = 16, p = 8 * w + 8;
+    std::vector<unsigned int> counts(w * h);
+    Imf::DeepFrameBuffer fb;
+    fb.insertSampleCountSlice(Imf::Slice(Imf::UINT, reinterpret_cast<char*>(counts.data()), sizeof(unsigned), sizeof(unsigned) * w));
+    file.setFrameBuffer(fb);
+    file.readPixelSampleCounts(0, h - 1);
+    std::vector<std::vector<float>> z(w * h);
+    std::vector<float*> zp(w * h);
+    for (int i = 0; i < w * h; ++i) {
+        z[i].resize(counts[i]);
+        zp[i] = z[i].data();
+    }
+    fb.insert("Z", Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(zp.data()), sizeof(float*), sizeof(float*) * w, sizeof(float)));
+    file.setFrameBuffer(fb);
+    file.readPixelSampleCounts(0, h - 1);
+    file.readPixels(0, h - 1);
+    REQUIRE(counts[p] >= 3);
+    // The quad at height 5 is 999995 from the light.
+    CHECK(origin->value() + z[p][0] == Approx(999995.0).margin(1e-3));
 }
