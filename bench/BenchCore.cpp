@@ -130,14 +130,20 @@ void BM_CompressSmoke(benchmark::State& state)
 }
 BENCHMARK(BM_CompressSmoke)->Arg(1000)->Arg(10000)->Arg(100000);
 
+std::vector<const TransmittanceFunction*> pointersTo(const std::vector<TransmittanceFunction>& functions)
+{
+    std::vector<const TransmittanceFunction*> pointers;
+    for (const auto& f : functions) {
+        pointers.push_back(&f);
+    }
+    return pointers;
+}
+
 void BM_VisibilityMerger(benchmark::State& state)
 {
     // As the bake merges: one merger and one output function reused pixel after pixel.
     const auto samples = makeSamples(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), 1);
-    std::vector<const TransmittanceFunction*> pointers;
-    for (const auto& f : samples) {
-        pointers.push_back(&f);
-    }
+    const std::vector<const TransmittanceFunction*> pointers = pointersTo(samples);
     const std::vector<float> weights(samples.size(), 1.0f);
     VisibilityMerger merger;
     VisibilityFunction out(1);
@@ -158,10 +164,7 @@ void printMergeRatios()
     std::printf("%10s %8s %14s %14s %8s\n", "functions", "nodes", "heap ns/node", "merger ns/node", "ratio");
     for (int n : {16, 64, 144, 256}) {
         const auto samples = makeSamples(n, 16, 3);
-        std::vector<const TransmittanceFunction*> pointers;
-        for (const auto& f : samples) {
-            pointers.push_back(&f);
-        }
+        const std::vector<const TransmittanceFunction*> pointers = pointersTo(samples);
         const std::vector<float> weights(samples.size(), 1.0f);
         VisibilityMerger merger;
         VisibilityFunction out(1);
