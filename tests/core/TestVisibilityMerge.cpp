@@ -67,6 +67,38 @@ TEST_CASE("Visibility: grey and RGB samples give RGB", "[core][visibility]")
     CHECK(v.evaluate(3.0, 2) == Approx(0.25));
 }
 
+namespace {
+
+// The slow obvious reference: at each probe depth (both sides of every node and midpoints:
+// sums of linear functions are linear), v must be the weighted average of all n functions.
+void requireWeightedAverage(const std::vector<TransmittanceFunction>& functions, const std::vector<float>& weights,
+                            const VisibilityFunction& v)
+{
+    double total = 0.0;
+    for (float w : weights) {
+        total += w;
+    }
+    std::vector<const TransmittanceFunction*> pointers;
+    for (const TransmittanceFunction& f : functions) {
+        pointers.push_back(&f);
+    }
+    for (double z : test::probeDepths(pointers)) {
+        for (int c = 0; c < v.channels(); ++c) {
+            double after = 0.0, before = 0.0;
+            for (std::size_t k = 0; k < functions.size(); ++k) {
+                after += weights[k] / total * test::referenceValue(functions[k], z, c);
+                before += weights[k] / total * test::referenceValueBefore(functions[k], z, c);
+            }
+            float gotBefore[3];
+            v.evaluateBefore(z, gotBefore);
+            REQUIRE(v.evaluate(z, c) == Approx(after).margin(2e-6));
+            REQUIRE(gotBefore[c] == Approx(before).margin(2e-6));
+        }
+    }
+}
+
+} // namespace
+
 TEST_CASE("Visibility merge equals the O(m n^2) weighted average at every depth", "[core][visibility][property]")
 {
     std::mt19937 rng(5);
@@ -84,34 +116,14 @@ TEST_CASE("Visibility merge equals the O(m n^2) weighted average at every depth"
         const VisibilityFunction v = mergeVisibility(functions, weights);
         REQUIRE_NOTHROW(v.validate(0.0f));
 
-        double total = 0.0;
-        for (float w : weights) {
-            total += w;
-        }
-        std::vector<const TransmittanceFunction*> pointers;
         std::set<float> distinct;
         for (std::size_t k = 0; k < functions.size(); ++k) {
-            pointers.push_back(&functions[k]);
             if (weights[k] > 0.0f) {
                 distinct.insert(functions[k].depths().begin(), functions[k].depths().end());
             }
         }
         REQUIRE(v.size() <= 2 * distinct.size()); // at most the two sides of each input depth
-        // The slow obvious reference: at each depth, the weighted average of all n functions.
-        // Sums of linear functions are linear, so midpoints must match too.
-        for (double z : test::probeDepths(pointers)) {
-            for (int c = 0; c < v.channels(); ++c) {
-                double after = 0.0, before = 0.0;
-                for (std::size_t k = 0; k < functions.size(); ++k) {
-                    after += weights[k] / total * test::referenceValue(functions[k], z, c);
-                    before += weights[k] / total * test::referenceValueBefore(functions[k], z, c);
-                }
-                float gotBefore[3];
-                v.evaluateBefore(z, gotBefore);
-                REQUIRE(v.evaluate(z, c) == Approx(after).margin(2e-6));
-                REQUIRE(gotBefore[c] == Approx(before).margin(2e-6));
-            }
-        }
+        requireWeightedAverage(functions, weights, v);
     }
 }
 
@@ -164,23 +176,7 @@ TEST_CASE("Visibility: one merger reused over many pixels matches the reference,
             pointers.push_back(&f);
         }
         merger.merge(pointers, weights, reused);
-        double total = 0.0;
-        for (float w : weights) {
-            total += w;
-        }
-        for (double z : test::probeDepths(pointers)) {
-            for (int c = 0; c < reused.channels(); ++c) {
-                double after = 0.0, before = 0.0;
-                for (std::size_t k = 0; k < functions.size(); ++k) {
-                    after += weights[k] / total * test::referenceValue(functions[k], z, c);
-                    before += weights[k] / total * test::referenceValueBefore(functions[k], z, c);
-                }
-                float gotBefore[3];
-                reused.evaluateBefore(z, gotBefore);
-                REQUIRE(reused.evaluate(z, c) == Approx(after).margin(2e-6));
-                REQUIRE(gotBefore[c] == Approx(before).margin(2e-6));
-            }
-        }
+        requireWeightedAverage(functions, weights, reused);
         // -0 and +0 are one depth: at most the two sides of one step there.
         REQUIRE(std::count(reused.depths().begin(), reused.depths().end(), 0.0f) <= 2);
     }
