@@ -1,11 +1,11 @@
 #include "bake/Bake.h"
 
+#include "core/BucketFilter.h"
 #include "core/Compressor.h"
 #include "core/Error.h"
 #include "core/ProductMerge.h"
 #include "core/SamplePattern.h"
 #include "core/SceneBounds.h"
-#include "core/VisibilityMerge.h"
 #include "io/DtexWriter.h"
 #include "io/Half.h"
 
@@ -111,13 +111,12 @@ struct Worker
     std::unique_ptr<VolumeMarcher> marcher;
     VolumeTransmittanceBuilder builder;
     std::vector<TransmittanceFunction> samples; // region pixels x samples per pixel
+    std::vector<double> offsets;                // (u, v) of each sample in its pixel
+    std::vector<std::uint64_t> rowNodes;        // sample nodes per region row
     TransmittanceFunction volume;               // scratch for the volume function
     std::vector<Ray> rays;
     std::vector<TransmittanceFunction> surfaces; // one packet's, when volumes follow
-    std::vector<const TransmittanceFunction*> footprint;
-    std::vector<float> weights;
-    VisibilityMerger merger;
-    VisibilityFunction visibility; // the pixel's exact visibility, reused pixel after pixel
+    BucketFilter filter;
 
     std::uint64_t raysTraced = 0, sampleNodes = 0, nodesBefore = 0, nodesAfter = 0, pixels = 0;
     double maxError = 0;
@@ -153,7 +152,7 @@ public:
         mSurfaceChannels = scene.surfaces ? scene.surfaces->channels() : 1;
         mChannels = std::max(mSurfaceChannels, scene.volumes ? scene.volumes->channels() : 1);
         // Samples of pixels this far outside a bucket still reach its pixels through the filter.
-        mMargin = std::max(0, static_cast<int>(std::ceil(settings.filter.radius() - 0.5)));
+        mMargin = BucketFilter::margin(settings.filter);
     }
 
     const LightProjection& light() const { return mLight; }
@@ -180,67 +179,58 @@ public:
         const int spp = mPattern.samplesPerPixel();
         const int rx0 = b.x0 - mMargin, ry0 = b.y0 - mMargin;
         const int rw = b.x1 - b.x0 + 2 * mMargin, rh = b.y1 - b.y0 + 2 * mMargin;
-        w.samples.resize(static_cast<std::size_t>(rw) * rh * spp, TransmittanceFunction(1));
+        const std::size_t regionSamples = static_cast<std::size_t>(rw) * rh * spp;
+        w.samples.resize(regionSamples, TransmittanceFunction(1));
+        w.offsets.resize(2 * regionSamples);
+        w.rowNodes.assign(static_cast<std::size_t>(rh), 0);
         for (int py = 0; py < rh; ++py) {
             for (int px = 0; px < rw; ++px) {
-                traceSamplesOfPixel(rx0 + px, ry0 + py, &w.samples[(static_cast<std::size_t>(py) * rw + px) * spp], w);
+                const std::size_t first = (static_cast<std::size_t>(py) * rw + px) * spp;
+                traceSamplesOfPixel(rx0 + px, ry0 + py, &w.samples[first], &w.offsets[2 * first], w);
+                for (int s = 0; s < spp; ++s) {
+                    w.rowNodes[static_cast<std::size_t>(py)] += w.samples[first + s].size();
+                }
             }
         }
         if (!writer) {
             return;
         }
-        const double radius = mSettings.filter.radius();
-        for (int j = b.y0; j < b.y1; ++j) {
-            for (int i = b.x0; i < b.x1; ++i) {
-                w.footprint.clear();
-                w.weights.clear();
-                const double cx = i + 0.5, cy = j + 0.5;
-                for (int py = j - mMargin; py <= j + mMargin; ++py) {
-                    for (int px = i - mMargin; px <= i + mMargin; ++px) {
-                        const std::size_t base = (static_cast<std::size_t>(py - ry0) * rw + (px - rx0)) * spp;
-                        for (int s = 0; s < spp; ++s) {
-                            double u, v;
-                            mPattern.offset(px, py, s, u, v);
-                            // Offsets from the sample to the centre: the box filter's
-                            // half-open (-r, r] then keeps a sample at u = 0, which pixel
-                            // [i, i + 1) owns.
-                            const double dx = cx - (px + u), dy = cy - (py + v);
-                            if (std::abs(dx) > radius || std::abs(dy) > radius) {
-                                continue;
-                            }
-                            const double weight = mSettings.filter.weight(dx, dy);
-                            if (weight > 0.0) {
-                                w.footprint.push_back(&w.samples[base + s]);
-                                w.weights.push_back(static_cast<float>(weight));
-                            }
-                        }
-                    }
+        const SampleRegion region{rx0, ry0, rw, rh, spp, w.samples.data(), w.offsets.data()};
+        // Rows of the bucket are filtered together while their samples' nodes stay under
+        // MAX_FILTER_NODES, so a bucket of very deep pixels never holds all its events at once.
+        constexpr std::uint64_t MAX_FILTER_NODES = 1u << 19;
+        for (int band0 = b.y0; band0 < b.y1;) {
+            int band1 = band0 + 1;
+            auto nodesOf = [&](int j0, int j1) { // nodes of the region rows pixels [j0, j1) reach
+                std::uint64_t n = 0;
+                for (int r = j0 - mMargin; r < j1 + mMargin; ++r) {
+                    n += w.rowNodes[static_cast<std::size_t>(r - ry0)];
                 }
-                if (w.footprint.empty()) {
-                    // Cannot happen with samples strictly inside their pixel and width >= 1,
-                    // but a pixel must never fail the bake: fall back to its own samples.
-                    const std::size_t base = (static_cast<std::size_t>(j - ry0) * rw + (i - rx0)) * spp;
-                    for (int s = 0; s < spp; ++s) {
-                        w.footprint.push_back(&w.samples[base + s]);
-                        w.weights.push_back(1.0f);
-                    }
-                }
-                w.merger.merge(w.footprint, w.weights, w.visibility);
-                const VisibilityFunction& visibility = w.visibility;
-                VisibilityFunction compressed = compress(visibility, mCompression);
-                w.maxError = std::max(w.maxError, maxAbsDifference(visibility, Interpretation::Continuous, compressed,
-                                                                   mSettings.interpretation));
-                w.nodesBefore += visibility.size();
-                w.nodesAfter += compressed.size();
-                ++w.pixels;
-                writer->writePixel(i, j, std::move(compressed));
+                return n;
+            };
+            while (band1 < b.y1 && nodesOf(band0, band1 + 1) <= MAX_FILTER_NODES) {
+                ++band1;
             }
+            w.filter.filter(region, mSettings.filter, b.x0, band0, b.x1, band1);
+            for (int j = band0; j < band1; ++j) {
+                for (int i = b.x0; i < b.x1; ++i) {
+                    const VisibilityFunction& visibility = w.filter.pixel(i, j);
+                    VisibilityFunction compressed = compress(visibility, mCompression);
+                    w.maxError = std::max(w.maxError, maxAbsDifference(visibility, Interpretation::Continuous,
+                                                                       compressed, mSettings.interpretation));
+                    w.nodesBefore += visibility.size();
+                    w.nodesAfter += compressed.size();
+                    ++w.pixels;
+                    writer->writePixel(i, j, std::move(compressed));
+                }
+            }
+            band0 = band1;
         }
     }
 
 private:
     // The transmittance of every sample of pixel (px, py), 16 rays to a packet.
-    void traceSamplesOfPixel(int px, int py, TransmittanceFunction* out, Worker& w) const
+    void traceSamplesOfPixel(int px, int py, TransmittanceFunction* out, double* offsets, Worker& w) const
     {
         const int spp = mPattern.samplesPerPixel();
         w.rays.resize(SurfaceHitTracer::PACKET_SIZE);
@@ -248,7 +238,8 @@ private:
         for (int first = 0; first < spp; first += SurfaceHitTracer::PACKET_SIZE) {
             const int count = std::min(SurfaceHitTracer::PACKET_SIZE, spp - first);
             for (int k = 0; k < count; ++k) {
-                double u, v;
+                double& u = offsets[2 * (first + k)];
+                double& v = offsets[2 * (first + k) + 1];
                 mPattern.offset(px, py, first + k, u, v);
                 w.rays[k] = mLight.ray(px + u, py + v);
                 if (mHaveBounds) {

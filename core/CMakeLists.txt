@@ -5,6 +5,7 @@ add_library(dsm_core
   VolumeTransmittance.cpp
   ProductMerge.cpp
   VisibilityMerge.cpp
+  BucketFilter.cpp
   Compressor.cpp
   Math.cpp
   LightProjection.cpp

@@ -1,29 +1,13 @@
 #include "core/VisibilityMerge.h"
 
+#include "core/DepthKey.h"
 #include "core/Error.h"
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <utility>
 
 namespace dsm {
-
-namespace {
-
-// An order-preserving integer for a float depth (negative depths too), -0 taken as +0 so that
-// depths equal as floats have equal keys.
-inline std::uint32_t depthBits(float z)
-{
-    std::uint32_t u;
-    std::memcpy(&u, &z, sizeof u);
-    if (u == 0x80000000u) {
-        u = 0;
-    }
-    return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
-}
-
-} // namespace
 
 VisibilityFunction mergeVisibility(const std::vector<const TransmittanceFunction*>& functions,
                                    const std::vector<float>& weights)
@@ -84,7 +68,7 @@ void VisibilityMerger::merge(const std::vector<const TransmittanceFunction*>& fu
         const float* z = f.depths().data();
         for (std::size_t i = 0; i < f.size(); ++i) {
             if (i == 0 || z[i] != z[i - 1]) {
-                mKeys.push_back(std::uint64_t(depthBits(z[i])) << 32 | t);
+                mKeys.push_back(std::uint64_t(orderedDepthBits(z[i])) << 32 | t);
             }
         }
     }

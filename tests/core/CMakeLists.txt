@@ -5,6 +5,7 @@ dsm_add_test_executable(dsm_core_tests
     TestVolumeTransmittance.cpp
     TestProductMerge.cpp
     TestVisibilityMerge.cpp
+    TestBucketFilter.cpp
     TestCompressor.cpp
     TestMath.cpp
     TestLightProjection.cpp

@@ -1,0 +1,368 @@
+#include "core/BucketFilter.h"
+
+#include "core/DepthKey.h"
+#include "core/Error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+namespace dsm {
+
+namespace {
+
+// Sorts keys (depth key << 32 | event index) by their depth key, stably: a least-significant
+// digit radix sort over the four bytes of the depth key, skipping bytes every key shares
+// (depths in a narrow range share their sign and exponent bytes).
+void sortByDepth(std::vector<std::uint64_t>& keys, std::vector<std::uint64_t>& scratch)
+{
+    const std::size_t n = keys.size();
+    if (n < 2) {
+        return;
+    }
+    std::size_t counts[4][256] = {};
+    for (const std::uint64_t key : keys) {
+        for (int d = 0; d < 4; ++d) {
+            ++counts[d][(key >> (32 + 8 * d)) & 0xffu];
+        }
+    }
+    scratch.resize(n);
+    for (int d = 0; d < 4; ++d) {
+        const int shift = 32 + 8 * d;
+        if (counts[d][(keys[0] >> shift) & 0xffu] == n) {
+            continue; // every key has this byte
+        }
+        std::size_t start[256];
+        std::size_t sum = 0;
+        for (int b = 0; b < 256; ++b) {
+            start[b] = sum;
+            sum += counts[d][b];
+        }
+        for (const std::uint64_t key : keys) {
+            scratch[start[(key >> shift) & 0xffu]++] = key;
+        }
+        keys.swap(scratch);
+    }
+}
+
+} // namespace
+
+int BucketFilter::margin(const PixelFilter& filter)
+{
+    return std::max(0, static_cast<int>(std::ceil(filter.radius() - 0.5)));
+}
+
+// Which pixels each sample reaches and with what weight, in sample order (so every pixel
+// sees its samples in the order the pixel merge sums them). A fallback pixel takes its own
+// samples at weight 1 instead.
+void BucketFilter::findReaches(const SampleRegion& region, const PixelFilter& filter, bool withFallback)
+{
+    const int m = margin(filter);
+    const double radius = filter.radius();
+    const int spp = region.samplesPerPixel;
+    const int w = mX1 - mX0;
+    const std::size_t pixelCount = static_cast<std::size_t>(w) * static_cast<std::size_t>(mY1 - mY0);
+    mReaches.clear();
+    mReachStart.clear();
+    mTotals.assign(pixelCount, 0.0);
+    mHasFootprint.assign(pixelCount, 0);
+    // weight1d per reached column and row, and whether the sample is within the radius there
+    mWeightX.resize(static_cast<std::size_t>(2 * m + 1));
+    mWeightY.resize(static_cast<std::size_t>(2 * m + 1));
+    double* wx = mWeightX.data();
+    double* wy = mWeightY.data();
+    for (int ry = 0; ry < region.height; ++ry) {
+        const int py = region.y0 + ry;
+        const int ty0 = std::max(mY0, py - m), ty1 = std::min(mY1 - 1, py + m);
+        for (int rx = 0; rx < region.width; ++rx) {
+            const int px = region.x0 + rx;
+            const int tx0 = std::max(mX0, px - m), tx1 = std::min(mX1 - 1, px + m);
+            const std::size_t base = (static_cast<std::size_t>(ry) * region.width + rx) * spp;
+            const bool ownFallback = withFallback && px >= mX0 && px < mX1 && py >= mY0 && py < mY1 &&
+                                     mFallback[static_cast<std::size_t>(py - mY0) * w + (px - mX0)];
+            for (int s = 0; s < spp; ++s) {
+                mReachStart.push_back(static_cast<std::uint32_t>(mReaches.size()));
+                if (tx0 > tx1 || ty0 > ty1) {
+                    continue;
+                }
+                const double u = region.offsets[2 * (base + s)], v = region.offsets[2 * (base + s) + 1];
+                // Offsets from the sample to the centre: the box filter's half-open (-r, r]
+                // then keeps a sample at u = 0, which pixel [i, i + 1) owns.
+                for (int tx = tx0; tx <= tx1; ++tx) {
+                    const double dx = (tx + 0.5) - (px + u);
+                    wx[tx - tx0] = std::abs(dx) > radius ? -1.0 : filter.weight1d(dx);
+                }
+                for (int ty = ty0; ty <= ty1; ++ty) {
+                    const double dy = (ty + 0.5) - (py + v);
+                    wy[ty - ty0] = std::abs(dy) > radius ? -1.0 : filter.weight1d(dy);
+                }
+                for (int ty = ty0; ty <= ty1; ++ty) {
+                    for (int tx = tx0; tx <= tx1; ++tx) {
+                        const std::size_t t = static_cast<std::size_t>(ty - mY0) * w + (tx - mX0);
+                        if (withFallback && mFallback[t]) {
+                            continue;
+                        }
+                        if (wx[tx - tx0] < 0.0 || wy[ty - ty0] < 0.0) { // outside the radius
+                            continue;
+                        }
+                        const double weight = wx[tx - tx0] * wy[ty - ty0]; // PixelFilter::weight
+                        if (!(weight > 0.0)) {
+                            continue;
+                        }
+                        mHasFootprint[t] = 1;
+                        const float raw = static_cast<float>(weight);
+                        mTotals[t] += raw;
+                        if (raw != 0.0f) { // the pixel merge skips weights that round to 0
+                            mReaches.push_back(Reach{0.0, raw, static_cast<std::uint32_t>(t)});
+                        }
+                    }
+                }
+                if (ownFallback) {
+                    const std::size_t t = static_cast<std::size_t>(py - mY0) * w + (px - mX0);
+                    mHasFootprint[t] = 1;
+                    mTotals[t] += 1.0;
+                    mReaches.push_back(Reach{0.0, 1.0f, static_cast<std::uint32_t>(t)});
+                }
+            }
+        }
+    }
+    mReachStart.push_back(static_cast<std::uint32_t>(mReaches.size()));
+}
+
+void BucketFilter::filter(const SampleRegion& region, const PixelFilter& filter, int x0, int y0, int x1, int y1)
+{
+    const int m = margin(filter);
+    if (x0 >= x1 || y0 >= y1 || x0 - m < region.x0 || y0 - m < region.y0 || x1 + m > region.x0 + region.width ||
+        y1 + m > region.y0 + region.height || region.samplesPerPixel < 1) {
+        DSM_THROW(ValueError, "bucket filter of pixels [" << x0 << ", " << x1 << ") x [" << y0 << ", " << y1
+                                                          << ") with a margin of " << m
+                                                          << " is not covered by the traced region at (" << region.x0
+                                                          << ", " << region.y0 << ") of " << region.width << " x "
+                                                          << region.height << " pixels");
+    }
+    mX0 = x0;
+    mY0 = y0;
+    mX1 = x1;
+    mY1 = y1;
+    const std::size_t pixelCount = static_cast<std::size_t>(x1 - x0) * static_cast<std::size_t>(y1 - y0);
+    const std::size_t sampleCount = static_cast<std::size_t>(region.width) * region.height * region.samplesPerPixel;
+    if (sampleCount >= std::numeric_limits<std::uint32_t>::max() / 16) {
+        DSM_THROW(ValueError, "bucket filter region of " << sampleCount << " samples is too large");
+    }
+
+    // 1. Who reaches whom, with the weights the pixel merge would get; pixels no sample
+    // reaches with a positive weight fall back to their own samples.
+    mFallback.assign(pixelCount, 0);
+    findReaches(region, filter, false);
+    bool fallback = false;
+    for (std::size_t t = 0; t < pixelCount; ++t) {
+        if (!mHasFootprint[t] || !(mTotals[t] > 0.0)) {
+            mFallback[t] = 1;
+            fallback = true;
+        }
+    }
+    if (fallback) {
+        findReaches(region, filter, true);
+    }
+
+    // 2. Normalised weights, and every pixel's value before its first node and channel count.
+    mStartValues.assign(3 * pixelCount, 0.0);
+    mChannels.assign(pixelCount, 1);
+    int regionChannels = 1;
+    for (std::size_t g = 0; g < sampleCount; ++g) {
+        const TransmittanceFunction& f = region.functions[g];
+        for (std::uint32_t r = mReachStart[g]; r < mReachStart[g + 1]; ++r) {
+            Reach& reach = mReaches[r];
+            reach.weight = reach.rawWeight / mTotals[reach.pixel];
+            double* value = &mStartValues[3 * std::size_t(reach.pixel)];
+            if (f.empty()) { // 1 everywhere
+                for (int c = 0; c < 3; ++c) {
+                    value[c] += reach.weight;
+                }
+                continue;
+            }
+            mChannels[reach.pixel] = std::max(mChannels[reach.pixel], f.channels());
+            regionChannels = std::max(regionChannels, f.channels());
+            for (int c = 0; c < 3; ++c) {
+                value[c] += reach.weight * f.value(0, f.channels() == 1 ? 0 : c);
+            }
+        }
+    }
+    mPixels.resize(pixelCount, VisibilityFunction(1));
+    for (std::size_t t = 0; t < pixelCount; ++t) {
+        mPixels[t].reset(mChannels[t]);
+    }
+
+    // 3. and 4. Events, sorted, swept: grey maps never pay for three channels.
+    if (regionChannels == 1) {
+        sweep<1>(region);
+    } else {
+        sweep<3>(region);
+    }
+}
+
+template <int C> void BucketFilter::sweep(const SampleRegion& region)
+{
+    auto& events = [this]() -> std::vector<Event<C>>& {
+        if constexpr (C == 1) {
+            return mEvents1;
+        } else {
+            return mEvents3;
+        }
+    }();
+    auto& states = [this]() -> std::vector<PixelState<C>>& {
+        if constexpr (C == 1) {
+            return mStates1;
+        } else {
+            return mStates3;
+        }
+    }();
+
+    // 3. One event per distinct node depth of every sample that reaches a pixel: its step
+    // (after minus before) and its change of slope, as the pixel merge computes them.
+    events.clear();
+    mKeys.clear();
+    const std::size_t sampleCount = mReachStart.size() - 1;
+    for (std::size_t g = 0; g < sampleCount; ++g) {
+        const TransmittanceFunction& f = region.functions[g];
+        if (f.empty() || mReachStart[g] == mReachStart[g + 1]) {
+            continue;
+        }
+        const int fc = f.channels();
+        const float* z = f.depths().data();
+        const std::size_t n = f.size();
+        double slope[C] = {};
+        bool sloped = false;
+        for (std::size_t first = 0; first < n;) {
+            std::size_t last = first;
+            while (last + 1 < n && z[last + 1] == z[first]) {
+                ++last;
+            }
+            const bool hasNext = last + 1 < n;
+            const double dz = hasNext ? static_cast<double>(z[last + 1]) - z[first] : 0.0; // > 0
+            Event<C> e;
+            e.depth = z[first];
+            e.sample = static_cast<std::uint32_t>(g);
+            e.stepped = false;
+            bool nowSloped = false;
+            for (int c = 0; c < C; ++c) {
+                const int cc = fc == 1 ? 0 : c;
+                const double v0 = f.value(first, cc), v1 = f.value(last, cc);
+                e.jump[c] = v1 - v0;
+                e.stepped = e.stepped || v1 != v0;
+                double newSlope = 0.0;
+                if (hasNext) {
+                    newSlope = (f.value(last + 1, cc) - v1) / dz;
+                    nowSloped = nowSloped || newSlope != 0.0;
+                }
+                e.slopeChange[c] = newSlope - slope[c];
+                slope[c] = newSlope;
+            }
+            e.slopedChange = static_cast<std::int32_t>(nowSloped) - static_cast<std::int32_t>(sloped);
+            sloped = nowSloped;
+            mKeys.push_back(std::uint64_t(orderedDepthBits(e.depth)) << 32 | events.size());
+            events.push_back(e);
+            first = last + 1;
+        }
+    }
+    mEventCount = events.size();
+    if (events.size() >= std::numeric_limits<std::uint32_t>::max()) {
+        DSM_THROW(ValueError, "bucket filter region has " << events.size() << " events; expected fewer than 2^32");
+    }
+    sortByDepth(mKeys, mKeysScratch);
+
+    // 4. The sweep. Each pixel keeps the pixel merge's running value and slope; a depth's
+    // nodes are emitted when the pixel's next event is deeper (or at the end).
+    const std::size_t pixelCount = mPixels.size();
+    states.resize(pixelCount);
+    for (std::size_t t = 0; t < pixelCount; ++t) {
+        PixelState<C>& s = states[t];
+        for (int c = 0; c < C; ++c) {
+            s.value[c] = mStartValues[3 * t + static_cast<std::size_t>(c)];
+            s.slope[c] = 0.0;
+            s.jump[c] = 0.0;
+            s.last[c] = 1.0f;
+        }
+        s.depth = 0.0;
+        s.depthKey = 0;
+        s.slopedSamples = 0;
+        s.channels = mChannels[t];
+        s.open = s.stepped = s.started = false;
+    }
+    auto store = [](PixelState<C>& s, float* out) {
+        for (int c = 0; c < s.channels; ++c) {
+            // Clamping only removes rounding noise: the exact sum is in [0, 1] and non-increasing.
+            out[c] = std::min(s.last[c], static_cast<float>(std::clamp(s.value[c], 0.0, 1.0)));
+            s.last[c] = out[c];
+        }
+    };
+    auto close = [&](PixelState<C>& s, VisibilityFunction& out) {
+        if (s.slopedSamples == 0) {
+            std::fill(s.slope, s.slope + C, 0.0); // drop accumulated rounding exactly
+        }
+        const float zf = static_cast<float>(s.depth);
+        out.append(zf, s.before);
+        if (s.stepped) {
+            for (int c = 0; c < s.channels; ++c) {
+                s.value[c] += s.jump[c];
+            }
+            float after[MAX_CHANNELS];
+            store(s, after);
+            if (!std::equal(s.before, s.before + s.channels, after)) {
+                out.append(zf, after);
+            }
+        }
+        s.open = false;
+    };
+
+    const std::size_t keyCount = mKeys.size();
+    for (std::size_t k = 0; k < keyCount; ++k) {
+        if (k + 16 < keyCount) {
+            __builtin_prefetch(&events[static_cast<std::uint32_t>(mKeys[k + 16])]);
+        }
+        const std::uint32_t depthKey = static_cast<std::uint32_t>(mKeys[k] >> 32);
+        const Event<C>& e = events[static_cast<std::uint32_t>(mKeys[k])];
+        for (std::uint32_t r = mReachStart[e.sample]; r < mReachStart[e.sample + 1]; ++r) {
+            const Reach& reach = mReaches[r];
+            PixelState<C>& s = states[reach.pixel];
+            if (s.open && s.depthKey != depthKey) {
+                close(s, mPixels[reach.pixel]);
+            }
+            if (!s.open) {
+                if (s.started) {
+                    for (int c = 0; c < s.channels; ++c) {
+                        s.value[c] += s.slope[c] * (e.depth - s.depth);
+                    }
+                }
+                s.started = true;
+                s.depth = e.depth;
+                s.depthKey = depthKey;
+                store(s, s.before);
+                std::fill(s.jump, s.jump + C, 0.0);
+                s.stepped = false;
+                s.open = true;
+            }
+            const double w = reach.weight;
+            if (e.stepped) {
+                for (int c = 0; c < C; ++c) {
+                    if (e.jump[c] != 0.0) {
+                        s.jump[c] += w * e.jump[c];
+                    }
+                }
+                s.stepped = true;
+            }
+            for (int c = 0; c < C; ++c) {
+                s.slope[c] += w * e.slopeChange[c];
+            }
+            s.slopedSamples += e.slopedChange;
+        }
+    }
+    for (std::size_t t = 0; t < pixelCount; ++t) {
+        if (states[t].open) {
+            close(states[t], mPixels[t]);
+        }
+    }
+}
+
+} // namespace dsm

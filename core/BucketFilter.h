@@ -1,0 +1,125 @@
+#pragma once
+/// @file BucketFilter.h
+/// @brief Every pixel's visibility in a bucket from the bucket's traced samples, in one sweep
+/// over all their nodes in depth order.
+
+#include "core/PixelFilter.h"
+#include "core/TransmittanceFunction.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace dsm {
+
+/// @brief The traced samples of a rectangle of pixels [x0, x0 + width) x [y0, y0 + height),
+/// samplesPerPixel per pixel. Sample s of pixel (px, py) is at index
+/// ((py - y0) * width + (px - x0)) * samplesPerPixel + s of both arrays.
+struct SampleRegion
+{
+    int x0 = 0, y0 = 0, width = 0, height = 0;
+    int samplesPerPixel = 1;
+    /// Each sample's transmittance.
+    const TransmittanceFunction* functions = nullptr;
+    /// Each sample's position (u, v) in [0, 1)^2 inside its pixel: two doubles per sample.
+    const double* offsets = nullptr;
+};
+
+/// @brief The filtered visibility of every pixel of a bucket: pixel (i, j) gets the weighted
+/// average of the samples its filter reaches, weight float(filter.weight(dx, dy)) for the
+/// offset (dx, dy) from the sample to the pixel's centre where |dx|, |dy| <= radius and the
+/// weight is > 0, bit for bit what mergeVisibility gives for that footprint in sample order.
+///
+/// Merging each pixel's footprint on its own repays every sample's preprocessing and every
+/// comparison once per pixel the sample reaches (about 4 with the default Gaussian width 2, 9
+/// samples in 16 out of a 3 x 3 block of pixels). Here instead:
+/// 1. each sample's distinct node depths become events (its step there and its change of
+///    slope), computed once;
+/// 2. all the region's events are sorted by depth at once (a stable radix sort, so events at
+///    one depth stay in sample order, the order the pixel merge sums them in);
+/// 3. one sweep applies each event, with its weight, to each pixel it reaches; a pixel emits
+///    its nodes for a depth when its next event is deeper.
+/// The cost is one sort of the region's events plus O(1) per (event, pixel) pair: a wider
+/// filter costs what it adds, the pairs. Nothing is allocated once the buffers are warm.
+///
+/// One per thread, reused bucket after bucket; never shared.
+class BucketFilter
+{
+public:
+    /// @brief Filters the pixels [x0, x1) x [y0, y1) from @a region, which must hold every
+    /// sample their filter reaches (a margin of ceil(radius - 0.5) pixels on every side).
+    /// A pixel no sample reaches with a positive weight (possible only for a filter about
+    /// one pixel wide whose samples all lie at its edge) averages its own samples equally.
+    /// @throw ValueError if the region does not cover the pixels and their margin
+    void filter(const SampleRegion& region, const PixelFilter& filter, int x0, int y0, int x1, int y1);
+
+    /// Pixel (i, j)'s visibility, for i in [x0, x1), j in [y0, y1) of the last filter() call;
+    /// valid until the next call.
+    const VisibilityFunction& pixel(int i, int j) const
+    {
+        return mPixels[static_cast<std::size_t>(j - mY0) * static_cast<std::size_t>(mX1 - mX0) +
+                       static_cast<std::size_t>(i - mX0)];
+    }
+    /// Pixel (i, j)'s function, to be moved from or reused by the caller until the next call.
+    VisibilityFunction& pixel(int i, int j)
+    {
+        return mPixels[static_cast<std::size_t>(j - mY0) * static_cast<std::size_t>(mX1 - mX0) +
+                       static_cast<std::size_t>(i - mX0)];
+    }
+
+    /// The filter margin, in pixels, that a region must have around the pixels it filters.
+    static int margin(const PixelFilter& filter);
+
+    /// The events (distinct node depths) of the samples that last filter() call swept.
+    std::uint64_t events() const { return mEventCount; }
+
+private:
+    // A sample reaching a pixel: the pixel's index in the filtered rectangle, its float weight
+    // (as the pixel merge gets it) and the weight normalised by the pixel's total.
+    struct Reach
+    {
+        double weight;
+        float rawWeight;
+        std::uint32_t pixel;
+    };
+    // A sample's node depth: its step there and its change of slope after it, per channel.
+    template <int C> struct Event
+    {
+        double jump[C];
+        double slopeChange[C];
+        float depth;
+        std::uint32_t sample;
+        std::int32_t slopedChange; // +1: the sample starts a slope here, -1: ends one
+        bool stepped;
+    };
+    // A pixel's running sum, as the pixel merge keeps it, and the depth it is at.
+    template <int C> struct PixelState
+    {
+        double value[C], slope[C], jump[C];
+        double depth;
+        float before[MAX_CHANNELS], last[MAX_CHANNELS];
+        std::uint32_t depthKey;
+        std::int32_t slopedSamples;
+        int channels;
+        bool open, stepped, started;
+    };
+    template <int C> void sweep(const SampleRegion& region);
+    void findReaches(const SampleRegion& region, const PixelFilter& filter, bool withFallback);
+
+    int mX0 = 0, mY0 = 0, mX1 = 0, mY1 = 0;
+    std::uint64_t mEventCount = 0;
+    std::vector<VisibilityFunction> mPixels;
+    std::vector<Reach> mReaches;            // sample-major
+    std::vector<std::uint32_t> mReachStart; // per region sample, into mReaches; one past the end last
+    std::vector<double> mWeightX, mWeightY; // scratch: a sample's weight1d per column, row
+    std::vector<double> mTotals;            // per pixel: the sum of its float weights
+    std::vector<std::uint8_t> mHasFootprint, mFallback;
+    std::vector<double> mStartValues; // per pixel, 3 channels: V before any node
+    std::vector<int> mChannels;       // per pixel
+    std::vector<std::uint64_t> mKeys, mKeysScratch;
+    std::vector<Event<1>> mEvents1;
+    std::vector<Event<3>> mEvents3;
+    std::vector<PixelState<1>> mStates1;
+    std::vector<PixelState<3>> mStates3;
+};
+
+} // namespace dsm
