@@ -117,6 +117,7 @@ struct Worker
     std::vector<Ray> rays;
     std::vector<TransmittanceFunction> surfaces; // one packet's, when volumes follow
     BucketFilter filter;
+    std::vector<VisibilityFunction> compressed; // the bucket's pixels as stored, reused
 
     std::uint64_t raysTraced = 0, sampleNodes = 0, nodesBefore = 0, nodesAfter = 0, pixels = 0;
     double maxError = 0;
@@ -196,6 +197,8 @@ public:
             return;
         }
         const SampleRegion region{rx0, ry0, rw, rh, spp, w.samples.data(), w.offsets.data()};
+        const int bw = b.x1 - b.x0;
+        w.compressed.resize(static_cast<std::size_t>(bw) * static_cast<std::size_t>(b.y1 - b.y0), VisibilityFunction(1));
         // Rows of the bucket are filtered together while their samples' nodes stay under
         // MAX_FILTER_NODES, so a bucket of very deep pixels never holds all its events at once.
         constexpr std::uint64_t MAX_FILTER_NODES = 1u << 19;
@@ -215,17 +218,18 @@ public:
             for (int j = band0; j < band1; ++j) {
                 for (int i = b.x0; i < b.x1; ++i) {
                     const VisibilityFunction& visibility = w.filter.pixel(i, j);
-                    VisibilityFunction compressed = compress(visibility, mCompression);
-                    w.maxError = std::max(w.maxError, maxAbsDifference(visibility, Interpretation::Continuous,
-                                                                       compressed, mSettings.interpretation));
+                    VisibilityFunction& compressed =
+                        w.compressed[static_cast<std::size_t>(j - b.y0) * static_cast<std::size_t>(bw) +
+                                     static_cast<std::size_t>(i - b.x0)];
+                    w.maxError = std::max(w.maxError, compress(visibility, mCompression, compressed));
                     w.nodesBefore += visibility.size();
                     w.nodesAfter += compressed.size();
                     ++w.pixels;
-                    writer->writePixel(i, j, std::move(compressed));
                 }
             }
             band0 = band1;
         }
+        writer->writeBucket(b.x0, b.y0, bw, b.y1 - b.y0, w.compressed);
     }
 
 private:

@@ -24,6 +24,8 @@
 #include <thread>
 #include <vector>
 
+#include <sys/resource.h>
+
 using namespace dsm;
 
 namespace {
@@ -34,12 +36,39 @@ double median(std::vector<double> v)
     return v[v.size() / 2];
 }
 
-double secondsOf(const Scene& scene, BakeSettings settings, const std::string& out)
+// The process's CPU seconds so far, all threads (user and system).
+double cpuSeconds()
 {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+struct Timing
+{
+    double wall, cpu;
+};
+
+Timing timeOf(const Scene& scene, BakeSettings settings, const std::string& out)
+{
+    const double c0 = cpuSeconds();
     const auto t0 = std::chrono::steady_clock::now();
     bake(scene.bakeScene(), settings, out);
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return {std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), cpuSeconds() - c0};
 }
+
+// Paired rounds of two measurements: the medians of each and of the per-round ratios, which
+// a noisy neighbour slowing one whole round does not move.
+struct Paired
+{
+    std::vector<double> a, b, ratio;
+    void add(double x, double y)
+    {
+        a.push_back(x);
+        b.push_back(y);
+        ratio.push_back(x / y);
+    }
+};
 
 // The example's scene file with only the objects whose type passes @a keep.
 std::string filteredScene(const std::string& folder, const std::string& name, bool (*keep)(const std::string&))
@@ -90,7 +119,9 @@ int main(int argc, char** argv)
     const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
     std::printf("bake vs its trace-only floor, %d x %d, %d rounds (medians), %u threads\n", resolution, resolution,
                 rounds, hardware);
-    std::printf("%-18s %-22s %9s %9s %7s\n", "scene", "settings", "bake s", "floor s", "ratio");
+    std::printf("CPU seconds (all threads) of the bake and of its floor; ratio: median of the rounds' ratios;\n"
+                "wall: the same ratio in wall-clock time\n");
+    std::printf("%-18s %-22s %9s %9s %7s %7s\n", "scene", "settings", "bake s", "floor s", "ratio", "wall");
     for (const Named& n : scenes) {
         const Scene scene = loadScene(n.path);
         BakeSettings base = scene.settings;
@@ -106,13 +137,14 @@ int main(int argc, char** argv)
             s.filter = v.filter;
             BakeSettings floor = s;
             floor.traceOnly = true;
-            std::vector<double> full, trace;
+            Paired cpu, wall;
             for (int r = 0; r < rounds; ++r) {
-                full.push_back(secondsOf(scene, s, out));
-                trace.push_back(secondsOf(scene, floor, out));
+                const Timing full = timeOf(scene, s, out), trace = timeOf(scene, floor, out);
+                cpu.add(full.cpu, trace.cpu);
+                wall.add(full.wall, trace.wall);
             }
-            std::printf("%-18s %-22s %9.3f %9.3f %7.2f\n", n.name, v.name, median(full), median(trace),
-                        median(full) / median(trace));
+            std::printf("%-18s %-22s %9.3f %9.3f %7.2f %7.2f\n", n.name, v.name, median(cpu.a), median(cpu.b),
+                        median(cpu.ratio), median(wall.ratio));
         }
     }
     // The Gaussian's cost over the box, and the thread speedup, on the example.
@@ -123,15 +155,16 @@ int main(int argc, char** argv)
     box.filter = PixelFilter(FilterType::Box, 1.0);
     BakeSettings one = s;
     one.threads = 1;
-    std::vector<double> gauss, boxed, single;
+    Paired filterCpu, threadsWall;
     for (int r = 0; r < rounds; ++r) {
-        gauss.push_back(secondsOf(example, s, out));
-        boxed.push_back(secondsOf(example, box, out));
-        single.push_back(secondsOf(example, one, out));
+        const Timing gauss = timeOf(example, s, out), boxed = timeOf(example, box, out),
+                     single = timeOf(example, one, out);
+        filterCpu.add(gauss.cpu, boxed.cpu);
+        threadsWall.add(single.wall, gauss.wall);
     }
-    std::printf("example: gaussian 2 / box 1 = %.2f (%.3f s / %.3f s)\n", median(gauss) / median(boxed), median(gauss),
-                median(boxed));
-    std::printf("example: 1 thread / %u threads = %.2f (%.3f s / %.3f s)\n", hardware, median(single) / median(gauss),
-                median(single), median(gauss));
+    std::printf("example: gaussian 2 / box 1 = %.2f in CPU time (%.3f s / %.3f s)\n", median(filterCpu.ratio),
+                median(filterCpu.a), median(filterCpu.b));
+    std::printf("example: 1 thread / %u threads = %.2f in wall-clock time (%.3f s / %.3f s)\n", hardware,
+                median(threadsWall.ratio), median(threadsWall.a), median(threadsWall.b));
     return 0;
 }

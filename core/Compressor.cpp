@@ -14,13 +14,13 @@ float identity(float v) { return v; }
 
 // The slope-range algorithm (Compressor.h), keeping within eps of the input before the
 // emitted values are rounded by quantize; each origin is the rounded value, as stored.
-VisibilityFunction compressContinuous(const VisibilityFunction& input, double eps, float (*quantize)(float))
+void compressContinuous(const VisibilityFunction& input, double eps, float (*quantize)(float), VisibilityFunction& out)
 {
     const int channels = input.channels();
     const std::size_t n = input.size();
-    VisibilityFunction out(channels);
+    out.reset(channels);
     if (n == 0) {
-        return out;
+        return;
     }
 
     // The origin: the last emitted node. Its value is on the output, which may differ from the
@@ -125,18 +125,17 @@ VisibilityFunction compressContinuous(const VisibilityFunction& input, double ep
         }
         emit(slope);
     }
-    return out;
 }
 
 // The staircase for discrete readers (Compressor.h). A stair starts at depth zs and records
 // the range [lo, hi] of the input from zs up to the current depth; it holds the middle.
-VisibilityFunction compressDiscrete(const VisibilityFunction& input, double eps, float (*quantize)(float))
+void compressDiscrete(const VisibilityFunction& input, double eps, float (*quantize)(float), VisibilityFunction& out)
 {
     const int channels = input.channels();
     const std::size_t n = input.size();
-    VisibilityFunction out(channels);
+    out.reset(channels);
     if (n == 0) {
-        return out;
+        return;
     }
     const double range = 2.0 * eps; // the most one stair may cover
     double zs = input.depth(0);
@@ -241,7 +240,69 @@ VisibilityFunction compressDiscrete(const VisibilityFunction& input, double eps,
         std::copy(vi, vi + channels, vp);
     }
     endStair(std::numeric_limits<double>::infinity());
-    return out;
+}
+
+// maxAbsDifference(input, Continuous, out, Continuous) for an output whose depths are input
+// depths, as the continuous compressor's are: one walk over the input's depths with a cursor
+// into the output, the same arithmetic as maxAbsDifference's, so the same number. Returns a
+// negative value if the output has a depth the input does not (never, for this compressor).
+double differenceOnInputDepths(const VisibilityFunction& input, const VisibilityFunction& out)
+{
+    const int channels = input.channels();
+    const std::size_t n = input.size(), m = out.size();
+    if (m == 0) {
+        return n == 0 ? 0.0 : -1.0;
+    }
+    double worst = 0.0;
+    std::size_t k = 0; // the first output node not passed
+    for (std::size_t i = 0; i < n;) {
+        const float z = input.depth(i);
+        if (std::isnan(z)) {
+            return -1.0;
+        }
+        std::size_t e = i + 1;
+        while (e < n && input.depth(e) == z) {
+            ++e;
+        }
+        if (k < m && out.depth(k) < z) {
+            return -1.0; // an output depth between input depths
+        }
+        // The output's left limit and value at z: its nodes at z, or its line through z.
+        const float* held;
+        const float* next;
+        const float* at = nullptr;
+        double t = 0.0;
+        if (k < m && out.depth(k) == z) {
+            held = next = out.values(k);
+            std::size_t end = k + 1;
+            while (end < m && out.depth(end) == z) {
+                ++end;
+            }
+            at = out.values(end - 1);
+            k = end;
+        } else if (k == 0) {
+            held = next = out.values(0);
+        } else if (k == m) {
+            held = next = out.values(m - 1);
+        } else {
+            held = out.values(k - 1);
+            next = out.values(k);
+            const double z0 = out.depth(k - 1), z1 = out.depth(k);
+            t = (static_cast<double>(z) - z0) / (z1 - z0);
+        }
+        const float* inBefore = input.values(i);
+        const float* inAt = input.values(e - 1);
+        for (int c = 0; c < channels; ++c) {
+            const double a = held[c];
+            const double before = t == 0.0 ? a : a + t * (double(next[c]) - a);
+            const double after = at ? double(at[c]) : before;
+            for (const double d : {std::abs(double(inBefore[c]) - before), std::abs(double(inAt[c]) - after)}) {
+                worst = std::max(worst, std::isnan(d) ? INFINITY : d);
+            }
+        }
+        i = e;
+    }
+    return k == m ? worst : -1.0;
 }
 
 } // namespace
@@ -255,6 +316,13 @@ VisibilityFunction compress(const VisibilityFunction& input, float epsilon)
 
 VisibilityFunction compress(const VisibilityFunction& input, const CompressionOptions& options)
 {
+    VisibilityFunction out(input.channels());
+    compress(input, options, out);
+    return out;
+}
+
+double compress(const VisibilityFunction& input, const CompressionOptions& options, VisibilityFunction& out)
+{
     const float epsilon = options.epsilon;
     if (!(epsilon >= 0.0f) || !std::isfinite(epsilon)) {
         DSM_THROW(ValueError, "compression tolerance is " << epsilon << ", expected a finite value >= 0");
@@ -267,8 +335,14 @@ VisibilityFunction compress(const VisibilityFunction& input, const CompressionOp
     // Keep within what the rounding leaves of epsilon, so the stored values are within it.
     const double eps = static_cast<double>(epsilon) - options.quantizationError;
     float (*quantize)(float) = options.quantize ? options.quantize : identity;
-    return options.interpretation == Interpretation::Discrete ? compressDiscrete(input, eps, quantize)
-                                                               : compressContinuous(input, eps, quantize);
+    if (options.interpretation == Interpretation::Discrete) {
+        // Stairs start between input depths: the general measure.
+        compressDiscrete(input, eps, quantize, out);
+        return maxAbsDifference(input, Interpretation::Continuous, out, Interpretation::Discrete);
+    }
+    compressContinuous(input, eps, quantize, out);
+    const double error = differenceOnInputDepths(input, out);
+    return error >= 0.0 ? error : maxAbsDifference(input, out);
 }
 
 } // namespace dsm

@@ -63,4 +63,14 @@ VisibilityFunction compress(const VisibilityFunction& input, float epsilon);
 ///        larger than epsilon
 VisibilityFunction compress(const VisibilityFunction& input, const CompressionOptions& options);
 
+/// @brief compress(input, options) into @a out, reusing its memory (the bake compresses every
+/// pixel through one per thread), returning the error the result has:
+/// maxAbsDifference(input, Interpretation::Continuous, out, options.interpretation), exactly.
+///
+/// For a continuous map it is measured inside the compressor, on the input's own depths
+/// (where the output's are), in one pass over nodes still in cache; for a discrete map by
+/// maxAbsDifference, since stairs start between input depths.
+/// @throw as compress(input, options)
+double compress(const VisibilityFunction& input, const CompressionOptions& options, VisibilityFunction& out);
+
 } // namespace dsm

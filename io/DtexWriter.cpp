@@ -207,6 +207,30 @@ void DtexWriter::writeBucket(int x0, int y0, int w, int h, const std::vector<Vis
         DSM_THROW(ValueError, mPath << ": a " << w << "x" << h << " bucket needs " << static_cast<long long>(w) * h
                                     << " functions, got " << functions.size());
     }
+    // A bucket that is exactly one untouched tile is encoded straight from the caller's
+    // functions: nothing is copied or allocated per pixel.
+    const int tx = w > 0 ? x0 / mSettings.tileWidth : 0, ty = h > 0 ? y0 / mSettings.tileHeight : 0;
+    const bool wholeTile = w > 0 && h > 0 && x0 >= 0 && y0 >= 0 && x0 == tx * mSettings.tileWidth &&
+                           y0 == ty * mSettings.tileHeight && tx < mTilesX && ty < mTilesY &&
+                           w == std::min(mSettings.tileWidth, mSettings.width - x0) &&
+                           h == std::min(mSettings.tileHeight, mSettings.height - y0);
+    if (wholeTile) {
+        for (int j = 0; j < h; ++j) {
+            for (int i = 0; i < w; ++i) {
+                checkFunction(x0 + i, y0 + j, functions[static_cast<std::size_t>(j) * static_cast<std::size_t>(w) + i]);
+            }
+        }
+        const int tileIndex = ty * mTilesX + tx;
+        std::unique_lock<std::mutex> lock(mMutex);
+        failIfBroken();
+        if (mStates[static_cast<std::size_t>(tileIndex)] == TileState::Untouched) {
+            mStates[static_cast<std::size_t>(tileIndex)] = TileState::Encoding;
+            ++mEncodingCount;
+            mStats.peakBufferedTiles = std::max(mStats.peakBufferedTiles, mPending.size() + mReady.size() + mEncodingCount);
+            encodeAndQueue(lock, tileIndex, functions.data());
+            return;
+        }
+    }
     for (int j = 0; j < h; ++j) {
         for (int i = 0; i < w; ++i) {
             writePixel(x0 + i, y0 + j, functions[static_cast<std::size_t>(j) * static_cast<std::size_t>(w) + i]);
@@ -258,11 +282,16 @@ void DtexWriter::completeTile(std::unique_lock<std::mutex>& lock, int tileIndex)
     std::unique_ptr<PendingTile> pending = std::move(mPending[tileIndex]);
     mPending.erase(tileIndex);
     ++mEncodingCount;
+    encodeAndQueue(lock, tileIndex, pending->pixels.data());
+}
+
+void DtexWriter::encodeAndQueue(std::unique_lock<std::mutex>& lock, int tileIndex, const VisibilityFunction* pixels)
+{
     // Encoding and compression run outside the lock, so bake threads compress in parallel.
     lock.unlock();
     EncodedTile encoded;
     try {
-        encoded = encodeTile(tileIndex, pending.get());
+        encoded = encodeTile(tileIndex, pixels);
     } catch (const std::exception& e) {
         lock.lock();
         --mEncodingCount;
@@ -270,7 +299,6 @@ void DtexWriter::completeTile(std::unique_lock<std::mutex>& lock, int tileIndex)
         mBrokenReason = e.what();
         throw;
     }
-    pending.reset();
     lock.lock();
     --mEncodingCount;
     mReady.emplace(tileIndex, std::move(encoded));
@@ -278,7 +306,7 @@ void DtexWriter::completeTile(std::unique_lock<std::mutex>& lock, int tileIndex)
     flushReadyTiles();
 }
 
-DtexWriter::EncodedTile DtexWriter::encodeTile(int tileIndex, const PendingTile* pending) const
+DtexWriter::EncodedTile DtexWriter::encodeTile(int tileIndex, const VisibilityFunction* pixelFunctions) const
 {
     const DtexWriterSettings& s = mSettings;
     const int tx = tileIndex % mTilesX;
@@ -291,9 +319,9 @@ DtexWriter::EncodedTile DtexWriter::encodeTile(int tileIndex, const PendingTile*
     out.entry.tileX = static_cast<std::uint32_t>(tx);
     out.entry.tileY = static_cast<std::uint32_t>(ty);
     std::uint64_t nodes = 0;
-    if (pending) {
-        for (const VisibilityFunction& f : pending->pixels) {
-            nodes += f.size();
+    if (pixelFunctions) {
+        for (std::size_t i = 0; i < pixels; ++i) {
+            nodes += pixelFunctions[i].size();
         }
     }
     if (nodes == 0) { // all pixels empty: no bytes, offset 0
@@ -314,7 +342,7 @@ DtexWriter::EncodedTile DtexWriter::encodeTile(int tileIndex, const PendingTile*
     std::uint64_t pos = DTEX_TILE_HEADER_SIZE + 8u * pixels;
     const bool half = s.valueEncoding == ValueEncoding::Float16;
     for (std::size_t i = 0; i < pixels; ++i) {
-        const VisibilityFunction& f = pending->pixels[i];
+        const VisibilityFunction& f = pixelFunctions[i];
         putU64(p + DTEX_TILE_HEADER_SIZE + 8u * i, pos);
         const std::size_t n = f.size();
         putU32(p + pos, static_cast<std::uint32_t>(n));
@@ -323,13 +351,17 @@ DtexWriter::EncodedTile DtexWriter::encodeTile(int tileIndex, const PendingTile*
             putF32(p + pos, z);
             pos += 4;
         }
+        // A grey function in an RGB file stores its value in every channel.
+        const int copies = f.channels() == 1 ? static_cast<int>(channels) : 1;
         for (float v : f.valueData()) {
-            if (half) {
-                putU16(p + pos, floatToHalf(v));
-                pos += 2;
-            } else {
-                putF32(p + pos, v);
-                pos += 4;
+            for (int c = 0; c < copies; ++c) {
+                if (half) {
+                    putU16(p + pos, floatToHalf(v));
+                    pos += 2;
+                } else {
+                    putF32(p + pos, v);
+                    pos += 4;
+                }
             }
         }
     }
@@ -410,7 +442,7 @@ void DtexWriter::finish()
             if (mStates[i] != TileState::Done) {
                 const int index = static_cast<int>(i);
                 auto it = mPending.find(index);
-                mReady.emplace(index, encodeTile(index, it == mPending.end() ? nullptr : it->second.get()));
+                mReady.emplace(index, encodeTile(index, it == mPending.end() ? nullptr : it->second->pixels.data()));
                 if (it != mPending.end()) {
                     mPending.erase(it);
                 }

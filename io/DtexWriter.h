@@ -83,6 +83,9 @@ public:
     void writePixel(int x, int y, VisibilityFunction&& function);
 
     /// @brief Stores a bucket of w x h pixels at (x0, y0), @a functions row-major (w * h).
+    /// A bucket that is exactly one tile none of whose pixels were written yet is encoded
+    /// straight from @a functions (the bake's buckets are tiles): no copy, no allocation
+    /// per pixel, and the caller may reuse @a functions as soon as this returns.
     /// @throw as writePixel, and ValueError if functions.size() != w * h
     void writeBucket(int x0, int y0, int w, int h, const std::vector<VisibilityFunction>& functions);
 
@@ -125,7 +128,10 @@ private:
     void checkFunction(int x, int y, const VisibilityFunction& function) const;
     // Called with the lock held: moves the completed tile out, unlocks while encoding.
     void completeTile(std::unique_lock<std::mutex>& lock, int tileIndex);
-    EncodedTile encodeTile(int tileIndex, const PendingTile* pending) const;
+    // Called with the lock held, for a tile in state Encoding: encodes @a pixels (the tile's
+    // functions in row-major order) without the lock, then queues and flushes it.
+    void encodeAndQueue(std::unique_lock<std::mutex>& lock, int tileIndex, const VisibilityFunction* pixels);
+    EncodedTile encodeTile(int tileIndex, const VisibilityFunction* pixels) const;
     void flushReadyTiles();
     void writeAt(std::uint64_t offset, const std::uint8_t* data, std::size_t size);
     void failIfBroken() const;

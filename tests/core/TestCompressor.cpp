@@ -253,6 +253,7 @@ TEST_CASE("Compressor: both interpretations keep the bound at depths from 1e-3 t
     std::uniform_int_distribution<int> count(1, 6);
     // (scale, offset): grid spacing 0.25 scale; 1e6 + 0.25 is 4 float steps apart.
     const double placements[][2] = {{1e-4, 1e-3}, {1.0, 0.0}, {100.0, 50.0}, {1.0, 1e5}, {1e3, 1e6}, {1.0, 1e6}};
+    VisibilityFunction reused(1);
     for (int trial = 0; trial < 1500; ++trial) {
         const int channels = trial % 3 == 0 ? 3 : 1;
         std::vector<TransmittanceFunction> samples;
@@ -274,6 +275,10 @@ TEST_CASE("Compressor: both interpretations keep the bound at depths from 1e-3 t
                         options.quantizationError = 1.0f / 1024;
                     }
                     const VisibilityFunction out = compress(in, options);
+                    // The bake's form: into a reused function, with the error measured inside.
+                    const double measured = compress(in, options, reused);
+                    REQUIRE(reused == out);
+                    REQUIRE(measured == maxAbsDifference(in, Interpretation::Continuous, out, interpretation));
                     INFO("input " << in << "\noutput " << out << "\neps " << eps << ", "
                                   << toString(interpretation) << (options.quantize ? ", quantised" : ""));
                     REQUIRE_NOTHROW(out.validate(0.0f)); // in [0, 1], non-increasing

@@ -222,6 +222,73 @@ TEST_CASE("DtexWriter: the file is byte-identical whatever order and thread the 
     CHECK(readBytes(buckets.path) == expected);
 }
 
+TEST_CASE("DtexWriter: whole-tile buckets are encoded in place, byte-identical to pixel writes", "[io][writer]")
+{
+    // The bake's path: buckets that are exactly tiles (partial ones at the right and bottom
+    // edges too), from two threads, grey functions among RGB ones.
+    DtexWriterSettings s = basicSettings(23, 17, 5);
+    s.channels = 3;
+    s.compression = TileCompression::Zstd;
+    RandomMap map = randomMap(7, s, 12);
+    for (std::size_t p = 0; p < map.pixels.size(); p += 3) {
+        VisibilityFunction grey(1);
+        for (std::size_t i = 0; i < map.pixels[p].size(); ++i) {
+            grey.appendUniform(map.pixels[p].depth(i), map.pixels[p].value(i, 0));
+        }
+        map.pixels[p] = grey;
+    }
+    TempFile reference("tiles_ref.dtex");
+    {
+        DtexWriter writer(reference.path, s);
+        for (int y = 0; y < s.height; ++y) {
+            for (int x = 0; x < s.width; ++x) {
+                writer.writePixel(x, y, map.at(x, y));
+            }
+        }
+        writer.finish();
+    }
+    TempFile tiles("tiles_buckets.dtex");
+    {
+        DtexWriter writer(tiles.path, s);
+        std::vector<std::thread> threads;
+        for (int t = 0; t < 2; ++t) {
+            threads.emplace_back([&, t]() {
+                std::vector<VisibilityFunction> fs; // reused bucket after bucket, as the bake does
+                int bucket = 0;
+                for (int by = 0; by < s.height; by += 5) {
+                    for (int bx = 0; bx < s.width; bx += 5, ++bucket) {
+                        if (bucket % 2 != t) {
+                            continue;
+                        }
+                        const int w = std::min(5, s.width - bx), h = std::min(5, s.height - by);
+                        fs.resize(static_cast<std::size_t>(w * h), VisibilityFunction(1));
+                        for (int y = by; y < by + h; ++y) {
+                            for (int x = bx; x < bx + w; ++x) {
+                                fs[static_cast<std::size_t>((y - by) * w + (x - bx))] = map.at(x, y);
+                            }
+                        }
+                        writer.writeBucket(bx, by, w, h, fs);
+                    }
+                }
+            });
+        }
+        for (std::thread& th : threads) {
+            th.join();
+        }
+        writer.finish();
+    }
+    CHECK(readBytes(tiles.path) == readBytes(reference.path));
+
+    // A tile already started pixel by pixel, or already written, is not written again.
+    TempFile twice("tiles_twice.dtex");
+    DtexWriter writer(twice.path, s);
+    const std::vector<VisibilityFunction> tile(25, VisibilityFunction(3));
+    writer.writePixel(2, 2, VisibilityFunction(3));
+    CHECK_THROWS_WITH(writer.writeBucket(0, 0, 5, 5, tile), Catch::Contains("written twice"));
+    writer.writeBucket(5, 0, 5, 5, tile);
+    CHECK_THROWS_WITH(writer.writeBucket(5, 0, 5, 5, tile), Catch::Contains("written twice"));
+}
+
 TEST_CASE("DtexWriter: memory holds only tiles still being filled when pixels come in row order", "[io][writer]")
 {
     DtexWriterSettings s = basicSettings(40, 40, 8);
