@@ -243,7 +243,8 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
             const double dz = hasNext ? static_cast<double>(z[last + 1]) - z[first] : 0.0; // > 0
             Event<C> e;
             e.depth = z[first];
-            e.sample = static_cast<std::uint32_t>(g);
+            e.reachBegin = mReachStart[g];
+            e.reachCount = mReachStart[g + 1] - mReachStart[g];
             e.stepped = false;
             bool nowSloped = false;
             for (int c = 0; c < C; ++c) {
@@ -259,7 +260,7 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
                 e.slopeChange[c] = newSlope - slope[c];
                 slope[c] = newSlope;
             }
-            e.slopedChange = static_cast<std::int32_t>(nowSloped) - static_cast<std::int32_t>(sloped);
+            e.slopedChange = static_cast<std::int8_t>(static_cast<int>(nowSloped) - static_cast<int>(sloped));
             sloped = nowSloped;
             mKeys.push_back(std::uint64_t(orderedDepthBits(e.depth)) << 32 | events.size());
             events.push_back(e);
@@ -307,7 +308,7 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
             for (int c = 0; c < s.channels; ++c) {
                 s.value[c] += s.jump[c];
             }
-            float after[MAX_CHANNELS];
+            float after[MAX_CHANNELS] = {};
             store(s, after);
             if (!std::equal(s.before, s.before + s.channels, after)) {
                 out.append(zf, after);
@@ -317,13 +318,20 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
     };
 
     const std::size_t keyCount = mKeys.size();
+    // Events and their reaches are visited in depth order, at random in memory: both are
+    // fetched ahead (the event 16 keys ahead, its reaches 8 ahead once the event is in).
+    constexpr std::size_t EVENT_AHEAD = 16, REACH_AHEAD = 8;
     for (std::size_t k = 0; k < keyCount; ++k) {
-        if (k + 16 < keyCount) {
-            __builtin_prefetch(&events[static_cast<std::uint32_t>(mKeys[k + 16])]);
+        if (k + EVENT_AHEAD < keyCount) {
+            __builtin_prefetch(&events[static_cast<std::uint32_t>(mKeys[k + EVENT_AHEAD])]);
+        }
+        if (k + REACH_AHEAD < keyCount) {
+            __builtin_prefetch(&mReaches[events[static_cast<std::uint32_t>(mKeys[k + REACH_AHEAD])].reachBegin]);
         }
         const std::uint32_t depthKey = static_cast<std::uint32_t>(mKeys[k] >> 32);
         const Event<C>& e = events[static_cast<std::uint32_t>(mKeys[k])];
-        for (std::uint32_t r = mReachStart[e.sample]; r < mReachStart[e.sample + 1]; ++r) {
+        const std::uint32_t reachEnd = e.reachBegin + e.reachCount;
+        for (std::uint32_t r = e.reachBegin; r < reachEnd; ++r) {
             const Reach& reach = mReaches[r];
             PixelState<C>& s = states[reach.pixel];
             if (s.open && s.depthKey != depthKey) {

@@ -87,8 +87,9 @@ private:
         double jump[C];
         double slopeChange[C];
         float depth;
-        std::uint32_t sample;
-        std::int32_t slopedChange; // +1: the sample starts a slope here, -1: ends one
+        std::uint32_t reachBegin; // the sample's reaches: [reachBegin, reachBegin + reachCount)
+        std::uint32_t reachCount;
+        std::int8_t slopedChange; // +1: the sample starts a slope here, -1: ends one
         bool stepped;
     };
     // A pixel's running sum, as the pixel merge keeps it, and the depth it is at.
