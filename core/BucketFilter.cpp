@@ -273,8 +273,9 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
     }
     sortByDepth(mKeys, mKeysScratch);
 
-    // 4. The sweep. Each pixel keeps the pixel merge's running value and slope; a depth's
-    // nodes are emitted when the pixel's next event is deeper (or at the end).
+    // 4. The sweep. Each event opens the pixels it reaches at its depth (their running value
+    // moves along the slope to it, as in the pixel merge) and adds its step and change of
+    // slope there.
     const std::size_t pixelCount = mPixels.size();
     states.resize(pixelCount);
     for (std::size_t t = 0; t < pixelCount; ++t) {
@@ -291,11 +292,20 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
         s.channels = mChannels[t];
         s.open = s.stepped = s.started = false;
     }
-    auto store = [](PixelState<C>& s, float* out) {
-        for (int c = 0; c < s.channels; ++c) {
+    // A grey sweep knows its pixels are grey.
+    auto channelsOf = [](const PixelState<C>& s) { return C == 1 ? 1 : s.channels; };
+    auto store = [&](PixelState<C>& s, float* out) {
+        for (int c = 0; c < channelsOf(s); ++c) {
             // Clamping only removes rounding noise: the exact sum is in [0, 1] and non-increasing.
             out[c] = std::min(s.last[c], static_cast<float>(std::clamp(s.value[c], 0.0, 1.0)));
             s.last[c] = out[c];
+        }
+    };
+    auto append = [](VisibilityFunction& out, float z, const float* values) {
+        if constexpr (C == 1) {
+            out.appendUniform(z, values[0]);
+        } else {
+            out.append(z, values);
         }
     };
     auto close = [&](PixelState<C>& s, VisibilityFunction& out) {
@@ -303,15 +313,15 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
             std::fill(s.slope, s.slope + C, 0.0); // drop accumulated rounding exactly
         }
         const float zf = static_cast<float>(s.depth);
-        out.append(zf, s.before);
+        append(out, zf, s.before);
         if (s.stepped) {
-            for (int c = 0; c < s.channels; ++c) {
+            for (int c = 0; c < channelsOf(s); ++c) {
                 s.value[c] += s.jump[c];
             }
-            float after[MAX_CHANNELS] = {};
+            float after[C] = {};
             store(s, after);
-            if (!std::equal(s.before, s.before + s.channels, after)) {
-                out.append(zf, after);
+            if (!std::equal(s.before, s.before + channelsOf(s), after)) {
+                append(out, zf, after);
             }
         }
         s.open = false;
@@ -334,17 +344,18 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
         for (std::uint32_t r = e.reachBegin; r < reachEnd; ++r) {
             const Reach& reach = mReaches[r];
             PixelState<C>& s = states[reach.pixel];
+            // A pixel emits a depth's nodes when its next event is deeper (or at the end).
             if (s.open && s.depthKey != depthKey) {
                 close(s, mPixels[reach.pixel]);
             }
             if (!s.open) {
                 if (s.started) {
-                    for (int c = 0; c < s.channels; ++c) {
+                    for (int c = 0; c < channelsOf(s); ++c) {
                         s.value[c] += s.slope[c] * (e.depth - s.depth);
                     }
                 }
                 s.started = true;
-                s.depth = e.depth;
+                s.depth = e.depth; // the first event's depth, as the pixel merge takes it (-0 or +0)
                 s.depthKey = depthKey;
                 store(s, s.before);
                 std::fill(s.jump, s.jump + C, 0.0);

@@ -97,7 +97,7 @@ private:
     {
         double value[C], slope[C], jump[C];
         double depth;
-        float before[MAX_CHANNELS], last[MAX_CHANNELS];
+        float before[C], last[C];
         std::uint32_t depthKey;
         std::int32_t slopedSamples;
         int channels;
