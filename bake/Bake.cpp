@@ -200,8 +200,12 @@ public:
         const int bw = b.x1 - b.x0;
         w.compressed.resize(static_cast<std::size_t>(bw) * static_cast<std::size_t>(b.y1 - b.y0), VisibilityFunction(1));
         // Rows of the bucket are filtered together while their samples' nodes stay under
-        // MAX_FILTER_NODES, so a bucket of very deep pixels never holds all its events at once.
-        constexpr std::uint64_t MAX_FILTER_NODES = 1u << 19;
+        // MAX_FILTER_NODES: the band's events and exact pixel functions (about 64 bytes per
+        // sample node with the default filter) then stay in the core's cache until they are
+        // compressed, and a bucket of very deep pixels never holds all its events at once.
+        // Measured on the example and its hair: 5-8% less CPU than whole buckets (1 << 19);
+        // 1 << 12 repeats too much of the margin rows.
+        constexpr std::uint64_t MAX_FILTER_NODES = 1u << 14;
         for (int band0 = b.y0; band0 < b.y1;) {
             int band1 = band0 + 1;
             auto nodesOf = [&](int j0, int j1) { // nodes of the region rows pixels [j0, j1) reach

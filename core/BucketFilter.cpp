@@ -166,27 +166,18 @@ void BucketFilter::filter(const SampleRegion& region, const PixelFilter& filter,
         findReaches(region, filter, true);
     }
 
-    // 2. Normalised weights, and every pixel's value before its first node and channel count.
-    mStartValues.assign(3 * pixelCount, 0.0);
+    // 2. Normalised weights, and every pixel's channel count (from the functions' headers
+    // alone: their nodes are first read when they become events).
     mChannels.assign(pixelCount, 1);
     int regionChannels = 1;
     for (std::size_t g = 0; g < sampleCount; ++g) {
         const TransmittanceFunction& f = region.functions[g];
+        const int fc = f.empty() ? 1 : f.channels();
+        regionChannels = std::max(regionChannels, mReachStart[g] < mReachStart[g + 1] ? fc : 1);
         for (std::uint32_t r = mReachStart[g]; r < mReachStart[g + 1]; ++r) {
             Reach& reach = mReaches[r];
             reach.weight = reach.rawWeight / mTotals[reach.pixel];
-            double* value = &mStartValues[3 * std::size_t(reach.pixel)];
-            if (f.empty()) { // 1 everywhere
-                for (int c = 0; c < 3; ++c) {
-                    value[c] += reach.weight;
-                }
-                continue;
-            }
-            mChannels[reach.pixel] = std::max(mChannels[reach.pixel], f.channels());
-            regionChannels = std::max(regionChannels, f.channels());
-            for (int c = 0; c < 3; ++c) {
-                value[c] += reach.weight * f.value(0, f.channels() == 1 ? 0 : c);
-            }
+            mChannels[reach.pixel] = std::max(mChannels[reach.pixel], fc);
         }
     }
     mPixels.resize(pixelCount, VisibilityFunction(1));
@@ -220,12 +211,22 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
     }();
 
     // 3. One event per distinct node depth of every sample that reaches a pixel: its step
-    // (after minus before) and its change of slope, as the pixel merge computes them.
+    // (after minus before) and its change of slope, as the pixel merge computes them; and
+    // each pixel's value before any node, summed in sample order as the pixel merge does.
     events.clear();
     mKeys.clear();
+    const std::size_t pixelCount = mPixels.size();
+    mStartValues.assign(3 * pixelCount, 0.0);
     const std::size_t sampleCount = mReachStart.size() - 1;
     for (std::size_t g = 0; g < sampleCount; ++g) {
         const TransmittanceFunction& f = region.functions[g];
+        for (std::uint32_t r = mReachStart[g]; r < mReachStart[g + 1]; ++r) {
+            const Reach& reach = mReaches[r];
+            double* value = &mStartValues[3 * std::size_t(reach.pixel)];
+            for (int c = 0; c < 3; ++c) { // an empty function is 1 everywhere
+                value[c] += f.empty() ? reach.weight : reach.weight * f.value(0, f.channels() == 1 ? 0 : c);
+            }
+        }
         if (f.empty() || mReachStart[g] == mReachStart[g + 1]) {
             continue;
         }
@@ -276,7 +277,6 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
     // 4. The sweep. Each event opens the pixels it reaches at its depth (their running value
     // moves along the slope to it, as in the pixel merge) and adds its step and change of
     // slope there.
-    const std::size_t pixelCount = mPixels.size();
     states.resize(pixelCount);
     for (std::size_t t = 0; t < pixelCount; ++t) {
         PixelState<C>& s = states[t];
