@@ -27,4 +27,7 @@ endif()
 if(TARGET dsm_app)
   add_executable(dsm_bench_bake BenchBake.cpp)
   target_link_libraries(dsm_bench_bake PRIVATE dsm_app dsm_warnings)
+  # --memory runs the real command line in child processes.
+  target_compile_definitions(dsm_bench_bake PRIVATE DSM_BINARY="$<TARGET_FILE:dsm>")
+  add_dependencies(dsm_bench_bake dsm)
 endif()
