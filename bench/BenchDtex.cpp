@@ -1,6 +1,15 @@
 // DTEX benchmarks: lookups per second (point and 3x3, warm and cold cache, coherent and
 // random), and writer throughput in MB/s. Built with -DDSM_BUILD_BENCH=ON.
 //
+// `dsm_bench_io --scaling [--runs=N] [--seconds=S] [--map=FILE.dtex]` instead prints a table:
+// per-thread lookup rates on 1 and 2 threads for point and 3x3 lookups, random, coherent and
+// render-shaped (camera-ordered points, below), each for the library and for a baseline (the
+// lookup path before the per-context tile table: 4 tiles per context, every other tile
+// through the shared cache's lock and a shared_ptr copy), run alternately in one process,
+// with medians over the runs and the 2-thread / 1-thread ratios. With --map it also runs the
+// render-shaped walk over that map (e.g. the example's epsilon-0 bake) through a cache of the
+// default budget, cold, and reports tile decodes.
+//
 // The map: 1024 x 1024 pixels in 64 x 64 tiles, grey float32, about 16 nodes a pixel
 // (random steps and ramps), so 256 tiles and about 130 MB of nodes in memory. Cold lookups
 // use a cache budget of 0 (only the tile just loaded is kept) and random points, so nearly
@@ -11,10 +20,16 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <random>
 #include <string>
+#include <thread>
 #include <unistd.h>
 #include <vector>
 
@@ -211,11 +226,404 @@ void BM_Writer(benchmark::State& state)
 } // namespace
 
 BENCHMARK(BM_PointWarmRandom)->Threads(1)->Threads(2)->UseRealTime();
-BENCHMARK(BM_PointWarmCoherent);
+BENCHMARK(BM_PointWarmCoherent)->Threads(1)->Threads(2)->UseRealTime();
 BENCHMARK(BM_Box3x3WarmRandom)->Threads(1)->Threads(2)->UseRealTime();
-BENCHMARK(BM_Box3x3WarmCoherent);
+BENCHMARK(BM_Box3x3WarmCoherent)->Threads(1)->Threads(2)->UseRealTime();
 BENCHMARK(BM_PointCold);
 BENCHMARK(BM_Box3x3Cold);
 BENCHMARK(BM_Writer)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(3);
 
-BENCHMARK_MAIN();
+namespace {
+
+// ---- The baseline: the lookup path as it was, rebuilt from the public API -----------------
+
+struct BaselineContext
+{
+    struct Slot
+    {
+        int index = -1;
+        std::shared_ptr<const DeepTile> tile;
+    };
+    std::array<Slot, 4> tiles;
+    unsigned next = 0;
+    std::array<std::int64_t, 256> cursorPixel;
+    std::array<std::uint32_t, 256> cursorNode{};
+    BaselineContext() { cursorPixel.fill(-1); }
+};
+
+void baselinePixel(const DeepShadowMap& map, int i, int j, double z, float* out, BaselineContext& ctx)
+{
+    const TileSource& src = map.source();
+    const int tx = i / src.tileWidth(), ty = j / src.tileHeight();
+    const int index = ty * src.tilesX() + tx;
+    if (src.isEmpty(index)) {
+        std::fill(out, out + map.channels(), 1.0f);
+        return;
+    }
+    const DeepTile* tile = nullptr;
+    for (const auto& slot : ctx.tiles) {
+        if (slot.index == index) {
+            tile = slot.tile.get();
+        }
+    }
+    if (!tile) {
+        auto& slot = ctx.tiles[ctx.next++ % 4];
+        slot.tile = map.cache().tile(index);
+        slot.index = index;
+        tile = slot.tile.get();
+    }
+    const PixelNodes nodes = tile->pixel(i - tx * src.tileWidth(), j - ty * src.tileHeight());
+    const std::size_t c = static_cast<std::size_t>((i & 15) | ((j & 15) << 4));
+    const std::int64_t key = static_cast<std::int64_t>(j) * map.width() + i;
+    if (ctx.cursorPixel[c] != key) {
+        ctx.cursorPixel[c] = key;
+        ctx.cursorNode[c] = nodes.count / 2;
+    }
+    EvaluationCursor cursor;
+    cursor.node = ctx.cursorNode[c];
+    evaluatePixel(nodes, z, out, cursor, map.interpretation());
+    ctx.cursorNode[c] = static_cast<std::uint32_t>(cursor.node);
+}
+
+float baselineLookup(const DeepShadowMap& map, double x, double y, double z, const PixelFilter& filter,
+                     BaselineContext& ctx)
+{
+    const double r = filter.radius();
+    const int i0 = static_cast<int>(std::ceil(x - r - 0.5)), i1 = static_cast<int>(std::floor(x + r - 0.5));
+    const int j0 = static_cast<int>(std::ceil(y - r - 0.5)), j1 = static_cast<int>(std::floor(y + r - 0.5));
+    double sum = 0, weights = 0;
+    float v[MAX_CHANNELS];
+    for (int j = j0; j <= j1; ++j) {
+        const double wy = filter.weight1d(j + 0.5 - y);
+        for (int i = i0; i <= i1; ++i) {
+            const double w = wy * filter.weight1d(i + 0.5 - x);
+            if (w == 0.0) {
+                continue;
+            }
+            weights += w;
+            if (i >= 0 && j >= 0 && i < map.width() && j < map.height()) {
+                baselinePixel(map, i, j, z, v, ctx);
+                sum += w * v[0];
+            } else {
+                sum += w;
+            }
+        }
+    }
+    return weights > 0 ? static_cast<float>(sum / weights) : 1.0f;
+}
+
+// ---- Render-shaped points ----------------------------------------------------------------
+
+struct RasterSample
+{
+    double x, y, z;
+};
+
+// Camera-ordered shading points through a map: a camera of w x h pixels looks at the light's
+// raster obliquely (rotated 30 degrees, so a camera row crosses light tiles diagonally), and
+// each camera ray gives `steps` volume shading points along a line in the light's raster,
+// their depths walking through the pixel's stored depth range (as a ray marching through a
+// volume does). Rows in order, as `dsm render` hands rows to its threads.
+std::vector<RasterSample> renderPoints(const DeepShadowMap& map, int w, int h, int steps)
+{
+    std::vector<RasterSample> points;
+    points.reserve(static_cast<std::size_t>(w) * h * steps);
+    const double c = std::cos(0.5236), s = std::sin(0.5236);
+    const double W = map.width(), H = map.height();
+    for (int cy = 0; cy < h; ++cy) {
+        for (int cx = 0; cx < w; ++cx) {
+            const double u = (cx + 0.5) / w - 0.5, v = (cy + 0.5) / h - 0.5;
+            const double bx = W * (0.5 + 0.8 * (c * u - s * v)), by = H * (0.5 + 0.8 * (s * u + c * v));
+            for (int k = 0; k < steps; ++k) {
+                const double x = std::clamp(bx + 0.15 * k, 0.0, W - 1e-3), y = std::clamp(by + 0.1 * k, 0.0, H - 1e-3);
+                const DepthRange range = map.depthRange(static_cast<int>(x), static_cast<int>(y));
+                const double t = (k + 0.5) / steps;
+                const double z = range.empty() ? 1.0 : range.nearest + t * (range.farthest - range.nearest);
+                points.push_back({x, y, z});
+            }
+        }
+    }
+    return points;
+}
+
+// ---- The scaling table -------------------------------------------------------------------
+
+struct Kind
+{
+    const char* name;
+    std::vector<RasterSample> points;
+    PixelFilter filter;
+};
+
+// Lookups per second per thread: `threads` threads, each walking the points from its own
+// offset (render-shaped: its own rows) for `seconds`.
+double perThreadRate(const DeepShadowMap& map, const Kind& kind, int threads, double seconds, bool baseline)
+{
+    std::atomic<bool> stop{false};
+    std::atomic<int> ready{0};
+    std::vector<std::uint64_t> counts(static_cast<std::size_t>(threads));
+    std::vector<std::thread> pool;
+    LookupOptions options;
+    options.filter = kind.filter;
+    for (int t = 0; t < threads; ++t) {
+        pool.emplace_back([&, t]() {
+            LookupContext ctx;
+            BaselineContext bctx;
+            const std::size_t n = kind.points.size();
+            std::size_t k = static_cast<std::size_t>(t) * (n / static_cast<std::size_t>(threads));
+            std::uint64_t done = 0;
+            float sum = 0, out[MAX_CHANNELS];
+            ++ready;
+            while (ready.load() < threads) {
+            }
+            while (!stop.load(std::memory_order_relaxed)) {
+                for (int b = 0; b < 256; ++b) {
+                    const RasterSample& p = kind.points[k];
+                    k = k + 1 == n ? 0 : k + 1;
+                    if (baseline) {
+                        sum += baselineLookup(map, p.x, p.y, p.z, kind.filter, bctx);
+                    } else {
+                        map.lookupRaster(p.x, p.y, p.z, options, ctx, out);
+                        sum += out[0];
+                    }
+                }
+                done += 256;
+            }
+            benchmark::DoNotOptimize(sum);
+            counts[static_cast<std::size_t>(t)] = done;
+        });
+    }
+    while (ready.load() < threads) {
+    }
+    const auto start = std::chrono::steady_clock::now();
+    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+    stop = true;
+    for (auto& th : pool) {
+        th.join();
+    }
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::uint64_t total = 0;
+    for (auto c : counts) {
+        total += c;
+    }
+    return static_cast<double>(total) / elapsed / threads;
+}
+
+double median(std::vector<double> v)
+{
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+std::vector<RasterSample> toRaster(const std::vector<Vec3>& p)
+{
+    std::vector<RasterSample> r;
+    for (const Vec3& q : p) {
+        r.push_back({q.x, q.y, q.z});
+    }
+    return r;
+}
+
+void scalingTable(const DeepShadowMap& map, std::vector<Kind>& kinds, int runs, double seconds)
+{
+    std::printf("%-22s %-9s %10s %10s %7s   (median of %d runs of %.2f s; M lookups/s per thread)\n", "kind", "path",
+                "1 thread", "2 threads", "2T/1T", runs, seconds);
+    for (const Kind& kind : kinds) {
+        std::vector<double> r[2][2]; // [baseline][threads - 1]
+        for (int run = 0; run < runs; ++run) {
+            for (int base = 1; base >= 0; --base) { // alternate, so load drifts hit both alike
+                for (int threads = 1; threads <= 2; ++threads) {
+                    r[base][threads - 1].push_back(perThreadRate(map, kind, threads, seconds, base != 0));
+                }
+            }
+        }
+        for (int base = 1; base >= 0; --base) {
+            const double one = median(r[base][0]) / 1e6, two = median(r[base][1]) / 1e6;
+            std::printf("%-22s %-9s %10.3f %10.3f %7.2f\n", kind.name, base ? "baseline" : "library", one, two, two / one);
+        }
+        std::printf("%-22s %-9s %10.2fx %9.2fx\n", "", "lib/base", median(r[0][0]) / median(r[1][0]),
+                    median(r[0][1]) / median(r[1][1]));
+        std::fflush(stdout);
+    }
+}
+
+// What the machine gives, measured next to the lookups: per-thread rates of (a) a pure
+// arithmetic loop (no memory: the share of a core each thread gets) and (b) a dependent
+// pointer chase through 256 MiB (one DRAM miss, with its TLB miss, per step), on 1 and 2
+// threads. A random lookup into a map far bigger than the caches costs at least one (b).
+double machineRate(bool chase, int threads, double seconds)
+{
+    static std::vector<std::uint32_t> ring = [] {
+        const std::size_t n = (std::size_t(256) << 20) / sizeof(std::uint32_t) / 16; // one a cache line
+        std::vector<std::uint32_t> order(n);
+        for (std::size_t k = 0; k < n; ++k) {
+            order[k] = static_cast<std::uint32_t>(k);
+        }
+        std::shuffle(order.begin(), order.end(), std::mt19937(7));
+        std::vector<std::uint32_t> next(n * 16);
+        for (std::size_t k = 0; k < n; ++k) {
+            next[std::size_t(order[k]) * 16] = order[(k + 1) % n];
+        }
+        return next;
+    }();
+    std::atomic<bool> stop{false};
+    std::vector<std::uint64_t> counts(static_cast<std::size_t>(threads));
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; ++t) {
+        pool.emplace_back([&, t]() {
+            std::uint64_t done = 0;
+            std::uint32_t at = static_cast<std::uint32_t>(t) * 977u;
+            std::uint64_t x = 88172645463325252ull + static_cast<std::uint64_t>(t);
+            while (!stop.load(std::memory_order_relaxed)) {
+                for (int b = 0; b < 1024; ++b) {
+                    if (chase) {
+                        at = ring[std::size_t(at) * 16];
+                    } else {
+                        x ^= x << 13, x ^= x >> 7, x ^= x << 17; // xorshift: ~3 dependent cycles
+                    }
+                }
+                done += 1024;
+            }
+            benchmark::DoNotOptimize(at);
+            benchmark::DoNotOptimize(x);
+            counts[static_cast<std::size_t>(t)] = done;
+        });
+    }
+    const auto start = std::chrono::steady_clock::now();
+    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+    stop = true;
+    for (auto& th : pool) {
+        th.join();
+    }
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::uint64_t total = 0;
+    for (auto c : counts) {
+        total += c;
+    }
+    return static_cast<double>(total) / elapsed / threads;
+}
+
+void machineTable(int runs, double seconds)
+{
+    for (int chase = 0; chase <= 1; ++chase) {
+        std::vector<double> r[2];
+        for (int run = 0; run < runs; ++run) {
+            for (int threads = 1; threads <= 2; ++threads) {
+                r[threads - 1].push_back(machineRate(chase != 0, threads, seconds));
+            }
+        }
+        const double one = median(r[0]), two = median(r[1]);
+        if (chase) {
+            std::printf("%-22s %-9s %10.3f %10.3f %7.2f   (%.0f ns and %.0f ns per miss)\n", "DRAM miss chase", "machine",
+                        one / 1e6, two / 1e6, two / one, 1e9 / one, 1e9 / two);
+        } else {
+            std::printf("%-22s %-9s %10.1f %10.1f %7.2f   (M xorshift steps/s per thread)\n", "arithmetic", "machine",
+                        one / 1e6, two / 1e6, two / one);
+        }
+    }
+}
+
+int runScaling(int runs, double seconds, const std::string& extraMap)
+{
+    DeepShadowMap& map = warmMap();
+    const PixelFilter box1 = LookupOptions().filter;
+    const PixelFilter box3f = box3().filter;
+    std::vector<Kind> kinds;
+    const auto random = toRaster(randomPoints(2));
+    const auto coherent = toRaster(coherentPoints());
+    const auto render = renderPoints(map, 256, 256, 8);
+    kinds.push_back({"point random", random, box1});
+    kinds.push_back({"3x3 random", random, box3f});
+    kinds.push_back({"point coherent", coherent, box1});
+    kinds.push_back({"3x3 coherent", coherent, box3f});
+    kinds.push_back({"point render-shaped", render, box1});
+    kinds.push_back({"3x3 render-shaped", render, box3f});
+    std::printf("map: %d x %d, %d tiles of %d x %d, %zu MB decoded, all cached (warm)\n", map.width(), map.height(),
+                map.source().tileCount(), TILE, TILE, map.cache().stats().bytes >> 20);
+    machineTable(runs, seconds);
+    scalingTable(map, kinds, runs, seconds);
+    machineTable(runs, seconds); // after the lookups too: the load from other processes drifts
+
+    if (!extraMap.empty()) {
+        // Cold renders through a map bigger than the cache: lookups per second and decodes.
+        for (const char* filterName : {"point", "3x3"}) {
+            for (int threads = 1; threads <= 2; ++threads) {
+                for (int base = 1; base >= 0; --base) {
+                    DeepShadowMap big(extraMap);
+                    const Kind kind{"render", renderPoints(big, 320, 240, 16),
+                                    std::strcmp(filterName, "point") == 0 ? box1 : box3f};
+                    big.cache().clear();
+                    const auto before = big.cache().stats();
+                    // One pass over the points per thread (each thread its own half of the rows).
+                    const auto start = std::chrono::steady_clock::now();
+                    std::vector<std::thread> pool;
+                    LookupOptions options;
+                    options.filter = kind.filter;
+                    for (int t = 0; t < threads; ++t) {
+                        pool.emplace_back([&, t]() {
+                            LookupContext ctx;
+                            BaselineContext bctx;
+                            float out[MAX_CHANNELS], sum = 0;
+                            const std::size_t n = kind.points.size();
+                            for (std::size_t k = static_cast<std::size_t>(t); k < n; k += static_cast<std::size_t>(threads)) {
+                                const RasterSample& p = kind.points[k];
+                                if (base) {
+                                    sum += baselineLookup(big, p.x, p.y, p.z, kind.filter, bctx);
+                                } else {
+                                    big.lookupRaster(p.x, p.y, p.z, options, ctx, out);
+                                    sum += out[0];
+                                }
+                            }
+                            benchmark::DoNotOptimize(sum);
+                        });
+                    }
+                    for (auto& th : pool) {
+                        th.join();
+                    }
+                    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+                    const auto after = big.cache().stats();
+                    std::printf("%s: %s render-shaped, %d thread(s), %s: %.3f s, %.3f M lookups/s per thread, %llu tile "
+                                "decodes for %d tiles (%.2f per tile), cache %zu MB\n",
+                                extraMap.c_str(), filterName, threads, base ? "baseline" : "library", secs,
+                                static_cast<double>(kind.points.size()) / secs / threads / 1e6,
+                                static_cast<unsigned long long>(after.loads - before.loads), big.source().tileCount(),
+                                double(after.loads - before.loads) / big.source().tileCount(), after.bytes >> 20);
+                    std::fflush(stdout);
+                }
+            }
+        }
+    }
+    return 0;
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+    bool scaling = false;
+    int runs = 5;
+    double seconds = 0.3;
+    std::string extraMap;
+    std::vector<char*> rest;
+    for (int a = 0; a < argc; ++a) {
+        if (std::strcmp(argv[a], "--scaling") == 0) {
+            scaling = true;
+        } else if (std::strncmp(argv[a], "--runs=", 7) == 0) {
+            runs = std::atoi(argv[a] + 7);
+        } else if (std::strncmp(argv[a], "--seconds=", 10) == 0) {
+            seconds = std::atof(argv[a] + 10);
+        } else if (std::strncmp(argv[a], "--map=", 6) == 0) {
+            extraMap = argv[a] + 6;
+        } else {
+            rest.push_back(argv[a]);
+        }
+    }
+    if (scaling) {
+        return runScaling(runs, seconds, extraMap);
+    }
+    int n = static_cast<int>(rest.size());
+    benchmark::Initialize(&n, rest.data());
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    return 0;
+}

@@ -16,6 +16,21 @@ std::atomic<std::uint64_t> gNextMapId{1};
 // Footprints up to this many pixels a side keep their weights on the stack.
 constexpr int STACK_FOOTPRINT = 64;
 
+// Footprints of up to this many pixels (8x8) take the prefetching path of lookupRaster.
+constexpr int MAX_TAPS = 64;
+
+// One pixel of a footprint between the passes of lookupRaster. No member initialisers: an
+// array of 64 is declared per lookup, and only the entries used are written.
+struct Tap
+{
+    const float* depths;
+    const float* values;
+    std::uint32_t count;
+    int cursor; // the pixel's cursor slot in the context; -1: lit (outside, or an empty tile)
+    std::int64_t key;
+    double weight;
+};
+
 } // namespace
 
 DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions& options)
@@ -29,6 +44,10 @@ DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions
     mTileWidth = static_cast<int>(h.tileWidth);
     mTileHeight = static_cast<int>(h.tileHeight);
     mTilesX = static_cast<int>(h.tilesX);
+    for (int shift = 0; shift < 31; ++shift) {
+        mTileShiftX = (1 << shift) == mTileWidth ? shift : mTileShiftX;
+        mTileShiftY = (1 << shift) == mTileHeight ? shift : mTileShiftY;
+    }
     mInterpretation = h.interpretation;
     mEmptyTile.resize(h.tileCount);
     for (std::uint32_t t = 0; t < h.tileCount; ++t) {
@@ -79,21 +98,42 @@ RasterPoint DeepShadowMap::worldToRaster(const Vec3& p) const
 
 const DeepTile* DeepShadowMap::tileFor(int tileIndex, LookupContext& context) const
 {
-    for (const LookupContext::TileSlot& slot : context.mTiles) {
-        if (slot.index == tileIndex) {
-            return slot.tile.get();
+    const LookupContext::TileSlot& slot =
+        context.mTiles[static_cast<std::size_t>(tileIndex) & (LookupContext::TILE_SLOTS - 1)];
+    if (slot.index == tileIndex) {
+        return slot.tile; // the warm path: nothing shared is read or written
+    }
+    return fetchTile(tileIndex, context);
+}
+
+const DeepTile* DeepShadowMap::fetchTile(int tileIndex, LookupContext& context) const
+{
+    if (++context.mMissesSinceSweep >= LookupContext::SWEEP_MISSES) {
+        // Let go of the tiles the cache has dropped, so the context does not keep them alive.
+        context.mMissesSinceSweep = 0;
+        for (std::size_t k = 0; k < LookupContext::TILE_SLOTS; ++k) {
+            LookupContext::TileSlot& held = context.mTiles[k];
+            if (held.index >= 0 && mCache->generation(held.index) != held.generation) {
+                held = LookupContext::TileSlot();
+                context.mHeld[k].reset();
+            }
         }
     }
-    LookupContext::TileSlot& slot = context.mTiles[context.mNextTileSlot++ % LookupContext::TILE_SLOTS];
-    slot.tile = mCache->tile(tileIndex);
+    const std::size_t k = static_cast<std::size_t>(tileIndex) & (LookupContext::TILE_SLOTS - 1);
+    std::uint32_t generation = 0;
+    std::shared_ptr<const DeepTile> tile = mCache->tile(tileIndex, generation); // may throw: slot unchanged
+    LookupContext::TileSlot& slot = context.mTiles[k];
     slot.index = tileIndex;
-    return slot.tile.get();
+    slot.generation = generation;
+    slot.tile = tile.get();
+    context.mHeld[k] = std::move(tile);
+    return slot.tile;
 }
 
 void DeepShadowMap::evaluatePixelInImage(int i, int j, double z, float* out, LookupContext& context) const
 {
-    const int tx = i / mTileWidth;
-    const int ty = j / mTileHeight;
+    const int tx = tileOf(i, mTileWidth, mTileShiftX);
+    const int ty = tileOf(j, mTileHeight, mTileShiftY);
     const int tileIndex = ty * mTilesX + tx;
     if (mEmptyTile[static_cast<std::size_t>(tileIndex)]) {
         std::fill(out, out + mChannels, 1.0f);
@@ -107,6 +147,8 @@ void DeepShadowMap::evaluatePixelInImage(int i, int j, double z, float* out, Loo
         slot.pixel = key;
         slot.node = nodes.count / 2; // no history: start in the middle, i.e. plain bisection
     }
+    // The values' cache line is fetched while the depths are searched, not after.
+    __builtin_prefetch(nodes.values + static_cast<std::size_t>(slot.node) * static_cast<std::size_t>(mChannels));
     EvaluationCursor cursor;
     cursor.node = slot.node;
     evaluatePixel(nodes, z, out, cursor, mInterpretation);
@@ -168,27 +210,112 @@ void DeepShadowMap::lookupRaster(double x, double y, double depth, const LookupO
     double sum[MAX_CHANNELS] = {0.0, 0.0, 0.0};
     double weightSum = 0.0;
     float v[MAX_CHANNELS];
-    for (int b = 0; b < ny; ++b) {
-        if (wy[b] == 0.0) {
-            continue;
+    if (nx == 1 && ny == 1 && wx[0] * wy[0] != 0.0) {
+        // One pixel (a point lookup): the same arithmetic as the general sum below.
+        const double w = wx[0] * wy[0];
+        if (j0 >= 0 && j0 < mHeight && i0 >= 0 && i0 < mWidth) {
+            evaluatePixelInImage(i0, j0, z, v, context);
+            for (int c = 0; c < mChannels; ++c) {
+                out[c] = static_cast<float>(std::min(1.0, (w * v[c]) / w));
+            }
+        } else {
+            std::fill(out, out + mChannels, 1.0f); // (w / w, and never above 1)
         }
-        const int j = j0 + b;
-        const bool rowInside = j >= 0 && j < mHeight;
-        for (int a = 0; a < nx; ++a) {
-            const double w = wx[a] * wy[b];
-            if (w == 0.0) {
+        return;
+    }
+    if (nx * ny <= MAX_TAPS) {
+        // Three passes, so that the memory misses of a footprint's pixels overlap instead of
+        // queueing: (1) find each pixel's nodes (the pixel index loads, independent of each
+        // other), (2) prefetch the depths and values where each search will start, (3)
+        // evaluate and sum, in the same order as the plain loop below (the same result).
+        Tap taps[MAX_TAPS];
+        int count = 0;
+        for (int b = 0; b < ny; ++b) {
+            if (wy[b] == 0.0) {
                 continue;
             }
-            const int i = i0 + a;
-            weightSum += w;
-            if (rowInside && i >= 0 && i < mWidth) {
-                evaluatePixelInImage(i, j, z, v, context);
+            const int j = j0 + b;
+            const bool rowInside = j >= 0 && j < mHeight;
+            const int ty = rowInside ? tileOf(j, mTileHeight, mTileShiftY) : 0;
+            for (int a = 0; a < nx; ++a) {
+                const double w = wx[a] * wy[b];
+                if (w == 0.0) {
+                    continue;
+                }
+                const int i = i0 + a;
+                Tap& tap = taps[count++];
+                tap.weight = w;
+                tap.cursor = -1; // lit: outside the image or an empty tile
+                if (rowInside && i >= 0 && i < mWidth) {
+                    const int tx = tileOf(i, mTileWidth, mTileShiftX);
+                    const int tileIndex = ty * mTilesX + tx;
+                    if (!mEmptyTile[static_cast<std::size_t>(tileIndex)]) {
+                        const PixelNodes nodes =
+                            tileFor(tileIndex, context)->pixel(i - tx * mTileWidth, j - ty * mTileHeight);
+                        tap.depths = nodes.depths;
+                        tap.values = nodes.values;
+                        tap.count = nodes.count;
+                        tap.cursor = (i & 15) | ((j & 15) << 4);
+                        tap.key = static_cast<std::int64_t>(j) * mWidth + i;
+                    }
+                }
+            }
+        }
+        // A footprint of at most 8x8 pixels never maps two pixels to one cursor slot (16x16).
+        for (int t = 0; t < count; ++t) {
+            Tap& tap = taps[t];
+            if (tap.cursor < 0) {
+                continue;
+            }
+            LookupContext::CursorSlot& slot = context.mCursors[static_cast<std::size_t>(tap.cursor)];
+            if (slot.pixel != tap.key) {
+                slot.pixel = tap.key;
+                slot.node = tap.count / 2; // no history: start in the middle, i.e. plain bisection
+            }
+            __builtin_prefetch(tap.depths + slot.node);
+            __builtin_prefetch(tap.values + static_cast<std::size_t>(slot.node) * static_cast<std::size_t>(mChannels));
+        }
+        for (int t = 0; t < count; ++t) {
+            const Tap& tap = taps[t];
+            weightSum += tap.weight;
+            if (tap.cursor >= 0) {
+                LookupContext::CursorSlot& slot = context.mCursors[static_cast<std::size_t>(tap.cursor)];
+                EvaluationCursor cursor;
+                cursor.node = slot.node;
+                evaluateNodes(tap.depths, tap.values, tap.count, mChannels, z, v, cursor, mInterpretation);
+                slot.node = static_cast<std::uint32_t>(cursor.node);
                 for (int c = 0; c < mChannels; ++c) {
-                    sum[c] += w * v[c];
+                    sum[c] += tap.weight * v[c];
                 }
             } else {
                 for (int c = 0; c < mChannels; ++c) {
-                    sum[c] += w;
+                    sum[c] += tap.weight;
+                }
+            }
+        }
+    } else {
+        for (int b = 0; b < ny; ++b) {
+            if (wy[b] == 0.0) {
+                continue;
+            }
+            const int j = j0 + b;
+            const bool rowInside = j >= 0 && j < mHeight;
+            for (int a = 0; a < nx; ++a) {
+                const double w = wx[a] * wy[b];
+                if (w == 0.0) {
+                    continue;
+                }
+                const int i = i0 + a;
+                weightSum += w;
+                if (rowInside && i >= 0 && i < mWidth) {
+                    evaluatePixelInImage(i, j, z, v, context);
+                    for (int c = 0; c < mChannels; ++c) {
+                        sum[c] += w * v[c];
+                    }
+                } else {
+                    for (int c = 0; c < mChannels; ++c) {
+                        sum[c] += w;
+                    }
                 }
             }
         }

@@ -148,6 +148,8 @@ public:
 
 private:
     const DeepTile* tileFor(int tileIndex, LookupContext& context) const;
+    // A tile-table miss: fetch from the cache (and now and then drop tiles the cache dropped).
+    [[gnu::noinline]] const DeepTile* fetchTile(int tileIndex, LookupContext& context) const;
     void evaluatePixelInImage(int i, int j, double z, float* out, LookupContext& context) const;
     void bindContext(LookupContext& context) const;
     static LookupContext& threadContext();
@@ -156,7 +158,12 @@ private:
     std::unique_ptr<TileCache> mCache;
     std::vector<std::uint8_t> mEmptyTile; // per tile: 1 if stored as offset 0
     std::uint64_t mId;
+    // Pixel -> (tile, pixel in tile): a shift and a mask for power-of-two tiles (the usual
+    // case), else a division.
+    int tileOf(int i, int size, int shift) const { return shift >= 0 ? i >> shift : i / size; }
+
     int mWidth, mHeight, mChannels, mTileWidth, mTileHeight, mTilesX;
+    int mTileShiftX = -1, mTileShiftY = -1; // log2 of the tile size, -1 if not a power of two
     Interpretation mInterpretation;
 };
 

@@ -6,10 +6,20 @@ void LookupContext::reset()
 {
     mMapId = 0;
     mCursors.fill(CursorSlot());
-    for (TileSlot& slot : mTiles) {
-        slot = TileSlot();
+    mTiles.fill(TileSlot());
+    for (std::shared_ptr<const DeepTile>& held : mHeld) {
+        held.reset();
     }
-    mNextTileSlot = 0;
+    mMissesSinceSweep = 0;
+}
+
+int LookupContext::heldTiles() const
+{
+    int n = 0;
+    for (const std::shared_ptr<const DeepTile>& held : mHeld) {
+        n += held ? 1 : 0;
+    }
+    return n;
 }
 
 } // namespace dsm

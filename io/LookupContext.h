@@ -1,6 +1,6 @@
 #pragma once
 /// @file LookupContext.h
-/// @brief Per-thread lookup state: cursor hints for recent pixels and recent tiles.
+/// @brief Per-thread lookup state: cursor hints for recent pixels and a table of recent tiles.
 
 #include "io/DeepTile.h"
 
@@ -17,9 +17,18 @@ class DeepShadowMap;
 /// Shadow lookups are spatially coherent, so the context keeps, for the last pixels touched
 /// (a direct-mapped table over 16x16-pixel neighbourhoods, so a 3x3 or 5x5 footprint never
 /// collides with itself), the node used last: the seed's "pointer to the last referenced
-/// z", from which the next search gallops. It also keeps the last few tiles used, so warm
-/// lookups do not touch the shared cache's lock at all (OpenImageIO's per-thread
-/// microcache). A context follows one map at a time; used with another map it resets.
+/// z", from which the next search gallops.
+///
+/// It also keeps a direct-mapped table of TILE_SLOTS tiles (slot = tile index modulo
+/// TILE_SLOTS, so neighbouring tiles never collide and a map of up to TILE_SLOTS tiles fits
+/// whole). A lookup whose tile is in the table touches no shared state at all: no lock, no
+/// reference count, no shared cache line written (OpenImageIO's per-thread microcache, made
+/// large). Only a table miss goes to the shared TileCache. The table holds its tiles
+/// alive, so they stay valid while the cache evicts; to keep the memory pinned beyond the
+/// cache's budget small, every SWEEP_MISSES table misses the context lets go of the tiles
+/// the cache has dropped since (one relaxed load of the tile's generation each).
+///
+/// A context follows one map at a time; used with another map it resets.
 ///
 /// Not thread-safe: each thread owns its contexts; never share one between threads. The
 /// overloads of DeepShadowMap without a context use a thread_local one.
@@ -31,26 +40,33 @@ public:
     /// Forgets everything (tiles held are released).
     void reset();
 
+    /// Tiles this context holds now (for tests and statistics).
+    int heldTiles() const;
+
 private:
     friend class DeepShadowMap;
     static constexpr int CURSOR_SLOTS = 256; // 16 x 16 pixels
-    static constexpr int TILE_SLOTS = 4;     // a footprint straddling a tile corner touches 4
+    static constexpr int TILE_SLOTS = 256;   // direct-mapped by tile index; a power of two
+    static constexpr unsigned SWEEP_MISSES = 64;
 
     struct CursorSlot
     {
         std::int64_t pixel = -1;
         std::uint32_t node = 0;
     };
+    // The hot part of a tile slot, 16 bytes: the whole table is 4 KiB.
     struct TileSlot
     {
         int index = -1;
-        std::shared_ptr<const DeepTile> tile;
+        std::uint32_t generation = 0; // the cache's generation of the tile when fetched
+        const DeepTile* tile = nullptr;
     };
 
     std::uint64_t mMapId = 0;
     std::array<CursorSlot, CURSOR_SLOTS> mCursors{};
     std::array<TileSlot, TILE_SLOTS> mTiles{};
-    unsigned mNextTileSlot = 0;
+    std::array<std::shared_ptr<const DeepTile>, TILE_SLOTS> mHeld{}; // owns mTiles[k].tile
+    unsigned mMissesSinceSweep = 0;
 };
 
 } // namespace dsm

@@ -11,10 +11,21 @@ TileCache::TileCache(std::shared_ptr<const TileSource> source, std::size_t budge
         DSM_THROW(ValueError, "TileCache needs a tile source, got null");
     }
     // The source's table already costs 48 bytes a tile; a slot is a fraction of that.
-    mSlots.resize(static_cast<std::size_t>(mSource->tileCount()));
+    const std::size_t tiles = static_cast<std::size_t>(mSource->tileCount());
+    mSlots.resize(tiles);
+    mGenerations = std::make_unique<std::atomic<std::uint32_t>[]>(tiles);
+    for (std::size_t t = 0; t < tiles; ++t) {
+        mGenerations[t].store(0, std::memory_order_relaxed);
+    }
 }
 
 std::shared_ptr<const DeepTile> TileCache::tile(int index)
+{
+    std::uint32_t generation;
+    return tile(index, generation);
+}
+
+std::shared_ptr<const DeepTile> TileCache::tile(int index, std::uint32_t& generation)
 {
     if (index < 0 || index >= static_cast<int>(mSlots.size())) {
         DSM_THROW(ValueError, mSource->path() << ": tile index " << index << " is outside [0, " << mSlots.size() << ")");
@@ -26,6 +37,7 @@ std::shared_ptr<const DeepTile> TileCache::tile(int index)
         if (slot.tile) {
             ++stripe.hits;
             slot.referenced = true;
+            generation = this->generation(index);
             return slot.tile;
         }
         ++stripe.misses;
@@ -37,6 +49,7 @@ std::shared_ptr<const DeepTile> TileCache::tile(int index)
         std::lock_guard<std::mutex> lock(stripe.mutex);
         if (slot.tile) {
             slot.referenced = true;
+            generation = this->generation(index);
             return slot.tile;
         }
     }
@@ -45,6 +58,9 @@ std::shared_ptr<const DeepTile> TileCache::tile(int index)
         // Another thread is reading this tile: wait for its result rather than read twice.
         std::shared_future<TilePtr> pending = loading->second;
         miss.unlock();
+        // Publishing a load does not change the generation (only dropping a tile does), so
+        // this is the generation the copy we are about to receive will carry.
+        generation = this->generation(index);
         return pending.get();
     }
     std::promise<TilePtr> promise;
@@ -64,9 +80,11 @@ std::shared_ptr<const DeepTile> TileCache::tile(int index)
 
     miss.lock();
     mLoading.erase(index);
+    ++mLoads;
     {
         std::lock_guard<std::mutex> lock(stripe.mutex);
         slot.tile = loaded;
+        generation = this->generation(index);
         // Unmarked until it is hit again: a tile used once (a scan) goes before one reused.
         slot.referenced = false;
     }
@@ -101,6 +119,7 @@ void TileCache::evictLocked(int keep)
             }
             victim = std::move(slot.tile);
             slot.tile.reset();
+            mGenerations[static_cast<std::size_t>(index)].fetch_add(1, std::memory_order_relaxed);
         }
         mBytes -= victim->byteSize();
         ++mEvictions;
@@ -136,6 +155,7 @@ void TileCache::clear()
         victim = std::move(slot.tile);
         slot.tile.reset();
         slot.referenced = false;
+        mGenerations[static_cast<std::size_t>(index)].fetch_add(1, std::memory_order_relaxed);
     }
     mResident.clear();
     mBytes = 0;
@@ -152,6 +172,7 @@ TileCache::Stats TileCache::stats() const
     }
     std::lock_guard<std::mutex> miss(mMissMutex);
     s.evictions = mEvictions;
+    s.loads = mLoads;
     s.bytes = mBytes;
     s.tiles = mResident.size();
     return s;

@@ -6,6 +6,7 @@
 #include "io/TileSource.h"
 
 #include <array>
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <future>
@@ -32,7 +33,10 @@ namespace dsm {
 /// request tries again.
 ///
 /// Tiles are handed out as shared_ptr, so an evicted tile stays alive while a caller (or a
-/// LookupContext) still holds it; the budget bounds what the cache holds, not those.
+/// LookupContext) still holds it; the budget bounds what the cache holds, not those. Each
+/// tile has a generation that changes whenever the cache drops it (eviction, clear()), so a
+/// holder can tell, with one relaxed atomic load and no lock, that its copy is no longer the
+/// cache's and let it go (LookupContext does this, so contexts pin little beyond the budget).
 ///
 /// @code
 /// TileCache cache(source, 64 << 20);            // 64 MiB
@@ -50,6 +54,16 @@ public:
     /// @brief Tile @a index (row-major), loading it on a miss. Thread-safe.
     /// @throw FormatError / IoError from the load, ValueError for an index outside the grid
     std::shared_ptr<const DeepTile> tile(int index);
+    /// The same, also giving the tile's generation() as of the returned copy.
+    std::shared_ptr<const DeepTile> tile(int index, std::uint32_t& generation);
+
+    /// @brief Tile @a index's generation: it changes each time the cache drops the tile, so a
+    /// copy obtained at generation g is still the cache's while generation(index) == g.
+    /// Thread-safe and lock-free; no bounds check (hot path).
+    std::uint32_t generation(int index) const
+    {
+        return mGenerations[static_cast<std::size_t>(index)].load(std::memory_order_relaxed);
+    }
 
     /// Changes the budget, evicting at once if needed. Thread-safe.
     void setBudget(std::size_t budgetBytes);
@@ -61,6 +75,7 @@ public:
     {
         std::uint64_t hits = 0;
         std::uint64_t misses = 0; ///< requests that loaded (or waited for) a tile
+        std::uint64_t loads = 0;  ///< tiles read and decoded (a miss that waited for another's load is not one)
         std::uint64_t evictions = 0;
         std::size_t bytes = 0; ///< decoded bytes held now
         std::size_t tiles = 0; ///< tiles held now
@@ -92,6 +107,8 @@ private:
 
     std::shared_ptr<const TileSource> mSource;
     std::vector<Slot> mSlots; // one per tile of the source
+    // One per tile; bumped under the tile's stripe lock whenever its slot is emptied.
+    std::unique_ptr<std::atomic<std::uint32_t>[]> mGenerations;
     mutable std::array<Stripe, STRIPES> mStripes;
 
     mutable std::mutex mMissMutex; // guards everything below
@@ -101,6 +118,7 @@ private:
     std::size_t mHand = 0;
     std::unordered_map<int, std::shared_future<TilePtr>> mLoading;
     std::uint64_t mEvictions = 0;
+    std::uint64_t mLoads = 0;
 };
 
 } // namespace dsm
