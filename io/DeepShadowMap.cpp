@@ -75,6 +75,9 @@ void DeepShadowMap::bindContext(LookupContext& context) const
         context.reset();
         context.mMapId = mId;
     }
+    if (!context.mRetired.empty()) {
+        context.mRetired.clear(); // no lookup is under way: nothing reads them any more
+    }
 }
 
 RasterPoint DeepShadowMap::worldToRaster(const Vec3& p) const
@@ -115,7 +118,7 @@ const DeepTile* DeepShadowMap::fetchTile(int tileIndex, LookupContext& context) 
             LookupContext::TileSlot& held = context.mTiles[k];
             if (held.index >= 0 && mCache->generation(held.index) != held.generation) {
                 held = LookupContext::TileSlot();
-                context.mHeld[k].reset();
+                context.mRetired.push_back(std::move(context.mHeld[k]));
             }
         }
     }
@@ -126,6 +129,9 @@ const DeepTile* DeepShadowMap::fetchTile(int tileIndex, LookupContext& context) 
     slot.index = tileIndex;
     slot.generation = generation;
     slot.tile = tile.get();
+    if (context.mHeld[k]) {
+        context.mRetired.push_back(std::move(context.mHeld[k])); // this lookup may still read it
+    }
     context.mHeld[k] = std::move(tile);
     return slot.tile;
 }

@@ -11,11 +11,12 @@ void LookupContext::reset()
         held.reset();
     }
     mMissesSinceSweep = 0;
+    mRetired.clear();
 }
 
 int LookupContext::heldTiles() const
 {
-    int n = 0;
+    int n = static_cast<int>(mRetired.size());
     for (const std::shared_ptr<const DeepTile>& held : mHeld) {
         n += held ? 1 : 0;
     }

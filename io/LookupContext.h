@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 namespace dsm {
 
@@ -26,7 +27,9 @@ class DeepShadowMap;
 /// large). Only a table miss goes to the shared TileCache. The table holds its tiles
 /// alive, so they stay valid while the cache evicts; to keep the memory pinned beyond the
 /// cache's budget small, every SWEEP_MISSES table misses the context lets go of the tiles
-/// the cache has dropped since (one relaxed load of the tile's generation each).
+/// the cache has dropped since (one relaxed load of the tile's generation each). A tile
+/// displaced during a lookup is released when the next lookup starts, never in the middle
+/// of one (a filtered lookup finds all its pixels first and reads them afterwards).
 ///
 /// A context follows one map at a time; used with another map it resets.
 ///
@@ -66,6 +69,10 @@ private:
     std::array<CursorSlot, CURSOR_SLOTS> mCursors{};
     std::array<TileSlot, TILE_SLOTS> mTiles{};
     std::array<std::shared_ptr<const DeepTile>, TILE_SLOTS> mHeld{}; // owns mTiles[k].tile
+    // Tiles displaced from the table (a colliding tile, or dropped by a sweep) during the
+    // current lookup: a filtered lookup still reads them in its later passes, so they are
+    // released only when the next lookup starts.
+    std::vector<std::shared_ptr<const DeepTile>> mRetired;
     unsigned mMissesSinceSweep = 0;
 };
 

@@ -328,3 +328,90 @@ TEST_CASE("DeepShadowMap: opening reports bad files", "[io][lookup]")
     writeBytes(text.path, std::vector<std::uint8_t>(1000, 'a'));
     CHECK_THROWS_AS(DeepShadowMap(text.path), FormatError);
 }
+
+TEST_CASE("DeepShadowMap: more tiles than a context's table, many threads, a tiny cache", "[io][lookup][threads]")
+{
+    // 400 tiles of 4x4 pixels: tiles k and k + 256 share a slot of each context's
+    // direct-mapped table, so a slot must be told which tile it holds; the cache holds about
+    // two tiles, so tiles are evicted while contexts still use them. Every lookup must equal
+    // the brute-force reference.
+    DtexWriterSettings s = basicSettings(80, 80, 4);
+    MapFixture fx(s, "many_tiles.dtex", 31);
+    DeepShadowMapOptions options;
+    options.cacheBytes = 1500;
+    DeepShadowMap map(fx.file.path, options);
+    REQUIRE(map.source().tileCount() == 400);
+    LookupOptions lookup;
+    lookup.filter = PixelFilter(FilterType::Box, 3.0);
+
+    constexpr int N = 3000;
+    std::vector<Vec3> points;
+    std::vector<double> expected;
+    std::mt19937 rng(8);
+    std::uniform_real_distribution<double> uxy(0.5, 79.5), uz(0.0, 40.0);
+    for (int k = 0; k < N; ++k) {
+        // Runs of points along a row (coherent) broken by jumps (random), so slots are both
+        // reused and overwritten by colliding tiles.
+        const Vec3 p = (k % 8 == 0 || points.empty()) ? Vec3(uxy(rng), uxy(rng), uz(rng))
+                                                      : Vec3(std::min(79.5, points.back().x + 1.7), points.back().y,
+                                                             points.back().z + 0.3);
+        points.push_back(p);
+        expected.push_back(referenceLookup(fx.map, FilterType::Box, 3.0, p.x, p.y, p.z, 0, Interpretation::Continuous));
+    }
+    std::atomic<int> mismatches{0};
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 4; ++t) {
+        threads.emplace_back([&, t]() {
+            LookupContext ctx;
+            for (int pass = 0; pass < 2; ++pass) {
+                for (int k = 0; k < N; ++k) {
+                    const std::size_t idx = static_cast<std::size_t>((k + 977 * t) % N);
+                    const float v = map.visibility(points[idx], lookup, ctx);
+                    if (std::abs(v - expected[idx]) > 1e-5) {
+                        ++mismatches;
+                    }
+                }
+            }
+        });
+    }
+    for (std::thread& th : threads) {
+        th.join();
+    }
+    CHECK(mismatches == 0);
+    CHECK(map.cache().stats().evictions > 0);
+}
+
+TEST_CASE("DeepShadowMap: a context lets go of the tiles the cache has evicted", "[io][lookup]")
+{
+    // A context keeps tiles alive (so they stay valid under eviction), but it must not pin a
+    // whole map the cache was told not to hold: a sweep of 400 tiles through a cache of
+    // about two leaves the context holding the tiles of its last few dozen misses at most.
+    DtexWriterSettings s = basicSettings(80, 80, 4);
+    MapFixture fx(s, "let_go.dtex", 32);
+    DeepShadowMapOptions options;
+    options.cacheBytes = 1500;
+    DeepShadowMap map(fx.file.path, options);
+    LookupContext ctx;
+    float v;
+    int nonEmpty = 0;
+    for (int t = 0; t < 400; ++t) {
+        const int i = (t % 20) * 4 + 1, j = (t / 20) * 4 + 1;
+        nonEmpty += map.source().isEmpty(t) ? 0 : 1;
+        map.pixelVisibility(i, j, 5.0, &v, ctx);
+        REQUIRE(ctx.heldTiles() <= 64 + 2);
+    }
+    CHECK(nonEmpty > 300);
+    // With a cache that keeps everything, the context keeps what it touched.
+    DeepShadowMap roomy(fx.file.path);
+    LookupContext ctx2;
+    for (int t = 0; t < 256; ++t) {
+        roomy.pixelVisibility((t % 20) * 4 + 1, (t / 20) * 4 + 1, 5.0, &v, ctx2);
+    }
+    int expectHeld = 0;
+    for (int t = 0; t < 256; ++t) {
+        expectHeld += roomy.source().isEmpty(t) ? 0 : 1;
+    }
+    CHECK(ctx2.heldTiles() == expectHeld);
+    ctx2.reset();
+    CHECK(ctx2.heldTiles() == 0);
+}

@@ -114,3 +114,37 @@ TEST_CASE("TileCache: a corrupt tile is reported every time and never cached", "
     CHECK(cache.stats().tiles == 0);
     CHECK_NOTHROW(cache.tile(2));
 }
+
+TEST_CASE("TileCache: a tile's generation changes exactly when the cache drops it; loads count decodes",
+          "[io][cache]")
+{
+    // A holder (a LookupContext) compares generations to learn, without a lock, that the
+    // cache no longer keeps its copy; so a hit or a load must not change it, and every
+    // eviction and clear() must.
+    CacheFixture fx;
+    const std::size_t tileBytes = fx.source->loadTile(0)->byteSize();
+    TileCache cache(fx.source, tileBytes + tileBytes / 2); // room for one tile
+    std::uint32_t g0 = 99, again = 98;
+    auto t0 = cache.tile(0, g0);
+    CHECK(g0 == cache.generation(0));
+    cache.tile(0, again); // a hit
+    CHECK(again == g0);
+    CHECK(cache.generation(0) == g0);
+    CHECK(cache.stats().loads == 1);
+    std::uint32_t g1 = 0;
+    cache.tile(1, g1); // evicts 0
+    CHECK(cache.stats().evictions == 1);
+    CHECK(cache.generation(0) != g0);
+    CHECK(cache.generation(1) == g1);
+    std::uint32_t g0b = 0;
+    auto t0b = cache.tile(0, g0b); // reloaded (and 1 evicted)
+    CHECK(g0b == cache.generation(0));
+    CHECK(t0b != t0); // a fresh copy; the old one lives on in t0
+    CHECK(t0->function(1, 1) == t0b->function(1, 1));
+    CHECK(cache.generation(1) != g1);
+    CHECK(cache.stats().loads == 3);
+    CHECK(cache.stats().hits == 1);
+    cache.clear();
+    CHECK(cache.generation(0) != g0b);
+    CHECK(cache.stats().loads == 3);
+}
