@@ -367,7 +367,7 @@ int runLookup(const LookupArgs& a)
 struct RenderArgs
 {
     std::string scene, map, output, shadows = "dsm", filter = "triangle";
-    double width = 2.0, bias = 0.02, step = -1;
+    double width = 2.0, bias = 0.02, step = -1, cacheMb = -1;
     int threads = 0;
     bool compare = false;
 };
@@ -390,7 +390,11 @@ int runRender(const RenderArgs& a)
         if (a.map.empty()) {
             DSM_THROW(ValueError, "rendering with deep shadow map shadows needs --map MAP.dtex");
         }
-        map = std::make_unique<DeepShadowMap>(a.map);
+        DeepShadowMapOptions options;
+        if (a.cacheMb >= 0) {
+            options.cacheBytes = static_cast<std::size_t>(a.cacheMb * 1048576.0);
+        }
+        map = std::make_unique<DeepShadowMap>(a.map, options);
     }
     auto one = [&](ShadowMode mode, RenderStats& stats) {
         settings.shadows = mode;
@@ -402,6 +406,13 @@ int runRender(const RenderArgs& a)
     writeImage(image, a.output);
     std::printf("rendered %s: %d x %d, %s shadows, %.2f s (%llu shading points)\n", a.output.c_str(), image.width,
                 image.height, a.shadows.c_str(), stats.seconds, static_cast<unsigned long long>(stats.shadingPoints));
+    if (map) {
+        const TileCache::Stats cs = map->cache().stats();
+        std::printf("map tiles: %llu decodes of %d tiles, %llu evictions, cache %.1f of %.1f MiB\n",
+                    static_cast<unsigned long long>(cs.loads), map->source().tileCount(),
+                    static_cast<unsigned long long>(cs.evictions), static_cast<double>(cs.bytes) / 1048576.0,
+                    static_cast<double>(map->cache().budget()) / 1048576.0);
+    }
     if (a.compare) {
         RenderStats other;
         const ShadowMode otherMode = mode == ShadowMode::Dsm ? ShadowMode::Raytrace : ShadowMode::Dsm;
@@ -481,6 +492,9 @@ int main(int argc, char** argv)
     renderCmd->add_option("--bias", renderArgs.bias, "shadow depth bias")->check(CLI::Range(0.0, 1e6));
     renderCmd->add_option("--step", renderArgs.step, "volume step for camera and shadow rays");
     renderCmd->add_option("--threads", renderArgs.threads, "worker threads (0: all)")->check(CLI::Range(0, 1024));
+    renderCmd->add_option("--cache-mb", renderArgs.cacheMb,
+                          "tile cache budget in MiB (default: the decoded map, 256 MiB to 1 GiB)")
+        ->check(CLI::Range(0.0, 1e7));
 
     double depth = 0;
     std::string output;

@@ -36,8 +36,22 @@ struct Tap
 DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions& options)
     : mSource(std::make_shared<TileSource>(path)), mId(gNextMapId++)
 {
-    mCache = std::make_unique<TileCache>(mSource, options.cacheBytes);
     const DtexHeader& h = mSource->header();
+    for (int t = 0; t < mSource->tileCount(); ++t) {
+        const TileTableEntry& e = mSource->entry(t);
+        if (!e.empty()) {
+            const std::size_t tx = static_cast<std::size_t>(t) % h.tilesX, ty = static_cast<std::size_t>(t) / h.tilesX;
+            const std::size_t w = std::min<std::size_t>(h.tileWidth, h.width - tx * h.tileWidth);
+            const std::size_t ht = std::min<std::size_t>(h.tileHeight, h.height - ty * h.tileHeight);
+            mDecodedBytes += DeepTile::byteSizeFor(w * ht, static_cast<std::size_t>(e.nodeCount), h.channels);
+        }
+    }
+    std::size_t budget = options.cacheBytes;
+    if (budget == DeepShadowMapOptions::AUTO_CACHE) {
+        budget = std::max(TileCache::DEFAULT_BUDGET_BYTES,
+                          std::min(mDecodedBytes, DeepShadowMapOptions::AUTO_CACHE_MAX_BYTES));
+    }
+    mCache = std::make_unique<TileCache>(mSource, budget);
     mWidth = static_cast<int>(h.width);
     mHeight = static_cast<int>(h.height);
     mChannels = h.channels;

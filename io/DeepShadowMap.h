@@ -21,7 +21,12 @@ namespace dsm {
 /// Options for opening a map.
 struct DeepShadowMapOptions
 {
-    std::size_t cacheBytes = TileCache::DEFAULT_BUDGET_BYTES; ///< tile cache budget
+    /// cacheBytes meaning "size the cache to the map": the whole map decoded (so a render
+    /// decodes each tile once), but at least TileCache::DEFAULT_BUDGET_BYTES and at most
+    /// AUTO_CACHE_MAX_BYTES.
+    static constexpr std::size_t AUTO_CACHE = std::numeric_limits<std::size_t>::max();
+    static constexpr std::size_t AUTO_CACHE_MAX_BYTES = std::size_t(1) << 30; // 1 GiB
+    std::size_t cacheBytes = AUTO_CACHE; ///< tile cache budget in bytes, or AUTO_CACHE
 };
 
 /// How a lookup filters and biases.
@@ -106,6 +111,8 @@ public:
     const DtexMetadata& metadata() const { return header().metadata; }
     TileCache& cache() const { return *mCache; }
     const TileSource& source() const { return *mSource; }
+    /// The memory all of the map's stored tiles take once decoded (as the cache counts it).
+    std::size_t decodedBytes() const { return mDecodedBytes; }
 
     /// Projects a world point into the map (see the class comment for the conventions).
     RasterPoint worldToRaster(const Vec3& worldPoint) const;
@@ -158,6 +165,7 @@ private:
     std::unique_ptr<TileCache> mCache;
     std::vector<std::uint8_t> mEmptyTile; // per tile: 1 if stored as offset 0
     std::uint64_t mId;
+    std::size_t mDecodedBytes = 0;
     // Pixel -> (tile, pixel in tile): a shift and a mask for power-of-two tiles (the usual
     // case), else a division.
     int tileOf(int i, int size, int shift) const { return shift >= 0 ? i >> shift : i / size; }

@@ -414,31 +414,52 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
         return os.str();
     };
 
-    // 1. Stored bytes and their checksum (sizes were bounded when the table was read).
-    std::vector<std::uint8_t> stored(static_cast<std::size_t>(e.storedSize));
-    readAt(e.offset, stored.data(), stored.size(), "a tile");
-    const std::uint32_t crc = crc32(stored.data(), stored.size());
+    // 1. Stored bytes and their checksum (sizes were bounded when the table was read). Both
+    //    buffers are per-thread scratch that only grows: a fresh multi-megabyte buffer per
+    //    tile would be zero-filled and page-faulted in on every load, which cost more than
+    //    the decompression itself on the epsilon-0 example map.
+    static thread_local std::vector<std::uint8_t> storedScratch, rawScratch;
+    std::vector<std::uint8_t>& stored = storedScratch;
+    if (stored.size() < e.storedSize) {
+        stored.resize(static_cast<std::size_t>(e.storedSize));
+    }
+    readAt(e.offset, stored.data(), static_cast<std::size_t>(e.storedSize), "a tile");
+    const std::uint32_t crc = crc32(stored.data(), static_cast<std::size_t>(e.storedSize));
     if (crc != e.crc) {
         DSM_THROW(FormatError, where() << ": checksum mismatch: the table holds 0x" << std::hex << e.crc
                                        << ", the tile's " << std::dec << e.storedSize << " bytes give 0x" << std::hex << crc
                                        << REBAKE);
     }
     // 2. Decompression into exactly the size the table promised.
-    std::vector<std::uint8_t> raw;
+    const std::uint8_t* p = stored.data();
+    std::uint64_t size = e.storedSize;
     if (e.compression != TileCompression::None) {
-        raw.resize(static_cast<std::size_t>(e.uncompressedSize));
-        if (!decompressBytes(e.compression, stored.data(), stored.size(), raw.data(), raw.size())) {
+        std::vector<std::uint8_t>& raw = rawScratch;
+        if (raw.size() < e.uncompressedSize) {
+            raw.resize(static_cast<std::size_t>(e.uncompressedSize));
+        }
+        if (!decompressBytes(e.compression, stored.data(), static_cast<std::size_t>(e.storedSize), raw.data(),
+                             static_cast<std::size_t>(e.uncompressedSize))) {
             DSM_THROW(FormatError, where() << ": the " << toString(e.compression) << " stream of " << e.storedSize
                                            << " bytes does not decompress to the expected " << e.uncompressedSize
                                            << " bytes" << REBAKE);
         }
-        std::vector<std::uint8_t>().swap(stored);
-    } else {
-        raw.swap(stored);
+        p = raw.data();
+        size = e.uncompressedSize;
     }
+    // Scratch beyond 64 MiB is given back after this tile rather than kept per thread.
+    struct Trim
+    {
+        ~Trim()
+        {
+            for (std::vector<std::uint8_t>* b : {&storedScratch, &rawScratch}) {
+                if (b->size() > (std::size_t(64) << 20)) {
+                    std::vector<std::uint8_t>().swap(*b);
+                }
+            }
+        }
+    } trim;
     // 3. Tile header.
-    const std::uint8_t* p = raw.data();
-    const std::uint64_t size = raw.size();
     const std::uint64_t nodes = getU64(p);
     const std::uint32_t storedW = getU32(p + 8);
     const std::uint32_t storedH = getU32(p + 12);
@@ -452,9 +473,11 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
     const std::size_t pixels = static_cast<std::size_t>(w) * static_cast<std::size_t>(ht);
     const std::uint32_t vb = valueBytes(h.valueEncoding);
     const std::uint64_t nodeBytes = 4u + static_cast<std::uint64_t>(channels) * vb;
-    std::vector<std::uint32_t> starts(pixels + 1);
-    std::vector<float> depths(static_cast<std::size_t>(nodes));
-    std::vector<float> values(static_cast<std::size_t>(nodes) * static_cast<std::size_t>(channels));
+    // Not zero-filled: every element is written below, or the tile is dropped.
+    TileBuffer buffer(pixels, static_cast<std::size_t>(nodes), channels);
+    std::uint32_t* starts = buffer.pixelStarts();
+    float* depths = buffer.depths();
+    float* values = buffer.values();
     std::uint64_t pos = DTEX_TILE_HEADER_SIZE + 8u * pixels;
     std::uint64_t nodeIndex = 0;
     for (std::size_t px = 0; px < pixels; ++px) {
@@ -473,7 +496,7 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
                                            << " nodes and " << size - pos << " bytes left" << REBAKE);
         }
         starts[px] = static_cast<std::uint32_t>(nodeIndex);
-        float* d = depths.data() + nodeIndex;
+        float* d = depths + nodeIndex;
         for (std::uint32_t k = 0; k < n; ++k) {
             d[k] = getF32(p + pos + 4u * k);
             if (!std::isfinite(d[k]) || (k > 0 && d[k] < d[k - 1])) {
@@ -483,7 +506,7 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
             }
         }
         pos += 4u * n;
-        float* v = values.data() + nodeIndex * static_cast<std::uint64_t>(channels);
+        float* v = values + nodeIndex * static_cast<std::uint64_t>(channels);
         const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(channels);
         for (std::size_t k = 0; k < count; ++k) {
             v[k] = vb == 2 ? halfToFloat(getU16(p + pos + 2u * k)) : getF32(p + pos + 4u * k);
@@ -504,8 +527,7 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
                                        << " bytes, but the tile header says " << nodes << " nodes in " << size << " bytes"
                                        << REBAKE);
     }
-    return std::make_shared<const DeepTile>(x0, y0, w, ht, channels, std::move(starts), std::move(depths),
-                                            std::move(values));
+    return std::make_shared<const DeepTile>(x0, y0, w, ht, std::move(buffer));
 }
 
 std::shared_ptr<const DeepTile> TileSource::loadTile(int index) const
