@@ -88,33 +88,61 @@ std::shared_ptr<const DeepTile> TileCache::tile(int index, std::uint32_t& genera
         // Unmarked until it is hit again: a tile used once (a scan) goes before one reused.
         slot.referenced = false;
     }
-    slot.residentPos = mResident.size();
-    mResident.push_back(index);
+    linkBehindHand(index);
     mBytes += loaded->byteSize();
     evictLocked(index);
     return loaded;
 }
 
+void TileCache::linkBehindHand(int index)
+{
+    Slot& slot = mSlots[static_cast<std::size_t>(index)];
+    if (mHand < 0) {
+        slot.prev = slot.next = index;
+        mHand = index;
+    } else {
+        Slot& hand = mSlots[static_cast<std::size_t>(mHand)];
+        slot.next = mHand;
+        slot.prev = hand.prev;
+        mSlots[static_cast<std::size_t>(hand.prev)].next = index;
+        hand.prev = index;
+    }
+    ++mResident;
+}
+
+void TileCache::unlink(int index)
+{
+    Slot& slot = mSlots[static_cast<std::size_t>(index)];
+    if (slot.next == index) {
+        mHand = -1;
+    } else {
+        mSlots[static_cast<std::size_t>(slot.prev)].next = slot.next;
+        mSlots[static_cast<std::size_t>(slot.next)].prev = slot.prev;
+        if (mHand == index) {
+            mHand = slot.next;
+        }
+    }
+    slot.prev = slot.next = -1;
+    --mResident;
+}
+
 void TileCache::evictLocked(int keep)
 {
     // Each pass over a tile either clears its mark or evicts it, so two full sweeps suffice.
-    std::size_t steps = 2 * mResident.size() + 2;
-    while (mBytes > mBudget && mResident.size() > 1 && steps-- > 0) {
-        if (mHand >= mResident.size()) {
-            mHand = 0;
-        }
-        const int index = mResident[mHand];
+    std::size_t steps = 2 * mResident + 2;
+    while (mBytes > mBudget && mResident > 1 && steps-- > 0) {
+        const int index = mHand;
+        Slot& slot = mSlots[static_cast<std::size_t>(index)];
         if (index == keep) {
-            ++mHand;
+            mHand = slot.next;
             continue;
         }
-        Slot& slot = mSlots[static_cast<std::size_t>(index)];
         TilePtr victim;
         {
             std::lock_guard<std::mutex> lock(stripeOf(index).mutex);
             if (slot.referenced) {
                 slot.referenced = false;
-                ++mHand;
+                mHand = slot.next;
                 continue;
             }
             victim = std::move(slot.tile);
@@ -123,11 +151,7 @@ void TileCache::evictLocked(int keep)
         }
         mBytes -= victim->byteSize();
         ++mEvictions;
-        // Swap-remove from the resident list; the hand now points at the moved tile.
-        const int moved = mResident.back();
-        mResident[mHand] = moved;
-        mSlots[static_cast<std::size_t>(moved)].residentPos = mHand;
-        mResident.pop_back();
+        unlink(index); // the hand moves on to the next tile
         // victim is destroyed here, outside the stripe lock (if no caller still holds it).
     }
 }
@@ -148,8 +172,10 @@ std::size_t TileCache::budget() const
 void TileCache::clear()
 {
     std::lock_guard<std::mutex> miss(mMissMutex);
-    for (int index : mResident) {
+    while (mHand >= 0) {
+        const int index = mHand;
         Slot& slot = mSlots[static_cast<std::size_t>(index)];
+        unlink(index);
         TilePtr victim;
         std::lock_guard<std::mutex> lock(stripeOf(index).mutex);
         victim = std::move(slot.tile);
@@ -157,9 +183,7 @@ void TileCache::clear()
         slot.referenced = false;
         mGenerations[static_cast<std::size_t>(index)].fetch_add(1, std::memory_order_relaxed);
     }
-    mResident.clear();
     mBytes = 0;
-    mHand = 0;
 }
 
 TileCache::Stats TileCache::stats() const
@@ -174,7 +198,7 @@ TileCache::Stats TileCache::stats() const
     s.evictions = mEvictions;
     s.loads = mLoads;
     s.bytes = mBytes;
-    s.tiles = mResident.size();
+    s.tiles = mResident;
     return s;
 }
 

@@ -88,11 +88,11 @@ private:
     using TilePtr = std::shared_ptr<const DeepTile>;
     static constexpr std::size_t STRIPES = 64;
 
-    struct Slot // guarded by its stripe's mutex (residentPos: by mMissMutex)
+    struct Slot // guarded by its stripe's mutex (prev, next: by mMissMutex)
     {
         TilePtr tile;
         bool referenced = false;
-        std::size_t residentPos = 0;
+        int prev = -1, next = -1; // the clock ring of cached tiles
     };
     struct alignas(64) Stripe // one cache line each: no false sharing between stripes
     {
@@ -114,8 +114,13 @@ private:
     mutable std::mutex mMissMutex; // guards everything below
     std::size_t mBudget;
     std::size_t mBytes = 0;
-    std::vector<int> mResident; // indices of cached tiles, swept by the clock hand
-    std::size_t mHand = 0;
+    // The cached tiles form a ring in load order; the hand walks it, and a new tile joins
+    // just behind the hand, so it is the last the hand reaches (FIFO among unmarked tiles:
+    // tiles a coherent sweep has finished with go first, not the one it just loaded).
+    void linkBehindHand(int index);
+    void unlink(int index);
+    int mHand = -1;            // a tile of the ring, or -1 if the ring is empty
+    std::size_t mResident = 0; // tiles in the ring
     std::unordered_map<int, std::shared_future<TilePtr>> mLoading;
     std::uint64_t mEvictions = 0;
     std::uint64_t mLoads = 0;

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstring>
 #include <iomanip>
+#include <limits>
 
 namespace dsm {
 
@@ -391,6 +392,40 @@ void TileSource::readTable()
     }
 }
 
+namespace {
+
+// The checks of loadTile's fast pass, one node at a time, throwing at the first failure with
+// its byte offset: run only for a pixel the fast pass found bad.
+template <class Where>
+[[noreturn]] void reportPixel(const std::uint8_t* p, std::uint64_t pos, std::uint32_t n, int channels,
+                              std::uint32_t vb, int x, int y, const Where& where)
+{
+    float prev = 0.0f;
+    for (std::uint32_t k = 0; k < n; ++k) {
+        const float d = getF32(p + pos + 4u * k);
+        if (!std::isfinite(d) || (k > 0 && d < prev)) {
+            DSM_THROW(FormatError, where() << ": pixel (" << x << ", " << y << ") node " << k << " at tile byte "
+                                           << pos + 4u * k << " has depth " << d
+                                           << ", expected finite depths in non-decreasing order" << REBAKE);
+        }
+        prev = d;
+    }
+    pos += 4u * n;
+    const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(channels);
+    for (std::size_t k = 0; k < count; ++k) {
+        const float v = vb == 2 ? halfToFloat(getU16(p + pos + 2u * k)) : getF32(p + pos + 4u * k);
+        if (!(v >= 0.0f && v <= 1.0f)) {
+            DSM_THROW(FormatError, where() << ": pixel (" << x << ", " << y << ") node "
+                                           << k / static_cast<std::size_t>(channels) << " at tile byte " << pos + vb * k
+                                           << " has value " << v << ", expected a value in [0, 1]" << REBAKE);
+        }
+    }
+    DSM_THROW(FormatError, where() << ": pixel (" << x << ", " << y << ") failed a check that its nodes pass one by one"
+                                   << REBAKE); // unreachable: the two passes test the same things
+}
+
+} // namespace
+
 std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
 {
     if (tileX < 0 || tileY < 0 || tileX >= tilesX() || tileY >= tilesY()) {
@@ -497,25 +532,37 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
         }
         starts[px] = static_cast<std::uint32_t>(nodeIndex);
         float* d = depths + nodeIndex;
-        for (std::uint32_t k = 0; k < n; ++k) {
-            d[k] = getF32(p + pos + 4u * k);
-            if (!std::isfinite(d[k]) || (k > 0 && d[k] < d[k - 1])) {
-                DSM_THROW(FormatError, where() << ": pixel (" << x0 + lx << ", " << y0 + ly << ") node " << k
-                                               << " at tile byte " << pos + 4u * k << " has depth " << d[k]
-                                               << ", expected finite depths in non-decreasing order" << REBAKE);
-            }
-        }
-        pos += 4u * n;
         float* v = values + nodeIndex * static_cast<std::uint64_t>(channels);
         const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(channels);
-        for (std::size_t k = 0; k < count; ++k) {
-            v[k] = vb == 2 ? halfToFloat(getU16(p + pos + 2u * k)) : getF32(p + pos + 4u * k);
-            if (!(v[k] >= 0.0f && v[k] <= 1.0f)) {
-                DSM_THROW(FormatError, where() << ": pixel (" << x0 + lx << ", " << y0 + ly << ") node "
-                                               << k / static_cast<std::size_t>(channels) << " at tile byte " << pos + vb * k
-                                               << " has value " << v[k] << ", expected a value in [0, 1]" << REBAKE);
+        // Fast pass: decode, then check with branch-free loops the compiler vectorises; only
+        // a tile that fails goes through the reporting loops below, which find the culprit.
+        bool bad = false;
+        for (std::uint32_t k = 0; k < n; ++k) {
+            d[k] = getF32(p + pos + 4u * k);
+        }
+        for (std::uint32_t k = 0; k < n; ++k) {
+            bad |= !(std::fabs(d[k]) <= std::numeric_limits<float>::max());
+        }
+        for (std::uint32_t k = 1; k < n; ++k) {
+            bad |= d[k] < d[k - 1];
+        }
+        const std::uint64_t valuesPos = pos + 4u * n;
+        if (vb == 2) {
+            for (std::size_t k = 0; k < count; ++k) {
+                v[k] = halfToFloat(getU16(p + valuesPos + 2u * k));
+            }
+        } else {
+            for (std::size_t k = 0; k < count; ++k) {
+                v[k] = getF32(p + valuesPos + 4u * k);
             }
         }
+        for (std::size_t k = 0; k < count; ++k) {
+            bad |= !(v[k] >= 0.0f && v[k] <= 1.0f);
+        }
+        if (bad) {
+            reportPixel(p, pos, n, channels, vb, x0 + lx, y0 + ly, where);
+        }
+        pos += 4u * n;
         pos += vb * count;
         nodeIndex += n;
     }

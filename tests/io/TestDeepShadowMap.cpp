@@ -415,3 +415,70 @@ TEST_CASE("DeepShadowMap: a context lets go of the tiles the cache has evicted",
     ctx2.reset();
     CHECK(ctx2.heldTiles() == 0);
 }
+
+TEST_CASE("DeepShadowMap: the decoded size is known before loading, and sizes the default cache",
+          "[io][lookup][cache]")
+{
+    // decodedBytes() comes from the tile table alone; it must be what the cache will be
+    // charged once every tile is loaded, or an auto-sized cache would evict (or overshoot).
+    DtexWriterSettings s = basicSettings(50, 30, 8);
+    s.compression = TileCompression::Zstd;
+    MapFixture fx(s, "decoded_size.dtex", 41);
+    DeepShadowMap map(fx.file.path);
+    std::size_t loaded = 0;
+    for (int t = 0; t < map.source().tileCount(); ++t) {
+        if (!map.source().isEmpty(t)) {
+            loaded += map.cache().tile(t)->byteSize();
+        }
+    }
+    CHECK(map.decodedBytes() == loaded);
+    CHECK(map.cache().stats().bytes == loaded);
+    CHECK(map.cache().budget() ==
+          std::max(TileCache::DEFAULT_BUDGET_BYTES, std::min(loaded, DeepShadowMapOptions::AUTO_CACHE_MAX_BYTES)));
+    DeepShadowMapOptions fixed;
+    fixed.cacheBytes = 12345;
+    CHECK(DeepShadowMap(fx.file.path, fixed).cache().budget() == 12345);
+}
+
+TEST_CASE("DeepShadowMap: a coherent sweep through a cache smaller than the map decodes each tile once",
+          "[io][lookup][cache]")
+{
+    // Rows of pixels in order, 3x3 filtered, as a renderer walks a map: each row of tiles is
+    // needed for tileHeight + 2 pixel rows and then never again, so a cache with room for
+    // two rows of tiles (a sixth of the map) must decode every stored tile exactly once.
+    DtexWriterSettings s = basicSettings(96, 96, 8); // 12 x 12 tiles
+    s.compression = TileCompression::Zstd;
+    MapFixture fx(s, "sweep.dtex", 42);
+    std::size_t biggestRow = 0;
+    int stored = 0;
+    {
+        DeepShadowMap probe(fx.file.path);
+        for (int ty = 0; ty < 12; ++ty) {
+            std::size_t row = 0;
+            for (int tx = 0; tx < 12; ++tx) {
+                const int t = ty * 12 + tx;
+                if (!probe.source().isEmpty(t)) {
+                    row += probe.cache().tile(t)->byteSize();
+                    ++stored;
+                }
+            }
+            biggestRow = std::max(biggestRow, row);
+        }
+    }
+    DeepShadowMapOptions options;
+    options.cacheBytes = 2 * biggestRow;
+    DeepShadowMap map(fx.file.path, options);
+    REQUIRE(options.cacheBytes < map.decodedBytes() / 4);
+    LookupOptions lookup;
+    lookup.filter = PixelFilter(FilterType::Box, 3.0);
+    LookupContext ctx;
+    float v;
+    for (int y = 0; y < 96; ++y) {
+        for (int x = 0; x < 96; ++x) {
+            map.lookupRaster(x + 0.5, y + 0.5, 0.1 * ((x * 7 + y * 3) % 200), lookup, ctx, &v);
+            REQUIRE(map.cache().stats().loads <= static_cast<std::uint64_t>(stored));
+        }
+    }
+    CHECK(map.cache().stats().loads == static_cast<std::uint64_t>(stored));
+    CHECK(map.cache().stats().evictions > 0);
+}
