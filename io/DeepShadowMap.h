@@ -94,7 +94,8 @@ public:
     /// @throw IoError if the file cannot be read; FormatError if it is not a valid DTEX map
     explicit DeepShadowMap(const std::string& path, const DeepShadowMapOptions& options = {});
     /// Releases the calling thread's thread_local context if it follows this map. Other
-    /// threads' thread_local contexts keep their few tiles until they use another map or exit.
+    /// threads' thread_local contexts keep their tiles (up to LookupContext's table of 256)
+    /// until they use another map or exit: destroy a map's own contexts first when that matters.
     ~DeepShadowMap();
     DeepShadowMap(const DeepShadowMap&) = delete;
     DeepShadowMap& operator=(const DeepShadowMap&) = delete;

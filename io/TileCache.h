@@ -22,8 +22,11 @@ namespace dsm {
 /// Policy: CLOCK (second chance), the usual approximation of least-recently-used. A hit
 /// marks its tile as referenced (a new tile starts unmarked, so a tile used once goes
 /// before one used again); when the decoded tiles exceed the budget, a hand sweeps
-/// the resident tiles, clearing marks and evicting the first unmarked tile, until the
-/// cache fits. The tile just loaded is always kept, even if it alone exceeds the budget.
+/// the ring of resident tiles (in load order, a new tile joining just behind the hand),
+/// clearing marks and evicting the first unmarked tile, until the cache fits. Lookups
+/// through a LookupContext mostly hit the context's own table and never reach the cache,
+/// so for them the order is close to first-in first-out: what a coherent sweep wants, as
+/// it finishes with tiles in the order it loaded them. The tile just loaded is always kept, even if it alone exceeds the budget.
 ///
 /// Concurrency: hits take only one of 64 striped mutexes (tile index modulo 64), so
 /// threads hitting different tiles do not contend; misses, loads and eviction take one
