@@ -125,9 +125,10 @@ const DeepTile* DeepShadowMap::tileFor(int tileIndex, LookupContext& context) co
 
 const DeepTile* DeepShadowMap::fetchTile(int tileIndex, LookupContext& context) const
 {
-    if (++context.mMissesSinceSweep >= LookupContext::SWEEP_MISSES) {
+    const std::uint64_t epoch = mCache->dropEpoch(); // read first: later drops show next time
+    if (epoch != context.mSweptEpoch) {
         // Let go of the tiles the cache has dropped, so the context does not keep them alive.
-        context.mMissesSinceSweep = 0;
+        context.mSweptEpoch = epoch;
         for (std::size_t k = 0; k < LookupContext::TILE_SLOTS; ++k) {
             LookupContext::TileSlot& held = context.mTiles[k];
             if (held.index >= 0 && mCache->generation(held.index) != held.generation) {

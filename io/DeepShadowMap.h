@@ -156,7 +156,7 @@ public:
 
 private:
     const DeepTile* tileFor(int tileIndex, LookupContext& context) const;
-    // A tile-table miss: fetch from the cache (and now and then drop tiles the cache dropped).
+    // A tile-table miss: fetch from the cache (first dropping tiles the cache has dropped).
     [[gnu::noinline]] const DeepTile* fetchTile(int tileIndex, LookupContext& context) const;
     void evaluatePixelInImage(int i, int j, double z, float* out, LookupContext& context) const;
     void bindContext(LookupContext& context) const;

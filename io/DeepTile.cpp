@@ -21,7 +21,10 @@ void evaluatePixel(const PixelNodes& pixel, double z, float* out, EvaluationCurs
 namespace {
 constexpr std::size_t HUGE_PAGE = std::size_t(2) << 20;
 constexpr std::size_t SMALL_PAGE = 4096;
-constexpr std::size_t MAP_DIRECT = std::size_t(64) << 10; // blocks from this size on come from mmap
+// Blocks from this size on come from mmap. Smaller ones from operator new: a cache that
+// evicts and reloads small tiles all the time (a cold benchmark: 5x slower through mmap)
+// then reuses freed memory instead of faulting in fresh zeroed pages for every tile.
+constexpr std::size_t MAP_DIRECT = HUGE_PAGE;
 } // namespace
 
 TileBuffer::TileBuffer(std::size_t pixels, std::size_t nodes, int channels)

@@ -10,7 +10,7 @@ void LookupContext::reset()
     for (std::shared_ptr<const DeepTile>& held : mHeld) {
         held.reset();
     }
-    mMissesSinceSweep = 0;
+    mSweptEpoch = 0;
     mRetired.clear();
 }
 

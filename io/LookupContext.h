@@ -26,8 +26,10 @@ class DeepShadowMap;
 /// reference count, no shared cache line written (OpenImageIO's per-thread microcache, made
 /// large). Only a table miss goes to the shared TileCache. The table holds its tiles
 /// alive, so they stay valid while the cache evicts; to keep the memory pinned beyond the
-/// cache's budget small, every SWEEP_MISSES table misses the context lets go of the tiles
-/// the cache has dropped since (one relaxed load of the tile's generation each). A tile
+/// cache's budget small, on a table miss after the cache has dropped tiles (its drop epoch
+/// moved) the context lets go of the tiles the cache no longer keeps (one relaxed load of
+/// each held tile's generation). So a context pins, beyond the budget, only tiles evicted
+/// since its last table miss. A tile
 /// displaced during a lookup is released when the next lookup starts, never in the middle
 /// of one (a filtered lookup finds all its pixels first and reads them afterwards).
 ///
@@ -50,7 +52,6 @@ private:
     friend class DeepShadowMap;
     static constexpr int CURSOR_SLOTS = 256; // 16 x 16 pixels
     static constexpr int TILE_SLOTS = 256;   // direct-mapped by tile index; a power of two
-    static constexpr unsigned SWEEP_MISSES = 64;
 
     struct CursorSlot
     {
@@ -73,7 +74,7 @@ private:
     // current lookup: a filtered lookup still reads them in its later passes, so they are
     // released only when the next lookup starts.
     std::vector<std::shared_ptr<const DeepTile>> mRetired;
-    unsigned mMissesSinceSweep = 0;
+    std::uint64_t mSweptEpoch = 0; // the cache's dropEpoch() at the last sweep
 };
 
 } // namespace dsm

@@ -148,6 +148,7 @@ void TileCache::evictLocked(int keep)
             victim = std::move(slot.tile);
             slot.tile.reset();
             mGenerations[static_cast<std::size_t>(index)].fetch_add(1, std::memory_order_relaxed);
+            mDropEpoch.value.fetch_add(1, std::memory_order_relaxed);
         }
         mBytes -= victim->byteSize();
         ++mEvictions;
@@ -182,6 +183,7 @@ void TileCache::clear()
         slot.tile.reset();
         slot.referenced = false;
         mGenerations[static_cast<std::size_t>(index)].fetch_add(1, std::memory_order_relaxed);
+            mDropEpoch.value.fetch_add(1, std::memory_order_relaxed);
     }
     mBytes = 0;
 }

@@ -67,6 +67,9 @@ public:
     {
         return mGenerations[static_cast<std::size_t>(index)].load(std::memory_order_relaxed);
     }
+    /// @brief A counter that changes whenever the cache drops any tile: a holder of many
+    /// tiles need only compare their generations when this has moved. Lock-free.
+    std::uint64_t dropEpoch() const { return mDropEpoch.value.load(std::memory_order_relaxed); }
 
     /// Changes the budget, evicting at once if needed. Thread-safe.
     void setBudget(std::size_t budgetBytes);
@@ -127,6 +130,11 @@ private:
     std::unordered_map<int, std::shared_future<TilePtr>> mLoading;
     std::uint64_t mEvictions = 0;
     std::uint64_t mLoads = 0;
+    struct alignas(64) Epoch // its own cache line: read by every context's table miss
+    {
+        std::atomic<std::uint64_t> value{0};
+    };
+    Epoch mDropEpoch;
 };
 
 } // namespace dsm

@@ -385,7 +385,8 @@ TEST_CASE("DeepShadowMap: a context lets go of the tiles the cache has evicted",
 {
     // A context keeps tiles alive (so they stay valid under eviction), but it must not pin a
     // whole map the cache was told not to hold: a sweep of 400 tiles through a cache of
-    // about two leaves the context holding the tiles of its last few dozen misses at most.
+    // about two tiles leaves the context holding, beyond what the cache holds, only the tile
+    // of its current lookup and those displaced during it.
     DtexWriterSettings s = basicSettings(80, 80, 4);
     MapFixture fx(s, "let_go.dtex", 32);
     DeepShadowMapOptions options;
@@ -398,7 +399,7 @@ TEST_CASE("DeepShadowMap: a context lets go of the tiles the cache has evicted",
         const int i = (t % 20) * 4 + 1, j = (t / 20) * 4 + 1;
         nonEmpty += map.source().isEmpty(t) ? 0 : 1;
         map.pixelVisibility(i, j, 5.0, &v, ctx);
-        REQUIRE(ctx.heldTiles() <= 64 + 2);
+        REQUIRE(ctx.heldTiles() <= 4);
     }
     CHECK(nonEmpty > 300);
     // With a cache that keeps everything, the context keeps what it touched.
