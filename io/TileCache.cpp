@@ -11,10 +11,21 @@ TileCache::TileCache(std::shared_ptr<const TileSource> source, std::size_t budge
         DSM_THROW(ValueError, "TileCache needs a tile source, got null");
     }
     // The source's table already costs 48 bytes a tile; a slot is a fraction of that.
-    mSlots.resize(static_cast<std::size_t>(mSource->tileCount()));
+    const std::size_t tiles = static_cast<std::size_t>(mSource->tileCount());
+    mSlots.resize(tiles);
+    mGenerations = std::make_unique<std::atomic<std::uint32_t>[]>(tiles);
+    for (std::size_t t = 0; t < tiles; ++t) {
+        mGenerations[t].store(0, std::memory_order_relaxed);
+    }
 }
 
 std::shared_ptr<const DeepTile> TileCache::tile(int index)
+{
+    std::uint32_t generation;
+    return tile(index, generation);
+}
+
+std::shared_ptr<const DeepTile> TileCache::tile(int index, std::uint32_t& generation)
 {
     if (index < 0 || index >= static_cast<int>(mSlots.size())) {
         DSM_THROW(ValueError, mSource->path() << ": tile index " << index << " is outside [0, " << mSlots.size() << ")");
@@ -26,6 +37,7 @@ std::shared_ptr<const DeepTile> TileCache::tile(int index)
         if (slot.tile) {
             ++stripe.hits;
             slot.referenced = true;
+            generation = this->generation(index);
             return slot.tile;
         }
         ++stripe.misses;
@@ -37,6 +49,7 @@ std::shared_ptr<const DeepTile> TileCache::tile(int index)
         std::lock_guard<std::mutex> lock(stripe.mutex);
         if (slot.tile) {
             slot.referenced = true;
+            generation = this->generation(index);
             return slot.tile;
         }
     }
@@ -45,6 +58,9 @@ std::shared_ptr<const DeepTile> TileCache::tile(int index)
         // Another thread is reading this tile: wait for its result rather than read twice.
         std::shared_future<TilePtr> pending = loading->second;
         miss.unlock();
+        // Publishing a load does not change the generation (only dropping a tile does), so
+        // this is the generation the copy we are about to receive will carry.
+        generation = this->generation(index);
         return pending.get();
     }
     std::promise<TilePtr> promise;
@@ -64,51 +80,79 @@ std::shared_ptr<const DeepTile> TileCache::tile(int index)
 
     miss.lock();
     mLoading.erase(index);
+    ++mLoads;
     {
         std::lock_guard<std::mutex> lock(stripe.mutex);
         slot.tile = loaded;
+        generation = this->generation(index);
         // Unmarked until it is hit again: a tile used once (a scan) goes before one reused.
         slot.referenced = false;
     }
-    slot.residentPos = mResident.size();
-    mResident.push_back(index);
+    linkBehindHand(index);
     mBytes += loaded->byteSize();
     evictLocked(index);
     return loaded;
 }
 
+void TileCache::linkBehindHand(int index)
+{
+    Slot& slot = mSlots[static_cast<std::size_t>(index)];
+    if (mHand < 0) {
+        slot.prev = slot.next = index;
+        mHand = index;
+    } else {
+        Slot& hand = mSlots[static_cast<std::size_t>(mHand)];
+        slot.next = mHand;
+        slot.prev = hand.prev;
+        mSlots[static_cast<std::size_t>(hand.prev)].next = index;
+        hand.prev = index;
+    }
+    ++mResident;
+}
+
+void TileCache::unlink(int index)
+{
+    Slot& slot = mSlots[static_cast<std::size_t>(index)];
+    if (slot.next == index) {
+        mHand = -1;
+    } else {
+        mSlots[static_cast<std::size_t>(slot.prev)].next = slot.next;
+        mSlots[static_cast<std::size_t>(slot.next)].prev = slot.prev;
+        if (mHand == index) {
+            mHand = slot.next;
+        }
+    }
+    slot.prev = slot.next = -1;
+    --mResident;
+}
+
 void TileCache::evictLocked(int keep)
 {
     // Each pass over a tile either clears its mark or evicts it, so two full sweeps suffice.
-    std::size_t steps = 2 * mResident.size() + 2;
-    while (mBytes > mBudget && mResident.size() > 1 && steps-- > 0) {
-        if (mHand >= mResident.size()) {
-            mHand = 0;
-        }
-        const int index = mResident[mHand];
+    std::size_t steps = 2 * mResident + 2;
+    while (mBytes > mBudget && mResident > 1 && steps-- > 0) {
+        const int index = mHand;
+        Slot& slot = mSlots[static_cast<std::size_t>(index)];
         if (index == keep) {
-            ++mHand;
+            mHand = slot.next;
             continue;
         }
-        Slot& slot = mSlots[static_cast<std::size_t>(index)];
         TilePtr victim;
         {
             std::lock_guard<std::mutex> lock(stripeOf(index).mutex);
             if (slot.referenced) {
                 slot.referenced = false;
-                ++mHand;
+                mHand = slot.next;
                 continue;
             }
             victim = std::move(slot.tile);
             slot.tile.reset();
+            mGenerations[static_cast<std::size_t>(index)].fetch_add(1, std::memory_order_relaxed);
+            mDropEpoch.value.fetch_add(1, std::memory_order_relaxed);
         }
         mBytes -= victim->byteSize();
         ++mEvictions;
-        // Swap-remove from the resident list; the hand now points at the moved tile.
-        const int moved = mResident.back();
-        mResident[mHand] = moved;
-        mSlots[static_cast<std::size_t>(moved)].residentPos = mHand;
-        mResident.pop_back();
+        unlink(index); // the hand moves on to the next tile
         // victim is destroyed here, outside the stripe lock (if no caller still holds it).
     }
 }
@@ -129,17 +173,19 @@ std::size_t TileCache::budget() const
 void TileCache::clear()
 {
     std::lock_guard<std::mutex> miss(mMissMutex);
-    for (int index : mResident) {
+    while (mHand >= 0) {
+        const int index = mHand;
         Slot& slot = mSlots[static_cast<std::size_t>(index)];
+        unlink(index);
         TilePtr victim;
         std::lock_guard<std::mutex> lock(stripeOf(index).mutex);
         victim = std::move(slot.tile);
         slot.tile.reset();
         slot.referenced = false;
+        mGenerations[static_cast<std::size_t>(index)].fetch_add(1, std::memory_order_relaxed);
+            mDropEpoch.value.fetch_add(1, std::memory_order_relaxed);
     }
-    mResident.clear();
     mBytes = 0;
-    mHand = 0;
 }
 
 TileCache::Stats TileCache::stats() const
@@ -152,8 +198,9 @@ TileCache::Stats TileCache::stats() const
     }
     std::lock_guard<std::mutex> miss(mMissMutex);
     s.evictions = mEvictions;
+    s.loads = mLoads;
     s.bytes = mBytes;
-    s.tiles = mResident.size();
+    s.tiles = mResident;
     return s;
 }
 

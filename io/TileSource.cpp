@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstring>
 #include <iomanip>
+#include <limits>
 
 namespace dsm {
 
@@ -391,6 +392,40 @@ void TileSource::readTable()
     }
 }
 
+namespace {
+
+// The checks of loadTile's fast pass, one node at a time, throwing at the first failure with
+// its byte offset: run only for a pixel the fast pass found bad.
+template <class Where>
+[[noreturn]] void reportPixel(const std::uint8_t* p, std::uint64_t pos, std::uint32_t n, int channels,
+                              std::uint32_t vb, int x, int y, const Where& where)
+{
+    float prev = 0.0f;
+    for (std::uint32_t k = 0; k < n; ++k) {
+        const float d = getF32(p + pos + 4u * k);
+        if (!std::isfinite(d) || (k > 0 && d < prev)) {
+            DSM_THROW(FormatError, where() << ": pixel (" << x << ", " << y << ") node " << k << " at tile byte "
+                                           << pos + 4u * k << " has depth " << d
+                                           << ", expected finite depths in non-decreasing order" << REBAKE);
+        }
+        prev = d;
+    }
+    pos += 4u * n;
+    const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(channels);
+    for (std::size_t k = 0; k < count; ++k) {
+        const float v = vb == 2 ? halfToFloat(getU16(p + pos + 2u * k)) : getF32(p + pos + 4u * k);
+        if (!(v >= 0.0f && v <= 1.0f)) {
+            DSM_THROW(FormatError, where() << ": pixel (" << x << ", " << y << ") node "
+                                           << k / static_cast<std::size_t>(channels) << " at tile byte " << pos + vb * k
+                                           << " has value " << v << ", expected a value in [0, 1]" << REBAKE);
+        }
+    }
+    DSM_THROW(FormatError, where() << ": pixel (" << x << ", " << y << ") failed a check that its nodes pass one by one"
+                                   << REBAKE); // unreachable: the two passes test the same things
+}
+
+} // namespace
+
 std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
 {
     if (tileX < 0 || tileY < 0 || tileX >= tilesX() || tileY >= tilesY()) {
@@ -414,31 +449,52 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
         return os.str();
     };
 
-    // 1. Stored bytes and their checksum (sizes were bounded when the table was read).
-    std::vector<std::uint8_t> stored(static_cast<std::size_t>(e.storedSize));
-    readAt(e.offset, stored.data(), stored.size(), "a tile");
-    const std::uint32_t crc = crc32(stored.data(), stored.size());
+    // 1. Stored bytes and their checksum (sizes were bounded when the table was read). Both
+    //    buffers are per-thread scratch that only grows: a fresh multi-megabyte buffer per
+    //    tile would be zero-filled and page-faulted in on every load, which cost more than
+    //    the decompression itself on the epsilon-0 example map.
+    static thread_local std::vector<std::uint8_t> storedScratch, rawScratch;
+    std::vector<std::uint8_t>& stored = storedScratch;
+    if (stored.size() < e.storedSize) {
+        stored.resize(static_cast<std::size_t>(e.storedSize));
+    }
+    readAt(e.offset, stored.data(), static_cast<std::size_t>(e.storedSize), "a tile");
+    const std::uint32_t crc = crc32(stored.data(), static_cast<std::size_t>(e.storedSize));
     if (crc != e.crc) {
         DSM_THROW(FormatError, where() << ": checksum mismatch: the table holds 0x" << std::hex << e.crc
                                        << ", the tile's " << std::dec << e.storedSize << " bytes give 0x" << std::hex << crc
                                        << REBAKE);
     }
     // 2. Decompression into exactly the size the table promised.
-    std::vector<std::uint8_t> raw;
+    const std::uint8_t* p = stored.data();
+    std::uint64_t size = e.storedSize;
     if (e.compression != TileCompression::None) {
-        raw.resize(static_cast<std::size_t>(e.uncompressedSize));
-        if (!decompressBytes(e.compression, stored.data(), stored.size(), raw.data(), raw.size())) {
+        std::vector<std::uint8_t>& raw = rawScratch;
+        if (raw.size() < e.uncompressedSize) {
+            raw.resize(static_cast<std::size_t>(e.uncompressedSize));
+        }
+        if (!decompressBytes(e.compression, stored.data(), static_cast<std::size_t>(e.storedSize), raw.data(),
+                             static_cast<std::size_t>(e.uncompressedSize))) {
             DSM_THROW(FormatError, where() << ": the " << toString(e.compression) << " stream of " << e.storedSize
                                            << " bytes does not decompress to the expected " << e.uncompressedSize
                                            << " bytes" << REBAKE);
         }
-        std::vector<std::uint8_t>().swap(stored);
-    } else {
-        raw.swap(stored);
+        p = raw.data();
+        size = e.uncompressedSize;
     }
+    // Scratch beyond 64 MiB is given back after this tile rather than kept per thread.
+    struct Trim
+    {
+        ~Trim()
+        {
+            for (std::vector<std::uint8_t>* b : {&storedScratch, &rawScratch}) {
+                if (b->size() > (std::size_t(64) << 20)) {
+                    std::vector<std::uint8_t>().swap(*b);
+                }
+            }
+        }
+    } trim;
     // 3. Tile header.
-    const std::uint8_t* p = raw.data();
-    const std::uint64_t size = raw.size();
     const std::uint64_t nodes = getU64(p);
     const std::uint32_t storedW = getU32(p + 8);
     const std::uint32_t storedH = getU32(p + 12);
@@ -452,9 +508,11 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
     const std::size_t pixels = static_cast<std::size_t>(w) * static_cast<std::size_t>(ht);
     const std::uint32_t vb = valueBytes(h.valueEncoding);
     const std::uint64_t nodeBytes = 4u + static_cast<std::uint64_t>(channels) * vb;
-    std::vector<std::uint32_t> starts(pixels + 1);
-    std::vector<float> depths(static_cast<std::size_t>(nodes));
-    std::vector<float> values(static_cast<std::size_t>(nodes) * static_cast<std::size_t>(channels));
+    // Not zero-filled: every element is written below, or the tile is dropped.
+    TileBuffer buffer(pixels, static_cast<std::size_t>(nodes), channels);
+    std::uint32_t* starts = buffer.pixelStarts();
+    float* depths = buffer.depths();
+    float* values = buffer.values();
     std::uint64_t pos = DTEX_TILE_HEADER_SIZE + 8u * pixels;
     std::uint64_t nodeIndex = 0;
     for (std::size_t px = 0; px < pixels; ++px) {
@@ -473,26 +531,38 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
                                            << " nodes and " << size - pos << " bytes left" << REBAKE);
         }
         starts[px] = static_cast<std::uint32_t>(nodeIndex);
-        float* d = depths.data() + nodeIndex;
+        float* d = depths + nodeIndex;
+        float* v = values + nodeIndex * static_cast<std::uint64_t>(channels);
+        const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(channels);
+        // Fast pass: decode, then check with branch-free loops the compiler vectorises; only
+        // a tile that fails goes through the reporting loops below, which find the culprit.
+        bool bad = false;
         for (std::uint32_t k = 0; k < n; ++k) {
             d[k] = getF32(p + pos + 4u * k);
-            if (!std::isfinite(d[k]) || (k > 0 && d[k] < d[k - 1])) {
-                DSM_THROW(FormatError, where() << ": pixel (" << x0 + lx << ", " << y0 + ly << ") node " << k
-                                               << " at tile byte " << pos + 4u * k << " has depth " << d[k]
-                                               << ", expected finite depths in non-decreasing order" << REBAKE);
+        }
+        for (std::uint32_t k = 0; k < n; ++k) {
+            bad |= !(std::fabs(d[k]) <= std::numeric_limits<float>::max());
+        }
+        for (std::uint32_t k = 1; k < n; ++k) {
+            bad |= d[k] < d[k - 1];
+        }
+        const std::uint64_t valuesPos = pos + 4u * n;
+        if (vb == 2) {
+            for (std::size_t k = 0; k < count; ++k) {
+                v[k] = halfToFloat(getU16(p + valuesPos + 2u * k));
             }
+        } else {
+            for (std::size_t k = 0; k < count; ++k) {
+                v[k] = getF32(p + valuesPos + 4u * k);
+            }
+        }
+        for (std::size_t k = 0; k < count; ++k) {
+            bad |= !(v[k] >= 0.0f && v[k] <= 1.0f);
+        }
+        if (bad) {
+            reportPixel(p, pos, n, channels, vb, x0 + lx, y0 + ly, where);
         }
         pos += 4u * n;
-        float* v = values.data() + nodeIndex * static_cast<std::uint64_t>(channels);
-        const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(channels);
-        for (std::size_t k = 0; k < count; ++k) {
-            v[k] = vb == 2 ? halfToFloat(getU16(p + pos + 2u * k)) : getF32(p + pos + 4u * k);
-            if (!(v[k] >= 0.0f && v[k] <= 1.0f)) {
-                DSM_THROW(FormatError, where() << ": pixel (" << x0 + lx << ", " << y0 + ly << ") node "
-                                               << k / static_cast<std::size_t>(channels) << " at tile byte " << pos + vb * k
-                                               << " has value " << v[k] << ", expected a value in [0, 1]" << REBAKE);
-            }
-        }
         pos += vb * count;
         nodeIndex += n;
     }
@@ -504,8 +574,7 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
                                        << " bytes, but the tile header says " << nodes << " nodes in " << size << " bytes"
                                        << REBAKE);
     }
-    return std::make_shared<const DeepTile>(x0, y0, w, ht, channels, std::move(starts), std::move(depths),
-                                            std::move(values));
+    return std::make_shared<const DeepTile>(x0, y0, w, ht, std::move(buffer));
 }
 
 std::shared_ptr<const DeepTile> TileSource::loadTile(int index) const

@@ -328,3 +328,158 @@ TEST_CASE("DeepShadowMap: opening reports bad files", "[io][lookup]")
     writeBytes(text.path, std::vector<std::uint8_t>(1000, 'a'));
     CHECK_THROWS_AS(DeepShadowMap(text.path), FormatError);
 }
+
+TEST_CASE("DeepShadowMap: more tiles than a context's table, many threads, a tiny cache", "[io][lookup][threads]")
+{
+    // 400 tiles of 4x4 pixels: tiles k and k + 256 share a slot of each context's
+    // direct-mapped table, so a slot must be told which tile it holds; the cache holds about
+    // two tiles, so tiles are evicted while contexts still use them. Every lookup must equal
+    // the brute-force reference.
+    DtexWriterSettings s = basicSettings(80, 80, 4);
+    MapFixture fx(s, "many_tiles.dtex", 31);
+    DeepShadowMapOptions options;
+    options.cacheBytes = 1500;
+    DeepShadowMap map(fx.file.path, options);
+    REQUIRE(map.source().tileCount() == 400);
+    LookupOptions lookup;
+    lookup.filter = PixelFilter(FilterType::Box, 3.0);
+
+    constexpr int N = 3000;
+    std::vector<Vec3> points;
+    std::vector<double> expected;
+    std::mt19937 rng(8);
+    std::uniform_real_distribution<double> uxy(0.5, 79.5), uz(0.0, 40.0);
+    for (int k = 0; k < N; ++k) {
+        // Runs of points along a row (coherent) broken by jumps (random), so slots are both
+        // reused and overwritten by colliding tiles.
+        const Vec3 p = (k % 8 == 0 || points.empty()) ? Vec3(uxy(rng), uxy(rng), uz(rng))
+                                                      : Vec3(std::min(79.5, points.back().x + 1.7), points.back().y,
+                                                             points.back().z + 0.3);
+        points.push_back(p);
+        expected.push_back(referenceLookup(fx.map, FilterType::Box, 3.0, p.x, p.y, p.z, 0, Interpretation::Continuous));
+    }
+    std::atomic<int> mismatches{0};
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 4; ++t) {
+        threads.emplace_back([&, t]() {
+            LookupContext ctx;
+            for (int pass = 0; pass < 2; ++pass) {
+                for (int k = 0; k < N; ++k) {
+                    const std::size_t idx = static_cast<std::size_t>((k + 977 * t) % N);
+                    const float v = map.visibility(points[idx], lookup, ctx);
+                    if (std::abs(v - expected[idx]) > 1e-5) {
+                        ++mismatches;
+                    }
+                }
+            }
+        });
+    }
+    for (std::thread& th : threads) {
+        th.join();
+    }
+    CHECK(mismatches == 0);
+    CHECK(map.cache().stats().evictions > 0);
+}
+
+TEST_CASE("DeepShadowMap: a context lets go of the tiles the cache has evicted", "[io][lookup]")
+{
+    // A context keeps tiles alive (so they stay valid under eviction), but it must not pin a
+    // whole map the cache was told not to hold: a sweep of 400 tiles through a cache of
+    // about two tiles leaves the context holding, beyond what the cache holds, only the tile
+    // of its current lookup and those displaced during it.
+    DtexWriterSettings s = basicSettings(80, 80, 4);
+    MapFixture fx(s, "let_go.dtex", 32);
+    DeepShadowMapOptions options;
+    options.cacheBytes = 1500;
+    DeepShadowMap map(fx.file.path, options);
+    LookupContext ctx;
+    float v;
+    int nonEmpty = 0;
+    for (int t = 0; t < 400; ++t) {
+        const int i = (t % 20) * 4 + 1, j = (t / 20) * 4 + 1;
+        nonEmpty += map.source().isEmpty(t) ? 0 : 1;
+        map.pixelVisibility(i, j, 5.0, &v, ctx);
+        REQUIRE(ctx.heldTiles() <= 4);
+    }
+    CHECK(nonEmpty > 300);
+    // With a cache that keeps everything, the context keeps what it touched.
+    DeepShadowMap roomy(fx.file.path);
+    LookupContext ctx2;
+    for (int t = 0; t < 256; ++t) {
+        roomy.pixelVisibility((t % 20) * 4 + 1, (t / 20) * 4 + 1, 5.0, &v, ctx2);
+    }
+    int expectHeld = 0;
+    for (int t = 0; t < 256; ++t) {
+        expectHeld += roomy.source().isEmpty(t) ? 0 : 1;
+    }
+    CHECK(ctx2.heldTiles() == expectHeld);
+    ctx2.reset();
+    CHECK(ctx2.heldTiles() == 0);
+}
+
+TEST_CASE("DeepShadowMap: the decoded size is known before loading, and sizes the default cache",
+          "[io][lookup][cache]")
+{
+    // decodedBytes() comes from the tile table alone; it must be what the cache will be
+    // charged once every tile is loaded, or an auto-sized cache would evict (or overshoot).
+    DtexWriterSettings s = basicSettings(50, 30, 8);
+    s.compression = TileCompression::Zstd;
+    MapFixture fx(s, "decoded_size.dtex", 41);
+    DeepShadowMap map(fx.file.path);
+    std::size_t loaded = 0;
+    for (int t = 0; t < map.source().tileCount(); ++t) {
+        if (!map.source().isEmpty(t)) {
+            loaded += map.cache().tile(t)->byteSize();
+        }
+    }
+    CHECK(map.decodedBytes() == loaded);
+    CHECK(map.cache().stats().bytes == loaded);
+    CHECK(map.cache().budget() ==
+          std::max(TileCache::DEFAULT_BUDGET_BYTES, std::min(loaded, DeepShadowMapOptions::AUTO_CACHE_MAX_BYTES)));
+    DeepShadowMapOptions fixed;
+    fixed.cacheBytes = 12345;
+    CHECK(DeepShadowMap(fx.file.path, fixed).cache().budget() == 12345);
+}
+
+TEST_CASE("DeepShadowMap: a coherent sweep through a cache smaller than the map decodes each tile once",
+          "[io][lookup][cache]")
+{
+    // Rows of pixels in order, 3x3 filtered, as a renderer walks a map: each row of tiles is
+    // needed for tileHeight + 2 pixel rows and then never again, so a cache with room for
+    // two rows of tiles (a sixth of the map) must decode every stored tile exactly once.
+    DtexWriterSettings s = basicSettings(96, 96, 8); // 12 x 12 tiles
+    s.compression = TileCompression::Zstd;
+    MapFixture fx(s, "sweep.dtex", 42);
+    std::size_t biggestRow = 0;
+    int stored = 0;
+    {
+        DeepShadowMap probe(fx.file.path);
+        for (int ty = 0; ty < 12; ++ty) {
+            std::size_t row = 0;
+            for (int tx = 0; tx < 12; ++tx) {
+                const int t = ty * 12 + tx;
+                if (!probe.source().isEmpty(t)) {
+                    row += probe.cache().tile(t)->byteSize();
+                    ++stored;
+                }
+            }
+            biggestRow = std::max(biggestRow, row);
+        }
+    }
+    DeepShadowMapOptions options;
+    options.cacheBytes = 2 * biggestRow;
+    DeepShadowMap map(fx.file.path, options);
+    REQUIRE(options.cacheBytes < map.decodedBytes() / 4);
+    LookupOptions lookup;
+    lookup.filter = PixelFilter(FilterType::Box, 3.0);
+    LookupContext ctx;
+    float v;
+    for (int y = 0; y < 96; ++y) {
+        for (int x = 0; x < 96; ++x) {
+            map.lookupRaster(x + 0.5, y + 0.5, 0.1 * ((x * 7 + y * 3) % 200), lookup, ctx, &v);
+            REQUIRE(map.cache().stats().loads <= static_cast<std::uint64_t>(stored));
+        }
+    }
+    CHECK(map.cache().stats().loads == static_cast<std::uint64_t>(stored));
+    CHECK(map.cache().stats().evictions > 0);
+}
