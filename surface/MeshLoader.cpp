@@ -2,6 +2,7 @@
 
 #include "core/Error.h"
 #include "core/InputFile.h"
+#include "surface/PlyReader.h"
 
 #include <assimp/Importer.hpp>
 #include <assimp/config.h>
@@ -9,14 +10,42 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <limits>
 
 namespace dsm {
+namespace {
+
+bool hasPlyExtension(const std::string& path)
+{
+    if (path.size() < 4) {
+        return false;
+    }
+    std::string ext = path.substr(path.size() - 4);
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    return ext == ".ply";
+}
+
+} // namespace
 
 TriangleMesh loadMesh(const std::string& path, const Matrix4& transform)
+{
+    // A .ply file is read natively: one streaming pass straight into the final arrays, where
+    // assimp's importer needed about 650 bytes a vertex (issue 11).
+    if (hasPlyExtension(path)) {
+        TriangleMesh mesh = readPly(path);
+        transformMesh(mesh, transform);
+        validate(mesh);
+        return mesh;
+    }
+    return loadMeshWithAssimp(path, transform);
+}
+
+TriangleMesh loadMeshWithAssimp(const std::string& path, const Matrix4& transform)
 {
     // 1. A readable regular file (not a directory or a pipe, on which assimp would hang or
     //    riddle): that is an IoError, not a format problem.

@@ -9,7 +9,8 @@
 
 namespace dsm {
 
-/// @brief Loads every mesh of a file through assimp, merged into one triangulated TriangleMesh.
+/// @brief Loads every mesh of a file, merged into one triangulated TriangleMesh: `.ply` files
+/// (any case) with readPly(), every other format through assimp.
 ///
 /// The node hierarchy is flattened (each mesh is placed by its node transforms), polygons are
 /// triangulated, identical vertices are joined, and points and lines are dropped. Then
@@ -21,7 +22,11 @@ namespace dsm {
 /// carries no information and is dropped). Vertices of meshes without colours get 1. Material
 /// opacity (OBJ `d`, ...) is ignored.
 ///
-/// @param path      the mesh file; its extension (or content) selects the assimp importer
+/// readPly() gives the same triangles, vertices and per-vertex opacity as assimp did on PLY files,
+/// except that identical vertices are not joined, in bounded memory and one pass.
+///
+/// @param path      the mesh file; `.ply` selects readPly(), any other extension (or content)
+///                  selects the assimp importer
 /// @param transform applied to the positions after loading
 /// @throw IoError    if the file cannot be opened ("cannot open mesh 'x.ply': No such file or directory")
 /// @throw SceneError if assimp cannot read it (with assimp's message), it has no triangles, or the
@@ -32,5 +37,10 @@ namespace dsm {
 /// bunny.opacity = {0.5f, 0.5f, 0.5f};
 /// @endcode
 TriangleMesh loadMesh(const std::string& path, const Matrix4& transform = Matrix4::identity());
+
+/// @brief loadMesh() through assimp for every format, `.ply` included: the reference the native
+/// PLY reader is tested against, and a way to get assimp's joined vertices. Same contract as
+/// loadMesh(), at assimp's memory cost (hundreds of bytes a vertex).
+TriangleMesh loadMeshWithAssimp(const std::string& path, const Matrix4& transform = Matrix4::identity());
 
 } // namespace dsm
