@@ -8,7 +8,11 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdio>
+#include <vector>
 #include <string>
 
 using namespace dsm;
@@ -57,6 +61,58 @@ TEST_CASE("realdata: tinyply bunny and icosahedron PLY", "[surface][loaders][rea
     const TriangleMesh i = loadMesh(ico);
     CHECK(i.vertexCount() == 12);
     CHECK(i.triangles.size() / 3 == 20);
+}
+
+TEST_CASE("realdata: the native PLY reader agrees with assimp on the tinyply meshes", "[surface][loaders][realdata]")
+{
+    for (const char* name : {"tinyply_bunny.ply", "tinyply_icosahedron.ply"}) {
+        const std::string path = std::string(DSM_SHARED_DATA_DIR) + "/" + name;
+        if (!exists(path)) {
+            WARN("skipped: " << path << " is missing");
+            continue;
+        }
+        INFO(path);
+        const TriangleMesh native = loadMesh(path); // .ply: readPly()
+        const TriangleMesh assimp = loadMeshWithAssimp(path);
+        // Both keep only the vertices faces use; the files repeat no position, so assimp's
+        // joining merges none and the counts agree.
+        CHECK(native.vertexCount() == assimp.vertexCount());
+        CHECK(native.triangles.size() == assimp.triangles.size());
+        CHECK(native.vertexOpacity.size() == assimp.vertexOpacity.size());
+        Vec3 lo, hi, alo, ahi;
+        bounds(native, lo, hi);
+        bounds(assimp, alo, ahi);
+        CHECK(lo == alo);
+        CHECK(hi == ahi);
+        // The same triangles, corner for corner, in whatever vertex order. Not bit for bit:
+        // assimp's fast_atof is not correctly rounded, and 26 of the bunny's 104,502 coordinates
+        // (all below 1e-4) come out one float apart from the correctly rounded from_chars value.
+        auto corners = [](const TriangleMesh& m) {
+            std::vector<std::array<float, 9>> tris;
+            for (std::size_t t = 0; t < m.triangles.size(); t += 3) {
+                std::array<float, 9> tri{};
+                for (std::size_t k = 0; k < 9; ++k) {
+                    tri[k] = m.positions[3 * m.triangles[t + k / 3] + k % 3];
+                }
+                tris.push_back(tri);
+            }
+            std::sort(tris.begin(), tris.end());
+            return tris;
+        };
+        const auto cn = corners(native), ca = corners(assimp);
+        REQUIRE(cn.size() == ca.size());
+        std::size_t apart = 0, farther = 0;
+        for (std::size_t t = 0; t < cn.size(); ++t) {
+            for (std::size_t k = 0; k < 9; ++k) {
+                const float a = cn[t][k], b = ca[t][k];
+                apart += a != b;
+                farther += a != b && std::nextafter(a, b) != b;
+            }
+        }
+        INFO(apart << " of " << 9 * cn.size() << " corner coordinates are one float apart");
+        CHECK(farther == 0);
+        CHECK(apart <= 9 * cn.size() / 1000);
+    }
 }
 
 TEST_CASE("realdata: Embree's furBall_A.xml with its gzipped .bin", "[surface][loaders][realdata]")
