@@ -90,7 +90,18 @@ struct Element
 
 enum class Format { Ascii, BinaryLittleEndian, BinaryBigEndian };
 
-bool isSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f'; }
+// The separators of ascii PLY, looked up per character on the hot path.
+struct SpaceTable
+{
+    bool space[256] = {};
+    constexpr SpaceTable()
+    {
+        space[int(' ')] = space[int('\t')] = space[int('\r')] = space[int('\n')] = space[int('\v')] = space[int('\f')] = true;
+    }
+};
+constexpr SpaceTable SPACES;
+
+inline bool isSpace(char c) { return SPACES.space[static_cast<unsigned char>(c)]; }
 
 std::vector<std::string_view> splitWords(std::string_view line)
 {
@@ -590,15 +601,18 @@ double PlyParser::readReal(Type t)
         if (s.size() > 1 && s[0] == '+') {
             s.remove_prefix(1);
         }
+        // A float property is parsed as a float: correctly rounded once, not twice via double.
         double v = 0;
-        const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-        if (r.ec == std::errc::result_out_of_range) {
-            return std::numeric_limits<double>::infinity(); // refused where it matters (positions)
+        float f = 0;
+        const auto r = t == Type::Float32 ? std::from_chars(s.data(), s.data() + s.size(), f)
+                                          : std::from_chars(s.data(), s.data() + s.size(), v);
+        if (r.ec == std::errc::result_out_of_range && r.ptr == s.data() + s.size()) {
+            bodyError("'" + shown(whole) + "' is out of the range of " + (t == Type::Float32 ? "float" : "double"));
         }
         if (r.ec != std::errc() || r.ptr != s.data() + s.size()) {
             bodyError("'" + shown(whole) + "' is not a number");
         }
-        return v;
+        return t == Type::Float32 ? double(f) : v;
     }
     const unsigned n = typeSize(t);
     const std::uint64_t bits = loadBits(bytes(n), n, mFormat == Format::BinaryBigEndian);
@@ -637,8 +651,10 @@ std::uint64_t PlyParser::readListCount(Type t)
     if (n < 0) {
         bodyError("the list has " + std::to_string(n) + " values: expected a count >= 0");
     }
-    const std::uint64_t valueBytes = mFormat == Format::Ascii ? 2 : typeSize(mProperty->type);
-    if (std::uint64_t(n) > (bytesLeft() + 1) / valueBytes) {
+    // Each value takes its size in binary, and a digit and a separator in ascii (the file's
+    // last value may lack its separator).
+    const std::uint64_t room = mFormat == Format::Ascii ? (bytesLeft() + 1) / 2 : bytesLeft() / typeSize(mProperty->type);
+    if (std::uint64_t(n) > room) {
         bodyError("the list claims " + std::to_string(n) + " values but only " + std::to_string(bytesLeft()) +
                   " bytes are left in the file: it is truncated or corrupt");
     }
@@ -649,8 +665,11 @@ void PlyParser::readElement(const Element& e)
 {
     mElement = &e;
     const std::uint64_t vertexCount = mElements[std::size_t(mVertexElement)].count;
-    float* positions = mMesh.positions.data();
+    const bool isVertex = &e == &mElements[std::size_t(mVertexElement)];
     for (mItem = 0; mItem < e.count; ++mItem) {
+        // A vertex is gathered here and appended to the reserved arrays (no zero-fill pass).
+        float xyz[3] = {0, 0, 0};
+        float alpha = 1.0f;
         for (const Property& p : e.properties) {
             mProperty = &p;
             if (!p.isList) {
@@ -663,9 +682,9 @@ void PlyParser::readElement(const Element& e)
                     if (isInteger(p.type)) {
                         std::int64_t lo, hi;
                         integerRange(p.type, lo, hi);
-                        mAlpha[mItem] = float(v) / float(hi);
+                        alpha = float(v) / float(hi);
                     } else {
-                        mAlpha[mItem] = float(v);
+                        alpha = float(v);
                     }
                     continue;
                 }
@@ -675,7 +694,7 @@ void PlyParser::readElement(const Element& e)
                     text << "the coordinate " << v << " is not a finite float";
                     bodyError(text.str());
                 }
-                positions[3 * mItem + (int(p.role) - int(Role::X))] = f;
+                xyz[int(p.role) - int(Role::X)] = f;
                 continue;
             }
             const std::uint64_t n = readListCount(p.countType);
@@ -707,6 +726,12 @@ void PlyParser::readElement(const Element& e)
             }
         }
         mProperty = nullptr;
+        if (isVertex) {
+            mMesh.positions.insert(mMesh.positions.end(), xyz, xyz + 3);
+            if (mHasAlpha) {
+                mAlpha.push_back(alpha);
+            }
+        }
     }
 }
 
@@ -756,9 +781,9 @@ TriangleMesh PlyParser::parse()
     mMesh.name = mPath;
     const Element& vertex = mElements[std::size_t(mVertexElement)];
     const Element& face = mElements[std::size_t(mFaceElement)];
-    mMesh.positions.assign(3 * std::size_t(vertex.count), 0.0f);
+    mMesh.positions.reserve(3 * std::size_t(vertex.count));
     if (mHasAlpha) {
-        mAlpha.assign(std::size_t(vertex.count), 1.0f);
+        mAlpha.reserve(std::size_t(vertex.count));
     }
     std::uint64_t triangleBytes = mFormat == Format::Ascii ? 8 : 0;
     if (mFormat != Format::Ascii) {

@@ -456,6 +456,8 @@ TEST_CASE("readPly: malformed files are refused with one message naming the file
         {"index out of range", ascii + vxyz + faces + "end_header\n" + good + "3 0 1 7\n",
          "element 'face' item 0, property 'vertex_indices' (line 13): vertex index 7 (value 2 of the list) is out of "
          "range: the file has 3 vertices"},
+        {"index = vertex count", ascii + vxyz + faces + "end_header\n" + good + "3 0 3 1\n",
+         "vertex index 3 (value 1 of the list) is out of range: the file has 3 vertices"},
         {"negative index", ascii + vxyz + faces + "end_header\n" + good + "3 0 -1 2\n", "vertex index -1"},
         {"two vertices", ascii + vxyz + faces + "end_header\n" + good + "2 0 1\n",
          "the face has 2 vertices: expected at least 3"},
@@ -467,7 +469,7 @@ TEST_CASE("readPly: malformed files are refused with one message naming the file
          "item 1, property 'z' (line 11): the coordinate nan is not a finite float"},
         {"inf", ascii + vxyz + faces + "end_header\n0 0 0\n1 0 0\ninf 1 0\n3 0 1 2\n", "not a finite float"},
         {"too large for float", ascii + vxyz + faces + "end_header\n0 0 0\n1 0 0\n1e39 1 0\n3 0 1 2\n",
-         "not a finite float"},
+         "item 2, property 'x' (line 12): '1e39' is out of the range of float"},
         {"index not integer", ascii + vxyz + faces + "end_header\n" + good + "3 0 1 2.5\n",
          "'2.5' is not an integer in [-2147483648, 2147483647]"},
         {"count out of range", ascii + vxyz + faces + "end_header\n" + good + "300 0 1 2\n",
@@ -502,6 +504,12 @@ TEST_CASE("readPly: binary files truncated at every byte are refused cleanly", "
                           : n + 1 < header ? "PLY header line"
                                            : "truncated"));
         }
+        // The last byte is the count of the last face's corner_data list: the header's minimum
+        // sizes all fit, so the reader itself must notice the end of the file.
+        writeFile(path, whole.substr(0, whole.size() - 1));
+        CHECK(refused([&] { readPly(path); }, path,
+                      "element 'face' item 1, property 'corner_data' (byte offset " +
+                          std::to_string(whole.size() - 1) + "): the file ends here: it is truncated"));
         writeFile(path, whole);
         CHECK(readPly(path).triangles == TRIANGLES);
     }
