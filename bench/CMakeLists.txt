@@ -12,6 +12,10 @@ if(TARGET dsm_surface)
   find_package(embree 3.13 REQUIRED)
   add_executable(dsm_bench_surface BenchSurface.cpp)
   target_link_libraries(dsm_bench_surface PRIVATE dsm::surface embree benchmark::benchmark dsm_warnings)
+  # Mesh loading against reading the file and building the BVH; one mode per process, since
+  # it reports the peak resident size (dsm_bench_mesh_load MESH read|native|assimp|native+bvh).
+  add_executable(dsm_bench_mesh_load BenchMeshLoad.cpp)
+  target_link_libraries(dsm_bench_mesh_load PRIVATE dsm::surface dsm_warnings)
 endif()
 
 # Volume marching (volume/) on the real smoke plume, beside a raw OpenVDB march.
