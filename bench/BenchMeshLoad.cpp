@@ -62,7 +62,8 @@ int main(int argc, char** argv)
                 total += got;
             }
             std::fclose(f);
-            std::printf("read: %zu bytes in %.3f s, peak %.1f MB\n", total, seconds(start), peakMegabytes());
+            std::printf("%s read: %zu bytes in %.3f s, peak %.1f MB\n", path.c_str(), total, seconds(start),
+                        peakMegabytes());
             return 0;
         }
         const bool bvh = mode == "native+bvh" || mode == "assimp+bvh";
@@ -85,8 +86,8 @@ int main(int argc, char** argv)
             scene.commit();
             build = seconds(buildStart);
         }
-        std::printf("%s: %zu vertices, %zu triangles, geometry %.1f MB; load %.3f s (peak %.1f MB)", mode.c_str(),
-                    vertices, triangles, geometryMb, load, loadPeak);
+        std::printf("%s %s: %zu vertices, %zu triangles, geometry %.1f MB; load %.3f s (peak %.1f MB)", path.c_str(),
+                    mode.c_str(), vertices, triangles, geometryMb, load, loadPeak);
         if (bvh) {
             std::printf(", BVH %.3f s", build);
         }
