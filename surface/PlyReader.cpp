@@ -664,6 +664,9 @@ std::uint64_t PlyParser::readListCount(Type t)
 void PlyParser::readElement(const Element& e)
 {
     mElement = &e;
+    if (e.properties.empty()) {
+        return; // its items have no data, however many the header claims
+    }
     const std::uint64_t vertexCount = mElements[std::size_t(mVertexElement)].count;
     const bool isVertex = &e == &mElements[std::size_t(mVertexElement)];
     for (mItem = 0; mItem < e.count; ++mItem) {

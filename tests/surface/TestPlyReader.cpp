@@ -327,6 +327,25 @@ TEST_CASE("readPly: elements in any order, float alpha, opaque or no alpha", "[s
     }
 }
 
+TEST_CASE("readPly: an element without properties is skipped at once, whatever its count", "[surface][ply]")
+{
+    TempFiles files;
+    const std::string path = files.add("empty_element.ply");
+    for (const char* format : FORMATS) {
+        INFO(format);
+        // 2^64 - 1 items of nothing: no bytes to read and no time to spend.
+        std::vector<Elem> mesh = testMesh();
+        mesh.insert(mesh.begin() + 1, Elem{"nothing", {}, {}});
+        std::string bytes = plyBytes(mesh, format);
+        const std::string declared = "element nothing 0\n";
+        bytes.replace(bytes.find(declared), declared.size(), "element nothing 18446744073709551615\n");
+        writeFile(path, bytes);
+        const TriangleMesh m = readPly(path);
+        CHECK(m.positions == POSITIONS);
+        CHECK(m.triangles == TRIANGLES);
+    }
+}
+
 TEST_CASE("readPly: every scalar type for coordinates, list counts and indices", "[surface][ply]")
 {
     TempFiles files;
