@@ -1,5 +1,6 @@
 # libFuzzer targets, one per parser (built on demand with clang: -DDSM_BUILD_FUZZ=ON):
 # dsm_fuzz_dtex (DTEX reader), dsm_fuzz_hair (.hair), dsm_fuzz_embree_xml (Embree XML curves),
+# dsm_fuzz_ply (the native PLY reader),
 # dsm_fuzz_scene (scene JSON; needs the apps, on by default).
 #   CXX=clang++ cmake -S . -B build-fuzz -DDSM_BUILD_FUZZ=ON -DDSM_BUILD_TESTS=OFF
 #   cmake --build build-fuzz --target dsm_fuzz_dtex && build-fuzz/fuzz/dsm_fuzz_dtex -max_total_time=60
@@ -17,6 +18,7 @@ dsm_add_fuzz_target(dsm_fuzz_dtex FuzzDtexReader.cpp dsm::io)
 if(TARGET dsm_surface)
   dsm_add_fuzz_target(dsm_fuzz_hair FuzzHairFile.cpp dsm::surface)
   dsm_add_fuzz_target(dsm_fuzz_embree_xml FuzzEmbreeXml.cpp dsm::surface)
+  dsm_add_fuzz_target(dsm_fuzz_ply FuzzPlyFile.cpp dsm::surface)
 endif()
 if(TARGET dsm_app) # needs -DDSM_BUILD_APPS=ON (the default) with surfaces and volumes
   dsm_add_fuzz_target(dsm_fuzz_scene FuzzSceneFile.cpp dsm_app)
