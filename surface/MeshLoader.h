@@ -22,15 +22,17 @@ namespace dsm {
 /// carries no information and is dropped). Vertices of meshes without colours get 1. Material
 /// opacity (OBJ `d`, ...) is ignored.
 ///
-/// readPly() gives the same triangles, vertices and per-vertex opacity as assimp did on PLY files,
-/// except that identical vertices are not joined, in bounded memory and one pass.
+/// readPly() gives the same triangles, vertices and per-vertex opacity (the `alpha` property) as
+/// assimp did on PLY files, in one pass and bounded memory, with two differences: identical
+/// vertices are not joined, and a face of fewer than 3 vertices is refused (assimp dropped it
+/// as a point or line), as is anything else malformed (see PlyReader.h).
 ///
 /// @param path      the mesh file; `.ply` selects readPly(), any other extension (or content)
 ///                  selects the assimp importer
 /// @param transform applied to the positions after loading
 /// @throw IoError    if the file cannot be opened ("cannot open mesh 'x.ply': No such file or directory")
-/// @throw SceneError if assimp cannot read it (with assimp's message), it has no triangles, or the
-///                   result fails validate()
+/// @throw SceneError if readPly() or assimp cannot read it (with their message), it has no
+///                   triangles, or the result fails validate()
 ///
 /// @code
 /// TriangleMesh bunny = loadMesh("bunny.ply", Matrix4::scale({10, 10, 10}));
