@@ -201,6 +201,9 @@ private:
     void skipValues(Type t, std::uint64_t n);
     std::uint64_t readListCount(Type t);
     std::string_view token();
+    // The next ascii token as a number's text (a leading '+' dropped), and in @a whole as
+    // written, for messages; a missing token is a truncated file.
+    std::string_view numberToken(std::string_view& whole);
     const char* bytes(unsigned n);
     [[noreturn]] void bodyError(const std::string& what) const;
     std::uint64_t bytesLeft() const { return mFileSize > mInput.offset() ? mFileSize - mInput.offset() : 0; }
@@ -556,17 +559,24 @@ std::uint64_t loadBits(const char* p, unsigned n, bool bigEndian)
     return v;
 }
 
+std::string_view PlyParser::numberToken(std::string_view& whole)
+{
+    std::string_view s = token();
+    if (s.empty()) {
+        bodyError("the file ends here: it is truncated");
+    }
+    whole = s;
+    if (s.size() > 1 && s[0] == '+') {
+        s.remove_prefix(1);
+    }
+    return s;
+}
+
 std::int64_t PlyParser::readInteger(Type t)
 {
     if (mFormat == Format::Ascii) {
-        std::string_view s = token();
-        if (s.empty()) {
-            bodyError("the file ends here: it is truncated");
-        }
-        const std::string_view whole = s;
-        if (s.size() > 1 && s[0] == '+') {
-            s.remove_prefix(1);
-        }
+        std::string_view whole;
+        const std::string_view s = numberToken(whole);
         std::int64_t v = 0;
         const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
         std::int64_t lo, hi;
@@ -593,14 +603,8 @@ double PlyParser::readReal(Type t)
         return double(readInteger(t));
     }
     if (mFormat == Format::Ascii) {
-        std::string_view s = token();
-        if (s.empty()) {
-            bodyError("the file ends here: it is truncated");
-        }
-        const std::string_view whole = s;
-        if (s.size() > 1 && s[0] == '+') {
-            s.remove_prefix(1);
-        }
+        std::string_view whole;
+        const std::string_view s = numberToken(whole);
         // A float property is parsed as a float: correctly rounded once, not twice via double.
         double v = 0;
         float f = 0;

@@ -25,38 +25,11 @@
 
 using namespace dsm;
 using dsm::test::throwsWith;
+using dsm::test::TempFiles;
+using dsm::test::tmpPath;
+using dsm::test::writeFile;
 
 namespace {
-
-std::string tmpPath(const std::string& name)
-{
-    return std::string(DSM_TEST_TMP_DIR) + "/" + std::to_string(::getpid()) + "_" + name;
-}
-
-/// Files removed when the test ends, however it ends.
-struct TempFiles
-{
-    std::vector<std::string> paths;
-    std::string add(const std::string& name)
-    {
-        paths.push_back(tmpPath(name));
-        std::remove(paths.back().c_str());
-        return paths.back();
-    }
-    ~TempFiles()
-    {
-        for (const std::string& p : paths) {
-            std::remove(p.c_str());
-        }
-    }
-};
-
-void writeFile(const std::string& path, const std::string& bytes)
-{
-    std::ofstream out(path, std::ios::binary);
-    out.write(bytes.data(), std::streamsize(bytes.size()));
-    REQUIRE(out.good());
-}
 
 void writeGzip(const std::string& path, const std::string& bytes)
 {
