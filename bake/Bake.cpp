@@ -112,7 +112,7 @@ struct Worker
     VolumeTransmittanceBuilder builder;
     std::vector<TransmittanceFunction> samples; // region pixels x samples per pixel
     std::vector<double> offsets;                // (u, v) of each sample in its pixel
-    std::vector<std::uint64_t> rowNodes;        // sample nodes per region row
+    std::vector<std::uint64_t> rowNodes;        // sample nodes of the region rows above each row
     TransmittanceFunction volume;               // scratch for the volume function
     std::vector<Ray> rays;
     std::vector<TransmittanceFunction> surfaces; // one packet's, when volumes follow
@@ -183,15 +183,18 @@ public:
         const std::size_t regionSamples = static_cast<std::size_t>(rw) * rh * spp;
         w.samples.resize(regionSamples, TransmittanceFunction(1));
         w.offsets.resize(2 * regionSamples);
-        w.rowNodes.assign(static_cast<std::size_t>(rh), 0);
+        // rowNodes[r]: the sample nodes of the region's rows before row r.
+        w.rowNodes.assign(static_cast<std::size_t>(rh) + 1, 0);
         for (int py = 0; py < rh; ++py) {
+            std::uint64_t nodes = 0;
             for (int px = 0; px < rw; ++px) {
                 const std::size_t first = (static_cast<std::size_t>(py) * rw + px) * spp;
                 traceSamplesOfPixel(rx0 + px, ry0 + py, &w.samples[first], &w.offsets[2 * first], w);
                 for (int s = 0; s < spp; ++s) {
-                    w.rowNodes[static_cast<std::size_t>(py)] += w.samples[first + s].size();
+                    nodes += w.samples[first + s].size();
                 }
             }
+            w.rowNodes[static_cast<std::size_t>(py) + 1] = w.rowNodes[static_cast<std::size_t>(py)] + nodes;
         }
         if (!writer) {
             return;
@@ -206,15 +209,12 @@ public:
         // Measured on the example and its hair: 5-8% less CPU than whole buckets (1 << 19);
         // 1 << 12 repeats too much of the margin rows.
         constexpr std::uint64_t MAX_FILTER_NODES = 1u << 14;
+        auto nodesOf = [&](int j0, int j1) { // nodes of the region rows pixels [j0, j1) reach
+            return w.rowNodes[static_cast<std::size_t>(j1 + mMargin - ry0)] -
+                   w.rowNodes[static_cast<std::size_t>(j0 - mMargin - ry0)];
+        };
         for (int band0 = b.y0; band0 < b.y1;) {
             int band1 = band0 + 1;
-            auto nodesOf = [&](int j0, int j1) { // nodes of the region rows pixels [j0, j1) reach
-                std::uint64_t n = 0;
-                for (int r = j0 - mMargin; r < j1 + mMargin; ++r) {
-                    n += w.rowNodes[static_cast<std::size_t>(r - ry0)];
-                }
-                return n;
-            };
             while (band1 < b.y1 && nodesOf(band0, band1 + 1) <= MAX_FILTER_NODES) {
                 ++band1;
             }

@@ -29,6 +29,7 @@
 #include <filesystem>
 #include <random>
 #include <string>
+#include <memory>
 #include <thread>
 #include <unistd.h>
 #include <vector>
@@ -355,41 +356,24 @@ struct Kind
     PixelFilter filter;
 };
 
-// Lookups per second per thread: `threads` threads, each walking the points from its own
-// offset (render-shaped: its own rows) for `seconds`.
-double perThreadRate(const DeepShadowMap& map, const Kind& kind, int threads, double seconds, bool baseline)
+// Work units per second per thread: `threads` threads, started together, each running
+// step(t) (which does one batch and returns its size) until `seconds` have passed.
+template <class Step> double timedPerThreadRate(int threads, double seconds, const Step& makeStep)
 {
     std::atomic<bool> stop{false};
     std::atomic<int> ready{0};
     std::vector<std::uint64_t> counts(static_cast<std::size_t>(threads));
     std::vector<std::thread> pool;
-    LookupOptions options;
-    options.filter = kind.filter;
     for (int t = 0; t < threads; ++t) {
         pool.emplace_back([&, t]() {
-            LookupContext ctx;
-            BaselineContext bctx;
-            const std::size_t n = kind.points.size();
-            std::size_t k = static_cast<std::size_t>(t) * (n / static_cast<std::size_t>(threads));
+            auto step = makeStep(t);
             std::uint64_t done = 0;
-            float sum = 0, out[MAX_CHANNELS];
             ++ready;
             while (ready.load() < threads) {
             }
             while (!stop.load(std::memory_order_relaxed)) {
-                for (int b = 0; b < 256; ++b) {
-                    const RasterSample& p = kind.points[k];
-                    k = k + 1 == n ? 0 : k + 1;
-                    if (baseline) {
-                        sum += baselineLookup(map, p.x, p.y, p.z, kind.filter, bctx);
-                    } else {
-                        map.lookupRaster(p.x, p.y, p.z, options, ctx, out);
-                        sum += out[0];
-                    }
-                }
-                done += 256;
+                done += step();
             }
-            benchmark::DoNotOptimize(sum);
             counts[static_cast<std::size_t>(t)] = done;
         });
     }
@@ -407,6 +391,33 @@ double perThreadRate(const DeepShadowMap& map, const Kind& kind, int threads, do
         total += c;
     }
     return static_cast<double>(total) / elapsed / threads;
+}
+
+// Lookups per second per thread: `threads` threads, each walking the points from its own
+// offset (render-shaped: its own rows) for `seconds`.
+double perThreadRate(const DeepShadowMap& map, const Kind& kind, int threads, double seconds, bool baseline)
+{
+    LookupOptions options;
+    options.filter = kind.filter;
+    return timedPerThreadRate(threads, seconds, [&](int t) {
+        const std::size_t n = kind.points.size();
+        return [&, n, k = static_cast<std::size_t>(t) * (n / static_cast<std::size_t>(threads)),
+                ctx = std::make_shared<LookupContext>(), bctx = std::make_shared<BaselineContext>()]() mutable {
+            float sum = 0, out[MAX_CHANNELS];
+            for (int b = 0; b < 256; ++b) {
+                const RasterSample& p = kind.points[k];
+                k = k + 1 == n ? 0 : k + 1;
+                if (baseline) {
+                    sum += baselineLookup(map, p.x, p.y, p.z, kind.filter, *bctx);
+                } else {
+                    map.lookupRaster(p.x, p.y, p.z, options, *ctx, out);
+                    sum += out[0];
+                }
+            }
+            benchmark::DoNotOptimize(sum);
+            return std::uint64_t(256);
+        };
+    });
 }
 
 double median(std::vector<double> v)
@@ -466,41 +477,21 @@ double machineRate(bool chase, int threads, double seconds)
         }
         return next;
     }();
-    std::atomic<bool> stop{false};
-    std::vector<std::uint64_t> counts(static_cast<std::size_t>(threads));
-    std::vector<std::thread> pool;
-    for (int t = 0; t < threads; ++t) {
-        pool.emplace_back([&, t]() {
-            std::uint64_t done = 0;
-            std::uint32_t at = static_cast<std::uint32_t>(t) * 977u;
-            std::uint64_t x = 88172645463325252ull + static_cast<std::uint64_t>(t);
-            while (!stop.load(std::memory_order_relaxed)) {
-                for (int b = 0; b < 1024; ++b) {
-                    if (chase) {
-                        at = ring[std::size_t(at) * 16];
-                    } else {
-                        x ^= x << 13, x ^= x >> 7, x ^= x << 17; // xorshift: ~3 dependent cycles
-                    }
+    return timedPerThreadRate(threads, seconds, [&](int t) {
+        return [&, at = static_cast<std::uint32_t>(t) * 977u,
+                x = 88172645463325252ull + static_cast<std::uint64_t>(t)]() mutable {
+            for (int b = 0; b < 1024; ++b) {
+                if (chase) {
+                    at = ring[std::size_t(at) * 16];
+                } else {
+                    x ^= x << 13, x ^= x >> 7, x ^= x << 17; // xorshift: ~3 dependent cycles
                 }
-                done += 1024;
             }
             benchmark::DoNotOptimize(at);
             benchmark::DoNotOptimize(x);
-            counts[static_cast<std::size_t>(t)] = done;
-        });
-    }
-    const auto start = std::chrono::steady_clock::now();
-    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
-    stop = true;
-    for (auto& th : pool) {
-        th.join();
-    }
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    std::uint64_t total = 0;
-    for (auto c : counts) {
-        total += c;
-    }
-    return static_cast<double>(total) / elapsed / threads;
+            return std::uint64_t(1024);
+        };
+    });
 }
 
 void machineTable(int runs, double seconds)

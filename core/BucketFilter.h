@@ -59,12 +59,6 @@ public:
         return mPixels[static_cast<std::size_t>(j - mY0) * static_cast<std::size_t>(mX1 - mX0) +
                        static_cast<std::size_t>(i - mX0)];
     }
-    /// Pixel (i, j)'s function, to be moved from or reused by the caller until the next call.
-    VisibilityFunction& pixel(int i, int j)
-    {
-        return mPixels[static_cast<std::size_t>(j - mY0) * static_cast<std::size_t>(mX1 - mX0) +
-                       static_cast<std::size_t>(i - mX0)];
-    }
 
     /// The filter margin, in pixels, that a region must have around the pixels it filters.
     static int margin(const PixelFilter& filter);

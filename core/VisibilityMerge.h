@@ -30,8 +30,9 @@ VisibilityFunction mergeVisibility(const std::vector<const TransmittanceFunction
 VisibilityFunction mergeVisibility(const std::vector<TransmittanceFunction>& functions,
                                    const std::vector<float>& weights);
 
-/// @brief mergeVisibility with reusable scratch memory: one per thread, never shared. The bake
-/// merges every pixel through one, so the hot path allocates nothing once it is warm.
+/// @brief mergeVisibility with reusable scratch memory: one per thread, never shared, so
+/// merging pixel after pixel allocates nothing once it is warm. (The bake filters whole
+/// buckets at once with BucketFilter, which gives the same functions bit for bit.)
 ///
 /// Instead of a heap of cursors, every function contributes one sort key per distinct node
 /// depth, (depth, function index); each function's keys are already in order, so the runs
