@@ -183,23 +183,27 @@ public:
         const std::size_t regionSamples = static_cast<std::size_t>(rw) * rh * spp;
         w.samples.resize(regionSamples, TransmittanceFunction(1));
         w.offsets.resize(2 * regionSamples);
-        // rowNodes[r]: the sample nodes of the region's rows before row r.
+        // rowNodes[r]: the sample nodes of the region's rows before row r, for the rows traced.
         w.rowNodes.assign(static_cast<std::size_t>(rh) + 1, 0);
-        for (int py = 0; py < rh; ++py) {
-            std::uint64_t nodes = 0;
-            for (int px = 0; px < rw; ++px) {
-                const std::size_t first = (static_cast<std::size_t>(py) * rw + px) * spp;
-                traceSamplesOfPixel(rx0 + px, ry0 + py, &w.samples[first], &w.offsets[2 * first], w);
-                for (int s = 0; s < spp; ++s) {
-                    nodes += w.samples[first + s].size();
+        int tracedRows = 0;
+        auto traceRowsBefore = [&](int rows) { // region rows [tracedRows, rows)
+            for (; tracedRows < rows; ++tracedRows) {
+                std::uint64_t nodes = 0;
+                for (int px = 0; px < rw; ++px) {
+                    const std::size_t first = (static_cast<std::size_t>(tracedRows) * rw + px) * spp;
+                    traceSamplesOfPixel(rx0 + px, ry0 + tracedRows, &w.samples[first], &w.offsets[2 * first], w);
+                    for (int s = 0; s < spp; ++s) {
+                        nodes += w.samples[first + s].size();
+                    }
                 }
+                const std::size_t r = static_cast<std::size_t>(tracedRows);
+                w.rowNodes[r + 1] = w.rowNodes[r] + nodes;
             }
-            w.rowNodes[static_cast<std::size_t>(py) + 1] = w.rowNodes[static_cast<std::size_t>(py)] + nodes;
-        }
+        };
         if (!writer) {
+            traceRowsBefore(rh);
             return;
         }
-        const SampleRegion region{rx0, ry0, rw, rh, spp, w.samples.data(), w.offsets.data()};
         const int bw = b.x1 - b.x0;
         w.compressed.resize(static_cast<std::size_t>(bw) * static_cast<std::size_t>(b.y1 - b.y0), VisibilityFunction(1));
         // Rows of the bucket are filtered together while their samples' nodes stay under
@@ -207,17 +211,25 @@ public:
         // sample node with the default filter) then stay in the core's cache until they are
         // compressed, and a bucket of very deep pixels never holds all its events at once.
         // Measured on the example and its hair: 5-8% less CPU than whole buckets (1 << 19);
-        // 1 << 12 repeats too much of the margin rows.
+        // 1 << 12 repeats too much of the margin rows. Rows are traced just before the first
+        // band that reaches them, so their samples are still in the cache when filtered.
         constexpr std::uint64_t MAX_FILTER_NODES = 1u << 14;
         auto nodesOf = [&](int j0, int j1) { // nodes of the region rows pixels [j0, j1) reach
+            traceRowsBefore(j1 + mMargin - ry0);
             return w.rowNodes[static_cast<std::size_t>(j1 + mMargin - ry0)] -
                    w.rowNodes[static_cast<std::size_t>(j0 - mMargin - ry0)];
         };
         for (int band0 = b.y0; band0 < b.y1;) {
             int band1 = band0 + 1;
+            traceRowsBefore(band1 + mMargin - ry0);
             while (band1 < b.y1 && nodesOf(band0, band1 + 1) <= MAX_FILTER_NODES) {
                 ++band1;
             }
+            // The band's rows and their margins, and nothing else, are the filter's region.
+            const int bandRow0 = band0 - mMargin - ry0;
+            const std::size_t firstSample = static_cast<std::size_t>(bandRow0) * rw * spp;
+            const SampleRegion region{rx0, band0 - mMargin, rw, band1 - band0 + 2 * mMargin, spp,
+                                      w.samples.data() + firstSample, w.offsets.data() + 2 * firstSample};
             w.filter.filter(region, mSettings.filter, b.x0, band0, b.x1, band1);
             for (int j = band0; j < band1; ++j) {
                 for (int i = b.x0; i < b.x1; ++i) {

@@ -12,44 +12,59 @@ namespace {
 
 float identity(float v) { return v; }
 
+// out.append(z, v) for an output of C channels, reading only v[0 .. C - 1].
+template <int C> void appendNode(VisibilityFunction& out, float z, const float* v)
+{
+    if constexpr (C == 1) {
+        out.appendUniform(z, v[0]);
+    } else {
+        out.append(z, v);
+    }
+}
+
 // The slope-range algorithm (Compressor.h), keeping within eps of the input before the
 // emitted values are rounded by quantize; each origin is the rounded value, as stored.
+template <int C>
 void compressContinuous(const VisibilityFunction& input, double eps, float (*quantize)(float), VisibilityFunction& out)
 {
-    const int channels = input.channels();
+    constexpr int channels = C;
     const std::size_t n = input.size();
     out.reset(channels);
     if (n == 0) {
         return;
     }
+    // Raw arrays and a constant channel count keep the window in registers.
+    const float* depth = input.depths().data();
+    const float* values = input.valueData().data();
+    auto valueAt = [values](std::size_t i, int c) { return values[i * C + static_cast<std::size_t>(c)]; };
 
     // The origin: the last emitted node. Its value is on the output, which may differ from the
     // input by up to eps (plus the rounding).
-    double zo = input.depth(0);
+    double zo = depth[0];
     double vo[MAX_CHANNELS];
     float first[MAX_CHANNELS];
     for (int c = 0; c < channels; ++c) {
-        first[c] = quantize(input.value(0, c));
+        first[c] = quantize(valueAt(0, c));
         vo[c] = first[c];
     }
-    out.append(input.depth(0), first);
+    appendNode<C>(out, depth[0], first);
 
-    double lo[MAX_CHANNELS], hi[MAX_CHANNELS];
+    double lo[MAX_CHANNELS] = {}, hi[MAX_CHANNELS] = {};
     bool haveWindow = false;
     std::size_t accepted = 0; // last input node inside the current window
 
     auto lastAtDepth = [&](std::size_t j) {
-        while (j + 1 < n && input.depth(j + 1) == input.depth(j)) {
+        while (j + 1 < n && depth[j + 1] == depth[j]) {
             ++j;
         }
         return j;
     };
     // Emits the end of the current window at node `accepted`, on the line of slope `slope`.
     auto emit = [&](const double* slope) {
-        const double z = input.depth(accepted);
+        const double z = depth[accepted];
         float v[MAX_CHANNELS];
         for (int c = 0; c < channels; ++c) {
-            const double target = input.value(accepted, c);
+            const double target = valueAt(accepted, c);
             double value = vo[c] + slope[c] * (z - zo);
             // The line is within eps of the target by construction; clamping only removes
             // rounding (and makes eps = 0 exact).
@@ -57,32 +72,32 @@ void compressContinuous(const VisibilityFunction& input, double eps, float (*qua
             v[c] = quantize(static_cast<float>(value));
             vo[c] = v[c];
         }
-        out.append(input.depth(accepted), v);
+        appendNode<C>(out, depth[accepted], v);
         zo = z;
         haveWindow = false;
     };
 
     std::size_t j = 1;
     while (j < n) {
-        const double z = input.depth(j);
+        const double z = depth[j];
         if (z == zo) {
             // Nodes at the origin's depth: only the last one (the value after the step)
             // matters. Keep the step if it is taller than eps.
             const std::size_t r = lastAtDepth(j);
             bool within = true;
             for (int c = 0; c < channels; ++c) {
-                within = within && std::abs(input.value(r, c) - vo[c]) <= eps;
+                within = within && std::abs(valueAt(r, c) - vo[c]) <= eps;
             }
             if (!within) {
                 // Channels that step by more than eps take the exact value after the step;
                 // the others keep the origin's value, so no channel rises.
                 float v[MAX_CHANNELS];
                 for (int c = 0; c < channels; ++c) {
-                    const double after = input.value(r, c);
+                    const double after = valueAt(r, c);
                     vo[c] = std::abs(after - vo[c]) <= eps ? vo[c] : quantize(static_cast<float>(std::min(after, vo[c])));
                     v[c] = static_cast<float>(vo[c]);
                 }
-                out.append(input.depth(r), v);
+                appendNode<C>(out, depth[r], v);
             }
             j = r + 1;
             continue;
@@ -93,7 +108,7 @@ void compressContinuous(const VisibilityFunction& input, double eps, float (*qua
         for (int c = 0; c < channels; ++c) {
             // The target range at node j, kept inside [0, 1] so that the line never leaves
             // it (clamping the emitted value afterwards would bend the whole segment).
-            const double v = input.value(j, c);
+            const double v = valueAt(j, c);
             const double l = (std::max(v - eps, 0.0) - vo[c]) / dz;
             const double h = std::min((std::min(v + eps, 1.0) - vo[c]) / dz, 0.0); // never rising
             newLo[c] = haveWindow ? std::max(lo[c], l) : l;
@@ -118,9 +133,9 @@ void compressContinuous(const VisibilityFunction& input, double eps, float (*qua
         // The last node: end exactly on the input when that line is admissible, since the
         // value after the last node holds for every depth behind it.
         double slope[MAX_CHANNELS];
-        const double dz = input.depth(accepted) - zo;
+        const double dz = depth[accepted] - zo;
         for (int c = 0; c < channels; ++c) {
-            const double exact = (input.value(accepted, c) - vo[c]) / dz;
+            const double exact = (valueAt(accepted, c) - vo[c]) / dz;
             slope[c] = exact >= lo[c] && exact <= hi[c] ? exact : 0.5 * (lo[c] + hi[c]);
         }
         emit(slope);
@@ -246,25 +261,29 @@ void compressDiscrete(const VisibilityFunction& input, double eps, float (*quant
 // depths, as the continuous compressor's are: one walk over the input's depths with a cursor
 // into the output, the same arithmetic as maxAbsDifference's, so the same number. Returns a
 // negative value if the output has a depth the input does not (never, for this compressor).
-double differenceOnInputDepths(const VisibilityFunction& input, const VisibilityFunction& out)
+template <int C> double differenceOnInputDepths(const VisibilityFunction& input, const VisibilityFunction& out)
 {
-    const int channels = input.channels();
+    constexpr int channels = C;
     const std::size_t n = input.size(), m = out.size();
+    const float* inDepth = input.depths().data();
+    const float* inValues = input.valueData().data();
+    const float* outDepth = out.depths().data();
+    const float* outValues = out.valueData().data();
     if (m == 0) {
         return n == 0 ? 0.0 : -1.0;
     }
     double worst = 0.0;
     std::size_t k = 0; // the first output node not passed
     for (std::size_t i = 0; i < n;) {
-        const float z = input.depth(i);
+        const float z = inDepth[i];
         if (std::isnan(z)) {
             return -1.0;
         }
         std::size_t e = i + 1;
-        while (e < n && input.depth(e) == z) {
+        while (e < n && inDepth[e] == z) {
             ++e;
         }
-        if (k < m && out.depth(k) < z) {
+        if (k < m && outDepth[k] < z) {
             return -1.0; // an output depth between input depths
         }
         // The output's left limit and value at z: its nodes at z, or its line through z.
@@ -272,26 +291,26 @@ double differenceOnInputDepths(const VisibilityFunction& input, const Visibility
         const float* next;
         const float* at = nullptr;
         double t = 0.0;
-        if (k < m && out.depth(k) == z) {
-            held = next = out.values(k);
+        if (k < m && outDepth[k] == z) {
+            held = next = outValues + k * C;
             std::size_t end = k + 1;
-            while (end < m && out.depth(end) == z) {
+            while (end < m && outDepth[end] == z) {
                 ++end;
             }
-            at = out.values(end - 1);
+            at = outValues + (end - 1) * C;
             k = end;
         } else if (k == 0) {
-            held = next = out.values(0);
+            held = next = outValues;
         } else if (k == m) {
-            held = next = out.values(m - 1);
+            held = next = outValues + (m - 1) * C;
         } else {
-            held = out.values(k - 1);
-            next = out.values(k);
-            const double z0 = out.depth(k - 1), z1 = out.depth(k);
+            held = outValues + (k - 1) * C;
+            next = outValues + k * C;
+            const double z0 = outDepth[k - 1], z1 = outDepth[k];
             t = (static_cast<double>(z) - z0) / (z1 - z0);
         }
-        const float* inBefore = input.values(i);
-        const float* inAt = input.values(e - 1);
+        const float* inBefore = inValues + i * C;
+        const float* inAt = inValues + (e - 1) * C;
         for (int c = 0; c < channels; ++c) {
             const double a = held[c];
             const double before = t == 0.0 ? a : a + t * (double(next[c]) - a);
@@ -340,8 +359,14 @@ double compress(const VisibilityFunction& input, const CompressionOptions& optio
         compressDiscrete(input, eps, quantize, out);
         return maxAbsDifference(input, Interpretation::Continuous, out, Interpretation::Discrete);
     }
-    compressContinuous(input, eps, quantize, out);
-    const double error = differenceOnInputDepths(input, out);
+    double error;
+    if (input.channels() == 1) {
+        compressContinuous<1>(input, eps, quantize, out);
+        error = differenceOnInputDepths<1>(input, out);
+    } else {
+        compressContinuous<3>(input, eps, quantize, out);
+        error = differenceOnInputDepths<3>(input, out);
+    }
     return error >= 0.0 ? error : maxAbsDifference(input, out);
 }
 

@@ -21,12 +21,6 @@ TransmittanceFunction::TransmittanceFunction(int channels) : mChannels(channels)
     }
 }
 
-void TransmittanceFunction::appendUniform(float z, float value)
-{
-    mDepths.push_back(z);
-    mValues.insert(mValues.end(), static_cast<std::size_t>(mChannels), value);
-}
-
 void TransmittanceFunction::reserve(std::size_t nodes)
 {
     mDepths.reserve(nodes);

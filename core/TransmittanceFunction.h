@@ -79,7 +79,15 @@ public:
         }
     }
     /// Appends a node with the same value in every channel.
-    void appendUniform(float z, float value);
+    void appendUniform(float z, float value)
+    {
+        mDepths.push_back(z);
+        mValues.push_back(value);
+        if (mChannels == 3) {
+            mValues.push_back(value);
+            mValues.push_back(value);
+        }
+    }
     void reserve(std::size_t nodes);
     /// @brief Sets the node count, keeping the first min(size(), nodes) nodes (new ones are
     /// zero). With mutableDepths() and mutableValues(), lets a builder size a function once

@@ -6,9 +6,40 @@
 #include <zstd.h>
 
 #include <limits>
+#include <memory>
 
 namespace dsm {
 namespace detail {
+
+namespace {
+
+// One zstd context per thread, reused: ZSTD_compress and ZSTD_decompress allocate and clear
+// a fresh workspace (hundreds of KiB at level 3) on every tile. Same bytes out either way.
+struct CCtxDeleter
+{
+    void operator()(ZSTD_CCtx* c) const { ZSTD_freeCCtx(c); }
+};
+struct DCtxDeleter
+{
+    void operator()(ZSTD_DCtx* c) const { ZSTD_freeDCtx(c); }
+};
+
+ZSTD_CCtx* threadCompressionContext()
+{
+    thread_local std::unique_ptr<ZSTD_CCtx, CCtxDeleter> context(ZSTD_createCCtx());
+    if (!context) {
+        DSM_THROW(IoError, "could not create a zstd compression context (out of memory)");
+    }
+    return context.get();
+}
+
+ZSTD_DCtx* threadDecompressionContext()
+{
+    thread_local std::unique_ptr<ZSTD_DCtx, DCtxDeleter> context(ZSTD_createDCtx());
+    return context.get();
+}
+
+} // namespace
 
 bool compressionSupported(TileCompression compression)
 {
@@ -32,7 +63,8 @@ std::vector<std::uint8_t> compressBytes(TileCompression compression, int level, 
         out.resize(bound);
     } else if (compression == TileCompression::Zstd) {
         out.resize(ZSTD_compressBound(size));
-        const std::size_t n = ZSTD_compress(out.data(), out.size(), data, size, level == 0 ? 3 : level);
+        const std::size_t n =
+            ZSTD_compressCCtx(threadCompressionContext(), out.data(), out.size(), data, size, level == 0 ? 3 : level);
         if (ZSTD_isError(n)) {
             DSM_THROW(IoError, "zstd compression of a " << size << "-byte tile failed: " << ZSTD_getErrorName(n));
         }
@@ -57,7 +89,9 @@ bool decompressBytes(TileCompression compression, const std::uint8_t* data, std:
         return rc == Z_OK && produced == expectedSize && consumed == size;
     }
     if (compression == TileCompression::Zstd) {
-        const std::size_t n = ZSTD_decompress(out, expectedSize, data, size);
+        ZSTD_DCtx* context = threadDecompressionContext();
+        const std::size_t n =
+            context ? ZSTD_decompressDCtx(context, out, expectedSize, data, size) : ZSTD_decompress(out, expectedSize, data, size);
         return !ZSTD_isError(n) && n == expectedSize;
     }
     return false;
