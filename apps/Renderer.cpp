@@ -1,8 +1,8 @@
 #include "apps/Renderer.h"
 
+#include "apps/TracedLight.h"
 #include "core/Error.h"
 #include "core/ProductMerge.h"
-#include "core/SceneBounds.h"
 
 #include <ImfRgbaFile.h>
 #include <png.h>
@@ -18,44 +18,37 @@
 
 namespace dsm {
 
+PinholeCamera::PinholeCamera(const CameraDesc& d)
+    : from(d.from), tanHalf(std::tan(0.5 * d.fov * 3.14159265358979323846 / 180.0)),
+      aspect(double(d.width) / d.height), width(d.width), height(d.height)
+{
+    forward = normalize(d.to - d.from);
+    right = cross(forward, d.up);
+    if (!(length(right) > 1e-12)) {
+        DSM_THROW(SceneError, "the camera's up vector " << d.up << " is parallel to its view direction");
+    }
+    right = normalize(right);
+    up = cross(right, forward);
+}
+
+Ray PinholeCamera::ray(double x, double y) const
+{
+    const double u = (2.0 * x / width - 1.0) * tanHalf * aspect;
+    const double v = (1.0 - 2.0 * y / height) * tanHalf;
+    Ray r;
+    r.origin = from;
+    r.direction = normalize(forward + right * u + up * v);
+    r.tMin = 1e-4;
+    r.tMax = 1e6;
+    return r;
+}
+
 namespace {
 
 constexpr double SURFACE_ALBEDO = 0.8;
 constexpr double VOLUME_ALBEDO = 0.8;
 constexpr double AMBIENT = 0.06;
 const double BACKGROUND[3] = {0.03, 0.035, 0.045};
-
-struct Camera
-{
-    Vec3 from, forward, right, up;
-    double tanHalf, aspect;
-    int width, height;
-
-    explicit Camera(const CameraDesc& d)
-        : from(d.from), tanHalf(std::tan(0.5 * d.fov * 3.14159265358979323846 / 180.0)),
-          aspect(double(d.width) / d.height), width(d.width), height(d.height)
-    {
-        forward = normalize(d.to - d.from);
-        right = cross(forward, d.up);
-        if (!(length(right) > 1e-12)) {
-            DSM_THROW(SceneError, "the camera's up vector " << d.up << " is parallel to its view direction");
-        }
-        right = normalize(right);
-        up = cross(right, forward);
-    }
-
-    Ray ray(double x, double y) const
-    {
-        const double u = (2.0 * x / width - 1.0) * tanHalf * aspect;
-        const double v = (1.0 - 2.0 * y / height) * tanHalf;
-        Ray r;
-        r.origin = from;
-        r.direction = normalize(forward + right * u + up * v);
-        r.tMin = 1e-4;
-        r.tMax = 1e6;
-        return r;
-    }
-};
 
 // One thread's state: its own tracers, marchers and lookup context.
 struct RenderWorker
@@ -75,14 +68,8 @@ class Renderer
 public:
     Renderer(const Scene& scene, const DeepShadowMap* map, const RenderSettings& settings)
         : mScene(scene), mMap(map), mSettings(settings), mCamera(*scene.camera),
-          mLight(scene.light, map ? map->width() : scene.settings.width, map ? map->height() : scene.settings.height)
+          mTraced(scene, map ? map->width() : scene.settings.width, map ? map->height() : scene.settings.height)
     {
-        // Traced shadows keep the precision the bake keeps: rays from where they enter the
-        // scene, depths from its depth origin (else a far light rounds a surface's own depth
-        // past the bias and it shadows itself).
-        mClip = rayStartBounds(scene.surfaces.get(), scene.volumes.get(), mClipLo, mClipHi);
-        mLight = LightProjection(scene.light, mLight.width(), mLight.height(),
-                                 LightProjection::chooseDepthOrigin(scene.light, mClipLo, mClipHi));
     }
 
     // The light reaching world point p, per channel, and the unit direction towards it.
@@ -100,9 +87,10 @@ public:
             rx = r.x, ry = r.y, depth = r.depth, valid = r.valid;
             width = mMap->width(), height = mMap->height();
         } else {
-            const auto r = mLight.project(p);
+            const LightProjection& lp = mTraced.light();
+            const auto r = lp.project(p);
             rx = r.x, ry = r.y, depth = r.depth, valid = r.valid;
-            width = mLight.width(), height = mLight.height();
+            width = lp.width(), height = lp.height();
         }
         const bool inside = valid && rx >= 0 && ry >= 0 && rx < width && ry < height;
         if (d.type == LightType::Spot && !inside) {
@@ -120,25 +108,8 @@ public:
             }
             return;
         }
-        // Brute force: the light's own ray through this point's raster position, all its
-        // surface hits and its volume march, read at the point's depth.
-        Ray ray = mLight.ray(rx, ry);
-        if (mClip) {
-            ray.clipToBox(mClipLo, mClipHi);
-        }
-        TransmittanceFunction& t = w.shadow;
-        t.reset(3);
-        if (w.tracer) {
-            w.tracer->traceTransmittance(&ray, 1, 3, 0.0f, &t);
-        }
-        if (w.marcher) {
-            ray.tMax = std::min(ray.tMax, ray.tAtDepth(depth));
-            w.marcher->march(ray, w.builder);
-            t = multiply(t, w.builder.finish());
-        }
         float v[3];
-        EvaluationCursor cursor;
-        t.evaluate(depth - mSettings.raytraceBias, v, cursor);
+        mTraced.visibility(rx, ry, depth, mSettings.raytraceBias, w.tracer.get(), w.marcher.get(), w.builder, w.shadow, v);
         for (int c = 0; c < 3; ++c) {
             out[c] = v[c];
         }
@@ -220,10 +191,8 @@ private:
     const Scene& mScene;
     const DeepShadowMap* mMap;
     const RenderSettings& mSettings;
-    Camera mCamera;
-    LightProjection mLight;
-    Vec3 mClipLo, mClipHi; // where traced shadow rays start (rayStartBounds)
-    bool mClip = false;
+    PinholeCamera mCamera;
+    TracedLight mTraced; // the light's rays, for traced shadows
 };
 
 } // namespace

@@ -16,6 +16,17 @@ enum class ShadowMode {
     Raytrace, ///< trace a light ray (all surface hits + volume march) for every shading point
 };
 
+/// The scene camera's rays: (x, y) in pixels, (0, 0) the top-left corner.
+struct PinholeCamera
+{
+    explicit PinholeCamera(const CameraDesc& desc);
+    Ray ray(double x, double y) const;
+
+    Vec3 from, forward, right, up;
+    double tanHalf, aspect;
+    int width, height;
+};
+
 struct RenderSettings
 {
     ShadowMode shadows = ShadowMode::Dsm;

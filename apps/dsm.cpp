@@ -4,6 +4,7 @@
 #include "apps/MapExport.h"
 #include "apps/Renderer.h"
 #include "apps/SceneFile.h"
+#include "apps/Study.h"
 #include "bake/Bake.h"
 #include "core/Compressor.h"
 #include "core/Error.h"
@@ -427,6 +428,36 @@ int runRender(const RenderArgs& a)
     return 0;
 }
 
+struct StudyArgs
+{
+    std::string scene;
+    StudyOptions options;
+    std::string filter = "triangle";
+    double width = 2.0;
+    bool quiet = false;
+};
+
+int runStudyCommand(StudyArgs& a)
+{
+    Scene scene = loadScene(a.scene);
+    for (const std::string& note : scene.notes) {
+        std::fprintf(stderr, "dsm: note: %s\n", note.c_str());
+    }
+    a.options.lookupFilter = PixelFilter::parse(a.filter, a.width);
+    const StudyLog log = [&](const std::string& line) {
+        if (!a.quiet) {
+            std::fprintf(stderr, "study: %s\n", line.c_str());
+        }
+    };
+    const StudyResult result = runStudy(scene, a.options, log);
+    writeStudy(result, a.options, log);
+    if (!a.quiet) {
+        std::printf("%s", studyTable(result).c_str());
+        std::printf("wrote %s/study.json and study.csv\n", a.options.outputDir.c_str());
+    }
+    return 0;
+}
+
 } // namespace
 
 int main(int argc, char** argv)
@@ -507,6 +538,31 @@ int main(int argc, char** argv)
     exportCmd->add_option("map", mapPath, "a .dtex map")->required();
     exportCmd->add_option("-o,--output", output, "deep EXR to write")->required();
 
+    StudyArgs studyArgs;
+    CLI::App* studyCmd =
+        app.add_subcommand("study", "Measure what samples, volume step and epsilon cost and buy on a scene");
+    studyCmd->add_option("scene", studyArgs.scene, "scene file")->required();
+    studyCmd->add_option("-o,--output", studyArgs.options.outputDir, "folder for study.json, study.csv, pareto.png")
+        ->required();
+    studyCmd->add_flag("--quick", studyArgs.options.quick, "each knob alone, no joint grid");
+    studyCmd->add_option("--threads", studyArgs.options.threads, "bake threads (0: all)")->check(CLI::Range(0, 1024));
+    studyCmd->add_option("--probes", studyArgs.options.probes, "probe points")->capture_default_str()->check(CLI::Range(10, 10000000));
+    studyCmd->add_option("--reference-samples", studyArgs.options.referenceSamples,
+                         "N: the reference's N x N samples")->capture_default_str()
+        ->check(CLI::Range(1, 64));
+    studyCmd->add_option("--reference-step-divisor", studyArgs.options.referenceStepDivisor,
+                         "the reference's volume step is the scene's divided by this")->capture_default_str()
+        ->check(CLI::Range(1, 1024));
+    studyCmd->add_option("--reference-epsilon", studyArgs.options.referenceEpsilon,
+                         "the reference's compression tolerance (0: keep every node)")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 0.01));
+    studyCmd->add_option("--filter", studyArgs.filter, "lookup filter: box, triangle or gaussian")->capture_default_str();
+    studyCmd->add_option("--width", studyArgs.width, "lookup filter width in pixels")->capture_default_str()
+        ->check(CLI::Range(1e-3, 64.0));
+    studyCmd->add_flag("--keep-maps", studyArgs.options.keepMaps, "keep every run's map in DIR/maps");
+    studyCmd->add_flag("-q,--quiet", studyArgs.quiet, "print nothing but errors");
+
     std::string exampleDir = "example";
     CLI::App* example = app.add_subcommand("example", "Write the built-in example scene (procedural smoke)");
     example->add_option("-o,--output", exampleDir, "folder to write it into");
@@ -544,6 +600,9 @@ int main(int argc, char** argv)
         }
         if (renderCmd->parsed()) {
             return runRender(renderArgs);
+        }
+        if (studyCmd->parsed()) {
+            return runStudyCommand(studyArgs);
         }
         if (slice->parsed()) {
             writeSlicePng(DeepShadowMap(mapPath), depth, output);

@@ -6,3 +6,11 @@ dsm_add_test_executable(dsm_apps_tests
   LABELS apps)
 target_compile_definitions(dsm_apps_tests PRIVATE DSM_EXE="$<TARGET_FILE:dsm>")
 add_dependencies(dsm_apps_tests dsm)
+
+# dsm study: the real binary on an analytic VDB written with the volume tests' grid writer.
+dsm_add_test_executable(dsm_study_tests
+  SOURCES TestStudy.cpp StudySlab.cpp
+  LIBS dsm_app dsm_volume_testgrids
+  LABELS apps)
+target_compile_definitions(dsm_study_tests PRIVATE DSM_EXE="$<TARGET_FILE:dsm>")
+add_dependencies(dsm_study_tests dsm)

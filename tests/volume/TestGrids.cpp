@@ -38,7 +38,7 @@ typename GridT::Ptr makeGrid(const GridSpec& spec)
 
 } // namespace
 
-std::string tmpPath(const std::string& fileName)
+std::string gridTmpPath(const std::string& fileName)
 {
     return std::string(DSM_TEST_TMP_DIR) + "/" + fileName;
 }
@@ -66,7 +66,7 @@ std::string writeGrids(const std::string& fileName, const std::vector<GridSpec>&
         }
         }
     }
-    const std::string path = tmpPath(fileName);
+    const std::string path = gridTmpPath(fileName);
     openvdb::io::File file(path);
     file.write(out);
     file.close();
@@ -80,7 +80,7 @@ std::string writeLevelSetSphere(const std::string& fileName, const std::string& 
     auto grid = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(
         radius, openvdb::Vec3f(float(center.x), float(center.y), float(center.z)), voxelSize);
     grid->setName(name);
-    const std::string path = tmpPath(fileName);
+    const std::string path = gridTmpPath(fileName);
     openvdb::io::File file(path);
     file.write({grid});
     file.close();

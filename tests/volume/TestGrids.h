@@ -36,6 +36,6 @@ std::string writeLevelSetSphere(const std::string& fileName, const std::string& 
                                 const Vec3& center, float voxelSize);
 
 /// A path under DSM_TEST_TMP_DIR.
-std::string tmpPath(const std::string& fileName);
+std::string gridTmpPath(const std::string& fileName);
 
 } // namespace dsm::test

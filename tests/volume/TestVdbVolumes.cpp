@@ -46,7 +46,7 @@ TEST_CASE("VolumeScene: a missing file is an IoError naming it", "[volume]")
 {
     VolumeScene scene;
     VdbVolumeDesc d;
-    d.file = tmpPath("no_such_smoke.vdb");
+    d.file = gridTmpPath("no_such_smoke.vdb");
     const std::string msg = messageOf<IoError>([&] { scene.addVdb(d); });
     CHECK(msg.find("no_such_smoke.vdb") != std::string::npos);
     CHECK(msg.find("cannot open volume file") != std::string::npos);
@@ -56,7 +56,7 @@ TEST_CASE("VolumeScene: a missing file is an IoError naming it", "[volume]")
 
 TEST_CASE("VolumeScene: a file that is not a VDB is a FormatError", "[volume]")
 {
-    const std::string path = tmpPath("not_a_vdb.vdb");
+    const std::string path = gridTmpPath("not_a_vdb.vdb");
     std::ofstream(path) << "this is not an OpenVDB file\n";
     VolumeScene scene;
     VdbVolumeDesc d;

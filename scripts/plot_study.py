@@ -1,0 +1,81 @@
+#!/usr/bin/env python3
+"""Draws a `dsm study` result: map error (p99) against bake time and against file size,
+the Pareto front of error against time drawn as a line, each point labelled with its knobs.
+
+Usage: plot_study.py STUDY.json OUT.png
+Exit status: 0 drawn, 2 bad arguments or input, 3 matplotlib missing."""
+import json
+import sys
+
+
+def label(run, has_volumes):
+    text = "%dx%d e%g" % (run["samples"], run["samples"], run["epsilon"])
+    if has_volumes:
+        text += " h%g" % run["volume_step"]
+    return text
+
+
+def main(argv):
+    if len(argv) != 3:
+        print("usage: plot_study.py STUDY.json OUT.png", file=sys.stderr)
+        return 2
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("plot_study.py: matplotlib is not installed (Debian: apt-get install python3-matplotlib)",
+              file=sys.stderr)
+        return 3
+    try:
+        with open(argv[1]) as f:
+            study = json.load(f)
+        runs = study["runs"]
+        pareto = study["pareto"]
+    except (OSError, ValueError, KeyError) as e:
+        print("plot_study.py: cannot read %s: %s" % (argv[1], e), file=sys.stderr)
+        return 2
+    has_volumes = any(r.get("volume_step") is not None for r in runs)
+    # An error of 0 (at the reference's own resolution) still has to sit on a log axis.
+    floor = min([r["map_error"]["p99"] for r in runs if r["map_error"]["p99"] > 0] + [1e-6]) / 2
+    err = [max(r["map_error"]["p99"], floor) for r in runs]
+    knobs = sorted(set(r["knob"] for r in runs))
+    colours = {k: "C%d" % i for i, k in enumerate(knobs)}
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.5), constrained_layout=True)
+    for ax, key, xlabel in ((axes[0], "bake_seconds", "bake time (s)"),
+                            (axes[1], "file_bytes", "file size (MiB)")):
+        scale = 1.0 / 1048576.0 if key == "file_bytes" else 1.0
+        xs = [r[key] * scale for r in runs]
+        for knob in knobs:
+            idx = [i for i, r in enumerate(runs) if r["knob"] == knob]
+            ax.scatter([xs[i] for i in idx], [err[i] for i in idx], c=colours[knob], label=knob, s=28, zorder=3)
+        for i, r in enumerate(runs):
+            ax.annotate(label(r, has_volumes), (xs[i], err[i]), fontsize=6.5, xytext=(3, 3),
+                        textcoords="offset points")
+        if key == "bake_seconds" and pareto:
+            front = sorted(pareto, key=lambda i: xs[i])
+            ax.plot([xs[i] for i in front], [err[i] for i in front], "k-", lw=1, zorder=2, label="Pareto front")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("map error, p99 of |V - V_reference|")
+        ax.grid(True, which="both", alpha=0.3)
+    self_error = study["reference"]["self_error"]
+    ref_err = max(v["p99"] for v in self_error.values())
+    for ax in axes:
+        ax.axhline(max(ref_err, floor), color="grey", ls="--", lw=0.8, label="reference's own error")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("dsm study: %s (%d x %d, %s filter width %g)" % (
+        study["scene"], study["base"]["resolution"][0], study["base"]["resolution"][1],
+        study["base"]["filter"]["type"], study["base"]["filter"]["width"]), fontsize=10)
+    try:
+        fig.savefig(argv[2], dpi=110)
+    except OSError as e:
+        print("plot_study.py: cannot write %s: %s" % (argv[2], e), file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

@@ -1,0 +1,218 @@
+// dsm study end to end on an analytic scene (the real binary, a real VDB file), and its
+// statistics against hand-computed values.
+
+#include "CliTestUtil.h"
+#include "StudySlab.h"
+#include "apps/Study.h"
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <map>
+
+using namespace dsm;
+using namespace dsm::test;
+using nlohmann::json;
+
+namespace {
+
+// A quad of opacity 0.5 above the slab, an opaque ground below, the light straight down.
+std::string slabScene(const std::string& vdb)
+{
+    json scene = {
+        {"light", {{"type", "directional"}, {"from", {0, 5, 0}}, {"to", {0, 0, 0}}, {"up", {0, 0, 1}},
+                   {"size", {1, 1}}, {"near", 0.1}, {"far", 20}}},
+        {"map", {{"resolution", {16, 16}}, {"samples", 2}, {"filter", {{"type", "box"}, {"width", 1}}},
+                 {"epsilon", 0.0001}, {"volume_step", 0.1}}},
+        {"objects",
+         {{{"type", "quad"}, {"center", {0, 1.5, 0}}, {"normal", {0, 1, 0}}, {"size", {2, 2}}, {"opacity", 0.5}},
+          {{"type", "quad"}, {"center", {0, -0.5, 0}}, {"normal", {0, 1, 0}}, {"size", {2, 2}}, {"opacity", 1.0}},
+          {{"type", "vdb"}, {"file", vdb}, {"grid", "density"}}}}};
+    const std::string path = tmpPath("study_slab.json");
+    writeText(path, scene.dump(2));
+    return path;
+}
+
+// The slow obvious reference for the slab's map at volume step h, straight down: V below the
+// quad is 0.5 exp(-tau(y)), tau(y) the optical depth from the top down to y of the grid's
+// interpolant (linear between voxel centres). The march samples the world lattice y = k h
+// (k integer) inside the active voxels, plus where it enters and leaves them (y = 1.0375 and
+// -0.0375: the outer voxels' faces), sums tau by the trapezoid rule, and readers interpolate
+// V linearly between those nodes. Returns the largest |V_h - V| over y, on a fine grid.
+double slabStepError(double h)
+{
+    const double v = STUDY_SLAB_VOXEL;
+    auto sigma = [](double y) { return y > 0.0 && y < 1.0 ? 4.0 * (y - y * y * y) : 0.0; };
+    auto interpolant = [&](double y) {
+        const double j = std::floor(y / v + 1e-9), a = std::max(0.0, y / v - j);
+        return (1.0 - a) * sigma(j * v) + a * sigma((j + 1.0) * v);
+    };
+    auto tauExact = [&](double y) { // from the top: exact for the piecewise-linear interpolant
+        double tau = 0.0, top = 1.0;
+        while (top - v >= y - 1e-12) {
+            tau += 0.5 * v * (sigma(top) + sigma(top - v));
+            top -= v;
+        }
+        return y >= 1.0 ? 0.0 : tau + 0.5 * (top - y) * (sigma(top) + interpolant(y));
+    };
+    const double entry = 1.0 + 1.5 * v, exit = -1.5 * v;
+    std::vector<double> nodes{entry};
+    for (double k = std::ceil(entry / h - 1e-9) - 1.0; k * h > exit + 1e-9; k -= 1.0) {
+        nodes.push_back(k * h);
+    }
+    nodes.push_back(exit);
+    std::vector<double> tauNodes{0.0};
+    for (std::size_t i = 1; i < nodes.size(); ++i) {
+        tauNodes.push_back(tauNodes.back() + 0.5 * (nodes[i - 1] - nodes[i]) *
+                                                 (interpolant(nodes[i - 1]) + interpolant(nodes[i])));
+    }
+    double worst = 0.0;
+    std::size_t k = 0;
+    for (int i = 0; i <= 20000; ++i) {
+        const double y = 1.0 - i / 20000.0;
+        while (nodes[k + 1] > y) {
+            ++k;
+        }
+        const double a = (nodes[k] - y) / (nodes[k] - nodes[k + 1]);
+        const double vh = (1.0 - a) * 0.5 * std::exp(-tauNodes[k]) + a * 0.5 * std::exp(-tauNodes[k + 1]);
+        worst = std::max(worst, std::abs(vh - 0.5 * std::exp(-tauExact(y))));
+    }
+    return worst;
+}
+
+} // namespace
+
+TEST_CASE("ErrorStats: max, mean and the nearest-rank 99th percentile", "[apps][study]")
+{
+    std::vector<double> e;
+    for (int i = 1; i <= 200; ++i) {
+        e.push_back(i * 0.01); // 0.01 .. 2.00
+    }
+    const ErrorStats s = ErrorStats::of(e);
+    CHECK(s.max == Approx(2.0));
+    CHECK(s.mean == Approx(1.005));
+    CHECK(s.p99 == Approx(1.98)); // rank ceil(0.99 * 200) = 198
+    CHECK(ErrorStats::of({}).max == 0.0);
+    CHECK(ErrorStats::of({0.5}).p99 == 0.5);
+}
+
+TEST_CASE("paretoFront keeps the points nothing beats in both time and error", "[apps][study]")
+{
+    //                        0    1    2    3    4    5
+    const std::vector<double> t{1.0, 2.0, 3.0, 2.5, 1.0, 4.0};
+    const std::vector<double> e{0.5, 0.2, 0.1, 0.3, 0.5, 0.1};
+    // 3 is beaten by 1; 4 ties 0 exactly (the first kept); 5 is beaten by 2.
+    CHECK(paretoFront(t, e) == std::vector<std::size_t>{0, 1, 2});
+}
+
+TEST_CASE("dsm study on a smooth slab: the step's error follows the trapezoid rule's h^2, epsilon adds at most "
+          "epsilon, and the outputs have every key",
+          "[apps][study]")
+{
+    const std::string scene = slabScene(writeStudySlab());
+    const std::string dir = tmpPath("study_slab");
+    std::filesystem::remove_all(dir);
+    const RunResult r = runDsm("study '" + scene + "' -o '" + dir +
+                               "' --quick --probes 300 --reference-samples 2 --threads 2");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK(r.err.find("run 1/") != std::string::npos); // a progress line per run
+    CHECK(r.out.find("pareto") != std::string::npos); // the table
+
+    const json study = json::parse(readText(dir + "/study.json"));
+    for (const char* key : {"scene", "base", "reference", "lookup", "probes", "runs", "pareto"}) {
+        CHECK(study.contains(key));
+    }
+    CHECK(study["reference"]["epsilon"].get<double>() == Approx(1e-4));
+    CHECK(study["reference"]["compression_error"].get<double>() <= 1e-4);
+    CHECK(study["reference"]["volume_step"].get<double>() == Approx(0.1 / 8));
+    CHECK(study["reference"]["self_error"].contains("half_samples"));
+    CHECK(study["reference"]["self_error"].contains("double_step"));
+    CHECK(study["probes"]["light"].get<int>() >= 200); // no camera: all from the light's view
+
+    std::map<double, double> byStep;    // map_error max of the step runs
+    std::map<float, double> byEpsilon; // and of the epsilon runs
+    double sceneError = -1;
+    for (const json& run : study["runs"]) {
+        for (const char* key : {"knob", "samples", "volume_step", "epsilon", "resolution", "filter", "bake_seconds",
+                                "file_bytes", "nodes", "lookup_ns", "map_error", "shadow_error"}) {
+            CHECK(run.contains(key));
+        }
+        for (const char* stat : {"max", "mean", "p99"}) {
+            CHECK(run["map_error"].contains(stat));
+            CHECK(run["shadow_error"].contains(stat));
+        }
+        CHECK(run["file_bytes"].get<double>() > 0);
+        CHECK(run["lookup_ns"].get<double>() > 0);
+        const std::string knob = run["knob"];
+        if (knob == "scene" || (knob == "volume_step")) {
+            byStep[run["volume_step"].get<double>()] = run["map_error"]["max"].get<double>();
+        }
+        if (knob == "scene") {
+            sceneError = run["map_error"]["max"].get<double>();
+        }
+        if (knob == "epsilon") {
+            byEpsilon[run["epsilon"].get<float>()] = run["map_error"]["max"].get<double>();
+        }
+    }
+    REQUIRE(byStep.size() == 4); // 0.05, 0.1 (the scene's), 0.2, 0.4
+
+    // Each step's error against the slow reference of the same step (the reference map's own
+    // step error and the runs' epsilon of 1e-4 on top); the probes, about 150 depths inside
+    // the slab, find nearly the largest.
+    const double referenceError = slabStepError(0.1 / 8);
+    // Steps up to a leaf node (8 voxels, 0.2): at 0.4 the intersector's spans, a leaf node
+    // at a time, add boundary nodes this model does not have.
+    for (const auto& [h, error] : byStep) {
+        if (h > 0.2 + 1e-9) {
+            continue;
+        }
+        const double expected = slabStepError(h);
+        INFO("step " << h << ": map error " << error << ", slow reference " << expected << " (its own "
+                     << referenceError << ")");
+        CHECK(error <= expected + referenceError + 1e-4 + 1e-6);
+        CHECK(error >= 0.8 * expected - referenceError - 1e-4);
+    }
+    // Halving the step divides its error by about 4: the trapezoid rule and the linear
+    // interpolation between nodes both err by O(h^2).
+    CHECK(byStep[0.4] / byStep[0.2] == Approx(4.0).epsilon(0.25));
+    CHECK(byStep[0.2] / byStep[0.1] == Approx(4.0).epsilon(0.25));
+    // Compression adds at most epsilon to what the other knobs leave.
+    REQUIRE(byEpsilon.size() == 6);
+    for (const auto& [eps, error] : byEpsilon) {
+        INFO("epsilon " << eps << ": map error " << error << ", the scene's (epsilon 1e-4) " << sceneError);
+        CHECK(error <= double(eps) + sceneError + 1e-4 + 1e-6);
+    }
+    // The largest epsilons do cost accuracy: the measure sees compression.
+    CHECK(byEpsilon[0.1f] > byEpsilon[0.002f]);
+
+    const std::string csv = readText(dir + "/study.csv");
+    CHECK(csv.rfind("run,knob,samples,volume_step,epsilon,", 0) == 0);
+    CHECK(lineCount(csv) == 1 + static_cast<int>(study["runs"].size()));
+    if (std::system("/usr/bin/python3 -c 'import matplotlib' 2> /dev/null") == 0) {
+        CHECK(std::filesystem::file_size(dir + "/pareto.png") > 1000);
+    }
+    // Only the reference is kept.
+    CHECK(std::filesystem::exists(dir + "/maps/reference.dtex"));
+    CHECK(!std::filesystem::exists(dir + "/maps/run_000.dtex"));
+}
+
+TEST_CASE("dsm study refuses a scene with nothing to measure, and bad options", "[apps][study]")
+{
+    json scene = {{"light", {{"type", "directional"}, {"from", {0, 5, 0}}, {"to", {0, 0, 0}}, {"up", {0, 0, 1}},
+                             {"size", {1, 1}}}},
+                  {"map", {{"resolution", {8, 8}}, {"samples", 1}}},
+                  {"objects", {{{"type", "quad"}, {"center", {0, 0, 0}}, {"normal", {0, 1, 0}}, {"size", {4, 4}},
+                                {"opacity", 0.0}}}}}; // nothing casts a shadow
+    const std::string path = tmpPath("study_opaque.json");
+    writeText(path, scene.dump());
+    const RunResult r = runDsm("study '" + path + "' -o '" + tmpPath("study_opaque") + "' --quick --probes 50");
+    CHECK(r.code == 1);
+    CHECK(r.err.find("probe points") != std::string::npos);
+    CHECK(lineCount(r.err) == 2); // the reference's progress line and the message
+
+    const RunResult bad = runDsm("study '" + path + "' -o '" + tmpPath("study_opaque") + "' --reference-samples 0");
+    CHECK(bad.code == 2);
+}
