@@ -434,13 +434,25 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     const BakeSettings& base = result.base;
     const double h = base.volumeStep;
 
-    auto bakeTo = [&](const BakeSettings& s, const std::string& name, BakeSummary& summary) {
+    // Bakes into DIR/maps; a long bake (the references) reports each quarter it finishes.
+    auto bakeTo = [&](const BakeSettings& s, const std::string& name, BakeSummary& summary, bool progress = false) {
         const std::string path = (maps / name).string();
-        summary = bake(scene.bakeScene(), s, path);
+        int quarter = 0;
+        const BakeProgressCallback report = [&](const BakeProgress& p) {
+            const int q = static_cast<int>(4 * p.bucketsDone / std::max<std::size_t>(p.bucketsTotal, 1));
+            if (q > quarter && q < 4) {
+                quarter = q;
+                std::ostringstream os;
+                os << "  " << name << ": " << 25 * q << "% after " << std::fixed << std::setprecision(1) << p.seconds
+                   << " s";
+                log(os.str());
+            }
+        };
+        summary = bake(scene.bakeScene(), s, path, progress ? report : BakeProgressCallback());
         return path;
     };
 
-    // 1. The reference: many more samples, a much finer step, no compression, float32 values.
+    // 1. The reference: many more samples, a much finer step, a tiny epsilon, float32 values.
     BakeSettings ref = base;
     ref.samples = options.referenceSamples;
     ref.volumeStep = h / options.referenceStepDivisor;
@@ -451,7 +463,7 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     result.reference = ref;
     log("reference: " + describe(ref.samples, ref.volumeStep, ref.epsilon, result.hasVolumes) + " ...");
     BakeSummary summary;
-    const std::string refPath = bakeTo(ref, "reference.dtex", summary);
+    const std::string refPath = bakeTo(ref, "reference.dtex", summary, true);
     result.referenceSeconds = summary.seconds;
     result.referenceCompressionError = summary.maxCompressionError;
     const DeepShadowMap reference(refPath);
@@ -479,7 +491,7 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     // 3. The reference's own error: against references of about half its cost.
     auto selfError = [&](BakeSettings s, const std::string& name) {
         BakeSummary half;
-        const std::string path = bakeTo(s, name, half);
+        const std::string path = bakeTo(s, name, half, true);
         const DeepShadowMap map(path);
         const ErrorStats e = errorsAgainst(lookUp(map, probes, lookup, nullptr), probes, false);
         if (!options.keepMaps) {

@@ -80,6 +80,11 @@ void checkSettings(const BakeSettings& s)
                                           << " sample functions into every pixel; expected at most 1048576: "
                                              "use a narrower filter or fewer samples");
     }
+    const BakeSettings::Region& r = s.region;
+    if (!r.empty() && (r.x0 < 0 || r.y0 < 0 || r.x1 > s.width || r.y1 > s.height)) {
+        DSM_THROW(ValueError, "bake region [" << r.x0 << ", " << r.x1 << ") x [" << r.y0 << ", " << r.y1
+                                              << ") is not inside the " << s.width << " x " << s.height << " map");
+    }
     if (s.valueEncoding == ValueEncoding::Float16 && s.epsilon < HALF_ROUNDING_IN_UNIT_INTERVAL) {
         DSM_THROW(ValueError, "epsilon is " << s.epsilon << " but float16 values round by up to "
                                             << HALF_ROUNDING_IN_UNIT_INTERVAL
@@ -343,6 +348,12 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std
     ws.metadata = settings.metadata;
     ws.metadata.emplace_back("bake", describeSettings(settings));
     ws.metadata.emplace_back("light", baker.light().toString());
+    if (!settings.region.empty()) {
+        const BakeSettings::Region& r = settings.region;
+        std::ostringstream region;
+        region << r.x0 << " " << r.y0 << " " << r.x1 << " " << r.y1;
+        ws.metadata.emplace_back("region", region.str()); // the pixels asked for; their tiles are baked
+    }
     if (baker.light().depthOrigin() != 0.0) {
         std::ostringstream origin;
         origin.precision(17);
@@ -358,8 +369,19 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std
     // (bucket plus filter margin, times samples per pixel) would exceed MAX_BUCKET_SAMPLES.
     const int bucketSize = baker.bucketSize(settings.tileSize);
     std::vector<Bucket> buckets;
+    const BakeSettings::Region& region = settings.region;
+    auto inRegion = [&](int x, int y) { // the tile of the bucket at (x, y) meets the region
+        if (region.empty()) {
+            return true;
+        }
+        const int t = settings.tileSize, tx0 = x / t * t, ty0 = y / t * t;
+        return tx0 < region.x1 && tx0 + t > region.x0 && ty0 < region.y1 && ty0 + t > region.y0;
+    };
     for (int y = 0; y < settings.height; y += bucketSize) {
         for (int x = 0; x < settings.width; x += bucketSize) {
+            if (!inRegion(x, y)) {
+                continue;
+            }
             buckets.push_back(
                 {x, y, std::min(settings.width, x + bucketSize), std::min(settings.height, y + bucketSize)});
         }

@@ -38,6 +38,15 @@ struct BakeSettings
     TileCompression compression = TileCompression::None;
     Interpretation interpretation = Interpretation::Continuous;
     DtexMetadata metadata;         ///< extra records for the file (bake settings are added)
+    /// @brief Bake only the pixels of the tiles that meet [x0, x1) x [y0, y1) (empty, the
+    /// default: all). Other tiles are stored empty (V = 1). A baked pixel is bit for bit the
+    /// one a whole-map bake gives (each pixel depends only on its own samples), which is what
+    /// lets `--max-error` verify a map on a few tiles of it.
+    struct Region
+    {
+        int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+        bool empty() const { return x0 >= x1 || y0 >= y1; }
+    } region;
     /// Trace every ray the bake would (surfaces and volumes, margins included) and build
     /// nothing else: no visibility, no compression, no file. The floor the bake's own work
     /// is measured against (bench/BenchBake.cpp); the summary counts rays, hits and samples.

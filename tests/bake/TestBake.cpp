@@ -348,3 +348,59 @@ TEST_CASE("Bake: a wider Gaussian gives a proportionally wider penumbra", "[bake
     CHECK(wide == Approx(expectedPenumbra(16.0)).epsilon(0.05));
     CHECK(wide / narrow == Approx(2.0).epsilon(0.05));
 }
+
+TEST_CASE("Bake: a region bakes its tiles bit for bit as the whole map does, and nothing else", "[bake][region]")
+{
+    SurfaceScene surfaces;
+    surfaces.addMesh(makeSphere({0, 2, 0}, 1.0, 3, Rgb{0.4f, 0.4f, 0.4f}));
+    ProceduralHairDesc hair;
+    hair.center = {0, 1, 0};
+    hair.normal = {0, 1, 0};
+    hair.size = {3, 3};
+    hair.strandCount = 200;
+    hair.length = 1.5;
+    hair.opacity = Rgb{0.3f, 0.3f, 0.3f};
+    surfaces.addCurves(makeProceduralHair(hair));
+    surfaces.commit();
+    BakeScene scene;
+    scene.light = lightAbove(4, 4);
+    scene.surfaces = &surfaces;
+    BakeSettings settings;
+    settings.width = 40;
+    settings.height = 36;
+    settings.samples = 2;
+    settings.tileSize = 8;
+    settings.filter = PixelFilter(FilterType::Gaussian, 2.0); // margins cross tile edges
+    const BakeSummary whole = bake(scene, settings, tmpPath("whole.dtex"));
+    settings.region = {13, 9, 21, 10}; // not tile-aligned: tiles x 8..24, y 8..16
+    settings.threads = 2;
+    const BakeSummary part = bake(scene, settings, tmpPath("part.dtex"));
+    CHECK(part.pixels == 2 * 8 * 8);
+    CHECK(part.rays < whole.rays);
+    const DeepShadowMap a(tmpPath("whole.dtex")), b(tmpPath("part.dtex"));
+    int baked = 0, nonEmpty = 0;
+    for (int j = 0; j < settings.height; ++j) {
+        for (int i = 0; i < settings.width; ++i) {
+            const bool inside = i >= 8 && i < 24 && j >= 8 && j < 16;
+            const VisibilityFunction f = b.pixelFunction(i, j);
+            if (inside) {
+                ++baked;
+                nonEmpty += !f.empty();
+                CHECK(f == a.pixelFunction(i, j));
+            } else {
+                CHECK(f.empty());
+            }
+        }
+    }
+    CHECK(baked == 128);
+    CHECK(nonEmpty > 64); // the region is in the sphere's and the hair's shadow
+    bool recorded = false;
+    for (const auto& [key, value] : b.header().metadata) {
+        recorded = recorded || (key == "region" && value == "13 9 21 10");
+    }
+    CHECK(recorded);
+
+    settings.region = {30, 0, 41, 8};
+    CHECK_THROWS_WITH(bake(scene, settings, tmpPath("bad.dtex")), Catch::Contains("not inside the 40 x 36 map"));
+    CHECK(!std::filesystem::exists(tmpPath("bad.dtex")));
+}
