@@ -247,10 +247,17 @@ CameraDesc parseCamera(const Value& v)
     return c;
 }
 
-void parseMap(const Value& v, BakeSettings& s)
+void parseMap(const Value& v, Scene& scene)
 {
+    BakeSettings& s = scene.settings;
     v.onlyKeys({"resolution", "samples", "filter", "epsilon", "volume_step", "tile_size", "cutoff", "seed",
-                "jitter", "encoding", "compression", "interpretation", "max_hits"});
+                "jitter", "encoding", "compression", "interpretation", "max_hits", "max_error"});
+    scene.explicitKnobs.samples = v.has("samples");
+    scene.explicitKnobs.volumeStep = v.has("volume_step");
+    scene.explicitKnobs.epsilon = v.has("epsilon");
+    if (v.has("max_error")) {
+        scene.maxError = v.at("max_error").number(1e-4, 0.5, "in [0.0001, 0.5]");
+    }
     if (v.has("resolution")) {
         const Value r = v.at("resolution");
         if (!r.raw().is_array() || r.raw().size() != 2) {
@@ -548,7 +555,7 @@ Scene parseScene(const std::string& text, const std::string& path)
         scene.camera = parseCamera(top.at("camera"));
     }
     if (top.has("map")) {
-        parseMap(top.at("map"), scene.settings);
+        parseMap(top.at("map"), scene);
     }
     if (top.has("objects")) {
         const Value objects = top.at("objects");

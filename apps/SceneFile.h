@@ -25,6 +25,12 @@ struct CameraDesc
     int height = 480;
 };
 
+/// Which of the accuracy knobs the scene file sets (they win over `max_error`'s choice).
+struct ExplicitKnobs
+{
+    bool samples = false, volumeStep = false, epsilon = false;
+};
+
 /// A scene file, loaded: surfaces committed, volumes loaded, settings filled in.
 struct Scene
 {
@@ -32,6 +38,8 @@ struct Scene
     LightDesc light;
     std::optional<CameraDesc> camera;
     BakeSettings settings;
+    ExplicitKnobs explicitKnobs;
+    double maxError = 0; ///< the map block's `max_error` (0: none): choose the knobs for it
     std::unique_ptr<SurfaceScene> surfaces; ///< null when the scene has no surfaces
     std::unique_ptr<VolumeScene> volumes;   ///< null when the scene has no volumes
     std::vector<std::string> notes;         ///< things worth telling the user (converted grids...)

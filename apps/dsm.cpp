@@ -13,6 +13,7 @@
 #include "core/VisibilityMerge.h"
 #include "core/VolumeTransmittance.h"
 #include "io/DeepShadowMap.h"
+#include "io/Half.h"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -22,6 +23,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <unistd.h>
 #include <vector>
@@ -127,7 +129,7 @@ struct BakeOptions
     std::string scene, output;
     std::vector<int> resolution;
     int samples = 0, threads = -1;
-    double epsilon = -1, step = -1;
+    double epsilon = -1, step = -1, maxError = 0;
     long long seed = -1;
     bool quiet = false;
 };
@@ -159,6 +161,32 @@ int runBake(const BakeOptions& o)
         s.seed = static_cast<std::uint32_t>(o.seed);
     }
     s.metadata.emplace_back("scene", std::filesystem::path(o.scene).filename().string());
+    const double maxError = o.maxError > 0 ? o.maxError : scene.maxError;
+    std::optional<MaxErrorChoice> choice;
+    if (maxError > 0) {
+        // Knobs set on the command line keep their values; so do the scene file's when the
+        // scene file itself asks for max_error (a --max-error overrides the file's knobs).
+        ExplicitKnobs fixed = o.maxError > 0 ? ExplicitKnobs{} : scene.explicitKnobs;
+        fixed.samples = fixed.samples || o.samples > 0;
+        fixed.volumeStep = fixed.volumeStep || o.step > 0;
+        fixed.epsilon = fixed.epsilon || o.epsilon >= 0;
+        const StudyLog log = [&](const std::string& line) {
+            if (!o.quiet) {
+                std::fprintf(stderr, "dsm: %s\n", line.c_str());
+            }
+        };
+        choice = chooseForMaxError(scene, maxError, fixed, s.threads, log);
+        s.samples = choice->settings.samples;
+        s.volumeStep = choice->settings.volumeStep;
+        s.epsilon = choice->settings.epsilon;
+        if (s.valueEncoding == ValueEncoding::Float16 && s.epsilon < HALF_ROUNDING_IN_UNIT_INTERVAL) {
+            s.valueEncoding = ValueEncoding::Float32;
+        }
+        s.metadata.emplace_back("max_error", choice->describe());
+        if (!o.quiet) {
+            std::fprintf(stderr, "dsm: %s\n", choice->describe().c_str());
+        }
+    }
     Progress progress(o.quiet);
     const BakeSummary summary = bake(scene.bakeScene(), s, o.output, std::ref(progress));
     if (summary.surface.cappedRays > 0) {
@@ -179,6 +207,14 @@ int runBake(const BakeOptions& o)
                         : 100.0,
                     summary.maxCompressionError, double(s.epsilon));
         std::printf("file %s, time %.2f s\n", formatBytes(summary.fileBytes).c_str(), summary.seconds);
+        if (choice) {
+            std::printf("max error %g: map error p99 %.4g (max %.4g) on the pilot tiles, %s\n", maxError,
+                        choice->achievedP99, choice->achievedMax, choice->met ? "met" : "NOT met");
+        }
+    }
+    if (choice && !choice->met) {
+        std::fprintf(stderr, "dsm: warning: the map error %.4g is above the requested %g even at %dx%d samples\n",
+                     choice->achievedP99, maxError, s.samples, s.samples);
     }
     return 0;
 }
@@ -486,6 +522,9 @@ int main(int argc, char** argv)
     bakeCmd->add_option("--step", bakeOptions.step, "volume step, world units")->check(CLI::PositiveNumber);
     bakeCmd->add_option("--threads", bakeOptions.threads, "worker threads (0: all)")->check(CLI::Range(0, 1024));
     bakeCmd->add_option("--seed", bakeOptions.seed, "sample jitter seed")->check(CLI::Range(0LL, 2147483647LL));
+    bakeCmd->add_option("--max-error", bakeOptions.maxError,
+                        "choose samples, step and epsilon for this map error (p99; docs/ACCURACY.md)")
+        ->check(CLI::Range(1e-4, 0.5));
     bakeCmd->add_flag("-q,--quiet", bakeOptions.quiet, "print nothing but errors");
 
     std::string mapPath;

@@ -370,12 +370,14 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std
     const int bucketSize = baker.bucketSize(settings.tileSize);
     std::vector<Bucket> buckets;
     const BakeSettings::Region& region = settings.region;
-    auto inRegion = [&](int x, int y) { // the tile of the bucket at (x, y) meets the region
-        if (region.empty()) {
-            return true;
-        }
+    const int tilesX = (settings.width + settings.tileSize - 1) / settings.tileSize;
+    auto inRegion = [&](int x, int y) { // the tile of the bucket at (x, y) is to be baked
         const int t = settings.tileSize, tx0 = x / t * t, ty0 = y / t * t;
-        return tx0 < region.x1 && tx0 + t > region.x0 && ty0 < region.y1 && ty0 + t > region.y0;
+        if (!settings.tiles.empty() &&
+            std::find(settings.tiles.begin(), settings.tiles.end(), (y / t) * tilesX + x / t) == settings.tiles.end()) {
+            return false;
+        }
+        return region.empty() || (tx0 < region.x1 && tx0 + t > region.x0 && ty0 < region.y1 && ty0 + t > region.y0);
     };
     for (int y = 0; y < settings.height; y += bucketSize) {
         for (int x = 0; x < settings.width; x += bucketSize) {

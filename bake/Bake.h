@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace dsm {
 
@@ -47,6 +48,9 @@ struct BakeSettings
         int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
         bool empty() const { return x0 >= x1 || y0 >= y1; }
     } region;
+    /// Bake only these tiles (row-major indices; empty: no restriction): pilot bakes of a
+    /// few tiles spread over the map. With a region too, a tile must be in both.
+    std::vector<int> tiles;
     /// Trace every ray the bake would (surfaces and volumes, margins included) and build
     /// nothing else: no visibility, no compression, no file. The floor the bake's own work
     /// is measured against (bench/BenchBake.cpp); the summary counts rays, hits and samples.

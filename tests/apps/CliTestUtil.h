@@ -7,6 +7,7 @@
 #include <iterator>
 #include <string>
 #include <sys/wait.h>
+#include <unistd.h>
 
 namespace dsm::test {
 
@@ -33,7 +34,8 @@ inline void writeText(const std::string& path, const std::string& text)
 inline RunResult runDsm(const std::string& args, const std::string& input = "")
 {
     static int counter = 0;
-    const std::string base = tmpPath("run" + std::to_string(++counter));
+    // The process id keeps two test executables sharing this folder apart.
+    const std::string base = tmpPath("run" + std::to_string(::getpid()) + "_" + std::to_string(++counter));
     std::string command = std::string(DSM_EXE) + " " + args + " > '" + base + ".out' 2> '" + base + ".err'";
     if (!input.empty()) {
         writeText(base + ".in", input);

@@ -11,6 +11,8 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <sstream>
+#include <algorithm>
 
 using namespace dsm;
 using namespace dsm::test;
@@ -197,6 +199,145 @@ TEST_CASE("dsm study on a smooth slab: the step's error follows the trapezoid ru
     // Only the reference is kept.
     CHECK(std::filesystem::exists(dir + "/maps/reference.dtex"));
     CHECK(!std::filesystem::exists(dir + "/maps/run_000.dtex"));
+}
+
+namespace {
+
+// Visibility of @a map at world points, read back through `dsm lookup` (triangle width 2, as
+// the study looks up).
+std::vector<double> lookUpPoints(const std::string& map, const std::vector<Vec3>& points)
+{
+    std::ostringstream input;
+    input.precision(17);
+    for (const Vec3& p : points) {
+        input << p.x << " " << p.y << " " << p.z << "\n";
+    }
+    const RunResult r = runDsm("lookup '" + map + "' --points - --filter triangle --width 2", input.str());
+    REQUIRE(r.code == 0);
+    std::istringstream in(r.out);
+    std::vector<double> v;
+    for (double x; in >> x;) {
+        v.push_back(x);
+    }
+    REQUIRE(v.size() == points.size());
+    return v;
+}
+
+double p99(std::vector<double> e)
+{
+    std::sort(e.begin(), e.end());
+    return e[static_cast<std::size_t>(std::ceil(0.99 * double(e.size()))) - 1];
+}
+
+std::string metadataOf(const std::string& map)
+{
+    const RunResult r = runDsm("info '" + map + "' --json");
+    REQUIRE(r.code == 0);
+    const json j = json::parse(r.out);
+    return j["metadata"].contains("max_error") ? j["metadata"]["max_error"].get<std::string>() : "";
+}
+
+} // namespace
+
+TEST_CASE("dsm bake --max-error on the smooth slab: the map is within E of the analytic visibility", "[apps][study]")
+{
+    const std::string scene = slabScene(writeStudySlab());
+    for (const double e : {0.02, 0.005}) {
+        const std::string map = tmpPath("slab_max_error.dtex");
+        const RunResult r = runDsm("bake '" + scene + "' -o '" + map + "' --max-error " + std::to_string(e));
+        INFO(r.err << r.out);
+        REQUIRE(r.code == 0);
+        CHECK(r.out.find("met") != std::string::npos);
+        CHECK(metadataOf(map).find("requested map error") != std::string::npos);
+        // Points through the slab and below it, against 0.5 exp(-tau) of the grid.
+        std::vector<Vec3> points;
+        std::vector<double> exact;
+        const double v = STUDY_SLAB_VOXEL;
+        for (int i = 0; i < 300; ++i) {
+            const double y = -0.4 + 1.8 * (i + 0.5) / 300.0; // -0.4 .. 1.4
+            points.push_back({0.3 * std::sin(i), y, 0.3 * std::cos(i)});
+            // tau from the top down to y of the interpolant of sigma (exact, voxel by voxel).
+            double tau = 0.0;
+            for (int k = 0; k < 4000; ++k) {
+                const double a = 1.0 - k * 0.00025, b = a - 0.00025;
+                if (b < std::max(y, 0.0)) {
+                    break;
+                }
+                auto sigma = [&](double yy) {
+                    const double j = std::floor(yy / v), f = yy / v - j;
+                    auto s0 = [](double q) { return q > 0.0 && q < 1.0 ? 4.0 * (q - q * q * q) : 0.0; };
+                    return (1.0 - f) * s0(j * v) + f * s0((j + 1.0) * v);
+                };
+                tau += 0.5 * (a - b) * (sigma(a) + sigma(b));
+            }
+            exact.push_back(0.5 * std::exp(-tau));
+        }
+        const std::vector<double> got = lookUpPoints(map, points);
+        std::vector<double> errors;
+        for (std::size_t i = 0; i < got.size(); ++i) {
+            errors.push_back(std::abs(got[i] - exact[i]));
+        }
+        INFO("max error " << e << ": p99 " << p99(errors));
+        CHECK(p99(errors) <= e);
+    }
+}
+
+TEST_CASE("dsm bake --max-error on thin strands: within E of a 64x64-sample map", "[apps][study]")
+{
+    // Twenty strands 0.01 wide (a fifth of a map pixel), opacity 0.6, slanted across the
+    // light's window: their coverage is what samples must resolve.
+    json objects = json::array();
+    for (int i = 0; i < 20; ++i) {
+        objects.push_back({{"type", "quad"},
+                           {"center", {-0.45 + 0.047 * i, 1.0 + 0.01 * i, 0.0}},
+                           {"normal", {0, 1, 0}},
+                           {"size", {0.01, 1.2}},
+                           {"opacity", 0.6},
+                           {"transform", {{"rotate", {25, 0, 1, 0}}}}});
+    }
+    objects.push_back({{"type", "quad"}, {"center", {0, 0, 0}}, {"normal", {0, 1, 0}}, {"size", {3, 3}}, {"opacity", 1.0}});
+    json scene = {{"light", {{"type", "directional"}, {"from", {0, 5, 0}}, {"to", {0, 0, 0}}, {"up", {0, 0, 1}},
+                             {"size", {1, 1}}, {"near", 0.1}, {"far", 20}}},
+                  {"map", {{"resolution", {48, 48}}, {"tile_size", 16}}},
+                  {"objects", objects}};
+    const std::string path = tmpPath("strands.json");
+    writeText(path, scene.dump(2));
+    const std::string reference = tmpPath("strands_reference.dtex"), half = tmpPath("strands_half.dtex");
+    REQUIRE(runDsm("bake '" + path + "' -o '" + reference + "' --samples 64 --epsilon 0.0001 --seed 7 -q").code == 0);
+    REQUIRE(runDsm("bake '" + path + "' -o '" + half + "' --samples 45 --epsilon 0.0001 --seed 8 -q").code == 0);
+    // Points just above the ground, where the strands' shadows fall.
+    std::vector<Vec3> points;
+    for (int i = 0; i < 400; ++i) {
+        points.push_back({-0.48 + 0.96 * std::fmod(i * 0.618034, 1.0), 0.05, -0.48 + 0.96 * (i + 0.5) / 400.0});
+    }
+    const std::vector<double> truth = lookUpPoints(reference, points);
+    // The 64x64 map's own noise, from one of half its rays: the tolerance of the comparison.
+    const std::vector<double> halfTruth = lookUpPoints(half, points);
+    std::vector<double> own;
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+        own.push_back(std::abs(truth[i] - halfTruth[i]));
+    }
+    const double truthError = p99(own);
+    CHECK(truthError < 0.003);
+    for (const double e : {0.02, 0.005}) {
+        const std::string map = tmpPath("strands_max_error.dtex");
+        const RunResult r = runDsm("bake '" + path + "' -o '" + map + "' --max-error " + std::to_string(e));
+        INFO(r.err << r.out);
+        REQUIRE(r.code == 0);
+        const std::vector<double> got = lookUpPoints(map, points);
+        std::vector<double> errors;
+        int partial = 0;
+        for (std::size_t i = 0; i < got.size(); ++i) {
+            errors.push_back(std::abs(got[i] - truth[i]));
+            partial += truth[i] > 0.01 && truth[i] < 0.99;
+        }
+        CHECK(partial > 100); // the points do see the strands' edges
+        INFO("max error " << e << ": p99 " << p99(errors) << " against the 64x64-sample map (its own error "
+                           << truthError << ")");
+        CHECK(p99(errors) <= e + truthError);
+        CHECK(r.out.find("NOT met") == std::string::npos);
+        CHECK(metadataOf(map).find("chose") != std::string::npos);
+    }
 }
 
 TEST_CASE("dsm study refuses a scene with nothing to measure, and bad options", "[apps][study]")
