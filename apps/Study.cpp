@@ -579,6 +579,9 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
         }
         char name[32];
         std::snprintf(name, sizeof name, "run_%03zu.dtex", i);
+        if (i == 0) {
+            bakeTo(s, name, summary); // untimed: the first bake after the references pays for warming up
+        }
         const std::string path = bakeTo(s, name, summary);
         run.bakeSeconds = summary.seconds;
         run.fileBytes = summary.fileBytes;

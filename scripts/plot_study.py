@@ -2,7 +2,7 @@
 """Draws a `dsm study` result: map error (p99) against bake time and against file size,
 the Pareto front of error against time drawn as a line, each point labelled with its knobs.
 
-Usage: plot_study.py STUDY.json OUT.png
+Usage: plot_study.py STUDY.json OUT.png [DPI]
 Exit status: 0 drawn, 2 bad arguments or input, 3 matplotlib missing."""
 import json
 import sys
@@ -16,8 +16,13 @@ def label(run, has_volumes):
 
 
 def main(argv):
-    if len(argv) != 3:
-        print("usage: plot_study.py STUDY.json OUT.png", file=sys.stderr)
+    if len(argv) not in (3, 4):
+        print("usage: plot_study.py STUDY.json OUT.png [DPI]", file=sys.stderr)
+        return 2
+    try:
+        dpi = int(argv[3]) if len(argv) == 4 else 110
+    except ValueError:
+        print("plot_study.py: DPI must be a whole number, got %r" % argv[3], file=sys.stderr)
         return 2
     try:
         import matplotlib
@@ -70,7 +75,7 @@ def main(argv):
         study["scene"], study["base"]["resolution"][0], study["base"]["resolution"][1],
         study["base"]["filter"]["type"], study["base"]["filter"]["width"]), fontsize=10)
     try:
-        fig.savefig(argv[2], dpi=110)
+        fig.savefig(argv[2], dpi=dpi)
     except OSError as e:
         print("plot_study.py: cannot write %s: %s" % (argv[2], e), file=sys.stderr)
         return 2
