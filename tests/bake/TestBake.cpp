@@ -32,6 +32,30 @@ struct HalfQuadScene
     }
 };
 
+// A sphere of opacity 0.4 over 300 jittered strands of opacity 0.3, under a 4 x 4 light.
+struct SphereAndHairScene
+{
+    SurfaceScene surfaces;
+    BakeScene scene;
+
+    SphereAndHairScene()
+    {
+        surfaces.addMesh(makeSphere({0, 2, 0}, 1.0, 3, Rgb{0.4f, 0.4f, 0.4f}));
+        ProceduralHairDesc hair;
+        hair.center = {0, 1, 0};
+        hair.normal = {0, 1, 0};
+        hair.size = {3, 3};
+        hair.strandCount = 300;
+        hair.length = 1.5;
+        hair.directionJitter = 0.4;
+        hair.opacity = Rgb{0.3f, 0.3f, 0.3f};
+        surfaces.addCurves(makeProceduralHair(hair));
+        surfaces.commit();
+        scene.light = lightAbove(4, 4);
+        scene.surfaces = &surfaces;
+    }
+};
+
 } // namespace
 
 TEST_CASE("Bake: a stack of semi-transparent quads gives the product of (1 - alpha) at every depth",
@@ -122,21 +146,8 @@ TEST_CASE("Bake: a hair strand of known width across a pixel gives its coverage"
 
 TEST_CASE("Bake: 1 and 2 threads give byte-identical files", "[bake][determinism]")
 {
-    SurfaceScene surfaces;
-    surfaces.addMesh(makeSphere({0, 2, 0}, 1.0, 3, Rgb{0.4f, 0.4f, 0.4f}));
-    ProceduralHairDesc hair;
-    hair.center = {0, 1, 0};
-    hair.normal = {0, 1, 0};
-    hair.size = {3, 3};
-    hair.strandCount = 300;
-    hair.length = 1.5;
-    hair.directionJitter = 0.4;
-    hair.opacity = Rgb{0.3f, 0.3f, 0.3f};
-    surfaces.addCurves(makeProceduralHair(hair));
-    surfaces.commit();
-    BakeScene scene;
-    scene.light = lightAbove(4, 4);
-    scene.surfaces = &surfaces;
+    const SphereAndHairScene sphereAndHair;
+    const BakeScene& scene = sphereAndHair.scene;
     BakeSettings settings;
     settings.width = 40;
     settings.height = 36;
@@ -351,20 +362,8 @@ TEST_CASE("Bake: a wider Gaussian gives a proportionally wider penumbra", "[bake
 
 TEST_CASE("Bake: a region bakes its tiles bit for bit as the whole map does, and nothing else", "[bake][region]")
 {
-    SurfaceScene surfaces;
-    surfaces.addMesh(makeSphere({0, 2, 0}, 1.0, 3, Rgb{0.4f, 0.4f, 0.4f}));
-    ProceduralHairDesc hair;
-    hair.center = {0, 1, 0};
-    hair.normal = {0, 1, 0};
-    hair.size = {3, 3};
-    hair.strandCount = 200;
-    hair.length = 1.5;
-    hair.opacity = Rgb{0.3f, 0.3f, 0.3f};
-    surfaces.addCurves(makeProceduralHair(hair));
-    surfaces.commit();
-    BakeScene scene;
-    scene.light = lightAbove(4, 4);
-    scene.surfaces = &surfaces;
+    const SphereAndHairScene sphereAndHair;
+    const BakeScene& scene = sphereAndHair.scene;
     BakeSettings settings;
     settings.width = 40;
     settings.height = 36;
