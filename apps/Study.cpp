@@ -391,7 +391,7 @@ int runPython(const std::string& script, const std::vector<std::string>& args)
     }
     std::vector<std::string> all{python, script};
     all.insert(all.end(), args.begin(), args.end());
-    std::vector<char*> argv;
+    std::vector<char*> argv; // built before fork: the child must not allocate
     for (std::string& a : all) {
         argv.push_back(a.data());
     }
@@ -402,8 +402,10 @@ int runPython(const std::string& script, const std::vector<std::string>& args)
         return 127;
     }
     if (pid == 0) {
+        // Only async-signal-safe calls between fork and exec: the bake's threads exist.
         ::execvp(argv[0], argv.data());
-        std::fprintf(stderr, "dsm: cannot run %s: %s\n", argv[0], std::strerror(errno));
+        static const char message[] = "dsm: cannot start Python for the Pareto picture\n";
+        [[maybe_unused]] const ssize_t written = ::write(2, message, sizeof message - 1);
         ::_exit(127);
     }
     int status = 0;
