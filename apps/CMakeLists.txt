@@ -5,7 +5,7 @@ find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_package(OpenEXR 3 CONFIG REQUIRED)
 find_package(PNG REQUIRED)
 
-add_library(dsm_app STATIC SceneFile.cpp TracedLight.cpp Renderer.cpp MapExport.cpp Example.cpp Study.cpp)
+add_library(dsm_app STATIC SceneFile.cpp TracedLight.cpp Renderer.cpp MapExport.cpp Example.cpp Probes.cpp Study.cpp MaxError.cpp)
 target_link_libraries(dsm_app
   PUBLIC dsm::bake dsm::io dsm::surface dsm::volume nlohmann_json::nlohmann_json
   PRIVATE OpenEXR::OpenEXR PNG::PNG dsm_warnings)

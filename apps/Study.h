@@ -4,6 +4,7 @@
 /// time and size and buys in accuracy, measured against a high-quality reference bake at
 /// probe points where shadows matter (docs/ACCURACY.md).
 
+#include "apps/Probes.h"
 #include "apps/SceneFile.h"
 #include "io/DeepShadowMap.h"
 
@@ -29,13 +30,6 @@ struct StudyOptions
     bool keepMaps = false;     ///< keep every run's map in DIR/maps (else only the reference)
     std::string plotScript;    ///< scripts/plot_study.py; empty: found next to the binary or in the source tree
     std::uint32_t probeSeed = 1;
-};
-
-/// Max, mean and 99th percentile of absolute errors over the probe points.
-struct ErrorStats
-{
-    double max = 0, mean = 0, p99 = 0;
-    static ErrorStats of(std::vector<double> errors);
 };
 
 struct StudyRun
@@ -81,36 +75,6 @@ void writeStudy(const StudyResult& result, const StudyOptions& options, const St
 
 /// The printed table: one row per run.
 std::string studyTable(const StudyResult& result);
-
-/// What `dsm bake --max-error E` chose, and what it measured.
-struct MaxErrorChoice
-{
-    double requested = 0;
-    BakeSettings settings;         ///< the scene's, with the chosen samples, step and epsilon
-    std::vector<int> pilotTiles;   ///< the tiles measured (none: nothing to measure)
-    std::size_t probes = 0;
-    int referenceSamples = 0;
-    double referenceSelfError = 0; ///< the pilot reference against one of half its rays (p99)
-    double predicted = 0;          ///< samples' + step's + epsilon, as measured on the pilot
-    double achievedP99 = 0, achievedMax = 0; ///< the chosen settings' own pilot bake
-    bool met = false;
-    bool hasVolumes = false;
-    /// One line for the map's metadata and the summary.
-    std::string describe() const;
-};
-
-/// @brief Picks the cheapest samples, volume step and epsilon whose map error (p99 of
-/// |V - V_reference| over probe points, as `dsm study` measures it) is predicted to stay
-/// within @a maxError: on 8 pilot tiles drawn in proportion to how often the light is
-/// partly blocked in them (so their probes follow `dsm study`'s), it bakes a 16x16-sample reference at a quarter of the step and the knobs
-/// one at a time (samples 1, 2, 4, 8 at half the step; steps 4h, 2h, h at 4x4), models
-/// the error as samples' + step's + epsilon, and the cost as n^2 (a + b / h) from the pilot
-/// times; then bakes the choice on the pilot (the same pixels the full map will have) and
-/// measures it, raising the samples if it missed. Knobs in @a fixed keep the scene's
-/// values. docs/ACCURACY.md.
-/// @throw as bake
-MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const ExplicitKnobs& fixed, int threads,
-                                 const StudyLog& log);
 
 /// Indices of the points (x[i], y[i]) no other point beats in both (ties: the first kept).
 std::vector<std::size_t> paretoFront(const std::vector<double>& x, const std::vector<double>& y);

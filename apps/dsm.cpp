@@ -4,6 +4,7 @@
 #include "apps/MapExport.h"
 #include "apps/Renderer.h"
 #include "apps/SceneFile.h"
+#include "apps/MaxError.h"
 #include "apps/Study.h"
 #include "bake/Bake.h"
 #include "core/Compressor.h"
@@ -170,7 +171,7 @@ int runBake(const BakeOptions& o)
         fixed.samples = fixed.samples || o.samples > 0;
         fixed.volumeStep = fixed.volumeStep || o.step > 0;
         fixed.epsilon = fixed.epsilon || o.epsilon >= 0;
-        const StudyLog log = [&](const std::string& line) {
+        const MaxErrorLog log = [&](const std::string& line) {
             if (!o.quiet) {
                 std::fprintf(stderr, "dsm: %s\n", line.c_str());
             }

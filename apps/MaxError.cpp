@@ -1,0 +1,354 @@
+#include "apps/MaxError.h"
+
+#include "apps/Probes.h"
+#include "apps/TracedLight.h"
+#include "core/Error.h"
+#include "core/SceneBounds.h"
+#include "io/Half.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <random>
+#include <sstream>
+#include <unistd.h>
+
+namespace dsm {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Up to PILOT_TILES tiles drawn without replacement in proportion to how many random points
+// of the light's view in them are partly shadowed (traced transmittance between 0.01 and
+// 0.99): probes uniform in them then follow the distribution `dsm study`'s light probes have
+// over the whole map. Empty if no point is partly shadowed.
+constexpr int PILOT_TILES = 8;
+
+std::vector<int> pilotTiles(const Scene& scene, const BakeSettings& base)
+{
+    const TracedLight traced(scene, base.width, base.height);
+    const LightProjection& light = traced.light();
+    std::unique_ptr<SurfaceTracer> tracer = scene.surfaces ? scene.surfaces->makeSurfaceTracer() : nullptr;
+    std::unique_ptr<VolumeMarcher> marcher = scene.volumes ? scene.volumes->makeMarcher(base.volumeStep / 2) : nullptr;
+    VolumeTransmittanceBuilder builder(3);
+    TransmittanceFunction scratch(3);
+    Vec3 lo, hi;
+    const bool clip = rayStartBounds(scene.surfaces.get(), scene.volumes.get(), lo, hi);
+    const int t = base.tileSize;
+    const int tilesX = (base.width + t - 1) / t, tilesY = (base.height + t - 1) / t;
+    std::vector<double> partial(static_cast<std::size_t>(tilesX) * tilesY, 0.0);
+    std::mt19937_64 rng(12345);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    const std::size_t points = std::min<std::size_t>(20000, 16 * partial.size());
+    for (std::size_t i = 0; i < points; ++i) {
+        const double x = unit(rng) * base.width, y = unit(rng) * base.height;
+        Ray ray = light.ray(x, y);
+        if (clip && !ray.clipToBox(lo, hi)) {
+            continue;
+        }
+        if (!(ray.tMax > ray.tMin) || !std::isfinite(ray.tMax - ray.tMin)) {
+            continue;
+        }
+        const double depth = ray.depth(ray.tMin + unit(rng) * (ray.tMax - ray.tMin));
+        float v[3];
+        traced.visibility(x, y, depth, 0.0, tracer.get(), marcher.get(), builder, scratch, v);
+        const double g = (v[0] + v[1] + v[2]) / 3.0;
+        if (g >= 0.01 && g <= 0.99) {
+            partial[static_cast<std::size_t>(int(y) / t) * tilesX + static_cast<std::size_t>(int(x) / t)] += 1.0;
+        }
+    }
+    std::vector<int> tiles;
+    for (int k = 0; k < PILOT_TILES; ++k) {
+        double total = 0.0;
+        for (const double p : partial) {
+            total += p;
+        }
+        if (!(total > 0.0)) {
+            break;
+        }
+        double u = unit(rng) * total;
+        std::size_t pick = 0;
+        while (pick + 1 < partial.size() && (u -= partial[pick]) >= 0.0) {
+            ++pick;
+        }
+        tiles.push_back(static_cast<int>(pick));
+        partial[pick] = 0.0;
+    }
+    std::sort(tiles.begin(), tiles.end());
+    return tiles;
+}
+
+// e(n) between measured sample counts: linear in log-log (errors fall as a power of n);
+// beyond the largest, the power of the last two (at least 1/2, at most 2), never below 0.
+double interpolateLogLog(const std::map<int, double>& measured, int n)
+{
+    auto hi = measured.lower_bound(n);
+    if (hi != measured.end() && hi->first == n) {
+        return hi->second;
+    }
+    if (hi == measured.begin()) {
+        return hi->second;
+    }
+    if (hi == measured.end()) {
+        const auto last = std::prev(hi);
+        if (last == measured.begin()) {
+            return last->second;
+        }
+        const auto before = std::prev(last);
+        double power = std::log(std::max(before->second, 1e-9) / std::max(last->second, 1e-9)) /
+                       std::log(double(last->first) / double(before->first));
+        power = std::clamp(power, 0.5, 2.0);
+        return last->second * std::pow(double(last->first) / double(n), power);
+    }
+    const auto lo = std::prev(hi);
+    const double a = std::log(double(lo->first)), b = std::log(double(hi->first));
+    const double ea = std::log(std::max(lo->second, 1e-9)), eb = std::log(std::max(hi->second, 1e-9));
+    return std::exp(ea + (std::log(double(n)) - a) / (b - a) * (eb - ea));
+}
+
+// Removes a folder and what is in it when it goes out of scope.
+struct ScratchFolder
+{
+    fs::path path;
+    ~ScratchFolder()
+    {
+        std::error_code ec;
+        fs::remove_all(path, ec);
+    }
+};
+
+} // namespace
+
+std::string MaxErrorChoice::describe() const
+{
+    std::ostringstream os;
+    os << "requested map error " << requested << "; chose " << settings.samples << "x" << settings.samples
+       << " samples, ";
+    if (hasVolumes) {
+        os << "volume step " << settings.volumeStep << ", ";
+    }
+    os << "epsilon " << settings.epsilon;
+    if (pilotTiles.empty()) {
+        os << " (nothing in the light's view casts a partial shadow: nothing to measure)";
+        return os.str();
+    }
+    os << "; predicted " << predicted << ", achieved p99 " << achievedP99 << " (max " << achievedMax << ") over "
+       << probes << " probe points in " << pilotTiles.size() << " tiles against a " << referenceSamples << "x" << referenceSamples
+       << "-sample reference (its own error p99 " << referenceSelfError << ")" << (met ? "" : ": NOT MET");
+    return os.str();
+}
+
+MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const ExplicitKnobs& fixed, int threads,
+                                 const MaxErrorLog& log)
+{
+    if (!(maxError > 0.0 && maxError <= 0.5)) {
+        DSM_THROW(ValueError, "max error is " << maxError << "; expected a value in (0, 0.5]");
+    }
+    MaxErrorChoice choice;
+    choice.requested = maxError;
+    BakeSettings base = scene.settings;
+    base.threads = threads;
+    base.metadata.clear();
+    base.region = {};
+    choice.settings = base;
+    const bool volumes = choice.hasVolumes = scene.volumes != nullptr;
+    const double h0 = base.volumeStep;
+
+    choice.pilotTiles = pilotTiles(scene, base);
+    std::vector<BakeSettings::Region> rects;
+    const int t = base.tileSize, tilesX = (base.width + t - 1) / t;
+    for (const int tile : choice.pilotTiles) {
+        const int x0 = tile % tilesX * t, y0 = tile / tilesX * t;
+        rects.push_back({x0, y0, std::min(base.width, x0 + t), std::min(base.height, y0 + t)});
+    }
+    if (choice.pilotTiles.empty()) {
+        if (!fixed.epsilon) {
+            choice.settings.epsilon = static_cast<float>(maxError);
+        }
+        choice.met = true;
+        return choice;
+    }
+    ScratchFolder scratch{fs::temp_directory_path() / ("dsm-max-error-" + std::to_string(::getpid()))};
+    std::error_code ec;
+    fs::create_directories(scratch.path, ec);
+    if (ec) {
+        DSM_THROW(IoError, "cannot create '" << scratch.path.string() << "': " << ec.message());
+    }
+    int count = 0;
+    auto pilotBake = [&](BakeSettings s, double* seconds) {
+        s.tiles = choice.pilotTiles;
+        if (s.valueEncoding == ValueEncoding::Float16 && s.epsilon < HALF_ROUNDING_IN_UNIT_INTERVAL) {
+            s.valueEncoding = ValueEncoding::Float32;
+        }
+        const std::string path = (scratch.path / ("pilot_" + std::to_string(count++) + ".dtex")).string();
+        const BakeSummary summary = bake(scene.bakeScene(), s, path);
+        if (seconds) {
+            *seconds = summary.seconds;
+        }
+        return std::make_unique<DeepShadowMap>(path);
+    };
+
+    // The pilot's reference and probe points. The reference's own noise (against one of
+    // about half its rays) must stay below a third of the target, so that what is measured is
+    // the run's error: 16x16 samples, then 32x32 and 64x64 while it does not.
+    LookupOptions lookup;
+    lookup.filter = PixelFilter(FilterType::Triangle, 2.0); // as `dsm study` and `dsm render` look up
+    std::unique_ptr<DeepShadowMap> reference;
+    std::vector<Probe> probes;
+    for (const int r : {16, 32, 64}) {
+        BakeSettings ref = base;
+        ref.samples = choice.referenceSamples = r;
+        ref.volumeStep = h0 / 4;
+        ref.epsilon = 1e-4f;
+        ref.valueEncoding = ValueEncoding::Float32;
+        ref.seed = base.seed + 1;
+        reference = pilotBake(ref, nullptr);
+        ProbeRequest request;
+        request.lookupFilter = lookup.filter;
+        request.fineStep = ref.volumeStep;
+        request.lightWanted = 600;
+        request.rects = rects;
+        std::size_t unusedCamera = 0;
+        probes = makeProbes(scene, *reference, request, unusedCamera);
+        BakeSettings half = ref;
+        half.samples = static_cast<int>(std::lround(r / std::sqrt(2.0))); // about half the rays
+        const auto halfMap = pilotBake(half, nullptr);
+        choice.referenceSelfError = errorsAgainst(lookUp(*halfMap, probes, lookup, nullptr), probes, false).p99;
+        std::ostringstream line;
+        line << "max error " << maxError << ": a " << r << "x" << r << "-sample reference on "
+             << choice.pilotTiles.size() << " tiles, " << probes.size() << " probe points: its own error p99 "
+             << choice.referenceSelfError;
+        log(line.str());
+        if (choice.referenceSelfError <= maxError / 3) {
+            break;
+        }
+    }
+    choice.probes = probes.size();
+    auto errorOf = [&](const BakeSettings& s, double* seconds) {
+        const auto map = pilotBake(s, seconds);
+        return errorsAgainst(lookUp(*map, probes, lookup, nullptr), probes, false);
+    };
+
+    // The knobs one at a time: samples at a fine step, the step at 4x4 samples (or the
+    // scene's), both with a negligible epsilon.
+    const double fineStep = volumes && !fixed.volumeStep ? h0 / 2 : h0;
+    std::vector<int> measuredSamples{1, 2, 4, 8};
+    for (int n = 16; n <= choice.referenceSamples / 2; n *= 2) {
+        measuredSamples.push_back(n); // up to half the reference's
+    }
+    if (fixed.samples) {
+        measuredSamples = {base.samples};
+    }
+    std::map<int, double> samplesError;
+    std::vector<double> perSampleCost; // seconds / n^2 at the fine step
+    for (const int n : measuredSamples) {
+        BakeSettings s = base;
+        s.samples = n;
+        s.volumeStep = fineStep;
+        s.epsilon = 1e-4f;
+        double seconds = 0;
+        samplesError[n] = errorOf(s, &seconds).p99;
+        perSampleCost.push_back(seconds / (double(n) * n));
+        std::ostringstream line;
+        line << "  " << n << "x" << n << " samples: error p99 " << samplesError[n] << " (" << seconds << " s)";
+        log(line.str());
+    }
+    const int stepSamples = fixed.samples ? base.samples : 4;
+    // Added to the samples' error (measured at the fine step, so 0 there).
+    std::map<double, double> stepError{{fineStep, 0.0}};
+    double alpha = 0.0, beta = 0.0; // pilot seconds per sample ray: alpha + beta / h
+    if (volumes && !fixed.volumeStep) {
+        std::vector<double> invH, cost;
+        for (const double f : {4.0, 2.0, 1.0}) {
+            BakeSettings s = base;
+            s.samples = stepSamples;
+            s.volumeStep = f * h0;
+            s.epsilon = 1e-4f;
+            double seconds = 0;
+            const double e = errorOf(s, &seconds).p99;
+            stepError[f * h0] = std::max(0.0, e - samplesError[stepSamples]);
+            invH.push_back(1.0 / (f * h0));
+            cost.push_back(seconds / (double(stepSamples) * stepSamples));
+            std::ostringstream line;
+            line << "  step " << f * h0 << ": error p99 " << e << " (" << seconds << " s)";
+            log(line.str());
+        }
+        // Least squares of cost = alpha + beta / h.
+        double sx = 0, sy = 0, sxx = 0, sxy = 0;
+        const double m = double(invH.size());
+        for (std::size_t i = 0; i < invH.size(); ++i) {
+            sx += invH[i], sy += cost[i], sxx += invH[i] * invH[i], sxy += invH[i] * cost[i];
+        }
+        beta = std::max(0.0, (m * sxy - sx * sy) / std::max(1e-300, m * sxx - sx * sx));
+        alpha = std::max(1e-12, (sy - beta * sx) / m);
+    } else {
+        std::sort(perSampleCost.begin(), perSampleCost.end());
+        alpha = std::max(1e-12, perSampleCost[perSampleCost.size() / 2]);
+    }
+
+    // The cheapest combination predicted within 0.9 of the target.
+    std::vector<int> sampleCandidates;
+    for (const int n : {1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32}) {
+        if (n <= std::max(16, choice.referenceSamples / 2)) {
+            sampleCandidates.push_back(n);
+        }
+    }
+    if (fixed.samples) {
+        sampleCandidates = {base.samples};
+    }
+    std::vector<float> epsilonCandidates;
+    if (fixed.epsilon) {
+        epsilonCandidates = {base.epsilon};
+    } else {
+        for (const double d : {2.0, 3.0, 4.0, 6.0, 8.0}) {
+            epsilonCandidates.push_back(static_cast<float>(maxError / d));
+        }
+    }
+    double bestCost = INFINITY;
+    bool found = false;
+    for (const int n : sampleCandidates) {
+        for (const auto& [h, eh] : stepError) {
+            for (const float eps : epsilonCandidates) {
+                const double predicted = interpolateLogLog(samplesError, n) + eh + double(eps);
+                const double cost = double(n) * n * (alpha + beta / h);
+                if (predicted <= 0.9 * maxError && cost < bestCost * (1.0 - 1e-9)) {
+                    bestCost = cost;
+                    found = true;
+                    choice.settings.samples = n;
+                    choice.settings.volumeStep = h;
+                    choice.settings.epsilon = eps;
+                    choice.predicted = predicted;
+                }
+            }
+        }
+    }
+    if (!found) { // the most accurate the candidates allow
+        choice.settings.samples = sampleCandidates.back();
+        choice.settings.volumeStep = stepError.begin()->first;
+        choice.settings.epsilon = epsilonCandidates.back();
+        choice.predicted = interpolateLogLog(samplesError, choice.settings.samples) + stepError.begin()->second +
+                           double(choice.settings.epsilon);
+    }
+
+    // Verify on the pilot, which the full map will have bit for bit; raise the samples if missed.
+    for (int attempt = 0;; ++attempt) {
+        const ErrorStats e = errorOf(choice.settings, nullptr);
+        choice.achievedP99 = e.p99;
+        choice.achievedMax = e.max;
+        choice.met = e.p99 <= maxError;
+        const auto next = std::upper_bound(sampleCandidates.begin(), sampleCandidates.end(), choice.settings.samples);
+        if (choice.met || attempt == 2 || next == sampleCandidates.end()) {
+            break;
+        }
+        std::ostringstream line;
+        line << "  " << choice.settings.samples << "x" << choice.settings.samples << " samples gave p99 " << e.p99
+             << ", more than " << maxError << ": trying " << *next << "x" << *next;
+        log(line.str());
+        choice.settings.samples = *next;
+    }
+    return choice;
+}
+
+} // namespace dsm

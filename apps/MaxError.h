@@ -1,0 +1,47 @@
+#pragma once
+/// @file MaxError.h
+/// @brief `dsm bake --max-error E`: the cheapest samples, volume step and epsilon for a map
+/// error, measured on pilot tiles (docs/ACCURACY.md).
+
+#include "apps/SceneFile.h"
+
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace dsm {
+
+/// One line per step, for the user.
+using MaxErrorLog = std::function<void(const std::string&)>;
+
+/// What `dsm bake --max-error E` chose, and what it measured.
+struct MaxErrorChoice
+{
+    double requested = 0;
+    BakeSettings settings;         ///< the scene's, with the chosen samples, step and epsilon
+    std::vector<int> pilotTiles;   ///< the tiles measured (none: nothing to measure)
+    std::size_t probes = 0;
+    int referenceSamples = 0;
+    double referenceSelfError = 0; ///< the pilot reference against one of half its rays (p99)
+    double predicted = 0;          ///< samples' + step's + epsilon, as measured on the pilot
+    double achievedP99 = 0, achievedMax = 0; ///< the chosen settings' own pilot bake
+    bool met = false;
+    bool hasVolumes = false;
+    /// One line for the map's metadata and the summary.
+    std::string describe() const;
+};
+
+/// @brief Picks the cheapest samples, volume step and epsilon whose map error (p99 of
+/// |V - V_reference| over probe points, as `dsm study` measures it) is predicted to stay
+/// within @a maxError: on 8 pilot tiles drawn in proportion to how often the light is
+/// partly blocked in them (so their probes follow `dsm study`'s), it bakes a 16x16-sample reference at a quarter of the step and the knobs
+/// one at a time (samples 1, 2, 4, 8 at half the step; steps 4h, 2h, h at 4x4), models
+/// the error as samples' + step's + epsilon, and the cost as n^2 (a + b / h) from the pilot
+/// times; then bakes the choice on the pilot (the same pixels the full map will have) and
+/// measures it, raising the samples if it missed. Knobs in @a fixed keep the scene's
+/// values. docs/ACCURACY.md.
+/// @throw as bake
+MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const ExplicitKnobs& fixed, int threads,
+                                 const MaxErrorLog& log);
+
+} // namespace dsm
