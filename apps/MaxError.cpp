@@ -140,6 +140,198 @@ std::string MaxErrorChoice::describe() const
     return os.str();
 }
 
+namespace {
+
+// Bakes and measures on the pilot tiles, in a scratch folder removed at the end.
+class Pilot
+{
+public:
+    Pilot(const Scene& scene, const BakeSettings& base, std::vector<int> tiles)
+        : mScene(scene), mBase(base), mTiles(std::move(tiles)),
+          mScratch{fs::temp_directory_path() / ("dsm-max-error-" + std::to_string(::getpid()))}
+    {
+        std::error_code ec;
+        fs::create_directories(mScratch.path, ec);
+        if (ec) {
+            DSM_THROW(IoError, "cannot create '" << mScratch.path.string() << "': " << ec.message());
+        }
+        mLookup.filter = PixelFilter(FilterType::Triangle, 2.0); // as `dsm study` and `dsm render` look up
+    }
+
+    // The pilot's reference and probe points. The reference's own noise (against one of about
+    // half its rays) must stay below a third of the target, so that what is measured is the
+    // runs' error: 16x16 samples, then 32x32 and 64x64 while it does not.
+    void makeReference(double maxError, const MaxErrorLog& log, MaxErrorChoice& choice)
+    {
+        const int t = mBase.tileSize, tilesX = (mBase.width + t - 1) / t;
+        ProbeRequest request;
+        request.lookupFilter = mLookup.filter;
+        request.lightWanted = 600;
+        for (const int tile : mTiles) {
+            const int x0 = tile % tilesX * t, y0 = tile / tilesX * t;
+            request.rects.push_back({x0, y0, std::min(mBase.width, x0 + t), std::min(mBase.height, y0 + t)});
+        }
+        for (const int r : {16, 32, 64}) {
+            BakeSettings ref = mBase;
+            ref.samples = choice.referenceSamples = r;
+            ref.volumeStep = mBase.volumeStep / 4;
+            ref.epsilon = 1e-4f;
+            ref.valueEncoding = ValueEncoding::Float32;
+            ref.seed = mBase.seed + 1;
+            mReference = bake(ref, nullptr);
+            request.fineStep = ref.volumeStep;
+            std::size_t unusedCamera = 0;
+            mProbes = makeProbes(mScene, *mReference, request, unusedCamera);
+            BakeSettings half = ref;
+            half.samples = static_cast<int>(std::lround(r / std::sqrt(2.0))); // about half the rays
+            choice.referenceSelfError = error(half, nullptr).p99;
+            std::ostringstream line;
+            line << "max error " << maxError << ": a " << r << "x" << r << "-sample reference on " << mTiles.size()
+                 << " tiles, " << mProbes.size() << " probe points: its own error p99 " << choice.referenceSelfError;
+            log(line.str());
+            if (choice.referenceSelfError <= maxError / 3) {
+                break;
+            }
+        }
+        choice.probes = mProbes.size();
+    }
+
+    // The map error of settings @a s on the pilot (p99 and max over its probes), and the
+    // pilot bake's seconds.
+    ErrorStats error(const BakeSettings& s, double* seconds)
+    {
+        const auto map = bake(s, seconds);
+        return errorsAgainst(lookUp(*map, mProbes, mLookup, nullptr), mProbes, false);
+    }
+
+private:
+    std::unique_ptr<DeepShadowMap> bake(BakeSettings s, double* seconds)
+    {
+        s.tiles = mTiles;
+        if (s.valueEncoding == ValueEncoding::Float16 && s.epsilon < HALF_ROUNDING_IN_UNIT_INTERVAL) {
+            s.valueEncoding = ValueEncoding::Float32;
+        }
+        const std::string path = (mScratch.path / ("pilot_" + std::to_string(mCount++) + ".dtex")).string();
+        const BakeSummary summary = dsm::bake(mScene.bakeScene(), s, path);
+        if (seconds) {
+            *seconds = summary.seconds;
+        }
+        return std::make_unique<DeepShadowMap>(path);
+    }
+
+    const Scene& mScene;
+    const BakeSettings& mBase;
+    std::vector<int> mTiles;
+    ScratchFolder mScratch;
+    int mCount = 0;
+    LookupOptions mLookup;
+    std::unique_ptr<DeepShadowMap> mReference;
+    std::vector<Probe> mProbes;
+};
+
+// Each knob's error on the pilot, one at a time, and the cost model.
+struct KnobErrors
+{
+    std::map<int, double> samples;    ///< p99 at n x n samples, the fine step, epsilon 1e-4
+    std::map<double, double> step;    ///< added to the samples' error at volume step h
+    double alpha = 0.0, beta = 0.0;   ///< pilot seconds per sample ray: alpha + beta / h
+};
+
+// Samples at a fine step (half the scene's), the step at 4x4 samples (or the fixed
+// samples), both with a negligible epsilon.
+KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKnobs& fixed, bool volumes,
+                        int referenceSamples, const MaxErrorLog& log)
+{
+    KnobErrors k;
+    const double h0 = base.volumeStep;
+    const double fineStep = volumes && !fixed.volumeStep ? h0 / 2 : h0;
+    std::vector<int> measured{1, 2, 4, 8};
+    for (int n = 16; n <= referenceSamples / 2; n *= 2) {
+        measured.push_back(n); // up to half the reference's
+    }
+    if (fixed.samples) {
+        measured = {base.samples};
+    }
+    std::vector<double> perSampleCost; // seconds / n^2 at the fine step
+    for (const int n : measured) {
+        BakeSettings s = base;
+        s.samples = n;
+        s.volumeStep = fineStep;
+        s.epsilon = 1e-4f;
+        double seconds = 0;
+        k.samples[n] = pilot.error(s, &seconds).p99;
+        perSampleCost.push_back(seconds / (double(n) * n));
+        std::ostringstream line;
+        line << "  " << n << "x" << n << " samples: error p99 " << k.samples[n] << " (" << seconds << " s)";
+        log(line.str());
+    }
+    k.step[fineStep] = 0.0; // the samples' error was measured there
+    if (!volumes || fixed.volumeStep) {
+        std::sort(perSampleCost.begin(), perSampleCost.end());
+        k.alpha = std::max(1e-12, perSampleCost[perSampleCost.size() / 2]);
+        return k;
+    }
+    const int stepSamples = fixed.samples ? base.samples : 4;
+    std::vector<double> invH, cost;
+    for (const double f : {4.0, 2.0, 1.0}) {
+        BakeSettings s = base;
+        s.samples = stepSamples;
+        s.volumeStep = f * h0;
+        s.epsilon = 1e-4f;
+        double seconds = 0;
+        const double e = pilot.error(s, &seconds).p99;
+        k.step[f * h0] = std::max(0.0, e - k.samples[stepSamples]);
+        invH.push_back(1.0 / (f * h0));
+        cost.push_back(seconds / (double(stepSamples) * stepSamples));
+        std::ostringstream line;
+        line << "  step " << f * h0 << ": error p99 " << e << " (" << seconds << " s)";
+        log(line.str());
+    }
+    // Least squares of cost = alpha + beta / h.
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    const double m = double(invH.size());
+    for (std::size_t i = 0; i < invH.size(); ++i) {
+        sx += invH[i], sy += cost[i], sxx += invH[i] * invH[i], sxy += invH[i] * cost[i];
+    }
+    k.beta = std::max(0.0, (m * sxy - sx * sy) / std::max(1e-300, m * sxx - sx * sx));
+    k.alpha = std::max(1e-12, (sy - k.beta * sx) / m);
+    return k;
+}
+
+// The cheapest combination predicted within 0.9 of the target, or the most accurate the
+// candidates allow when none is.
+void pickCheapest(const KnobErrors& k, const std::vector<int>& sampleCandidates,
+                  const std::vector<float>& epsilonCandidates, double maxError, MaxErrorChoice& choice)
+{
+    double bestCost = INFINITY;
+    bool found = false;
+    for (const int n : sampleCandidates) {
+        for (const auto& [h, eh] : k.step) {
+            for (const float eps : epsilonCandidates) {
+                const double predicted = interpolateLogLog(k.samples, n) + eh + double(eps);
+                const double cost = double(n) * n * (k.alpha + k.beta / h);
+                if (predicted <= 0.9 * maxError && cost < bestCost * (1.0 - 1e-9)) {
+                    bestCost = cost;
+                    found = true;
+                    choice.settings.samples = n;
+                    choice.settings.volumeStep = h;
+                    choice.settings.epsilon = eps;
+                    choice.predicted = predicted;
+                }
+            }
+        }
+    }
+    if (!found) {
+        choice.settings.samples = sampleCandidates.back();
+        choice.settings.volumeStep = k.step.begin()->first;
+        choice.settings.epsilon = epsilonCandidates.back();
+        choice.predicted = interpolateLogLog(k.samples, choice.settings.samples) + k.step.begin()->second +
+                           double(choice.settings.epsilon);
+    }
+}
+
+} // namespace
+
 MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const ExplicitKnobs& fixed, int threads,
                                  const MaxErrorLog& log)
 {
@@ -152,143 +344,22 @@ MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const Expl
     base.threads = threads;
     base.metadata.clear();
     base.region = {};
+    base.tiles.clear();
     choice.settings = base;
-    const bool volumes = choice.hasVolumes = scene.volumes != nullptr;
-    const double h0 = base.volumeStep;
+    choice.hasVolumes = scene.volumes != nullptr;
 
     choice.pilotTiles = pilotTiles(scene, base);
-    std::vector<BakeSettings::Region> rects;
-    const int t = base.tileSize, tilesX = (base.width + t - 1) / t;
-    for (const int tile : choice.pilotTiles) {
-        const int x0 = tile % tilesX * t, y0 = tile / tilesX * t;
-        rects.push_back({x0, y0, std::min(base.width, x0 + t), std::min(base.height, y0 + t)});
-    }
-    if (choice.pilotTiles.empty()) {
+    if (choice.pilotTiles.empty()) { // nothing to measure: only epsilon matters
         if (!fixed.epsilon) {
             choice.settings.epsilon = static_cast<float>(maxError);
         }
         choice.met = true;
         return choice;
     }
-    ScratchFolder scratch{fs::temp_directory_path() / ("dsm-max-error-" + std::to_string(::getpid()))};
-    std::error_code ec;
-    fs::create_directories(scratch.path, ec);
-    if (ec) {
-        DSM_THROW(IoError, "cannot create '" << scratch.path.string() << "': " << ec.message());
-    }
-    int count = 0;
-    auto pilotBake = [&](BakeSettings s, double* seconds) {
-        s.tiles = choice.pilotTiles;
-        if (s.valueEncoding == ValueEncoding::Float16 && s.epsilon < HALF_ROUNDING_IN_UNIT_INTERVAL) {
-            s.valueEncoding = ValueEncoding::Float32;
-        }
-        const std::string path = (scratch.path / ("pilot_" + std::to_string(count++) + ".dtex")).string();
-        const BakeSummary summary = bake(scene.bakeScene(), s, path);
-        if (seconds) {
-            *seconds = summary.seconds;
-        }
-        return std::make_unique<DeepShadowMap>(path);
-    };
+    Pilot pilot(scene, base, choice.pilotTiles);
+    pilot.makeReference(maxError, log, choice);
+    const KnobErrors knobs = measureKnobs(pilot, base, fixed, choice.hasVolumes, choice.referenceSamples, log);
 
-    // The pilot's reference and probe points. The reference's own noise (against one of
-    // about half its rays) must stay below a third of the target, so that what is measured is
-    // the run's error: 16x16 samples, then 32x32 and 64x64 while it does not.
-    LookupOptions lookup;
-    lookup.filter = PixelFilter(FilterType::Triangle, 2.0); // as `dsm study` and `dsm render` look up
-    std::unique_ptr<DeepShadowMap> reference;
-    std::vector<Probe> probes;
-    for (const int r : {16, 32, 64}) {
-        BakeSettings ref = base;
-        ref.samples = choice.referenceSamples = r;
-        ref.volumeStep = h0 / 4;
-        ref.epsilon = 1e-4f;
-        ref.valueEncoding = ValueEncoding::Float32;
-        ref.seed = base.seed + 1;
-        reference = pilotBake(ref, nullptr);
-        ProbeRequest request;
-        request.lookupFilter = lookup.filter;
-        request.fineStep = ref.volumeStep;
-        request.lightWanted = 600;
-        request.rects = rects;
-        std::size_t unusedCamera = 0;
-        probes = makeProbes(scene, *reference, request, unusedCamera);
-        BakeSettings half = ref;
-        half.samples = static_cast<int>(std::lround(r / std::sqrt(2.0))); // about half the rays
-        const auto halfMap = pilotBake(half, nullptr);
-        choice.referenceSelfError = errorsAgainst(lookUp(*halfMap, probes, lookup, nullptr), probes, false).p99;
-        std::ostringstream line;
-        line << "max error " << maxError << ": a " << r << "x" << r << "-sample reference on "
-             << choice.pilotTiles.size() << " tiles, " << probes.size() << " probe points: its own error p99 "
-             << choice.referenceSelfError;
-        log(line.str());
-        if (choice.referenceSelfError <= maxError / 3) {
-            break;
-        }
-    }
-    choice.probes = probes.size();
-    auto errorOf = [&](const BakeSettings& s, double* seconds) {
-        const auto map = pilotBake(s, seconds);
-        return errorsAgainst(lookUp(*map, probes, lookup, nullptr), probes, false);
-    };
-
-    // The knobs one at a time: samples at a fine step, the step at 4x4 samples (or the
-    // scene's), both with a negligible epsilon.
-    const double fineStep = volumes && !fixed.volumeStep ? h0 / 2 : h0;
-    std::vector<int> measuredSamples{1, 2, 4, 8};
-    for (int n = 16; n <= choice.referenceSamples / 2; n *= 2) {
-        measuredSamples.push_back(n); // up to half the reference's
-    }
-    if (fixed.samples) {
-        measuredSamples = {base.samples};
-    }
-    std::map<int, double> samplesError;
-    std::vector<double> perSampleCost; // seconds / n^2 at the fine step
-    for (const int n : measuredSamples) {
-        BakeSettings s = base;
-        s.samples = n;
-        s.volumeStep = fineStep;
-        s.epsilon = 1e-4f;
-        double seconds = 0;
-        samplesError[n] = errorOf(s, &seconds).p99;
-        perSampleCost.push_back(seconds / (double(n) * n));
-        std::ostringstream line;
-        line << "  " << n << "x" << n << " samples: error p99 " << samplesError[n] << " (" << seconds << " s)";
-        log(line.str());
-    }
-    const int stepSamples = fixed.samples ? base.samples : 4;
-    // Added to the samples' error (measured at the fine step, so 0 there).
-    std::map<double, double> stepError{{fineStep, 0.0}};
-    double alpha = 0.0, beta = 0.0; // pilot seconds per sample ray: alpha + beta / h
-    if (volumes && !fixed.volumeStep) {
-        std::vector<double> invH, cost;
-        for (const double f : {4.0, 2.0, 1.0}) {
-            BakeSettings s = base;
-            s.samples = stepSamples;
-            s.volumeStep = f * h0;
-            s.epsilon = 1e-4f;
-            double seconds = 0;
-            const double e = errorOf(s, &seconds).p99;
-            stepError[f * h0] = std::max(0.0, e - samplesError[stepSamples]);
-            invH.push_back(1.0 / (f * h0));
-            cost.push_back(seconds / (double(stepSamples) * stepSamples));
-            std::ostringstream line;
-            line << "  step " << f * h0 << ": error p99 " << e << " (" << seconds << " s)";
-            log(line.str());
-        }
-        // Least squares of cost = alpha + beta / h.
-        double sx = 0, sy = 0, sxx = 0, sxy = 0;
-        const double m = double(invH.size());
-        for (std::size_t i = 0; i < invH.size(); ++i) {
-            sx += invH[i], sy += cost[i], sxx += invH[i] * invH[i], sxy += invH[i] * cost[i];
-        }
-        beta = std::max(0.0, (m * sxy - sx * sy) / std::max(1e-300, m * sxx - sx * sx));
-        alpha = std::max(1e-12, (sy - beta * sx) / m);
-    } else {
-        std::sort(perSampleCost.begin(), perSampleCost.end());
-        alpha = std::max(1e-12, perSampleCost[perSampleCost.size() / 2]);
-    }
-
-    // The cheapest combination predicted within 0.9 of the target.
     std::vector<int> sampleCandidates;
     for (const int n : {1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32}) {
         if (n <= std::max(16, choice.referenceSamples / 2)) {
@@ -306,35 +377,11 @@ MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const Expl
             epsilonCandidates.push_back(static_cast<float>(maxError / d));
         }
     }
-    double bestCost = INFINITY;
-    bool found = false;
-    for (const int n : sampleCandidates) {
-        for (const auto& [h, eh] : stepError) {
-            for (const float eps : epsilonCandidates) {
-                const double predicted = interpolateLogLog(samplesError, n) + eh + double(eps);
-                const double cost = double(n) * n * (alpha + beta / h);
-                if (predicted <= 0.9 * maxError && cost < bestCost * (1.0 - 1e-9)) {
-                    bestCost = cost;
-                    found = true;
-                    choice.settings.samples = n;
-                    choice.settings.volumeStep = h;
-                    choice.settings.epsilon = eps;
-                    choice.predicted = predicted;
-                }
-            }
-        }
-    }
-    if (!found) { // the most accurate the candidates allow
-        choice.settings.samples = sampleCandidates.back();
-        choice.settings.volumeStep = stepError.begin()->first;
-        choice.settings.epsilon = epsilonCandidates.back();
-        choice.predicted = interpolateLogLog(samplesError, choice.settings.samples) + stepError.begin()->second +
-                           double(choice.settings.epsilon);
-    }
+    pickCheapest(knobs, sampleCandidates, epsilonCandidates, maxError, choice);
 
     // Verify on the pilot, which the full map will have bit for bit; raise the samples if missed.
     for (int attempt = 0;; ++attempt) {
-        const ErrorStats e = errorOf(choice.settings, nullptr);
+        const ErrorStats e = pilot.error(choice.settings, nullptr);
         choice.achievedP99 = e.p99;
         choice.achievedMax = e.max;
         choice.met = e.p99 <= maxError;
