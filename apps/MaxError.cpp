@@ -135,7 +135,8 @@ std::string MaxErrorChoice::describe() const
         return os.str();
     }
     os << "; predicted " << predicted << ", achieved p99 " << achievedP99 << " (max " << achievedMax << ") over "
-       << probes << " probe points in " << pilotTiles.size() << " tiles against a " << referenceSamples << "x" << referenceSamples
+       << probes << " probe points in " << pilotTiles.size() << " tiles against a " << referenceSamples << "x"
+       << referenceSamples
        << "-sample reference (its own error p99 " << referenceSelfError << ")" << (met ? "" : ": NOT MET");
     return os.str();
 }

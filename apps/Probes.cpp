@@ -93,7 +93,8 @@ public:
             for (const BakeSettings::Region& rect : mRects) {
                 c.inside = c.inside || (r.valid && r.x >= rect.x0 && r.y >= rect.y0 && r.x < rect.x1 && r.y < rect.y1);
             }
-            c.tile = c.inside ? (static_cast<std::uint64_t>(r.y) / th) << 32 | (static_cast<std::uint64_t>(r.x) / tw) : 0;
+            const std::uint64_t row = static_cast<std::uint64_t>(r.y) / th, column = static_cast<std::uint64_t>(r.x) / tw;
+            c.tile = c.inside ? row << 32 | column : 0;
         }
         std::stable_sort(candidates.begin(), candidates.end(),
                          [](const Candidate& a, const Candidate& b) { return a.tile < b.tile; });
@@ -110,7 +111,8 @@ public:
                 partial.push_back(&c);
             }
         }
-        std::sort(partial.begin(), partial.end(), [](const Candidate* a, const Candidate* b) { return a->order < b->order; });
+        std::sort(partial.begin(), partial.end(),
+                  [](const Candidate* a, const Candidate* b) { return a->order < b->order; });
         for (std::size_t i = 0; i < partial.size() && i < lightWanted; ++i) {
             partial[i]->keep = true;
         }

@@ -109,7 +109,8 @@ public:
             return;
         }
         float v[3];
-        mTraced.visibility(rx, ry, depth, mSettings.raytraceBias, w.tracer.get(), w.marcher.get(), w.builder, w.shadow, v);
+        mTraced.visibility(rx, ry, depth, mSettings.raytraceBias, w.tracer.get(), w.marcher.get(), w.builder, w.shadow,
+                           v);
         for (int c = 0; c < 3; ++c) {
             out[c] = v[c];
         }

@@ -275,7 +275,8 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
         add("epsilon", base.samples, h, e);
     }
     if (!options.quick) {
-        const std::vector<double> steps = result.hasVolumes ? std::vector<double>{2.0, 1.0, 0.5} : std::vector<double>{1.0};
+        const std::vector<double> steps =
+            result.hasVolumes ? std::vector<double>{2.0, 1.0, 0.5} : std::vector<double>{1.0};
         for (const int n : {2, 4, 8}) {
             for (const double f : steps) {
                 for (const float e : {0.02f, 0.005f}) {

@@ -2,9 +2,9 @@
 
 #include "apps/Example.h"
 #include "apps/MapExport.h"
+#include "apps/MaxError.h"
 #include "apps/Renderer.h"
 #include "apps/SceneFile.h"
-#include "apps/MaxError.h"
 #include "apps/Study.h"
 #include "bake/Bake.h"
 #include "core/Compressor.h"
@@ -586,19 +586,24 @@ int main(int argc, char** argv)
         ->required();
     studyCmd->add_flag("--quick", studyArgs.options.quick, "each knob alone, no joint grid");
     studyCmd->add_option("--threads", studyArgs.options.threads, "bake threads (0: all)")->check(CLI::Range(0, 1024));
-    studyCmd->add_option("--probes", studyArgs.options.probes, "probe points")->capture_default_str()->check(CLI::Range(10, 10000000));
-    studyCmd->add_option("--reference-samples", studyArgs.options.referenceSamples,
-                         "N: the reference's N x N samples")->capture_default_str()
+    studyCmd->add_option("--probes", studyArgs.options.probes, "probe points")
+        ->capture_default_str()
+        ->check(CLI::Range(10, 10000000));
+    studyCmd->add_option("--reference-samples", studyArgs.options.referenceSamples, "N: the reference's N x N samples")
+        ->capture_default_str()
         ->check(CLI::Range(1, 64));
     studyCmd->add_option("--reference-step-divisor", studyArgs.options.referenceStepDivisor,
-                         "the reference's volume step is the scene's divided by this")->capture_default_str()
+                         "the reference's volume step is the scene's divided by this")
+        ->capture_default_str()
         ->check(CLI::Range(1, 1024));
     studyCmd->add_option("--reference-epsilon", studyArgs.options.referenceEpsilon,
                          "the reference's compression tolerance (0: keep every node)")
         ->capture_default_str()
         ->check(CLI::Range(0.0, 0.01));
-    studyCmd->add_option("--filter", studyArgs.filter, "lookup filter: box, triangle or gaussian")->capture_default_str();
-    studyCmd->add_option("--width", studyArgs.width, "lookup filter width in pixels")->capture_default_str()
+    studyCmd->add_option("--filter", studyArgs.filter, "lookup filter: box, triangle or gaussian")
+        ->capture_default_str();
+    studyCmd->add_option("--width", studyArgs.width, "lookup filter width in pixels")
+        ->capture_default_str()
         ->check(CLI::Range(1e-3, 64.0));
     studyCmd->add_flag("--keep-maps", studyArgs.options.keepMaps, "keep every run's map in DIR/maps");
     studyCmd->add_flag("-q,--quiet", studyArgs.quiet, "print nothing but errors");
