@@ -172,7 +172,11 @@ public:
             const int x0 = tile % tilesX * t, y0 = tile / tilesX * t;
             request.rects.push_back({x0, y0, std::min(mBase.width, x0 + t), std::min(mBase.height, y0 + t)});
         }
+        std::vector<std::pair<int, std::unique_ptr<DeepShadowMap>>> lower; // rungs below the last, and halves
         for (const int r : {16, 32, 64}) {
+            if (mReference) {
+                lower.emplace_back(choice.referenceSamples, std::move(mReference));
+            }
             BakeSettings ref = mBase;
             ref.samples = choice.referenceSamples = r;
             ref.volumeStep = mBase.volumeStep / 4;
@@ -185,7 +189,8 @@ public:
             mProbes = makeProbes(mScene, *mReference, request, unusedCamera);
             BakeSettings half = ref;
             half.samples = static_cast<int>(std::lround(r / std::sqrt(2.0))); // about half the rays
-            choice.referenceSelfError = error(half, nullptr).p99;
+            lower.emplace_back(half.samples, bake(half, nullptr));
+            choice.referenceSelfError = errorOf(*lower.back().second).p99;
             std::ostringstream line;
             line << "max error " << maxError << ": a " << r << "x" << r << "-sample reference on " << mTiles.size()
                  << " tiles, " << mProbes.size() << " probe points: its own error p99 " << choice.referenceSelfError;
@@ -195,17 +200,30 @@ public:
             }
         }
         choice.probes = mProbes.size();
+        // Those bakes are sample runs too (at a quarter of the step, a negligible epsilon):
+        // their errors against the last reference cost no more bakes.
+        for (const auto& [samples, map] : lower) {
+            mKnownSamples[samples] = errorOf(*map).p99;
+        }
     }
+
+    /// Errors of the reference ladder's other bakes, by their samples.
+    const std::map<int, double>& knownSamples() const { return mKnownSamples; }
 
     // The map error of settings @a s on the pilot (p99 and max over its probes), and the
     // pilot bake's seconds.
     ErrorStats error(const BakeSettings& s, double* seconds)
     {
         const auto map = bake(s, seconds);
-        return errorsAgainst(lookUp(*map, mProbes, mLookup, nullptr), mProbes, false);
+        return errorOf(*map);
     }
 
 private:
+    ErrorStats errorOf(const DeepShadowMap& map) const
+    {
+        return errorsAgainst(lookUp(map, mProbes, mLookup, nullptr), mProbes, false);
+    }
+
     std::unique_ptr<DeepShadowMap> bake(BakeSettings s, double* seconds)
     {
         s.tiles = mTiles;
@@ -228,30 +246,43 @@ private:
     LookupOptions mLookup;
     std::unique_ptr<DeepShadowMap> mReference;
     std::vector<Probe> mProbes;
+    std::map<int, double> mKnownSamples;
 };
 
 // Each knob's error on the pilot, one at a time, and the cost model.
 struct KnobErrors
 {
-    std::map<int, double> samples;    ///< p99 at n x n samples, the fine step, epsilon 1e-4
+    std::map<int, double> samples;    ///< p99 at n x n samples, the reference's step, epsilon 1e-4
     std::map<double, double> step;    ///< added to the samples' error at volume step h
     double alpha = 0.0, beta = 0.0;   ///< pilot seconds per sample ray: alpha + beta / h
 };
 
-// Samples at a fine step (half the scene's), the step at 4x4 samples (or the fixed
-// samples), both with a negligible epsilon.
+// Samples at the reference's step (a quarter of the scene's), the step at 4x4 samples (or
+// the fixed samples), both with a negligible epsilon.
 KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKnobs& fixed, bool volumes,
                         int referenceSamples, const MaxErrorLog& log)
 {
     KnobErrors k;
     const double h0 = base.volumeStep;
-    const double fineStep = volumes && !fixed.volumeStep ? h0 / 2 : h0;
+    // The reference's step, so that the reference ladder's bakes are sample runs like these.
+    const double fineStep = volumes && !fixed.volumeStep ? h0 / 4 : h0;
+    const bool ladderCounts = !volumes || !fixed.volumeStep;
     std::vector<int> measured{1, 2, 4, 8};
-    for (int n = 16; n <= referenceSamples / 2; n *= 2) {
-        measured.push_back(n); // up to half the reference's
-    }
-    if (fixed.samples) {
+    if (!fixed.samples && ladderCounts) {
+        // The reference ladder's bakes (16x16, 11x11, 23x23...) count as measured; 16x16 and
+        // above are baked only if the ladder did not give them.
+        k.samples = pilot.knownSamples();
+        for (int n = 16; n <= referenceSamples / 2; n *= 2) {
+            if (!k.samples.count(n)) {
+                measured.push_back(n);
+            }
+        }
+    } else if (fixed.samples) {
         measured = {base.samples};
+    } else {
+        for (int n = 16; n <= referenceSamples / 2; n *= 2) {
+            measured.push_back(n);
+        }
     }
     std::vector<double> perSampleCost; // seconds / n^2 at the fine step
     for (const int n : measured) {
@@ -271,6 +302,13 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
         std::sort(perSampleCost.begin(), perSampleCost.end());
         k.alpha = std::max(1e-12, perSampleCost[perSampleCost.size() / 2]);
         return k;
+    }
+    for (const auto& [n, e] : k.samples) {
+        if (std::find(measured.begin(), measured.end(), n) == measured.end()) {
+            std::ostringstream line;
+            line << "  " << n << "x" << n << " samples: error p99 " << e << " (a bake of the reference's)";
+            log(line.str());
+        }
     }
     const int stepSamples = fixed.samples ? base.samples : 4;
     std::vector<double> invH, cost;
