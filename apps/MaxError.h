@@ -33,14 +33,14 @@ struct MaxErrorChoice
 
 /// @brief Picks the cheapest samples, volume step and epsilon whose map error (p99 of
 /// |V - V_reference| over probe points, as `dsm study` measures it) is predicted to stay
-/// within @a maxError: on 8 pilot tiles drawn in proportion to how often the light is
-/// partly blocked in them (so their probes follow `dsm study`'s), it bakes a 16x16-sample reference at a quarter of the step and the knobs
-/// one at a time (samples 1, 2, 4, 8 and the ladder's other bakes at the reference's step;
-/// steps 4h, 2h, h at 4x4), models
-/// the error as samples' + step's + epsilon, and the cost as n^2 (a + b / h) from the pilot
-/// times; then bakes the choice on the pilot (the same pixels the full map will have) and
-/// measures it, raising the samples if it missed. Knobs in @a fixed keep the scene's
-/// values. docs/ACCURACY.md.
+/// within @a maxError. On 8 pilot tiles drawn in proportion to how often the light is partly
+/// blocked in them (so their probes follow `dsm study`'s), it bakes a reference at a quarter
+/// of the step (16x16 samples, 32x32 or 64x64 while its own noise exceeds maxError / 3) and
+/// the knobs one at a time (samples 1, 2, 4, 8 and the ladder's other bakes at the
+/// reference's step; steps 4h, 2h, h at 4x4), models the error as samples' + step's +
+/// epsilon and the cost as n^2 (a + b / h) from the pilot times, then bakes the choice on the
+/// pilot (the same pixels the full map will have) and measures it, raising the samples if it
+/// missed. Knobs in @a fixed keep the scene's values. docs/ACCURACY.md.
 /// @throw as bake
 MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const ExplicitKnobs& fixed, int threads,
                                  const MaxErrorLog& log);
