@@ -172,10 +172,13 @@ public:
             const int x0 = tile % tilesX * t, y0 = tile / tilesX * t;
             request.rects.push_back({x0, y0, std::min(mBase.width, x0 + t), std::min(mBase.height, y0 + t)});
         }
-        std::vector<std::pair<int, std::unique_ptr<DeepShadowMap>>> lower; // rungs below the last, and halves
+        // The rungs below the last and each rung's half-ray check, as files: a reference of
+        // a hairy scene decodes to hundreds of MB, so one map is open at a time.
+        std::vector<std::pair<int, std::string>> lower;
+        std::string referencePath;
         for (const int r : {16, 32, 64}) {
-            if (mReference) {
-                lower.emplace_back(choice.referenceSamples, std::move(mReference));
+            if (!referencePath.empty()) {
+                lower.emplace_back(choice.referenceSamples, referencePath);
             }
             BakeSettings ref = mBase;
             ref.samples = choice.referenceSamples = r;
@@ -183,14 +186,14 @@ public:
             ref.epsilon = 1e-4f;
             ref.valueEncoding = ValueEncoding::Float32;
             ref.seed = mBase.seed + 1;
-            mReference = bake(ref, nullptr);
+            referencePath = bake(ref, nullptr);
             request.fineStep = ref.volumeStep;
             std::size_t unusedCamera = 0;
-            mProbes = makeProbes(mScene, *mReference, request, unusedCamera);
+            mProbes = makeProbes(mScene, open(referencePath), request, unusedCamera); // they keep its values
             BakeSettings half = ref;
             half.samples = static_cast<int>(std::lround(r / std::sqrt(2.0))); // about half the rays
             lower.emplace_back(half.samples, bake(half, nullptr));
-            choice.referenceSelfError = errorOf(*lower.back().second).p99;
+            choice.referenceSelfError = errorOf(lower.back().second).p99;
             std::ostringstream line;
             line << "max error " << maxError << ": a " << r << "x" << r << "-sample reference on " << mTiles.size()
                  << " tiles, " << mProbes.size() << " probe points: its own error p99 " << choice.referenceSelfError;
@@ -202,9 +205,11 @@ public:
         choice.probes = mProbes.size();
         // Those bakes are sample runs too (at a quarter of the step, a negligible epsilon):
         // their errors against the last reference cost no more bakes.
-        for (const auto& [samples, map] : lower) {
-            mKnownSamples[samples] = errorOf(*map).p99;
+        for (const auto& [samples, path] : lower) {
+            mKnownSamples[samples] = errorOf(path).p99;
+            remove(path);
         }
+        remove(referencePath);
     }
 
     /// Errors of the reference ladder's other bakes, by their samples.
@@ -214,17 +219,34 @@ public:
     // pilot bake's seconds.
     ErrorStats error(const BakeSettings& s, double* seconds)
     {
-        const auto map = bake(s, seconds);
-        return errorOf(*map);
+        const std::string path = bake(s, seconds);
+        const ErrorStats e = errorOf(path);
+        remove(path);
+        return e;
     }
 
 private:
-    ErrorStats errorOf(const DeepShadowMap& map) const
+    // Probes are looked up in tile order, once: a small cache decodes each tile once.
+    static DeepShadowMap open(const std::string& path)
     {
-        return errorsAgainst(lookUp(map, mProbes, mLookup, nullptr), mProbes, false);
+        DeepShadowMapOptions options;
+        options.cacheBytes = std::size_t(64) << 20;
+        return DeepShadowMap(path, options);
     }
 
-    std::unique_ptr<DeepShadowMap> bake(BakeSettings s, double* seconds)
+    static void remove(const std::string& path)
+    {
+        std::error_code ec;
+        fs::remove(path, ec); // the scratch folder goes at the end anyway
+    }
+
+    ErrorStats errorOf(const std::string& path) const
+    {
+        return errorsAgainst(lookUp(open(path), mProbes, mLookup, nullptr), mProbes, false);
+    }
+
+    // Bakes @a s on the pilot tiles into the scratch folder; returns the map's path.
+    std::string bake(BakeSettings s, double* seconds)
     {
         s.tiles = mTiles;
         if (s.valueEncoding == ValueEncoding::Float16 && s.epsilon < HALF_ROUNDING_IN_UNIT_INTERVAL) {
@@ -235,7 +257,7 @@ private:
         if (seconds) {
             *seconds = summary.seconds;
         }
-        return std::make_unique<DeepShadowMap>(path);
+        return path;
     }
 
     const Scene& mScene;
@@ -244,7 +266,6 @@ private:
     ScratchFolder mScratch;
     int mCount = 0;
     LookupOptions mLookup;
-    std::unique_ptr<DeepShadowMap> mReference;
     std::vector<Probe> mProbes;
     std::map<int, double> mKnownSamples;
 };

@@ -191,9 +191,9 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     const std::string refPath = bakeTo(ref, "reference.dtex", summary, true);
     result.referenceSeconds = summary.seconds;
     result.referenceCompressionError = summary.maxCompressionError;
-    const DeepShadowMap reference(refPath);
 
-    // 2. Probe points.
+    // 2. Probe points. They keep the reference's values, so the reference is closed after
+    // (decoded, a hairy scene's is hundreds of MB).
     const std::size_t wanted = static_cast<std::size_t>(options.probes);
     ProbeRequest request;
     request.lookupFilter = options.lookupFilter;
@@ -201,7 +201,10 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     request.fineStep = ref.volumeStep;
     request.cameraWanted = scene.camera ? wanted / 2 : 0;
     request.lightWanted = wanted - request.cameraWanted;
-    const std::vector<Probe> probes = makeProbes(scene, reference, request, result.cameraProbes);
+    const std::vector<Probe> probes = [&] {
+        const DeepShadowMap reference(refPath);
+        return makeProbes(scene, reference, request, result.cameraProbes);
+    }();
     result.lightProbes = probes.size() - result.cameraProbes;
     if (probes.size() < 10) {
         DSM_THROW(ValueError, scene.path << ": found only " << probes.size()

@@ -116,6 +116,10 @@ struct Worker
     std::unique_ptr<VolumeMarcher> marcher;
     VolumeTransmittanceBuilder builder;
     std::vector<TransmittanceFunction> samples; // region pixels x samples per pixel
+    // Functions of rows no band needs any more, with their memory, for the rows traced next:
+    // a bucket holds the rows of a band and its margins, not all its rows (at 32x32 samples
+    // through smoke, a sample is hundreds of nodes).
+    std::vector<TransmittanceFunction> spare;
     std::vector<double> offsets;                // (u, v) of each sample in its pixel
     std::vector<std::uint64_t> rowNodes;        // sample nodes of the region rows above each row
     TransmittanceFunction volume;               // scratch for the volume function
@@ -190,10 +194,17 @@ public:
         w.offsets.resize(2 * regionSamples);
         // rowNodes[r]: the sample nodes of the region's rows before row r, for the rows traced.
         w.rowNodes.assign(static_cast<std::size_t>(rh) + 1, 0);
-        int tracedRows = 0;
+        int tracedRows = 0, releasedRows = 0;
         auto traceRowsBefore = [&](int rows) { // region rows [tracedRows, rows)
             for (; tracedRows < rows; ++tracedRows) {
                 std::uint64_t nodes = 0;
+                const std::size_t rowFirst = static_cast<std::size_t>(tracedRows) * rw * spp;
+                for (std::size_t i = rowFirst; i < rowFirst + static_cast<std::size_t>(rw) * spp; ++i) {
+                    if (w.samples[i].capacity() == 0 && !w.spare.empty()) {
+                        std::swap(w.samples[i], w.spare.back());
+                        w.spare.pop_back();
+                    }
+                }
                 for (int px = 0; px < rw; ++px) {
                     const std::size_t first = (static_cast<std::size_t>(tracedRows) * rw + px) * spp;
                     traceSamplesOfPixel(rx0 + px, ry0 + tracedRows, &w.samples[first], &w.offsets[2 * first], w);
@@ -246,6 +257,17 @@ public:
                     w.nodesBefore += visibility.size();
                     w.nodesAfter += compressed.size();
                     ++w.pixels;
+                }
+            }
+            // Rows above the next band's margin are done: their memory goes to the rows below.
+            const int doneRows = std::min(band1 - mMargin - ry0, tracedRows);
+            for (; releasedRows < doneRows; ++releasedRows) {
+                const std::size_t rowFirst = static_cast<std::size_t>(releasedRows) * rw * spp;
+                for (std::size_t i = rowFirst; i < rowFirst + static_cast<std::size_t>(rw) * spp; ++i) {
+                    if (w.samples[i].capacity() > 0) {
+                        w.spare.push_back(std::move(w.samples[i]));
+                        w.samples[i] = TransmittanceFunction(1);
+                    }
                 }
             }
             band0 = band1;

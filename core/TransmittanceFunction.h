@@ -89,6 +89,8 @@ public:
         }
     }
     void reserve(std::size_t nodes);
+    /// Nodes the function holds memory for.
+    std::size_t capacity() const { return mDepths.capacity(); }
     /// @brief Sets the node count, keeping the first min(size(), nodes) nodes (new ones are
     /// zero). With mutableDepths() and mutableValues(), lets a builder size a function once
     /// and write nodes by index instead of appending them one at a time.
