@@ -4,7 +4,6 @@
 #include "apps/TracedLight.h"
 #include "core/Error.h"
 #include "core/SceneBounds.h"
-#include "io/Half.h"
 
 #include <algorithm>
 #include <cmath>
@@ -249,9 +248,7 @@ private:
     std::string bake(BakeSettings s, double* seconds)
     {
         s.tiles = mTiles;
-        if (s.valueEncoding == ValueEncoding::Float16 && s.epsilon < HALF_ROUNDING_IN_UNIT_INTERVAL) {
-            s.valueEncoding = ValueEncoding::Float32;
-        }
+        useFloat32IfEpsilonIsBelowHalfRounding(s);
         const std::string path = (mScratch.path / ("pilot_" + std::to_string(mCount++) + ".dtex")).string();
         const BakeSummary summary = dsm::bake(mScene.bakeScene(), s, path);
         if (seconds) {

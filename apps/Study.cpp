@@ -1,7 +1,6 @@
 #include "apps/Study.h"
 
 #include "core/Error.h"
-#include "io/Half.h"
 
 #include <nlohmann/json.hpp>
 
@@ -295,9 +294,7 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
         s.samples = run.samples;
         s.volumeStep = run.volumeStep;
         s.epsilon = run.epsilon;
-        if (s.valueEncoding == ValueEncoding::Float16 && run.epsilon < HALF_ROUNDING_IN_UNIT_INTERVAL) {
-            s.valueEncoding = ValueEncoding::Float32; // float16 cannot keep within this epsilon
-        }
+        useFloat32IfEpsilonIsBelowHalfRounding(s);
         char name[32];
         std::snprintf(name, sizeof name, "run_%03zu.dtex", i);
         if (i == 0) {
@@ -375,12 +372,16 @@ void writeStudy(const StudyResult& result, const StudyOptions& options, const St
             std::ofstream out(tmp);
             out << text;
             if (!out.flush()) {
+                std::error_code ignored;
+                fs::remove(tmp, ignored);
                 DSM_THROW(IoError, "cannot write '" << tmp.string() << "'");
             }
         }
         std::error_code ec;
         fs::rename(tmp, path, ec);
         if (ec) {
+            std::error_code ignored;
+            fs::remove(tmp, ignored);
             DSM_THROW(IoError, "cannot write '" << path.string() << "': " << ec.message());
         }
     };

@@ -14,7 +14,6 @@
 #include "core/VisibilityMerge.h"
 #include "core/VolumeTransmittance.h"
 #include "io/DeepShadowMap.h"
-#include "io/Half.h"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -180,9 +179,7 @@ int runBake(const BakeOptions& o)
         s.samples = choice->settings.samples;
         s.volumeStep = choice->settings.volumeStep;
         s.epsilon = choice->settings.epsilon;
-        if (s.valueEncoding == ValueEncoding::Float16 && s.epsilon < HALF_ROUNDING_IN_UNIT_INTERVAL) {
-            s.valueEncoding = ValueEncoding::Float32;
-        }
+        useFloat32IfEpsilonIsBelowHalfRounding(s);
         s.metadata.emplace_back("max_error", choice->describe());
         if (!o.quiet) {
             std::fprintf(stderr, "dsm: %s\n", choice->describe().c_str());

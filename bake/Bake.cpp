@@ -349,6 +349,13 @@ std::string describeSettings(const BakeSettings& s)
 
 } // namespace
 
+void useFloat32IfEpsilonIsBelowHalfRounding(BakeSettings& s)
+{
+    if (s.valueEncoding == ValueEncoding::Float16 && s.epsilon < HALF_ROUNDING_IN_UNIT_INTERVAL) {
+        s.valueEncoding = ValueEncoding::Float32;
+    }
+}
+
 BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std::string& outputPath,
                  const BakeProgressCallback& progress)
 {

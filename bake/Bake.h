@@ -57,6 +57,10 @@ struct BakeSettings
     bool traceOnly = false;
 };
 
+/// Float32 values when @a s asks for float16 but its epsilon is below float16's rounding (the
+/// bake refuses that combination): for callers that choose epsilon themselves.
+void useFloat32IfEpsilonIsBelowHalfRounding(BakeSettings& s);
+
 /// What a bake looks at. Either source may be null: no surfaces, or no volumes (then no
 /// volume work is done at all).
 struct BakeScene

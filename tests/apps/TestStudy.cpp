@@ -43,22 +43,31 @@ std::string slabScene(const std::string& vdb)
 // (k integer) inside the active voxels, plus where it enters and leaves them (y = 1.0375 and
 // -0.0375: the outer voxels' faces), sums tau by the trapezoid rule, and readers interpolate
 // V linearly between those nodes. Returns the largest |V_h - V| over y, on a fine grid.
+double slabSigma(double y) { return y > 0.0 && y < 1.0 ? 4.0 * (y - y * y * y) : 0.0; }
+
+// The grid's interpolant of sigma: linear between voxel centres.
+double slabInterpolant(double y)
+{
+    const double v = STUDY_SLAB_VOXEL;
+    const double j = std::floor(y / v + 1e-9), a = std::max(0.0, y / v - j);
+    return (1.0 - a) * slabSigma(j * v) + a * slabSigma((j + 1.0) * v);
+}
+
+// The optical depth from the slab's top down to y of the interpolant, exactly (voxel by voxel).
+double slabTau(double y)
+{
+    const double v = STUDY_SLAB_VOXEL;
+    double tau = 0.0, top = 1.0;
+    while (top - v >= y - 1e-12) {
+        tau += 0.5 * v * (slabSigma(top) + slabSigma(top - v));
+        top -= v;
+    }
+    return y >= 1.0 ? 0.0 : tau + 0.5 * (top - y) * (slabSigma(top) + slabInterpolant(y));
+}
+
 double slabStepError(double h)
 {
     const double v = STUDY_SLAB_VOXEL;
-    auto sigma = [](double y) { return y > 0.0 && y < 1.0 ? 4.0 * (y - y * y * y) : 0.0; };
-    auto interpolant = [&](double y) {
-        const double j = std::floor(y / v + 1e-9), a = std::max(0.0, y / v - j);
-        return (1.0 - a) * sigma(j * v) + a * sigma((j + 1.0) * v);
-    };
-    auto tauExact = [&](double y) { // from the top: exact for the piecewise-linear interpolant
-        double tau = 0.0, top = 1.0;
-        while (top - v >= y - 1e-12) {
-            tau += 0.5 * v * (sigma(top) + sigma(top - v));
-            top -= v;
-        }
-        return y >= 1.0 ? 0.0 : tau + 0.5 * (top - y) * (sigma(top) + interpolant(y));
-    };
     const double entry = 1.0 + 1.5 * v, exit = -1.5 * v;
     std::vector<double> nodes{entry};
     for (double k = std::ceil(entry / h - 1e-9) - 1.0; k * h > exit + 1e-9; k -= 1.0) {
@@ -68,7 +77,7 @@ double slabStepError(double h)
     std::vector<double> tauNodes{0.0};
     for (std::size_t i = 1; i < nodes.size(); ++i) {
         tauNodes.push_back(tauNodes.back() + 0.5 * (nodes[i - 1] - nodes[i]) *
-                                                 (interpolant(nodes[i - 1]) + interpolant(nodes[i])));
+                                                 (slabInterpolant(nodes[i - 1]) + slabInterpolant(nodes[i])));
     }
     double worst = 0.0;
     std::size_t k = 0;
@@ -79,7 +88,7 @@ double slabStepError(double h)
         }
         const double a = (nodes[k] - y) / (nodes[k] - nodes[k + 1]);
         const double vh = (1.0 - a) * 0.5 * std::exp(-tauNodes[k]) + a * 0.5 * std::exp(-tauNodes[k + 1]);
-        worst = std::max(worst, std::abs(vh - 0.5 * std::exp(-tauExact(y))));
+        worst = std::max(worst, std::abs(vh - 0.5 * std::exp(-slabTau(y))));
     }
     return worst;
 }
@@ -252,25 +261,10 @@ TEST_CASE("dsm bake --max-error on the smooth slab: the map is within E of the a
         // Points through the slab and below it, against 0.5 exp(-tau) of the grid.
         std::vector<Vec3> points;
         std::vector<double> exact;
-        const double v = STUDY_SLAB_VOXEL;
         for (int i = 0; i < 300; ++i) {
             const double y = -0.4 + 1.8 * (i + 0.5) / 300.0; // -0.4 .. 1.4
             points.push_back({0.3 * std::sin(i), y, 0.3 * std::cos(i)});
-            // tau from the top down to y of the interpolant of sigma (exact, voxel by voxel).
-            double tau = 0.0;
-            for (int k = 0; k < 4000; ++k) {
-                const double a = 1.0 - k * 0.00025, b = a - 0.00025;
-                if (b < std::max(y, 0.0)) {
-                    break;
-                }
-                auto sigma = [&](double yy) {
-                    const double j = std::floor(yy / v), f = yy / v - j;
-                    auto s0 = [](double q) { return q > 0.0 && q < 1.0 ? 4.0 * (q - q * q * q) : 0.0; };
-                    return (1.0 - f) * s0(j * v) + f * s0((j + 1.0) * v);
-                };
-                tau += 0.5 * (a - b) * (sigma(a) + sigma(b));
-            }
-            exact.push_back(0.5 * std::exp(-tau));
+            exact.push_back(0.5 * std::exp(-slabTau(y)));
         }
         const std::vector<double> got = lookUpPoints(map, points);
         std::vector<double> errors;
