@@ -125,8 +125,14 @@ std::string MaxErrorChoice::describe() const
     std::ostringstream os;
     os << "requested map error " << requested << "; chose " << settings.samples << "x" << settings.samples
        << " samples, ";
-    if (hasVolumes) {
+    if (hasVolumes && settings.volumeSteps.empty()) {
         os << "volume step " << settings.volumeStep << ", ";
+    } else if (hasVolumes) {
+        os << "volume steps";
+        for (const double h : settings.volumeSteps) {
+            os << " " << h;
+        }
+        os << ", ";
     }
     os << "epsilon " << settings.epsilon;
     if (pilotTiles.empty()) {
@@ -181,7 +187,7 @@ public:
             }
             BakeSettings ref = mBase;
             ref.samples = choice.referenceSamples = r;
-            ref.volumeStep = mBase.volumeStep / 4;
+            setVolumeStep(ref, mBase.volumeStep / 4);
             ref.epsilon = 1e-4f;
             ref.valueEncoding = ValueEncoding::Float32;
             ref.seed = mBase.seed + 1;
@@ -306,7 +312,7 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
     for (const int n : measured) {
         BakeSettings s = base;
         s.samples = n;
-        s.volumeStep = fineStep;
+        setVolumeStep(s, fineStep);
         s.epsilon = 1e-4f;
         double seconds = 0;
         k.samples[n] = pilot.error(s, &seconds).p99;
@@ -333,7 +339,7 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
     for (const double f : {4.0, 2.0, 1.0}) {
         BakeSettings s = base;
         s.samples = stepSamples;
-        s.volumeStep = f * h0;
+        setVolumeStep(s, f * h0);
         s.epsilon = 1e-4f;
         double seconds = 0;
         const double e = pilot.error(s, &seconds).p99;
@@ -371,7 +377,7 @@ void pickCheapest(const KnobErrors& k, const std::vector<int>& sampleCandidates,
                     bestCost = cost;
                     found = true;
                     choice.settings.samples = n;
-                    choice.settings.volumeStep = h;
+                    setVolumeStep(choice.settings, h);
                     choice.settings.epsilon = eps;
                     choice.predicted = predicted;
                 }
@@ -380,7 +386,7 @@ void pickCheapest(const KnobErrors& k, const std::vector<int>& sampleCandidates,
     }
     if (!found) {
         choice.settings.samples = sampleCandidates.back();
-        choice.settings.volumeStep = k.step.begin()->first;
+        setVolumeStep(choice.settings, k.step.begin()->first);
         choice.settings.epsilon = epsilonCandidates.back();
         choice.predicted = interpolateLogLog(k.samples, choice.settings.samples) + k.step.begin()->second +
                            double(choice.settings.epsilon);

@@ -284,7 +284,15 @@ void parseMap(const Value& v, Scene& scene)
         s.epsilon = static_cast<float>(v.at("epsilon").number(0.0, 1.0, "in [0, 1]"));
     }
     if (v.has("volume_step")) {
-        s.volumeStep = v.at("volume_step").number(1e-9, INFINITY, "> 0");
+        const Value step = v.at("volume_step");
+        if (step.raw().is_string()) {
+            if (step.string() != "auto") {
+                step.fail("expected a number of world units > 0 or \"auto\", got " + describe(step.raw()));
+            }
+            s.autoVolumeStep = true;
+        } else {
+            s.volumeStep = step.number(1e-9, INFINITY, "> 0 or \"auto\"");
+        }
     }
     if (v.has("tile_size")) {
         s.tileSize = v.at("tile_size").integer(1, 1024);

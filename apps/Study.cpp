@@ -61,6 +61,10 @@ json settingsJson(const BakeSettings& s, bool hasVolumes)
               {"filter", filterJson(s.filter)}, {"seed", s.seed}};
     if (hasVolumes) {
         j["volume_step"] = s.volumeStep;
+        if (!s.volumeSteps.empty()) {
+            j["volume_steps"] = s.volumeSteps; // per volume; volume_step is the finest
+            j["volume_step_auto"] = s.autoVolumeStep;
+        }
     }
     return j;
 }
@@ -155,6 +159,9 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     result.base.threads = options.threads;
     result.base.metadata.clear();
     result.hasVolumes = scene.volumes != nullptr;
+    // Auto volume steps are chosen once; the runs scale them all together (setVolumeStep),
+    // and h, the step reported, is the finest of them.
+    resolveAutoVolumeSteps(scene.bakeScene(), result.base);
     const BakeSettings& base = result.base;
     const double h = base.volumeStep;
 
@@ -179,7 +186,7 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     // 1. The reference: many more samples, a much finer step, a tiny epsilon, float32 values.
     BakeSettings ref = base;
     ref.samples = options.referenceSamples;
-    ref.volumeStep = h / options.referenceStepDivisor;
+    setVolumeStep(ref, h / options.referenceStepDivisor);
     ref.epsilon = options.referenceEpsilon;
     ref.valueEncoding = ValueEncoding::Float32;
     // Its own jitter, so that a run with as many samples still shows its sampling noise.
@@ -236,7 +243,7 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     result.halfSamples = halfSamples.samples;
     if (result.hasVolumes) {
         BakeSettings doubleStep = ref;
-        doubleStep.volumeStep = 2.0 * ref.volumeStep;
+        setVolumeStep(doubleStep, 2.0 * ref.volumeStep);
         result.selfErrorStep = selfError(doubleStep, "reference_double_step.dtex");
     }
     {
@@ -292,7 +299,7 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
         StudyRun& run = plan[i];
         BakeSettings s = base;
         s.samples = run.samples;
-        s.volumeStep = run.volumeStep;
+        setVolumeStep(s, run.volumeStep);
         s.epsilon = run.epsilon;
         useFloat32IfEpsilonIsBelowHalfRounding(s);
         char name[32];

@@ -20,6 +20,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -129,10 +130,39 @@ struct BakeOptions
     std::string scene, output;
     std::vector<int> resolution;
     int samples = 0, threads = -1;
-    double epsilon = -1, step = -1, maxError = 0;
+    double epsilon = -1, maxError = 0;
+    std::optional<std::string> step; ///< "auto" or a number of world units; unset: the scene's
     long long seed = -1;
     bool quiet = false;
 };
+
+// --step: "auto" or a finite number of world units > 0; false for auto.
+bool parseStepOption(const std::string& text, double& step)
+{
+    if (text == "auto") {
+        return false;
+    }
+    char* end = nullptr;
+    step = std::strtod(text.c_str(), &end);
+    if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(step) || !(step > 0.0)) {
+        DSM_THROW(ValueError, "--step is '" << text << "'; expected auto or a number of world units > 0");
+    }
+    return true;
+}
+
+void printVolumeStepChoices(const std::vector<VolumeStepChoice>& choices, double budget)
+{
+    for (const VolumeStepChoice& c : choices) {
+        if (c.rays == 0) {
+            std::fprintf(stderr, "dsm: volume step auto: %s %.4g (%s)\n", c.label.c_str(), c.step,
+                         c.voxelSize > 0 ? "no test ray met its density" : "constant extinction, exact at any step");
+            continue;
+        }
+        std::fprintf(stderr, "dsm: volume step auto: %s %.4g (%.3g voxels), error p99 %.3g on %d rays (budget %g)%s\n",
+                     c.label.c_str(), c.step, c.step / c.voxelSize, c.error, c.rays, budget,
+                     c.withinBudget ? "" : ": NOT within budget even at 1/16 voxel");
+    }
+}
 
 int runBake(const BakeOptions& o)
 {
@@ -151,8 +181,16 @@ int runBake(const BakeOptions& o)
     if (o.epsilon >= 0) {
         s.epsilon = static_cast<float>(o.epsilon);
     }
-    if (o.step > 0) {
-        s.volumeStep = o.step;
+    const bool stepGiven = o.step.has_value();
+    if (stepGiven) {
+        double step = 0;
+        if (parseStepOption(*o.step, step)) {
+            s.volumeStep = step;
+            s.autoVolumeStep = false;
+        } else {
+            s.autoVolumeStep = true;
+        }
+        s.volumeSteps.clear();
     }
     if (o.threads >= 0) {
         s.threads = o.threads;
@@ -162,13 +200,22 @@ int runBake(const BakeOptions& o)
     }
     s.metadata.emplace_back("scene", std::filesystem::path(o.scene).filename().string());
     const double maxError = o.maxError > 0 ? o.maxError : scene.maxError;
+    if (s.autoVolumeStep && scene.volumes) {
+        if (maxError > 0 && !(s.autoVolumeStepError > 0)) {
+            s.autoVolumeStepError = maxError / 3; // the step's share, as --max-error splits it
+        }
+        const std::vector<VolumeStepChoice> steps = resolveAutoVolumeSteps(scene.bakeScene(), s);
+        if (!o.quiet) {
+            printVolumeStepChoices(steps, autoVolumeStepBudget(s));
+        }
+    }
     std::optional<MaxErrorChoice> choice;
     if (maxError > 0) {
         // Knobs set on the command line keep their values; so do the scene file's when the
         // scene file itself asks for max_error (a --max-error overrides the file's knobs).
         ExplicitKnobs fixed = o.maxError > 0 ? ExplicitKnobs{} : scene.explicitKnobs;
         fixed.samples = fixed.samples || o.samples > 0;
-        fixed.volumeStep = fixed.volumeStep || o.step > 0;
+        fixed.volumeStep = fixed.volumeStep || stepGiven;
         fixed.epsilon = fixed.epsilon || o.epsilon >= 0;
         const MaxErrorLog log = [&](const std::string& line) {
             if (!o.quiet) {
@@ -178,6 +225,7 @@ int runBake(const BakeOptions& o)
         choice = chooseForMaxError(scene, maxError, fixed, s.threads, log);
         s.samples = choice->settings.samples;
         s.volumeStep = choice->settings.volumeStep;
+        s.volumeSteps = choice->settings.volumeSteps;
         s.epsilon = choice->settings.epsilon;
         useFloat32IfEpsilonIsBelowHalfRounding(s);
         s.metadata.emplace_back("max_error", choice->describe());
@@ -412,7 +460,15 @@ int runRender(const RenderArgs& a)
     const Scene scene = loadScene(a.scene);
     RenderSettings settings;
     settings.threads = a.threads;
-    settings.volumeStep = a.step > 0 ? a.step : scene.settings.volumeStep;
+    settings.volumeStep = scene.settings.volumeStep;
+    if (a.step > 0) {
+        settings.volumeStep = a.step;
+    } else if (scene.settings.autoVolumeStep && scene.volumes) {
+        // The camera's and traced shadow rays march at the finest of the volumes' own steps.
+        BakeSettings steps = scene.settings;
+        resolveAutoVolumeSteps(scene.bakeScene(), steps);
+        settings.volumeStep = steps.volumeStep;
+    }
     settings.lookup.filter = PixelFilter::parse(a.filter, a.width);
     settings.lookup.bias = a.bias;
     settings.raytraceBias = a.bias;
@@ -517,7 +573,8 @@ int main(int argc, char** argv)
         ->check(CLI::Range(1, 65536));
     bakeCmd->add_option("--samples", bakeOptions.samples, "N: N x N samples per pixel")->check(CLI::Range(1, 64));
     bakeCmd->add_option("--epsilon", bakeOptions.epsilon, "compression tolerance")->check(CLI::Range(0.0, 1.0));
-    bakeCmd->add_option("--step", bakeOptions.step, "volume step, world units")->check(CLI::PositiveNumber);
+    bakeCmd->add_option("--step", bakeOptions.step,
+                        "volume step, world units, or auto: each volume's own (docs/ACCURACY.md)");
     bakeCmd->add_option("--threads", bakeOptions.threads, "worker threads (0: all)")->check(CLI::Range(0, 1024));
     bakeCmd->add_option("--seed", bakeOptions.seed, "sample jitter seed")->check(CLI::Range(0LL, 2147483647LL));
     bakeCmd->add_option("--max-error", bakeOptions.maxError,

@@ -61,6 +61,14 @@ void checkSettings(const BakeSettings& s)
     if (!(s.volumeStep > 0.0) || !std::isfinite(s.volumeStep)) {
         DSM_THROW(ValueError, "volume step is " << s.volumeStep << "; expected a finite value > 0");
     }
+    for (const double step : s.volumeSteps) {
+        if (!(step > 0.0) || !std::isfinite(step)) {
+            DSM_THROW(ValueError, "a volume's step is " << step << "; expected a finite value > 0");
+        }
+    }
+    if (!(s.autoVolumeStepError >= 0.0 && s.autoVolumeStepError < 1.0)) {
+        DSM_THROW(ValueError, "volume step error budget is " << s.autoVolumeStepError << "; expected a value in [0, 1)");
+    }
     if (!(s.cutoff >= 0.0f && s.cutoff < 1.0f)) {
         DSM_THROW(ValueError, "cutoff is " << s.cutoff << "; expected a value in [0, 1)");
     }
@@ -342,8 +350,19 @@ private:
 std::string describeSettings(const BakeSettings& s)
 {
     std::ostringstream os;
-    os << "samples " << s.samples << "x" << s.samples << ", filter " << s.filter.toString() << ", epsilon " << s.epsilon
-       << ", volume step " << s.volumeStep << ", cutoff " << s.cutoff << ", seed " << s.seed;
+    os << "samples " << s.samples << "x" << s.samples << ", filter " << s.filter.toString() << ", epsilon " << s.epsilon;
+    if (s.volumeSteps.empty()) {
+        os << ", volume step " << s.volumeStep;
+    } else {
+        os << ", volume steps";
+        if (s.autoVolumeStep) {
+            os << " auto (error " << autoVolumeStepBudget(s) << ")";
+        }
+        for (const double h : s.volumeSteps) {
+            os << " " << h;
+        }
+    }
+    os << ", cutoff " << s.cutoff << ", seed " << s.seed;
     return os.str();
 }
 
@@ -356,11 +375,50 @@ void useFloat32IfEpsilonIsBelowHalfRounding(BakeSettings& s)
     }
 }
 
-BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std::string& outputPath,
+void setVolumeStep(BakeSettings& s, double step)
+{
+    const double ratio = step / s.volumeStep;
+    for (double& h : s.volumeSteps) {
+        h *= ratio;
+    }
+    s.volumeStep = step;
+}
+
+double autoVolumeStepBudget(const BakeSettings& s)
+{
+    if (s.autoVolumeStepError > 0.0) {
+        return s.autoVolumeStepError;
+    }
+    return std::clamp(0.5 * static_cast<double>(s.epsilon), 5e-4, 0.05);
+}
+
+std::vector<VolumeStepChoice> resolveAutoVolumeSteps(const BakeScene& scene, BakeSettings& s)
+{
+    if (!s.autoVolumeStep || !s.volumeSteps.empty() || !scene.volumes || scene.volumes->volumeCount() == 0) {
+        return {};
+    }
+    std::vector<VolumeStepChoice> choices = scene.volumes->chooseSteps(autoVolumeStepBudget(s), scene.light);
+    s.volumeSteps.clear();
+    double finest = INFINITY;
+    for (const VolumeStepChoice& c : choices) {
+        s.volumeSteps.push_back(c.step);
+        finest = std::min(finest, c.step);
+    }
+    s.volumeStep = finest;
+    return choices;
+}
+
+BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const std::string& outputPath,
                  const BakeProgressCallback& progress)
 {
     const auto start = std::chrono::steady_clock::now();
-    checkSettings(settings);
+    checkSettings(requested);
+    BakeSettings settings = requested;
+    resolveAutoVolumeSteps(scene, settings);
+    if (scene.volumes && !settings.volumeSteps.empty() && settings.volumeSteps.size() != scene.volumes->volumeCount()) {
+        DSM_THROW(ValueError, settings.volumeSteps.size() << " volume steps for a scene of "
+                                                          << scene.volumes->volumeCount() << " volumes");
+    }
     const Baker baker(scene, settings);
 
     DtexWriterSettings ws;
@@ -437,7 +495,8 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& settings, const std
                 w.tracer = scene.surfaces->makeTracer(settings.trace);
             }
             if (scene.volumes) {
-                w.marcher = scene.volumes->makeMarcher(settings.volumeStep);
+                w.marcher = settings.volumeSteps.empty() ? scene.volumes->makeMarcher(settings.volumeStep)
+                                                         : scene.volumes->makeMarcher(settings.volumeSteps);
             }
             // Buckets are taken in row-major order, so tiles complete nearly in file order
             // and the writer buffers few of them.

@@ -31,6 +31,16 @@ struct BakeSettings
     PixelFilter filter{FilterType::Gaussian, 2.0}; ///< samples of neighbouring pixels count where it reaches
     float epsilon = 0.01f;         ///< compression tolerance (absolute, in visibility)
     double volumeStep = 0.05;      ///< volume sample spacing along each ray, world units
+    /// A step per volume (VolumeSource order), overriding volumeStep; empty: volumeStep for
+    /// all. Where volumes overlap the finest of their steps is used.
+    std::vector<double> volumeSteps;
+    /// `"volume_step": "auto"`: each volume's step is chosen from its voxels and densities
+    /// (VolumeSource::chooseSteps) to keep its quadrature error within autoVolumeStepError,
+    /// by resolveAutoVolumeSteps, which fills volumeSteps (the bake calls it if nobody did).
+    bool autoVolumeStep = false;
+    /// The quadrature budget of autoVolumeStep (p99 error in V); 0: half the epsilon, kept
+    /// within [0.0005, 0.05].
+    double autoVolumeStepError = 0;
     float cutoff = 0.0f;           ///< stop a ray once its transmittance is <= this
     int tileSize = 32;             ///< DTEX tile and bucket size, pixels
     int threads = 0;               ///< 0: all hardware threads
@@ -60,6 +70,21 @@ struct BakeSettings
 /// Float32 values when @a s asks for float16 but its epsilon is below float16's rounding (the
 /// bake refuses that combination): for callers that choose epsilon themselves.
 void useFloat32IfEpsilonIsBelowHalfRounding(BakeSettings& s);
+
+/// Sets the volume step to @a step; per-volume steps keep their ratios to it (they are scaled
+/// by step / volumeStep): a study or a pilot bake varies the step of every volume at once.
+void setVolumeStep(BakeSettings& s, double step);
+
+/// The budget autoVolumeStep keeps each volume's step within (autoVolumeStepError or its default).
+double autoVolumeStepBudget(const BakeSettings& s);
+
+struct BakeScene;
+
+/// @brief With autoVolumeStep and no volumeSteps yet, chooses each volume's step for @a scene's
+/// light and stores them in @a s.volumeSteps, with volumeStep the finest of them. Does
+/// nothing otherwise (returns no choices), or when the scene has no volumes.
+/// @throw ValueError from the budget
+std::vector<VolumeStepChoice> resolveAutoVolumeSteps(const BakeScene& scene, BakeSettings& s);
 
 /// What a bake looks at. Either source may be null: no surfaces, or no volumes (then no
 /// volume work is done at all).

@@ -7,6 +7,7 @@ dsm_find_openvdb()
 add_library(dsm_volume
   VdbVolumes.cpp
   SceneMarcher.cpp
+  StepChoice.cpp
   ProceduralSmoke.cpp
 )
 add_library(dsm::volume ALIAS dsm_volume)

@@ -51,13 +51,16 @@ bool slab(const Vec3& o, const Vec3& d, const Vec3& lo, const Vec3& hi, double& 
 class SceneMarcher final : public VolumeMarcher
 {
 public:
-    SceneMarcher(const VolumeList& volumes, int channels, double step, const VolumeMarchOptions& options)
-        : mChannels(channels), mStep(step), mOptions(options)
+    SceneMarcher(const VolumeList& volumes, int channels, const std::vector<double>& steps,
+                 const VolumeMarchOptions& options)
+        : mChannels(channels), mOptions(options)
     {
         mStates.reserve(volumes.size());
-        for (const auto& v : volumes) {
+        for (std::size_t i = 0; i < volumes.size(); ++i) {
+            const auto& v = volumes[i];
             State s;
             s.data = v;
+            s.step = steps[i];
             if (v->kind == VolumeData::Kind::Grid && v->hasDensity) {
                 // Shallow copies: the mask tree stays the master's, the accessors are ours.
                 s.intersector = std::make_unique<GridIntersector>(*v->intersector);
@@ -80,6 +83,7 @@ private:
         openvdb::Vec3d origin = openvdb::Vec3d(0.0); ///< the ray in local space...
         openvdb::Vec3d dir = openvdb::Vec3d(0.0);    ///< ...per unit of world t
         float sigma[MAX_CHANNELS] = {0, 0, 0}; ///< extinction per unit depth per unit density, this ray
+        double step = 0; ///< its lattice spacing, world units
     };
 
     void collectSpans(const Ray& ray);
@@ -129,7 +133,6 @@ private:
     }
 
     int mChannels;
-    double mStep;
     VolumeMarchOptions mOptions;
     VolumeMarchStats mStats;
     std::vector<State> mStates;
@@ -267,12 +270,9 @@ void SceneMarcher::march(const Ray& ray, VolumeTransmittanceBuilder& builder)
 
     // The lattice is anchored in world space: samples where the ray's world point projects
     // onto its direction at a multiple of h, t_k = k h - dot(origin, direction). Moving the
-    // origin along the ray, or a span's start, moves no sample.
-    const double h = mStep;
+    // origin along the ray, or a span's start, moves no sample. h is the finest step of the
+    // volumes present in a piece (each volume may have its own).
     const double ref = dot(ray.origin, ray.direction);
-    // Lattice points closer than this to a span boundary are dropped: the boundary sample is
-    // there already, and the two would make a node pair in float depth.
-    const double margin = 1e-5 * h;
 
     const std::size_t n = mSpans.size();
     std::size_t first = 0;
@@ -307,6 +307,13 @@ void SceneMarcher::march(const Ray& ray, VolumeTransmittanceBuilder& builder)
                 }
             }
             std::sort(mActive.begin(), mActive.end()); // a fixed summation order
+            double h = std::numeric_limits<double>::infinity();
+            for (const std::uint32_t i : mActive) {
+                h = std::min(h, mStates[i].step);
+            }
+            // Lattice points closer than this to a piece boundary are dropped: the boundary
+            // sample is there already, and the two would make a node pair in float depth.
+            const double margin = 1e-5 * h;
             // 3. Entry of the piece: at a boundary inside the group the set changes, so the
             // left limit (end of the previous piece) and the right limit are both sampled at
             // the same depth: a jump in extinction is integrated exactly.
@@ -353,10 +360,10 @@ void SceneMarcher::march(const Ray& ray, VolumeTransmittanceBuilder& builder)
 
 } // namespace
 
-std::unique_ptr<VolumeMarcher> makeSceneMarcher(const VolumeList& volumes, int channels, double step,
-                                                const VolumeMarchOptions& options)
+std::unique_ptr<VolumeMarcher> makeSceneMarcher(const VolumeList& volumes, int channels,
+                                                const std::vector<double>& steps, const VolumeMarchOptions& options)
 {
-    return std::make_unique<SceneMarcher>(volumes, channels, step, options);
+    return std::make_unique<SceneMarcher>(volumes, channels, steps, options);
 }
 
 } // namespace detail

@@ -378,10 +378,37 @@ std::unique_ptr<VolumeMarcher> VolumeScene::makeMarcher(double step) const
 
 std::unique_ptr<VolumeMarcher> VolumeScene::makeMarcher(double step, const VolumeMarchOptions& options) const
 {
-    if (!(std::isfinite(step) && step > 0.0)) {
-        DSM_THROW(ValueError, "volume step is " << step << ", expected a finite number of world units > 0");
+    return makeMarcher(std::vector<double>(mImpl->volumes.size(), step), options);
+}
+
+std::size_t VolumeScene::volumeCount() const
+{
+    return mImpl->volumes.size();
+}
+
+std::unique_ptr<VolumeMarcher> VolumeScene::makeMarcher(const std::vector<double>& steps) const
+{
+    return makeMarcher(steps, VolumeMarchOptions());
+}
+
+std::unique_ptr<VolumeMarcher> VolumeScene::makeMarcher(const std::vector<double>& steps,
+                                                        const VolumeMarchOptions& options) const
+{
+    if (steps.size() != mImpl->volumes.size()) {
+        DSM_THROW(ValueError, steps.size() << " volume steps for " << mImpl->volumes.size()
+                                           << " volumes; expected one per volume");
     }
-    return detail::makeSceneMarcher(mImpl->volumes, mImpl->channels, step, options);
+    for (const double step : steps) {
+        if (!(std::isfinite(step) && step > 0.0)) {
+            DSM_THROW(ValueError, "volume step is " << step << ", expected a finite number of world units > 0");
+        }
+    }
+    return detail::makeSceneMarcher(mImpl->volumes, mImpl->channels, steps, options);
+}
+
+std::vector<VolumeStepChoice> VolumeScene::chooseSteps(double budget, const LightDesc& light) const
+{
+    return detail::chooseVolumeSteps(mImpl->volumes, mImpl->channels, budget, light);
 }
 
 void VolumeScene::bounds(Vec3& lo, Vec3& hi) const

@@ -119,6 +119,22 @@ public:
     /// @throw ValueError if @a step is not finite and > 0
     std::unique_ptr<VolumeMarcher> makeMarcher(double step, const VolumeMarchOptions& options) const;
 
+    /// size(), one step per volume in the order they were added.
+    std::size_t volumeCount() const override;
+    /// @throw ValueError unless there is one finite step > 0 per volume
+    std::unique_ptr<VolumeMarcher> makeMarcher(const std::vector<double>& steps) const override;
+    /// @throw ValueError unless there is one finite step > 0 per volume
+    std::unique_ptr<VolumeMarcher> makeMarcher(const std::vector<double>& steps,
+                                               const VolumeMarchOptions& options) const;
+
+    /// @brief Per volume, the largest step within @a budget: 256 rays through the grid's
+    /// density along @a light's rays are marched at voxel / 32 and at steps of 4, 2, 1, 1/2,
+    /// 1/4 and 1/8 voxels; the coarsest step whose p99 error is within budget is kept, grown
+    /// towards the next coarser by the trapezoid rule's h^2 law when that is checked to hold.
+    /// About 20 ms to 1 s a grid. docs/ACCURACY.md.
+    /// @throw ValueError if @a budget is not in (0, 1)
+    std::vector<VolumeStepChoice> chooseSteps(double budget, const LightDesc& light) const override;
+
     void bounds(Vec3& lo, Vec3& hi) const override;
 
     /// One line per volume ("smoke.vdb:density float fog, 1049275 voxels, voxel 0.476, ...").

@@ -100,6 +100,35 @@ TEST_CASE("dsm bake prints a summary and writes the map", "[apps][bake]")
     CHECK(quiet.err.empty());
 }
 
+TEST_CASE("dsm bake --step auto: each volume's own step, said and recorded", "[apps][bake][step]")
+{
+    const std::string scene = tmpPath("slab-auto.json");
+    writeText(scene, SLAB_SCENE);
+    const std::string map = tmpPath("slab-auto.dtex");
+    RunResult r = runDsm("bake '" + scene + "' -o '" + map + "' --step auto");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    // The slab is a box: constant extinction, integrated exactly between its faces.
+    CHECK(r.err.find("volume step auto: box") != std::string::npos);
+    CHECK(r.err.find("exact at any step") != std::string::npos);
+    r = runDsm("lookup '" + map + "' --world 0.3 0 0.2");
+    REQUIRE(r.code == 0);
+    CHECK(std::stod(r.out) == Approx(BEHIND_BOTH).margin(1e-4));
+    r = runDsm("info '" + map + "' --json");
+    REQUIRE(r.code == 0);
+    CHECK(r.out.find("volume steps auto (error 0.0005)") != std::string::npos); // epsilon 0: the floor
+
+    std::filesystem::remove(tmpPath("slab-bad-step.dtex"));
+    for (const char* bad : {"fine", "-1", "0", "1e999", ""}) {
+        r = runDsm("bake '" + scene + "' -o '" + tmpPath("slab-bad-step.dtex") + "' --step '" + bad + "'");
+        INFO("--step '" << bad << "': " << r.err);
+        CHECK(r.code != 0);
+        CHECK(lineCount(r.err) == 1);
+        CHECK(r.err.find("--step") != std::string::npos);
+        CHECK(!std::filesystem::exists(tmpPath("slab-bad-step.dtex")));
+    }
+}
+
 TEST_CASE("dsm info and dump describe the map", "[apps][info]")
 {
     const std::string map = bakedSlabMap();

@@ -79,3 +79,18 @@ TEST_CASE("Scene files: a message names the file and the JSON path once", "[apps
     CHECK_THROWS_WITH(parseScene(R"({"light": {"from": [0, 5, 0], "up": [0, 0, 1], "size": [1, 1]}})", "scene.json"),
                       "scene.json: light: missing key \"to\"");
 }
+
+TEST_CASE("Scene files: volume_step is a number or \"auto\"", "[apps][scene]")
+{
+    const std::string head = R"({"light": {"from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [1, 1]},
+        "map": {"volume_step": )";
+    const Scene a = parseScene(head + R"("auto"}})", "s.json");
+    CHECK(a.settings.autoVolumeStep);
+    CHECK(a.explicitKnobs.volumeStep); // an explicit choice: --max-error keeps it
+    const Scene n = parseScene(head + R"(0.25}})", "s.json");
+    CHECK(!n.settings.autoVolumeStep);
+    CHECK(n.settings.volumeStep == 0.25);
+    CHECK_THROWS_WITH(parseScene(head + R"("fine"}})", "s.json"),
+                      "s.json: map.volume_step: expected a number of world units > 0 or \"auto\", got \"fine\"");
+    CHECK_THROWS_WITH(parseScene(head + R"(-1}})", "s.json"), Catch::Contains("map.volume_step"));
+}

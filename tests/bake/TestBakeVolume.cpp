@@ -4,13 +4,16 @@
 #include "io/DeepShadowMap.h"
 #include "surface/Shapes.h"
 #include "surface/SurfaceScene.h"
+#include "volume/ProceduralSmoke.h"
 #include "volume/VdbVolumes.h"
 
 #include <catch2/catch.hpp>
 
 #include "BakeTestUtil.h"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 using namespace dsm;
 using namespace dsm::test;
@@ -187,4 +190,90 @@ TEST_CASE("Bake: a slab under a light a million units away keeps its depth preci
             REQUIRE(map.visibility(Vec3{0.3, y, -0.2}) == Approx(exact).margin(0.01 + 3.2e-4));
         }
     }
+}
+
+TEST_CASE("Bake: volume_step auto gives a coarse and a fine smoke their own steps, within budget of a fine bake",
+          "[bake][volume][step]")
+{
+    // Two plumes under one light: voxel 0.08 at x = -0.8, and voxel 0.02 with noise 4x finer
+    // at x = +0.8. One world step fine enough for the fine plume would sample the coarse one
+    // about 4x more than it needs.
+    ProceduralSmokeDesc coarse, fine;
+    coarse.base = {-0.8, 0, 0};
+    fine.base = {0.8, 0, 0};
+    for (ProceduralSmokeDesc* d : {&coarse, &fine}) {
+        d->height = 1.0;
+        d->radius = 0.25;
+        d->density = 8.0;
+        d->noiseScale = 4.0;
+    }
+    coarse.voxelSize = 0.08;
+    fine.voxelSize = 0.02;
+    fine.noiseScale = 16.0;
+    writeProceduralSmoke(tmpPath("auto_coarse.vdb"), coarse);
+    writeProceduralSmoke(tmpPath("auto_fine.vdb"), fine);
+    VolumeScene volumes;
+    VdbVolumeDesc v;
+    v.file = tmpPath("auto_coarse.vdb");
+    volumes.addVdb(v);
+    v.file = tmpPath("auto_fine.vdb");
+    volumes.addVdb(v);
+    BakeScene scene;
+    scene.light = lightAbove(3.2, 1.6);
+    scene.light.from = {0.3, 10, 0.2}; // a little off the grids' axes
+    scene.volumes = &volumes;
+
+    BakeSettings s = exactSettings(64, 32);
+    s.epsilon = 0.01f; // the step's budget: half of it
+    s.autoVolumeStep = true;
+    BakeSettings resolved = s;
+    const std::vector<VolumeStepChoice> choices = resolveAutoVolumeSteps(scene, resolved);
+    REQUIRE(choices.size() == 2);
+    REQUIRE(resolved.volumeSteps.size() == 2);
+    INFO("steps " << resolved.volumeSteps[0] << " " << resolved.volumeSteps[1]);
+    CHECK(resolved.volumeSteps[0] > 1.5 * resolved.volumeSteps[1]);
+    CHECK(resolved.volumeStep == resolved.volumeSteps[1]);
+    CHECK(choices[0].error <= 0.005);
+    CHECK(choices[1].error <= 0.005);
+    // Resolving again does nothing; bake() resolves by itself the same way.
+    CHECK(resolveAutoVolumeSteps(scene, resolved).empty());
+    const BakeSummary autoSummary = bake(scene, s, tmpPath("auto.dtex"));
+
+    // One world step, the finest volume's, for both: more samples, no better where it counts.
+    BakeSettings uniform = s;
+    uniform.autoVolumeStep = false;
+    uniform.volumeStep = resolved.volumeSteps[1];
+    const BakeSummary uniformSummary = bake(scene, uniform, tmpPath("auto_uniform.dtex"));
+    CHECK(double(autoSummary.volume.samples) < 0.8 * double(uniformSummary.volume.samples));
+
+    // Against a bake at an eighth of each step, epsilon 0: the map error stays within the
+    // step's budget plus epsilon (p99 over the pixels' depths where the plumes shadow).
+    BakeSettings reference = s;
+    reference.autoVolumeStep = false;
+    reference.epsilon = 0.0f;
+    reference.volumeSteps = {resolved.volumeSteps[0] / 8, resolved.volumeSteps[1] / 8};
+    bake(scene, reference, tmpPath("auto_reference.dtex"));
+    const DeepShadowMap a(tmpPath("auto.dtex")), r(tmpPath("auto_reference.dtex"));
+    std::vector<double> errors;
+    for (int j = 0; j < 32; ++j) {
+        for (int i = 0; i < 64; ++i) {
+            for (double z = 8.9; z <= 10.1; z += 0.01) {
+                const double vr = r.pixelVisibility(i, j, z);
+                if (vr < 0.99 && vr > 0.01) {
+                    errors.push_back(std::abs(a.pixelVisibility(i, j, z) - vr));
+                }
+            }
+        }
+    }
+    REQUIRE(errors.size() > 1000);
+    std::sort(errors.begin(), errors.end());
+    const double p99 = errors[static_cast<std::size_t>(0.99 * double(errors.size() - 1))];
+    INFO("map error p99 " << p99 << " over " << errors.size() << " depths");
+    CHECK(p99 <= 0.005 + 0.01);
+
+    bool recorded = false;
+    for (const auto& [key, value] : a.header().metadata) {
+        recorded = recorded || (key == "bake" && value.find("volume steps auto (error 0.005)") != std::string::npos);
+    }
+    CHECK(recorded);
 }

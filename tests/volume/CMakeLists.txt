@@ -14,6 +14,7 @@ dsm_add_test_executable(dsm_volume_tests
   SOURCES
     TestVdbVolumes.cpp
     TestVolumeMarching.cpp
+    TestVolumeSteps.cpp
     TestTrilinearSampler.cpp
   LIBS dsm::volume dsm_volume_testgrids OpenVDB::openvdb Threads::Threads
   LABELS volume)

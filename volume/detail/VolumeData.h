@@ -46,9 +46,14 @@ struct VolumeData
 
 using VolumeList = std::vector<std::shared_ptr<const VolumeData>>;
 
-/// The marcher of VolumeScene::makeMarcher (SceneMarcher.cpp).
-std::unique_ptr<VolumeMarcher> makeSceneMarcher(const VolumeList& volumes, int channels, double step,
-                                                const VolumeMarchOptions& options);
+/// The marcher of VolumeScene::makeMarcher (SceneMarcher.cpp): volume i sampled every
+/// steps[i] world units (each finite and > 0; one per volume).
+std::unique_ptr<VolumeMarcher> makeSceneMarcher(const VolumeList& volumes, int channels,
+                                                const std::vector<double>& steps, const VolumeMarchOptions& options);
+
+/// The per-volume steps of VolumeScene::chooseSteps (StepChoice.cpp).
+std::vector<VolumeStepChoice> chooseVolumeSteps(const VolumeList& volumes, int channels, double budget,
+                                                const LightDesc& light);
 
 } // namespace detail
 } // namespace dsm
