@@ -267,7 +267,20 @@ void parseMap(const Value& v, Scene& scene)
         s.height = r.at(std::size_t(1)).integer(1, 1 << 16);
     }
     if (v.has("samples")) {
-        s.samples = v.at("samples").integer(1, 64);
+        const Value n = v.at("samples");
+        if (n.raw().is_object()) { // adaptive: {"min": m, "max": n, "threshold": t}
+            n.onlyKeys({"min", "max", "threshold"});
+            if (!n.has("min") || !n.has("max")) {
+                n.fail("adaptive samples need both \"min\" and \"max\", got " + describe(n.raw()));
+            }
+            s.samples = n.at("max").integer(2, 64);
+            s.minSamples = n.at("min").integer(1, s.samples - 1);
+            if (n.has("threshold")) {
+                s.refineThreshold = static_cast<float>(n.at("threshold").number(1e-6, 0.999999, "in (0, 1)"));
+            }
+        } else {
+            s.samples = n.integer(1, 64);
+        }
     }
     if (v.has("filter")) {
         const Value f = v.at("filter");

@@ -40,9 +40,12 @@ std::vector<std::size_t> paretoFront(const std::vector<double>& x, const std::ve
 
 namespace {
 
-std::string describe(int samples, double step, float epsilon, bool hasVolumes)
+std::string describe(int samples, double step, float epsilon, bool hasVolumes, int minSamples = 0)
 {
     std::ostringstream os;
+    if (minSamples > 0) {
+        os << minSamples << "x" << minSamples << " to ";
+    }
     os << samples << "x" << samples << " samples";
     if (hasVolumes) {
         os << ", step " << step;
@@ -258,20 +261,23 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
 
     // 4. The runs: each knob alone around the scene's settings, then a coarse joint grid.
     std::vector<StudyRun> plan;
-    auto add = [&](const char* knob, int samples, double step, float epsilon) {
+    // The scene's own adaptive sampling, if it has it, is its "scene" run; other runs are uniform.
+    const int sceneMin = base.minSamples > 0 && base.minSamples < base.samples ? base.minSamples : 0;
+    auto add = [&](const char* knob, int samples, double step, float epsilon, int minSamples = 0) {
         for (const StudyRun& r : plan) {
-            if (r.samples == samples && r.volumeStep == step && r.epsilon == epsilon) {
+            if (r.samples == samples && r.volumeStep == step && r.epsilon == epsilon && r.minSamples == minSamples) {
                 return;
             }
         }
         StudyRun r;
         r.knob = knob;
         r.samples = samples;
+        r.minSamples = minSamples;
         r.volumeStep = step;
         r.epsilon = epsilon;
         plan.push_back(r);
     };
-    add("scene", base.samples, h, base.epsilon);
+    add("scene", base.samples, h, base.epsilon, sceneMin);
     for (const int n : {1, 2, 4, 8}) {
         add("samples", n, h, base.epsilon);
     }
@@ -282,6 +288,11 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     }
     for (const float e : {0.1f, 0.05f, 0.02f, 0.01f, 0.005f, 0.002f}) {
         add("epsilon", base.samples, h, e);
+    }
+    // Adaptive sampling against the uniform 4x4 and 8x8 runs above, at the scene's epsilon
+    // (which is also the spread that refines a pixel).
+    for (const auto& [from, to] : {std::pair<int, int>{1, 4}, {2, 8}, {1, 8}}) {
+        add("adaptive", to, h, base.epsilon, from);
     }
     if (!options.quick) {
         const std::vector<double> steps =
@@ -299,6 +310,7 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
         StudyRun& run = plan[i];
         BakeSettings s = base;
         s.samples = run.samples;
+        s.minSamples = run.minSamples;
         setVolumeStep(s, run.volumeStep);
         s.epsilon = run.epsilon;
         useFloat32IfEpsilonIsBelowHalfRounding(s);
@@ -311,6 +323,7 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
         run.bakeSeconds = summary.seconds;
         run.fileBytes = summary.fileBytes;
         run.nodes = summary.nodesAfterCompression;
+        run.refinedPixels = summary.refinedPixels;
         {
             const DeepShadowMap map(path);
             const auto values = lookUp(map, probes, lookup, &run.lookupNs);
@@ -322,7 +335,8 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
         }
         std::ostringstream os;
         os << "run " << i + 1 << "/" << plan.size() << " (" << run.knob << "): "
-           << describe(run.samples, run.volumeStep, run.epsilon, result.hasVolumes) << ": " << std::fixed
+           << describe(run.samples, run.volumeStep, run.epsilon, result.hasVolumes, run.minSamples) << ": "
+           << std::fixed
            << std::setprecision(2) << run.bakeSeconds << " s, " << std::setprecision(1)
            << double(run.fileBytes) / 1048576.0 << " MiB; map error p99 " << std::setprecision(4) << run.mapError.p99
            << " (max " << run.mapError.max << "), shadow error p99 " << run.shadowError.p99;
@@ -369,6 +383,8 @@ void writeStudy(const StudyResult& result, const StudyOptions& options, const St
                     {"map_error", statsJson(r.mapError)},
                     {"shadow_error", statsJson(r.shadowError)}};
         run["volume_step"] = result.hasVolumes ? json(r.volumeStep) : json(nullptr);
+        run["min_samples"] = r.minSamples > 0 ? json(r.minSamples) : json(nullptr);
+        run["refined_pixels"] = r.minSamples > 0 ? json(r.refinedPixels) : json(nullptr);
         runs.push_back(run);
     }
     j["runs"] = runs;
@@ -397,7 +413,7 @@ void writeStudy(const StudyResult& result, const StudyOptions& options, const St
     std::ostringstream csv;
     csv << "run,knob,samples,volume_step,epsilon,width,height,filter,filter_width,bake_seconds,file_bytes,nodes,"
            "lookup_ns,map_error_max,map_error_mean,map_error_p99,shadow_error_max,shadow_error_mean,"
-           "shadow_error_p99,pareto\n";
+           "shadow_error_p99,pareto,min_samples,refined_pixels\n";
     csv << std::setprecision(9);
     for (std::size_t i = 0; i < result.runs.size(); ++i) {
         const StudyRun& r = result.runs[i];
@@ -410,7 +426,13 @@ void writeStudy(const StudyResult& result, const StudyOptions& options, const St
             << toString(result.base.filter.type()) << "," << result.base.filter.width() << "," << r.bakeSeconds << ","
             << r.fileBytes << "," << r.nodes << "," << r.lookupNs << "," << r.mapError.max << "," << r.mapError.mean
             << "," << r.mapError.p99 << "," << r.shadowError.max << "," << r.shadowError.mean << ","
-            << r.shadowError.p99 << "," << (front ? 1 : 0) << "\n";
+            << r.shadowError.p99 << "," << (front ? 1 : 0) << ",";
+        if (r.minSamples > 0) {
+            csv << r.minSamples << "," << r.refinedPixels;
+        } else {
+            csv << ",";
+        }
+        csv << "\n";
     }
     writeText(dir / "study.csv", csv.str());
 
@@ -440,8 +462,14 @@ std::string studyTable(const StudyResult& r)
         if (r.hasVolumes) {
             std::snprintf(step, sizeof step, "%.4g", run.volumeStep);
         }
-        std::snprintf(line, sizeof line, "%3zu %-12s %7d %9s %8.4g %8.2f %9.2f %10llu %8.0f %9.5f %9.5f %9.5f %s\n", i,
-                      run.knob.c_str(), run.samples, step, double(run.epsilon), run.bakeSeconds,
+        char samples[16];
+        if (run.minSamples > 0) {
+            std::snprintf(samples, sizeof samples, "%d-%d", run.minSamples, run.samples);
+        } else {
+            std::snprintf(samples, sizeof samples, "%d", run.samples);
+        }
+        std::snprintf(line, sizeof line, "%3zu %-12s %7s %9s %8.4g %8.2f %9.2f %10llu %8.0f %9.5f %9.5f %9.5f %s\n", i,
+                      run.knob.c_str(), samples, step, double(run.epsilon), run.bakeSeconds,
                       double(run.fileBytes) / 1048576.0, static_cast<unsigned long long>(run.nodes), run.lookupNs,
                       run.mapError.p99, run.mapError.max, run.shadowError.mean, front ? "pareto" : "");
         os << line;

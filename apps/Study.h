@@ -34,8 +34,10 @@ struct StudyOptions
 
 struct StudyRun
 {
-    std::string knob; ///< "scene", "samples", "volume_step", "epsilon" or "grid"
+    std::string knob; ///< "scene", "samples", "volume_step", "epsilon", "adaptive" or "grid"
     int samples = 0;
+    int minSamples = 0; ///< adaptive runs: from minSamples^2 per pixel to samples^2 (0: uniform)
+    std::uint64_t refinedPixels = 0; ///< adaptive runs: the pixels baked at samples^2
     double volumeStep = 0;
     float epsilon = 0;
     double bakeSeconds = 0;

@@ -129,7 +129,7 @@ struct BakeOptions
 {
     std::string scene, output;
     std::vector<int> resolution;
-    int samples = 0, threads = -1;
+    int samples = 0, minSamples = -1, threads = -1;
     double epsilon = -1, maxError = 0;
     std::optional<std::string> step; ///< "auto" or a number of world units; unset: the scene's
     long long seed = -1;
@@ -177,6 +177,14 @@ int runBake(const BakeOptions& o)
     }
     if (o.samples > 0) {
         s.samples = o.samples;
+        s.minSamples = 0; // uniform unless --min-samples says otherwise
+    }
+    if (o.minSamples >= 0) {
+        if (o.minSamples > 0 && o.minSamples >= s.samples) {
+            DSM_THROW(ValueError, "--min-samples is " << o.minSamples << " but samples is " << s.samples
+                                                      << "; adaptive sampling refines from fewer samples to more");
+        }
+        s.minSamples = o.minSamples;
     }
     if (o.epsilon >= 0) {
         s.epsilon = static_cast<float>(o.epsilon);
@@ -245,6 +253,12 @@ int runBake(const BakeOptions& o)
         std::printf("rays %llu, surface hits %llu, volume samples %llu\n",
                     static_cast<unsigned long long>(summary.rays), static_cast<unsigned long long>(summary.surface.hits),
                     static_cast<unsigned long long>(summary.volume.samples));
+        if (s.minSamples > 0 && s.minSamples < s.samples) {
+            std::printf("adaptive samples %dx%d to %dx%d: %llu of %llu pixels refined (%.1f%%)\n", s.minSamples,
+                        s.minSamples, s.samples, s.samples, static_cast<unsigned long long>(summary.refinedPixels),
+                        static_cast<unsigned long long>(summary.pixels),
+                        summary.pixels ? 100.0 * double(summary.refinedPixels) / double(summary.pixels) : 0.0);
+        }
         std::printf("nodes %llu before compression, %llu after (%.1f%%), largest compression error %.3g (epsilon %g)\n",
                     static_cast<unsigned long long>(summary.nodesBeforeCompression),
                     static_cast<unsigned long long>(summary.nodesAfterCompression),
@@ -572,6 +586,9 @@ int main(int argc, char** argv)
         ->expected(2)
         ->check(CLI::Range(1, 65536));
     bakeCmd->add_option("--samples", bakeOptions.samples, "N: N x N samples per pixel")->check(CLI::Range(1, 64));
+    bakeCmd->add_option("--min-samples", bakeOptions.minSamples,
+                        "M: adaptive, M x M per pixel, N x N where samples disagree (0: uniform)")
+        ->check(CLI::Range(0, 63));
     bakeCmd->add_option("--epsilon", bakeOptions.epsilon, "compression tolerance")->check(CLI::Range(0.0, 1.0));
     bakeCmd->add_option("--step", bakeOptions.step,
                         "volume step, world units, or auto: each volume's own (docs/ACCURACY.md)");

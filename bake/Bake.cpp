@@ -31,6 +31,9 @@ std::string BakeSummary::toString() const
     os << width << " x " << height << " pixels, " << channels << (channels == 1 ? " channel" : " channels") << "\n"
        << "rays " << rays << ", surface hits " << surface.hits << " (" << surface.duplicates
        << " duplicates removed, " << surface.cappedRays << " rays at the hit cap)";
+    if (refinedPixels > 0) {
+        os << ", " << refinedPixels << " of " << pixels << " pixels refined";
+    }
     if (volume.samples > 0 || volume.rays > 0) {
         os << ", volume samples " << volume.samples << " on " << volume.rays << " rays";
     }
@@ -54,6 +57,12 @@ void checkSettings(const BakeSettings& s)
     }
     if (s.samples < 1 || s.samples > 64) {
         DSM_THROW(ValueError, "samples is " << s.samples << "; expected 1 to 64 (n x n samples per pixel)");
+    }
+    if (s.minSamples < 0) {
+        DSM_THROW(ValueError, "minimum samples is " << s.minSamples << "; expected 0 (not adaptive) or more");
+    }
+    if (!(s.refineThreshold >= 0.0f && s.refineThreshold < 1.0f)) {
+        DSM_THROW(ValueError, "refine threshold is " << s.refineThreshold << "; expected a value in [0, 1)");
     }
     if (!(s.epsilon >= 0.0f && s.epsilon <= 1.0f)) {
         DSM_THROW(ValueError, "epsilon is " << s.epsilon << "; expected a value in [0, 1]");
@@ -136,7 +145,16 @@ struct Worker
     BucketFilter filter;
     std::vector<VisibilityFunction> compressed; // the bucket's pixels as stored, reused
 
-    std::uint64_t raysTraced = 0, sampleNodes = 0, nodesBefore = 0, nodesAfter = 0, pixels = 0;
+    // Adaptive sampling: samples used per region pixel, and which pixels of the region and
+    // a ring around it have coarse samples that disagree.
+    std::vector<std::uint16_t> counts;
+    std::vector<std::uint8_t> disagree;
+    std::vector<TransmittanceFunction> coarse; // a ring pixel's coarse samples
+    std::vector<double> coarseOffsets;
+    std::vector<float> depths;                 // scratch of spread()
+    std::vector<EvaluationCursor> cursors;
+
+    std::uint64_t raysTraced = 0, sampleNodes = 0, nodesBefore = 0, nodesAfter = 0, pixels = 0, refined = 0;
     double maxError = 0;
 
     Worker(int volumeChannels, float cutoff) : builder(volumeChannels, cutoff) {}
@@ -147,11 +165,63 @@ struct Bucket
     int x0, y0, x1, y1;
 };
 
+// How much n sample functions disagree beyond a shift in depth: the largest
+//   max_k T_k(z-) - min_l T_l(z - delta(z))
+// over depths z, delta(z) = shift + shiftSlope z. Differences that moving a sample's nodes by
+// up to delta explains (a surface slanted to the light, hit at slightly different depths
+// across the pixel; smoke's fall along depth) give 0; coverage that some samples have and
+// others lack (a strand's edge, a silhouette) gives what it blocks. Checked at every node
+// depth d and at the z where z - delta(z) = d, all channels.
+double spread(const TransmittanceFunction* f, int n, double shift, double shiftSlope, Worker& w)
+{
+    w.depths.clear();
+    for (int k = 0; k < n; ++k) {
+        for (const float d : f[k].depths()) {
+            w.depths.push_back(d);
+            w.depths.push_back(static_cast<float>((double(d) + shift) / (1.0 - shiftSlope)));
+        }
+    }
+    if (w.depths.empty()) {
+        return 0.0; // all empty: 1 everywhere
+    }
+    std::sort(w.depths.begin(), w.depths.end());
+    w.depths.erase(std::unique(w.depths.begin(), w.depths.end()), w.depths.end());
+    w.cursors.assign(static_cast<std::size_t>(n), EvaluationCursor{});
+    double worst = 0.0;
+    for (const float z : w.depths) {
+        const double shifted = double(z) - (shift + shiftSlope * double(z));
+        float hi[MAX_CHANNELS] = {0.0f, 0.0f, 0.0f}, lo[MAX_CHANNELS] = {1.0f, 1.0f, 1.0f};
+        for (int k = 0; k < n; ++k) {
+            float before[MAX_CHANNELS] = {1.0f, 1.0f, 1.0f}, after[MAX_CHANNELS] = {1.0f, 1.0f, 1.0f};
+            if (!f[k].empty()) {
+                f[k].evaluateBefore(z, before);
+                f[k].evaluate(shifted, after, w.cursors[static_cast<std::size_t>(k)]);
+                if (f[k].channels() == 1) {
+                    before[1] = before[2] = before[0];
+                    after[1] = after[2] = after[0];
+                }
+            }
+            for (int c = 0; c < MAX_CHANNELS; ++c) {
+                hi[c] = std::max(hi[c], before[c]);
+                lo[c] = std::min(lo[c], after[c]);
+            }
+        }
+        for (int c = 0; c < MAX_CHANNELS; ++c) {
+            worst = std::max(worst, double(hi[c]) - double(lo[c]));
+        }
+    }
+    return worst;
+}
+
 class Baker
 {
 public:
     Baker(const BakeScene& scene, const BakeSettings& settings)
-        : mSettings(settings), mPattern(settings.samples, settings.seed, settings.jitter)
+        : mSettings(settings), mPattern(settings.samples, settings.seed, settings.jitter),
+          mCoarse(std::max(1, settings.minSamples), settings.seed, settings.jitter),
+          mAdaptive(settings.minSamples >= 1 && settings.minSamples < settings.samples),
+          mRefineThreshold(settings.refineThreshold > 0.0f ? double(settings.refineThreshold)
+                                                           : std::max(1e-3, double(settings.epsilon)))
     {
         // Rays start where they enter the scene's bounds, and depths count from just before
         // them when the light is far (LightProjection::chooseDepthOrigin), so that neither
@@ -171,6 +241,15 @@ public:
         mChannels = std::max(mSurfaceChannels, scene.volumes ? scene.volumes->channels() : 1);
         // Samples of pixels this far outside a bucket still reach its pixels through the filter.
         mMargin = BucketFilter::margin(settings.filter);
+        // Adaptive sampling ignores differences in depth up to two map pixels' world size
+        // (the offset off surfaces `dsm study` probes at): a + b z, z the light camera's depth.
+        const double pixels = double(std::max(settings.width, settings.height));
+        if (scene.light.type == LightType::Spot) {
+            mShiftSlope = std::min(0.5, 2.0 * 2.0 * std::tan(scene.light.fov * M_PI / 360.0) / pixels);
+            mShift = mShiftSlope * mLight.depthOrigin(); // stored depth + origin = camera z
+        } else {
+            mShift = 2.0 * std::max(scene.light.size[0] / settings.width, scene.light.size[1] / settings.height);
+        }
     }
 
     const LightProjection& light() const { return mLight; }
@@ -203,20 +282,30 @@ public:
         // rowNodes[r]: the sample nodes of the region's rows before row r, for the rows traced.
         w.rowNodes.assign(static_cast<std::size_t>(rh) + 1, 0);
         int tracedRows = 0, releasedRows = 0;
+        auto useSpareMemory = [&](std::size_t first, std::size_t count) {
+            for (std::size_t i = first; i < first + count; ++i) {
+                if (w.samples[i].capacity() == 0 && !w.spare.empty()) {
+                    std::swap(w.samples[i], w.spare.back());
+                    w.spare.pop_back();
+                }
+            }
+        };
+        if (mAdaptive) {
+            chooseRefinedPixels(b, rx0, ry0, rw, rh, w);
+        }
         auto traceRowsBefore = [&](int rows) { // region rows [tracedRows, rows)
             for (; tracedRows < rows; ++tracedRows) {
                 std::uint64_t nodes = 0;
-                const std::size_t rowFirst = static_cast<std::size_t>(tracedRows) * rw * spp;
-                for (std::size_t i = rowFirst; i < rowFirst + static_cast<std::size_t>(rw) * spp; ++i) {
-                    if (w.samples[i].capacity() == 0 && !w.spare.empty()) {
-                        std::swap(w.samples[i], w.spare.back());
-                        w.spare.pop_back();
-                    }
-                }
                 for (int px = 0; px < rw; ++px) {
-                    const std::size_t first = (static_cast<std::size_t>(tracedRows) * rw + px) * spp;
-                    traceSamplesOfPixel(rx0 + px, ry0 + tracedRows, &w.samples[first], &w.offsets[2 * first], w);
-                    for (int s = 0; s < spp; ++s) {
+                    const std::size_t pixel = static_cast<std::size_t>(tracedRows) * rw + px;
+                    const std::size_t first = pixel * spp;
+                    const int used = mAdaptive ? w.counts[pixel] : spp;
+                    if (used == spp) { // adaptive: coarse pixels were traced by chooseRefinedPixels
+                        useSpareMemory(first, static_cast<std::size_t>(spp));
+                        traceSamplesOfPixel(rx0 + px, ry0 + tracedRows, mPattern, &w.samples[first],
+                                            &w.offsets[2 * first], w);
+                    }
+                    for (int s = 0; s < used; ++s) {
                         nodes += w.samples[first + s].size();
                     }
                 }
@@ -252,8 +341,14 @@ public:
             // The band's rows and their margins, and nothing else, are the filter's region.
             const int bandRow0 = band0 - mMargin - ry0;
             const std::size_t firstSample = static_cast<std::size_t>(bandRow0) * rw * spp;
-            const SampleRegion region{rx0, band0 - mMargin, rw, band1 - band0 + 2 * mMargin, spp,
-                                      w.samples.data() + firstSample, w.offsets.data() + 2 * firstSample};
+            const SampleRegion region{rx0,
+                                      band0 - mMargin,
+                                      rw,
+                                      band1 - band0 + 2 * mMargin,
+                                      spp,
+                                      w.samples.data() + firstSample,
+                                      w.offsets.data() + 2 * firstSample,
+                                      mAdaptive ? w.counts.data() + static_cast<std::size_t>(bandRow0) * rw : nullptr};
             w.filter.filter(region, mSettings.filter, b.x0, band0, b.x1, band1);
             for (int j = band0; j < band1; ++j) {
                 for (int i = b.x0; i < b.x1; ++i) {
@@ -284,10 +379,64 @@ public:
     }
 
 private:
-    // The transmittance of every sample of pixel (px, py), 16 rays to a packet.
-    void traceSamplesOfPixel(int px, int py, TransmittanceFunction* out, double* offsets, Worker& w) const
+    // Adaptive sampling's first pass: every pixel of the region [rx0, rx0 + rw) x [ry0, ry0 +
+    // rh) and of a ring one pixel wide around it is traced with the coarse pattern (a region
+    // pixel straight into its slots, where it stays if not refined); a region pixel is refined
+    // (w.counts: all slots) if its coarse samples, or those of one of its 8 neighbours, spread
+    // by more than the threshold.
+    void chooseRefinedPixels(const Bucket& b, int rx0, int ry0, int rw, int rh, Worker& w) const
     {
-        const int spp = mPattern.samplesPerPixel();
+        const int spp = mPattern.samplesPerPixel(), coarse = mCoarse.samplesPerPixel();
+        const int cw = rw + 2, ch = rh + 2;
+        w.disagree.assign(static_cast<std::size_t>(cw) * ch, 0);
+        w.coarse.resize(static_cast<std::size_t>(coarse), TransmittanceFunction(1));
+        w.coarseOffsets.resize(2 * static_cast<std::size_t>(coarse));
+        for (int cy = 0; cy < ch; ++cy) {
+            for (int cx = 0; cx < cw; ++cx) {
+                const bool inRegion = cx >= 1 && cx <= rw && cy >= 1 && cy <= rh;
+                TransmittanceFunction* out = w.coarse.data();
+                double* offsets = w.coarseOffsets.data();
+                if (inRegion) {
+                    const std::size_t first = (static_cast<std::size_t>(cy - 1) * rw + (cx - 1)) * spp;
+                    for (std::size_t i = first; i < first + static_cast<std::size_t>(coarse); ++i) {
+                        if (w.samples[i].capacity() == 0 && !w.spare.empty()) {
+                            std::swap(w.samples[i], w.spare.back());
+                            w.spare.pop_back();
+                        }
+                    }
+                    out = &w.samples[first];
+                    offsets = &w.offsets[2 * first];
+                }
+                traceSamplesOfPixel(rx0 - 1 + cx, ry0 - 1 + cy, mCoarse, out, offsets, w);
+                w.disagree[static_cast<std::size_t>(cy) * cw + cx] =
+                    spread(out, coarse, mShift, mShiftSlope, w) > mRefineThreshold;
+            }
+        }
+        w.counts.assign(static_cast<std::size_t>(rw) * rh, static_cast<std::uint16_t>(coarse));
+        for (int y = 0; y < rh; ++y) {
+            for (int x = 0; x < rw; ++x) {
+                bool refine = false; // the 3 x 3 block around (x, y): (x .. x + 2, y .. y + 2) in the ring grid
+                for (int dy = 0; dy < 3 && !refine; ++dy) {
+                    for (int dx = 0; dx < 3 && !refine; ++dx) {
+                        refine = w.disagree[static_cast<std::size_t>(y + dy) * cw + (x + dx)] != 0;
+                    }
+                }
+                if (refine) {
+                    w.counts[static_cast<std::size_t>(y) * rw + x] = static_cast<std::uint16_t>(spp);
+                    const int px = rx0 + x, py = ry0 + y;
+                    if (px >= b.x0 && px < b.x1 && py >= b.y0 && py < b.y1) {
+                        ++w.refined;
+                    }
+                }
+            }
+        }
+    }
+
+    // The transmittance of every sample of pixel (px, py), 16 rays to a packet.
+    void traceSamplesOfPixel(int px, int py, const SamplePattern& pattern, TransmittanceFunction* out,
+                             double* offsets, Worker& w) const
+    {
+        const int spp = pattern.samplesPerPixel();
         w.rays.resize(SurfaceHitTracer::PACKET_SIZE);
         w.surfaces.resize(SurfaceHitTracer::PACKET_SIZE, TransmittanceFunction(1));
         for (int first = 0; first < spp; first += SurfaceHitTracer::PACKET_SIZE) {
@@ -295,7 +444,7 @@ private:
             for (int k = 0; k < count; ++k) {
                 double& u = offsets[2 * (first + k)];
                 double& v = offsets[2 * (first + k) + 1];
-                mPattern.offset(px, py, first + k, u, v);
+                pattern.offset(px, py, first + k, u, v);
                 w.rays[k] = mLight.ray(px + u, py + v);
                 if (mHaveBounds) {
                     w.rays[k].clipToBox(mBoundsLo, mBoundsHi);
@@ -343,6 +492,10 @@ private:
     bool mHaveBounds = false;
     LightProjection mLight{LightDesc{}, 1, 1};
     SamplePattern mPattern;
+    SamplePattern mCoarse; // adaptive sampling's first pass
+    bool mAdaptive;
+    double mRefineThreshold;
+    double mShift = 0.0, mShiftSlope = 0.0; // adaptive sampling's depth tolerance: mShift + mShiftSlope z
     int mSurfaceChannels = 1, mChannels = 1;
     int mMargin = 0;
 };
@@ -515,6 +668,7 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
             }
             std::lock_guard<std::mutex> lock(mutex);
             summary.rays += w.raysTraced;
+            summary.refinedPixels += w.refined;
             summary.pixels += w.pixels;
             summary.sampleNodes += w.sampleNodes;
             summary.nodesBeforeCompression += w.nodesBefore;

@@ -26,6 +26,16 @@ struct BakeSettings
     int width = 512;
     int height = 512;
     int samples = 4;               ///< n: n x n stratified jittered samples per pixel
+    /// @brief Adaptive sampling (`"samples": {"min": m, "max": n}`) when in [1, samples): every
+    /// pixel is first traced with minSamples x minSamples samples, and a pixel is refined to
+    /// samples x samples when those of its own or of one of its 8 neighbours disagree by more
+    /// than refineThreshold (the largest spread of their T at any node depth); the neighbours
+    /// catch a strand thinner than the coarse samples' spacing that one pixel's samples miss.
+    /// Deterministic: a pixel's choice depends only on coarse samples. 0 (or >= samples):
+    /// samples x samples everywhere.
+    int minSamples = 0;
+    /// The spread that refines a pixel (adaptive sampling only); 0: epsilon, at least 0.001.
+    float refineThreshold = 0.0f;
     std::uint32_t seed = 0;        ///< jitter seed: the same seed gives the same file
     bool jitter = true;
     PixelFilter filter{FilterType::Gaussian, 2.0}; ///< samples of neighbouring pixels count where it reaches
@@ -109,6 +119,7 @@ struct BakeSummary
     int width = 0, height = 0, channels = 1;
     std::uint64_t pixels = 0;
     std::uint64_t rays = 0;             ///< sample rays traced (including filter margins)
+    std::uint64_t refinedPixels = 0;    ///< adaptive sampling: pixels baked at the full samples
     SurfaceTraceStats surface;
     VolumeMarchStats volume;
     std::uint64_t sampleNodes = 0;      ///< nodes of all sample transmittance functions

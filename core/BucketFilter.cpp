@@ -78,12 +78,17 @@ void BucketFilter::findReaches(const SampleRegion& region, const PixelFilter& fi
         for (int rx = 0; rx < region.width; ++rx) {
             const int px = region.x0 + rx;
             const int tx0 = std::max(mX0, px - m), tx1 = std::min(mX1 - 1, px + m);
-            const std::size_t base = (static_cast<std::size_t>(ry) * region.width + rx) * spp;
+            const std::size_t pixel = static_cast<std::size_t>(ry) * region.width + rx;
+            const std::size_t base = pixel * spp;
+            // Adaptive sampling: the pixel's first `used` slots hold its samples, each standing
+            // for 1 / used of its area (the filter integrates over area).
+            const int used = region.counts ? std::clamp<int>(region.counts[pixel], 1, spp) : spp;
+            const double area = region.counts ? double(spp) / double(used) : 1.0;
             const bool ownFallback = withFallback && px >= mX0 && px < mX1 && py >= mY0 && py < mY1 &&
                                      mFallback[static_cast<std::size_t>(py - mY0) * w + (px - mX0)];
             for (int s = 0; s < spp; ++s) {
                 mReachStart.push_back(static_cast<std::uint32_t>(mReaches.size()));
-                if (tx0 > tx1 || ty0 > ty1) {
+                if (tx0 > tx1 || ty0 > ty1 || s >= used) {
                     continue;
                 }
                 const double u = region.offsets[2 * (base + s)], v = region.offsets[2 * (base + s) + 1];
@@ -106,7 +111,7 @@ void BucketFilter::findReaches(const SampleRegion& region, const PixelFilter& fi
                         if (wx[tx - tx0] < 0.0 || wy[ty - ty0] < 0.0) { // outside the radius
                             continue;
                         }
-                        const double weight = wx[tx - tx0] * wy[ty - ty0]; // PixelFilter::weight
+                        const double weight = wx[tx - tx0] * wy[ty - ty0] * area; // PixelFilter::weight
                         if (!(weight > 0.0)) {
                             continue;
                         }

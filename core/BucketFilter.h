@@ -22,6 +22,11 @@ struct SampleRegion
     const TransmittanceFunction* functions = nullptr;
     /// Each sample's position (u, v) in [0, 1)^2 inside its pixel: two doubles per sample.
     const double* offsets = nullptr;
+    /// Adaptive sampling: per region pixel (row-major), how many of its samplesPerPixel slots
+    /// hold samples (the first ones; the others are ignored). A sample of a pixel with n of
+    /// them stands for 1/n of its pixel, so its filter weight is scaled by samplesPerPixel / n.
+    /// Null: every slot of every pixel, unscaled.
+    const std::uint16_t* counts = nullptr;
 };
 
 /// @brief The filtered visibility of every pixel of a bucket: pixel (i, j) gets the weighted

@@ -10,6 +10,8 @@ import sys
 
 def label(run, has_volumes):
     text = "%dx%d e%g" % (run["samples"], run["samples"], run["epsilon"])
+    if run.get("min_samples"):
+        text = "%d-%s" % (run["min_samples"], text)
     if has_volumes:
         text += " h%g" % run["volume_step"]
     return text

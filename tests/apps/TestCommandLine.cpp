@@ -129,6 +129,26 @@ TEST_CASE("dsm bake --step auto: each volume's own step, said and recorded", "[a
     }
 }
 
+TEST_CASE("dsm bake --min-samples: adaptive sampling, said in the summary", "[apps][bake][adaptive]")
+{
+    const std::string scene = tmpPath("slab-adaptive.json");
+    writeText(scene, SLAB_SCENE);
+    const std::string map = tmpPath("slab-adaptive.dtex");
+    RunResult r = runDsm("bake '" + scene + "' -o '" + map + "' --samples 4 --min-samples 1");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    // Quads and a slab that cover every sample alike: nothing to refine, and the map exact.
+    CHECK(r.out.find("adaptive samples 1x1 to 4x4: 0 of 256 pixels refined") != std::string::npos);
+    r = runDsm("lookup '" + map + "' --world 0.3 0 0.2");
+    REQUIRE(r.code == 0);
+    CHECK(std::stod(r.out) == Approx(BEHIND_BOTH).margin(1e-4));
+    r = runDsm("bake '" + scene + "' -o '" + tmpPath("slab-adaptive-bad.dtex") + "' --samples 4 --min-samples 4");
+    CHECK(r.code == 1);
+    CHECK(lineCount(r.err) == 1);
+    CHECK(r.err.find("--min-samples") != std::string::npos);
+    CHECK(!std::filesystem::exists(tmpPath("slab-adaptive-bad.dtex")));
+}
+
 TEST_CASE("dsm info and dump describe the map", "[apps][info]")
 {
     const std::string map = bakedSlabMap();

@@ -94,3 +94,21 @@ TEST_CASE("Scene files: volume_step is a number or \"auto\"", "[apps][scene]")
                       "s.json: map.volume_step: expected a number of world units > 0 or \"auto\", got \"fine\"");
     CHECK_THROWS_WITH(parseScene(head + R"(-1}})", "s.json"), Catch::Contains("map.volume_step"));
 }
+
+TEST_CASE("Scene files: samples is a number or {\"min\", \"max\"} for adaptive sampling", "[apps][scene]")
+{
+    const std::string head = R"({"light": {"from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [1, 1]},
+        "map": {"samples": )";
+    const Scene a = parseScene(head + R"({"min": 2, "max": 8, "threshold": 0.005}}})", "s.json");
+    CHECK(a.settings.samples == 8);
+    CHECK(a.settings.minSamples == 2);
+    CHECK(a.settings.refineThreshold == 0.005f);
+    const Scene u = parseScene(head + R"(6}})", "s.json");
+    CHECK(u.settings.samples == 6);
+    CHECK(u.settings.minSamples == 0);
+    CHECK_THROWS_WITH(parseScene(head + R"({"min": 4, "max": 4}}})", "s.json"),
+                      Catch::Contains("map.samples.min") && Catch::Contains("3"));
+    CHECK_THROWS_WITH(parseScene(head + R"({"max": 4}}})", "s.json"), Catch::Contains("both \"min\" and \"max\""));
+    CHECK_THROWS_WITH(parseScene(head + R"({"min": 1, "max": 4, "level": 2}}})", "s.json"),
+                      Catch::Contains("level"));
+}

@@ -1,6 +1,7 @@
 #include "bake/Bake.h"
 #include "core/Error.h"
 #include "io/DeepShadowMap.h"
+#include "surface/Geometry.h"
 #include "surface/Shapes.h"
 #include "surface/SurfaceScene.h"
 
@@ -402,4 +403,132 @@ TEST_CASE("Bake: a region bakes its tiles bit for bit as the whole map does, and
     settings.region = {30, 0, 41, 8};
     CHECK_THROWS_WITH(bake(scene, settings, tmpPath("bad.dtex")), Catch::Contains("not inside the 40 x 36 map"));
     CHECK(!std::filesystem::exists(tmpPath("bad.dtex")));
+}
+
+namespace {
+
+// Five strands 0.01 wide (two thirds of a map pixel at 64^2 over 1 unit), opacity 0.6, slanted
+// across the light's window 0.2 apart over an opaque ground (depths 8.8 - 8.84 and 10): a hair
+// edge scene, where only the pixels the strands cross need many samples.
+struct StrandsScene
+{
+    SurfaceScene surfaces;
+    BakeScene scene;
+    StrandsScene()
+    {
+        for (int i = 0; i < 5; ++i) {
+            TriangleMesh strand = makeQuad({-0.4 + 0.2 * i, 1.16 + 0.01 * i, 0.0}, {0, 1, 0}, {0.01, 1.2},
+                                           Rgb{0.6f, 0.6f, 0.6f});
+            transformMesh(strand, Matrix4::rotate(25.0, {0, 1, 0}));
+            surfaces.addMesh(strand);
+        }
+        surfaces.addMesh(makeQuad({0, 0, 0}, {0, 1, 0}, {3, 3}, Rgb{1, 1, 1}));
+        surfaces.commit();
+        scene.light = lightAbove(1, 1);
+        scene.surfaces = &surfaces;
+    }
+};
+
+BakeSettings strandSettings(int samples, int minSamples)
+{
+    BakeSettings s = exactSettings(64, 64);
+    s.tileSize = 16;
+    s.samples = samples;
+    s.minSamples = minSamples;
+    s.refineThreshold = 0.01f;
+    return s;
+}
+
+bool sameFunction(const VisibilityFunction& a, const VisibilityFunction& b)
+{
+    return a.channels() == b.channels() && a.depths() == b.depths() && a.valueData() == b.valueData();
+}
+
+} // namespace
+
+TEST_CASE("Bake: adaptive samples give each pixel the coarse or the full bake's function, bit for bit",
+          "[bake][adaptive]")
+{
+    // With a box filter one pixel wide a pixel merges its own samples only: an adaptive map's
+    // pixel is the 2x2 map's or the 8x8 map's, exactly. Every pixel the two disagree on by
+    // more than a little must have been refined.
+    const StrandsScene strands;
+    bake(strands.scene, strandSettings(2, 0), tmpPath("strands2.dtex"));
+    bake(strands.scene, strandSettings(8, 0), tmpPath("strands8.dtex"));
+    const BakeSummary adaptive = bake(strands.scene, strandSettings(8, 2), tmpPath("strands28.dtex"));
+    const DeepShadowMap coarse(tmpPath("strands2.dtex")), full(tmpPath("strands8.dtex")),
+        mixed(tmpPath("strands28.dtex"));
+    int fromFull = 0, fromCoarse = 0, different = 0;
+    for (int j = 0; j < 64; ++j) {
+        for (int i = 0; i < 64; ++i) {
+            const VisibilityFunction m = mixed.pixelFunction(i, j), c = coarse.pixelFunction(i, j),
+                                     f = full.pixelFunction(i, j);
+            const bool isFull = sameFunction(m, f), isCoarse = sameFunction(m, c);
+            CAPTURE(i, j);
+            REQUIRE((isFull || isCoarse));
+            fromFull += isFull && !isCoarse;
+            fromCoarse += isCoarse;
+            double gap = 0.0;
+            for (double z = 8.7; z <= 10.5; z += 0.01) {
+                gap = std::max(gap, std::abs(double(c.evaluate(z)) - double(f.evaluate(z))));
+            }
+            if (gap > 0.1) {
+                ++different;
+                CHECK(isFull); // where 2x2 samples are far off, the pixel was refined
+            }
+        }
+    }
+    INFO("refined " << adaptive.refinedPixels << ", from the full bake only " << fromFull << ", as the coarse "
+                    << fromCoarse << ", far apart " << different);
+    CHECK(different > 100);
+    // Every pixel not refined is the coarse bake's (on the ground alone, 2x2 is as good as 8x8).
+    CHECK(static_cast<std::uint64_t>(fromCoarse) >= 64u * 64u - adaptive.refinedPixels);
+    CHECK(adaptive.refinedPixels >= static_cast<std::uint64_t>(fromFull));
+    CHECK(adaptive.refinedPixels < 64u * 64u / 2u);
+    // Rays: 4 per pixel (and a ring around each bucket) plus 64 per refined pixel.
+    CHECK(adaptive.rays < 4u * 64u * 64u * 2u + 64u * adaptive.refinedPixels);
+}
+
+TEST_CASE("Bake: adaptive samples reach the full bake's error with fewer rays, the same for any thread count",
+          "[bake][adaptive][determinism]")
+{
+    const StrandsScene strands;
+    BakeSettings reference = strandSettings(32, 0);
+    reference.filter = PixelFilter(FilterType::Gaussian, 2.0);
+    reference.seed = 99;
+    bake(strands.scene, reference, tmpPath("strands_ref.dtex"));
+    BakeSettings uniform = strandSettings(8, 0), adaptive = strandSettings(8, 2);
+    uniform.filter = adaptive.filter = reference.filter;
+    adaptive.threads = 1;
+    const BakeSummary u = bake(strands.scene, uniform, tmpPath("strands_u8.dtex"));
+    const BakeSummary a = bake(strands.scene, adaptive, tmpPath("strands_a28.dtex"));
+    adaptive.threads = 2;
+    bake(strands.scene, adaptive, tmpPath("strands_a28_2.dtex"));
+    CHECK(readBytes(tmpPath("strands_a28.dtex")) == readBytes(tmpPath("strands_a28_2.dtex")));
+
+    // p99 of |V - V_reference| over every pixel at depths between the strands and the
+    // ground where the reference is partly shadowed.
+    const DeepShadowMap ref(tmpPath("strands_ref.dtex"));
+    auto p99 = [&](const std::string& path) {
+        const DeepShadowMap map(path);
+        std::vector<double> errors;
+        for (int j = 0; j < 64; ++j) {
+            for (int i = 0; i < 64; ++i) {
+                for (double z = 8.7; z < 10.5; z += 0.02) {
+                    const double v = ref.pixelVisibility(i, j, z);
+                    if (v > 0.01 && v < 0.99) {
+                        errors.push_back(std::abs(map.pixelVisibility(i, j, z) - v));
+                    }
+                }
+            }
+        }
+        REQUIRE(errors.size() > 1000);
+        std::sort(errors.begin(), errors.end());
+        return errors[static_cast<std::size_t>(0.99 * double(errors.size() - 1))];
+    };
+    const double eu = p99(tmpPath("strands_u8.dtex")), ea = p99(tmpPath("strands_a28.dtex"));
+    INFO("uniform 8x8: p99 " << eu << ", " << u.rays << " rays; adaptive 2x2 to 8x8: p99 " << ea << ", " << a.rays
+                             << " rays, " << a.refinedPixels << " pixels refined");
+    CHECK(ea <= 1.1 * eu + 0.002);
+    CHECK(double(a.rays) < 0.6 * double(u.rays));
 }

@@ -19,8 +19,16 @@ struct Region
     int x0, y0, width, height, spp;
     std::vector<TransmittanceFunction> functions;
     std::vector<double> offsets;
+    std::vector<std::uint16_t> counts; // adaptive: samples used per pixel; empty: all
 
-    SampleRegion view() const { return {x0, y0, width, height, spp, functions.data(), offsets.data()}; }
+    SampleRegion view() const
+    {
+        return {x0, y0, width, height, spp, functions.data(), offsets.data(), counts.empty() ? nullptr : counts.data()};
+    }
+    int used(int px, int py) const
+    {
+        return counts.empty() ? spp : counts[static_cast<std::size_t>(py - y0) * width + (px - x0)];
+    }
     std::size_t index(int px, int py, int s) const
     {
         return (static_cast<std::size_t>(py - y0) * width + (px - x0)) * spp + s;
@@ -37,13 +45,15 @@ void footprintOf(const Region& r, const PixelFilter& filter, int i, int j, std::
     const int m = BucketFilter::margin(filter);
     for (int py = j - m; py <= j + m; ++py) {
         for (int px = i - m; px <= i + m; ++px) {
-            for (int s = 0; s < r.spp; ++s) {
+            // A pixel of n samples: each stands for 1/n of it, against spp for a full one.
+            const double area = r.counts.empty() ? 1.0 : double(r.spp) / double(r.used(px, py));
+            for (int s = 0; s < r.used(px, py); ++s) {
                 const std::size_t g = r.index(px, py, s);
                 const double dx = (i + 0.5) - (px + r.offsets[2 * g]), dy = (j + 0.5) - (py + r.offsets[2 * g + 1]);
                 if (std::abs(dx) > filter.radius() || std::abs(dy) > filter.radius()) {
                     continue;
                 }
-                const double weight = filter.weight1d(dx) * filter.weight1d(dy);
+                const double weight = filter.weight1d(dx) * filter.weight1d(dy) * area;
                 if (weight > 0.0) {
                     f.push_back(&r.functions[g]);
                     w.push_back(static_cast<float>(weight));
@@ -52,7 +62,7 @@ void footprintOf(const Region& r, const PixelFilter& filter, int i, int j, std::
         }
     }
     if (f.empty()) { // the documented fallback: the pixel's own samples, equally
-        for (int s = 0; s < r.spp; ++s) {
+        for (int s = 0; s < r.used(i, j); ++s) {
             f.push_back(&r.functions[r.index(i, j, s)]);
             w.push_back(1.0f);
         }
@@ -199,4 +209,37 @@ TEST_CASE("Bucket filter: a region without the filter's margin is refused", "[co
     CHECK_THROWS_AS(bucket.filter(r.view(), PixelFilter(FilterType::Gaussian, 2.0), 0, 1, 3, 3), ValueError);
     CHECK_THROWS_WITH(bucket.filter(r.view(), PixelFilter(FilterType::Gaussian, 4.0), 1, 1, 3, 3),
                       Catch::Contains("not covered"));
+}
+
+TEST_CASE("Bucket filter: adaptive pixels of fewer samples weigh each by its share of the pixel",
+          "[core][visibility][property][adaptive]")
+{
+    // Pixels with n of their spp slots used (the rest hold functions that must be ignored):
+    // every pixel is bit for bit the merge of the samples its footprint reaches, each
+    // weighted by filter x spp / n.
+    std::mt19937 rng(77);
+    BucketFilter bucket;
+    std::vector<const TransmittanceFunction*> f;
+    std::vector<float> w;
+    int partial = 0;
+    for (int trial = 0; trial < 300; ++trial) {
+        const PixelFilter filter = randomFilter(rng);
+        const int m = BucketFilter::margin(filter);
+        Region r = randomRegion(rng, m, trial % 3 == 0);
+        r.counts.resize(static_cast<std::size_t>(r.width) * r.height);
+        for (std::uint16_t& c : r.counts) {
+            c = static_cast<std::uint16_t>(rng() % 2 ? r.spp : 1 + rng() % static_cast<unsigned>(r.spp));
+            partial += c < r.spp;
+        }
+        const int x0 = r.x0 + m, x1 = r.x0 + r.width - m, y0 = r.y0 + m, y1 = r.y0 + r.height - m;
+        bucket.filter(r.view(), filter, x0, y0, x1, y1);
+        for (int j = y0; j < y1; ++j) {
+            for (int i = x0; i < x1; ++i) {
+                CAPTURE(trial, filter.toString(), r.spp, i, j);
+                footprintOf(r, filter, i, j, f, w);
+                requireIdentical(bucket.pixel(i, j), mergeVisibility(f, w));
+            }
+        }
+    }
+    CHECK(partial > 1000);
 }
