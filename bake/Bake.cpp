@@ -149,10 +149,11 @@ struct Worker
     // a ring around it have coarse samples that disagree.
     std::vector<std::uint16_t> counts;
     std::vector<std::uint8_t> disagree;
-    std::vector<TransmittanceFunction> coarse; // a ring pixel's coarse samples
+    std::vector<TransmittanceFunction> coarse; // coarse samples of the region and its ring
     std::vector<double> coarseOffsets;
-    std::vector<float> depths;                 // scratch of spread()
-    std::vector<EvaluationCursor> cursors;
+    std::vector<const TransmittanceFunction*> compared; // scratch of disagree()
+    std::vector<float> depths;                 // scratch of disagree()
+    std::vector<std::size_t> nextLeft, nextRight;
 
     std::uint64_t raysTraced = 0, sampleNodes = 0, nodesBefore = 0, nodesAfter = 0, pixels = 0, refined = 0;
     double maxError = 0;
@@ -165,52 +166,76 @@ struct Bucket
     int x0, y0, x1, y1;
 };
 
-// How much n sample functions disagree beyond a shift in depth: the largest
-//   max_k T_k(z-) - min_l T_l(z - delta(z))
-// over depths z, delta(z) = shift + shiftSlope z. Differences that moving a sample's nodes by
-// up to delta explains (a surface slanted to the light, hit at slightly different depths
-// across the pixel; smoke's fall along depth) give 0; coverage that some samples have and
-// others lack (a strand's edge, a silhouette) gives what it blocks. Checked at every node
-// depth d and at the z where z - delta(z) = d, all channels.
-double spread(const TransmittanceFunction* f, int n, double shift, double shiftSlope, Worker& w)
+// Channel c of f at depth z, from the left (before a step at z: left = true) or the right,
+// for depths that only grow from call to call: `next` counts the nodes passed (depth < z for
+// the left limit, <= z for the right), so a whole sweep costs one pass over the nodes.
+inline float valueAt(const TransmittanceFunction& f, double z, int c, bool left, std::size_t& next)
+{
+    const std::size_t n = f.size();
+    const float* depths = f.depths().data();
+    while (next < n && (left ? double(depths[next]) < z : double(depths[next]) <= z)) {
+        ++next;
+    }
+    const int cc = f.channels() == 1 ? 0 : c;
+    if (next == 0) {
+        return f.value(0, cc); // constant before the first node
+    }
+    if (next == n) {
+        return f.value(n - 1, cc); // and after the last
+    }
+    const double z0 = depths[next - 1], z1 = depths[next];
+    const double v0 = f.value(next - 1, cc), v1 = f.value(next, cc);
+    return static_cast<float>(z1 > z0 ? v0 + (v1 - v0) * (z - z0) / (z1 - z0) : v1);
+}
+
+// Whether n sample functions disagree by more than threshold beyond a shift in depth: the
+// largest
+//   max_k T_k(z-) - min_l T_l(z - delta(z)),   delta(z) = shift + shiftSlope z,
+// over depths z and channels. Differences that moving a sample's nodes by up to delta
+// explains (a surface slanted to the light, hit at slightly different depths across the
+// pixel; smoke's fall along depth) give 0; coverage that some samples have and others lack
+// (a strand's edge, a silhouette) gives what it blocks. Checked at every node depth d and
+// at the z where z - delta(z) = d; stops at the first depth beyond the threshold.
+bool disagree(const TransmittanceFunction* const* f, int n, double shift, double shiftSlope, double threshold,
+              Worker& w)
 {
     w.depths.clear();
+    int channels = 1;
     for (int k = 0; k < n; ++k) {
-        for (const float d : f[k].depths()) {
+        for (const float d : f[k]->depths()) {
             w.depths.push_back(d);
             w.depths.push_back(static_cast<float>((double(d) + shift) / (1.0 - shiftSlope)));
         }
+        if (!f[k]->empty()) {
+            channels = std::max(channels, f[k]->channels());
+        }
     }
     if (w.depths.empty()) {
-        return 0.0; // all empty: 1 everywhere
+        return false; // all empty: 1 everywhere
     }
     std::sort(w.depths.begin(), w.depths.end());
     w.depths.erase(std::unique(w.depths.begin(), w.depths.end()), w.depths.end());
-    w.cursors.assign(static_cast<std::size_t>(n), EvaluationCursor{});
-    double worst = 0.0;
-    for (const float z : w.depths) {
-        const double shifted = double(z) - (shift + shiftSlope * double(z));
-        float hi[MAX_CHANNELS] = {0.0f, 0.0f, 0.0f}, lo[MAX_CHANNELS] = {1.0f, 1.0f, 1.0f};
-        for (int k = 0; k < n; ++k) {
-            float before[MAX_CHANNELS] = {1.0f, 1.0f, 1.0f}, after[MAX_CHANNELS] = {1.0f, 1.0f, 1.0f};
-            if (!f[k].empty()) {
-                f[k].evaluateBefore(z, before);
-                f[k].evaluate(shifted, after, w.cursors[static_cast<std::size_t>(k)]);
-                if (f[k].channels() == 1) {
-                    before[1] = before[2] = before[0];
-                    after[1] = after[2] = after[0];
+    for (int c = 0; c < channels; ++c) {
+        w.nextLeft.assign(static_cast<std::size_t>(n), 0);
+        w.nextRight.assign(static_cast<std::size_t>(n), 0);
+        for (const float zf : w.depths) {
+            const double z = zf, shifted = z - (shift + shiftSlope * z);
+            double hi = 0.0, lo = 1.0;
+            for (int k = 0; k < n; ++k) {
+                const TransmittanceFunction& fk = *f[k];
+                if (fk.empty()) { // 1 everywhere
+                    hi = 1.0;
+                    continue;
                 }
+                hi = std::max(hi, double(valueAt(fk, z, c, true, w.nextLeft[std::size_t(k)])));
+                lo = std::min(lo, double(valueAt(fk, shifted, c, false, w.nextRight[std::size_t(k)])));
             }
-            for (int c = 0; c < MAX_CHANNELS; ++c) {
-                hi[c] = std::max(hi[c], before[c]);
-                lo[c] = std::min(lo[c], after[c]);
+            if (hi - lo > threshold) {
+                return true;
             }
-        }
-        for (int c = 0; c < MAX_CHANNELS; ++c) {
-            worst = std::max(worst, double(hi[c]) - double(lo[c]));
         }
     }
-    return worst;
+    return false;
 }
 
 class Baker
@@ -380,53 +405,74 @@ public:
 
 private:
     // Adaptive sampling's first pass: every pixel of the region [rx0, rx0 + rw) x [ry0, ry0 +
-    // rh) and of a ring one pixel wide around it is traced with the coarse pattern (a region
-    // pixel straight into its slots, where it stays if not refined); a region pixel is refined
-    // (w.counts: all slots) if its coarse samples, or those of one of its 8 neighbours, spread
-    // by more than the threshold.
+    // rh) and of a ring one pixel wide around it is traced with the coarse pattern. A region
+    // pixel is refined (w.counts: all its slots) when coarse samples disagree near it: with
+    // m x m >= 2 x 2, its own or those of one of its 8 neighbours (the neighbours catch a
+    // strand that slips between one pixel's samples); with 1 x 1, its sample and its 8
+    // neighbours' together. The coarse samples of a pixel not refined stay in its slots.
     void chooseRefinedPixels(const Bucket& b, int rx0, int ry0, int rw, int rh, Worker& w) const
     {
         const int spp = mPattern.samplesPerPixel(), coarse = mCoarse.samplesPerPixel();
         const int cw = rw + 2, ch = rh + 2;
-        w.disagree.assign(static_cast<std::size_t>(cw) * ch, 0);
-        w.coarse.resize(static_cast<std::size_t>(coarse), TransmittanceFunction(1));
-        w.coarseOffsets.resize(2 * static_cast<std::size_t>(coarse));
+        const std::size_t ringPixels = static_cast<std::size_t>(cw) * ch;
+        w.coarse.resize(ringPixels * coarse, TransmittanceFunction(1));
+        w.coarseOffsets.resize(2 * ringPixels * coarse);
+        w.disagree.assign(ringPixels, 0);
         for (int cy = 0; cy < ch; ++cy) {
             for (int cx = 0; cx < cw; ++cx) {
-                const bool inRegion = cx >= 1 && cx <= rw && cy >= 1 && cy <= rh;
-                TransmittanceFunction* out = w.coarse.data();
-                double* offsets = w.coarseOffsets.data();
-                if (inRegion) {
-                    const std::size_t first = (static_cast<std::size_t>(cy - 1) * rw + (cx - 1)) * spp;
-                    for (std::size_t i = first; i < first + static_cast<std::size_t>(coarse); ++i) {
-                        if (w.samples[i].capacity() == 0 && !w.spare.empty()) {
-                            std::swap(w.samples[i], w.spare.back());
-                            w.spare.pop_back();
-                        }
+                const std::size_t first = (static_cast<std::size_t>(cy) * cw + cx) * coarse;
+                traceSamplesOfPixel(rx0 - 1 + cx, ry0 - 1 + cy, mCoarse, &w.coarse[first], &w.coarseOffsets[2 * first], w);
+                if (coarse > 1) {
+                    w.compared.clear();
+                    for (int k = 0; k < coarse; ++k) {
+                        w.compared.push_back(&w.coarse[first + k]);
                     }
-                    out = &w.samples[first];
-                    offsets = &w.offsets[2 * first];
+                    w.disagree[static_cast<std::size_t>(cy) * cw + cx] =
+                        disagree(w.compared.data(), coarse, mShift, mShiftSlope, mRefineThreshold, w);
                 }
-                traceSamplesOfPixel(rx0 - 1 + cx, ry0 - 1 + cy, mCoarse, out, offsets, w);
-                w.disagree[static_cast<std::size_t>(cy) * cw + cx] =
-                    spread(out, coarse, mShift, mShiftSlope, w) > mRefineThreshold;
             }
         }
         w.counts.assign(static_cast<std::size_t>(rw) * rh, static_cast<std::uint16_t>(coarse));
         for (int y = 0; y < rh; ++y) {
             for (int x = 0; x < rw; ++x) {
                 bool refine = false; // the 3 x 3 block around (x, y): (x .. x + 2, y .. y + 2) in the ring grid
-                for (int dy = 0; dy < 3 && !refine; ++dy) {
-                    for (int dx = 0; dx < 3 && !refine; ++dx) {
-                        refine = w.disagree[static_cast<std::size_t>(y + dy) * cw + (x + dx)] != 0;
+                if (coarse > 1) {
+                    for (int dy = 0; dy < 3 && !refine; ++dy) {
+                        for (int dx = 0; dx < 3 && !refine; ++dx) {
+                            refine = w.disagree[static_cast<std::size_t>(y + dy) * cw + (x + dx)] != 0;
+                        }
                     }
+                } else {
+                    w.compared.clear();
+                    for (int dy = 0; dy < 3; ++dy) {
+                        for (int dx = 0; dx < 3; ++dx) {
+                            w.compared.push_back(&w.coarse[static_cast<std::size_t>(y + dy) * cw + (x + dx)]);
+                        }
+                    }
+                    refine = disagree(w.compared.data(), 9, mShift, mShiftSlope, mRefineThreshold, w);
                 }
+                const std::size_t pixel = static_cast<std::size_t>(y) * rw + x;
                 if (refine) {
-                    w.counts[static_cast<std::size_t>(y) * rw + x] = static_cast<std::uint16_t>(spp);
+                    w.counts[pixel] = static_cast<std::uint16_t>(spp);
                     const int px = rx0 + x, py = ry0 + y;
                     if (px >= b.x0 && px < b.x1 && py >= b.y0 && py < b.y1) {
                         ++w.refined;
                     }
+                }
+            }
+        }
+        // The coarse samples of pixels not refined become theirs (trading memory, not copying).
+        for (int y = 0; y < rh; ++y) {
+            for (int x = 0; x < rw; ++x) {
+                const std::size_t pixel = static_cast<std::size_t>(y) * rw + x;
+                if (w.counts[pixel] == spp) {
+                    continue;
+                }
+                const std::size_t from = (static_cast<std::size_t>(y + 1) * cw + (x + 1)) * coarse;
+                for (int k = 0; k < coarse; ++k) {
+                    std::swap(w.samples[pixel * spp + k], w.coarse[from + k]);
+                    w.offsets[2 * (pixel * spp + k)] = w.coarseOffsets[2 * (from + k)];
+                    w.offsets[2 * (pixel * spp + k) + 1] = w.coarseOffsets[2 * (from + k) + 1];
                 }
             }
         }
