@@ -197,11 +197,15 @@ private:
     }
 
     // Candidates in the light's view: uniform along random light rays through the scene's
-    // bounds (make() keeps those the reference shows partly shadowed).
+    // bounds (make() keeps those the reference shows partly shadowed), but none within two
+    // map pixels in depth of a surface the ray hits: there V is the surface's own step
+    // spread over the filter footprint (self-shadowing, which renderers step over with a
+    // bias), the band camera points are moved out of.
     void lightPoints(std::size_t count, std::vector<Candidate>& out)
     {
         const LightProjection& light = mTraced.light();
         std::uniform_real_distribution<double> unit(0.0, 1.0);
+        std::vector<SurfaceHit> hits;
         for (std::size_t attempt = 0, found = 0; attempt < 10 * count && found < count; ++attempt) {
             const BakeSettings::Region& rect = mRects[attempt % mRects.size()];
             Ray ray = light.ray(rect.x0 + unit(mRng) * (rect.x1 - rect.x0), rect.y0 + unit(mRng) * (rect.y1 - rect.y0));
@@ -212,11 +216,46 @@ private:
                 continue;
             }
             Candidate c;
-            c.point = ray.at(ray.tMin + unit(mRng) * (ray.tMax - ray.tMin));
+            const double t = ray.tMin + unit(mRng) * (ray.tMax - ray.tMin);
+            c.point = ray.at(t);
+            if (mTracer && onSurfaceStep(ray, t, hits)) {
+                continue;
+            }
             c.order = out.size();
             out.push_back(c);
             ++found;
         }
+    }
+
+    // Whether the point at t on the light ray lies within two map pixels (world size at its
+    // depth) of one of the ray's surface hits, in depth.
+    bool onSurfaceStep(const Ray& ray, double t, std::vector<SurfaceHit>& hits)
+    {
+        mTracer->trace(&ray, 1, &hits);
+        if (hits.empty()) {
+            return false;
+        }
+        const Vec3 p = ray.at(t);
+        const double band = 2.0 * pixelSize(p) * ray.depthScale;
+        const double depth = ray.depth(t);
+        for (const SurfaceHit& h : hits) {
+            if (std::abs(double(h.z) - depth) <= band) {
+                return true;
+            }
+        }
+        return false;
+    }
+
+    // A map pixel's world size at p's depth.
+    double pixelSize(const Vec3& p) const
+    {
+        const LightProjection& light = mTraced.light();
+        const auto r = light.project(p);
+        if (!r.valid) {
+            return 0.0;
+        }
+        const Ray a = light.ray(r.x, r.y), b = light.ray(r.x + 1.0, r.y);
+        return length(a.at(a.tAtDepth(r.depth)) - b.at(b.tAtDepth(r.depth)));
     }
 
     Vec3 offTheSurface(const Vec3& p) const

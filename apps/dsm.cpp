@@ -18,6 +18,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -212,9 +213,12 @@ int runBake(const BakeOptions& o)
         if (maxError > 0 && !(s.autoVolumeStepError > 0)) {
             s.autoVolumeStepError = maxError / 3; // the step's share, as --max-error splits it
         }
+        const auto start = std::chrono::steady_clock::now();
         const std::vector<VolumeStepChoice> steps = resolveAutoVolumeSteps(scene.bakeScene(), s);
         if (!o.quiet) {
             printVolumeStepChoices(steps, autoVolumeStepBudget(s));
+            std::fprintf(stderr, "dsm: volume steps chosen in %.2f s\n",
+                         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
         }
     }
     std::optional<MaxErrorChoice> choice;

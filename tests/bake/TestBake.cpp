@@ -505,6 +505,19 @@ TEST_CASE("Bake: adaptive samples reach the full bake's error with fewer rays, t
     adaptive.threads = 2;
     bake(strands.scene, adaptive, tmpPath("strands_a28_2.dtex"));
     CHECK(readBytes(tmpPath("strands_a28.dtex")) == readBytes(tmpPath("strands_a28_2.dtex")));
+    // Other buckets, other bucket edges: the same pixels (a pixel's choice is its own).
+    adaptive.tileSize = 8;
+    bake(strands.scene, adaptive, tmpPath("strands_a28_t8.dtex"));
+    {
+        const DeepShadowMap t16(tmpPath("strands_a28.dtex")), t8(tmpPath("strands_a28_t8.dtex"));
+        int same = 0;
+        for (int j = 0; j < 64; ++j) {
+            for (int i = 0; i < 64; ++i) {
+                same += sameFunction(t16.pixelFunction(i, j), t8.pixelFunction(i, j));
+            }
+        }
+        CHECK(same == 64 * 64);
+    }
 
     // p99 of |V - V_reference| over every pixel at depths between the strands and the
     // ground where the reference is partly shadowed.
