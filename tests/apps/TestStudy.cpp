@@ -146,10 +146,19 @@ TEST_CASE("dsm study on a smooth slab: the step's error follows the trapezoid ru
     std::map<double, double> byStep;    // map_error max of the step runs
     std::map<float, double> byEpsilon; // and of the epsilon runs
     double sceneError = -1;
+    int adaptiveRuns = 0;
     for (const json& run : study["runs"]) {
         for (const char* key : {"knob", "samples", "volume_step", "epsilon", "resolution", "filter", "bake_seconds",
-                                "file_bytes", "nodes", "lookup_ns", "map_error", "shadow_error"}) {
+                                "file_bytes", "nodes", "lookup_ns", "map_error", "shadow_error", "min_samples",
+                                "refined_pixels"}) {
             CHECK(run.contains(key));
+        }
+        if (run["knob"] == "adaptive") {
+            ++adaptiveRuns;
+            CHECK(run["min_samples"].get<int>() < run["samples"].get<int>());
+            CHECK(run["refined_pixels"].is_number());
+        } else {
+            CHECK(run["min_samples"].is_null());
         }
         for (const char* stat : {"max", "mean", "p99"}) {
             CHECK(run["map_error"].contains(stat));
@@ -169,6 +178,7 @@ TEST_CASE("dsm study on a smooth slab: the step's error follows the trapezoid ru
         }
     }
     REQUIRE(byStep.size() == 4); // 0.05, 0.1 (the scene's), 0.2, 0.4
+    CHECK(adaptiveRuns == 3);    // 1-4, 2-8, 1-8
 
     // Each step's error against the slow reference of the same step (the reference map's own
     // step error and the runs' epsilon of 1e-4 on top); the probes, about 150 depths inside
