@@ -195,11 +195,23 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     // Its own jitter, so that a run with as many samples still shows its sampling noise.
     ref.seed = base.seed + 1;
     result.reference = ref;
-    log("reference: " + describe(ref.samples, ref.volumeStep, ref.epsilon, result.hasVolumes) + " ...");
     BakeSummary summary;
-    const std::string refPath = bakeTo(ref, "reference.dtex", summary, true);
-    result.referenceSeconds = summary.seconds;
-    result.referenceCompressionError = summary.maxCompressionError;
+    std::string refPath = options.referenceMap;
+    if (refPath.empty()) {
+        log("reference: " + describe(ref.samples, ref.volumeStep, ref.epsilon, result.hasVolumes) + " ...");
+        refPath = bakeTo(ref, "reference.dtex", summary, true);
+        result.referenceSeconds = summary.seconds;
+        result.referenceCompressionError = summary.maxCompressionError;
+    } else {
+        const DeepShadowMap given(refPath);
+        if (given.width() != base.width || given.height() != base.height) {
+            DSM_THROW(ValueError, "reference " << refPath << " is " << given.width() << " x " << given.height()
+                                               << " pixels but the scene's map is " << base.width << " x "
+                                               << base.height << ": a reference must be a map of the same light");
+        }
+        result.referenceMap = refPath;
+        log("reference: " + refPath + " (given; its own error is not measured)");
+    }
 
     // 2. Probe points. They keep the reference's values, so the reference is closed after
     // (decoded, a hairy scene's is hundreds of MB).
@@ -222,8 +234,10 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     }
     {
         std::ostringstream os;
-        os << "reference baked in " << std::fixed << std::setprecision(2) << summary.seconds << " s; "
-           << result.cameraProbes << " probe points from the camera, " << result.lightProbes << " in the light's view";
+        if (result.referenceMap.empty()) {
+            os << "reference baked in " << std::fixed << std::setprecision(2) << summary.seconds << " s; ";
+        }
+        os << result.cameraProbes << " probe points from the camera, " << result.lightProbes << " in the light's view";
         log(os.str());
     }
     LookupOptions lookup;
@@ -242,14 +256,16 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     };
     BakeSettings halfSamples = ref;
     halfSamples.samples = std::max(1, static_cast<int>(std::lround(ref.samples / std::sqrt(2.0))));
-    result.selfErrorSamples = selfError(halfSamples, "reference_half_samples.dtex");
-    result.halfSamples = halfSamples.samples;
-    if (result.hasVolumes) {
-        BakeSettings doubleStep = ref;
-        setVolumeStep(doubleStep, 2.0 * ref.volumeStep);
-        result.selfErrorStep = selfError(doubleStep, "reference_double_step.dtex");
+    if (result.referenceMap.empty()) {
+        result.selfErrorSamples = selfError(halfSamples, "reference_half_samples.dtex");
+        result.halfSamples = halfSamples.samples;
+        if (result.hasVolumes) {
+            BakeSettings doubleStep = ref;
+            setVolumeStep(doubleStep, 2.0 * ref.volumeStep);
+            result.selfErrorStep = selfError(doubleStep, "reference_double_step.dtex");
+        }
     }
-    {
+    if (result.referenceMap.empty()) {
         std::ostringstream os;
         os << "reference self-check: p99 " << result.selfErrorSamples.p99 << " against " << halfSamples.samples << "x"
            << halfSamples.samples << " samples";
@@ -279,22 +295,31 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     };
     add("scene", base.samples, h, base.epsilon, sceneMin);
     for (const int n : {1, 2, 4, 8}) {
+        if (options.sceneOnly) {
+            break;
+        }
         add("samples", n, h, base.epsilon);
     }
-    if (result.hasVolumes) { // the step means nothing without volumes
+    if (result.hasVolumes && !options.sceneOnly) { // the step means nothing without volumes
         for (const double f : {4.0, 2.0, 1.0, 0.5}) {
             add("volume_step", base.samples, f * h, base.epsilon);
         }
     }
     for (const float e : {0.1f, 0.05f, 0.02f, 0.01f, 0.005f, 0.002f}) {
+        if (options.sceneOnly) {
+            break;
+        }
         add("epsilon", base.samples, h, e);
     }
     // Adaptive sampling against the uniform 4x4 and 8x8 runs above, at the scene's epsilon
     // (which is also the spread that refines a pixel).
     for (const auto& [from, to] : {std::pair<int, int>{1, 4}, {2, 8}, {1, 8}}) {
+        if (options.sceneOnly) {
+            break;
+        }
         add("adaptive", to, h, base.epsilon, from);
     }
-    if (!options.quick) {
+    if (!options.quick && !options.sceneOnly) {
         const std::vector<double> steps =
             result.hasVolumes ? std::vector<double>{2.0, 1.0, 0.5} : std::vector<double>{1.0};
         for (const int n : {2, 4, 8}) {
@@ -358,13 +383,18 @@ void writeStudy(const StudyResult& result, const StudyOptions& options, const St
     json j;
     j["scene"] = result.scene;
     j["base"] = settingsJson(result.base, result.hasVolumes);
-    json ref = settingsJson(result.reference, result.hasVolumes);
-    ref["bake_seconds"] = result.referenceSeconds;
-    ref["compression_error"] = result.referenceCompressionError;
-    ref["self_error"] = {{"half_samples", statsJson(result.selfErrorSamples)}};
-    ref["self_error"]["half_samples"]["samples"] = result.halfSamples;
-    if (result.hasVolumes) {
-        ref["self_error"]["double_step"] = statsJson(result.selfErrorStep);
+    json ref;
+    if (result.referenceMap.empty()) {
+        ref = settingsJson(result.reference, result.hasVolumes);
+        ref["bake_seconds"] = result.referenceSeconds;
+        ref["compression_error"] = result.referenceCompressionError;
+        ref["self_error"] = {{"half_samples", statsJson(result.selfErrorSamples)}};
+        ref["self_error"]["half_samples"]["samples"] = result.halfSamples;
+        if (result.hasVolumes) {
+            ref["self_error"]["double_step"] = statsJson(result.selfErrorStep);
+        }
+    } else {
+        ref = {{"file", result.referenceMap}, {"self_error", nullptr}};
     }
     j["reference"] = ref;
     j["lookup"] = {{"filter", filterJson(options.lookupFilter)}, {"bias", 0.0}};
@@ -473,6 +503,10 @@ std::string studyTable(const StudyResult& r)
                       double(run.fileBytes) / 1048576.0, static_cast<unsigned long long>(run.nodes), run.lookupNs,
                       run.mapError.p99, run.mapError.max, run.shadowError.mean, front ? "pareto" : "");
         os << line;
+    }
+    if (!r.referenceMap.empty()) {
+        os << "reference: " << r.referenceMap << " (given; its own error not measured)\n";
+        return os.str();
     }
     std::snprintf(line, sizeof line,
                   "reference: %dx%d samples%s, epsilon %g, %.2f s; its own error (p99) %.5f against %dx%d samples",

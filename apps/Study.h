@@ -28,6 +28,11 @@ struct StudyOptions
     float referenceEpsilon = 1e-4f;
     PixelFilter lookupFilter{FilterType::Triangle, 2.0}; ///< how runs and reference are looked up
     bool keepMaps = false;     ///< keep every run's map in DIR/maps (else only the reference)
+    /// A map of the same scene, light and resolution to measure against instead of baking a
+    /// reference (a kept study reference, a production gold map): its own error is not known
+    /// to the study, and is reported as such.
+    std::string referenceMap;
+    bool sceneOnly = false;    ///< one run: the scene's own settings (to measure a choice)
     std::string plotScript;    ///< scripts/plot_study.py; empty: found next to the binary or in the source tree
     std::uint32_t probeSeed = 1;
 };
@@ -51,7 +56,8 @@ struct StudyResult
 {
     std::string scene;
     BakeSettings base;      ///< the scene's own settings (threads from the options)
-    BakeSettings reference; ///< what the reference was baked with
+    BakeSettings reference; ///< what the reference was baked with (unknown if given)
+    std::string referenceMap; ///< the given reference, or empty: baked by the study
     double referenceSeconds = 0;
     double referenceCompressionError = 0; ///< measured by its bake, at most referenceEpsilon
     /// The reference against two of half its cost (about half the rays; twice the step when

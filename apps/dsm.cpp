@@ -681,6 +681,9 @@ int main(int argc, char** argv)
         ->capture_default_str()
         ->check(CLI::Range(1e-3, 64.0));
     studyCmd->add_flag("--keep-maps", studyArgs.options.keepMaps, "keep every run's map in DIR/maps");
+    studyCmd->add_option("--reference", studyArgs.options.referenceMap,
+                         "MAP: measure against this map of the same light instead of baking a reference");
+    studyCmd->add_flag("--scene-only", studyArgs.options.sceneOnly, "one run: the scene's own settings");
     studyCmd->add_flag("-q,--quiet", studyArgs.quiet, "print nothing but errors");
 
     std::string exampleDir = "example";

@@ -68,8 +68,8 @@ def main(argv):
         ax.set_xlabel(xlabel)
         ax.set_ylabel("map error, p99 of |V - V_reference|")
         ax.grid(True, which="both", alpha=0.3)
-    self_error = study["reference"]["self_error"]
-    ref_err = max(v["p99"] for v in self_error.values())
+    self_error = study["reference"].get("self_error") or {}
+    ref_err = max([v["p99"] for v in self_error.values()] or [0.0])
     for ax in axes:
         ax.axhline(max(ref_err, floor), color="grey", ls="--", lw=0.8, label="reference's own error")
     axes[0].legend(fontsize=8)

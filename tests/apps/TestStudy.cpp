@@ -143,6 +143,33 @@ TEST_CASE("dsm study on a smooth slab: the step's error follows the trapezoid ru
     CHECK(study["reference"]["self_error"].contains("double_step"));
     CHECK(study["probes"]["light"].get<int>() >= 200); // no camera: all from the light's view
 
+    // Measured again against the kept reference, the scene's own run alone: the same probes
+    // (the same map and seed), the same bake, so the same errors.
+    {
+        const std::string again = tmpPath("study_slab_again");
+        std::filesystem::remove_all(again);
+        const RunResult g = runDsm("study '" + scene + "' -o '" + again + "' --probes 300 --threads 2 --scene-only" +
+                                   " --reference '" + dir + "/maps/reference.dtex'");
+        INFO(g.err);
+        REQUIRE(g.code == 0);
+        const json second = json::parse(readText(again + "/study.json"));
+        REQUIRE(second["runs"].size() == 1);
+        CHECK(second["reference"]["self_error"].is_null());
+        CHECK(second["reference"]["file"].get<std::string>().find("reference.dtex") != std::string::npos);
+        const json& firstScene = study["runs"][0];
+        REQUIRE(firstScene["knob"] == "scene");
+        for (const char* stat : {"max", "mean", "p99"}) {
+            CHECK(second["runs"][0]["map_error"][stat].get<double>() == firstScene["map_error"][stat].get<double>());
+        }
+        // A map of another resolution is no reference for this scene.
+        const std::string other = tmpPath("study_slab_other.dtex");
+        REQUIRE(runDsm("bake '" + scene + "' -o '" + other + "' --resolution 8 8 -q").code == 0);
+        const RunResult bad =
+            runDsm("study '" + scene + "' -o '" + again + "' --scene-only --reference '" + other + "'");
+        CHECK(bad.code == 1);
+        CHECK(bad.err.find("same light") != std::string::npos);
+    }
+
     std::map<double, double> byStep;    // map_error max of the step runs
     std::map<float, double> byEpsilon; // and of the epsilon runs
     double sceneError = -1;
