@@ -73,7 +73,9 @@ public:
     }
 
     // The light reaching world point p, per channel, and the unit direction towards it.
-    void light(const Vec3& p, RenderWorker& w, double* out, Vec3& towardsLight) const
+    // @a normal: the surface's at p, for the self-shadowing bias; null inside a volume, which
+    // has no surface to shadow itself (no bias there unless one was given).
+    void light(const Vec3& p, const Vec3* normal, RenderWorker& w, double* out, Vec3& towardsLight) const
     {
         ++w.shadingPoints;
         const LightDesc& d = mScene.light;
@@ -102,7 +104,16 @@ public:
             return;
         }
         if (mSettings.shadows == ShadowMode::Dsm) {
-            const auto v = mMap->visibilityRgb(p, mSettings.lookup, w.context);
+            LookupOptions lookup = mSettings.lookup;
+            if (lookup.autoBias) {
+                if (normal) {
+                    lookup.normal = *normal;
+                } else {
+                    lookup.autoBias = false;
+                    lookup.bias = 0.0;
+                }
+            }
+            const auto v = mMap->visibilityRgb(p, lookup, w.context);
             for (int c = 0; c < 3; ++c) {
                 out[c] = v[c];
             }
@@ -170,14 +181,16 @@ private:
                     ++h;
                 }
                 const Vec3 p = ray.at(z0);
-                light(p, w, lightRgb, towards);
-                const double cosine = h < normals.size() ? std::abs(dot(normals[h], towards)) : 1.0;
+                const Vec3* normal = h < normals.size() ? &normals[h] : nullptr;
+                const Vec3 none(0, 0, 0); // a surface without a normal: the map's 45-degree bias
+                light(p, normal ? normal : &none, w, lightRgb, towards);
+                const double cosine = normal ? std::abs(dot(*normal, towards)) : 1.0;
                 for (int c = 0; c < 3; ++c) {
                     color[c] += drop[c] * SURFACE_ALBEDO * (AMBIENT + lightRgb[c] * cosine);
                 }
             } else { // a volume segment, lit at its middle
                 const Vec3 p = ray.at(0.5 * (z0 + z1));
-                light(p, w, lightRgb, towards);
+                light(p, nullptr, w, lightRgb, towards);
                 for (int c = 0; c < 3; ++c) {
                     color[c] += drop[c] * VOLUME_ALBEDO * (AMBIENT + lightRgb[c]);
                 }

@@ -405,18 +405,48 @@ int runDump(const std::string& path, int i, int j, bool asJson)
 struct LookupArgs
 {
     std::string map, points;
-    std::vector<double> world;
-    std::string filter = "box";
-    double width = 1.0, bias = 0.0;
+    std::vector<double> world, normal;
+    std::string filter;          ///< empty: the map's recommended lookup filter
+    double width = -1;           ///< < 0: that filter's width (or 2 for a named filter)
+    std::optional<double> bias;  ///< unset: the map's self-shadowing bias for each point
     bool json = false;
 };
+
+// A lookup filter from --filter/--width, defaulting to the map's recommended one.
+PixelFilter lookupFilterFor(const DeepShadowMap* map, const std::string& name, double width)
+{
+    const PixelFilter recommended = map ? map->recommendedLookupFilter() : PixelFilter(FilterType::Triangle, 2.0);
+    if (name.empty()) {
+        return width > 0 ? PixelFilter(recommended.type(), width) : recommended;
+    }
+    return PixelFilter::parse(name, width > 0 ? width : 2.0);
+}
+
+void checkBias(double bias)
+{
+    if (!(bias >= 0.0) || !std::isfinite(bias)) {
+        DSM_THROW(ValueError, "--bias is " << bias << "; expected a finite depth >= 0");
+    }
+}
 
 int runLookup(const LookupArgs& a)
 {
     const DeepShadowMap map(a.map);
     LookupOptions options;
-    options.filter = PixelFilter::parse(a.filter, a.width);
-    options.bias = a.bias;
+    options.filter = lookupFilterFor(&map, a.filter, a.width);
+    if (a.bias) {
+        checkBias(*a.bias);
+        options.bias = *a.bias;
+    } else {
+        options.autoBias = true; // the map's estimate, slope-scaled by --normal when given
+    }
+    if (!a.normal.empty()) {
+        options.normal = Vec3(a.normal[0], a.normal[1], a.normal[2]);
+        if (!(std::isfinite(length(options.normal)) && length(options.normal) > 0.0)) {
+            DSM_THROW(ValueError, "--normal is " << a.normal[0] << " " << a.normal[1] << " " << a.normal[2]
+                                                 << "; expected a finite non-zero vector");
+        }
+    }
     LookupContext context;
     auto print = [&](const Vec3& p) {
         const auto v = map.visibilityRgb(p, options, context);
@@ -467,8 +497,9 @@ int runLookup(const LookupArgs& a)
 
 struct RenderArgs
 {
-    std::string scene, map, output, shadows = "dsm", filter = "triangle";
-    double width = 2.0, bias = 0.02, step = -1, cacheMb = -1;
+    std::string scene, map, output, shadows = "dsm", filter; ///< filter empty: the map's lookup_filter
+    double width = -1, step = -1, cacheMb = -1;
+    std::optional<double> bias; ///< unset: each surface point's own (DeepShadowMap::selfShadowBias)
     int threads = 0;
     bool compare = false;
 };
@@ -487,9 +518,13 @@ int runRender(const RenderArgs& a)
         resolveAutoVolumeSteps(scene.bakeScene(), steps);
         settings.volumeStep = steps.volumeStep;
     }
-    settings.lookup.filter = PixelFilter::parse(a.filter, a.width);
-    settings.lookup.bias = a.bias;
-    settings.raytraceBias = a.bias;
+    if (a.bias) {
+        checkBias(*a.bias);
+        settings.lookup.bias = *a.bias;
+        settings.raytraceBias = *a.bias;
+    } else {
+        settings.lookup.autoBias = true; // per surface point, slope-scaled by its normal
+    }
     if (a.shadows != "dsm" && a.shadows != "raytrace") {
         DSM_THROW(ValueError, "--shadows is '" << a.shadows << "'; expected dsm or raytrace");
     }
@@ -505,6 +540,7 @@ int runRender(const RenderArgs& a)
         }
         map = std::make_unique<DeepShadowMap>(a.map, options);
     }
+    settings.lookup.filter = lookupFilterFor(map.get(), a.filter, a.width);
     auto one = [&](ShadowMode mode, RenderStats& stats) {
         settings.shadows = mode;
         return render(scene, map.get(), settings, stats);
@@ -621,9 +657,15 @@ int main(int argc, char** argv)
     auto* worldOpt = lookup->add_option("--world", lookupArgs.world, "X Y Z: one world point")->expected(3);
     auto* pointsOpt = lookup->add_option("--points", lookupArgs.points, "file of 'x y z' lines, or - for stdin");
     worldOpt->excludes(pointsOpt);
-    lookup->add_option("--filter", lookupArgs.filter, "box, triangle (bilinear) or gaussian");
-    lookup->add_option("--width", lookupArgs.width, "filter width in pixels")->check(CLI::Range(1e-3, 1024.0));
-    lookup->add_option("--bias", lookupArgs.bias, "depth bias against self-shadowing");
+    lookup->add_option("--filter", lookupArgs.filter,
+                       "box, triangle (bilinear) or gaussian (default: the map's lookup_filter, triangle 2)");
+    lookup->add_option("--width", lookupArgs.width, "filter width in pixels (default: the map's, or 2)")
+        ->check(CLI::Range(1e-3, 1024.0));
+    lookup->add_option("--bias", lookupArgs.bias,
+                       "depth bias against self-shadowing (default: the map's own for each point, for a surface at "
+                       "45 degrees or along --normal; 0 for points inside volumes)");
+    lookup->add_option("--normal", lookupArgs.normal, "NX NY NZ: the surface normal at the points, for the bias")
+        ->expected(3);
     lookup->add_flag("--json", lookupArgs.json, "print JSON, one object a line");
 
     RenderArgs renderArgs;
@@ -633,9 +675,13 @@ int main(int argc, char** argv)
     renderCmd->add_option("-o,--output", renderArgs.output, "image to write (.exr or .png)")->required();
     renderCmd->add_option("--shadows", renderArgs.shadows, "dsm (map lookups) or raytrace (trace every shadow ray)");
     renderCmd->add_flag("--compare", renderArgs.compare, "render both ways; print times and the difference");
-    renderCmd->add_option("--filter", renderArgs.filter, "lookup filter: box, triangle or gaussian");
-    renderCmd->add_option("--width", renderArgs.width, "lookup filter width in pixels")->check(CLI::Range(1e-3, 64.0));
-    renderCmd->add_option("--bias", renderArgs.bias, "shadow depth bias")->check(CLI::Range(0.0, 1e6));
+    renderCmd->add_option("--filter", renderArgs.filter,
+                          "lookup filter: box, triangle or gaussian (default: the map's lookup_filter, triangle 2)");
+    renderCmd->add_option("--width", renderArgs.width, "lookup filter width in pixels (default: the map's, or 2)")
+        ->check(CLI::Range(1e-3, 64.0));
+    renderCmd->add_option("--bias", renderArgs.bias,
+                          "shadow depth bias (default: each surface point's own from the map, slope-scaled by its "
+                          "normal; traced shadows 0.001)");
     renderCmd->add_option("--step", renderArgs.step, "volume step for camera and shadow rays");
     renderCmd->add_option("--threads", renderArgs.threads, "worker threads (0: all)")->check(CLI::Range(0, 1024));
     renderCmd->add_option("--cache-mb", renderArgs.cacheMb,

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
+#include <sstream>
 #include <vector>
 
 namespace dsm {
@@ -63,6 +65,28 @@ DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions
         mTileShiftY = (1 << shift) == mTileHeight ? shift : mTileShiftY;
     }
     mInterpretation = h.interpretation;
+    // What the bake recorded for readers ("type width"); maps without it keep the defaults.
+    auto parseFilter = [](const std::string& text, PixelFilter& out) {
+        std::istringstream in(text);
+        std::string type;
+        double width = 0;
+        if (in >> type >> width) {
+            try {
+                out = PixelFilter::parse(type, width);
+                return true;
+            } catch (const ValueError&) {
+            }
+        }
+        return false;
+    };
+    for (const auto& [key, value] : h.metadata) {
+        PixelFilter f;
+        if (key == "filter" && parseFilter(value, f)) {
+            mBakeFilterRadius = f.radius();
+        } else if (key == "lookup_filter" && parseFilter(value, f)) {
+            mLookupFilter = f;
+        }
+    }
     mEmptyTile.resize(h.tileCount);
     for (std::uint32_t t = 0; t < h.tileCount; ++t) {
         mEmptyTile[t] = mSource->isEmpty(static_cast<int>(t)) ? 1 : 0;
@@ -111,6 +135,45 @@ RasterPoint DeepShadowMap::worldToRaster(const Vec3& p) const
     r.y = hy / hw;
     r.valid = std::isfinite(r.x) && std::isfinite(r.y);
     return r;
+}
+
+double DeepShadowMap::selfShadowBias(const Vec3& p, const Vec3* normal, const PixelFilter& lookupFilter) const
+{
+    // Gradients of raster x, raster y and depth with respect to the world point, by central
+    // differences (exact for a directional light's affine map, and to O(h^2) for a spot's).
+    const RasterPoint r = worldToRaster(p);
+    if (!r.valid) {
+        return 0.0;
+    }
+    const double scale = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z), 1.0});
+    const double h = std::max(1e-4 * (std::abs(r.depth) + 1e-3), 1e-9 * scale);
+    Vec3 gx, gy, gz;
+    for (int a = 0; a < 3; ++a) {
+        const Vec3 e(a == 0 ? h : 0.0, a == 1 ? h : 0.0, a == 2 ? h : 0.0);
+        const RasterPoint hi = worldToRaster(p + e), lo = worldToRaster(p - e);
+        if (!hi.valid || !lo.valid) {
+            return 0.0;
+        }
+        const double dx = (hi.x - lo.x) / (2 * h), dy = (hi.y - lo.y) / (2 * h), dz = (hi.depth - lo.depth) / (2 * h);
+        (a == 0 ? gx.x : a == 1 ? gx.y : gx.z) = dx;
+        (a == 0 ? gy.x : a == 1 ? gy.y : gy.z) = dy;
+        (a == 0 ? gz.x : a == 1 ? gz.y : gz.z) = dz;
+    }
+    const double reach = mBakeFilterRadius + lookupFilter.radius(); // pixels the step spreads over
+    // Depth per raster pixel of a surface at 45 degrees: the pixel's world size, in depth.
+    const double perPixel = length(gz) / std::max(length(gx), length(gy));
+    double slope = 1.0; // |dz/dx| + |dz/dy| in units of perPixel
+    if (normal && dot(*normal, *normal) > 0.0) {
+        // On the tangent plane (n . v = 0) a raster offset (dx, dy) moves depth by
+        // a dx + b dy, where gz = a gx + b gy + c n: solve the 3x3 system by Cramer's rule.
+        const Vec3 n = normalize(*normal);
+        const double det = dot(gx, cross(gy, n));
+        const double a = dot(gz, cross(gy, n)), b = dot(gx, cross(gz, n));
+        slope = std::abs(det) > 0.0 ? (std::abs(a) + std::abs(b)) / std::abs(det) / perPixel : INFINITY;
+        slope = std::min(slope, 4.0);
+    }
+    const double ulps = 8.0 * std::abs(r.depth) * std::numeric_limits<float>::epsilon();
+    return reach * slope * perPixel + ulps;
 }
 
 const DeepTile* DeepShadowMap::tileFor(int tileIndex, LookupContext& context) const
@@ -359,7 +422,13 @@ float DeepShadowMap::visibility(const Vec3& worldPoint, const LookupOptions& opt
         return 1.0f;
     }
     float v[MAX_CHANNELS];
-    lookupRaster(rp.x, rp.y, rp.depth, options, context, v);
+    if (options.autoBias) {
+        LookupOptions biased = options;
+        biased.bias = selfShadowBias(worldPoint, &options.normal, options.filter);
+        lookupRaster(rp.x, rp.y, rp.depth, biased, context, v);
+    } else {
+        lookupRaster(rp.x, rp.y, rp.depth, options, context, v);
+    }
     return mChannels == 1 ? v[0] : (v[0] + v[1] + v[2]) / 3.0f;
 }
 
@@ -376,7 +445,13 @@ std::array<float, 3> DeepShadowMap::visibilityRgb(const Vec3& worldPoint, const 
     if (!rp.valid) {
         return rgb;
     }
-    lookupRaster(rp.x, rp.y, rp.depth, options, context, rgb.data());
+    if (options.autoBias) {
+        LookupOptions biased = options;
+        biased.bias = selfShadowBias(worldPoint, &options.normal, options.filter);
+        lookupRaster(rp.x, rp.y, rp.depth, biased, context, rgb.data());
+    } else {
+        lookupRaster(rp.x, rp.y, rp.depth, options, context, rgb.data());
+    }
     if (mChannels == 1) {
         rgb[1] = rgb[2] = rgb[0];
     }

@@ -40,6 +40,10 @@ struct LookupOptions
     /// surface exactly at a step would otherwise shadow itself (evaluation returns the
     /// value after a step). In light-space depth units.
     double bias = 0.0;
+    /// World-point lookups only: replace @c bias by the map's own estimate for the point
+    /// (DeepShadowMap::selfShadowBias), slope-scaled by @c normal when it is not zero.
+    bool autoBias = false;
+    Vec3 normal{0, 0, 0}; ///< the surface's world-space normal at the point, for autoBias (either side)
 };
 
 /// A pixel's depth range: its first and last node depths.
@@ -118,6 +122,22 @@ public:
     /// Projects a world point into the map (see the class comment for the conventions).
     RasterPoint worldToRaster(const Vec3& worldPoint) const;
 
+    /// The lookup filter the bake recommends (its `lookup_filter` metadata; a width-2
+    /// triangle, bilinear, for maps without it).
+    const PixelFilter& recommendedLookupFilter() const { return mLookupFilter; }
+    /// The radius in pixels of the filter the map was baked with (its `filter` metadata; 1,
+    /// the default Gaussian's, for maps without it).
+    double bakeFilterRadius() const { return mBakeFilterRadius; }
+
+    /// @brief The depth bias a surface at @a worldPoint needs not to shadow itself: its own
+    /// step is spread over the bake's and the lookup's filter footprints, R = bake radius +
+    /// lookup radius pixels, across which a surface of normal n moves in depth by up to
+    /// R (|dz/dx| + |dz/dy|) (dz/dx, dz/dy: its depth per raster pixel, from the map's own
+    /// matrices at that point), capped at a slope of 4 (76 degrees: grazing surfaces are
+    /// dark anyway). Without a normal (null or zero), a surface at 45 degrees: R pixels'
+    /// world size in depth. Plus a few float ulps of the depth. docs/LOOKUP.md.
+    double selfShadowBias(const Vec3& worldPoint, const Vec3* normal, const PixelFilter& lookupFilter) const;
+
     /// @brief Filtered grey visibility at a world point: for an RGB map, the mean of the
     /// channels. Hot path: no validation.
     /// @throw FormatError only if a tile it loads is corrupt
@@ -174,6 +194,8 @@ private:
     int mWidth, mHeight, mChannels, mTileWidth, mTileHeight, mTilesX;
     int mTileShiftX = -1, mTileShiftY = -1; // log2 of the tile size, -1 if not a power of two
     Interpretation mInterpretation;
+    PixelFilter mLookupFilter{FilterType::Triangle, 2.0};
+    double mBakeFilterRadius = 1.0;
 };
 
 } // namespace dsm

@@ -188,9 +188,29 @@ TEST_CASE("dsm lookup gives the analytic visibility at world points", "[apps][lo
     CHECK(std::stod(r.out) == Approx(BEHIND_BOTH).margin(1e-4));
     CHECK(lineCount(r.out) == 1);
 
-    // Between the quad and the slab, and in the middle of the slab.
+    // On the opaque ground (y = -0.5, facing the light): the default bias, the map's own for a
+    // surface there, reads the light that reaches it, not the ground's own step; with no bias
+    // the ground shadows itself. Along the ground's normal the bias is a few float ulps only.
+    r = runDsm("lookup '" + map + "' --world 0.3 -0.5 0.2");
+    REQUIRE(r.code == 0);
+    CHECK(std::stod(r.out) == Approx(BEHIND_BOTH).margin(1e-4));
+    r = runDsm("lookup '" + map + "' --world 0.3 -0.5 0.2 --normal 0 1 0");
+    REQUIRE(r.code == 0);
+    CHECK(std::stod(r.out) == Approx(BEHIND_BOTH).margin(1e-4));
+    r = runDsm("lookup '" + map + "' --world 0.3 -0.5 0.2 --bias 0");
+    REQUIRE(r.code == 0);
+    CHECK(std::stod(r.out) == Approx(0.0).margin(1e-4));
+    for (const char* bad : {"--bias -1", "--bias nan", "--normal 0 0 0", "--normal nan 1 0"}) {
+        r = runDsm("lookup '" + map + "' --world 0.3 -0.5 0.2 " + bad);
+        INFO(bad);
+        CHECK(r.code != 0);
+        CHECK(lineCount(r.err) == 1);
+    }
+
+    // Between the quad and the slab, and in the middle of the slab: points in a volume, where
+    // no surface can shadow itself, take no bias.
     writeText(tmpPath("points.txt"), "0.3 4 0.2\n# a comment\n\n-1 2 1\n1.5 0 -1.5\n");
-    r = runDsm("lookup '" + map + "' --points '" + tmpPath("points.txt") + "'");
+    r = runDsm("lookup '" + map + "' --points '" + tmpPath("points.txt") + "' --bias 0");
     REQUIRE(r.code == 0);
     REQUIRE(lineCount(r.out) == 3);
     double a, b, c;
@@ -389,6 +409,87 @@ TEST_CASE("dsm render: map shadows match traced shadows away from shadow edges",
     // V = 0.18. The map agrees at both (checked above, as they are flat).
     CHECK(traced.at(sx, sy, 0) < 0.5 * traced.at(lx, ly, 0));
     CHECK(mapped.at(sx, sy, 0) < 0.5 * mapped.at(lx, ly, 0));
+}
+
+namespace {
+
+// A ground tilted 10 degrees and a ball under a light 42 degrees off vertical, a 128^2 map
+// over 6 units, every bake and lookup setting at its default: the scene of issue 13's acne.
+const char* ACNE_SCENE = R"({
+  "light": {"type": "directional", "from": [6, 7, 2], "to": [0, 0, 0], "up": [0, 0, 1], "size": [6, 6],
+            "near": 0.1, "far": 30},
+  "camera": {"from": [5, 4, 6], "to": [0, 0.5, 0], "fov": 45, "resolution": [160, 120]},
+  "map": {"resolution": [128, 128]},
+  "objects": [
+    {"type": "quad", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [8, 8],
+     "transform": {"rotate": [10, 1, 0, 0]}},
+    {"type": "sphere", "center": [0, 1, 0], "radius": 0.8}
+  ]
+})";
+
+// Over the pixels where the traced image is flat (its 5 x 5 neighbourhood within 0.05, so no
+// shadow edge, silhouette or terminator), the rms and the standard deviation of map minus
+// traced: speckle shows in the second even where the first is small.
+void flatDifference(const RgbImage& map, const RgbImage& traced, double& rms, double& deviation, int& count)
+{
+    double sum = 0, sum2 = 0;
+    count = 0;
+    for (int y = 2; y + 2 < traced.height; ++y) {
+        for (int x = 2; x + 2 < traced.width; ++x) {
+            float lo = 1e30f, hi = -1e30f;
+            for (int dy = -2; dy <= 2; ++dy) {
+                for (int dx = -2; dx <= 2; ++dx) {
+                    lo = std::min(lo, traced.at(x + dx, y + dy, 1));
+                    hi = std::max(hi, traced.at(x + dx, y + dy, 1));
+                }
+            }
+            if (hi - lo > 0.05f) {
+                continue;
+            }
+            const double d = double(map.at(x, y, 1)) - traced.at(x, y, 1);
+            sum += d;
+            sum2 += d * d;
+            ++count;
+        }
+    }
+    rms = std::sqrt(sum2 / std::max(count, 1));
+    const double mean = sum / std::max(count, 1);
+    deviation = std::sqrt(std::max(0.0, sum2 / std::max(count, 1) - mean * mean));
+}
+
+} // namespace
+
+TEST_CASE("dsm render at its defaults: no shadow acne on a slanted ground and a ball", "[apps][render][acne]")
+{
+    // And the same under a spot light, whose pixels grow with depth (moire rings, before).
+    const bool spot = GENERATE(false, true);
+    std::string text = ACNE_SCENE;
+    if (spot) {
+        const std::string from = R"("type": "directional")", size = R"("size": [6, 6],)";
+        text.replace(text.find(from), from.size(), R"("type": "spot", "fov": 70)");
+        text.erase(text.find(size), size.size());
+    }
+    const std::string scene = tmpPath(spot ? "acne_spot.json" : "acne.json"), map = tmpPath("acne.dtex");
+    writeText(scene, text);
+    INFO((spot ? "spot light" : "directional light"));
+    REQUIRE(runDsm("bake '" + scene + "' -o '" + map + "' -q").code == 0);
+    REQUIRE(runDsm("render '" + scene + "' --map '" + map + "' -o '" + tmpPath("acne_dsm.exr") + "'").code == 0);
+    REQUIRE(runDsm("render '" + scene + "' --shadows raytrace -o '" + tmpPath("acne_traced.exr") + "'").code == 0);
+    REQUIRE(runDsm("render '" + scene + "' --map '" + map + "' -o '" + tmpPath("acne_fixed.exr") + "' --bias 0.02")
+                .code == 0);
+    const RgbImage dsmImage = readExr(tmpPath("acne_dsm.exr")), traced = readExr(tmpPath("acne_traced.exr")),
+                   fixedBias = readExr(tmpPath("acne_fixed.exr"));
+    double rms, deviation, fixedRms, fixedDeviation;
+    int count, fixedCount;
+    flatDifference(dsmImage, traced, rms, deviation, count);
+    flatDifference(fixedBias, traced, fixedRms, fixedDeviation, fixedCount);
+    INFO("defaults: rms " << rms << ", deviation " << deviation << " over " << count << " flat pixels; bias 0.02: rms "
+                          << fixedRms << ", deviation " << fixedDeviation);
+    CHECK(count > 5000);
+    CHECK(rms <= 0.015);
+    CHECK(deviation <= 0.01);
+    // The old fixed bias of 0.02 world units speckled here: the test can tell.
+    CHECK(fixedRms > 0.03);
 }
 
 TEST_CASE("dsm refuses bad scenes with one line naming the file and the JSON path", "[apps][errors]")

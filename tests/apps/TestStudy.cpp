@@ -258,7 +258,7 @@ std::vector<double> lookUpPoints(const std::string& map, const std::vector<Vec3>
     for (const Vec3& p : points) {
         input << p.x << " " << p.y << " " << p.z << "\n";
     }
-    const RunResult r = runDsm("lookup '" + map + "' --points - --filter triangle --width 2", input.str());
+    const RunResult r = runDsm("lookup '" + map + "' --points - --filter triangle --width 2 --bias 0", input.str());
     REQUIRE(r.code == 0);
     std::istringstream in(r.out);
     std::vector<double> v;
