@@ -199,6 +199,20 @@ inline float valueAt(const TransmittanceFunction& f, double z, int c, bool left,
 bool disagree(const TransmittanceFunction* const* f, int n, double shift, double shiftSlope, double threshold,
               Worker& w)
 {
+    // Beyond every node (and every node shifted) each function is its last value: if those
+    // already disagree, nothing needs sorting (smoke, and most edges, end here).
+    for (int c = 0; c < MAX_CHANNELS; ++c) {
+        double hi = 0.0, lo = 1.0;
+        for (int k = 0; k < n; ++k) {
+            const TransmittanceFunction& fk = *f[k];
+            const double v = fk.empty() ? 1.0 : fk.value(fk.size() - 1, fk.channels() == 1 ? 0 : c);
+            hi = std::max(hi, v);
+            lo = std::min(lo, v);
+        }
+        if (hi - lo > threshold) {
+            return true;
+        }
+    }
     w.depths.clear();
     int channels = 1;
     for (int k = 0; k < n; ++k) {
