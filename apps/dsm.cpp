@@ -27,10 +27,25 @@
 #include <iostream>
 #include <optional>
 #include <sstream>
+#include <stdexcept>
 #include <unistd.h>
 #include <vector>
 
 namespace {
+
+/// A bad argument (exit 2, as the README says), as opposed to bad input (exit 1).
+struct UsageError : std::runtime_error
+{
+    using std::runtime_error::runtime_error;
+};
+
+#define DSM_USAGE(message)                                                                                             \
+    do {                                                                                                               \
+        std::ostringstream usageMessage_;                                                                              \
+        usageMessage_ << message;                                                                                      \
+        throw UsageError(usageMessage_.str());                                                                         \
+    } while (false)
+
 
 using namespace dsm;
 using nlohmann::json;
@@ -146,7 +161,7 @@ bool parseStepOption(const std::string& text, double& step)
     char* end = nullptr;
     step = std::strtod(text.c_str(), &end);
     if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(step) || !(step > 0.0)) {
-        DSM_THROW(ValueError, "--step is '" << text << "'; expected auto or a number of world units > 0");
+        DSM_USAGE("--step is '" << text << "'; expected auto or a number of world units > 0");
     }
     return true;
 }
@@ -182,7 +197,7 @@ int runBake(const BakeOptions& o)
     }
     if (o.minSamples >= 0) {
         if (o.minSamples > 0 && o.minSamples >= s.samples) {
-            DSM_THROW(ValueError, "--min-samples is " << o.minSamples << " but samples is " << s.samples
+            DSM_USAGE("--min-samples is " << o.minSamples << " but samples is " << s.samples
                                                       << "; adaptive sampling refines from fewer samples to more");
         }
         s.minSamples = o.minSamples;
@@ -425,7 +440,7 @@ PixelFilter lookupFilterFor(const DeepShadowMap* map, const std::string& name, d
 void checkBias(double bias)
 {
     if (!(bias >= 0.0) || !std::isfinite(bias)) {
-        DSM_THROW(ValueError, "--bias is " << bias << "; expected a finite depth >= 0");
+        DSM_USAGE("--bias is " << bias << "; expected a finite depth >= 0");
     }
 }
 
@@ -443,7 +458,7 @@ int runLookup(const LookupArgs& a)
     if (!a.normal.empty()) {
         options.normal = Vec3(a.normal[0], a.normal[1], a.normal[2]);
         if (!(std::isfinite(length(options.normal)) && length(options.normal) > 0.0)) {
-            DSM_THROW(ValueError, "--normal is " << a.normal[0] << " " << a.normal[1] << " " << a.normal[2]
+            DSM_USAGE("--normal is " << a.normal[0] << " " << a.normal[1] << " " << a.normal[2]
                                                  << "; expected a finite non-zero vector");
         }
     }
@@ -526,13 +541,13 @@ int runRender(const RenderArgs& a)
         settings.lookup.autoBias = true; // per surface point, slope-scaled by its normal
     }
     if (a.shadows != "dsm" && a.shadows != "raytrace") {
-        DSM_THROW(ValueError, "--shadows is '" << a.shadows << "'; expected dsm or raytrace");
+        DSM_USAGE("--shadows is '" << a.shadows << "'; expected dsm or raytrace");
     }
     const bool needMap = a.shadows == "dsm" || a.compare;
     std::unique_ptr<DeepShadowMap> map;
     if (needMap) {
         if (a.map.empty()) {
-            DSM_THROW(ValueError, "rendering with deep shadow map shadows needs --map MAP.dtex");
+            DSM_USAGE("rendering with deep shadow map shadows needs --map MAP.dtex");
         }
         DeepShadowMapOptions options;
         if (a.cacheMb >= 0) {
@@ -657,8 +672,10 @@ int main(int argc, char** argv)
     auto* worldOpt = lookup->add_option("--world", lookupArgs.world, "X Y Z: one world point")->expected(3);
     auto* pointsOpt = lookup->add_option("--points", lookupArgs.points, "file of 'x y z' lines, or - for stdin");
     worldOpt->excludes(pointsOpt);
+    const auto filterNames = CLI::IsMember({"box", "triangle", "gaussian"});
     lookup->add_option("--filter", lookupArgs.filter,
-                       "box, triangle (bilinear) or gaussian (default: the map's lookup_filter, triangle 2)");
+                       "box, triangle (bilinear) or gaussian (default: the map's lookup_filter, triangle 2)")
+        ->check(filterNames);
     lookup->add_option("--width", lookupArgs.width, "filter width in pixels (default: the map's, or 2)")
         ->check(CLI::Range(1e-3, 1024.0));
     lookup->add_option("--bias", lookupArgs.bias,
@@ -673,10 +690,12 @@ int main(int argc, char** argv)
     renderCmd->add_option("scene", renderArgs.scene, "scene file")->required();
     renderCmd->add_option("--map", renderArgs.map, "the baked map (.dtex)");
     renderCmd->add_option("-o,--output", renderArgs.output, "image to write (.exr or .png)")->required();
-    renderCmd->add_option("--shadows", renderArgs.shadows, "dsm (map lookups) or raytrace (trace every shadow ray)");
+    renderCmd->add_option("--shadows", renderArgs.shadows, "dsm (map lookups, the default) or raytrace (trace every shadow ray)")
+        ->check(CLI::IsMember({"dsm", "raytrace"}));
     renderCmd->add_flag("--compare", renderArgs.compare, "render both ways; print times and the difference");
     renderCmd->add_option("--filter", renderArgs.filter,
-                          "lookup filter: box, triangle or gaussian (default: the map's lookup_filter, triangle 2)");
+                          "lookup filter: box, triangle or gaussian (default: the map's lookup_filter, triangle 2)")
+        ->check(filterNames);
     renderCmd->add_option("--width", renderArgs.width, "lookup filter width in pixels (default: the map's, or 2)")
         ->check(CLI::Range(1e-3, 64.0));
     renderCmd->add_option("--bias", renderArgs.bias,
@@ -721,7 +740,8 @@ int main(int argc, char** argv)
                          "the reference's compression tolerance (0: keep every node)")
         ->capture_default_str()
         ->check(CLI::Range(0.0, 0.01));
-    studyCmd->add_option("--filter", studyArgs.filter, "lookup filter: box, triangle or gaussian")
+    studyCmd->add_option("--filter", studyArgs.filter, "lookup filter: box, triangle or gaussian (default triangle)")
+        ->check(filterNames)
         ->capture_default_str();
     studyCmd->add_option("--width", studyArgs.width, "lookup filter width in pixels")
         ->capture_default_str()
@@ -763,7 +783,7 @@ int main(int argc, char** argv)
         }
         if (lookup->parsed()) {
             if (lookupArgs.world.empty() && lookupArgs.points.empty()) {
-                DSM_THROW(ValueError, "lookup needs --world X Y Z or --points FILE");
+                DSM_USAGE("lookup needs --world X Y Z or --points FILE");
             }
             return runLookup(lookupArgs);
         }
@@ -788,6 +808,9 @@ int main(int argc, char** argv)
             std::printf("wrote the example scene %s\n", scene.c_str());
             return 0;
         }
+    } catch (const UsageError& e) {
+        std::fprintf(stderr, "dsm: %s (see dsm --help)\n", e.what());
+        return 2;
     } catch (const dsm::Error& e) {
         std::fprintf(stderr, "dsm: %s\n", e.what());
         return 1;

@@ -143,7 +143,7 @@ TEST_CASE("dsm bake --min-samples: adaptive sampling, said in the summary", "[ap
     REQUIRE(r.code == 0);
     CHECK(std::stod(r.out) == Approx(BEHIND_BOTH).margin(1e-4));
     r = runDsm("bake '" + scene + "' -o '" + tmpPath("slab-adaptive-bad.dtex") + "' --samples 4 --min-samples 4");
-    CHECK(r.code == 1);
+    CHECK(r.code == 2);
     CHECK(lineCount(r.err) == 1);
     CHECK(r.err.find("--min-samples") != std::string::npos);
     CHECK(!std::filesystem::exists(tmpPath("slab-adaptive-bad.dtex")));
@@ -227,9 +227,14 @@ TEST_CASE("dsm lookup gives the analytic visibility at world points", "[apps][lo
     CHECK(r.code == 1);
     CHECK(lineCount(r.err) == 1);
     CHECK(r.err.find("line 1") != std::string::npos);
+    // Bad arguments exit 2, as the README says; bad input (the points line above) exits 1.
     r = runDsm("lookup '" + map + "'");
-    CHECK(r.code == 1);
+    CHECK(r.code == 2);
     CHECK(r.err.find("--world") != std::string::npos);
+    r = runDsm("lookup '" + map + "' --world 0 0 0 --filter gauss");
+    CHECK(r.code == 2);
+    CHECK(lineCount(r.err) == 1);
+    CHECK(r.err.find("gauss") != std::string::npos);
 }
 
 TEST_CASE("dsm slice writes a PNG and dsm export a deep EXR that OpenEXR reads back", "[apps][export]")
@@ -303,8 +308,14 @@ TEST_CASE("dsm render draws the camera view with map or traced shadows", "[apps]
     REQUIRE(r.code == 0);
     CHECK(std::filesystem::file_size(tmpPath("render.exr")) > 100);
     r = runDsm("render '" + scene + "' -o '" + tmpPath("render.png") + "'");
-    CHECK(r.code == 1);
+    CHECK(r.code == 2); // a missing argument
     CHECK(r.err.find("--map") != std::string::npos);
+    for (const char* bad : {"--shadows ray", "--filter gauss", "--bias -0.1"}) {
+        r = runDsm("render '" + scene + "' --map '" + map + "' -o '" + tmpPath("render.png") + "' " + bad);
+        INFO(bad);
+        CHECK(r.code == 2);
+        CHECK(lineCount(r.err) == 1);
+    }
     r = runDsm("render '" + scene + "' --map '" + map + "' -o '" + tmpPath("render.tif") + "'");
     CHECK(r.code == 1);
     CHECK(r.err.find(".png or .exr") != std::string::npos);
