@@ -260,8 +260,18 @@ int runBake(const BakeOptions& o)
             std::fprintf(stderr, "dsm: %s\n", choice->describe().c_str());
         }
     }
+    // Warnings are printed with --quiet too (it silences progress and the summary only).
+    if (scene.light.type == LightType::Spot && scene.light.fov < 2.0) {
+        std::fprintf(stderr, "dsm: warning: the spot light's fov is %g degrees: fov is in degrees, not radians\n",
+                     scene.light.fov);
+    }
     Progress progress(o.quiet);
     const BakeSummary summary = bake(scene.bakeScene(), s, o.output, std::ref(progress));
+    if (summary.surface.hits == 0 && summary.volume.samples == 0 && (scene.surfaces || scene.volumes)) {
+        std::fprintf(stderr, "dsm: warning: no light ray met a surface or a volume: the map is empty; check the "
+                             "light's from, to and %s\n",
+                     scene.light.type == LightType::Spot ? "fov" : "size");
+    }
     if (summary.surface.cappedRays > 0) {
         std::fprintf(stderr, "dsm: warning: %llu rays reached the cap of %zu hits; raise map.max_hits\n",
                      static_cast<unsigned long long>(summary.surface.cappedRays), s.trace.maxHitsPerRay);

@@ -300,7 +300,7 @@ void DeepShadowMap::lookupRaster(double x, double y, double depth, const LookupO
         if (j0 >= 0 && j0 < mHeight && i0 >= 0 && i0 < mWidth) {
             evaluatePixelInImage(i0, j0, z, v, context);
             for (int c = 0; c < mChannels; ++c) {
-                out[c] = static_cast<float>(std::min(1.0, (w * v[c]) / w));
+                out[c] = static_cast<float>(std::clamp((w * v[c]) / w, 0.0, 1.0));
             }
         } else {
             std::fill(out, out + mChannels, 1.0f); // (w / w, and never above 1)
@@ -406,7 +406,7 @@ void DeepShadowMap::lookupRaster(double x, double y, double depth, const LookupO
     }
     if (weightSum > 0.0) {
         for (int c = 0; c < mChannels; ++c) {
-            out[c] = static_cast<float>(std::min(1.0, sum[c] / weightSum));
+            out[c] = static_cast<float>(std::clamp(sum[c] / weightSum, 0.0, 1.0)); // no -1e-18 noise
         }
         return;
     }

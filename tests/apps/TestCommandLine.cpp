@@ -149,6 +149,32 @@ TEST_CASE("dsm bake --min-samples: adaptive sampling, said in the summary", "[ap
     CHECK(!std::filesystem::exists(tmpPath("slab-adaptive-bad.dtex")));
 }
 
+TEST_CASE("dsm bake warns, even with --quiet, when the light misses everything or its fov looks like radians",
+          "[apps][bake][warnings]")
+{
+    const std::string missing = tmpPath("miss.json");
+    writeText(missing, R"({"light": {"type": "directional", "from": [50, 10, 0], "to": [50, 0, 0], "up": [0, 0, 1],
+                                     "size": [2, 2]},
+                          "map": {"resolution": [8, 8]},
+                          "objects": [{"type": "quad", "center": [0, 0, 0], "size": [1, 1]}]})");
+    RunResult r = runDsm("bake '" + missing + "' -o '" + tmpPath("miss.dtex") + "' -q");
+    CHECK(r.code == 0);
+    CHECK(lineCount(r.err) == 1);
+    CHECK(r.err.rfind("dsm: warning: no light ray met a surface or a volume", 0) == 0);
+    const std::string radians = tmpPath("radians.json");
+    writeText(radians, R"({"light": {"type": "spot", "from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "fov": 0.8},
+                          "map": {"resolution": [8, 8]},
+                          "objects": [{"type": "quad", "center": [0, 0, 0], "size": [1, 1]}]})");
+    r = runDsm("bake '" + radians + "' -o '" + tmpPath("radians.dtex") + "' -q");
+    CHECK(r.code == 0);
+    CHECK(r.err.find("dsm: warning: the spot light's fov is 0.8 degrees") != std::string::npos);
+    // A light that sees its scene warns of nothing.
+    const std::string scene = tmpPath("slab-quiet.json");
+    writeText(scene, SLAB_SCENE);
+    r = runDsm("bake '" + scene + "' -o '" + tmpPath("slab-quiet.dtex") + "' -q");
+    CHECK(r.err.empty());
+}
+
 TEST_CASE("dsm info and dump describe the map", "[apps][info]")
 {
     const std::string map = bakedSlabMap();
