@@ -205,11 +205,13 @@ LightDesc parseLight(const Value& v)
     if (v.has("up")) {
         light.up = v.at("up").vec3();
     } else {
-        // World y is up in the map, except for a light looking straight up or down, where
-        // world z is.
+        // World z (projected off the view) is up in the map, and world y for a light looking
+        // along z. Lights come from above in a y-up world: moving one over the zenith or
+        // around it turns its map smoothly, where a y default would spin the map near the
+        // zenith (y projected off a nearly vertical view points wherever the light leans).
         const Vec3 view = light.to - light.from;
         const double len = length(view);
-        light.up = len > 0.0 && std::abs(view.y) > 0.999 * len ? Vec3(0, 0, 1) : Vec3(0, 1, 0);
+        light.up = len > 0.0 && std::abs(view.z) > 0.999 * len ? Vec3(0, 1, 0) : Vec3(0, 0, 1);
     }
     light.nearDepth = v.has("near") ? v.at("near").number(0.0, INFINITY, ">= 0") : 0.01;
     light.farDepth = v.has("far") ? v.at("far").number(0.0, INFINITY, "> near") : 1e4;

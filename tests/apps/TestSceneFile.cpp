@@ -1,7 +1,10 @@
 #include "apps/SceneFile.h"
+#include "core/LightProjection.h"
 #include "core/Error.h"
 
 #include <catch2/catch.hpp>
+
+#include <cmath>
 
 using namespace dsm;
 
@@ -111,4 +114,26 @@ TEST_CASE("Scene files: samples is a number or {\"min\", \"max\"} for adaptive s
     CHECK_THROWS_WITH(parseScene(head + R"({"max": 4}}})", "s.json"), Catch::Contains("both \"min\" and \"max\""));
     CHECK_THROWS_WITH(parseScene(head + R"({"min": 1, "max": 4, "level": 2}}})", "s.json"),
                       Catch::Contains("level"));
+}
+
+TEST_CASE("Scene files: the default up turns the map smoothly as the light moves near the zenith",
+          "[apps][scene]")
+{
+    // Two lights a few degrees apart near the zenith, and two either side of it: their maps'
+    // right axes (light camera x in world space) stay within a few degrees of each other.
+    auto rightAxis = [](const char* from) {
+        const Scene s = parseScene(std::string(R"({"light": {"from": )") + from +
+                                       R"(, "to": [0, 0, 0], "size": [4, 2]}})",
+                                   "s.json");
+        const LightProjection p(s.light, 64, 32);
+        const Matrix4& m = p.worldToLight();
+        return normalize(Vec3(m.m[0][0], m.m[0][1], m.m[0][2]));
+    };
+    CHECK(dot(rightAxis("[0.5, 10, 0]"), rightAxis("[0.1, 10, 0]")) > std::cos(5.0 * M_PI / 180.0));
+    CHECK(dot(rightAxis("[0.3, 10, 0.2]"), rightAxis("[-0.3, 10, -0.2]")) > std::cos(5.0 * M_PI / 180.0));
+    CHECK(dot(rightAxis("[0, 10, 0.001]"), rightAxis("[0.001, 10, 0]")) > std::cos(5.0 * M_PI / 180.0));
+    // An explicit up still wins.
+    const Scene given = parseScene(R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [1, 0, 0], "size": [1, 1]}})",
+                                   "s.json");
+    CHECK(given.light.up.x == 1.0);
 }
