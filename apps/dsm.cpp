@@ -395,9 +395,25 @@ int runInfo(const std::string& path, bool asJson)
     return 0;
 }
 
-int runDump(const std::string& path, int i, int j, bool asJson)
+// One pixel's nodes: given by --pixel I J, or the pixel a world point (--world X Y Z) falls in,
+// with the point's raster position and depth.
+int runDump(const std::string& path, std::vector<int> pixel, const std::vector<double>& world, bool asJson)
 {
     const DeepShadowMap map(path);
+    if (pixel.empty() == world.empty()) {
+        DSM_USAGE("dump needs --pixel I J or --world X Y Z (one of them)");
+    }
+    RasterPoint at;
+    if (!world.empty()) {
+        at = map.worldToRaster(Vec3(world[0], world[1], world[2]));
+        if (!at.valid || !(at.x >= 0 && at.y >= 0 && at.x < map.width() && at.y < map.height())) {
+            DSM_THROW(ValueError, "the point (" << world[0] << ", " << world[1] << ", " << world[2]
+                                                << ") is outside the " << map.width() << " x " << map.height()
+                                                << " map (raster " << at.x << ", " << at.y << ")");
+        }
+        pixel = {static_cast<int>(std::floor(at.x)), static_cast<int>(std::floor(at.y))};
+    }
+    const int i = pixel[0], j = pixel[1];
     if (i < 0 || j < 0 || i >= map.width() || j >= map.height()) {
         DSM_THROW(ValueError, "pixel (" << i << ", " << j << ") is outside the " << map.width() << " x " << map.height()
                                         << " map");
@@ -412,8 +428,16 @@ int runDump(const std::string& path, int i, int j, bool asJson)
             }
             nodes.push_back({{"z", f.depth(k)}, {"v", v}});
         }
-        std::cout << json{{"pixel", {i, j}}, {"channels", f.channels()}, {"nodes", nodes}}.dump(2) << "\n";
+        json j2 = {{"pixel", {i, j}}, {"channels", f.channels()}, {"nodes", nodes}};
+        if (!world.empty()) {
+            j2["point"] = {{"world", world}, {"raster", {at.x, at.y}}, {"depth", at.depth}};
+        }
+        std::cout << j2.dump(2) << "\n";
         return 0;
+    }
+    if (!world.empty()) {
+        std::printf("point (%g, %g, %g): raster (%.6g, %.6g), depth %.9g\n", world[0], world[1], world[2], at.x, at.y,
+                    at.depth);
     }
     std::printf("pixel (%d, %d): %zu node%s%s\n", i, j, f.size(), f.size() == 1 ? "" : "s",
                 f.empty() ? " (fully lit)" : "");
@@ -673,7 +697,9 @@ int main(int argc, char** argv)
     std::vector<int> pixel;
     CLI::App* dump = app.add_subcommand("dump", "Print one pixel's nodes");
     dump->add_option("map", mapPath, "a .dtex map")->required();
-    dump->add_option("--pixel", pixel, "I J: the pixel")->expected(2)->required();
+    std::vector<double> dumpWorld;
+    auto* dumpPixel = dump->add_option("--pixel", pixel, "I J: the pixel")->expected(2);
+    dump->add_option("--world", dumpWorld, "X Y Z: the pixel this world point falls in")->expected(3)->excludes(dumpPixel);
     dump->add_flag("--json", asJson, "print JSON");
 
     LookupArgs lookupArgs;
@@ -789,7 +815,7 @@ int main(int argc, char** argv)
             return runInfo(mapPath, asJson);
         }
         if (dump->parsed()) {
-            return runDump(mapPath, pixel[0], pixel[1], asJson);
+            return runDump(mapPath, pixel, dumpWorld, asJson);
         }
         if (lookup->parsed()) {
             if (lookupArgs.world.empty() && lookupArgs.points.empty()) {

@@ -204,6 +204,28 @@ TEST_CASE("dsm info and dump describe the map", "[apps][info]")
     r = runDsm("dump '" + map + "' --pixel 99 0");
     CHECK(r.code == 1);
     CHECK(r.err.find("outside the 16 x 16 map") != std::string::npos);
+
+    // The pixel a world point falls in: its raster position, its depth (10 - y under this
+    // light), and the same nodes as dumping that pixel.
+    r = runDsm("dump '" + map + "' --world 0.6 -0.5 -0.9 --json");
+    REQUIRE(r.code == 0);
+    const json byPoint = json::parse(r.out);
+    CHECK(byPoint["point"]["depth"].get<double>() == Approx(10.5));
+    const double rx = byPoint["point"]["raster"][0], ry = byPoint["point"]["raster"][1];
+    CHECK(byPoint["pixel"][0].get<int>() == static_cast<int>(std::floor(rx)));
+    CHECK(byPoint["pixel"][1].get<int>() == static_cast<int>(std::floor(ry)));
+    r = runDsm("dump '" + map + "' --pixel " + std::to_string(int(std::floor(rx))) + " " +
+               std::to_string(int(std::floor(ry))) + " --json");
+    REQUIRE(r.code == 0);
+    CHECK(json::parse(r.out)["nodes"] == byPoint["nodes"]);
+    r = runDsm("dump '" + map + "' --world 0.6 -0.5 -0.9");
+    CHECK(r.out.find("depth 10.5") != std::string::npos);
+    r = runDsm("dump '" + map + "' --world 50 0 0");
+    CHECK(r.code == 1);
+    CHECK(r.err.find("outside the 16 x 16 map") != std::string::npos);
+    r = runDsm("dump '" + map + "'");
+    CHECK(r.code == 2);
+    CHECK(lineCount(r.err) == 1);
 }
 
 TEST_CASE("dsm lookup gives the analytic visibility at world points", "[apps][lookup]")
