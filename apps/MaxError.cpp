@@ -393,6 +393,72 @@ void pickCheapest(const KnobErrors& k, const std::vector<int>& sampleCandidates,
     }
 }
 
+// The model adds the knobs' p99s, which peak at different probes, so a choice it makes can
+// measure far below E. Then up to three cheaper combinations the model does not rule out
+// (predicted within twice 0.9 E) are baked on the pilot, cheapest first, and the first that
+// measures within 0.9 E replaces the choice: measured, not modelled.
+void tryCheaper(Pilot& pilot, const KnobErrors& k, const std::vector<int>& sampleCandidates,
+                const std::vector<float>& epsilonCandidates, double maxError, const MaxErrorLog& log,
+                MaxErrorChoice& choice)
+{
+    struct Candidate
+    {
+        int n;
+        double h;
+        float eps;
+        double cost, predicted;
+    };
+    const auto costOf = [&](int n, double h) { return double(n) * n * (k.alpha + k.beta / h); };
+    const double chosenCost = costOf(choice.settings.samples, choice.settings.volumeStep);
+    std::vector<Candidate> cheaper;
+    for (const int n : sampleCandidates) {
+        for (const auto& [h, eh] : k.step) {
+            for (const float eps : epsilonCandidates) {
+                const double predicted = interpolateLogLog(k.samples, n) + eh + double(eps);
+                const double cost = costOf(n, h);
+                if (predicted <= 2.0 * 0.9 * maxError && cost < 0.9 * chosenCost) {
+                    cheaper.push_back({n, h, eps, cost, predicted});
+                }
+            }
+        }
+    }
+    // Cheapest first; at equal cost the largest epsilon (the smallest file) is not wanted
+    // before the smallest (the likeliest to meet E): ties go to the smaller epsilon.
+    std::sort(cheaper.begin(), cheaper.end(), [](const Candidate& a, const Candidate& b) {
+        return a.cost < b.cost || (a.cost == b.cost && a.eps < b.eps);
+    });
+    // Of each (n, h), only its smallest epsilon: epsilon costs little time.
+    std::vector<Candidate> tries;
+    for (const Candidate& c : cheaper) {
+        const bool seen = std::any_of(tries.begin(), tries.end(), [&](const Candidate& t) { return t.n == c.n && t.h == c.h; });
+        if (!seen) {
+            tries.push_back(c);
+        }
+    }
+    for (std::size_t i = 0; i < tries.size() && i < 3; ++i) {
+        BakeSettings s = choice.settings;
+        s.samples = tries[i].n;
+        setVolumeStep(s, tries[i].h);
+        s.epsilon = tries[i].eps;
+        useFloat32IfEpsilonIsBelowHalfRounding(s);
+        const ErrorStats e = pilot.error(s, nullptr);
+        std::ostringstream line;
+        line << "  cheaper: " << s.samples << "x" << s.samples << " samples";
+        if (choice.hasVolumes) {
+            line << ", step " << s.volumeStep;
+        }
+        line << ", epsilon " << s.epsilon << " measures p99 " << e.p99 << " on the pilot";
+        log(line.str());
+        if (e.p99 <= 0.9 * maxError) {
+            choice.settings = s;
+            choice.predicted = tries[i].predicted;
+            choice.achievedP99 = e.p99;
+            choice.achievedMax = e.max;
+            return;
+        }
+    }
+}
+
 } // namespace
 
 MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const ExplicitKnobs& fixed, int threads,
@@ -457,6 +523,9 @@ MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const Expl
              << ", more than " << maxError << ": trying " << *next << "x" << *next;
         log(line.str());
         choice.settings.samples = *next;
+    }
+    if (choice.met && choice.achievedP99 <= 0.75 * maxError) {
+        tryCheaper(pilot, knobs, sampleCandidates, epsilonCandidates, maxError, log, choice);
     }
     return choice;
 }

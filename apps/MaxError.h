@@ -40,7 +40,9 @@ struct MaxErrorChoice
 /// reference's step; steps 4h, 2h, h at 4x4), models the error as samples' + step's +
 /// epsilon and the cost as n^2 (a + b / h) from the pilot times, then bakes the choice on the
 /// pilot (the same pixels the full map will have) and measures it, raising the samples if it
-/// missed. Knobs in @a fixed keep the scene's values. docs/ACCURACY.md.
+/// missed, or trying up to three cheaper combinations if it measured under 0.75 maxError
+/// (the first within 0.9 maxError wins). Knobs in @a fixed keep the scene's values.
+/// docs/ACCURACY.md.
 /// @throw as bake
 MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const ExplicitKnobs& fixed, int threads,
                                  const MaxErrorLog& log);
