@@ -279,6 +279,11 @@ int runBake(const BakeOptions& o)
     if (!o.quiet) {
         std::printf("baked %s: %d x %d, %d channel%s\n", o.output.c_str(), summary.width, summary.height,
                     summary.channels, summary.channels > 1 ? "s" : "");
+        if (scene.volumes) {
+            for (const std::string& line : scene.volumes->describe()) {
+                std::printf("volume %s\n", line.c_str());
+            }
+        }
         std::printf("rays %llu, surface hits %llu, volume samples %llu\n",
                     static_cast<unsigned long long>(summary.rays), static_cast<unsigned long long>(summary.surface.hits),
                     static_cast<unsigned long long>(summary.volume.samples));

@@ -6,6 +6,7 @@
 
 #include <openvdb/io/File.h>
 #include <openvdb/tools/ChangeBackground.h>
+#include <openvdb/tools/Count.h>
 #include <openvdb/tools/LevelSetUtil.h>
 
 #include <algorithm>
@@ -303,6 +304,21 @@ void VolumeScene::addVdb(const VdbVolumeDesc& desc, std::string* note)
         d << ' ' << data->sigma[1] << ' ' << data->sigma[2];
     }
     d << " per unit density";
+    if (data->hasDensity) {
+        // What the user placed, in the scene's units: where it is, and the densities it holds
+        // (a transform that scales the grid does not scale its density: docs/SCENE.md).
+        const openvdb::math::MinMax<float> range = openvdb::tools::minMax(grid->tree());
+        Vec3 lo(INFINITY, INFINITY, INFINITY), hi = -lo;
+        for (int corner = 0; corner < 8; ++corner) {
+            const Vec3 q((corner & 1) ? data->localMax.x : data->localMin.x, (corner & 2) ? data->localMax.y : data->localMin.y,
+                         (corner & 4) ? data->localMax.z : data->localMin.z);
+            const Vec3 w = data->localToWorld.transformPoint(q);
+            lo = Vec3(std::min(lo.x, w.x), std::min(lo.y, w.y), std::min(lo.z, w.z));
+            hi = Vec3(std::max(hi.x, w.x), std::max(hi.y, w.y), std::max(hi.z, w.z));
+        }
+        d << ", densities " << range.min() << " to " << range.max() << ", world box (" << lo.x << ", " << lo.y << ", "
+          << lo.z << ") to (" << hi.x << ", " << hi.y << ", " << hi.z << ")";
+    }
     data->description = d.str();
 
     mImpl->volumes.push_back(std::move(data));
