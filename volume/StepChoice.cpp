@@ -55,15 +55,7 @@ public:
         : mVolume{v}, mChannels(channels), mBuilder(channels)
     {
         const double diagonal = worldDiagonal(*v);
-        mLo = Vec3(INFINITY, INFINITY, INFINITY);
-        mHi = -mLo;
-        for (int corner = 0; corner < 8; ++corner) {
-            const Vec3 q((corner & 1) ? v->localMax.x : v->localMin.x, (corner & 2) ? v->localMax.y : v->localMin.y,
-                         (corner & 4) ? v->localMax.z : v->localMin.z);
-            const Vec3 w = v->localToWorld.transformPoint(q);
-            mLo = Vec3(std::min(mLo.x, w.x), std::min(mLo.y, w.y), std::min(mLo.z, w.z));
-            mHi = Vec3(std::max(mHi.x, w.x), std::max(mHi.y, w.y), std::max(mHi.z, w.z));
-        }
+        worldBox(*v, mLo, mHi);
         const Vec3 axis = normalize(light.to - light.from);
         std::unique_ptr<VolumeMarcher> fine = marcher(voxel / FINE_DIVISOR);
         std::mt19937_64 rng(0x5eedULL + index); // the same rays on every run

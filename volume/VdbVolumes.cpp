@@ -308,14 +308,8 @@ void VolumeScene::addVdb(const VdbVolumeDesc& desc, std::string* note)
         // What the user placed, in the scene's units: where it is, and the densities it holds
         // (a transform that scales the grid does not scale its density: docs/SCENE.md).
         const openvdb::math::MinMax<float> range = openvdb::tools::minMax(grid->tree());
-        Vec3 lo(INFINITY, INFINITY, INFINITY), hi = -lo;
-        for (int corner = 0; corner < 8; ++corner) {
-            const Vec3 q((corner & 1) ? data->localMax.x : data->localMin.x, (corner & 2) ? data->localMax.y : data->localMin.y,
-                         (corner & 4) ? data->localMax.z : data->localMin.z);
-            const Vec3 w = data->localToWorld.transformPoint(q);
-            lo = Vec3(std::min(lo.x, w.x), std::min(lo.y, w.y), std::min(lo.z, w.z));
-            hi = Vec3(std::max(hi.x, w.x), std::max(hi.y, w.y), std::max(hi.z, w.z));
-        }
+        Vec3 lo, hi;
+        detail::worldBox(*data, lo, hi);
         d << ", densities " << range.min() << " to " << range.max() << ", world box (" << lo.x << ", " << lo.y << ", "
           << lo.z << ") to (" << hi.x << ", " << hi.y << ", " << hi.z << ")";
     }
@@ -436,13 +430,10 @@ void VolumeScene::bounds(Vec3& lo, Vec3& hi) const
         if (!v->hasDensity) {
             continue;
         }
-        for (int corner = 0; corner < 8; ++corner) {
-            const Vec3 p((corner & 1) ? v->localMax.x : v->localMin.x, (corner & 2) ? v->localMax.y : v->localMin.y,
-                         (corner & 4) ? v->localMax.z : v->localMin.z);
-            const Vec3 w = v->localToWorld.transformPoint(p);
-            lo = Vec3(std::min(lo.x, w.x), std::min(lo.y, w.y), std::min(lo.z, w.z));
-            hi = Vec3(std::max(hi.x, w.x), std::max(hi.y, w.y), std::max(hi.z, w.z));
-        }
+        Vec3 vlo, vhi;
+        detail::worldBox(*v, vlo, vhi);
+        lo = Vec3(std::min(lo.x, vlo.x), std::min(lo.y, vlo.y), std::min(lo.z, vlo.z));
+        hi = Vec3(std::max(hi.x, vhi.x), std::max(hi.y, vhi.y), std::max(hi.z, vhi.z));
     }
 }
 

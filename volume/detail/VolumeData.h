@@ -11,6 +11,8 @@
 #include <openvdb/math/Ray.h>
 #include <openvdb/tools/RayIntersector.h>
 
+#include <algorithm>
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -45,6 +47,20 @@ struct VolumeData
 };
 
 using VolumeList = std::vector<std::shared_ptr<const VolumeData>>;
+
+/// The world-space box around a volume's local box [localMin, localMax] (its 8 corners mapped).
+inline void worldBox(const VolumeData& v, Vec3& lo, Vec3& hi)
+{
+    lo = Vec3(INFINITY, INFINITY, INFINITY);
+    hi = -lo;
+    for (int corner = 0; corner < 8; ++corner) {
+        const Vec3 q((corner & 1) ? v.localMax.x : v.localMin.x, (corner & 2) ? v.localMax.y : v.localMin.y,
+                     (corner & 4) ? v.localMax.z : v.localMin.z);
+        const Vec3 w = v.localToWorld.transformPoint(q);
+        lo = Vec3(std::min(lo.x, w.x), std::min(lo.y, w.y), std::min(lo.z, w.z));
+        hi = Vec3(std::max(hi.x, w.x), std::max(hi.y, w.y), std::max(hi.z, w.z));
+    }
+}
 
 /// The marcher of VolumeScene::makeMarcher (SceneMarcher.cpp): volume i sampled every
 /// steps[i] world units (each finite and > 0; one per volume).
