@@ -676,18 +676,22 @@ int main(int argc, char** argv)
     CLI::App* bakeCmd = app.add_subcommand("bake", "Bake a scene's deep shadow map");
     bakeCmd->add_option("scene", bakeOptions.scene, "scene file (JSON, see docs/SCENE.md)")->required();
     bakeCmd->add_option("-o,--output", bakeOptions.output, "the map to write (.dtex)")->required();
-    bakeCmd->add_option("--resolution", bakeOptions.resolution, "W H: map resolution")
+    bakeCmd->add_option("--resolution", bakeOptions.resolution, "W H: map resolution (default: the scene's, or 512 512)")
         ->expected(2)
         ->check(CLI::Range(1, 65536));
-    bakeCmd->add_option("--samples", bakeOptions.samples, "N: N x N samples per pixel")->check(CLI::Range(1, 64));
+    bakeCmd->add_option("--samples", bakeOptions.samples, "N: N x N samples per pixel (default: the scene's, or 4)")
+        ->check(CLI::Range(1, 64));
     bakeCmd->add_option("--min-samples", bakeOptions.minSamples,
                         "M: adaptive, M x M per pixel, N x N where samples disagree (0: uniform)")
         ->check(CLI::Range(0, 63));
-    bakeCmd->add_option("--epsilon", bakeOptions.epsilon, "compression tolerance")->check(CLI::Range(0.0, 1.0));
+    bakeCmd->add_option("--epsilon", bakeOptions.epsilon, "compression tolerance (default: the scene's, or 0.01)")
+        ->check(CLI::Range(0.0, 1.0));
     bakeCmd->add_option("--step", bakeOptions.step,
-                        "volume step, world units, or auto: each volume's own (docs/ACCURACY.md)");
+                        "volume step, world units, or auto: each volume's own (default: the scene's, or 0.05; "
+                        "docs/ACCURACY.md)");
     bakeCmd->add_option("--threads", bakeOptions.threads, "worker threads (0: all)")->check(CLI::Range(0, 1024));
-    bakeCmd->add_option("--seed", bakeOptions.seed, "sample jitter seed")->check(CLI::Range(0LL, 2147483647LL));
+    bakeCmd->add_option("--seed", bakeOptions.seed, "sample jitter seed (default: the scene's, or 0)")
+        ->check(CLI::Range(0LL, 2147483647LL));
     bakeCmd->add_option("--max-error", bakeOptions.maxError,
                         "choose samples, step and epsilon for this map error (p99; docs/ACCURACY.md)")
         ->check(CLI::Range(1e-4, 0.5));
