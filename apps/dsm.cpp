@@ -149,7 +149,7 @@ struct BakeOptions
     double epsilon = -1, maxError = 0;
     std::optional<std::string> step; ///< "auto" or a number of world units; unset: the scene's
     long long seed = -1;
-    bool quiet = false;
+    bool quiet = false, json = false;
 };
 
 // --step: "auto" or a finite number of world units > 0; false for auto.
@@ -265,7 +265,7 @@ int runBake(const BakeOptions& o)
         std::fprintf(stderr, "dsm: warning: the spot light's fov is %g degrees: fov is in degrees, not radians\n",
                      scene.light.fov);
     }
-    Progress progress(o.quiet);
+    Progress progress(o.quiet || o.json);
     const BakeSummary summary = bake(scene.bakeScene(), s, o.output, std::ref(progress));
     if (summary.surface.hits == 0 && summary.volume.samples == 0 && (scene.surfaces || scene.volumes)) {
         std::fprintf(stderr, "dsm: warning: no light ray met a surface or a volume: the map is empty; check the "
@@ -276,7 +276,35 @@ int runBake(const BakeOptions& o)
         std::fprintf(stderr, "dsm: warning: %llu rays reached the cap of %zu hits; raise map.max_hits\n",
                      static_cast<unsigned long long>(summary.surface.cappedRays), s.trace.maxHitsPerRay);
     }
-    if (!o.quiet) {
+    if (o.json) {
+        // The summary for scripts: one JSON object on standard output, instead of the lines.
+        json j = {{"output", o.output},
+                  {"resolution", {summary.width, summary.height}},
+                  {"channels", summary.channels},
+                  {"samples", s.samples},
+                  {"min_samples", s.minSamples > 0 && s.minSamples < s.samples ? json(s.minSamples) : json(nullptr)},
+                  {"refined_pixels", summary.refinedPixels},
+                  {"epsilon", s.epsilon},
+                  {"rays", summary.rays},
+                  {"surface_hits", summary.surface.hits},
+                  {"volume_samples", summary.volume.samples},
+                  {"nodes_before_compression", summary.nodesBeforeCompression},
+                  {"nodes_after_compression", summary.nodesAfterCompression},
+                  {"max_compression_error", summary.maxCompressionError},
+                  {"file_bytes", summary.fileBytes},
+                  {"seconds", summary.seconds}};
+        if (scene.volumes) {
+            j["volume_step"] = s.volumeStep;
+            j["volume_steps"] = s.volumeSteps.empty() ? json(nullptr) : json(s.volumeSteps);
+        }
+        if (choice) {
+            j["max_error"] = {{"requested", maxError},
+                              {"achieved_p99", choice->achievedP99},
+                              {"achieved_max", choice->achievedMax},
+                              {"met", choice->met}};
+        }
+        std::cout << j.dump() << "\n";
+    } else if (!o.quiet) {
         std::printf("baked %s: %d x %d, %d channel%s\n", o.output.c_str(), summary.width, summary.height,
                     summary.channels, summary.channels > 1 ? "s" : "");
         if (scene.volumes) {
@@ -695,7 +723,8 @@ int main(int argc, char** argv)
     bakeCmd->add_option("--max-error", bakeOptions.maxError,
                         "choose samples, step and epsilon for this map error (p99; docs/ACCURACY.md)")
         ->check(CLI::Range(1e-4, 0.5));
-    bakeCmd->add_flag("-q,--quiet", bakeOptions.quiet, "print nothing but errors");
+    bakeCmd->add_flag("-q,--quiet", bakeOptions.quiet, "print nothing but errors and warnings");
+    bakeCmd->add_flag("--json", bakeOptions.json, "print the summary as one JSON object (no progress)");
 
     std::string mapPath;
     bool asJson = false;

@@ -94,6 +94,17 @@ TEST_CASE("dsm bake prints a summary and writes the map", "[apps][bake]")
     CHECK(r.out.find("largest compression error") != std::string::npos);
     CHECK(r.out.find("file ") != std::string::npos);
     CHECK(r.err.find("100%") != std::string::npos); // progress lines when stderr is not a terminal
+    // --json: the summary as one object, nothing else on standard output, no progress.
+    const RunResult asJson = runDsm("bake '" + scene + "' -o '" + tmpPath("bake.dtex") + "' --json");
+    REQUIRE(asJson.code == 0);
+    CHECK(lineCount(asJson.out) == 1);
+    CHECK(asJson.err.find("baking") == std::string::npos);
+    const json summary = json::parse(asJson.out);
+    CHECK(summary["rays"] == 1024);
+    CHECK(summary["resolution"] == json::array({16, 16}));
+    CHECK(summary["file_bytes"].get<double>() > 0);
+    CHECK(summary["volume_step"].get<double>() == 0.01);
+    CHECK(summary["min_samples"].is_null());
     const RunResult quiet = runDsm("bake '" + scene + "' -o '" + tmpPath("bake.dtex") + "' -q");
     CHECK(quiet.code == 0);
     CHECK(quiet.out.empty());
