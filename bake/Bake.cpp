@@ -563,7 +563,11 @@ private:
 std::string describeSettings(const BakeSettings& s)
 {
     std::ostringstream os;
-    os << "samples " << s.samples << "x" << s.samples << ", filter " << s.filter.toString() << ", epsilon " << s.epsilon;
+    os << "samples " << s.samples << "x" << s.samples;
+    if (s.minSamples > 0 && s.minSamples < s.samples) {
+        os << " (adaptive from " << s.minSamples << "x" << s.minSamples << ")";
+    }
+    os << ", filter " << toString(s.filter.type()) << " " << s.filter.width() << ", epsilon " << s.epsilon;
     if (s.volumeSteps.empty()) {
         os << ", volume step " << s.volumeStep;
     } else {
