@@ -341,6 +341,19 @@ int runBake(const BakeOptions& o)
     return 0;
 }
 
+// The shortest decimal that reads back as the same float: 0.01, not 0.009999999776482582.
+double cleanFloat(float value)
+{
+    char text[32];
+    for (int digits = 6; digits <= 9; ++digits) {
+        std::snprintf(text, sizeof text, "%.*g", digits, double(value));
+        if (std::strtof(text, nullptr) == value) {
+            break;
+        }
+    }
+    return std::strtod(text, nullptr);
+}
+
 json headerJson(const DeepShadowMap& map)
 {
     const DtexHeader& h = map.header();
@@ -353,7 +366,7 @@ json headerJson(const DeepShadowMap& map)
     j["channels"] = h.channels;
     j["encoding"] = h.valueEncoding == ValueEncoding::Float16 ? "float16" : "float32";
     j["interpretation"] = toString(h.interpretation);
-    j["epsilon"] = h.epsilon;
+    j["epsilon"] = cleanFloat(h.epsilon);
     j["file_size"] = h.fileSize;
     j["data_size"] = h.dataSize;
     json m = json::array();

@@ -199,6 +199,16 @@ TEST_CASE("dsm info and dump describe the map", "[apps][info]")
     CHECK(info["resolution"] == json::array({16, 16}));
     CHECK(info["channels"] == 1);
     CHECK(info["epsilon"] == 0.0);
+    {
+        // Clean numbers: the float epsilon 0.01 prints as 0.01, not 0.009999999776482582.
+        const std::string scene = tmpPath("slab-eps.json"), epsMap = tmpPath("slab-eps.dtex");
+        writeText(scene, SLAB_SCENE);
+        REQUIRE(runDsm("bake '" + scene + "' -o '" + epsMap + "' --epsilon 0.01 -q").code == 0);
+        const RunResult e = runDsm("info '" + epsMap + "' --json");
+        REQUIRE(e.code == 0);
+        CHECK(json::parse(e.out)["epsilon"].get<double>() == 0.01);
+        CHECK(e.out.find("0.00999999") == std::string::npos);
+    }
     CHECK(info["nodes_per_pixel"]["max"].get<int>() > 0);
 
     r = runDsm("dump '" + map + "' --pixel 8 8");
