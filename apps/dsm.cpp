@@ -18,6 +18,8 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -152,6 +154,29 @@ struct BakeOptions
     bool quiet = false, json = false;
 };
 
+// An output path checked before any work: its extension is one of @a extensions (lower or
+// upper case) and its folder exists, so a long bake or render never fails at the end.
+void checkOutput(const std::string& path, std::initializer_list<const char*> extensions, const char* what)
+{
+    const std::filesystem::path p(path);
+    std::string ext = p.extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    bool known = false;
+    std::string list;
+    for (const char* e : extensions) {
+        known = known || ext == e;
+        list += (list.empty() ? "" : " or ") + std::string(e);
+    }
+    if (!known) {
+        DSM_USAGE("-o " << path << ": " << what << " are written as " << list << " files");
+    }
+    const std::filesystem::path folder = p.has_parent_path() ? p.parent_path() : std::filesystem::path(".");
+    std::error_code ec;
+    if (!std::filesystem::is_directory(folder, ec)) {
+        DSM_THROW(IoError, "cannot write '" << path << "': the folder '" << folder.string() << "' does not exist");
+    }
+}
+
 // --step: "auto" or a finite number of world units > 0; false for auto.
 bool parseStepOption(const std::string& text, double& step)
 {
@@ -182,6 +207,7 @@ void printVolumeStepChoices(const std::vector<VolumeStepChoice>& choices, double
 
 int runBake(const BakeOptions& o)
 {
+    checkOutput(o.output, {".dtex"}, "maps");
     Scene scene = loadScene(o.scene);
     for (const std::string& note : scene.notes) {
         std::fprintf(stderr, "dsm: note: %s\n", note.c_str());
@@ -601,6 +627,7 @@ struct RenderArgs
 
 int runRender(const RenderArgs& a)
 {
+    checkOutput(a.output, {".png", ".exr"}, "images");
     const Scene scene = loadScene(a.scene);
     RenderSettings settings;
     settings.threads = a.threads;
@@ -881,10 +908,12 @@ int main(int argc, char** argv)
             return runStudyCommand(studyArgs);
         }
         if (slice->parsed()) {
+            checkOutput(output, {".png"}, "slices");
             writeSlicePng(DeepShadowMap(mapPath), depth, output);
             return 0;
         }
         if (exportCmd->parsed()) {
+            checkOutput(output, {".exr"}, "deep images");
             const DeepExrStats stats = exportDeepExr(DeepShadowMap(mapPath), output);
             std::printf("exported %s: %llu deep samples in %llu pixels\n", output.c_str(),
                         static_cast<unsigned long long>(stats.samples), static_cast<unsigned long long>(stats.pixels));

@@ -385,9 +385,25 @@ TEST_CASE("dsm render draws the camera view with map or traced shadows", "[apps]
         CHECK(r.code == 2);
         CHECK(lineCount(r.err) == 1);
     }
+    // Outputs are checked before any work: a wrong extension is a bad argument, a missing
+    // folder bad input, each one line, nothing written.
     r = runDsm("render '" + scene + "' --map '" + map + "' -o '" + tmpPath("render.tif") + "'");
-    CHECK(r.code == 1);
+    CHECK(r.code == 2);
     CHECK(r.err.find(".png or .exr") != std::string::npos);
+    r = runDsm("render '" + scene + "' --map '" + map + "' -o '" + tmpPath("no/such/folder/render.png") + "'");
+    CHECK(r.code == 1);
+    CHECK(lineCount(r.err) == 1);
+    CHECK(r.err.find("does not exist") != std::string::npos);
+    CHECK(r.out.empty()); // refused before rendering
+    r = runDsm("bake '" + scene + "' -o '" + tmpPath("map.exr") + "'");
+    CHECK(r.code == 2);
+    CHECK(r.err.find(".dtex") != std::string::npos);
+    CHECK(!std::filesystem::exists(tmpPath("map.exr")));
+    r = runDsm("slice '" + map + "' --depth 5 -o '" + tmpPath("slice.exr") + "'");
+    CHECK(r.code == 2);
+    CHECK(!std::filesystem::exists(tmpPath("slice.exr")));
+    r = runDsm("export '" + map + "' -o '" + tmpPath("deep.png") + "'");
+    CHECK(r.code == 2);
 }
 
 TEST_CASE("dsm render: map shadows match traced shadows away from shadow edges", "[apps][render]")
