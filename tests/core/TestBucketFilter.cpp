@@ -158,7 +158,7 @@ TEST_CASE("Bucket filter: a slab seen by every sample gives the slab, whatever t
     slab.appendUniform(2.0f, 1.0f);
     slab.appendUniform(2.0f, 0.6f);
     slab.appendUniform(5.0f, 0.3f);
-    Region r{0, 0, 6, 6, 4, {}, {}};
+    Region r{0, 0, 6, 6, 4, {}, {}, {}};
     for (int g = 0; g < 6 * 6 * 4; ++g) {
         r.functions.push_back(slab);
         r.offsets.push_back(0.25 + 0.5 * (g % 2));
@@ -184,7 +184,7 @@ TEST_CASE("Bucket filter: a pixel no sample reaches with weight averages its own
 {
     // A width-1 Gaussian is 0 at its radius: samples on their pixel's corner get weight 0
     // from every pixel, so each pixel falls back to its own sample.
-    Region r{0, 0, 3, 1, 1, {}, {}};
+    Region r{0, 0, 3, 1, 1, {}, {}, {}};
     for (int g = 0; g < 3; ++g) {
         TransmittanceFunction f(1);
         f.appendUniform(1.0f + static_cast<float>(g), 1.0f);
@@ -203,7 +203,7 @@ TEST_CASE("Bucket filter: a pixel no sample reaches with weight averages its own
 TEST_CASE("Bucket filter: a region without the filter's margin is refused", "[core][visibility][errors]")
 {
     Region r{0, 0, 4, 4, 1, std::vector<TransmittanceFunction>(16, TransmittanceFunction(1)),
-             std::vector<double>(32, 0.5)};
+             std::vector<double>(32, 0.5), {}};
     BucketFilter bucket;
     CHECK_NOTHROW(bucket.filter(r.view(), PixelFilter(FilterType::Gaussian, 2.0), 1, 1, 3, 3));
     CHECK_THROWS_AS(bucket.filter(r.view(), PixelFilter(FilterType::Gaussian, 2.0), 0, 1, 3, 3), ValueError);
