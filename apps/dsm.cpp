@@ -6,6 +6,7 @@
 #include "apps/Renderer.h"
 #include "apps/SceneFile.h"
 #include "apps/Study.h"
+#include "apps/TracedLight.h"
 #include "bake/Bake.h"
 #include "core/Compressor.h"
 #include "core/Error.h"
@@ -663,6 +664,28 @@ int runRender(const RenderArgs& a)
         map = std::make_unique<DeepShadowMap>(a.map, options);
     }
     settings.lookup.filter = lookupFilterFor(map.get(), a.filter, a.width);
+    if (map) {
+        // A map baked for another light (moved, turned, resized since) renders without error
+        // but its shadows do not line up: say so. The scene's light as the bake would place
+        // it, compared matrix entry by matrix entry (relative to each matrix's largest).
+        const TracedLight sceneLight(scene, map->width(), map->height());
+        auto differs = [](const Matrix4& x, const Matrix4& y) {
+            double scale = 0.0, diff = 0.0;
+            for (int r = 0; r < 4; ++r) {
+                for (int c = 0; c < 4; ++c) {
+                    scale = std::max(scale, std::abs(x.m[r][c]));
+                    diff = std::max(diff, std::abs(x.m[r][c] - y.m[r][c]));
+                }
+            }
+            return diff > 1e-6 * std::max(scale, 1.0);
+        };
+        if (differs(sceneLight.light().worldToLight(), map->worldToLight()) ||
+            differs(sceneLight.light().lightToRaster(), map->lightToRaster())) {
+            std::fprintf(stderr, "dsm: warning: %s was baked for another light than %s's (moved, turned or resized "
+                                 "since): its shadows will not line up; bake it again\n",
+                         a.map.c_str(), a.scene.c_str());
+        }
+    }
     auto one = [&](ShadowMode mode, RenderStats& stats) {
         settings.shadows = mode;
         return render(scene, map.get(), settings, stats);

@@ -373,9 +373,23 @@ TEST_CASE("dsm render draws the camera view with map or traced shadows", "[apps]
     REQUIRE(at != std::string::npos);
     CHECK(std::stod(r.out.substr(at + 15)) < 0.05);
     CHECK(readText(tmpPath("render.png")).substr(1, 3) == "PNG");
+    CHECK(r.err.find("warning") == std::string::npos); // the map is this scene's light's
     r = runDsm("render '" + scene + "' --shadows raytrace -o '" + tmpPath("render.exr") + "'");
     REQUIRE(r.code == 0);
     CHECK(std::filesystem::file_size(tmpPath("render.exr")) > 100);
+    {
+        // The light moved after the bake: the render warns, in one line, and still renders.
+        std::string moved = SLAB_SCENE;
+        const std::string from = R"("from": [0, 10, 0])";
+        moved.replace(moved.find(from), from.size(), R"("from": [0.5, 10, 0])");
+        writeText(tmpPath("slab-moved.json"), moved);
+        const RunResult m = runDsm("render '" + tmpPath("slab-moved.json") + "' --map '" + map + "' -o '" +
+                                   tmpPath("render-moved.png") + "'");
+        CHECK(m.code == 0);
+        CHECK(lineCount(m.err) == 1);
+        CHECK(m.err.rfind("dsm: warning: ", 0) == 0);
+        CHECK(m.err.find("another light") != std::string::npos);
+    }
     r = runDsm("render '" + scene + "' -o '" + tmpPath("render.png") + "'");
     CHECK(r.code == 2); // a missing argument
     CHECK(r.err.find("--map") != std::string::npos);
