@@ -361,6 +361,39 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
     return k;
 }
 
+// One combination of the knobs the model can predict: its error (samples' + step's +
+// epsilon) and its cost, n^2 (a + b / h) from the pilot times.
+struct Combination
+{
+    int n;
+    double h;
+    float eps;
+    double predicted, cost;
+};
+
+std::vector<Combination> combinations(const KnobErrors& k, const std::vector<int>& sampleCandidates,
+                                      const std::vector<float>& epsilonCandidates)
+{
+    std::vector<Combination> all;
+    for (const int n : sampleCandidates) {
+        for (const auto& [h, eh] : k.step) {
+            for (const float eps : epsilonCandidates) {
+                all.push_back({n, h, eps, interpolateLogLog(k.samples, n) + eh + double(eps),
+                               double(n) * n * (k.alpha + k.beta / h)});
+            }
+        }
+    }
+    return all;
+}
+
+void apply(const Combination& c, MaxErrorChoice& choice)
+{
+    choice.settings.samples = c.n;
+    setVolumeStep(choice.settings, c.h);
+    choice.settings.epsilon = c.eps;
+    choice.predicted = c.predicted;
+}
+
 // The cheapest combination predicted within 0.9 of the target, or the most accurate the
 // candidates allow when none is.
 void pickCheapest(const KnobErrors& k, const std::vector<int>& sampleCandidates,
@@ -368,28 +401,20 @@ void pickCheapest(const KnobErrors& k, const std::vector<int>& sampleCandidates,
 {
     double bestCost = INFINITY;
     bool found = false;
-    for (const int n : sampleCandidates) {
-        for (const auto& [h, eh] : k.step) {
-            for (const float eps : epsilonCandidates) {
-                const double predicted = interpolateLogLog(k.samples, n) + eh + double(eps);
-                const double cost = double(n) * n * (k.alpha + k.beta / h);
-                if (predicted <= 0.9 * maxError && cost < bestCost * (1.0 - 1e-9)) {
-                    bestCost = cost;
-                    found = true;
-                    choice.settings.samples = n;
-                    setVolumeStep(choice.settings, h);
-                    choice.settings.epsilon = eps;
-                    choice.predicted = predicted;
-                }
-            }
+    for (const Combination& c : combinations(k, sampleCandidates, epsilonCandidates)) {
+        if (c.predicted <= 0.9 * maxError && c.cost < bestCost * (1.0 - 1e-9)) {
+            bestCost = c.cost;
+            found = true;
+            apply(c, choice);
         }
     }
     if (!found) {
-        choice.settings.samples = sampleCandidates.back();
-        setVolumeStep(choice.settings, k.step.begin()->first);
-        choice.settings.epsilon = epsilonCandidates.back();
-        choice.predicted = interpolateLogLog(k.samples, choice.settings.samples) + k.step.begin()->second +
-                           double(choice.settings.epsilon);
+        const auto& finest = *k.step.begin();
+        apply({sampleCandidates.back(), finest.first, epsilonCandidates.back(),
+               interpolateLogLog(k.samples, sampleCandidates.back()) + finest.second +
+                   double(epsilonCandidates.back()),
+               0.0},
+              choice);
     }
 }
 
@@ -401,45 +426,29 @@ void tryCheaper(Pilot& pilot, const KnobErrors& k, const std::vector<int>& sampl
                 const std::vector<float>& epsilonCandidates, double maxError, const MaxErrorLog& log,
                 MaxErrorChoice& choice)
 {
-    struct Candidate
-    {
-        int n;
-        double h;
-        float eps;
-        double cost, predicted;
-    };
-    const auto costOf = [&](int n, double h) { return double(n) * n * (k.alpha + k.beta / h); };
-    const double chosenCost = costOf(choice.settings.samples, choice.settings.volumeStep);
-    std::vector<Candidate> cheaper;
-    for (const int n : sampleCandidates) {
-        for (const auto& [h, eh] : k.step) {
-            for (const float eps : epsilonCandidates) {
-                const double predicted = interpolateLogLog(k.samples, n) + eh + double(eps);
-                const double cost = costOf(n, h);
-                if (predicted <= 2.0 * 0.9 * maxError && cost < 0.9 * chosenCost) {
-                    cheaper.push_back({n, h, eps, cost, predicted});
-                }
-            }
+    const double chosenCost =
+        double(choice.settings.samples) * choice.settings.samples * (k.alpha + k.beta / choice.settings.volumeStep);
+    std::vector<Combination> cheaper;
+    for (const Combination& c : combinations(k, sampleCandidates, epsilonCandidates)) {
+        if (c.predicted <= 2.0 * 0.9 * maxError && c.cost < 0.9 * chosenCost) {
+            cheaper.push_back(c);
         }
     }
-    // Cheapest first; at equal cost the largest epsilon (the smallest file) is not wanted
-    // before the smallest (the likeliest to meet E): ties go to the smaller epsilon.
-    std::sort(cheaper.begin(), cheaper.end(), [](const Candidate& a, const Candidate& b) {
+    // Cheapest first; at equal cost the smaller epsilon, the likelier to meet E.
+    std::sort(cheaper.begin(), cheaper.end(), [](const Combination& a, const Combination& b) {
         return a.cost < b.cost || (a.cost == b.cost && a.eps < b.eps);
     });
-    // Of each (n, h), only its smallest epsilon: epsilon costs little time.
-    std::vector<Candidate> tries;
-    for (const Candidate& c : cheaper) {
-        const bool seen = std::any_of(tries.begin(), tries.end(), [&](const Candidate& t) { return t.n == c.n && t.h == c.h; });
-        if (!seen) {
+    // Of each (n, h), only its first (smallest) epsilon: epsilon costs little time.
+    std::vector<Combination> tries;
+    for (const Combination& c : cheaper) {
+        if (std::none_of(tries.begin(), tries.end(), [&](const Combination& t) { return t.n == c.n && t.h == c.h; })) {
             tries.push_back(c);
         }
     }
     for (std::size_t i = 0; i < tries.size() && i < 3; ++i) {
-        BakeSettings s = choice.settings;
-        s.samples = tries[i].n;
-        setVolumeStep(s, tries[i].h);
-        s.epsilon = tries[i].eps;
+        MaxErrorChoice candidate = choice;
+        apply(tries[i], candidate);
+        BakeSettings& s = candidate.settings;
         useFloat32IfEpsilonIsBelowHalfRounding(s);
         const ErrorStats e = pilot.error(s, nullptr);
         std::ostringstream line;
@@ -450,10 +459,9 @@ void tryCheaper(Pilot& pilot, const KnobErrors& k, const std::vector<int>& sampl
         line << ", epsilon " << s.epsilon << " measures p99 " << e.p99 << " on the pilot";
         log(line.str());
         if (e.p99 <= 0.9 * maxError) {
-            choice.settings = s;
-            choice.predicted = tries[i].predicted;
-            choice.achievedP99 = e.p99;
-            choice.achievedMax = e.max;
+            candidate.achievedP99 = e.p99;
+            candidate.achievedMax = e.max;
+            choice = candidate;
             return;
         }
     }

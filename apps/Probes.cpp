@@ -265,9 +265,7 @@ private:
         if (!r.valid) {
             return p;
         }
-        const Ray a = light.ray(r.x, r.y), b = light.ray(r.x + 1.0, r.y);
-        const double pixel = length(a.at(a.tAtDepth(r.depth)) - b.at(b.tAtDepth(r.depth)));
-        return p - normalize(a.direction) * (2.0 * pixel);
+        return p - normalize(light.ray(r.x, r.y).direction) * (2.0 * pixelSize(p));
     }
 
     const Scene& mScene;

@@ -415,6 +415,18 @@ void DeepShadowMap::lookupRaster(double x, double y, double depth, const LookupO
     pixelVisibility(static_cast<int>(std::floor(x)), static_cast<int>(std::floor(y)), z, out, context);
 }
 
+void DeepShadowMap::lookupWorld(const Vec3& worldPoint, const RasterPoint& rp, const LookupOptions& options,
+                                LookupContext& context, float* out) const
+{
+    if (!options.autoBias) {
+        lookupRaster(rp.x, rp.y, rp.depth, options, context, out);
+        return;
+    }
+    LookupOptions biased = options;
+    biased.bias = selfShadowBias(worldPoint, &options.normal, options.filter);
+    lookupRaster(rp.x, rp.y, rp.depth, biased, context, out);
+}
+
 float DeepShadowMap::visibility(const Vec3& worldPoint, const LookupOptions& options, LookupContext& context) const
 {
     const RasterPoint rp = worldToRaster(worldPoint);
@@ -422,13 +434,7 @@ float DeepShadowMap::visibility(const Vec3& worldPoint, const LookupOptions& opt
         return 1.0f;
     }
     float v[MAX_CHANNELS];
-    if (options.autoBias) {
-        LookupOptions biased = options;
-        biased.bias = selfShadowBias(worldPoint, &options.normal, options.filter);
-        lookupRaster(rp.x, rp.y, rp.depth, biased, context, v);
-    } else {
-        lookupRaster(rp.x, rp.y, rp.depth, options, context, v);
-    }
+    lookupWorld(worldPoint, rp, options, context, v);
     return mChannels == 1 ? v[0] : (v[0] + v[1] + v[2]) / 3.0f;
 }
 
@@ -445,13 +451,7 @@ std::array<float, 3> DeepShadowMap::visibilityRgb(const Vec3& worldPoint, const 
     if (!rp.valid) {
         return rgb;
     }
-    if (options.autoBias) {
-        LookupOptions biased = options;
-        biased.bias = selfShadowBias(worldPoint, &options.normal, options.filter);
-        lookupRaster(rp.x, rp.y, rp.depth, biased, context, rgb.data());
-    } else {
-        lookupRaster(rp.x, rp.y, rp.depth, options, context, rgb.data());
-    }
+    lookupWorld(worldPoint, rp, options, context, rgb.data());
     if (mChannels == 1) {
         rgb[1] = rgb[2] = rgb[0];
     }

@@ -175,6 +175,9 @@ public:
     void validateAllTiles() const;
 
 private:
+    // A projected world point's lookup, with its own bias when options.autoBias asks for it.
+    void lookupWorld(const Vec3& worldPoint, const RasterPoint& rp, const LookupOptions& options,
+                     LookupContext& context, float* out) const;
     const DeepTile* tileFor(int tileIndex, LookupContext& context) const;
     // A tile-table miss: fetch from the cache (first dropping tiles the cache has dropped).
     [[gnu::noinline]] const DeepTile* fetchTile(int tileIndex, LookupContext& context) const;
