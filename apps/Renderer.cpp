@@ -33,8 +33,10 @@ PinholeCamera::PinholeCamera(const CameraDesc& d)
 
 Ray PinholeCamera::ray(double x, double y) const
 {
-    const double u = (2.0 * x / width - 1.0) * tanHalf * aspect;
-    const double v = (1.0 - 2.0 * y / height) * tanHalf;
+    // fov spans the shorter side, as a spot light's (and RenderMan's and pbrt's).
+    const double su = aspect >= 1.0 ? aspect : 1.0, sv = aspect >= 1.0 ? 1.0 : 1.0 / aspect;
+    const double u = (2.0 * x / width - 1.0) * tanHalf * su;
+    const double v = (1.0 - 2.0 * y / height) * tanHalf * sv;
     Ray r;
     r.origin = from;
     r.direction = normalize(forward + right * u + up * v);

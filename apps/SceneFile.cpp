@@ -173,30 +173,43 @@ private:
     const std::string& mFile;
 };
 
-LightDesc parseLight(const Value& v)
+// A key that may be omitted or "auto": fitted to the scene's objects.
+bool isAuto(const Value& v, const char* key)
+{
+    return !v.has(key) || (v.at(key).raw().is_string() && v.at(key).raw().get<std::string>() == "auto");
+}
+
+LightDesc parseLight(const Value& v, LightFitParts& fit)
 {
     v.onlyKeys({"type", "from", "to", "up", "size", "fov", "near", "far"});
     LightDesc light;
     const std::string type = v.has("type") ? v.at("type").string() : "directional";
+    // Omitted or "auto": fitted to the objects (placeholders until then keep the checks below).
     if (type == "directional") {
         light.type = LightType::Directional;
         if (v.has("fov")) {
             v.at("fov").fail("a directional light has a \"size\", not a \"fov\"");
         }
-        const auto size = v.at("size").numbers(2);
-        for (std::size_t i = 0; i < 2; ++i) {
-            if (!(size[i] > 0.0)) {
-                v.at("size").fail("the light has no extent: expected both sizes > 0");
+        fit.extent = isAuto(v, "size");
+        if (!fit.extent) {
+            const auto size = v.at("size").numbers(2);
+            for (std::size_t i = 0; i < 2; ++i) {
+                if (!(size[i] > 0.0)) {
+                    v.at("size").fail("the light has no extent: expected both sizes > 0");
+                }
             }
+            light.size[0] = size[0];
+            light.size[1] = size[1];
         }
-        light.size[0] = size[0];
-        light.size[1] = size[1];
     } else if (type == "spot") {
         light.type = LightType::Spot;
         if (v.has("size")) {
             v.at("size").fail("a spot light has a \"fov\", not a \"size\"");
         }
-        light.fov = v.at("fov").number(1e-6, 179.999, "in (0, 180) degrees");
+        fit.extent = isAuto(v, "fov");
+        if (!fit.extent) {
+            light.fov = v.at("fov").number(1e-6, 179.999, "in (0, 180) degrees");
+        }
     } else {
         v.at("type").fail("unknown light type \"" + type + "\"; expected \"directional\" or \"spot\"");
     }
@@ -213,8 +226,17 @@ LightDesc parseLight(const Value& v)
         const double len = length(view);
         light.up = len > 0.0 && std::abs(view.z) > 0.999 * len ? Vec3(0, 1, 0) : Vec3(0, 0, 1);
     }
-    light.nearDepth = v.has("near") ? v.at("near").number(0.0, INFINITY, ">= 0") : 0.01;
-    light.farDepth = v.has("far") ? v.at("far").number(0.0, INFINITY, "> near") : 1e4;
+    fit.nearDepth = isAuto(v, "near");
+    fit.farDepth = isAuto(v, "far");
+    if (!fit.nearDepth) {
+        light.nearDepth = v.at("near").number(0.0, INFINITY, ">= 0");
+    }
+    if (!fit.farDepth) {
+        light.farDepth = v.at("far").number(0.0, INFINITY, "> near");
+    }
+    if (fit.farDepth && !fit.nearDepth && light.farDepth <= light.nearDepth) {
+        light.farDepth = 2.0 * light.nearDepth + 1.0; // a placeholder past near until fitted
+    }
     try {
         LightProjection check(light, 1, 1); // from == to, parallel up, near >= far
     } catch (const ValueError& e) {
@@ -435,10 +457,59 @@ template <class F> auto loading(const Value& v, F&& f) -> decltype(f())
     }
 }
 
+// How warnings name an object: its place in the file, and its name or what it is.
+std::string objectLabel(const Value& v, const std::string& type)
+{
+    std::string label = v.path();
+    if (v.has("name")) {
+        label += " \"" + v.at("name").string() + "\"";
+    } else if (v.has("file") && v.at("file").raw().is_string()) {
+        label += " (" + type + " " + fs::path(v.at("file").raw().get<std::string>()).filename().string() + ")";
+    } else {
+        label += " (" + type + ")";
+    }
+    return label;
+}
+
+LightExtent meshExtent(const LightDesc& light, const TriangleMesh& mesh)
+{
+    LightExtent e(light);
+    for (std::size_t i = 0; i + 2 < mesh.positions.size(); i += 3) {
+        e.add(Vec3(mesh.positions[i], mesh.positions[i + 1], mesh.positions[i + 2]));
+    }
+    return e;
+}
+
+// B-spline and linear strands lie within their control points' hull, grown by the radius.
+LightExtent curveExtent(const LightDesc& light, const CurveSet& curves)
+{
+    LightExtent e(light);
+    for (std::size_t i = 0; i + 3 < curves.vertices.size(); i += 4) {
+        e.add(Vec3(curves.vertices[i], curves.vertices[i + 1], curves.vertices[i + 2]), curves.vertices[i + 3]);
+    }
+    return e;
+}
+
+LightExtent volumeExtent(const LightDesc& light, const VolumeScene& volumes, std::size_t index)
+{
+    LightExtent e(light);
+    Vec3 corners[8];
+    if (volumes.densityCorners(index, corners)) {
+        for (const Vec3& c : corners) {
+            e.add(c);
+        }
+    }
+    return e;
+}
+
 void parseObject(const Value& v, Scene& scene)
 {
     v.requireObject();
     const std::string type = v.at("type").string();
+    const std::string label = objectLabel(v, type);
+    auto placed = [&](LightExtent extent) {
+        scene.objectExtents.push_back({label, std::move(extent), type == "quad"});
+    };
     const std::string& file = scene.path;
     const Matrix4 transform = v.has("transform") ? parseTransform(v.at("transform")) : Matrix4();
     auto opacity = [&]() {
@@ -465,6 +536,7 @@ void parseObject(const Value& v, Scene& scene)
         });
         mesh.name = v.path();
         transformMesh(mesh, transform);
+        placed(meshExtent(scene.light, mesh));
         loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
     } else if (type == "sphere") {
         v.onlyKeys({"type", "center", "radius", "opacity", "transform", "name"});
@@ -473,12 +545,14 @@ void parseObject(const Value& v, Scene& scene)
         });
         mesh.name = v.path();
         transformMesh(mesh, transform);
+        placed(meshExtent(scene.light, mesh));
         loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
     } else if (type == "box") {
         v.onlyKeys({"type", "min", "max", "opacity", "transform", "name"});
         TriangleMesh mesh = loading(v, [&] { return makeBox(v.at("min").vec3(), v.at("max").vec3(), opacity()); });
         mesh.name = v.path();
         transformMesh(mesh, transform);
+        placed(meshExtent(scene.light, mesh));
         loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
     } else if (type == "mesh") {
         v.onlyKeys({"type", "file", "opacity", "transform", "name"});
@@ -486,6 +560,7 @@ void parseObject(const Value& v, Scene& scene)
         TriangleMesh mesh = loading(v, [&] { return loadMesh(path, transform); });
         const Rgb o = opacity();
         mesh.opacity = o;
+        placed(meshExtent(scene.light, mesh));
         loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
     } else if (type == "curves") {
         v.onlyKeys({"type", "file", "opacity", "transform", "shape", "name"});
@@ -502,6 +577,7 @@ void parseObject(const Value& v, Scene& scene)
                 v.at("shape").fail("unknown curve shape \"" + shape + "\"; expected \"flat\" or \"round\"");
             }
         }
+        placed(curveExtent(scene.light, curves));
         loading(v, [&] { surfaces().addCurves(std::move(curves)); });
     } else if (type == "box_volume") {
         v.onlyKeys({"type", "min", "max", "density", "transform", "name"});
@@ -511,6 +587,7 @@ void parseObject(const Value& v, Scene& scene)
         box.density = v.at("density").rgb(0.0, INFINITY, ">= 0");
         box.transform = transform;
         loading(v, [&] { volumes().addBox(box); });
+        placed(volumeExtent(scene.light, *scene.volumes, scene.volumes->size() - 1));
     } else if (type == "vdb") {
         v.onlyKeys({"type", "file", "grid", "density_scale", "color", "level_set", "transform", "name"});
         VdbVolumeDesc d;
@@ -537,6 +614,7 @@ void parseObject(const Value& v, Scene& scene)
         d.transform = transform;
         std::string note;
         loading(v, [&] { volumes().addVdb(d, &note); });
+        placed(volumeExtent(scene.light, *scene.volumes, scene.volumes->size() - 1));
         if (!note.empty()) {
             scene.notes.push_back(note);
         }
@@ -548,10 +626,57 @@ void parseObject(const Value& v, Scene& scene)
 
 } // namespace
 
+LightExtent Scene::objectsExtent() const
+{
+    LightExtent all(light);
+    for (const ObjectExtent& o : objectExtents) {
+        all.merge(o.extent);
+    }
+    return all;
+}
+
+LightDesc Scene::lightFor(int width, int height) const
+{
+    if (!lightFit.any()) {
+        return light;
+    }
+    const LightExtent all = objectsExtent();
+    if (all.empty()) {
+        return light; // near and far keep their defaults; an auto size was refused at load
+    }
+    try {
+        return fitLight(light, lightFit, all, width, height);
+    } catch (const ValueError& e) {
+        DSM_THROW(SceneError, path << ": light: " << e.what());
+    }
+}
+
+std::vector<std::string> Scene::objectsOutsideLight(int width, int height) const
+{
+    std::vector<std::string> lines;
+    const LightProjection projection(lightFor(width, height), width, height);
+    std::vector<bool> partly;
+    for (const ObjectExtent& o : objectExtents) {
+        partly.push_back(windowCover(projection, o.extent) == WindowCover::Partly);
+    }
+    for (std::size_t i = 0; i < objectExtents.size(); ++i) {
+        const ObjectExtent& o = objectExtents[i];
+        bool matters = !o.planar;
+        for (std::size_t k = 0; k < objectExtents.size() && !matters; ++k) {
+            matters = k != i && partly[k] && objectExtents[k].extent.maxDepth() > o.extent.minDepth();
+        }
+        const std::string outside = describeOutside(projection, o.extent, matters);
+        if (!outside.empty()) {
+            lines.push_back(o.label + " " + outside);
+        }
+    }
+    return lines;
+}
+
 BakeScene Scene::bakeScene() const
 {
     BakeScene b;
-    b.light = light;
+    b.light = lightFor(settings.width, settings.height);
     b.surfaces = surfaces.get();
     b.volumes = volumes.get();
     return b;
@@ -573,7 +698,7 @@ Scene parseScene(const std::string& text, const std::string& path)
     scene.path = path;
     const Value top(root, "", scene.path);
     top.onlyKeys({"light", "camera", "map", "objects"});
-    scene.light = parseLight(top.at("light"));
+    scene.light = parseLight(top.at("light"), scene.lightFit);
     if (top.has("camera")) {
         scene.camera = parseCamera(top.at("camera"));
     }
@@ -591,6 +716,17 @@ Scene parseScene(const std::string& text, const std::string& path)
     }
     if (scene.surfaces) {
         scene.surfaces->commit();
+    }
+    if (scene.lightFit.extent) {
+        bool anything = false;
+        for (const ObjectExtent& o : scene.objectExtents) {
+            anything = anything || !o.extent.empty();
+        }
+        if (!anything) {
+            const char* key = scene.light.type == LightType::Spot ? "fov" : "size";
+            DSM_THROW(SceneError, path << ": light." << key << ": omitted or \"auto\", so fitted to the objects, "
+                                       << "but the scene has no objects to fit; give the light's " << key);
+        }
     }
     return scene;
 }

@@ -3,6 +3,7 @@
 /// @brief JSON scene files (docs/SCENE.md): a light, a camera, map settings and objects.
 
 #include "bake/Bake.h"
+#include "core/LightFit.h"
 #include "core/LightProjection.h"
 #include "surface/SurfaceScene.h"
 #include "volume/VdbVolumes.h"
@@ -20,7 +21,7 @@ struct CameraDesc
     Vec3 from{6, 4, 6};
     Vec3 to{0, 1, 0};
     Vec3 up{0, 1, 0};
-    double fov = 40; ///< full vertical angle in degrees
+    double fov = 40; ///< full angle in degrees across the shorter image side (vertical when landscape)
     int width = 640;
     int height = 480;
 };
@@ -31,11 +32,21 @@ struct ExplicitKnobs
     bool samples = false, volumeStep = false, epsilon = false;
 };
 
+/// Where one of the scene's objects lies in the light's view.
+struct ObjectExtent
+{
+    std::string label; ///< for messages: "objects[2] \"ground\"", "objects[0] (vdb smoke.vdb)"
+    LightExtent extent;
+    bool planar = false; ///< a quad: it cannot shadow itself
+};
+
 /// A scene file, loaded: surfaces committed, volumes loaded, settings filled in.
 struct Scene
 {
     std::string path;
-    LightDesc light;
+    LightDesc light;            ///< as written; the parts lightFit names are placeholders
+    LightFitParts lightFit;     ///< the light's omitted or "auto" size (fov), near and far
+    std::vector<ObjectExtent> objectExtents; ///< one per object, in file order
     std::optional<CameraDesc> camera;
     BakeSettings settings;
     ExplicitKnobs explicitKnobs;
@@ -44,8 +55,21 @@ struct Scene
     std::unique_ptr<VolumeScene> volumes;   ///< null when the scene has no volumes
     std::vector<std::string> notes;         ///< things worth telling the user (converted grids...)
 
-    /// The view a bake takes of it.
+    /// The view a bake takes of it, its light fitted for settings.width x settings.height.
     BakeScene bakeScene() const;
+
+    /// The light for a width x height map: lightFit's parts fitted to the objects (fitLight).
+    /// @throw SceneError if they cannot be (every object behind a spot light)
+    LightDesc lightFor(int width, int height) const;
+    /// Every object's extent, together.
+    LightExtent objectsExtent() const;
+    /// @brief One line per object that the light for a width x height map does not take in
+    /// whole ("objects[1] (sphere) reaches outside the light's 4 x 4 window ...").
+    ///
+    /// A quad partly across the window (a ground larger than the window, the usual case) is
+    /// not mentioned unless an object partly outside the window lies deeper than its nearest
+    /// point, which its shadow might fall on: a quad does not shadow itself.
+    std::vector<std::string> objectsOutsideLight(int width, int height) const;
 };
 
 /// @brief Reads and checks a scene file, loads every file it names (relative to the scene's

@@ -10,8 +10,8 @@ namespace dsm {
 TracedLight::TracedLight(const Scene& scene, int width, int height)
 {
     mClip = rayStartBounds(scene.surfaces.get(), scene.volumes.get(), mClipLo, mClipHi);
-    mLight = LightProjection(scene.light, width, height,
-                             LightProjection::chooseDepthOrigin(scene.light, mClipLo, mClipHi));
+    const LightDesc light = scene.lightFor(width, height);
+    mLight = LightProjection(light, width, height, LightProjection::chooseDepthOrigin(light, mClipLo, mClipHi));
 }
 
 void TracedLight::visibility(double rx, double ry, double depth, double bias, SurfaceHitTracer* tracer,

@@ -206,6 +206,25 @@ void printVolumeStepChoices(const std::vector<VolumeStepChoice>& choices, double
     }
 }
 
+// A volume step of more than two voxels skips the grid's detail (docs/ACCURACY.md: the
+// Houdini smoke's error is 0.12 at two voxels, whatever the epsilon).
+void warnCoarseVolumeSteps(const Scene& scene, const BakeSettings& s)
+{
+    if (!scene.volumes) {
+        return;
+    }
+    for (std::size_t i = 0; i < scene.volumes->size(); ++i) {
+        const double voxel = scene.volumes->voxelSize(i);
+        const double step = i < s.volumeSteps.size() ? s.volumeSteps[i] : s.volumeStep;
+        if (voxel > 0.0 && step > 2.0 * voxel) {
+            std::fprintf(stderr,
+                         "dsm: warning: the volume step %g is %.3g voxels of %s (voxel %g): the map misses the "
+                         "grid's detail; use --step auto or a step <= %g (docs/ACCURACY.md)\n",
+                         step, step / voxel, scene.volumes->label(i).c_str(), voxel, 0.5 * voxel);
+        }
+    }
+}
+
 int runBake(const BakeOptions& o)
 {
     checkOutput(o.output, {".dtex"}, "maps");
@@ -288,10 +307,18 @@ int runBake(const BakeOptions& o)
         }
     }
     // Warnings are printed with --quiet too (it silences progress and the summary only).
-    if (scene.light.type == LightType::Spot && scene.light.fov < 2.0) {
+    if (scene.light.type == LightType::Spot && !scene.lightFit.extent && scene.light.fov < 2.0) {
         std::fprintf(stderr, "dsm: warning: the spot light's fov is %g degrees: fov is in degrees, not radians\n",
                      scene.light.fov);
     }
+    const LightDesc light = scene.lightFor(s.width, s.height);
+    if (scene.lightFit.any()) {
+        s.metadata.emplace_back("light_fit", describeFit(light, scene.lightFit));
+    }
+    for (const std::string& line : scene.objectsOutsideLight(s.width, s.height)) {
+        std::fprintf(stderr, "dsm: warning: %s\n", line.c_str());
+    }
+    warnCoarseVolumeSteps(scene, s);
     Progress progress(o.quiet || o.json);
     const BakeSummary summary = bake(scene.bakeScene(), s, o.output, std::ref(progress));
     if (summary.surface.hits == 0 && summary.volume.samples == 0 && (scene.surfaces || scene.volumes)) {
@@ -320,6 +347,9 @@ int runBake(const BakeOptions& o)
                   {"max_compression_error", summary.maxCompressionError},
                   {"file_bytes", summary.fileBytes},
                   {"seconds", summary.seconds}};
+        if (scene.lightFit.any()) {
+            j["light_fit"] = describeFit(light, scene.lightFit);
+        }
         if (scene.volumes) {
             j["volume_step"] = s.volumeStep;
             j["volume_steps"] = s.volumeSteps.empty() ? json(nullptr) : json(s.volumeSteps);
@@ -334,6 +364,9 @@ int runBake(const BakeOptions& o)
     } else if (!o.quiet) {
         std::printf("baked %s: %d x %d, %d channel%s\n", o.output.c_str(), summary.width, summary.height,
                     summary.channels, summary.channels > 1 ? "s" : "");
+        if (scene.lightFit.any()) {
+            std::printf("light fitted to the objects: %s\n", describeFit(light, scene.lightFit).c_str());
+        }
         if (scene.volumes) {
             for (const std::string& line : scene.volumes->describe()) {
                 std::printf("volume %s\n", line.c_str());

@@ -282,8 +282,9 @@ public:
         mMargin = BucketFilter::margin(settings.filter);
         // Adaptive sampling ignores differences in depth up to two map pixels' world size
         // (the offset off surfaces `dsm study` probes at): a + b z, z the light camera's depth.
-        const double pixels = double(std::max(settings.width, settings.height));
         if (scene.light.type == LightType::Spot) {
+            // The fov spans the shorter side's pixels.
+            const double pixels = double(std::min(settings.width, settings.height));
             mShiftSlope = std::min(0.5, 2.0 * 2.0 * std::tan(scene.light.fov * M_PI / 360.0) / pixels);
             mShift = mShiftSlope * mLight.depthOrigin(); // stored depth + origin = camera z
         } else {

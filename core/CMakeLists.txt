@@ -9,6 +9,7 @@ add_library(dsm_core
   Compressor.cpp
   Math.cpp
   LightProjection.cpp
+  LightFit.cpp
   SamplePattern.cpp
   SurfaceSource.cpp
   SceneBounds.cpp

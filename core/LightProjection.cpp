@@ -15,15 +15,8 @@ const char* toString(LightType type)
     return type == LightType::Directional ? "directional" : "spot";
 }
 
-LightProjection::LightProjection(const LightDesc& desc, int width, int height, double depthOrigin)
-    : mDesc(desc), mWidth(width), mHeight(height), mDepthOrigin(depthOrigin)
+Matrix4 LightProjection::worldToCamera(const LightDesc& desc)
 {
-    if (!std::isfinite(depthOrigin)) {
-        DSM_THROW(ValueError, "the map's depth origin is " << depthOrigin << ", expected a finite number");
-    }
-    if (width <= 0 || height <= 0) {
-        DSM_THROW(ValueError, "the map resolution is " << width << " x " << height << ", expected positive sizes");
-    }
     const Vec3 view = desc.to - desc.from;
     if (!(length(view) > 0.0) || !std::isfinite(length(view))) {
         DSM_THROW(ValueError, "the light looks from " << desc.from << " to " << desc.to
@@ -43,7 +36,19 @@ LightProjection::LightProjection(const LightDesc& desc, int width, int height, d
     rot.m[0] = {xAxis.x, xAxis.y, xAxis.z, 0};
     rot.m[1] = {yAxis.x, yAxis.y, yAxis.z, 0};
     rot.m[2] = {zAxis.x, zAxis.y, zAxis.z, 0};
-    mWorldToCamera = rot * Matrix4::translate(-desc.from);
+    return rot * Matrix4::translate(-desc.from);
+}
+
+LightProjection::LightProjection(const LightDesc& desc, int width, int height, double depthOrigin)
+    : mDesc(desc), mWidth(width), mHeight(height), mDepthOrigin(depthOrigin)
+{
+    if (!std::isfinite(depthOrigin)) {
+        DSM_THROW(ValueError, "the map's depth origin is " << depthOrigin << ", expected a finite number");
+    }
+    if (width <= 0 || height <= 0) {
+        DSM_THROW(ValueError, "the map resolution is " << width << " x " << height << ", expected positive sizes");
+    }
+    mWorldToCamera = worldToCamera(desc);
     mCameraToWorld = mWorldToCamera.inverse();
 
     if (!(desc.nearDepth >= 0.0 && desc.farDepth > desc.nearDepth) || !std::isfinite(desc.farDepth)) {
@@ -68,9 +73,10 @@ LightProjection::LightProjection(const LightDesc& desc, int width, int height, d
             DSM_THROW(ValueError, "a spot light's fov is " << desc.fov << " degrees; expected a value in (0, 180)");
         }
         mTanHalf = std::tan(0.5 * desc.fov * 3.14159265358979323846 / 180.0);
-        const double wide = std::max(w, h);
-        mHalfExtent[0] = mTanHalf * w / wide;
-        mHalfExtent[1] = mTanHalf * h / wide;
+        // The angle is across the shorter side, as RenderMan's and pbrt's fov (and the camera's).
+        const double narrow = std::min(w, h);
+        mHalfExtent[0] = mTanHalf * w / narrow;
+        mHalfExtent[1] = mTanHalf * h / narrow;
         // x_raster = (x / (z hx) + 1) W / 2 after dividing by w = z; z_raster = 1 / z (unused).
         mLightToRaster = Matrix4();
         mLightToRaster.m[0] = {0.5 * w / mHalfExtent[0], 0, 0.5 * w, 0};

@@ -25,7 +25,7 @@ struct LightDesc
     Vec3 to{0, 0, 0};         ///< a point it looks at
     Vec3 up{0, 0, 1};         ///< roughly up in the map; must not be parallel to to - from
     double size[2] = {4, 4};  ///< directional: the window's width and height in world units
-    double fov = 45;          ///< spot: full angle in degrees across the wider image side
+    double fov = 45;          ///< spot: full angle in degrees across the shorter image side
     double nearDepth = 0.01;  ///< depth range of the map along the viewing axis
     double farDepth = 1e4;
 };
@@ -66,6 +66,11 @@ public:
     /// box's nearest depth. An empty box gives 0.
     static double chooseDepthOrigin(const LightDesc& desc, const Vec3& lo, const Vec3& hi);
 
+    /// @brief The light's own camera (depth from the light, no depth origin): x right, y up,
+    /// +z from -> to. Needs only from, to and up.
+    /// @throw ValueError if from == to (or not finite) or up is parallel to the view
+    static Matrix4 worldToCamera(const LightDesc& desc);
+
     const LightDesc& desc() const { return mDesc; }
     int width() const { return mWidth; }
     int height() const { return mHeight; }
@@ -94,7 +99,7 @@ private:
     double mDepthOrigin = 0;
     Matrix4 mWorldToCamera, mCameraToWorld; // the light's own camera, depth from the light
     Matrix4 mWorldToLight, mLightToRaster;  // the map's: depth from mDepthOrigin
-    double mTanHalf = 0;   // spot: tan(fov / 2) across the wider side
+    double mTanHalf = 0;   // spot: tan(fov / 2) across the shorter side
     double mHalfExtent[2] = {0, 0}; // camera-space half width/height at depth 1 (spot) or of the window
 };
 

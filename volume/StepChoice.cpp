@@ -26,17 +26,6 @@ double worldDiagonal(const VolumeData& v)
     return length(v.localToWorld.transformVector(v.localMax - v.localMin));
 }
 
-// The grid's smallest voxel side in world units (index axes mapped by its transform).
-double voxelSize(const VolumeData& v)
-{
-    double s = INFINITY;
-    for (int a = 0; a < 3; ++a) {
-        const Vec3 e(a == 0 ? 1.0 : 0.0, a == 1 ? 1.0 : 0.0, a == 2 ? 1.0 : 0.0);
-        s = std::min(s, length(v.localToWorld.transformVector(e)));
-    }
-    return s;
-}
-
 double p99(std::vector<double> errors)
 {
     if (errors.empty()) {
@@ -141,7 +130,7 @@ VolumeStepChoice chooseGridStep(const std::shared_ptr<const VolumeData>& v, std:
 {
     VolumeStepChoice c;
     c.label = v->label;
-    c.voxelSize = voxelSize(*v);
+    c.voxelSize = smallestVoxelSide(*v);
     StepProbe probe(v, index, channels, light, c.voxelSize);
     c.rays = probe.rays();
     if (c.rays == 0) { // no ray found density: the grid is too thin to matter

@@ -376,6 +376,31 @@ std::size_t VolumeScene::size() const
     return mImpl->volumes.size();
 }
 
+const std::string& VolumeScene::label(std::size_t i) const
+{
+    return mImpl->volumes.at(i)->label;
+}
+
+double VolumeScene::voxelSize(std::size_t i) const
+{
+    const detail::VolumeData& v = *mImpl->volumes.at(i);
+    return v.kind == detail::VolumeData::Kind::Grid ? detail::smallestVoxelSide(v) : 0.0;
+}
+
+bool VolumeScene::densityCorners(std::size_t i, Vec3 corners[8]) const
+{
+    const detail::VolumeData& v = *mImpl->volumes.at(i);
+    if (!v.hasDensity) {
+        return false;
+    }
+    for (int c = 0; c < 8; ++c) {
+        corners[c] = v.localToWorld.transformPoint(Vec3((c & 1) ? v.localMax.x : v.localMin.x,
+                                                        (c & 2) ? v.localMax.y : v.localMin.y,
+                                                        (c & 4) ? v.localMax.z : v.localMin.z));
+    }
+    return true;
+}
+
 int VolumeScene::channels() const
 {
     return mImpl->channels;

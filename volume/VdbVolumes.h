@@ -114,6 +114,15 @@ public:
 
     int channels() const override;
 
+    /// Volume @a i's name in messages ("smoke.vdb:density", "box 2").
+    const std::string& label(std::size_t i) const;
+    /// Volume @a i's smallest voxel side in world units; 0 for a box (no voxels).
+    double voxelSize(std::size_t i) const;
+    /// @brief The 8 world corners of the region where volume @a i can have density (a grid's
+    /// active voxels and the trilinear reach beyond them; a box's corners), in @a corners.
+    /// @return false (corners untouched) for a grid with no active voxels
+    bool densityCorners(std::size_t i, Vec3 corners[8]) const;
+
     /// @throw ValueError if @a step is not finite and > 0
     std::unique_ptr<VolumeMarcher> makeMarcher(double step) const override;
     /// @throw ValueError if @a step is not finite and > 0

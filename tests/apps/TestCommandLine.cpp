@@ -108,7 +108,13 @@ TEST_CASE("dsm bake prints a summary and writes the map", "[apps][bake]")
     const RunResult quiet = runDsm("bake '" + scene + "' -o '" + tmpPath("bake.dtex") + "' -q");
     CHECK(quiet.code == 0);
     CHECK(quiet.out.empty());
-    CHECK(quiet.err.empty());
+    // Only warnings: the slab's objects are wider than the window on purpose, and say so; the
+    // ground quad does not (nothing partly outside the window lies behind it).
+    CHECK(quiet.err.find("baking") == std::string::npos);
+    CHECK(lineCount(quiet.err) == 2);
+    CHECK(quiet.err.find("dsm: warning: objects[1] (box_volume) reaches outside") != std::string::npos);
+    CHECK(quiet.err.find("dsm: warning: objects[0] (quad) reaches outside the light's 4 x 4 window (it needs 8 x 8") !=
+          std::string::npos);
 }
 
 TEST_CASE("dsm bake --step auto: each volume's own step, said and recorded", "[apps][bake][step]")
@@ -170,8 +176,10 @@ TEST_CASE("dsm bake warns, even with --quiet, when the light misses everything o
                           "objects": [{"type": "quad", "center": [0, 0, 0], "size": [1, 1]}]})");
     RunResult r = runDsm("bake '" + missing + "' -o '" + tmpPath("miss.dtex") + "' -q");
     CHECK(r.code == 0);
-    CHECK(lineCount(r.err) == 1);
-    CHECK(r.err.rfind("dsm: warning: no light ray met a surface or a volume", 0) == 0);
+    CHECK(lineCount(r.err) == 2);
+    CHECK(r.err.rfind("dsm: warning: objects[0] (quad) is outside the light's window: it casts no shadow in the map\n",
+                      0) == 0);
+    CHECK(r.err.find("dsm: warning: no light ray met a surface or a volume") != std::string::npos);
     const std::string radians = tmpPath("radians.json");
     writeText(radians, R"({"light": {"type": "spot", "from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "fov": 0.8},
                           "map": {"resolution": [8, 8]},
@@ -180,10 +188,102 @@ TEST_CASE("dsm bake warns, even with --quiet, when the light misses everything o
     CHECK(r.code == 0);
     CHECK(r.err.find("dsm: warning: the spot light's fov is 0.8 degrees") != std::string::npos);
     // A light that sees its scene warns of nothing.
-    const std::string scene = tmpPath("slab-quiet.json");
-    writeText(scene, SLAB_SCENE);
-    r = runDsm("bake '" + scene + "' -o '" + tmpPath("slab-quiet.dtex") + "' -q");
+    const std::string scene = tmpPath("fits-quiet.json");
+    writeText(scene, R"({"light": {"type": "spot", "from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "fov": 40,
+                                   "near": 1, "far": 10},
+                         "map": {"resolution": [8, 8]},
+                         "objects": [{"type": "quad", "center": [0, 0, 0], "size": [1, 1]},
+                                     {"type": "box_volume", "min": [-1, 1, -1], "max": [1, 2, 1], "density": 1}]})");
+    r = runDsm("bake '" + scene + "' -o '" + tmpPath("fits-quiet.dtex") + "' -q");
+    CHECK(r.code == 0);
     CHECK(r.err.empty());
+}
+
+TEST_CASE("dsm bake fits an omitted size, fov, near and far to the objects", "[apps][bake][fit]")
+{
+    // A quad of opacity 0.5 at height 1 (depth 9) over a slab of extinction 1 from height 0
+    // to 0.5 (depths 9.5 to 10), both 2 x 2 around the axis: fitted with the 5% margins of
+    // docs/SCENE.md, size 2.1 x 2.1 and depths 8.9 to 10.1.
+    const std::string objects = R"("map": {"resolution": [16, 16], "samples": 2, "epsilon": 0, "volume_step": 0.01},
+        "camera": {"from": [4, 3, 4], "to": [0, 0, 0], "resolution": [32, 24]},
+        "objects": [{"type": "quad", "center": [0, 1, 0], "size": [2, 2], "opacity": 0.5},
+                    {"type": "box_volume", "min": [-1, 0, -1], "max": [1, 0.5, 1], "density": 1}]})";
+    const std::string scene = tmpPath("fit.json"), map = tmpPath("fit.dtex");
+    writeText(scene, R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1]}, )" + objects);
+    RunResult r = runDsm("bake '" + scene + "' -o '" + map + "' --json");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK(r.err.find("warning") == std::string::npos);
+    CHECK(json::parse(r.out)["light_fit"] == "size 2.1 x 2.1, near 8.9, far 10.1");
+    r = runDsm("info '" + map + "' --json");
+    CHECK(json::parse(r.out)["metadata"]["light_fit"] == "size 2.1 x 2.1, near 8.9, far 10.1");
+    // The whole of both objects is in the map: V behind both is 0.5 exp(-0.5), up to the
+    // objects' edges (0.95 of the half-size here, a pixel inside).
+    const double expected = 0.5 * std::exp(-0.5);
+    for (const double x : {0.0, 0.9, -0.9}) {
+        r = runDsm("lookup '" + map + "' --world " + std::to_string(x) + " -0.5 " + std::to_string(-x) +
+                   " --filter box --width 1");
+        CHECK(std::stod(r.out) == Approx(expected).margin(1e-3));
+    }
+    // "auto" says the same; the render fits the same light (no "baked for another light").
+    writeText(scene, R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": "auto",
+                                   "near": "auto", "far": "auto"}, )" + objects);
+    r = runDsm("bake '" + scene + "' -o '" + map + "' --json");
+    CHECK(json::parse(r.out)["light_fit"] == "size 2.1 x 2.1, near 8.9, far 10.1");
+    r = runDsm("render '" + scene + "' --map '" + map + "' -o '" + tmpPath("fit.png") + "'");
+    CHECK(r.code == 0);
+    CHECK(r.err.empty());
+    // A spot light: the fov across the shorter side, tan(fov / 2) = 1.05 / 9 for the quad's
+    // corners at depth 9 (1 off the axis both ways); an explicit far is kept.
+    writeText(scene, R"({"light": {"type": "spot", "from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1],
+                                   "far": 50}, )" + objects);
+    r = runDsm("bake '" + scene + "' -o '" + map + "' --json");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    const std::string fit = json::parse(r.out)["light_fit"];
+    REQUIRE(fit.rfind("fov ", 0) == 0);
+    CHECK(std::stod(fit.substr(4)) == Approx(2 * std::atan(1.05 / 9) * 180 / M_PI).epsilon(1e-4));
+    CHECK(fit.find("far") == std::string::npos);
+    r = runDsm("lookup '" + map + "' --world 0.9 -0.5 0.9 --filter box --width 1");
+    CHECK(std::stod(r.out) == Approx(expected).margin(1e-3));
+    // Nothing to fit to: refused, naming the key.
+    writeText(scene, R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0]}, "objects": []})");
+    r = runDsm("bake '" + scene + "' -o '" + map + "'");
+    CHECK(r.code == 1);
+    CHECK(r.err.find("light.size: omitted or \"auto\", so fitted to the objects, but the scene has no objects") !=
+          std::string::npos);
+}
+
+TEST_CASE("dsm bake warns of objects the light leaves out and of volume steps far above the voxels",
+          "[apps][bake][warnings]")
+{
+    // far ends inside the slab, and the second quad is outside the window: one line each,
+    // naming the object.
+    const std::string scene = tmpPath("cut.json");
+    writeText(scene, R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [4, 4],
+                                   "near": 1, "far": 9.75},
+                         "map": {"resolution": [8, 8], "volume_step": 0.01},
+                         "objects": [{"type": "box_volume", "min": [-1, 0, -1], "max": [1, 0.5, 1], "density": 1,
+                                      "name": "slab"},
+                                     {"type": "quad", "center": [5, 1, 0], "size": [1, 1]},
+                                     {"type": "quad", "center": [0, 1, 0], "size": [1, 1], "opacity": 0.5}]})");
+    RunResult r = runDsm("bake '" + scene + "' -o '" + tmpPath("cut.dtex") + "' -q");
+    INFO(r.err);
+    CHECK(r.code == 0);
+    CHECK(lineCount(r.err) == 2);
+    CHECK(r.err.find("dsm: warning: objects[0] \"slab\" ends 0.25 beyond far (9.75)\n") != std::string::npos);
+    CHECK(r.err.find("dsm: warning: objects[1] (quad) is outside the light's window") != std::string::npos);
+    // A step of 4 voxels through the built-in example's smoke.
+    const std::string dir = tmpPath("coarse-example");
+    std::filesystem::remove_all(dir);
+    REQUIRE(runDsm("example -o '" + dir + "'").code == 0);
+    r = runDsm("bake '" + dir + "/scene.json' -o '" + tmpPath("coarse.dtex") +
+               "' -q --resolution 8 8 --samples 1 --step 1");
+    CHECK(r.code == 0);
+    CHECK(r.err.find("dsm: warning: the volume step 1 is") != std::string::npos);
+    CHECK(r.err.find("use --step auto") != std::string::npos);
+    r = runDsm("bake '" + dir + "/scene.json' -o '" + tmpPath("coarse.dtex") + "' -q --resolution 8 8 --samples 1");
+    CHECK(r.err.find("volume step") == std::string::npos);
 }
 
 TEST_CASE("dsm info and dump describe the map", "[apps][info]")

@@ -9,6 +9,7 @@ dsm_add_test_executable(dsm_core_tests
     TestCompressor.cpp
     TestMath.cpp
     TestLightProjection.cpp
+    TestLightFit.cpp
     TestDepthOrigin.cpp
     TestSamplePattern.cpp
     TestPixelFilter.cpp

@@ -3,6 +3,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -85,7 +86,7 @@ TEST_CASE("LightProjection: a point to the light's right lands right of the imag
     LightDesc sideways = directional(); // from (10, 0, 0) along -x, up +y: (-1,0,0) x (0,1,0) = (0,0,-1)
     sideways.from = {10, 0, 0};
     sideways.up = {0, 1, 0};
-    LightDesc spotDown = spot(); // from (0, 10, 0) down -y, up +z, fov 90 across the 400 pixels
+    LightDesc spotDown = spot(); // from (0, 10, 0) down -y, up +z, fov 90 across the 200 pixels (the shorter side)
     spotDown.from = {0, 10, 0};
     spotDown.up = {0, 0, 1};
     spotDown.fov = 90;
@@ -93,14 +94,15 @@ TEST_CASE("LightProjection: a point to the light's right lands right of the imag
     spotAlong.from = {0, 0, -10};
     spotAlong.up = {0, 1, 0};
     // A directional window of 4 x 2 units on 400 x 200 pixels: 100 pixels a unit both ways.
-    // A spot of fov 90 spans half-width tan(45) = 1 per unit depth across 200 pixels, so at
-    // depth 5 one unit is 200 / 5 = 40 pixels, both ways (square pixels).
+    // A spot of fov 90 spans half-height tan(45) = 1 per unit depth across the 200 pixels of
+    // the shorter side, so at depth 5 one unit is 100 / 5 = 20 pixels, both ways (square
+    // pixels).
     const std::vector<Case> cases = {
         {"directional down", down, {-1, 0, 0}, {0, 0, 1}, 100, 100},
         {"directional along +z", along, {-1, 0, 0}, {0, 1, 0}, 100, 100},
         {"directional along -x", sideways, {0, 0, -1}, {0, 1, 0}, 100, 100},
-        {"spot down", spotDown, {-1, 0, 0}, {0, 0, 1}, 40, 40},
-        {"spot along +z", spotAlong, {-1, 0, 0}, {0, 1, 0}, 40, 40},
+        {"spot down", spotDown, {-1, 0, 0}, {0, 0, 1}, 20, 20},
+        {"spot along +z", spotAlong, {-1, 0, 0}, {0, 1, 0}, 20, 20},
     };
     for (const Case& c : cases) {
         INFO(c.name);
@@ -153,7 +155,7 @@ TEST_CASE("LightProjection: ray(x, y) and project() are inverse for both light t
     }
 }
 
-TEST_CASE("LightProjection: a spot light's fov spans the wider side; points behind are invalid",
+TEST_CASE("LightProjection: a spot light's fov spans the shorter side; points behind are invalid",
           "[core][light]")
 {
     LightDesc d = spot();
@@ -161,22 +163,28 @@ TEST_CASE("LightProjection: a spot light's fov spans the wider side; points behi
     d.to = {0, 0, 1};
     d.fov = 90;
     const LightProjection light(d, 200, 100);
-    // At depth 1 the half width is tan(45) = 1. Looking down +z with +y up in a right-handed
-    // world, world -x is on the right of the image.
-    CHECK(light.project({-1, 0, 1}).x == Approx(200));
-    CHECK(light.project({1, 0, 1}).x == Approx(0).margin(1e-9));
-    CHECK(light.project({0, 0.5, 1}).y == Approx(0).margin(1e-9));
+    // At depth 1 the half height (the shorter side) is tan(45) = 1, the half width 2. Looking
+    // down +z with +y up in a right-handed world, world -x is on the right of the image.
+    CHECK(light.project({-2, 0, 1}).x == Approx(200));
+    CHECK(light.project({2, 0, 1}).x == Approx(0).margin(1e-9));
+    CHECK(light.project({0, 1, 1}).y == Approx(0).margin(1e-9));
+    CHECK(light.project({0, -1, 1}).y == Approx(100));
     CHECK_FALSE(light.project({0, 0, -1}).valid);
     // Off-axis rays: depth is z, not distance. The corner ray (0, 0) points, in light camera
-    // space, to (-1, 0.5, 1) at depth 1 (half width tan 45 = 1, half height 1 * 100 / 200),
-    // of length sqrt(1 + 0.25 + 1) = 1.5: depth per unit distance, depthScale, is 1 / 1.5.
+    // space, to (-2, 1, 1) at depth 1, of length sqrt(4 + 1 + 1) = sqrt(6): depth per unit
+    // distance, depthScale, is 1 / sqrt(6).
+    const double len = std::sqrt(6.0);
     const Ray corner = light.ray(0, 0);
-    CHECK(corner.depthScale == Approx(1.0 / 1.5));
-    // So the near depth is 1.5 times as far along that ray, and the point there has depth near.
-    CHECK(corner.tMin == Approx(1.5 * d.nearDepth));
-    CHECK(corner.tMax == Approx(1.5 * d.farDepth));
+    CHECK(corner.depthScale == Approx(1.0 / len));
+    // So the near depth is sqrt(6) times as far along that ray, and the point there has depth near.
+    CHECK(corner.tMin == Approx(len * d.nearDepth));
+    CHECK(corner.tMax == Approx(len * d.farDepth));
     CHECK(light.project(corner.at(corner.tMin)).depth == Approx(d.nearDepth));
-    CHECK(light.project(corner.at(2.25)).depth == Approx(1.5)); // distance 2.25 on it: depth 1.5
+    CHECK(light.project(corner.at(3.0 * len)).depth == Approx(3.0)); // distance 3 sqrt 6: depth 3
+    // A portrait map: the angle is across its width now.
+    const LightProjection portrait(d, 100, 200);
+    CHECK(portrait.project({-1, 0, 1}).x == Approx(100));
+    CHECK(portrait.project({0, 2, 1}).y == Approx(0).margin(1e-9));
 }
 
 TEST_CASE("LightProjection: a light with no extent is refused", "[core][light][errors]")

@@ -62,6 +62,17 @@ inline void worldBox(const VolumeData& v, Vec3& lo, Vec3& hi)
     }
 }
 
+/// A grid's smallest voxel side in world units (index axes mapped by its transform).
+inline double smallestVoxelSide(const VolumeData& v)
+{
+    double s = INFINITY;
+    for (int a = 0; a < 3; ++a) {
+        const Vec3 e(a == 0 ? 1.0 : 0.0, a == 1 ? 1.0 : 0.0, a == 2 ? 1.0 : 0.0);
+        s = std::min(s, length(v.localToWorld.transformVector(e)));
+    }
+    return s;
+}
+
 /// The marcher of VolumeScene::makeMarcher (SceneMarcher.cpp): volume i sampled every
 /// steps[i] world units (each finite and > 0; one per volume).
 std::unique_ptr<VolumeMarcher> makeSceneMarcher(const VolumeList& volumes, int channels,

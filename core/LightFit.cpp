@@ -1,0 +1,237 @@
+#include "core/LightFit.h"
+
+#include "core/Error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace dsm {
+
+namespace {
+
+constexpr double MARGIN = 0.05;
+constexpr double MAX_FITTED_FOV = 170.0;
+constexpr double DEGREES = 180.0 / 3.14159265358979323846;
+
+} // namespace
+
+LightExtent::LightExtent(const LightDesc& light)
+    : mType(light.type), mWorldToCamera(LightProjection::worldToCamera(light)),
+      mLo{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()},
+      mHi{-std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()},
+      mMinDepth(std::numeric_limits<double>::infinity()), mMaxDepth(-std::numeric_limits<double>::infinity())
+{
+}
+
+void LightExtent::add(const Vec3& world, double radius)
+{
+    const Vec3 c = mWorldToCamera.transformPoint(world);
+    if (!(std::isfinite(c.x) && std::isfinite(c.y) && std::isfinite(c.z))) {
+        return;
+    }
+    const double r = std::abs(radius);
+    ++mPoints;
+    mMinDepth = std::min(mMinDepth, c.z - r);
+    mMaxDepth = std::max(mMaxDepth, c.z + r);
+    double x0 = c.x - r, x1 = c.x + r, y0 = c.y - r, y1 = c.y + r;
+    if (mType == LightType::Spot) {
+        // A ball in front of the light is within the tangents of its box's nearest face.
+        const double z = c.z - r;
+        if (!(z > 0.0)) {
+            ++mBehind;
+            return;
+        }
+        x0 = x0 < 0 ? x0 / z : x0 / (c.z + r);
+        x1 = x1 > 0 ? x1 / z : x1 / (c.z + r);
+        y0 = y0 < 0 ? y0 / z : y0 / (c.z + r);
+        y1 = y1 > 0 ? y1 / z : y1 / (c.z + r);
+    }
+    mLo[0] = std::min(mLo[0], x0);
+    mHi[0] = std::max(mHi[0], x1);
+    mLo[1] = std::min(mLo[1], y0);
+    mHi[1] = std::max(mHi[1], y1);
+}
+
+void LightExtent::merge(const LightExtent& other)
+{
+    mPoints += other.mPoints;
+    mBehind += other.mBehind;
+    for (int a = 0; a < 2; ++a) {
+        mLo[a] = std::min(mLo[a], other.mLo[a]);
+        mHi[a] = std::max(mHi[a], other.mHi[a]);
+    }
+    mMinDepth = std::min(mMinDepth, other.mMinDepth);
+    mMaxDepth = std::max(mMaxDepth, other.mMaxDepth);
+}
+
+LightDesc fitLight(const LightDesc& light, const LightFitParts& parts, const LightExtent& extent, int width,
+                   int height)
+{
+    LightDesc fitted = light;
+    if (!parts.any()) {
+        return fitted;
+    }
+    if (extent.empty() || (light.type == LightType::Spot && extent.points() == extent.behind() && parts.extent)) {
+        DSM_THROW(ValueError, "the light cannot be fitted to the scene: "
+                                  << (extent.empty() ? "it has no objects" : "every object is behind the spot light"));
+    }
+    const double w = width, h = height;
+    const double hw = extent.halfWidth(), hh = extent.halfHeight();
+    if (parts.extent) {
+        if (!(std::max(hw, hh) > 0.0)) {
+            DSM_THROW(ValueError, "the light cannot be fitted to the scene: every object lies on the light's axis");
+        }
+        if (light.type == LightType::Directional) {
+            // The half-sizes with the margin, grown to the map's aspect (square pixels).
+            const double pad = MARGIN * std::max(hw, hh);
+            const double x = hw + pad, y = hh + pad;
+            const double perPixel = std::max(x / w, y / h);
+            fitted.size[0] = 2.0 * perPixel * w;
+            fitted.size[1] = 2.0 * perPixel * h;
+        } else {
+            // The tangent across the shorter side that takes in both half-extents.
+            const double narrow = std::min(w, h);
+            const double t = (1.0 + MARGIN) * std::max(hw * narrow / w, hh * narrow / h);
+            fitted.fov = std::min(MAX_FITTED_FOV, 2.0 * std::atan(t) * DEGREES);
+        }
+    }
+    if (parts.nearDepth || parts.farDepth) {
+        const double depthSpan = extent.maxDepth() - extent.minDepth();
+        const double across = light.type == LightType::Directional
+                                  ? 2.0 * std::max(hw, hh)
+                                  : 2.0 * std::max(hw, hh) * std::max(extent.maxDepth(), 0.0);
+        const double pad = MARGIN * std::max(depthSpan, across) + 1e-6 * std::abs(extent.maxDepth());
+        if (parts.nearDepth) {
+            const double nearest = extent.minDepth() - pad;
+            if (light.type == LightType::Spot) {
+                fitted.nearDepth = nearest > 0.0 ? nearest : std::max(0.5 * extent.minDepth(), 1e-6 * extent.maxDepth());
+            } else {
+                fitted.nearDepth = std::max(0.0, nearest);
+            }
+        }
+        if (parts.farDepth) {
+            fitted.farDepth = std::max(extent.maxDepth() + pad, fitted.nearDepth + std::max(pad, 1e-6));
+        }
+    }
+    return fitted;
+}
+
+namespace {
+
+// A relative slack so that an object fitted exactly (or touching the edge) is inside.
+constexpr double SLACK = 1e-9;
+
+// The window's half extents across the light: world units (directional) or tangents (spot).
+void windowHalf(const LightProjection& light, double half[2])
+{
+    const LightDesc& d = light.desc();
+    if (d.type == LightType::Directional) {
+        half[0] = 0.5 * d.size[0];
+        half[1] = 0.5 * d.size[1];
+    } else {
+        const double t = std::tan(0.5 * d.fov / DEGREES);
+        const double narrow = std::min(light.width(), light.height());
+        half[0] = t * light.width() / narrow;
+        half[1] = t * light.height() / narrow;
+    }
+}
+
+} // namespace
+
+WindowCover windowCover(const LightProjection& light, const LightExtent& extent)
+{
+    if (extent.points() == extent.behind()) {
+        return extent.empty() ? WindowCover::Inside : WindowCover::Outside;
+    }
+    double half[2];
+    windowHalf(light, half);
+    bool partly = extent.behind() > 0;
+    for (int a = 0; a < 2; ++a) {
+        const double h = half[a] * (1 + SLACK);
+        if (extent.upper(a) < -h || extent.lower(a) > h) {
+            return WindowCover::Outside;
+        }
+        partly = partly || extent.lower(a) < -h || extent.upper(a) > h;
+    }
+    return partly ? WindowCover::Partly : WindowCover::Inside;
+}
+
+std::string describeOutside(const LightProjection& light, const LightExtent& extent, bool partlyOutsideMatters)
+{
+    if (extent.empty()) {
+        return "";
+    }
+    const LightDesc& d = light.desc();
+    std::ostringstream os;
+    os.precision(4);
+    auto add = [&](auto&&... parts) {
+        if (os.tellp() > 0) {
+            os << "; ";
+        }
+        (os << ... << parts);
+    };
+    const WindowCover cover = windowCover(light, extent);
+    const bool spot = d.type == LightType::Spot;
+    if (cover == WindowCover::Outside) {
+        add("is outside the ", spot ? "spot light's cone" : "light's window", ": it casts no shadow in the map");
+        return os.str();
+    }
+    if (cover == WindowCover::Partly && partlyOutsideMatters) {
+        if (extent.behind() > 0) {
+            add("is partly behind the spot light (", extent.behind(), " of ", extent.points(), " points)");
+        }
+        double half[2];
+        windowHalf(light, half);
+        if (extent.halfWidth() > half[0] * (1 + SLACK) || extent.halfHeight() > half[1] * (1 + SLACK)) {
+            if (!spot) {
+                add("reaches outside the light's ", d.size[0], " x ", d.size[1], " window (it needs ",
+                    2 * extent.halfWidth(), " x ", 2 * extent.halfHeight(), " around the light's axis)");
+            } else {
+                const double narrow = std::min(light.width(), light.height());
+                const double needed = 2.0 *
+                                      std::atan(std::max(extent.halfWidth() * narrow / light.width(),
+                                                         extent.halfHeight() * narrow / light.height())) *
+                                      DEGREES;
+                add("reaches outside the spot light's fov of ", d.fov, " degrees (it needs ", needed, ")");
+            }
+        }
+    }
+    const double scale = std::max({std::abs(extent.minDepth()), std::abs(extent.maxDepth()), 1e-30});
+    if (extent.minDepth() < d.nearDepth - SLACK * scale) {
+        add("starts ", d.nearDepth - extent.minDepth(), " before near (", d.nearDepth, ")");
+    }
+    if (extent.maxDepth() > d.farDepth + SLACK * scale) {
+        add("ends ", extent.maxDepth() - d.farDepth, " beyond far (", d.farDepth, ")");
+    }
+    return os.str();
+}
+
+std::string describeFit(const LightDesc& light, const LightFitParts& parts)
+{
+    std::ostringstream os;
+    os.precision(5);
+    auto add = [&](auto&&... p) {
+        if (os.tellp() > 0) {
+            os << ", ";
+        }
+        (os << ... << p);
+    };
+    if (parts.extent) {
+        if (light.type == LightType::Directional) {
+            add("size ", light.size[0], " x ", light.size[1]);
+        } else {
+            add("fov ", light.fov);
+        }
+    }
+    if (parts.nearDepth) {
+        add("near ", light.nearDepth);
+    }
+    if (parts.farDepth) {
+        add("far ", light.farDepth);
+    }
+    return os.str();
+}
+
+} // namespace dsm
