@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <initializer_list>
@@ -589,7 +590,7 @@ void parseObject(const Value& v, Scene& scene)
         loading(v, [&] { volumes().addBox(box); });
         placed(volumeExtent(scene.light, *scene.volumes, scene.volumes->size() - 1));
     } else if (type == "vdb") {
-        v.onlyKeys({"type", "file", "grid", "density_scale", "color", "level_set", "transform", "name"});
+        v.onlyKeys({"type", "file", "grid", "density_scale", "color", "shadow_tint", "level_set", "transform", "name"});
         VdbVolumeDesc d;
         d.file = resolve(v.at("file"), file);
         if (v.has("grid")) {
@@ -598,8 +599,22 @@ void parseObject(const Value& v, Scene& scene)
         if (v.has("density_scale")) {
             d.densityScale = static_cast<float>(v.at("density_scale").number(0.0, INFINITY, ">= 0"));
         }
+        if (v.has("color") && v.has("shadow_tint")) {
+            v.at("shadow_tint").fail("give \"color\" (the extinction per channel) or \"shadow_tint\" (the shadow's "
+                                     "colour), not both");
+        }
         if (v.has("color")) {
             d.color = v.at("color").rgb(0.0, INFINITY, ">= 0");
+        }
+        if (v.has("shadow_tint")) {
+            // The colour the light takes through an optical depth of 1 of the grey density,
+            // brightest channel unchanged: exp(-m_c) / exp(-1) = tint_c / max(tint), so
+            // m_c = 1 - ln(tint_c / max(tint)). An orange tint gives an orange shadow.
+            const Rgb tint = v.at("shadow_tint").rgb(1e-6, 1.0, "in (0, 1]");
+            const float brightest = std::max({tint[0], tint[1], tint[2]});
+            for (int c = 0; c < 3; ++c) {
+                d.color[c] = 1.0f - std::log(tint[c] / brightest);
+            }
         }
         if (v.has("level_set")) {
             const std::string policy = v.at("level_set").string();

@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <sstream>
 
 using namespace dsm::test;
 using nlohmann::json;
@@ -284,6 +285,64 @@ TEST_CASE("dsm bake warns of objects the light leaves out and of volume steps fa
     CHECK(r.err.find("use --step auto") != std::string::npos);
     r = runDsm("bake '" + dir + "/scene.json' -o '" + tmpPath("coarse.dtex") + "' -q --resolution 8 8 --samples 1");
     CHECK(r.err.find("volume step") == std::string::npos);
+}
+
+TEST_CASE("A vdb's shadow_tint is the colour of its shadow", "[apps][bake][color]")
+{
+    // The built-in example's smoke under a light from above, one ray a pixel, no compression:
+    // per ray, channel c's transmittance is T^(m_c) with m_c = 1 - ln(tint_c / max tint) and
+    // T the grey one, so V_r = V_grey, V_g = V_grey^(1 - ln 0.5), V_b = V_grey^(1 - ln 0.1).
+    const std::string dir = tmpPath("tint-example");
+    std::filesystem::remove_all(dir);
+    REQUIRE(runDsm("example -o '" + dir + "'").code == 0);
+    auto sceneWith = [&](const std::string& colour) {
+        const std::string path = dir + "/tint.json";
+        writeText(path, R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "size": [2, 2]},
+            "map": {"resolution": [8, 8], "samples": 1, "epsilon": 0, "volume_step": 0.02,
+                    "filter": {"type": "box", "width": 1}},
+            "objects": [{"type": "vdb", "file": "smoke.vdb", "density_scale": 3)" + colour + "}]}");
+        return path;
+    };
+    auto bakeAndLook = [&](const std::string& colour) {
+        const std::string map = dir + "/tint.dtex";
+        const RunResult b = runDsm("bake '" + sceneWith(colour) + "' -o '" + map + "' -q");
+        INFO(b.err);
+        REQUIRE(b.code == 0);
+        // A pixel centre under the smoke's core (pixels are 0.25 wide), with the one-pixel box.
+        const RunResult r = runDsm("lookup '" + map + "' --world 0.125 -1 0.125 --filter box --width 1 --bias 0");
+        REQUIRE(r.code == 0);
+        std::istringstream in(r.out);
+        std::vector<double> v;
+        for (double x; in >> x;) {
+            v.push_back(x);
+        }
+        return v;
+    };
+    const std::vector<double> grey = bakeAndLook("");
+    REQUIRE(grey.size() == 1);
+    INFO("grey V " << grey[0]);
+    REQUIRE(grey[0] > 0.05);
+    REQUIRE(grey[0] < 0.9);
+    const std::vector<double> tinted = bakeAndLook(R"(, "shadow_tint": [1, 0.5, 0.1])");
+    REQUIRE(tinted.size() == 3);
+    CHECK(tinted[0] == Approx(grey[0]).epsilon(1e-5));
+    CHECK(tinted[1] == Approx(std::pow(grey[0], 1 - std::log(0.5))).epsilon(1e-4));
+    CHECK(tinted[2] == Approx(std::pow(grey[0], 1 - std::log(0.1))).epsilon(1e-4));
+    CHECK(tinted[0] > tinted[1]); // an orange shadow: red passes most
+    CHECK(tinted[1] > tinted[2]);
+    // color is the extinction: [1, 0.5, 0.1] passes blue most.
+    const std::vector<double> extinction = bakeAndLook(R"(, "color": [1, 0.5, 0.1])");
+    REQUIRE(extinction.size() == 3);
+    CHECK(extinction[2] > extinction[0]);
+    CHECK(extinction[1] == Approx(std::pow(grey[0], 0.5)).epsilon(1e-4));
+    // Both at once, or a tint of 0, are refused.
+    RunResult r = runDsm("bake '" + sceneWith(R"(, "color": 1, "shadow_tint": [1, 0.5, 0.1])") + "' -o '" + dir +
+                         "/bad.dtex'");
+    CHECK(r.code == 1);
+    CHECK(r.err.find("objects[0].shadow_tint: give \"color\"") != std::string::npos);
+    r = runDsm("bake '" + sceneWith(R"(, "shadow_tint": [1, 0, 0.1])") + "' -o '" + dir + "/bad.dtex'");
+    CHECK(r.code == 1);
+    CHECK(r.err.find("shadow_tint") != std::string::npos);
 }
 
 TEST_CASE("dsm info and dump describe the map", "[apps][info]")
