@@ -35,6 +35,23 @@ void pixelSamples(const VisibilityFunction& f, int channels, bool discrete, Pixe
     for (auto& a : out.alpha) {
         a.clear();
     }
+    // V is constant before the first node (docs/CORE.md): a first value below 1 (a compressed
+    // soft edge) is light already lost there, a point sample at the first node's depth.
+    if (!f.empty()) {
+        bool blocks = false;
+        float a[3] = {0, 0, 0};
+        for (int c = 0; c < channels; ++c) {
+            a[c] = static_cast<float>(std::clamp(1.0 - double(f.value(0, c)), 0.0, 1.0));
+            blocks = blocks || a[c] > 0.0f;
+        }
+        if (blocks) {
+            out.z.push_back(f.depth(0));
+            out.zBack.push_back(f.depth(0));
+            for (int c = 0; c < channels; ++c) {
+                out.alpha[c].push_back(a[c]);
+            }
+        }
+    }
     for (std::size_t i = 0; i + 1 < f.size(); ++i) {
         bool blocks = false, lit = false;
         float a[3] = {0, 0, 0};

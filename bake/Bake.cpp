@@ -655,12 +655,8 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
     // What readers need to look the map up well (DeepShadowMap reads both): the bake's filter,
     // whose footprint a surface's own step is spread over (the self-shadowing bias grows with
     // it), and the lookup filter recommended (bilinear).
-    {
-        std::ostringstream filter;
-        filter << toString(settings.filter.type()) << " " << settings.filter.width();
-        ws.metadata.emplace_back("filter", filter.str());
-        ws.metadata.emplace_back("lookup_filter", "triangle 2");
-    }
+    ws.metadata.emplace_back("filter", settings.filter.name());
+    ws.metadata.emplace_back("lookup_filter", PixelFilter(FilterType::Triangle, 2.0).name());
     ws.metadata.emplace_back("light", baker.light().toString());
     if (!settings.region.empty()) {
         const BakeSettings::Region& r = settings.region;

@@ -80,6 +80,13 @@ std::string PixelFilter::toString() const
     return os.str();
 }
 
+std::string PixelFilter::name() const
+{
+    std::ostringstream os;
+    os << dsm::toString(mType) << " " << mWidth;
+    return os.str();
+}
+
 std::ostream& operator<<(std::ostream& os, const PixelFilter& filter)
 {
     return os << filter.toString();

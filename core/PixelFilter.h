@@ -66,7 +66,10 @@ public:
     /// The weight at offset (dx, dy) pixels from the centre: weight1d(dx) * weight1d(dy).
     double weight(double dx, double dy) const { return weight1d(dx) * weight1d(dy); }
 
+    /// For debugging: type, width and the Gaussian's alpha.
     std::string toString() const;
+    /// As users write it and maps record it (metadata `filter`, `lookup_filter`): "gaussian 2".
+    std::string name() const;
 
     bool operator==(const PixelFilter& other) const
     {

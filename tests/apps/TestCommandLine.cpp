@@ -3,6 +3,7 @@
 
 #include "CliTestUtil.h"
 #include "core/Math.h"
+#include "io/DtexWriter.h"
 
 #include <ImfDeepFrameBuffer.h>
 #include <ImfDeepScanLineInputFile.h>
@@ -65,6 +66,53 @@ RgbImage readExr(const std::string& path)
         image.rgb.push_back(p.b);
     }
     return image;
+}
+
+// A grey deep scanline EXR read back: per pixel, its samples' Z, ZBack and A.
+struct DeepExr
+{
+    int width = 0, height = 0;
+    std::vector<unsigned int> counts;
+    std::vector<std::vector<float>> z, zBack, alpha;
+};
+
+DeepExr readDeepExr(const std::string& path)
+{
+    Imf::DeepScanLineInputFile file(path.c_str());
+    const Imath::Box2i dw = file.header().dataWindow();
+    DeepExr d;
+    d.width = dw.max.x - dw.min.x + 1;
+    d.height = dw.max.y - dw.min.y + 1;
+    const int w = d.width, h = d.height;
+    d.counts.resize(static_cast<std::size_t>(w) * h);
+    Imf::DeepFrameBuffer fb;
+    fb.insertSampleCountSlice(
+        Imf::Slice(Imf::UINT, reinterpret_cast<char*>(d.counts.data()), sizeof(unsigned), sizeof(unsigned) * w));
+    file.setFrameBuffer(fb);
+    file.readPixelSampleCounts(0, h - 1);
+    d.z.resize(d.counts.size());
+    d.zBack.resize(d.counts.size());
+    d.alpha.resize(d.counts.size());
+    std::vector<float*> zp(d.counts.size()), zbp(d.counts.size()), ap(d.counts.size());
+    for (std::size_t i = 0; i < d.counts.size(); ++i) {
+        d.z[i].resize(d.counts[i]);
+        d.zBack[i].resize(d.counts[i]);
+        d.alpha[i].resize(d.counts[i]);
+        zp[i] = d.z[i].data();
+        zbp[i] = d.zBack[i].data();
+        ap[i] = d.alpha[i].data();
+    }
+    auto slice = [&](std::vector<float*>& pointers) {
+        return Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(pointers.data()), sizeof(float*),
+                              sizeof(float*) * w, sizeof(float));
+    };
+    fb.insert("Z", slice(zp));
+    fb.insert("ZBack", slice(zbp));
+    fb.insert("A", slice(ap));
+    file.setFrameBuffer(fb);
+    file.readPixelSampleCounts(0, h - 1); // a new frame buffer forgets them
+    file.readPixels(0, h - 1);
+    return d;
 }
 
 std::string bakedSlabMap()
@@ -369,6 +417,34 @@ TEST_CASE("dsm info and dump describe the map", "[apps][info]")
         CHECK(e.out.find("0.00999999") == std::string::npos);
     }
     CHECK(info["nodes_per_pixel"]["max"].get<int>() > 0);
+    // The slab map: the card at depth 5 is the nearest stored node, the ground at depth 10.5
+    // the farthest; tiles are not compressed at the default; the recorded lookup filter.
+    CHECK(info["depth_range"][0].get<double>() == Approx(5.0));
+    CHECK(info["depth_range"][1].get<double>() == Approx(10.5));
+    CHECK(info["compression"]["tiles"] == json{{"none", 4}});
+    CHECK(info["lookup_defaults"]["filter"] == "triangle 2");
+    CHECK(info["metadata"]["filter"] == "box 1");
+    {
+        // Pixels with nodes but V = 1 at every depth (a card of opacity 1e-4 rounds to 1 in
+        // float16) are fully lit, not empty: info counts them as the deep EXR export does.
+        // The faint card covers raster x < 8; the Gaussian (radius 1 pixel) reaches it from
+        // the opacity-0.5 card in columns 7 and up, so columns 0-6 are fully lit: 7 x 16.
+        const std::string scene = tmpPath("faint.json"), faint = tmpPath("faint.dtex");
+        writeText(scene, R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "size": [4, 4], "up": [0, 0, 1]},
+            "map": {"resolution": [16, 16], "samples": 2, "epsilon": 0.001, "encoding": "float16"},
+            "objects": [{"type": "quad", "center": [-1, 2, 0], "size": [2, 4], "opacity": 0.0001},
+                        {"type": "quad", "center": [1, 2, 0], "size": [2, 4], "opacity": 0.5}]})");
+        REQUIRE(runDsm("bake '" + scene + "' -o '" + faint + "' -q").code == 0);
+        const json f = json::parse(runDsm("info '" + faint + "' --json").out);
+        CHECK(f["empty_pixels"] == 0);
+        CHECK(f["fully_lit_pixels"] == 112);
+        const RunResult e = runDsm("export '" + faint + "' -o '" + tmpPath("faint.exr") + "'");
+        CHECK(e.out.find("in 144 pixels") != std::string::npos);
+        const RunResult text = runDsm("info '" + faint + "'");
+        CHECK(text.out.find("pixels: 0 empty (no nodes), 112 fully lit") != std::string::npos);
+        CHECK(text.out.find("depths: 8 to 8") != std::string::npos);
+        CHECK(text.out.find("alpha") == std::string::npos);
+    }
 
     r = runDsm("dump '" + map + "' --pixel 8 8");
     REQUIRE(r.code == 0);
@@ -476,30 +552,11 @@ TEST_CASE("dsm slice writes a PNG and dsm export a deep EXR that OpenEXR reads b
     r = runDsm("export '" + map + "' -o '" + exr + "'");
     INFO(r.err);
     REQUIRE(r.code == 0);
-    Imf::DeepScanLineInputFile file(exr.c_str());
-    REQUIRE(file.header().dataWindow().max.x == 15);
-    const int w = 16, h = 16;
-    std::vector<unsigned int> counts(w * h);
-    Imf::DeepFrameBuffer fb;
-    fb.insertSampleCountSlice(Imf::Slice(Imf::UINT, reinterpret_cast<char*>(counts.data()), sizeof(unsigned), sizeof(unsigned) * w));
-    file.setFrameBuffer(fb);
-    file.readPixelSampleCounts(0, h - 1);
-    std::vector<std::vector<float>> z(w * h), zBack(w * h), alpha(w * h);
-    std::vector<float*> zp(w * h), zbp(w * h), ap(w * h);
-    for (int i = 0; i < w * h; ++i) {
-        z[i].resize(counts[i]);
-        zBack[i].resize(counts[i]);
-        alpha[i].resize(counts[i]);
-        zp[i] = z[i].data();
-        zbp[i] = zBack[i].data();
-        ap[i] = alpha[i].data();
-    }
-    fb.insert("Z", Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(zp.data()), sizeof(float*), sizeof(float*) * w, sizeof(float)));
-    fb.insert("ZBack", Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(zbp.data()), sizeof(float*), sizeof(float*) * w, sizeof(float)));
-    fb.insert("A", Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(ap.data()), sizeof(float*), sizeof(float*) * w, sizeof(float)));
-    file.setFrameBuffer(fb);
-    file.readPixelSampleCounts(0, h - 1); // a new frame buffer forgets them
-    file.readPixels(0, h - 1);
+    const DeepExr deep = readDeepExr(exr);
+    REQUIRE(deep.width == 16);
+    const int w = deep.width;
+    const auto& counts = deep.counts;
+    const auto &z = deep.z, &zBack = deep.zBack, &alpha = deep.alpha;
     // Compositing the samples of a pixel gives back its visibility: the first sample is the
     // quad (a point sample at depth 5, A = 0.5), then volume samples, then the ground.
     const int p = 8 * w + 8;
@@ -515,6 +572,47 @@ TEST_CASE("dsm slice writes a PNG and dsm export a deep EXR that OpenEXR reads b
         }
     }
     CHECK(transmitted == Approx(BEHIND_BOTH).margin(1e-4)); // the ground at depth 10.5 blocks the rest
+}
+
+TEST_CASE("dsm export keeps the light lost before a pixel's first node", "[apps][export]")
+{
+    // V is constant before the first node (docs/CORE.md): a first value of 0.6 is light lost
+    // at that depth already, which the deep EXR must show as a sample of A = 0.4, as much as
+    // a step from 1 to 0.5 is a sample of A = 0.5. A hand-made map of 3 x 1 pixels.
+    const std::string map = tmpPath("first-node.dtex"), exr = tmpPath("first-node.exr");
+    {
+        dsm::DtexWriterSettings s;
+        s.width = 3;
+        s.height = 1;
+        s.tileWidth = s.tileHeight = 4;
+        s.durable = false;
+        dsm::DtexWriter writer(map, s);
+        dsm::VisibilityFunction soft(1), step(1), lit(1);
+        soft.appendUniform(3.0f, 0.6f);
+        step.appendUniform(2.0f, 1.0f);
+        step.appendUniform(2.0f, 0.5f);
+        lit.appendUniform(4.0f, 1.0f);
+        lit.appendUniform(6.0f, 1.0f);
+        writer.writePixel(0, 0, soft);
+        writer.writePixel(1, 0, step);
+        writer.writePixel(2, 0, lit);
+        writer.finish();
+    }
+    const RunResult r = runDsm("export '" + map + "' -o '" + exr + "'");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK(r.out.find("2 deep samples in 2 pixels") != std::string::npos);
+    const DeepExr d = readDeepExr(exr);
+    REQUIRE(d.counts == std::vector<unsigned>{1, 1, 0});
+    CHECK(d.z[0][0] == 3.0f);
+    CHECK(d.zBack[0][0] == 3.0f);
+    CHECK(d.alpha[0][0] == Approx(0.4));
+    CHECK(d.z[1][0] == 2.0f);
+    CHECK(d.alpha[1][0] == Approx(0.5));
+    // info agrees: one fully lit pixel, none empty.
+    const json info = json::parse(runDsm("info '" + map + "' --json").out);
+    CHECK(info["fully_lit_pixels"] == 1);
+    CHECK(info["empty_pixels"] == 0);
 }
 
 TEST_CASE("dsm render draws the camera view with map or traced shadows", "[apps][render]")
