@@ -433,12 +433,14 @@ Matrix4 parseTransform(const Value& v)
     return m;
 }
 
-std::string resolve(const Value& v, const std::string& sceneFile)
+// A data file named in the scene, relative to @a folder (the scene file's, or the working
+// folder for a scene from a pipe).
+std::string resolve(const Value& v, const std::string& folder)
 {
     const std::string name = v.string();
     fs::path p(name);
     if (p.is_relative()) {
-        p = fs::path(sceneFile).parent_path() / p;
+        p = fs::path(folder) / p;
     }
     if (!fs::exists(p)) {
         v.fail("file \"" + name + "\" does not exist (looked for " + p.string() + ")");
@@ -511,7 +513,6 @@ void parseObject(const Value& v, Scene& scene)
     auto placed = [&](LightExtent extent) {
         scene.objectExtents.push_back({label, std::move(extent), type == "quad"});
     };
-    const std::string& file = scene.path;
     const Matrix4 transform = v.has("transform") ? parseTransform(v.at("transform")) : Matrix4();
     auto opacity = [&]() {
         return v.has("opacity") ? v.at("opacity").rgb(0.0, 1.0, "in [0, 1]") : Rgb{1.0f, 1.0f, 1.0f};
@@ -557,7 +558,7 @@ void parseObject(const Value& v, Scene& scene)
         loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
     } else if (type == "mesh") {
         v.onlyKeys({"type", "file", "opacity", "transform", "name"});
-        const std::string path = resolve(v.at("file"), file);
+        const std::string path = resolve(v.at("file"), scene.folder);
         TriangleMesh mesh = loading(v, [&] { return loadMesh(path, transform); });
         const Rgb o = opacity();
         mesh.opacity = o;
@@ -565,7 +566,7 @@ void parseObject(const Value& v, Scene& scene)
         loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
     } else if (type == "curves") {
         v.onlyKeys({"type", "file", "opacity", "transform", "shape", "name"});
-        const std::string path = resolve(v.at("file"), file);
+        const std::string path = resolve(v.at("file"), scene.folder);
         CurveSet curves = loading(v, [&] { return loadCurves(path, transform); });
         curves.opacity = opacity();
         if (v.has("shape")) {
@@ -592,7 +593,7 @@ void parseObject(const Value& v, Scene& scene)
     } else if (type == "vdb") {
         v.onlyKeys({"type", "file", "grid", "density_scale", "color", "shadow_tint", "level_set", "transform", "name"});
         VdbVolumeDesc d;
-        d.file = resolve(v.at("file"), file);
+        d.file = resolve(v.at("file"), scene.folder);
         if (v.has("grid")) {
             d.grid = v.at("grid").string();
         }
@@ -697,7 +698,7 @@ BakeScene Scene::bakeScene() const
     return b;
 }
 
-Scene parseScene(const std::string& text, const std::string& path)
+Scene parseScene(const std::string& text, const std::string& path, const std::string& folder)
 {
     json root;
     try {
@@ -711,6 +712,7 @@ Scene parseScene(const std::string& text, const std::string& path)
     }
     Scene scene;
     scene.path = path;
+    scene.folder = folder;
     const Value top(root, "", scene.path);
     top.onlyKeys({"light", "camera", "map", "objects"});
     scene.light = parseLight(top.at("light"), scene.lightFit);
@@ -746,10 +748,25 @@ Scene parseScene(const std::string& text, const std::string& path)
     return scene;
 }
 
+Scene parseScene(const std::string& text, const std::string& path)
+{
+    return parseScene(text, path, fs::path(path).parent_path().string());
+}
+
 Scene loadScene(const std::string& path)
 {
-    // 64 MiB is far more than any scene file (it names its data files); a pipe is fine.
-    return parseScene(readInputFile(path, "scene file", std::uint64_t(64) << 20), path);
+    // 64 MiB is far more than any scene file (it names its data files). "-" is standard
+    // input; a scene from a pipe (standard input, <(...), /dev/fd/N) has no folder of its own,
+    // so its relative paths are the working folder's, as the shell's are.
+    constexpr std::uint64_t MAX_SCENE_BYTES = std::uint64_t(64) << 20;
+    if (path == "-") {
+        return parseScene(readInputFile("/dev/stdin", "scene file", MAX_SCENE_BYTES), "standard input", ".");
+    }
+    std::error_code ec;
+    const bool pipe = fs::status(path, ec).type() == fs::file_type::fifo || path.rfind("/dev/", 0) == 0 ||
+                      path.rfind("/proc/", 0) == 0;
+    return parseScene(readInputFile(path, "scene file", MAX_SCENE_BYTES), path,
+                      pipe ? "." : fs::path(path).parent_path().string());
 }
 
 } // namespace dsm

@@ -43,7 +43,8 @@ struct ObjectExtent
 /// A scene file, loaded: surfaces committed, volumes loaded, settings filled in.
 struct Scene
 {
-    std::string path;
+    std::string path;           ///< for messages ("standard input" for "-")
+    std::string folder;         ///< where relative data paths start
     LightDesc light;            ///< as written; the parts lightFit names are placeholders
     LightFitParts lightFit;     ///< the light's omitted or "auto" size (fov), near and far
     std::vector<ObjectExtent> objectExtents; ///< one per object, in file order
@@ -73,12 +74,15 @@ struct Scene
 };
 
 /// @brief Reads and checks a scene file, loads every file it names (relative to the scene's
-/// folder), and builds the surfaces and volumes.
+/// folder; to the working folder for "-", standard input, or another pipe), and builds the
+/// surfaces and volumes.
 /// @throw SceneError with one line naming the file, the JSON path and what is wrong
 /// ("scene.json: objects[2].opacity: expected a number in [0, 1] or [r, g, b], got 1.5")
 Scene loadScene(const std::string& path);
 
 /// Parses scene JSON text (for tests); @a path names it in messages and anchors relative paths.
 Scene parseScene(const std::string& text, const std::string& path);
+/// Parses scene JSON text named @a path in messages, its relative paths under @a folder.
+Scene parseScene(const std::string& text, const std::string& path, const std::string& folder);
 
 } // namespace dsm

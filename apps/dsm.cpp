@@ -24,6 +24,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -269,7 +270,8 @@ int runBake(const BakeOptions& o)
     if (o.seed >= 0) {
         s.seed = static_cast<std::uint32_t>(o.seed);
     }
-    s.metadata.emplace_back("scene", std::filesystem::path(o.scene).filename().string());
+    s.metadata.emplace_back("scene",
+                            o.scene == "-" ? "standard input" : std::filesystem::path(o.scene).filename().string());
     const double maxError = o.maxError > 0 ? o.maxError : scene.maxError;
     if (s.autoVolumeStep && scene.volumes) {
         if (maxError > 0 && !(s.autoVolumeStepError > 0)) {
@@ -576,6 +578,9 @@ int runDump(const std::string& path, std::vector<int> pixel, const std::vector<d
         DSM_USAGE("dump needs --pixel I J or --world X Y Z (one of them)");
     }
     RasterPoint at;
+    if (!world.empty() && !std::isfinite(world[0] + world[1] + world[2])) {
+        DSM_USAGE("--world is " << world[0] << " " << world[1] << " " << world[2] << "; expected three finite numbers");
+    }
     if (!world.empty()) {
         at = map.worldToRaster(Vec3(world[0], world[1], world[2]));
         if (!at.valid || !(at.x >= 0 && at.y >= 0 && at.x < map.width() && at.y < map.height())) {
@@ -686,6 +691,10 @@ int runLookup(const LookupArgs& a)
         }
     };
     if (!a.world.empty()) {
+        if (!std::isfinite(a.world[0] + a.world[1] + a.world[2])) {
+            DSM_USAGE("--world is " << a.world[0] << " " << a.world[1] << " " << a.world[2]
+                                    << "; expected three finite numbers");
+        }
         print({a.world[0], a.world[1], a.world[2]});
         return 0;
     }
@@ -846,6 +855,84 @@ int runStudyCommand(StudyArgs& a)
     return 0;
 }
 
+// A number option's check: finite and in [lo, hi]. CLI::Range lets NaN through (every
+// comparison with it is false), and a NaN epsilon or width would then be used or ignored.
+CLI::Validator finiteRange(double lo, double hi)
+{
+    std::ostringstream range;
+    range << "in [" << lo << ", " << hi << "]";
+    const std::string description = range.str();
+    return CLI::Validator(
+        [lo, hi, description](std::string& text) -> std::string {
+            char* end = nullptr;
+            const double v = std::strtod(text.c_str(), &end);
+            if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v) || v < lo || v > hi) {
+                return "expected a finite number " + description + ", got " + text;
+            }
+            return "";
+        },
+        "NUMBER " + description);
+}
+
+// Levenshtein distance, for suggesting the command a typo meant.
+std::size_t editDistance(const std::string& a, const std::string& b)
+{
+    std::vector<std::size_t> row(b.size() + 1);
+    for (std::size_t j = 0; j <= b.size(); ++j) {
+        row[j] = j;
+    }
+    for (std::size_t i = 1; i <= a.size(); ++i) {
+        std::size_t diagonal = row[0];
+        row[0] = i;
+        for (std::size_t j = 1; j <= b.size(); ++j) {
+            const std::size_t up = row[j];
+            row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+            diagonal = up;
+        }
+    }
+    return row[b.size()];
+}
+
+// "dsm bak": the unknown command and the nearest known one, instead of CLI11's "A subcommand
+// is required". Empty when argv[1] is an option or a known command.
+std::string unknownCommandMessage(const CLI::App& app, int argc, char** argv)
+{
+    if (argc < 2 || argv[1][0] == '-') {
+        return "";
+    }
+    const std::string given = argv[1];
+    std::string nearest;
+    std::size_t best = SIZE_MAX;
+    for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+        if (sub->get_name() == given) {
+            return "";
+        }
+        const std::size_t d = editDistance(given, sub->get_name());
+        if (d < best) {
+            best = d;
+            nearest = sub->get_name();
+        }
+    }
+    std::string message = "unknown command '" + given + "'";
+    if (best <= std::max<std::size_t>(2, given.size() / 3)) {
+        message += "; did you mean '" + nearest + "'?";
+    }
+    return message;
+}
+
+// The command the arguments name, for pointing at its own --help ("see dsm bake --help").
+std::string helpHint(const CLI::App& app, int argc, char** argv)
+{
+    for (int i = 1; i < argc; ++i) {
+        for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+            if (sub->get_name() == argv[i]) {
+                return "see dsm " + sub->get_name() + " --help";
+            }
+        }
+    }
+    return "see dsm --help";
+}
+
 } // namespace
 
 int main(int argc, char** argv)
@@ -859,12 +946,13 @@ int main(int argc, char** argv)
     float step = 0.25f;
     CLI::App* demo = app.add_subcommand("demo", "Print one pixel's visibility before and after compression");
     demo->add_option("--samples", samples, "N: N x N sample rays")->check(CLI::Range(1, 64));
-    demo->add_option("--epsilon", epsilon, "compression tolerance")->check(CLI::Range(0.0, 1.0));
-    demo->add_option("--step", step, "volume step")->check(CLI::Range(1e-3, 10.0));
+    demo->add_option("--epsilon", epsilon, "compression tolerance")->check(finiteRange(0.0, 1.0));
+    demo->add_option("--step", step, "volume step")->check(finiteRange(1e-3, 10.0));
 
     BakeOptions bakeOptions;
     CLI::App* bakeCmd = app.add_subcommand("bake", "Bake a scene's deep shadow map");
-    bakeCmd->add_option("scene", bakeOptions.scene, "scene file (JSON, see docs/SCENE.md)")->required();
+    bakeCmd->add_option("scene", bakeOptions.scene, "scene file (JSON, see docs/SCENE.md), or - for standard input")
+        ->required();
     bakeCmd->add_option("-o,--output", bakeOptions.output, "the map to write (.dtex)")->required();
     bakeCmd->add_option("--resolution", bakeOptions.resolution, "W H: map resolution (default: the scene's, or 512 512)")
         ->expected(2)
@@ -875,7 +963,7 @@ int main(int argc, char** argv)
                         "M: adaptive, M x M per pixel, N x N where samples disagree (0: uniform)")
         ->check(CLI::Range(0, 63));
     bakeCmd->add_option("--epsilon", bakeOptions.epsilon, "compression tolerance (default: the scene's, or 0.01)")
-        ->check(CLI::Range(0.0, 1.0));
+        ->check(finiteRange(0.0, 1.0));
     bakeCmd->add_option("--step", bakeOptions.step,
                         "volume step, world units, or auto: each volume's own (default: the scene's, or 0.05; "
                         "docs/ACCURACY.md)");
@@ -884,7 +972,7 @@ int main(int argc, char** argv)
         ->check(CLI::Range(0LL, 2147483647LL));
     bakeCmd->add_option("--max-error", bakeOptions.maxError,
                         "choose samples, step and epsilon for this map error (p99; docs/ACCURACY.md)")
-        ->check(CLI::Range(1e-4, 0.5));
+        ->check(finiteRange(1e-4, 0.5));
     bakeCmd->add_flag("-q,--quiet", bakeOptions.quiet, "print nothing but errors and warnings");
     bakeCmd->add_flag("--json", bakeOptions.json, "print the summary as one JSON object (no progress)");
 
@@ -913,7 +1001,7 @@ int main(int argc, char** argv)
                        "box, triangle (bilinear) or gaussian (default: the map's lookup_filter, triangle 2)")
         ->check(filterNames);
     lookup->add_option("--width", lookupArgs.width, "filter width in pixels (default: the map's, or 2)")
-        ->check(CLI::Range(1e-3, 1024.0));
+        ->check(finiteRange(1e-3, 1024.0));
     lookup->add_option("--bias", lookupArgs.bias,
                        "depth bias against self-shadowing (default: the map's own for each point, for a surface at "
                        "45 degrees or along --normal; 0 for points inside volumes)");
@@ -933,21 +1021,22 @@ int main(int argc, char** argv)
                           "lookup filter: box, triangle or gaussian (default: the map's lookup_filter, triangle 2)")
         ->check(filterNames);
     renderCmd->add_option("--width", renderArgs.width, "lookup filter width in pixels (default: the map's, or 2)")
-        ->check(CLI::Range(1e-3, 64.0));
+        ->check(finiteRange(1e-3, 64.0));
     renderCmd->add_option("--bias", renderArgs.bias,
                           "shadow depth bias (default: each surface point's own from the map, slope-scaled by its "
                           "normal; traced shadows 0.001)");
-    renderCmd->add_option("--step", renderArgs.step, "volume step for camera and shadow rays");
+    renderCmd->add_option("--step", renderArgs.step, "volume step for camera and shadow rays")
+        ->check(finiteRange(1e-9, 1e9));
     renderCmd->add_option("--threads", renderArgs.threads, "worker threads (0: all)")->check(CLI::Range(0, 1024));
     renderCmd->add_option("--cache-mb", renderArgs.cacheMb,
                           "tile cache budget in MiB (default: the decoded map, 256 MiB to 1 GiB)")
-        ->check(CLI::Range(0.0, 1e7));
+        ->check(finiteRange(0.0, 1e7));
 
     double depth = 0;
     std::string output;
     CLI::App* slice = app.add_subcommand("slice", "A picture of V at one depth");
     slice->add_option("map", mapPath, "a .dtex map")->required();
-    slice->add_option("--depth", depth, "light-space depth")->required();
+    slice->add_option("--depth", depth, "light-space depth")->required()->check(finiteRange(-1e30, 1e30));
     slice->add_option("-o,--output", output, "PNG to write")->required();
 
     CLI::App* exportCmd = app.add_subcommand("export", "Write a map as a deep scanline OpenEXR");
@@ -975,13 +1064,13 @@ int main(int argc, char** argv)
     studyCmd->add_option("--reference-epsilon", studyArgs.options.referenceEpsilon,
                          "the reference's compression tolerance (0: keep every node)")
         ->capture_default_str()
-        ->check(CLI::Range(0.0, 0.01));
+        ->check(finiteRange(0.0, 0.01));
     studyCmd->add_option("--filter", studyArgs.filter, "lookup filter: box, triangle or gaussian (default triangle)")
         ->check(filterNames)
         ->capture_default_str();
     studyCmd->add_option("--width", studyArgs.width, "lookup filter width in pixels")
         ->capture_default_str()
-        ->check(CLI::Range(1e-3, 64.0));
+        ->check(finiteRange(1e-3, 64.0));
     studyCmd->add_flag("--keep-maps", studyArgs.options.keepMaps, "keep every run's map in DIR/maps");
     studyCmd->add_option("--reference", studyArgs.options.referenceMap,
                          "MAP: measure against this map of the same light instead of baking a reference");
@@ -992,6 +1081,11 @@ int main(int argc, char** argv)
     CLI::App* example = app.add_subcommand("example", "Write the built-in example scene (procedural smoke)");
     example->add_option("-o,--output", exampleDir, "folder to write it into");
 
+    if (const std::string unknown = unknownCommandMessage(app, argc, argv); !unknown.empty()) {
+        std::fprintf(stderr, "dsm: %s (see dsm --help)\n", unknown.c_str());
+        return 2;
+    }
+    const std::string hint = helpHint(app, argc, argv);
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
@@ -1001,7 +1095,7 @@ int main(int argc, char** argv)
     } catch (const CLI::CallForVersion& e) {
         return app.exit(e);
     } catch (const CLI::ParseError& e) {
-        std::fprintf(stderr, "dsm: %s (see dsm --help)\n", e.what());
+        std::fprintf(stderr, "dsm: %s (%s)\n", e.what(), hint.c_str());
         return 2;
     }
     try {
@@ -1047,7 +1141,7 @@ int main(int argc, char** argv)
             return 0;
         }
     } catch (const UsageError& e) {
-        std::fprintf(stderr, "dsm: %s (see dsm --help)\n", e.what());
+        std::fprintf(stderr, "dsm: %s (%s)\n", e.what(), hint.c_str());
         return 2;
     } catch (const dsm::Error& e) {
         std::fprintf(stderr, "dsm: %s\n", e.what());

@@ -982,9 +982,34 @@ TEST_CASE("dsm refuses bad maps and bad arguments with one line", "[apps][errors
     CHECK(lineCount(r.err) == 1);
     r = runDsm("frobnicate");
     CHECK(r.code == 2);
+    CHECK(r.err == "dsm: unknown command 'frobnicate' (see dsm --help)\n");
+    // A typo names the command it looks like.
+    r = runDsm("bak scene.json -o m.dtex");
+    CHECK(r.code == 2);
+    CHECK(r.err == "dsm: unknown command 'bak'; did you mean 'bake'? (see dsm --help)\n");
+    r = runDsm("rendr");
+    CHECK(r.err.find("did you mean 'render'?") != std::string::npos);
     r = runDsm("bake x.json -o y.dtex --samples 0");
     CHECK(r.code == 2);
     CHECK(r.err.find("samples") != std::string::npos);
+    CHECK(r.err.find("(see dsm bake --help)") != std::string::npos); // the command's own help
+    r = runDsm("bake x.json");
+    CHECK(r.err == "dsm: --output is required (see dsm bake --help)\n");
+    // Not-a-number and infinite arguments are refused, never used or silently ignored.
+    for (const std::string& args : std::vector<std::string>{
+             "lookup '" + map + "' --world nan 0 0", "lookup '" + map + "' --world 0 0 inf",
+          "lookup '" + map + "' --world 0 0 0 --width nan", "lookup '" + map + "' --world 0 0 0 --bias nan",
+          "lookup '" + map + "' --world 0 0 0 --bias -1", "dump '" + map + "' --world 0 nan 0",
+          "slice '" + map + "' --depth nan -o '" + tmpPath("nan.png") + "'",
+          "bake x.json -o y.dtex --epsilon nan", "bake x.json -o y.dtex --max-error inf",
+          "render x.json -o y.png --width nan"}) {
+        INFO(args);
+        r = runDsm(args);
+        CHECK(r.code == 2);
+        CHECK(lineCount(r.err) == 1);
+        CHECK(r.out.empty());
+    }
+    CHECK(!std::filesystem::exists(tmpPath("nan.png")));
     r = runDsm("--help");
     CHECK(r.code == 0);
     CHECK(r.out.find("bake") != std::string::npos);
@@ -1007,6 +1032,25 @@ TEST_CASE("The built-in example bakes and renders", "[apps][example]")
     REQUIRE(r.code == 0);
     // The smoke and the ground shadow part of the map: some pixel ends below 1.
     CHECK(json::parse(r.out)["nodes"].get<long long>() > 0);
+
+    // A scene from standard input ("-", or a pipe's /dev/stdin) has no folder: its relative
+    // paths are the working folder's, as the shell's are.
+    std::string text = readText(folder + "/scene.json");
+    const std::string relative =
+        std::filesystem::relative(folder + "/smoke.vdb", std::filesystem::current_path()).string();
+    text.replace(text.find("\"smoke.vdb\""), std::string("\"smoke.vdb\"").size(), "\"" + relative + "\"");
+    for (const char* source : {"/dev/stdin", "-"}) {
+        INFO(source);
+        r = runDsm(std::string("bake ") + source + " -o '" + folder + "/stdin.dtex' --resolution 16 16 --samples 1 -q",
+                   text);
+        INFO(r.err);
+        CHECK(r.code == 0);
+    }
+    CHECK(json::parse(runDsm("info '" + folder + "/stdin.dtex' --json").out)["metadata"]["scene"] == "standard input");
+    r = runDsm("bake - -o '" + folder + "/stdin.dtex'", readText(folder + "/scene.json"));
+    CHECK(r.code == 1);
+    CHECK(r.err.find("dsm: standard input: objects[1].file: file \"smoke.vdb\" does not exist (looked for ./smoke.vdb)") !=
+          std::string::npos);
 }
 
 TEST_CASE("dsm export: a map under a far light exports its depth origin beside the stored Z", "[apps][export]")
