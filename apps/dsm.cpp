@@ -97,7 +97,9 @@ int runDemo(int samples, float epsilon, float step)
     return 0;
 }
 
-// A progress bar with an ETA on a terminal, a line per 10% otherwise, nothing when quiet.
+// A progress bar with an ETA on a terminal; when standard error is a pipe or a file (a farm's
+// log), a line at every 10% or 5 s, whichever comes first; nothing when quiet. The share
+// done and the ETA weigh each bucket by its expected cost (BakeProgress::fraction).
 class Progress
 {
 public:
@@ -108,28 +110,31 @@ public:
         if (mQuiet || p.bucketsTotal == 0) {
             return;
         }
-        const double fraction = double(p.bucketsDone) / double(p.bucketsTotal);
+        const double fraction = p.fraction;
         const double eta = fraction > 0 ? p.seconds * (1.0 - fraction) / fraction : 0.0;
+        const bool last = p.bucketsDone == p.bucketsTotal;
         if (mTerminal) {
             const int width = 40, filled = static_cast<int>(fraction * width);
             std::fprintf(stderr, "\r[%s%s] %3d%%  ETA %5.1f s ", std::string(filled, '#').c_str(),
                          std::string(width - filled, '.').c_str(), static_cast<int>(100 * fraction), eta);
-            if (p.bucketsDone == p.bucketsTotal) {
+            if (last) {
                 std::fprintf(stderr, "\n");
             }
-        } else {
-            const int tenth = static_cast<int>(10 * fraction);
-            if (tenth > mLastTenth) {
-                mLastTenth = tenth;
-                std::fprintf(stderr, "baking: %d%% (%zu/%zu buckets, %.1f s, ETA %.1f s)\n", 10 * tenth, p.bucketsDone,
-                             p.bucketsTotal, p.seconds, eta);
-            }
+            return;
+        }
+        const int tenth = static_cast<int>(10 * fraction);
+        if (tenth > mLastTenth || p.seconds >= mLastLine + 5.0 || last) {
+            mLastTenth = std::max(mLastTenth, tenth);
+            mLastLine = p.seconds;
+            std::fprintf(stderr, "baking: %d%% (%zu/%zu buckets, %.1f s, ETA %.1f s)\n",
+                         last ? 100 : static_cast<int>(100 * fraction), p.bucketsDone, p.bucketsTotal, p.seconds, eta);
         }
     }
 
 private:
     bool mQuiet, mTerminal;
     int mLastTenth = 0;
+    double mLastLine = 0.0;
 };
 
 std::string formatBytes(std::uint64_t bytes)

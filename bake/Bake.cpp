@@ -294,6 +294,42 @@ public:
 
     const LightProjection& light() const { return mLight; }
 
+    /// @brief What bucket @a b is expected to cost, for progress: 1 + the nodes (surface and
+    /// volume) of a grid of probe rays through it, @a grid x @a grid of them.
+    double probeCost(const Bucket& b, int grid, Worker& w) const
+    {
+        const int count = grid * grid;
+        w.rays.resize(static_cast<std::size_t>(count));
+        w.surfaces.resize(static_cast<std::size_t>(count), TransmittanceFunction(1));
+        for (int k = 0; k < count; ++k) {
+            const double x = b.x0 + (b.x1 - b.x0) * ((k % grid) + 0.5) / grid;
+            const double y = b.y0 + (b.y1 - b.y0) * ((k / grid) + 0.5) / grid;
+            w.rays[static_cast<std::size_t>(k)] = mLight.ray(x, y);
+            if (mHaveBounds) {
+                w.rays[static_cast<std::size_t>(k)].clipToBox(mBoundsLo, mBoundsHi);
+            }
+        }
+        double cost = 1.0;
+        for (int first = 0; first < count; first += SurfaceHitTracer::PACKET_SIZE) {
+            const int n = std::min(SurfaceHitTracer::PACKET_SIZE, count - first);
+            if (w.tracer) {
+                w.tracer->traceTransmittance(w.rays.data() + first, n, mSurfaceChannels, mSettings.cutoff,
+                                             w.surfaces.data() + first);
+                for (int k = 0; k < n; ++k) {
+                    cost += double(w.surfaces[static_cast<std::size_t>(first + k)].size());
+                }
+            }
+        }
+        if (w.marcher) {
+            for (int k = 0; k < count; ++k) {
+                w.marcher->march(w.rays[static_cast<std::size_t>(k)], w.builder);
+                w.builder.finish(w.volume);
+                cost += double(w.volume.size());
+            }
+        }
+        return cost;
+    }
+
     // The largest bucket side up to the tile size whose samples fit MAX_BUCKET_SAMPLES.
     int bucketSize(int tileSize) const
     {
@@ -710,6 +746,25 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
     std::mutex mutex; // guards summary, firstError, done and the progress callback
     std::exception_ptr firstError;
     std::size_t done = 0;
+    // Progress weights each bucket by its expected cost, probed before the bake with a few
+    // rays each (about 16 per 32 x 32 bucket: a thousandth of the bake's rays at 4 x 4 samples).
+    std::vector<double> bucketCost;
+    double costTotal = 0.0, costDone = 0.0;
+    if (progress) {
+        Worker probe(scene.volumes ? scene.volumes->channels() : 1, settings.cutoff);
+        if (scene.surfaces) {
+            probe.tracer = scene.surfaces->makeTracer(settings.trace);
+        }
+        if (scene.volumes) {
+            probe.marcher = settings.volumeSteps.empty() ? scene.volumes->makeMarcher(settings.volumeStep)
+                                                         : scene.volumes->makeMarcher(settings.volumeSteps);
+        }
+        const int grid = buckets.size() > 16384 ? 2 : 4;
+        for (const Bucket& b : buckets) {
+            bucketCost.push_back(baker.probeCost(b, grid, probe));
+            costTotal += bucketCost.back();
+        }
+    }
 
     auto work = [&]() {
         try {
@@ -732,8 +787,10 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
                 std::lock_guard<std::mutex> lock(mutex);
                 ++done;
                 if (progress) {
+                    costDone += bucketCost[b];
                     progress({done, buckets.size(),
-                              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()});
+                              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+                              done == buckets.size() ? 1.0 : std::min(1.0, costDone / costTotal)});
                 }
             }
             std::lock_guard<std::mutex> lock(mutex);

@@ -111,6 +111,10 @@ struct BakeProgress
     std::size_t bucketsDone = 0;
     std::size_t bucketsTotal = 0;
     double seconds = 0; ///< since the bake started
+    /// @brief The share of the work done, in [0, 1]: buckets weighted by their expected cost
+    /// (the nodes that 16 probe rays through each met before the bake), so that an ETA does
+    /// not drift when the cheap buckets (empty sky, bare ground) come first.
+    double fraction = 0;
 };
 
 /// What a bake did.

@@ -545,3 +545,30 @@ TEST_CASE("Bake: adaptive samples reach the full bake's error with fewer rays, t
     CHECK(ea <= 1.1 * eu + 0.002);
     CHECK(double(a.rays) < 0.6 * double(u.rays));
 }
+
+TEST_CASE("Bake progress weighs buckets by their cost, so cheap buckets first do not fake a fast bake",
+          "[bake][progress]")
+{
+    // A sphere over the bottom half of the map only (world z < 0 is the lower half of the
+    // image under this light's up +z): the top half's 8 buckets cost almost nothing.
+    SurfaceScene surfaces;
+    surfaces.addMesh(makeSphere({0, 2, -1}, 0.9, 3, Rgb{0.4f, 0.4f, 0.4f}));
+    surfaces.commit();
+    BakeScene scene;
+    scene.light = lightAbove(4, 4);
+    scene.surfaces = &surfaces;
+    BakeSettings s = exactSettings(64, 64);
+    s.tileSize = 16;
+    std::vector<BakeProgress> seen;
+    bake(scene, s, tmpPath("progress.dtex"), [&](const BakeProgress& p) { seen.push_back(p); });
+    REQUIRE(seen.size() == 16);
+    for (std::size_t i = 1; i < seen.size(); ++i) {
+        CHECK(seen[i].fraction >= seen[i - 1].fraction);
+    }
+    CHECK(seen.back().fraction == 1.0);
+    // Half the buckets are done, but far less than half the work.
+    INFO("fraction after the top half " << seen[7].fraction);
+    CHECK(seen[7].bucketsDone == 8);
+    CHECK(seen[7].fraction < 0.1);
+    CHECK(seen[7].fraction > 0.0);
+}
