@@ -5,7 +5,8 @@ find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_package(OpenEXR 3 CONFIG REQUIRED)
 find_package(PNG REQUIRED)
 
-add_library(dsm_app STATIC SceneFile.cpp TracedLight.cpp Renderer.cpp MapExport.cpp Example.cpp Probes.cpp Study.cpp MaxError.cpp)
+add_library(dsm_app STATIC SceneFile.cpp TracedLight.cpp Renderer.cpp MapExport.cpp Example.cpp Probes.cpp Study.cpp
+  MaxError.cpp Python.cpp)
 target_link_libraries(dsm_app
   PUBLIC dsm::bake dsm::io dsm::surface dsm::volume nlohmann_json::nlohmann_json
   PRIVATE OpenEXR::OpenEXR PNG::PNG dsm_warnings)
@@ -13,6 +14,7 @@ target_link_libraries(dsm_app
 add_executable(dsm dsm.cpp)
 target_link_libraries(dsm PRIVATE dsm_app CLI11::CLI11 dsm_warnings)
 install(TARGETS dsm RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-# `dsm study` draws its Pareto picture with this script (installed beside the binary's share/).
+# `dsm study` and `dsm plot` draw their pictures with these scripts (installed beside the binary's share/).
 target_compile_definitions(dsm_app PRIVATE DSM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/plot_study.py DESTINATION ${CMAKE_INSTALL_DATADIR}/dsm)
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/plot_study.py ${PROJECT_SOURCE_DIR}/scripts/plot_vz.py
+  DESTINATION ${CMAKE_INSTALL_DATADIR}/dsm)

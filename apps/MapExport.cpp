@@ -6,11 +6,14 @@
 #include <ImfDeepFrameBuffer.h>
 #include <ImfDeepScanLineOutputFile.h>
 #include <ImfDoubleAttribute.h>
+#include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
+#include <ImfOutputFile.h>
 #include <ImfPartType.h>
 #include <png.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -191,29 +194,88 @@ DeepExrStats exportDeepExr(const DeepShadowMap& map, const std::string& path)
     return stats;
 }
 
-void writeSlicePng(const DeepShadowMap& map, double depth, const std::string& path)
+void writeSlice(const DeepShadowMap& map, double depth, const std::string& path, int bits)
 {
     checkPictureSize(map, "a slice");
+    std::string ext = std::filesystem::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    const bool exr = ext == ".exr";
+    if (!exr && ext != ".png") {
+        DSM_THROW(ValueError, "cannot write the slice '" << path << "': expected a .png or .exr file name");
+    }
+    if (!exr && bits != 8 && bits != 16) {
+        DSM_THROW(ValueError, "a PNG slice has 8 or 16 bits per channel, not " << bits);
+    }
     const int w = map.width(), h = map.height(), channels = map.channels();
-    std::vector<unsigned char> bytes(std::size_t(w) * h * channels);
+    const std::size_t n = std::size_t(w) * h * channels;
+    std::vector<float> values(n);
     LookupContext context;
     float v[3];
     for (int y = 0; y < h; ++y) {
         for (int x = 0; x < w; ++x) {
             map.pixelVisibility(x, y, depth, v, context);
             for (int c = 0; c < channels; ++c) {
-                bytes[(std::size_t(y) * w + x) * channels + c] =
-                    static_cast<unsigned char>(std::lround(std::clamp(v[c], 0.0f, 1.0f) * 255.0f));
+                values[(std::size_t(y) * w + x) * channels + c] = std::clamp(v[c], 0.0f, 1.0f);
             }
         }
     }
-    png_image png{};
-    png.version = PNG_IMAGE_VERSION;
-    png.width = static_cast<png_uint_32>(w);
-    png.height = static_cast<png_uint_32>(h);
-    png.format = channels == 3 ? PNG_FORMAT_RGB : PNG_FORMAT_GRAY;
-    if (!png_image_write_to_file(&png, path.c_str(), 0, bytes.data(), 0, nullptr)) {
-        DSM_THROW(IoError, "cannot write PNG '" << path << "': " << png.message);
+    // Written beside the destination and renamed into place: never a half-written file.
+    const std::string temp = temporaryName(path);
+    try {
+        if (exr) {
+            // Float V as it is: Y for a grey map, R, G, B for an RGB one.
+            Imf::Header header(w, h);
+            const char* names[3] = {"R", "G", "B"};
+            for (int c = 0; c < channels; ++c) {
+                header.channels().insert(channels == 3 ? names[c] : "Y", Imf::Channel(Imf::FLOAT));
+            }
+            header.insert("dsmSliceDepth", Imf::DoubleAttribute(depth));
+            Imf::OutputFile file(temp.c_str(), header);
+            Imf::FrameBuffer fb;
+            for (int c = 0; c < channels; ++c) {
+                fb.insert(channels == 3 ? names[c] : "Y",
+                          Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(values.data() + c), sizeof(float) * channels,
+                                     sizeof(float) * channels * w));
+            }
+            file.setFrameBuffer(fb);
+            file.writePixels(h);
+        } else {
+            // V is linear: 8 bits store round(255 V), 16 bits round(65535 V), no gamma.
+            png_image png{};
+            png.version = PNG_IMAGE_VERSION;
+            png.width = static_cast<png_uint_32>(w);
+            png.height = static_cast<png_uint_32>(h);
+            png.format = (channels == 3 ? PNG_FORMAT_RGB : PNG_FORMAT_GRAY) | (bits == 16 ? PNG_FORMAT_FLAG_LINEAR : 0);
+            bool written;
+            if (bits == 16) {
+                std::vector<png_uint_16> words(n);
+                for (std::size_t i = 0; i < n; ++i) {
+                    words[i] = static_cast<png_uint_16>(std::lround(values[i] * 65535.0f));
+                }
+                written = png_image_write_to_file(&png, temp.c_str(), 0, words.data(), 0, nullptr) != 0;
+            } else {
+                std::vector<unsigned char> bytes(n);
+                for (std::size_t i = 0; i < n; ++i) {
+                    bytes[i] = static_cast<unsigned char>(std::lround(values[i] * 255.0f));
+                }
+                written = png_image_write_to_file(&png, temp.c_str(), 0, bytes.data(), 0, nullptr) != 0;
+            }
+            if (!written) {
+                DSM_THROW(IoError, "cannot write PNG '" << path << "': " << png.message);
+            }
+        }
+    } catch (const Error&) {
+        std::remove(temp.c_str());
+        throw;
+    } catch (const std::exception& e) {
+        std::remove(temp.c_str());
+        DSM_THROW(IoError, "cannot write '" << path << "': " << e.what());
+    }
+    std::error_code ec;
+    std::filesystem::rename(temp, path, ec);
+    if (ec) {
+        std::remove(temp.c_str());
+        DSM_THROW(IoError, "cannot rename '" << temp << "' to '" << path << "': " << ec.message());
     }
 }
 

@@ -27,8 +27,11 @@ struct DeepExrStats
 /// @throw IoError if writing fails; ValueError for maps over 16384 x 16384 pixels
 DeepExrStats exportDeepExr(const DeepShadowMap& map, const std::string& path);
 
-/// Writes V at @a depth for every pixel as an 8-bit PNG (grey, or RGB for an RGB map).
-/// @throw IoError if writing fails
-void writeSlicePng(const DeepShadowMap& map, double depth, const std::string& path);
+/// @brief Writes V at @a depth for every pixel, grey or RGB as the map is: a .png of @a bits
+/// (8 or 16) per channel, linear (round(255 V) or round(65535 V)), or a float .exr (Y, or R,
+/// G, B; the depth in its dsmSliceDepth attribute). Written to a temporary name and renamed
+/// into place.
+/// @throw ValueError for another extension or bit depth; IoError if writing fails
+void writeSlice(const DeepShadowMap& map, double depth, const std::string& path, int bits = 8);
 
 } // namespace dsm

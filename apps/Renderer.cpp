@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <mutex>
 #include <thread>
+#include <unistd.h>
 
 namespace dsm {
 
@@ -314,12 +315,23 @@ void writeExr(const Image& image, const std::string& path)
 void writeImage(const Image& image, const std::string& path)
 {
     const std::string ext = std::filesystem::path(path).extension().string();
-    if (ext == ".png" || ext == ".PNG") {
-        writePng(image, path);
-    } else if (ext == ".exr" || ext == ".EXR") {
-        writeExr(image, path);
-    } else {
+    const bool png = ext == ".png" || ext == ".PNG";
+    if (!png && ext != ".exr" && ext != ".EXR") {
         DSM_THROW(ValueError, "cannot write image '" << path << "': expected a .png or .exr file name");
+    }
+    // Written beside the destination and renamed into place: never a half-written image.
+    const std::string temp = path + ".partial-" + std::to_string(::getpid());
+    try {
+        png ? writePng(image, temp) : writeExr(image, temp);
+    } catch (...) {
+        std::remove(temp.c_str());
+        throw;
+    }
+    std::error_code ec;
+    std::filesystem::rename(temp, path, ec);
+    if (ec) {
+        std::remove(temp.c_str());
+        DSM_THROW(IoError, "cannot rename '" << temp << "' to '" << path << "': " << ec.message());
     }
 }
 

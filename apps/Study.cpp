@@ -1,5 +1,7 @@
 #include "apps/Study.h"
 
+#include "apps/Python.h"
+
 #include "core/Error.h"
 
 #include <nlohmann/json.hpp>
@@ -77,61 +79,7 @@ std::string findPlotScript(const StudyOptions& options)
     if (!options.plotScript.empty()) {
         return options.plotScript;
     }
-    if (const char* env = std::getenv("DSM_PLOT_SCRIPT")) {
-        return env;
-    }
-    std::error_code ec;
-    const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-    if (!ec) {
-        const fs::path installed = exe.parent_path().parent_path() / "share" / "dsm" / "plot_study.py";
-        if (fs::exists(installed, ec)) {
-            return installed.string();
-        }
-    }
-#ifdef DSM_SOURCE_DIR
-    const fs::path source = fs::path(DSM_SOURCE_DIR) / "scripts" / "plot_study.py";
-    if (fs::exists(source, ec)) {
-        return source.string();
-    }
-#endif
-    return {};
-}
-
-// Runs `python script args...` and returns its exit status (127 if it could not start).
-int runPython(const std::string& script, const std::vector<std::string>& args)
-{
-    std::string python = "python3";
-    if (const char* env = std::getenv("DSM_PYTHON")) {
-        python = env;
-    } else if (::access("/usr/bin/python3", X_OK) == 0) {
-        python = "/usr/bin/python3"; // Debian's, with Debian's matplotlib
-    }
-    std::vector<std::string> all{python, script};
-    all.insert(all.end(), args.begin(), args.end());
-    std::vector<char*> argv; // built before fork: the child must not allocate
-    for (std::string& a : all) {
-        argv.push_back(a.data());
-    }
-    argv.push_back(nullptr);
-    std::fflush(nullptr);
-    const pid_t pid = ::fork();
-    if (pid < 0) {
-        return 127;
-    }
-    if (pid == 0) {
-        // Only async-signal-safe calls between fork and exec: the bake's threads exist.
-        ::execvp(argv[0], argv.data());
-        static const char message[] = "dsm: cannot start Python for the Pareto picture\n";
-        [[maybe_unused]] const ssize_t written = ::write(2, message, sizeof message - 1);
-        ::_exit(127);
-    }
-    int status = 0;
-    while (::waitpid(pid, &status, 0) < 0) {
-        if (errno != EINTR) {
-            return 127;
-        }
-    }
-    return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+    return findScript("plot_study.py", "DSM_PLOT_SCRIPT");
 }
 
 } // namespace

@@ -3,6 +3,7 @@
 #include "apps/Example.h"
 #include "apps/MapExport.h"
 #include "apps/MaxError.h"
+#include "apps/Python.h"
 #include "apps/Renderer.h"
 #include "apps/SceneFile.h"
 #include "apps/Study.h"
@@ -20,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <chrono>
 #include <cmath>
@@ -576,30 +578,114 @@ int runInfo(const std::string& path, bool asJson)
 
 // One pixel's nodes: given by --pixel I J, or the pixel a world point (--world X Y Z) falls in,
 // with the point's raster position and depth.
-int runDump(const std::string& path, std::vector<int> pixel, const std::vector<double>& world, bool asJson)
+// The pixel --pixel I J names, or the one world point --world X Y Z falls in (with its
+// raster position and depth in @a at); for dump and plot.
+std::array<int, 2> choosePixel(const DeepShadowMap& map, const char* command, const std::vector<int>& pixel,
+                               const std::vector<double>& world, RasterPoint& at)
 {
-    const DeepShadowMap map(path);
     if (pixel.empty() == world.empty()) {
-        DSM_USAGE("dump needs --pixel I J or --world X Y Z (one of them)");
+        DSM_USAGE(command << " needs --pixel I J or --world X Y Z (one of them)");
     }
-    RasterPoint at;
-    if (!world.empty() && !std::isfinite(world[0] + world[1] + world[2])) {
-        DSM_USAGE("--world is " << world[0] << " " << world[1] << " " << world[2] << "; expected three finite numbers");
-    }
+    std::array<int, 2> ij{};
     if (!world.empty()) {
+        if (!std::isfinite(world[0] + world[1] + world[2])) {
+            DSM_USAGE("--world is " << world[0] << " " << world[1] << " " << world[2]
+                                    << "; expected three finite numbers");
+        }
         at = map.worldToRaster(Vec3(world[0], world[1], world[2]));
         if (!at.valid || !(at.x >= 0 && at.y >= 0 && at.x < map.width() && at.y < map.height())) {
             DSM_THROW(ValueError, "the point (" << world[0] << ", " << world[1] << ", " << world[2]
                                                 << ") is outside the " << map.width() << " x " << map.height()
                                                 << " map (raster " << at.x << ", " << at.y << ")");
         }
-        pixel = {static_cast<int>(std::floor(at.x)), static_cast<int>(std::floor(at.y))};
+        ij = {static_cast<int>(std::floor(at.x)), static_cast<int>(std::floor(at.y))};
+    } else {
+        ij = {pixel[0], pixel[1]};
     }
-    const int i = pixel[0], j = pixel[1];
-    if (i < 0 || j < 0 || i >= map.width() || j >= map.height()) {
-        DSM_THROW(ValueError, "pixel (" << i << ", " << j << ") is outside the " << map.width() << " x " << map.height()
-                                        << " map");
+    if (ij[0] < 0 || ij[1] < 0 || ij[0] >= map.width() || ij[1] >= map.height()) {
+        DSM_THROW(ValueError, "pixel (" << ij[0] << ", " << ij[1] << ") is outside the " << map.width() << " x "
+                                        << map.height() << " map");
     }
+    return ij;
+}
+
+// dsm plot: the pixel's V(z) drawn by scripts/plot_vz.py (matplotlib), written to a
+// temporary name and renamed into place.
+int runPlot(const std::string& path, const std::vector<int>& pixel, const std::vector<double>& world,
+            const std::string& output)
+{
+    checkOutput(output, {".png", ".pdf", ".svg"}, "plots");
+    const DeepShadowMap map(path);
+    RasterPoint at;
+    const std::array<int, 2> ij = choosePixel(map, "plot", pixel, world, at);
+    const VisibilityFunction f = map.pixelFunction(ij[0], ij[1]);
+    json j;
+    std::ostringstream title;
+    title << std::filesystem::path(path).filename().string() << ", pixel (" << ij[0] << ", " << ij[1] << "): "
+          << f.size() << " node" << (f.size() == 1 ? "" : "s") << ", " << toString(map.header().interpretation)
+          << ", epsilon " << cleanFloat(map.header().epsilon);
+    j["title"] = title.str();
+    j["interpretation"] = toString(map.header().interpretation);
+    j["channels"] = f.empty() ? map.channels() : f.channels();
+    json depths = json::array(), values = json::array();
+    for (std::size_t k = 0; k < f.size(); ++k) {
+        depths.push_back(f.depth(k));
+        json v = json::array();
+        for (int c = 0; c < f.channels(); ++c) {
+            v.push_back(f.value(k, c));
+        }
+        values.push_back(v);
+    }
+    j["depths"] = depths;
+    j["values"] = values;
+    if (!world.empty()) {
+        float v[3];
+        LookupContext context;
+        map.pixelVisibility(ij[0], ij[1], at.depth, v, context);
+        j["point"] = {{"depth", at.depth}, {"visibility", std::vector<float>(v, v + map.channels())}};
+    }
+    const std::string script = findScript("plot_vz.py", "DSM_PLOT_VZ_SCRIPT");
+    if (script.empty()) {
+        DSM_THROW(IoError, "dsm plot draws with scripts/plot_vz.py, which is not installed beside dsm "
+                           "(share/dsm) nor in the source tree; set DSM_PLOT_VZ_SCRIPT");
+    }
+    const std::string temp = output + ".partial-" + std::to_string(::getpid()) +
+                             std::filesystem::path(output).extension().string();
+    const std::string data = output + ".partial-" + std::to_string(::getpid()) + ".json";
+    {
+        std::ofstream out(data);
+        out << j.dump() << "\n";
+        if (!out) {
+            DSM_THROW(IoError, "cannot write '" << data << "'");
+        }
+    }
+    const int status = runPython(script, {data, temp});
+    std::remove(data.c_str());
+    if (status != 0) {
+        std::remove(temp.c_str());
+        DSM_THROW(IoError, "cannot draw " << output << ": " << script << " exited with status " << status
+                                          << (status == 3 ? " (matplotlib is missing: on Debian, apt-get install "
+                                                            "python3-matplotlib)"
+                                                          : status == 127 ? " (Python 3 did not start; set DSM_PYTHON)"
+                                                                          : ""));
+    }
+    std::error_code ec;
+    std::filesystem::rename(temp, output, ec);
+    if (ec) {
+        std::remove(temp.c_str());
+        DSM_THROW(IoError, "cannot rename '" << temp << "' to '" << output << "': " << ec.message());
+    }
+    std::printf("plotted %s: pixel (%d, %d), %zu node%s\n", output.c_str(), ij[0], ij[1], f.size(),
+                f.size() == 1 ? "" : "s");
+    return 0;
+}
+
+int runDump(const std::string& path, const std::vector<int>& pixel, const std::vector<double>& world, bool asJson)
+{
+    const DeepShadowMap map(path);
+    RasterPoint at;
+    const std::array<int, 2> ij = choosePixel(map, "dump", pixel, world, at);
+    const int i = ij[0], j = ij[1];
     const VisibilityFunction f = map.pixelFunction(i, j);
     if (asJson) {
         json nodes = json::array();
@@ -735,14 +821,45 @@ struct RenderArgs
     std::string scene, map, output, shadows = "dsm", filter; ///< filter empty: the map's lookup_filter
     double width = -1, step = -1, cacheMb = -1;
     std::optional<double> bias; ///< unset: each surface point's own (DeepShadowMap::selfShadowBias)
+    std::vector<int> resolution; ///< empty: the camera's
+    std::string saveDiff;        ///< --compare: a folder for the other image and the difference
     int threads = 0;
-    bool compare = false;
+    bool compare = false, json = false;
 };
+
+// The difference of two renders: signed (first - second) per channel as a float EXR, and
+// |first - second| x 10 as a PNG to look at.
+void writeDifference(const Image& first, const Image& second, const std::string& folder)
+{
+    Image signedDiff = first, shown = first;
+    for (std::size_t i = 0; i < first.rgb.size(); ++i) {
+        signedDiff.rgb[i] = first.rgb[i] - second.rgb[i];
+        shown.rgb[i] = std::min(1.0f, 10.0f * std::abs(signedDiff.rgb[i]));
+    }
+    writeImage(signedDiff, folder + "/difference.exr");
+    writeImage(shown, folder + "/difference.png");
+}
 
 int runRender(const RenderArgs& a)
 {
     checkOutput(a.output, {".png", ".exr"}, "images");
-    const Scene scene = loadScene(a.scene);
+    if (!a.saveDiff.empty()) {
+        if (!a.compare) {
+            DSM_USAGE("--save-diff keeps what --compare renders; add --compare");
+        }
+        std::error_code ec;
+        if (!std::filesystem::is_directory(a.saveDiff, ec)) {
+            DSM_THROW(IoError, "cannot save the difference into '" << a.saveDiff << "': not a folder");
+        }
+    }
+    Scene scene = loadScene(a.scene);
+    if (!a.resolution.empty()) {
+        if (!scene.camera) {
+            DSM_THROW(SceneError, a.scene << ": has no camera to render from (docs/SCENE.md, camera)");
+        }
+        scene.camera->width = a.resolution[0];
+        scene.camera->height = a.resolution[1];
+    }
     RenderSettings settings;
     settings.threads = a.threads;
     settings.volumeStep = scene.settings.volumeStep;
@@ -807,14 +924,29 @@ int runRender(const RenderArgs& a)
     const ShadowMode mode = a.shadows == "dsm" ? ShadowMode::Dsm : ShadowMode::Raytrace;
     const Image image = one(mode, stats);
     writeImage(image, a.output);
-    std::printf("rendered %s: %d x %d, %s shadows, %.2f s (%llu shading points)\n", a.output.c_str(), image.width,
-                image.height, a.shadows.c_str(), stats.seconds, static_cast<unsigned long long>(stats.shadingPoints));
+    json summary = {{"output", a.output},
+                    {"resolution", {image.width, image.height}},
+                    {"shadows", a.shadows},
+                    {"seconds", stats.seconds},
+                    {"shading_points", stats.shadingPoints}};
+    if (!a.json) {
+        std::printf("rendered %s: %d x %d, %s shadows, %.2f s (%llu shading points)\n", a.output.c_str(),
+                    image.width, image.height, a.shadows.c_str(), stats.seconds,
+                    static_cast<unsigned long long>(stats.shadingPoints));
+    }
     if (map) {
         const TileCache::Stats cs = map->cache().stats();
-        std::printf("map tiles: %llu decodes of %d tiles, %llu evictions, cache %.1f of %.1f MiB\n",
-                    static_cast<unsigned long long>(cs.loads), map->source().tileCount(),
-                    static_cast<unsigned long long>(cs.evictions), static_cast<double>(cs.bytes) / 1048576.0,
-                    static_cast<double>(map->cache().budget()) / 1048576.0);
+        summary["map_tiles"] = {{"decodes", cs.loads},
+                                {"tiles", map->source().tileCount()},
+                                {"evictions", cs.evictions},
+                                {"cache_bytes", cs.bytes},
+                                {"cache_budget", map->cache().budget()}};
+        if (!a.json) {
+            std::printf("map tiles: %llu decodes of %d tiles, %llu evictions, cache %.1f of %.1f MiB\n",
+                        static_cast<unsigned long long>(cs.loads), map->source().tileCount(),
+                        static_cast<unsigned long long>(cs.evictions), static_cast<double>(cs.bytes) / 1048576.0,
+                        static_cast<double>(map->cache().budget()) / 1048576.0);
+        }
     }
     if (a.compare) {
         RenderStats other;
@@ -824,8 +956,31 @@ int runRender(const RenderArgs& a)
         compareImages(image, second, rms, maxAbs);
         const RenderStats& dsmStats = mode == ShadowMode::Dsm ? stats : other;
         const RenderStats& rayStats = mode == ShadowMode::Dsm ? other : stats;
-        std::printf("compare: dsm %.2f s, raytrace %.2f s (%.1fx), difference rms %.4g, max %.4g\n", dsmStats.seconds,
-                    rayStats.seconds, rayStats.seconds / std::max(1e-9, dsmStats.seconds), rms, maxAbs);
+        summary["compare"] = {{"dsm_seconds", dsmStats.seconds},
+                              {"raytrace_seconds", rayStats.seconds},
+                              {"difference_rms", rms},
+                              {"difference_max", maxAbs}};
+        const char* otherName = otherMode == ShadowMode::Dsm ? "/dsm.exr" : "/raytrace.exr";
+        if (!a.saveDiff.empty()) {
+            // The other render, and the map's difference from the traced one.
+            writeImage(second, a.saveDiff + otherName);
+            writeDifference(mode == ShadowMode::Dsm ? image : second, mode == ShadowMode::Dsm ? second : image,
+                            a.saveDiff);
+            summary["compare"]["saved"] = {a.saveDiff + otherName, a.saveDiff + "/difference.exr",
+                                           a.saveDiff + "/difference.png"};
+        }
+        if (!a.json) {
+            std::printf("compare: dsm %.2f s, raytrace %.2f s (%.1fx), difference rms %.4g, max %.4g\n",
+                        dsmStats.seconds, rayStats.seconds, rayStats.seconds / std::max(1e-9, dsmStats.seconds), rms,
+                        maxAbs);
+            if (!a.saveDiff.empty()) {
+                std::printf("saved %s%s and %s/difference.exr, difference.png (dsm - raytrace; the PNG 10x)\n",
+                            a.saveDiff.c_str(), otherName, a.saveDiff.c_str());
+            }
+        }
+    }
+    if (a.json) {
+        std::cout << summary.dump() << "\n";
     }
     return 0;
 }
@@ -995,6 +1150,17 @@ int main(int argc, char** argv)
     dump->add_option("--world", dumpWorld, "X Y Z: the pixel this world point falls in")->expected(3)->excludes(dumpPixel);
     dump->add_flag("--json", asJson, "print JSON");
 
+    std::vector<int> plotPixel;
+    std::vector<double> plotWorld;
+    std::string plotOutput;
+    CLI::App* plot = app.add_subcommand("plot", "Draw one pixel's V(z), like RenderMan's dsview (matplotlib)");
+    plot->add_option("map", mapPath, "a .dtex map")->required();
+    auto* plotPixelOpt = plot->add_option("--pixel", plotPixel, "I J: the pixel")->expected(2);
+    plot->add_option("--world", plotWorld, "X Y Z: the pixel this world point falls in (marked at its depth)")
+        ->expected(3)
+        ->excludes(plotPixelOpt);
+    plot->add_option("-o,--output", plotOutput, "picture to write (.png, .pdf or .svg)")->required();
+
     LookupArgs lookupArgs;
     CLI::App* lookup = app.add_subcommand("lookup", "Filtered visibility at world points");
     lookup->add_option("map", lookupArgs.map, "a .dtex map")->required();
@@ -1022,6 +1188,12 @@ int main(int argc, char** argv)
     renderCmd->add_option("--shadows", renderArgs.shadows, "dsm (map lookups, the default) or raytrace (trace every shadow ray)")
         ->check(CLI::IsMember({"dsm", "raytrace"}));
     renderCmd->add_flag("--compare", renderArgs.compare, "render both ways; print times and the difference");
+    renderCmd->add_option("--save-diff", renderArgs.saveDiff,
+                          "DIR: with --compare, keep the other render and the difference (EXR, and a 10x PNG)");
+    renderCmd->add_option("--resolution", renderArgs.resolution, "W H: image size (default: the camera's)")
+        ->expected(2)
+        ->check(CLI::Range(1, 16384));
+    renderCmd->add_flag("--json", renderArgs.json, "print the summary as one JSON object");
     renderCmd->add_option("--filter", renderArgs.filter,
                           "lookup filter: box, triangle or gaussian (default: the map's lookup_filter, triangle 2)")
         ->check(filterNames);
@@ -1038,15 +1210,20 @@ int main(int argc, char** argv)
         ->check(finiteRange(0.0, 1e7));
 
     double depth = 0;
+    int sliceBits = 8;
     std::string output;
     CLI::App* slice = app.add_subcommand("slice", "A picture of V at one depth");
     slice->add_option("map", mapPath, "a .dtex map")->required();
     slice->add_option("--depth", depth, "light-space depth")->required()->check(finiteRange(-1e30, 1e30));
-    slice->add_option("-o,--output", output, "PNG to write")->required();
+    slice->add_option("-o,--output", output, "picture to write: .png (linear V) or .exr (float V)")->required();
+    slice->add_option("--bits", sliceBits, "bits per channel of a PNG: 8 or 16")
+        ->capture_default_str()
+        ->check(CLI::IsMember({8, 16}));
 
     CLI::App* exportCmd = app.add_subcommand("export", "Write a map as a deep scanline OpenEXR");
     exportCmd->add_option("map", mapPath, "a .dtex map")->required();
     exportCmd->add_option("-o,--output", output, "deep EXR to write")->required();
+    exportCmd->add_flag("--json", asJson, "print the summary as one JSON object");
 
     StudyArgs studyArgs;
     CLI::App* studyCmd =
@@ -1113,6 +1290,9 @@ int main(int argc, char** argv)
         if (info->parsed()) {
             return runInfo(mapPath, asJson);
         }
+        if (plot->parsed()) {
+            return runPlot(mapPath, plotPixel, plotWorld, plotOutput);
+        }
         if (dump->parsed()) {
             return runDump(mapPath, pixel, dumpWorld, asJson);
         }
@@ -1129,15 +1309,27 @@ int main(int argc, char** argv)
             return runStudyCommand(studyArgs);
         }
         if (slice->parsed()) {
-            checkOutput(output, {".png"}, "slices");
-            writeSlicePng(DeepShadowMap(mapPath), depth, output);
+            checkOutput(output, {".png", ".exr"}, "slices");
+            writeSlice(DeepShadowMap(mapPath), depth, output, sliceBits);
             return 0;
         }
         if (exportCmd->parsed()) {
             checkOutput(output, {".exr"}, "deep images");
-            const DeepExrStats stats = exportDeepExr(DeepShadowMap(mapPath), output);
-            std::printf("exported %s: %llu deep samples in %llu pixels\n", output.c_str(),
-                        static_cast<unsigned long long>(stats.samples), static_cast<unsigned long long>(stats.pixels));
+            const DeepShadowMap map(mapPath);
+            const DeepExrStats stats = exportDeepExr(map, output);
+            if (asJson) {
+                const std::uint64_t pixels = std::uint64_t(map.width()) * std::uint64_t(map.height());
+                std::cout << json{{"output", output},
+                                  {"samples", stats.samples},
+                                  {"pixels_with_samples", stats.pixels},
+                                  {"pixels_without_samples", pixels - stats.pixels}}
+                                 .dump()
+                          << "\n";
+            } else {
+                std::printf("exported %s: %llu deep samples in %llu pixels\n", output.c_str(),
+                            static_cast<unsigned long long>(stats.samples),
+                            static_cast<unsigned long long>(stats.pixels));
+            }
             return 0;
         }
         if (example->parsed()) {

@@ -615,6 +615,66 @@ TEST_CASE("dsm export keeps the light lost before a pixel's first node", "[apps]
     CHECK(info["empty_pixels"] == 0);
 }
 
+TEST_CASE("dsm plot draws a pixel's V(z) with matplotlib", "[apps][plot]")
+{
+    const std::string map = bakedSlabMap();
+    const std::string png = tmpPath("vz.png");
+    std::filesystem::remove(png);
+    RunResult r = runDsm("plot '" + map + "' --pixel 8 8 -o '" + png + "'");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK(r.out.find("plotted") != std::string::npos);
+    CHECK(readText(png).substr(1, 3) == "PNG");
+    CHECK(std::filesystem::file_size(png) > 5000); // a drawn figure, not an empty file
+    r = runDsm("plot '" + map + "' --world 0.6 -0.5 -0.9 -o '" + tmpPath("vz.svg") + "'");
+    CHECK(r.code == 0);
+    CHECK(readText(tmpPath("vz.svg")).find("<svg") != std::string::npos);
+    // Without Python: one line saying so, and no picture.
+    const std::string none = tmpPath("vz-none.png");
+    r = runDsm("plot '" + map + "' --pixel 8 8 -o '" + none + "'");
+    REQUIRE(r.code == 0);
+    std::filesystem::remove(none);
+    const RunResult noPython =
+        runDsm("plot '" + map + "' --pixel 8 8 -o '" + none + "'", "", "DSM_PYTHON=/nonexistent/python3");
+    CHECK(noPython.code == 1);
+    CHECK(lineCount(noPython.err) == 1);
+    CHECK(noPython.err.find("Python 3 did not start") != std::string::npos);
+    CHECK(!std::filesystem::exists(none));
+    CHECK(runDsm("plot '" + map + "' --pixel 8 8 -o '" + tmpPath("vz.jpg") + "'").code == 2);
+    CHECK(runDsm("plot '" + map + "' -o '" + png + "'").code == 2);
+}
+
+TEST_CASE("dsm slice writes 16-bit PNGs and float EXRs of V", "[apps][export]")
+{
+    // Behind the card and the slab (depth 9.5) V is 0.5 exp(-1) everywhere in the window.
+    const std::string map = bakedSlabMap();
+    RunResult r = runDsm("slice '" + map + "' --depth 9.5 -o '" + tmpPath("slice.exr") + "'");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    Imf::RgbaInputFile in(tmpPath("slice.exr").c_str()); // a Y channel reads as grey
+    const Imath::Box2i dw = in.dataWindow();
+    CHECK(dw.max.x == 15);
+    std::vector<Imf::Rgba> pixels(16 * 16);
+    in.setFrameBuffer(pixels.data(), 1, 16);
+    in.readPixels(dw.min.y, dw.max.y);
+    CHECK(float(pixels[8 * 16 + 8].g) == Approx(BEHIND_BOTH).epsilon(1e-3)); // half precision
+    r = runDsm("slice '" + map + "' --depth 9.5 --bits 16 -o '" + tmpPath("slice16.png") + "'");
+    REQUIRE(r.code == 0);
+    const std::string png = readText(tmpPath("slice16.png"));
+    // IHDR: width, height, then bit depth 16, colour type 0 (grey).
+    REQUIRE(png.size() > 26);
+    CHECK(int(static_cast<unsigned char>(png[24])) == 16);
+    CHECK(int(static_cast<unsigned char>(png[25])) == 0);
+    CHECK(runDsm("slice '" + map + "' --depth 9.5 --bits 12 -o '" + tmpPath("slice12.png") + "'").code == 2);
+    CHECK(runDsm("slice '" + map + "' --depth 9.5 -o '" + tmpPath("slice.tif") + "'").code == 2);
+    // export --json
+    r = runDsm("export '" + map + "' -o '" + tmpPath("slice-deep.exr") + "' --json");
+    REQUIRE(r.code == 0);
+    const json e = json::parse(r.out);
+    CHECK(e["pixels_with_samples"].get<int>() + e["pixels_without_samples"].get<int>() == 256);
+    CHECK(e["samples"].get<int>() > 0);
+}
+
 TEST_CASE("dsm render draws the camera view with map or traced shadows", "[apps][render]")
 {
     const std::string map = bakedSlabMap();
@@ -634,6 +694,37 @@ TEST_CASE("dsm render draws the camera view with map or traced shadows", "[apps]
     r = runDsm("render '" + scene + "' --shadows raytrace -o '" + tmpPath("render.exr") + "'");
     REQUIRE(r.code == 0);
     CHECK(std::filesystem::file_size(tmpPath("render.exr")) > 100);
+    {
+        // --resolution, --json, and --save-diff: the traced render and the difference kept.
+        const std::string dir = tmpPath("render-diff");
+        std::filesystem::remove_all(dir);
+        std::filesystem::create_directories(dir);
+        r = runDsm("render '" + scene + "' --map '" + map + "' -o '" + dir + "/dsm.exr' --resolution 24 16 --json " +
+                   "--compare --save-diff '" + dir + "'");
+        INFO(r.err);
+        REQUIRE(r.code == 0);
+        CHECK(lineCount(r.out) == 1);
+        const json j = json::parse(r.out);
+        CHECK(j["resolution"] == json::array({24, 16}));
+        CHECK(j["compare"]["difference_rms"].get<double>() < 0.05);
+        const RgbImage dsmImage = readExr(dir + "/dsm.exr"), traced = readExr(dir + "/raytrace.exr"),
+                       difference = readExr(dir + "/difference.exr");
+        REQUIRE(traced.width == 24);
+        REQUIRE(difference.height == 16);
+        // The saved difference is dsm - raytrace, pixel by pixel (half floats).
+        double rms = 0;
+        for (int y = 0; y < 16; ++y) {
+            for (int x = 0; x < 24; ++x) {
+                const double d = dsmImage.at(x, y, 1) - traced.at(x, y, 1);
+                CHECK(difference.at(x, y, 1) == Approx(d).margin(2e-3));
+                rms += d * d;
+            }
+        }
+        CHECK(std::sqrt(rms / (24 * 16)) < 0.05);
+        CHECK(readText(dir + "/difference.png").substr(1, 3) == "PNG");
+        r = runDsm("render '" + scene + "' --map '" + map + "' -o '" + dir + "/x.png' --save-diff '" + dir + "'");
+        CHECK(r.code == 2); // --save-diff needs --compare
+    }
     {
         // The light moved after the bake: the render warns, in one line, and still renders.
         std::string moved = SLAB_SCENE;
@@ -670,9 +761,9 @@ TEST_CASE("dsm render draws the camera view with map or traced shadows", "[apps]
     CHECK(r.code == 2);
     CHECK(r.err.find(".dtex") != std::string::npos);
     CHECK(!std::filesystem::exists(tmpPath("map.exr")));
-    r = runDsm("slice '" + map + "' --depth 5 -o '" + tmpPath("slice.exr") + "'");
+    r = runDsm("slice '" + map + "' --depth 5 -o '" + tmpPath("slice-bad.tif") + "'");
     CHECK(r.code == 2);
-    CHECK(!std::filesystem::exists(tmpPath("slice.exr")));
+    CHECK(!std::filesystem::exists(tmpPath("slice-bad.tif")));
     r = runDsm("export '" + map + "' -o '" + tmpPath("deep.png") + "'");
     CHECK(r.code == 2);
 }
