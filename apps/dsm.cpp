@@ -161,7 +161,7 @@ struct BakeOptions
     double epsilon = -1, maxError = 0;
     std::optional<std::string> step; ///< "auto" or a number of world units; unset: the scene's
     long long seed = -1;
-    bool quiet = false, json = false;
+    bool quiet = false, json = false, estimateOnly = false;
 };
 
 // An output path checked before any work: its extension is one of @a extensions (lower or
@@ -329,6 +329,42 @@ int runBake(const BakeOptions& o)
         std::fprintf(stderr, "dsm: warning: %s\n", line.c_str());
     }
     warnCoarseVolumeSteps(scene, s);
+    // What the bake will take, from probe rays, before any long work: said, and refused when
+    // even half the estimated file cannot fit on the output's disk.
+    const BakeEstimate estimate = estimateBake(scene.bakeScene(), s);
+    const std::filesystem::path folder = std::filesystem::path(o.output).has_parent_path()
+                                             ? std::filesystem::path(o.output).parent_path()
+                                             : std::filesystem::path(".");
+    std::error_code spaceError;
+    const std::filesystem::space_info space = std::filesystem::space(folder, spaceError);
+    if (!spaceError && double(estimate.fileBytes) / 2.0 > double(space.available)) {
+        DSM_THROW(IoError, "cannot bake " << o.output << ": the map is estimated at " << formatBytes(estimate.fileBytes)
+                                          << " and " << folder.string() << " has " << formatBytes(space.available)
+                                          << " free");
+    }
+    if (!spaceError && double(estimate.fileBytes) > double(space.available)) {
+        std::fprintf(stderr, "dsm: warning: the map is estimated at %s and %s has %s free\n",
+                     formatBytes(estimate.fileBytes).c_str(), folder.string().c_str(),
+                     formatBytes(space.available).c_str());
+    }
+    if (!o.quiet && !o.json) {
+        std::fprintf(stderr, "dsm: estimate: %.3g M rays, %.3g M sample nodes, %.3g M stored nodes, file about %s, "
+                             "bake memory about %s\n",
+                     double(estimate.rays) / 1e6, estimate.sampleNodes / 1e6, estimate.storedNodes / 1e6,
+                     formatBytes(estimate.fileBytes).c_str(), formatBytes(estimate.memoryBytes).c_str());
+    }
+    if (o.estimateOnly) {
+        json j = {{"rays", estimate.rays},
+                  {"pixels", estimate.pixels},
+                  {"sample_nodes", estimate.sampleNodes},
+                  {"stored_nodes", estimate.storedNodes},
+                  {"file_bytes", estimate.fileBytes},
+                  {"memory_bytes", estimate.memoryBytes}};
+        if (o.json) {
+            std::cout << j.dump() << "\n";
+        }
+        return 0;
+    }
     Progress progress(o.quiet || o.json);
     const BakeSummary summary = bake(scene.bakeScene(), s, o.output, std::ref(progress));
     if (summary.surface.hits == 0 && summary.volume.samples == 0 && (scene.surfaces || scene.volumes)) {
@@ -1135,6 +1171,8 @@ int main(int argc, char** argv)
         ->check(finiteRange(1e-4, 0.5));
     bakeCmd->add_flag("-q,--quiet", bakeOptions.quiet, "print nothing but errors and warnings");
     bakeCmd->add_flag("--json", bakeOptions.json, "print the summary as one JSON object (no progress)");
+    bakeCmd->add_flag("--estimate", bakeOptions.estimateOnly,
+                      "print the estimate of rays, nodes, file size and memory, and bake nothing");
 
     std::string mapPath;
     bool asJson = false;

@@ -6,6 +6,7 @@
 #include "core/ProductMerge.h"
 #include "core/SamplePattern.h"
 #include "core/SceneBounds.h"
+#include "core/VisibilityMerge.h"
 #include "io/DtexWriter.h"
 #include "io/Half.h"
 
@@ -252,6 +253,14 @@ bool disagree(const TransmittanceFunction* const* f, int n, double shift, double
     return false;
 }
 
+// What probe rays met: their count, their functions' nodes, and those nodes compressed.
+struct ProbeStats
+{
+    double rays = 0, sampleNodes = 0; // of the probe pixels' samples
+    double pixels = 0, storedNodes = 0; // probe pixels, and their merged functions compressed
+    std::size_t buckets = 1;            // buckets probed in all (sets the probe pixels per bucket)
+};
+
 class Baker
 {
 public:
@@ -296,7 +305,7 @@ public:
 
     /// @brief What bucket @a b is expected to cost, for progress: 1 + the nodes (surface and
     /// volume) of a grid of probe rays through it, @a grid x @a grid of them.
-    double probeCost(const Bucket& b, int grid, Worker& w) const
+    double probeCost(const Bucket& b, int grid, Worker& w, ProbeStats* stats = nullptr) const
     {
         const int count = grid * grid;
         w.rays.resize(static_cast<std::size_t>(count));
@@ -320,14 +329,74 @@ public:
                 }
             }
         }
-        if (w.marcher) {
-            for (int k = 0; k < count; ++k) {
+        for (int k = 0; k < count; ++k) {
+            TransmittanceFunction& surface = w.surfaces[static_cast<std::size_t>(k)];
+            if (!w.tracer) {
+                surface.reset(mSurfaceChannels);
+            }
+            if (w.marcher) {
                 w.marcher->march(w.rays[static_cast<std::size_t>(k)], w.builder);
                 w.builder.finish(w.volume);
                 cost += double(w.volume.size());
             }
         }
+        if (stats) {
+            // At least 256 probe pixels over the map: k x k per bucket, at their cells' centres.
+            const int k = std::max(1, static_cast<int>(std::ceil(std::sqrt(256.0 / double(stats->buckets)))));
+            for (int j = 0; j < k; ++j) {
+                for (int i = 0; i < k; ++i) {
+                    probePixel(b.x0 + (b.x1 - b.x0) * (i + 0.5) / k, b.y0 + (b.y1 - b.y0) * (j + 0.5) / k, w, *stats);
+                }
+            }
+        }
         return cost;
+    }
+
+    /// @brief For estimates: the pixel around raster (cx, cy), its samples traced on a regular
+    /// grid over the filter's footprint (samples x width per side) and merged with equal
+    /// weights, as its stored function merges the samples it reaches; its sample and
+    /// compressed nodes added to @a stats.
+    void probePixel(double cx, double cy, Worker& w, ProbeStats& stats) const
+    {
+        const double footprint = std::max(1.0, mSettings.filter.width());
+        const int n = std::max(1, static_cast<int>(std::lround(mSettings.samples * footprint)));
+        std::vector<TransmittanceFunction> samples;
+        samples.reserve(static_cast<std::size_t>(n) * n);
+        w.rays.resize(SurfaceHitTracer::PACKET_SIZE);
+        w.surfaces.resize(SurfaceHitTracer::PACKET_SIZE, TransmittanceFunction(1));
+        for (int first = 0; first < n * n; first += SurfaceHitTracer::PACKET_SIZE) {
+            const int count = std::min(SurfaceHitTracer::PACKET_SIZE, n * n - first);
+            for (int k = 0; k < count; ++k) {
+                const int i = (first + k) % n, j = (first + k) / n;
+                Ray& ray = w.rays[static_cast<std::size_t>(k)];
+                ray = mLight.ray(cx + footprint * ((i + 0.5) / n - 0.5), cy + footprint * ((j + 0.5) / n - 0.5));
+                if (mHaveBounds) {
+                    ray.clipToBox(mBoundsLo, mBoundsHi);
+                }
+            }
+            if (w.tracer) {
+                w.tracer->traceTransmittance(w.rays.data(), count, mSurfaceChannels, mSettings.cutoff,
+                                             w.surfaces.data());
+            }
+            for (int k = 0; k < count; ++k) {
+                TransmittanceFunction& surface = w.surfaces[static_cast<std::size_t>(k)];
+                if (!w.tracer) {
+                    surface.reset(mSurfaceChannels);
+                }
+                if (w.marcher) {
+                    w.marcher->march(w.rays[static_cast<std::size_t>(k)], w.builder);
+                    w.builder.finish(w.volume);
+                    samples.push_back(multiply(surface, w.volume));
+                } else {
+                    samples.push_back(surface);
+                }
+                stats.rays += 1;
+                stats.sampleNodes += double(samples.back().size());
+            }
+        }
+        const std::vector<float> weights(samples.size(), 1.0f);
+        stats.pixels += 1;
+        stats.storedNodes += double(compress(mergeVisibility(samples, weights), mSettings.epsilon).size());
     }
 
     // The largest bucket side up to the tile size whose samples fit MAX_BUCKET_SAMPLES.
@@ -620,7 +689,71 @@ std::string describeSettings(const BakeSettings& s)
     return os.str();
 }
 
+// Buckets are tiles, or quarters, sixteenths... of tiles when a worker's sample functions
+// (bucket plus filter margin, times samples per pixel) would exceed MAX_BUCKET_SAMPLES; only
+// those of the tiles the settings' region and tile list ask for, in row-major order.
+std::vector<Bucket> makeBuckets(const BakeSettings& settings, int bucketSize)
+{
+    std::vector<Bucket> buckets;
+    const BakeSettings::Region& region = settings.region;
+    const int tilesX = (settings.width + settings.tileSize - 1) / settings.tileSize;
+    auto inRegion = [&](int x, int y) { // the tile of the bucket at (x, y) is to be baked
+        const int t = settings.tileSize, tx0 = x / t * t, ty0 = y / t * t;
+        if (!settings.tiles.empty() &&
+            std::find(settings.tiles.begin(), settings.tiles.end(), (y / t) * tilesX + x / t) == settings.tiles.end()) {
+            return false;
+        }
+        return region.empty() || (tx0 < region.x1 && tx0 + t > region.x0 && ty0 < region.y1 && ty0 + t > region.y0);
+    };
+    for (int y = 0; y < settings.height; y += bucketSize) {
+        for (int x = 0; x < settings.width; x += bucketSize) {
+            if (!inRegion(x, y)) {
+                continue;
+            }
+            buckets.push_back(
+                {x, y, std::min(settings.width, x + bucketSize), std::min(settings.height, y + bucketSize)});
+        }
+    }
+    return buckets;
+}
+
+// Each bucket's expected cost, from a few probe rays through it (about 16 per 32 x 32 bucket:
+// a thousandth of the bake's rays at 4 x 4 samples), and what the probes met.
+std::vector<double> probeBuckets(const BakeScene& scene, const BakeSettings& settings, const Baker& baker,
+                                 const std::vector<Bucket>& buckets, ProbeStats* stats)
+{
+    Worker probe(scene.volumes ? scene.volumes->channels() : 1, settings.cutoff);
+    if (scene.surfaces) {
+        probe.tracer = scene.surfaces->makeTracer(settings.trace);
+    }
+    if (scene.volumes) {
+        probe.marcher = settings.volumeSteps.empty() ? scene.volumes->makeMarcher(settings.volumeStep)
+                                                     : scene.volumes->makeMarcher(settings.volumeSteps);
+    }
+    const int grid = buckets.size() > 16384 ? 2 : 4;
+    std::vector<double> cost;
+    cost.reserve(buckets.size());
+    for (const Bucket& b : buckets) {
+        cost.push_back(baker.probeCost(b, grid, probe, stats));
+    }
+    return cost;
+}
+
+// The settings a bake runs with: checked, automatic volume steps resolved.
+BakeSettings resolvedSettings(const BakeScene& scene, const BakeSettings& requested)
+{
+    checkSettings(requested);
+    BakeSettings settings = requested;
+    resolveAutoVolumeSteps(scene, settings);
+    if (scene.volumes && !settings.volumeSteps.empty() && settings.volumeSteps.size() != scene.volumes->volumeCount()) {
+        DSM_THROW(ValueError, settings.volumeSteps.size() << " volume steps for a scene of "
+                                                          << scene.volumes->volumeCount() << " volumes");
+    }
+    return settings;
+}
+
 } // namespace
+
 
 void useFloat32IfEpsilonIsBelowHalfRounding(BakeSettings& s)
 {
@@ -666,13 +799,7 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
                  const BakeProgressCallback& progress)
 {
     const auto start = std::chrono::steady_clock::now();
-    checkSettings(requested);
-    BakeSettings settings = requested;
-    resolveAutoVolumeSteps(scene, settings);
-    if (scene.volumes && !settings.volumeSteps.empty() && settings.volumeSteps.size() != scene.volumes->volumeCount()) {
-        DSM_THROW(ValueError, settings.volumeSteps.size() << " volume steps for a scene of "
-                                                          << scene.volumes->volumeCount() << " volumes");
-    }
+    const BakeSettings settings = resolvedSettings(scene, requested);
     const Baker baker(scene, settings);
 
     DtexWriterSettings ws;
@@ -711,29 +838,7 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
         writer.emplace(outputPath, ws);
     }
 
-    // Buckets are tiles, or quarters, sixteenths... of tiles when a worker's sample functions
-    // (bucket plus filter margin, times samples per pixel) would exceed MAX_BUCKET_SAMPLES.
-    const int bucketSize = baker.bucketSize(settings.tileSize);
-    std::vector<Bucket> buckets;
-    const BakeSettings::Region& region = settings.region;
-    const int tilesX = (settings.width + settings.tileSize - 1) / settings.tileSize;
-    auto inRegion = [&](int x, int y) { // the tile of the bucket at (x, y) is to be baked
-        const int t = settings.tileSize, tx0 = x / t * t, ty0 = y / t * t;
-        if (!settings.tiles.empty() &&
-            std::find(settings.tiles.begin(), settings.tiles.end(), (y / t) * tilesX + x / t) == settings.tiles.end()) {
-            return false;
-        }
-        return region.empty() || (tx0 < region.x1 && tx0 + t > region.x0 && ty0 < region.y1 && ty0 + t > region.y0);
-    };
-    for (int y = 0; y < settings.height; y += bucketSize) {
-        for (int x = 0; x < settings.width; x += bucketSize) {
-            if (!inRegion(x, y)) {
-                continue;
-            }
-            buckets.push_back(
-                {x, y, std::min(settings.width, x + bucketSize), std::min(settings.height, y + bucketSize)});
-        }
-    }
+    const std::vector<Bucket> buckets = makeBuckets(settings, baker.bucketSize(settings.tileSize));
     const int threadCount = settings.threads > 0 ? settings.threads
                                                  : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 
@@ -746,23 +851,13 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
     std::mutex mutex; // guards summary, firstError, done and the progress callback
     std::exception_ptr firstError;
     std::size_t done = 0;
-    // Progress weights each bucket by its expected cost, probed before the bake with a few
-    // rays each (about 16 per 32 x 32 bucket: a thousandth of the bake's rays at 4 x 4 samples).
+    // Progress weighs each bucket by its expected cost, probed before the bake.
     std::vector<double> bucketCost;
     double costTotal = 0.0, costDone = 0.0;
     if (progress) {
-        Worker probe(scene.volumes ? scene.volumes->channels() : 1, settings.cutoff);
-        if (scene.surfaces) {
-            probe.tracer = scene.surfaces->makeTracer(settings.trace);
-        }
-        if (scene.volumes) {
-            probe.marcher = settings.volumeSteps.empty() ? scene.volumes->makeMarcher(settings.volumeStep)
-                                                         : scene.volumes->makeMarcher(settings.volumeSteps);
-        }
-        const int grid = buckets.size() > 16384 ? 2 : 4;
-        for (const Bucket& b : buckets) {
-            bucketCost.push_back(baker.probeCost(b, grid, probe));
-            costTotal += bucketCost.back();
+        bucketCost = probeBuckets(scene, settings, baker, buckets, nullptr);
+        for (const double c : bucketCost) {
+            costTotal += c;
         }
     }
 
@@ -832,6 +927,49 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
     }
     summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return summary;
+}
+
+BakeEstimate estimateBake(const BakeScene& scene, const BakeSettings& requested)
+{
+    const BakeSettings settings = resolvedSettings(scene, requested);
+    const Baker baker(scene, settings);
+    const std::vector<Bucket> buckets = makeBuckets(settings, baker.bucketSize(settings.tileSize));
+    ProbeStats probes;
+    probes.buckets = std::max<std::size_t>(1, buckets.size());
+    probeBuckets(scene, settings, baker, buckets, &probes);
+    BakeEstimate e;
+    e.channels = baker.channels();
+    const int margin = BucketFilter::margin(settings.filter);
+    const double spp = double(settings.samples) * settings.samples;
+    double largestBucketRays = 0.0;
+    for (const Bucket& b : buckets) {
+        const double w = b.x1 - b.x0, h = b.y1 - b.y0;
+        e.pixels += static_cast<std::uint64_t>(w * h);
+        const double rays = (w + 2 * margin) * (h + 2 * margin) * spp;
+        e.rays += static_cast<std::uint64_t>(rays);
+        largestBucketRays = std::max(largestBucketRays, rays);
+    }
+    const double perRay = probes.rays > 0 ? probes.sampleNodes / probes.rays : 0.0;
+    const double perPixel = probes.pixels > 0 ? probes.storedNodes / probes.pixels : 0.0;
+    e.sampleNodes = perRay * double(e.rays);
+    e.storedNodes = perPixel * double(e.pixels);
+    const double valueBytes = settings.valueEncoding == ValueEncoding::Float16 ? 2.0 : 4.0;
+    const double nodeBytes = 4.0 + valueBytes * e.channels;
+    const double tiles = std::ceil(double(settings.width) / settings.tileSize) *
+                         std::ceil(double(settings.height) / settings.tileSize);
+    // docs/FORMAT.md: per pixel an 8-byte offset and a 4-byte count, per tile 16 bytes of
+    // header and 48 of table entry; tile compression (zlib, zstd) only makes it smaller.
+    e.fileBytes = static_cast<std::uint64_t>(e.storedNodes * nodeBytes + double(e.pixels) * 12.0 + tiles * 64.0 +
+                                             4096.0);
+    // Working memory: each worker's sample functions of its largest bucket (16 bytes a node
+    // with the vectors' overhead), and tiles waiting in the writer (about two rows of them).
+    const int threads = settings.threads > 0 ? settings.threads
+                                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    const double tilesPerRow = std::ceil(double(settings.width) / settings.tileSize);
+    e.memoryBytes = static_cast<std::uint64_t>(threads * largestBucketRays * (perRay * 4.0 * (1 + e.channels) + 64.0) +
+                                               2.0 * tilesPerRow * settings.tileSize * settings.tileSize *
+                                                   (perPixel * nodeBytes + 4.0));
+    return e;
 }
 
 } // namespace dsm

@@ -137,6 +137,27 @@ struct BakeSummary
 
 using BakeProgressCallback = std::function<void(const BakeProgress&)>;
 
+/// What a bake is expected to take, before it runs (estimateBake).
+struct BakeEstimate
+{
+    std::uint64_t pixels = 0;     ///< pixels baked
+    std::uint64_t rays = 0;       ///< sample rays, filter margins included (uniform sampling; adaptive traces fewer)
+    int channels = 1;
+    double sampleNodes = 0;       ///< nodes of every sample ray's function, from probe rays
+    double storedNodes = 0;       ///< nodes in the map after compression, from probe rays
+    std::uint64_t fileBytes = 0;  ///< the map's size on disk before tile compression (zlib, zstd make it smaller)
+    std::uint64_t memoryBytes = 0; ///< the bake's working memory (not the scene's geometry and grids)
+};
+
+/// @brief The rays, nodes, file size and working memory a bake of @a scene with @a settings
+/// will take, from probe pixels (one at the centre of every bucket, at least 256 over the
+/// map): each samples x filter width rays
+/// a side over the filter's footprint, traced, marched, merged and compressed. Rays and
+/// pixels are exact; nodes and bytes are estimates (docs/BAKE.md has measured ones). Takes a
+/// few thousandths of the bake.
+/// @throw ValueError for bad settings
+BakeEstimate estimateBake(const BakeScene& scene, const BakeSettings& settings);
+
 /// @brief Bakes the map of @a scene's light into @a outputPath.
 ///
 /// The image is cut into buckets of tileSize x tileSize pixels, baked in parallel on TBB

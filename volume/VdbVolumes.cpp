@@ -355,7 +355,9 @@ void VolumeScene::addBox(const BoxVolumeDesc& desc)
     }
     data->rgb = !allEqual(data->sigma);
     std::ostringstream d;
-    d << label << ": homogeneous box " << desc.min << " - " << desc.max << ", extinction " << data->sigma[0];
+    // Six significant digits, as a user writes them: 1.1, not 1.1000000000000001.
+    d << label << ": homogeneous box (" << desc.min.x << ", " << desc.min.y << ", " << desc.min.z << ") to ("
+      << desc.max.x << ", " << desc.max.y << ", " << desc.max.z << "), extinction " << data->sigma[0];
     if (data->rgb) {
         d << ' ' << data->sigma[1] << ' ' << data->sigma[2];
     }

@@ -154,6 +154,14 @@ TEST_CASE("dsm bake prints a summary and writes the map", "[apps][bake]")
     CHECK(summary["file_bytes"].get<double>() > 0);
     CHECK(summary["volume_step"].get<double>() == 0.01);
     CHECK(summary["min_samples"].is_null());
+    CHECK(r.err.find("dsm: estimate: 0.00102 M rays") != std::string::npos); // 1024 rays, before the bake
+    // --estimate: the estimate, and no bake.
+    std::filesystem::remove(tmpPath("estimate-only.dtex"));
+    const RunResult estimate = runDsm("bake '" + scene + "' -o '" + tmpPath("estimate-only.dtex") + "' --estimate --json");
+    REQUIRE(estimate.code == 0);
+    CHECK(json::parse(estimate.out)["rays"] == 1024);
+    CHECK(json::parse(estimate.out)["file_bytes"].get<double>() > 0);
+    CHECK(!std::filesystem::exists(tmpPath("estimate-only.dtex")));
     const RunResult quiet = runDsm("bake '" + scene + "' -o '" + tmpPath("bake.dtex") + "' -q");
     CHECK(quiet.code == 0);
     CHECK(quiet.out.empty());

@@ -572,3 +572,34 @@ TEST_CASE("Bake progress weighs buckets by their cost, so cheap buckets first do
     CHECK(seen[7].fraction < 0.1);
     CHECK(seen[7].fraction > 0.0);
 }
+
+TEST_CASE("estimateBake: exact rays, and nodes and bytes near the bake's own", "[bake][estimate]")
+{
+    SphereAndHairScene s;
+    for (const int samples : {1, 3}) {
+        BakeSettings settings = exactSettings(48, 40);
+        settings.samples = samples;
+        settings.tileSize = 16;
+        settings.epsilon = 0.01f;
+        settings.filter = PixelFilter(FilterType::Gaussian, 2.0);
+        const BakeEstimate e = estimateBake(s.scene, settings);
+        const std::string path = tmpPath("estimate.dtex");
+        const BakeSummary real = bake(s.scene, settings, path);
+        INFO("samples " << samples << ": stored nodes " << e.storedNodes << " estimated, "
+                        << real.nodesAfterCompression << " baked; file " << e.fileBytes << " estimated, "
+                        << real.fileBytes << " written");
+        CHECK(e.rays == real.rays);
+        CHECK(e.pixels == real.pixels);
+        CHECK(e.storedNodes > 0.4 * double(real.nodesAfterCompression));
+        CHECK(e.storedNodes < 2.5 * double(real.nodesAfterCompression));
+        CHECK(double(e.fileBytes) > 0.5 * double(real.fileBytes));
+        CHECK(double(e.fileBytes) < 2.0 * double(real.fileBytes));
+        CHECK(e.memoryBytes > 0);
+    }
+    // An empty scene: no nodes, a file of headers.
+    BakeScene empty;
+    empty.light = lightAbove(4, 4);
+    const BakeEstimate none = estimateBake(empty, exactSettings(8, 8));
+    CHECK(none.storedNodes == 0);
+    CHECK(none.rays == 8 * 8 * 4);
+}
