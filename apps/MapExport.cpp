@@ -1,6 +1,7 @@
 #include "apps/MapExport.h"
 
 #include "core/Error.h"
+#include "io/TemporaryFile.h"
 
 #include <ImfChannelList.h>
 #include <ImfDeepFrameBuffer.h>
@@ -83,7 +84,7 @@ void pixelSamples(const VisibilityFunction& f, int channels, bool discrete, Pixe
 
 std::string temporaryName(const std::string& path)
 {
-    return path + ".partial-" + std::to_string(::getpid());
+    return temporaryPathFor(path);
 }
 
 } // namespace

@@ -2,6 +2,7 @@
 
 #include "apps/TracedLight.h"
 #include "core/Error.h"
+#include "io/TemporaryFile.h"
 #include "core/ProductMerge.h"
 
 #include <ImfRgbaFile.h>
@@ -320,7 +321,7 @@ void writeImage(const Image& image, const std::string& path)
         DSM_THROW(ValueError, "cannot write image '" << path << "': expected a .png or .exr file name");
     }
     // Written beside the destination and renamed into place: never a half-written image.
-    const std::string temp = path + ".partial-" + std::to_string(::getpid());
+    const std::string temp = temporaryPathFor(path);
     try {
         png ? writePng(image, temp) : writeExr(image, temp);
     } catch (...) {

@@ -16,18 +16,22 @@
 #include "core/VisibilityMerge.h"
 #include "core/VolumeTransmittance.h"
 #include "io/DeepShadowMap.h"
+#include "io/TemporaryFile.h"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <csignal>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -35,10 +39,53 @@
 #include <optional>
 #include <sstream>
 #include <stdexcept>
+#include <fcntl.h>
 #include <unistd.h>
 #include <vector>
 
 namespace {
+
+// Ctrl-C and SIGTERM. During a bake (or a study, or --max-error's pilots) the first signal
+// asks the bake to stop before its next bucket: it throws InterruptedError, its temporary file
+// is removed, and main prints "dsm: interrupted" and exits 128 + the signal (130, 143). If it
+// has not stopped within a second (a long load), or a second signal comes, or no bake is
+// running, the process leaves at once with the same status; a temporary file left then is
+// recognised and removed by the next bake to that path.
+std::atomic<bool> gInterrupted{false};
+volatile std::sig_atomic_t gSignal = 0;
+volatile std::sig_atomic_t gCooperative = 0;
+
+extern "C" void leaveNow(int)
+{
+    static const char message[] = "dsm: interrupted\n";
+    [[maybe_unused]] const ssize_t written = ::write(2, message, sizeof message - 1);
+    ::_exit(128 + (gSignal ? int(gSignal) : SIGINT));
+}
+
+extern "C" void onInterrupt(int signal)
+{
+    if (gSignal != 0 || !gCooperative) {
+        gSignal = gSignal ? gSignal : signal;
+        leaveNow(signal);
+    }
+    gSignal = signal;
+    gInterrupted.store(true);
+    ::alarm(1); // SIGALRM: leaveNow, if the bake has not unwound by then
+}
+
+void installSignalHandlers()
+{
+    struct sigaction action {};
+    action.sa_handler = onInterrupt;
+    sigemptyset(&action.sa_mask);
+    ::sigaction(SIGINT, &action, nullptr);
+    ::sigaction(SIGTERM, &action, nullptr);
+    action.sa_handler = leaveNow;
+    ::sigaction(SIGALRM, &action, nullptr);
+    // A file size limit (ulimit -f) makes write() fail with EFBIG, reported as an I/O error
+    // naming the file, instead of killing the process with SIGXFSZ.
+    ::signal(SIGXFSZ, SIG_IGN);
+}
 
 /// A bad argument (exit 2, as the README says), as opposed to bad input (exit 1).
 struct UsageError : std::runtime_error
@@ -143,7 +190,11 @@ std::string formatBytes(std::uint64_t bytes)
 {
     std::ostringstream os;
     os.precision(3);
-    if (bytes >= (1ull << 20)) {
+    if (bytes >= (1ull << 40)) {
+        os << double(bytes) / double(1ull << 40) << " TiB";
+    } else if (bytes >= (1ull << 30)) {
+        os << double(bytes) / double(1ull << 30) << " GiB";
+    } else if (bytes >= (1ull << 20)) {
         os << double(bytes) / double(1ull << 20) << " MiB";
     } else if (bytes >= 1024) {
         os << double(bytes) / 1024.0 << " KiB";
@@ -185,6 +236,20 @@ void checkOutput(const std::string& path, std::initializer_list<const char*> ext
     if (!std::filesystem::is_directory(folder, ec)) {
         DSM_THROW(IoError, "cannot write '" << path << "': the folder '" << folder.string() << "' does not exist");
     }
+    if (std::filesystem::is_directory(p, ec)) {
+        DSM_THROW(IoError, "cannot write '" << path << "': it is a folder");
+    }
+    // Create (and remove) a file beside it, as the output's temporary will be: a read-only
+    // folder or file system fails here, not after the work.
+    const std::string probe = temporaryPathFor(path);
+    const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+    if (fd < 0) {
+        const int error = errno;
+        DSM_THROW(IoError, "cannot write '" << path << "': cannot create a file in '" << folder.string()
+                                            << "': " << std::strerror(error));
+    }
+    ::close(fd);
+    ::unlink(probe.c_str());
 }
 
 // --step: "auto" or a finite number of world units > 0; false for auto.
@@ -242,6 +307,7 @@ int runBake(const BakeOptions& o)
         std::fprintf(stderr, "dsm: note: %s\n", note.c_str());
     }
     BakeSettings& s = scene.settings;
+    s.cancel = &gInterrupted;
     if (!o.resolution.empty()) {
         s.width = o.resolution[0];
         s.height = o.resolution[1];
@@ -329,14 +395,35 @@ int runBake(const BakeOptions& o)
         std::fprintf(stderr, "dsm: warning: %s\n", line.c_str());
     }
     warnCoarseVolumeSteps(scene, s);
-    // What the bake will take, from probe rays, before any long work: said, and refused when
-    // even half the estimated file cannot fit on the output's disk.
-    const BakeEstimate estimate = estimateBake(scene.bakeScene(), s);
+    // What the bake will take, before any long work: the map's smallest possible file (12
+    // bytes a pixel and 64 a tile, docs/FORMAT.md) checked against the disk first, so that
+    // a hostile resolution is refused before anything is probed; then the estimate from
+    // probe rays, said, and refused when even half the estimated file cannot fit on the
+    // output's disk, or its working memory in 80% of this machine's.
     const std::filesystem::path folder = std::filesystem::path(o.output).has_parent_path()
                                              ? std::filesystem::path(o.output).parent_path()
                                              : std::filesystem::path(".");
     std::error_code spaceError;
     const std::filesystem::space_info space = std::filesystem::space(folder, spaceError);
+    {
+        const double pixels = double(s.width) * double(s.height);
+        const double tiles = std::ceil(double(s.width) / s.tileSize) * std::ceil(double(s.height) / s.tileSize);
+        const double smallest = pixels * 12.0 + tiles * 64.0;
+        if (!spaceError && smallest > double(space.available)) {
+            DSM_THROW(IoError, "cannot bake " << o.output << ": a " << s.width << " x " << s.height
+                                              << " map takes at least " << formatBytes(std::uint64_t(smallest))
+                                              << " and " << folder.string() << " has "
+                                              << formatBytes(space.available) << " free");
+        }
+    }
+    const BakeEstimate estimate = estimateBake(scene.bakeScene(), s);
+    const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
+    if (memory > 0 && double(estimate.memoryBytes) > 0.8 * memory) {
+        DSM_THROW(ValueError, "cannot bake " << o.output << ": its working memory is estimated at "
+                                             << formatBytes(estimate.memoryBytes) << ", more than 80% of this machine's "
+                                             << formatBytes(std::uint64_t(memory)) << "; lower the samples, the filter "
+                                             << "width or the threads");
+    }
     if (!spaceError && double(estimate.fileBytes) / 2.0 > double(space.available)) {
         DSM_THROW(IoError, "cannot bake " << o.output << ": the map is estimated at " << formatBytes(estimate.fileBytes)
                                           << " and " << folder.string() << " has " << formatBytes(space.available)
@@ -371,6 +458,9 @@ int runBake(const BakeOptions& o)
         std::fprintf(stderr, "dsm: warning: no light ray met a surface or a volume: the map is empty; check the "
                              "light's from, to and %s\n",
                      scene.light.type == LightType::Spot ? "fov" : "size");
+    }
+    for (const std::string& stale : summary.removedStaleFiles) {
+        std::fprintf(stderr, "dsm: note: removed %s, left by a bake that was killed\n", stale.c_str());
     }
     if (summary.surface.cappedRays > 0) {
         std::fprintf(stderr, "dsm: warning: %llu rays reached the cap of %zu hits; raise map.max_hits\n",
@@ -685,9 +775,8 @@ int runPlot(const std::string& path, const std::vector<int>& pixel, const std::v
         DSM_THROW(IoError, "dsm plot draws with scripts/plot_vz.py, which is not installed beside dsm "
                            "(share/dsm) nor in the source tree; set DSM_PLOT_VZ_SCRIPT");
     }
-    const std::string temp = output + ".partial-" + std::to_string(::getpid()) +
-                             std::filesystem::path(output).extension().string();
-    const std::string data = output + ".partial-" + std::to_string(::getpid()) + ".json";
+    const std::string temp = temporaryPathFor(output) + std::filesystem::path(output).extension().string();
+    const std::string data = temporaryPathFor(output) + ".json";
     {
         std::ofstream out(data);
         out << j.dump() << "\n";
@@ -1033,6 +1122,7 @@ struct StudyArgs
 int runStudyCommand(StudyArgs& a)
 {
     Scene scene = loadScene(a.scene);
+    scene.settings.cancel = &gInterrupted;
     for (const std::string& note : scene.notes) {
         std::fprintf(stderr, "dsm: note: %s\n", note.c_str());
     }
@@ -1318,6 +1408,8 @@ int main(int argc, char** argv)
         std::fprintf(stderr, "dsm: %s (%s)\n", e.what(), hint.c_str());
         return 2;
     }
+    installSignalHandlers();
+    gCooperative = bakeCmd->parsed() || studyCmd->parsed();
     try {
         if (demo->parsed()) {
             return runDemo(samples, epsilon, step);
@@ -1375,6 +1467,9 @@ int main(int argc, char** argv)
             std::printf("wrote the example scene %s\n", scene.c_str());
             return 0;
         }
+    } catch (const InterruptedError&) {
+        std::fprintf(stderr, "dsm: interrupted\n");
+        return 128 + (gSignal ? int(gSignal) : SIGINT);
     } catch (const UsageError& e) {
         std::fprintf(stderr, "dsm: %s (%s)\n", e.what(), hint.c_str());
         return 2;

@@ -20,6 +20,7 @@
 #include <optional>
 #include <sstream>
 #include <thread>
+#include <unistd.h>
 
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -258,7 +259,6 @@ struct ProbeStats
 {
     double rays = 0, sampleNodes = 0; // of the probe pixels' samples
     double pixels = 0, storedNodes = 0; // probe pixels, and their merged functions compressed
-    std::size_t buckets = 1;            // buckets probed in all (sets the probe pixels per bucket)
 };
 
 class Baker
@@ -305,7 +305,8 @@ public:
 
     /// @brief What bucket @a b is expected to cost, for progress: 1 + the nodes (surface and
     /// volume) of a grid of probe rays through it, @a grid x @a grid of them.
-    double probeCost(const Bucket& b, int grid, Worker& w, ProbeStats* stats = nullptr) const
+    /// With @a stats, also @a probePixels x @a probePixels probe pixels (probePixel) spread over it.
+    double probeCost(const Bucket& b, int grid, Worker& w, ProbeStats* stats = nullptr, int probePixels = 0) const
     {
         const int count = grid * grid;
         w.rays.resize(static_cast<std::size_t>(count));
@@ -340,9 +341,8 @@ public:
                 cost += double(w.volume.size());
             }
         }
-        if (stats) {
-            // At least 256 probe pixels over the map: k x k per bucket, at their cells' centres.
-            const int k = std::max(1, static_cast<int>(std::ceil(std::sqrt(256.0 / double(stats->buckets)))));
+        if (stats && probePixels > 0) {
+            const int k = probePixels;
             for (int j = 0; j < k; ++j) {
                 for (int i = 0; i < k; ++i) {
                     probePixel(b.x0 + (b.x1 - b.x0) * (i + 0.5) / k, b.y0 + (b.y1 - b.y0) * (j + 0.5) / k, w, *stats);
@@ -359,7 +359,8 @@ public:
     void probePixel(double cx, double cy, Worker& w, ProbeStats& stats) const
     {
         const double footprint = std::max(1.0, mSettings.filter.width());
-        const int n = std::max(1, static_cast<int>(std::lround(mSettings.samples * footprint)));
+        // At most 64 x 64 rays: a 64 x 64-sample pixel under a wide filter is sampled sparser.
+        const int n = std::clamp(static_cast<int>(std::lround(mSettings.samples * footprint)), 1, 64);
         std::vector<TransmittanceFunction> samples;
         samples.reserve(static_cast<std::size_t>(n) * n);
         w.rays.resize(SurfaceHitTracer::PACKET_SIZE);
@@ -414,6 +415,8 @@ public:
         return size;
     }
     int channels() const { return mChannels; }
+    int margin() const { return mMargin; }
+    int samplesPerPixel() const { return mPattern.samplesPerPixel(); }
 
     // With no writer (BakeSettings::traceOnly) the samples are traced and nothing else.
     void bakeBucket(const Bucket& b, Worker& w, DtexWriter* writer) const
@@ -730,13 +733,53 @@ std::vector<double> probeBuckets(const BakeScene& scene, const BakeSettings& set
         probe.marcher = settings.volumeSteps.empty() ? scene.volumes->makeMarcher(settings.volumeStep)
                                                      : scene.volumes->makeMarcher(settings.volumeSteps);
     }
-    const int grid = buckets.size() > 16384 ? 2 : 4;
+    // 16 rays a bucket, fewer on huge maps (at most about a million probe rays, none beyond a
+    // million buckets); probe pixels
+    // k x k a bucket on small maps (at least 256 in all), on large ones every stride-th bucket
+    // (at most about 4096 in all).
+    const std::size_t n = buckets.size();
+    const int grid = n <= 65536 ? 4 : n <= 262144 ? 2 : n <= 1048576 ? 1 : 0; // 0: equal weights
+    const int perBucket = std::max(1, static_cast<int>(std::ceil(std::sqrt(256.0 / double(std::max<std::size_t>(n, 1))))));
+    const std::size_t stride = std::max<std::size_t>(1, (n + 4095) / 4096);
     std::vector<double> cost;
-    cost.reserve(buckets.size());
-    for (const Bucket& b : buckets) {
-        cost.push_back(baker.probeCost(b, grid, probe, stats));
+    cost.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        if (settings.cancel && settings.cancel->load()) {
+            DSM_THROW(InterruptedError, "interrupted");
+        }
+        cost.push_back(baker.probeCost(buckets[i], grid, probe, stats, i % stride == 0 ? perBucket : 0));
     }
     return cost;
+}
+
+// Refuses, before anything is allocated or traced, a bake that cannot fit: more buckets
+// than a vector of them should hold, or workers whose sample functions alone (a bucket and
+// its filter margin, times the samples per pixel, 64 bytes each when empty) exceed 80% of
+// this machine's memory (a 1-pixel bucket under a 64 x 64-sample, 64-pixel-wide filter is 17
+// million samples).
+void checkBakeFits(const BakeSettings& settings, const Baker& baker)
+{
+    const int bucket = baker.bucketSize(settings.tileSize);
+    const double buckets = std::ceil(double(settings.width) / bucket) * std::ceil(double(settings.height) / bucket);
+    if (buckets > 1e8) {
+        DSM_THROW(ValueError, "a " << settings.width << " x " << settings.height << " map at " << settings.samples << " x "
+                                   << settings.samples << " samples is cut into " << buckets
+                                   << " buckets, more than 10^8: lower the samples or the resolution");
+    }
+    const double side = double(bucket) + 2.0 * baker.margin();
+    const int threads = settings.threads > 0 ? settings.threads
+                                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    const double floor = double(threads) * side * side * baker.samplesPerPixel() * 64.0 + buckets * 16.0;
+    const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
+    if (memory > 0.0 && floor > 0.8 * memory) {
+        DSM_THROW(ValueError, "the bake needs at least " << floor / double(1ull << 30) << " GiB for its "
+                                                         << threads << " workers' samples (a filter "
+                                                         << settings.filter.width() << " pixels wide at "
+                                                         << settings.samples << " x " << settings.samples
+                                                         << " samples), more than 80% of this machine's "
+                                                         << memory / double(1ull << 30)
+                                                         << " GiB: lower the samples, the filter width or the threads");
+    }
 }
 
 // The settings a bake runs with: checked, automatic volume steps resolved.
@@ -801,6 +844,7 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
     const auto start = std::chrono::steady_clock::now();
     const BakeSettings settings = resolvedSettings(scene, requested);
     const Baker baker(scene, settings);
+    checkBakeFits(settings, baker);
 
     DtexWriterSettings ws;
     ws.width = settings.width;
@@ -834,8 +878,10 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
         ws.metadata.emplace_back("depth_origin", origin.str());
     }
     std::optional<DtexWriter> writer;
+    std::vector<std::string> removedStale;
     if (!settings.traceOnly) {
         writer.emplace(outputPath, ws);
+        removedStale = writer->removedStaleFiles();
     }
 
     const std::vector<Bucket> buckets = makeBuckets(settings, baker.bucketSize(settings.tileSize));
@@ -874,6 +920,9 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
             // Buckets are taken in row-major order, so tiles complete nearly in file order
             // and the writer buffers few of them.
             while (!failed) {
+                if (settings.cancel && settings.cancel->load()) {
+                    DSM_THROW(InterruptedError, "interrupted");
+                }
                 const std::size_t b = nextBucket++;
                 if (b >= buckets.size()) {
                     break;
@@ -924,6 +973,7 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
         writer->finish();
         std::error_code ec;
         summary.fileBytes = std::filesystem::file_size(outputPath, ec);
+        summary.removedStaleFiles = removedStale;
     }
     summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return summary;
@@ -933,9 +983,9 @@ BakeEstimate estimateBake(const BakeScene& scene, const BakeSettings& requested)
 {
     const BakeSettings settings = resolvedSettings(scene, requested);
     const Baker baker(scene, settings);
+    checkBakeFits(settings, baker);
     const std::vector<Bucket> buckets = makeBuckets(settings, baker.bucketSize(settings.tileSize));
     ProbeStats probes;
-    probes.buckets = std::max<std::size_t>(1, buckets.size());
     probeBuckets(scene, settings, baker, buckets, &probes);
     BakeEstimate e;
     e.channels = baker.channels();

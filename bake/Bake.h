@@ -13,6 +13,7 @@
 #include "core/VolumeSource.h"
 #include "io/DtexFormat.h"
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -75,6 +76,10 @@ struct BakeSettings
     /// nothing else: no visibility, no compression, no file. The floor the bake's own work
     /// is measured against (bench/BenchBake.cpp); the summary counts rays, hits and samples.
     bool traceOnly = false;
+    /// When set and true, the bake stops before its next bucket and throws InterruptedError
+    /// (no file is left): how the command line honours Ctrl-C and SIGTERM. Not part of the
+    /// map's settings.
+    const std::atomic<bool>* cancel = nullptr;
 };
 
 /// Float32 values when @a s asks for float16 but its epsilon is below float16's rounding (the
@@ -131,6 +136,8 @@ struct BakeSummary
     std::uint64_t nodesAfterCompression = 0;
     double maxCompressionError = 0;     ///< measured: max over pixels and depths of |V_stored - V|, as readers of the map evaluate what the file holds (its interpretation, its value encoding)
     std::uint64_t fileBytes = 0;
+    /// Temporary files of the output path that killed bakes had left, removed before this one.
+    std::vector<std::string> removedStaleFiles;
     double seconds = 0;
     std::string toString() const;
 };

@@ -43,6 +43,13 @@ public:
     using Error::Error;
 };
 
+/// The work was asked to stop (Ctrl-C, SIGTERM) and stopped cleanly, leaving no file.
+class InterruptedError : public Error
+{
+public:
+    using Error::Error;
+};
+
 /// A scene description is invalid (unknown key, missing file, bad light...).
 class SceneError : public Error
 {

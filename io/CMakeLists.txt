@@ -18,6 +18,7 @@ add_library(dsm_io
   LookupContext.cpp
   TileCache.cpp
   TileCodec.cpp
+  TemporaryFile.cpp
   TileSource.cpp
 )
 add_library(dsm::io ALIAS dsm_io)

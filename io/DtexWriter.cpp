@@ -1,5 +1,7 @@
 #include "io/DtexWriter.h"
 
+#include "io/TemporaryFile.h"
+
 #include "core/Error.h"
 #include "io/Crc32.h"
 #include "io/Half.h"
@@ -29,7 +31,6 @@ namespace {
 
 std::string errnoText(int error) { return std::strerror(error); }
 
-std::atomic<unsigned> gTempCounter{0};
 
 } // namespace
 
@@ -105,8 +106,9 @@ DtexWriter::DtexWriter(const std::string& path, const DtexWriterSettings& settin
     // 2. The temporary file, beside the destination so the final rename stays on one file
     //    system (and is atomic). O_EXCL with a per-process counter avoids clobbering another
     //    writer's file; 0666 lets the umask decide permissions as for any new file.
+    mRemovedStale = removeStaleTemporaries(path); // a killed writer's, before adding ours
     for (int attempt = 0; attempt < 100 && mFd < 0; ++attempt) {
-        mTempPath = path + ".partial-" + std::to_string(::getpid()) + "-" + std::to_string(gTempCounter++);
+        mTempPath = temporaryPathFor(path);
         mFd = ::open(mTempPath.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
         if (mFd < 0 && errno != EEXIST) {
             break;

@@ -109,6 +109,10 @@ public:
     };
     Stats stats() const;
 
+    /// The temporary files of this path that killed writers had left, removed when this
+    /// writer was created (io/TemporaryFile.h).
+    const std::vector<std::string>& removedStaleFiles() const { return mRemovedStale; }
+
 private:
     struct PendingTile
     {
@@ -139,6 +143,7 @@ private:
 
     std::string mPath;
     std::string mTempPath;
+    std::vector<std::string> mRemovedStale;
     DtexWriterSettings mSettings;
     int mFd = -1;
     int mTilesX = 0;

@@ -1,0 +1,24 @@
+#pragma once
+/// @file TemporaryFile.h
+/// @brief Names for the temporary files every output is written to before it is renamed into
+/// place, and the clean-up of those a killed process left behind.
+///
+/// A temporary file is named `DEST.partial-HOST-PID-N`, beside DEST (so the rename stays on
+/// one file system and is atomic): the host and process that write it, and a per-process
+/// counter. A process killed with SIGKILL (or a machine that lost power) leaves one behind;
+/// the next writer to DEST on the same host removes those whose process is gone. Files of
+/// other hosts (a shared network folder) or of live processes are never touched.
+
+#include <string>
+#include <vector>
+
+namespace dsm {
+
+/// A new temporary name for @a destination, unique to this host, process and call.
+std::string temporaryPathFor(const std::string& destination);
+
+/// @brief Removes the temporary files of @a destination left by dead processes of this host.
+/// @return the paths removed (for a note to the user)
+std::vector<std::string> removeStaleTemporaries(const std::string& destination);
+
+} // namespace dsm
