@@ -28,6 +28,7 @@ target_compile_options(dsm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow 
 if(DSM_BUILD_FUZZ)
   # Coverage instrumentation for libFuzzer in every library the fuzz targets link.
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_compile_definitions(FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION) # io skips its checksums
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(DSM_SANITIZE)

@@ -6,7 +6,11 @@
 #include <ImfChannelList.h>
 #include <ImfDeepFrameBuffer.h>
 #include <ImfDeepScanLineOutputFile.h>
+#include <ImfDeepImageStateAttribute.h>
 #include <ImfDoubleAttribute.h>
+#include <ImfFloatAttribute.h>
+#include <ImfStandardAttributes.h>
+#include <ImfStringAttribute.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfOutputFile.h>
@@ -131,6 +135,27 @@ DeepExrStats exportDeepExr(const DeepShadowMap& map, const std::string& path)
                 header.insert("dsmDepthOrigin", Imf::DoubleAttribute(std::strtod(value.c_str(), nullptr)));
             }
         }
+        // What a compositor or renderer needs to use it as a shadow. The samples are sorted
+        // and never overlap (a point sample ends where the next begins): TIDY, where an absent
+        // deepImageState reads as MESSY. The light's matrices as the standard attributes, in
+        // OpenEXR's row-vector convention (p' = p M, the transpose of ours): worldToCamera is
+        // the map's light space (the light looks down +z, RenderMan's camera space; z is the
+        // stored depth, Z), worldToNDC adds the raster transform scaled to [0, 1] (y down).
+        header.insert("deepImageState", Imf::DeepImageStateAttribute(Imf::DIS_TIDY));
+        auto imath = [](const Matrix4& m) {
+            Imath::M44f out;
+            for (int r = 0; r < 4; ++r) {
+                for (int c = 0; c < 4; ++c) {
+                    out[c][r] = static_cast<float>(m.m[r][c]);
+                }
+            }
+            return out;
+        };
+        const Matrix4 toNdc = Matrix4::scale(Vec3(1.0 / w, 1.0 / h, 1.0)) * map.lightToRaster() * map.worldToLight();
+        Imf::addWorldToCamera(header, imath(map.worldToLight()));
+        Imf::addWorldToNDC(header, imath(toNdc));
+        header.insert("dsmEpsilon", Imf::FloatAttribute(map.header().epsilon));
+        header.insert("dsmInterpretation", Imf::StringAttribute(toString(map.header().interpretation)));
         Imf::DeepScanLineOutputFile file(temp.c_str(), header);
         // One scanline at a time: memory stays at one row of samples.
         std::vector<unsigned int> counts(static_cast<std::size_t>(w));

@@ -17,6 +17,16 @@
 #include <iomanip>
 #include <limits>
 
+namespace {
+// A fuzzing build (libFuzzer's convention) skips the three checksums, so that mutated inputs
+// reach the parsing they protect instead of all failing at the first CRC.
+#ifdef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
+constexpr bool SKIP_CHECKSUMS = true;
+#else
+constexpr bool SKIP_CHECKSUMS = false;
+#endif
+} // namespace
+
 namespace dsm {
 
 using namespace detail;
@@ -161,7 +171,7 @@ void TileSource::readHeader()
     const std::uint8_t* p = bytes.data();
     h.headerCrc = getU32(p + dtexoffset::HEADER_CRC);
     const std::uint32_t crc = headerChecksum(p, bytes.size());
-    if (crc != h.headerCrc) {
+    if (crc != h.headerCrc && !SKIP_CHECKSUMS) {
         DSM_THROW(FormatError, f << ": header checksum mismatch: byte " << dtexoffset::HEADER_CRC << " holds 0x" << std::hex
                                  << h.headerCrc << ", the header's bytes give 0x" << crc << REBAKE);
     }
@@ -302,7 +312,7 @@ void TileSource::readTable()
     std::vector<std::uint8_t> bytes(static_cast<std::size_t>(h.tileCount) * h.tableEntrySize);
     readAt(h.tableOffset, bytes.data(), bytes.size(), "the tile table");
     const std::uint32_t crc = crc32(bytes.data(), bytes.size());
-    if (crc != h.tableCrc) {
+    if (crc != h.tableCrc && !SKIP_CHECKSUMS) {
         DSM_THROW(FormatError, f << ": tile table checksum mismatch: the header (byte " << dtexoffset::TABLE_CRC
                                  << ") holds 0x" << std::hex << h.tableCrc << ", the table at byte " << std::dec
                                  << h.tableOffset << " gives 0x" << std::hex << crc << REBAKE);
@@ -460,7 +470,7 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
     }
     readAt(e.offset, stored.data(), static_cast<std::size_t>(e.storedSize), "a tile");
     const std::uint32_t crc = crc32(stored.data(), static_cast<std::size_t>(e.storedSize));
-    if (crc != e.crc) {
+    if (crc != e.crc && !SKIP_CHECKSUMS) {
         DSM_THROW(FormatError, where() << ": checksum mismatch: the table holds 0x" << std::hex << e.crc
                                        << ", the tile's " << std::dec << e.storedSize << " bytes give 0x" << std::hex << crc
                                        << REBAKE);

@@ -14,7 +14,8 @@ PACKAGES=(
   libcli11-dev nlohmann-json3-dev
   libassimp-dev libtinyxml2-dev          # mesh (OBJ, PLY) and Embree XML hair loaders
   embree-tools                           # furBall_A hair for tests and the example
-  python3 python3-matplotlib             # dsm study draws pareto.png with scripts/plot_study.py
+  python3 python3-matplotlib             # dsm study and dsm plot draw with matplotlib (scripts/)
+  openimageio-tools                      # tests read dsm export's deep EXRs with an independent reader
 )
 
 missing=()

@@ -2,7 +2,7 @@
 find_package(OpenEXR 3 CONFIG REQUIRED)
 dsm_add_test_executable(dsm_apps_tests
   SOURCES TestCommandLine.cpp TestSceneFile.cpp TestFaults.cpp
-  LIBS dsm_app OpenEXR::OpenEXR
+  LIBS dsm_app OpenEXR::OpenEXR OpenEXR::OpenEXRUtil
   LABELS apps)
 target_compile_definitions(dsm_apps_tests PRIVATE DSM_EXE="$<TARGET_FILE:dsm>")
 add_dependencies(dsm_apps_tests dsm)

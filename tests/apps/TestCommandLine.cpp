@@ -5,10 +5,16 @@
 #include "core/Math.h"
 #include "io/DtexWriter.h"
 
+#include <ImfCheckFile.h>
 #include <ImfDeepFrameBuffer.h>
+#include <ImfDeepImageStateAttribute.h>
 #include <ImfDeepScanLineInputFile.h>
 #include <ImfDoubleAttribute.h>
+#include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <ImfStandardAttributes.h>
+#include <ImfStringAttribute.h>
 #include <ImfRgbaFile.h>
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
@@ -580,6 +586,56 @@ TEST_CASE("dsm slice writes a PNG and dsm export a deep EXR that OpenEXR reads b
         }
     }
     CHECK(transmitted == Approx(BEHIND_BOTH).margin(1e-4)); // the ground at depth 10.5 blocks the rest
+
+    // OpenEXR's own checker finds nothing wrong; the header says what a consumer needs.
+    CHECK_FALSE(Imf::checkOpenEXRFile(exr.c_str()));
+    Imf::DeepScanLineInputFile file(exr.c_str());
+    const Imf::Header& header = file.header();
+    const auto* state = header.findTypedAttribute<Imf::DeepImageStateAttribute>("deepImageState");
+    REQUIRE(state);
+    CHECK(state->value() == Imf::DIS_TIDY);
+    REQUIRE(Imf::hasWorldToCamera(header));
+    REQUIRE(Imf::hasWorldToNDC(header));
+    CHECK(header.findTypedAttribute<Imf::StringAttribute>("dsmInterpretation")->value() == "continuous");
+    // The light looks down -y from (0, 10, 0) over a 4 x 4 window: world (0.6, -0.5, -0.9)
+    // is at depth 10.5 (camera z), and worldToNDC (row vectors, p' = p M) puts it at its
+    // raster position over 16 pixels, as dsm dump --world says.
+    const Imath::V3f world(0.6f, -0.5f, -0.9f);
+    Imath::V3f camera;
+    Imf::worldToCamera(header).multVecMatrix(world, camera);
+    CHECK(camera.z == Approx(10.5).margin(1e-5));
+    Imath::V3f ndc;
+    Imf::worldToNDC(header).multVecMatrix(world, ndc); // divides by w
+    const json point = json::parse(runDsm("dump '" + map + "' --world 0.6 -0.5 -0.9 --json").out)["point"];
+    CHECK(ndc.x * 16 == Approx(point["raster"][0].get<double>()).margin(1e-4));
+    CHECK(ndc.y * 16 == Approx(point["raster"][1].get<double>()).margin(1e-4));
+
+    // An independent reader: OpenImageIO reads it, and its flattening gives A = 1 - V behind
+    // everything, which dsm's own slice at an infinite depth gives as V.
+    if (std::system("command -v oiiotool > /dev/null 2>&1") != 0) {
+        WARN("oiiotool not found (Debian's openimageio-tools): the OpenImageIO check is skipped");
+        return;
+    }
+    const std::string flat = tmpPath("deep-flat.exr"), behind = tmpPath("deep-behind.exr");
+    REQUIRE(std::system(("oiiotool --info -v '" + exr + "' > '" + tmpPath("oiio-info.txt") + "' 2>&1").c_str()) == 0);
+    const std::string info = readText(tmpPath("oiio-info.txt"));
+    CHECK(info.find("deep") != std::string::npos);
+    REQUIRE(std::system(("oiiotool '" + exr + "' --flatten -o '" + flat + "' > /dev/null 2>&1").c_str()) == 0);
+    REQUIRE(runDsm("slice '" + map + "' --depth 1e20 -o '" + behind + "'").code == 0);
+    Imf::InputFile flatFile(flat.c_str()), behindFile(behind.c_str());
+    std::vector<float> flatAlpha(16 * 16), v(16 * 16);
+    Imf::FrameBuffer fa, fv;
+    fa.insert("A",
+              Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(flatAlpha.data()), sizeof(float), sizeof(float) * 16));
+    fv.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(v.data()), sizeof(float), sizeof(float) * 16));
+    flatFile.setFrameBuffer(fa);
+    flatFile.readPixels(0, 15);
+    behindFile.setFrameBuffer(fv);
+    behindFile.readPixels(0, 15);
+    for (int i = 0; i < 16 * 16; ++i) {
+        INFO("pixel " << i);
+        CHECK(flatAlpha[i] == Approx(1.0 - v[i]).margin(1e-4));
+    }
 }
 
 TEST_CASE("dsm export keeps the light lost before a pixel's first node", "[apps][export]")
