@@ -24,7 +24,10 @@ endif()
 # Warnings apply to the project's own targets only (never to dependency headers).
 add_library(dsm_warnings INTERFACE)
 target_compile_options(dsm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
-  -Wno-sign-conversion $<$<BOOL:${DSM_WERROR}>:-Werror>)
+  -Wno-sign-conversion $<$<BOOL:${DSM_WERROR}>:-Werror>
+  # GCC's -Wmaybe-uninitialized misfires in the standard library (std::regex, std::function)
+  # under AddressSanitizer's instrumentation.
+  $<$<BOOL:${DSM_SANITIZE}>:-Wno-maybe-uninitialized>)
 if(DSM_BUILD_FUZZ)
   # Coverage instrumentation for libFuzzer in every library the fuzz targets link.
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)

@@ -73,6 +73,9 @@ void requireIdentical(const VisibilityFunction& got, const VisibilityFunction& e
 {
     REQUIRE(got.channels() == expected.channels());
     REQUIRE(got.size() == expected.size());
+    if (got.size() == 0) {
+        return; // memcmp of empty vectors' null data() is undefined (UBSan)
+    }
     // Bit for bit: the sweep sums every pixel's samples in the order the pixel merge does.
     REQUIRE(std::memcmp(got.depths().data(), expected.depths().data(), got.size() * sizeof(float)) == 0);
     REQUIRE(std::memcmp(got.valueData().data(), expected.valueData().data(),

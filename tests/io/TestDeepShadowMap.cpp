@@ -280,7 +280,7 @@ TEST_CASE("DeepShadowMap: many threads through one small cache agree with one th
     }
     std::atomic<int> mismatches{0};
     std::vector<std::thread> threads;
-    for (int t = 0; t < 8; ++t) {
+    for (int t = 0; t < 16; ++t) {
         threads.emplace_back([&, t]() {
             LookupContext ctx;
             for (int pass = 0; pass < 2; ++pass) {
@@ -360,7 +360,7 @@ TEST_CASE("DeepShadowMap: more tiles than a context's table, many threads, a tin
     }
     std::atomic<int> mismatches{0};
     std::vector<std::thread> threads;
-    for (int t = 0; t < 4; ++t) {
+    for (int t = 0; t < 16; ++t) {
         threads.emplace_back([&, t]() {
             LookupContext ctx;
             for (int pass = 0; pass < 2; ++pass) {

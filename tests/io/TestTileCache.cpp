@@ -69,13 +69,13 @@ TEST_CASE("TileCache: hits, misses and byte-bounded CLOCK eviction", "[io][cache
 
 TEST_CASE("TileCache: concurrent requests through a small cache give the stored tiles", "[io][cache][threads]")
 {
-    // 8 threads hammer a cache that holds 3 of 32 tiles, so loads, waits on in-flight
+    // 16 threads hammer a cache that holds 3 of 32 tiles, so loads, waits on in-flight
     // loads and evictions all interleave; every tile handed out must be the right one.
     CacheFixture fx;
     TileCache cache(fx.source, 3 * fx.source->loadTile(0)->byteSize());
     std::atomic<int> wrong{0};
     std::vector<std::thread> threads;
-    for (int t = 0; t < 8; ++t) {
+    for (int t = 0; t < 16; ++t) {
         threads.emplace_back([&, t]() {
             std::mt19937 rng(static_cast<std::uint32_t>(t));
             for (int k = 0; k < 400; ++k) {
@@ -95,7 +95,7 @@ TEST_CASE("TileCache: concurrent requests through a small cache give the stored 
     }
     CHECK(wrong == 0);
     const TileCache::Stats s = cache.stats();
-    CHECK(s.hits + s.misses == 8 * 400);
+    CHECK(s.hits + s.misses == 16 * 400);
     CHECK(s.evictions > 0);
 }
 
