@@ -211,12 +211,7 @@ DeepExrStats exportDeepExr(const DeepShadowMap& map, const std::string& path)
         std::remove(temp.c_str());
         DSM_THROW(IoError, "cannot write deep EXR '" << path << "': " << e.what());
     }
-    std::error_code ec;
-    std::filesystem::rename(temp, path, ec);
-    if (ec) {
-        std::remove(temp.c_str());
-        DSM_THROW(IoError, "cannot rename '" << temp << "' to '" << path << "': " << ec.message());
-    }
+    renameIntoPlace(temp, path);
     return stats;
 }
 
@@ -297,12 +292,7 @@ void writeSlice(const DeepShadowMap& map, double depth, const std::string& path,
         std::remove(temp.c_str());
         DSM_THROW(IoError, "cannot write '" << path << "': " << e.what());
     }
-    std::error_code ec;
-    std::filesystem::rename(temp, path, ec);
-    if (ec) {
-        std::remove(temp.c_str());
-        DSM_THROW(IoError, "cannot rename '" << temp << "' to '" << path << "': " << ec.message());
-    }
+    renameIntoPlace(temp, path);
 }
 
 } // namespace dsm

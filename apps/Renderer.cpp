@@ -328,12 +328,7 @@ void writeImage(const Image& image, const std::string& path)
         std::remove(temp.c_str());
         throw;
     }
-    std::error_code ec;
-    std::filesystem::rename(temp, path, ec);
-    if (ec) {
-        std::remove(temp.c_str());
-        DSM_THROW(IoError, "cannot rename '" << temp << "' to '" << path << "': " << ec.message());
-    }
+    renameIntoPlace(temp, path);
 }
 
 void compareImages(const Image& a, const Image& b, double& rms, double& maxAbs)

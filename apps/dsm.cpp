@@ -794,12 +794,7 @@ int runPlot(const std::string& path, const std::vector<int>& pixel, const std::v
                                                           : status == 127 ? " (Python 3 did not start; set DSM_PYTHON)"
                                                                           : ""));
     }
-    std::error_code ec;
-    std::filesystem::rename(temp, output, ec);
-    if (ec) {
-        std::remove(temp.c_str());
-        DSM_THROW(IoError, "cannot rename '" << temp << "' to '" << output << "': " << ec.message());
-    }
+    renameIntoPlace(temp, output);
     std::printf("plotted %s: pixel (%d, %d), %zu node%s\n", output.c_str(), ij[0], ij[1], f.size(),
                 f.size() == 1 ? "" : "s");
     return 0;

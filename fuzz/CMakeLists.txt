@@ -1,7 +1,8 @@
 # libFuzzer targets, one per parser (built on demand with clang: -DDSM_BUILD_FUZZ=ON):
 # dsm_fuzz_dtex (DTEX reader), dsm_fuzz_hair (.hair), dsm_fuzz_embree_xml (Embree XML curves),
 # dsm_fuzz_ply (the native PLY reader),
-# dsm_fuzz_scene (scene JSON; needs the apps, on by default).
+# dsm_fuzz_scene (scene JSON; needs the apps, on by default), dsm_fuzz_exr_export (a map
+# through dsm export and OpenEXR's checker).
 #   CXX=clang++ cmake -S . -B build-fuzz -DDSM_BUILD_FUZZ=ON -DDSM_BUILD_TESTS=OFF
 #   cmake --build build-fuzz --target dsm_fuzz_dtex && build-fuzz/fuzz/dsm_fuzz_dtex -max_total_time=60
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
@@ -22,4 +23,6 @@ if(TARGET dsm_surface)
 endif()
 if(TARGET dsm_app) # needs -DDSM_BUILD_APPS=ON (the default) with surfaces and volumes
   dsm_add_fuzz_target(dsm_fuzz_scene FuzzSceneFile.cpp dsm_app)
+  find_package(OpenEXR 3 CONFIG REQUIRED)
+  dsm_add_fuzz_target(dsm_fuzz_exr_export FuzzDeepExrExport.cpp dsm_app OpenEXR::OpenEXRUtil)
 endif()

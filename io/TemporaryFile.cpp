@@ -1,5 +1,7 @@
 #include "io/TemporaryFile.h"
 
+#include "core/Error.h"
+
 #include <atomic>
 #include <cerrno>
 #include <csignal>
@@ -49,6 +51,17 @@ std::string temporaryPathFor(const std::string& destination)
 {
     return destination + ".partial-" + thisHost() + "-" + std::to_string(::getpid()) + "-" +
            std::to_string(gCounter++);
+}
+
+void renameIntoPlace(const std::string& temporary, const std::string& destination)
+{
+    std::error_code ec;
+    fs::rename(temporary, destination, ec);
+    if (ec) {
+        const std::string reason = ec.message();
+        fs::remove(temporary, ec);
+        DSM_THROW(IoError, "cannot rename '" << temporary << "' to '" << destination << "': " << reason);
+    }
 }
 
 std::vector<std::string> removeStaleTemporaries(const std::string& destination)

@@ -17,6 +17,11 @@ namespace dsm {
 /// A new temporary name for @a destination, unique to this host, process and call.
 std::string temporaryPathFor(const std::string& destination);
 
+/// @brief Renames the complete file @a temporary over @a destination (atomic on one file
+/// system); on failure removes @a temporary.
+/// @throw IoError naming both paths and the reason
+void renameIntoPlace(const std::string& temporary, const std::string& destination);
+
 /// @brief Removes the temporary files of @a destination left by dead processes of this host.
 /// @return the paths removed (for a note to the user)
 std::vector<std::string> removeStaleTemporaries(const std::string& destination);

@@ -1,0 +1,42 @@
+// libFuzzer target: a DTEX map, however malformed, through `dsm export`'s path: opened,
+// every tile validated, written as a deep scanline OpenEXR, and read back by OpenEXR's own
+// checker. A map the reader accepts must export to a file OpenEXR accepts.
+
+#include "apps/MapExport.h"
+#include "core/Error.h"
+#include "io/DeepShadowMap.h"
+
+#include "FuzzUtil.h"
+
+#include <ImfCheckFile.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
+{
+    const std::string path = dsm::fuzz::writeScratchFile("exr-in", ".dtex", data, size);
+    if (path.empty()) {
+        return 0;
+    }
+    const std::string exr = "/tmp/dsm-fuzz-exr-out-" + std::to_string(::getpid()) + ".exr";
+    try {
+        dsm::DeepShadowMapOptions options;
+        options.cacheBytes = 1 << 20;
+        const dsm::DeepShadowMap map(path, options);
+        if (std::int64_t(map.width()) * map.height() > 64 * 64) {
+            return 0; // large legal maps export slowly; their pixels are the same code
+        }
+        map.validateAllTiles();
+        dsm::exportDeepExr(map, exr);
+        if (Imf::checkOpenEXRFile(exr.c_str())) {
+            std::fprintf(stderr, "dsm export wrote a deep EXR that OpenEXR's checker refuses\n");
+            std::abort();
+        }
+    } catch (const dsm::Error&) {
+    }
+    std::remove(exr.c_str());
+    return 0;
+}
