@@ -299,6 +299,67 @@ void warnCoarseVolumeSteps(const Scene& scene, const BakeSettings& s)
     }
 }
 
+// The output's folder and its free space (spaceError set when it cannot be read).
+std::filesystem::space_info outputSpace(const std::string& output, std::filesystem::path& folder,
+                                        std::error_code& spaceError)
+{
+    folder = std::filesystem::path(output).has_parent_path() ? std::filesystem::path(output).parent_path()
+                                                             : std::filesystem::path(".");
+    return std::filesystem::space(folder, spaceError);
+}
+
+// Before any work: the map's smallest possible file (12 bytes a pixel and 64 a tile,
+// docs/FORMAT.md) against the output's disk, so that a hostile resolution is refused at once.
+void checkSmallestFileFits(const BakeSettings& s, const std::string& output)
+{
+    std::filesystem::path folder;
+    std::error_code spaceError;
+    const std::filesystem::space_info space = outputSpace(output, folder, spaceError);
+    const double pixels = double(s.width) * double(s.height);
+    const double tiles = std::ceil(double(s.width) / s.tileSize) * std::ceil(double(s.height) / s.tileSize);
+    const double smallest = pixels * 12.0 + tiles * 64.0;
+    if (!spaceError && smallest > double(space.available)) {
+        DSM_THROW(IoError, "cannot bake " << output << ": a " << s.width << " x " << s.height << " map takes at least "
+                                          << formatBytes(std::uint64_t(smallest)) << " and " << folder.string()
+                                          << " has " << formatBytes(space.available) << " free");
+    }
+}
+
+// What the bake will take, from probe rays: said (unless quiet), and refused when even half
+// the estimated file cannot fit on the output's disk, or its working memory in 80% of this
+// machine's.
+BakeEstimate estimateAndCheck(const Scene& scene, const BakeSettings& s, const BakeOptions& o)
+{
+    std::filesystem::path folder;
+    std::error_code spaceError;
+    const std::filesystem::space_info space = outputSpace(o.output, folder, spaceError);
+    const BakeEstimate estimate = estimateBake(scene.bakeScene(), s);
+    const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
+    if (memory > 0 && double(estimate.memoryBytes) > 0.8 * memory) {
+        DSM_THROW(ValueError, "cannot bake " << o.output << ": its working memory is estimated at "
+                                             << formatBytes(estimate.memoryBytes) << ", more than 80% of this machine's "
+                                             << formatBytes(std::uint64_t(memory)) << "; lower the samples, the filter "
+                                             << "width or the threads");
+    }
+    if (!spaceError && double(estimate.fileBytes) / 2.0 > double(space.available)) {
+        DSM_THROW(IoError, "cannot bake " << o.output << ": the map is estimated at " << formatBytes(estimate.fileBytes)
+                                          << " and " << folder.string() << " has " << formatBytes(space.available)
+                                          << " free");
+    }
+    if (!spaceError && double(estimate.fileBytes) > double(space.available)) {
+        std::fprintf(stderr, "dsm: warning: the map is estimated at %s and %s has %s free\n",
+                     formatBytes(estimate.fileBytes).c_str(), folder.string().c_str(),
+                     formatBytes(space.available).c_str());
+    }
+    if (!o.quiet && !o.json) {
+        std::fprintf(stderr, "dsm: estimate: %.3g M rays, %.3g M sample nodes, %.3g M stored nodes, file about %s, "
+                             "bake memory about %s\n",
+                     double(estimate.rays) / 1e6, estimate.sampleNodes / 1e6, estimate.storedNodes / 1e6,
+                     formatBytes(estimate.fileBytes).c_str(), formatBytes(estimate.memoryBytes).c_str());
+    }
+    return estimate;
+}
+
 int runBake(const BakeOptions& o)
 {
     checkOutput(o.output, {".dtex"}, "maps");
@@ -343,6 +404,7 @@ int runBake(const BakeOptions& o)
     if (o.seed >= 0) {
         s.seed = static_cast<std::uint32_t>(o.seed);
     }
+    checkSmallestFileFits(s, o.output);
     s.metadata.emplace_back("scene",
                             o.scene == "-" ? "standard input" : std::filesystem::path(o.scene).filename().string());
     const double maxError = o.maxError > 0 ? o.maxError : scene.maxError;
@@ -395,51 +457,7 @@ int runBake(const BakeOptions& o)
         std::fprintf(stderr, "dsm: warning: %s\n", line.c_str());
     }
     warnCoarseVolumeSteps(scene, s);
-    // What the bake will take, before any long work: the map's smallest possible file (12
-    // bytes a pixel and 64 a tile, docs/FORMAT.md) checked against the disk first, so that
-    // a hostile resolution is refused before anything is probed; then the estimate from
-    // probe rays, said, and refused when even half the estimated file cannot fit on the
-    // output's disk, or its working memory in 80% of this machine's.
-    const std::filesystem::path folder = std::filesystem::path(o.output).has_parent_path()
-                                             ? std::filesystem::path(o.output).parent_path()
-                                             : std::filesystem::path(".");
-    std::error_code spaceError;
-    const std::filesystem::space_info space = std::filesystem::space(folder, spaceError);
-    {
-        const double pixels = double(s.width) * double(s.height);
-        const double tiles = std::ceil(double(s.width) / s.tileSize) * std::ceil(double(s.height) / s.tileSize);
-        const double smallest = pixels * 12.0 + tiles * 64.0;
-        if (!spaceError && smallest > double(space.available)) {
-            DSM_THROW(IoError, "cannot bake " << o.output << ": a " << s.width << " x " << s.height
-                                              << " map takes at least " << formatBytes(std::uint64_t(smallest))
-                                              << " and " << folder.string() << " has "
-                                              << formatBytes(space.available) << " free");
-        }
-    }
-    const BakeEstimate estimate = estimateBake(scene.bakeScene(), s);
-    const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
-    if (memory > 0 && double(estimate.memoryBytes) > 0.8 * memory) {
-        DSM_THROW(ValueError, "cannot bake " << o.output << ": its working memory is estimated at "
-                                             << formatBytes(estimate.memoryBytes) << ", more than 80% of this machine's "
-                                             << formatBytes(std::uint64_t(memory)) << "; lower the samples, the filter "
-                                             << "width or the threads");
-    }
-    if (!spaceError && double(estimate.fileBytes) / 2.0 > double(space.available)) {
-        DSM_THROW(IoError, "cannot bake " << o.output << ": the map is estimated at " << formatBytes(estimate.fileBytes)
-                                          << " and " << folder.string() << " has " << formatBytes(space.available)
-                                          << " free");
-    }
-    if (!spaceError && double(estimate.fileBytes) > double(space.available)) {
-        std::fprintf(stderr, "dsm: warning: the map is estimated at %s and %s has %s free\n",
-                     formatBytes(estimate.fileBytes).c_str(), folder.string().c_str(),
-                     formatBytes(space.available).c_str());
-    }
-    if (!o.quiet && !o.json) {
-        std::fprintf(stderr, "dsm: estimate: %.3g M rays, %.3g M sample nodes, %.3g M stored nodes, file about %s, "
-                             "bake memory about %s\n",
-                     double(estimate.rays) / 1e6, estimate.sampleNodes / 1e6, estimate.storedNodes / 1e6,
-                     formatBytes(estimate.fileBytes).c_str(), formatBytes(estimate.memoryBytes).c_str());
-    }
+    const BakeEstimate estimate = estimateAndCheck(scene, s, o);
     if (o.estimateOnly) {
         json j = {{"rays", estimate.rays},
                   {"pixels", estimate.pixels},
