@@ -442,7 +442,15 @@ std::string resolve(const Value& v, const std::string& folder)
     if (p.is_relative()) {
         p = fs::path(folder) / p;
     }
-    if (!fs::exists(p)) {
+    // The error_code form: a name the file system refuses (too long, a loop of links) is a
+    // bad scene, not an exception from std::filesystem (found by dsm_fuzz_scene).
+    std::error_code ec;
+    const bool exists = fs::exists(p, ec);
+    if (ec && ec != std::errc::no_such_file_or_directory) {
+        v.fail("file \"" + name.substr(0, 200) + (name.size() > 200 ? "...\"" : "\"") + " cannot be looked up: " +
+               ec.message());
+    }
+    if (!exists) {
         v.fail("file \"" + name + "\" does not exist (looked for " + p.string() + ")");
     }
     return p.string();

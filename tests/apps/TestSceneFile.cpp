@@ -137,3 +137,16 @@ TEST_CASE("Scene files: the default up turns the map smoothly as the light moves
                                    "s.json");
     CHECK(given.light.up.x == 1.0);
 }
+
+TEST_CASE("Scene files: a file name the file system refuses is a scene error, not a filesystem exception",
+          "[apps][scene][errors]")
+{
+    // Found by dsm_fuzz_scene: std::filesystem::exists threw filesystem_error (File name too
+    // long) out of the loader. fuzz/corpus/scene/crash-name-too-long.json is the reproducer.
+    const std::string longName(5000, 'x');
+    const std::string text = R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "size": [1, 1]},
+        "objects": [{"type": "mesh", "file": ")" + longName + R"(.ply"}]})";
+    CHECK_THROWS_WITH(parseScene(text, "long.json"), Catch::Contains("objects[0].file") &&
+                                                       Catch::Contains("cannot be looked up: File name too long"));
+    CHECK_THROWS_AS(parseScene(text, "long.json"), SceneError);
+}
