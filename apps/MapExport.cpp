@@ -86,15 +86,6 @@ void pixelSamples(const VisibilityFunction& f, int channels, bool discrete, Pixe
     }
 }
 
-std::string temporaryName(const std::string& path)
-{
-    return temporaryPathFor(path);
-}
-
-} // namespace
-
-namespace {
-
 // Pictures and deep EXRs of every pixel: refuse sizes no image tool would open, before
 // walking 2^40 pixels of a legal but enormous map.
 void checkPictureSize(const DeepShadowMap& map, const char* what)
@@ -114,7 +105,7 @@ DeepExrStats exportDeepExr(const DeepShadowMap& map, const std::string& path)
     checkPictureSize(map, "deep EXR export");
     const int w = map.width(), h = map.height(), channels = map.channels();
     DeepExrStats stats;
-    const std::string temp = temporaryName(path);
+    const std::string temp = temporaryPathFor(path);
     try {
         Imf::Header header(w, h);
         header.setType(Imf::DEEPSCANLINE);
@@ -241,7 +232,7 @@ void writeSlice(const DeepShadowMap& map, double depth, const std::string& path,
         }
     }
     // Written beside the destination and renamed into place: never a half-written file.
-    const std::string temp = temporaryName(path);
+    const std::string temp = temporaryPathFor(path);
     try {
         if (exr) {
             // Float V as it is: Y for a grey map, R, G, B for an RGB one.

@@ -303,6 +303,16 @@ public:
 
     const LightProjection& light() const { return mLight; }
 
+    /// The light ray through raster (x, y), started where the scene's bounds begin.
+    Ray lightRay(double x, double y) const
+    {
+        Ray r = mLight.ray(x, y);
+        if (mHaveBounds) {
+            r.clipToBox(mBoundsLo, mBoundsHi);
+        }
+        return r;
+    }
+
     /// @brief What bucket @a b is expected to cost, for progress: 1 + the nodes (surface and
     /// volume) of a grid of probe rays through it, @a grid x @a grid of them.
     /// With @a stats, also @a probePixels x @a probePixels probe pixels (probePixel) spread over it.
@@ -314,10 +324,7 @@ public:
         for (int k = 0; k < count; ++k) {
             const double x = b.x0 + (b.x1 - b.x0) * ((k % grid) + 0.5) / grid;
             const double y = b.y0 + (b.y1 - b.y0) * ((k / grid) + 0.5) / grid;
-            w.rays[static_cast<std::size_t>(k)] = mLight.ray(x, y);
-            if (mHaveBounds) {
-                w.rays[static_cast<std::size_t>(k)].clipToBox(mBoundsLo, mBoundsHi);
-            }
+            w.rays[static_cast<std::size_t>(k)] = lightRay(x, y);
         }
         double cost = 1.0;
         for (int first = 0; first < count; first += SurfaceHitTracer::PACKET_SIZE) {
@@ -369,11 +376,8 @@ public:
             const int count = std::min(SurfaceHitTracer::PACKET_SIZE, n * n - first);
             for (int k = 0; k < count; ++k) {
                 const int i = (first + k) % n, j = (first + k) / n;
-                Ray& ray = w.rays[static_cast<std::size_t>(k)];
-                ray = mLight.ray(cx + footprint * ((i + 0.5) / n - 0.5), cy + footprint * ((j + 0.5) / n - 0.5));
-                if (mHaveBounds) {
-                    ray.clipToBox(mBoundsLo, mBoundsHi);
-                }
+                w.rays[static_cast<std::size_t>(k)] =
+                    lightRay(cx + footprint * ((i + 0.5) / n - 0.5), cy + footprint * ((j + 0.5) / n - 0.5));
             }
             if (w.tracer) {
                 w.tracer->traceTransmittance(w.rays.data(), count, mSurfaceChannels, mSettings.cutoff,
@@ -614,10 +618,7 @@ private:
                 double& u = offsets[2 * (first + k)];
                 double& v = offsets[2 * (first + k) + 1];
                 pattern.offset(px, py, first + k, u, v);
-                w.rays[k] = mLight.ray(px + u, py + v);
-                if (mHaveBounds) {
-                    w.rays[k].clipToBox(mBoundsLo, mBoundsHi);
-                }
+                w.rays[k] = lightRay(px + u, py + v);
             }
             // Without volumes the surface functions go straight into the samples' slots,
             // reusing their memory from the previous bucket.
@@ -878,10 +879,8 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
         ws.metadata.emplace_back("depth_origin", origin.str());
     }
     std::optional<DtexWriter> writer;
-    std::vector<std::string> removedStale;
     if (!settings.traceOnly) {
         writer.emplace(outputPath, ws);
-        removedStale = writer->removedStaleFiles();
     }
 
     const std::vector<Bucket> buckets = makeBuckets(settings, baker.bucketSize(settings.tileSize));
@@ -973,7 +972,7 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
         writer->finish();
         std::error_code ec;
         summary.fileBytes = std::filesystem::file_size(outputPath, ec);
-        summary.removedStaleFiles = removedStale;
+        summary.removedStaleFiles = writer->removedStaleFiles();
     }
     summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return summary;
