@@ -24,14 +24,22 @@ template <int C> void appendNode(VisibilityFunction& out, float z, const float* 
 
 // The slope-range algorithm (Compressor.h), keeping within eps of the input before the
 // emitted values are rounded by quantize; each origin is the rounded value, as stored.
+//
+// Returns the error the output has, maxAbsDifference(input, out), measured on the way: both
+// functions are linear between input depths (the output's depths are a subset of them), so
+// the error is the largest difference at an input depth, before or after a step there. Each
+// input depth is measured once its output is final: a depth inside a segment when the
+// segment's end is emitted, an origin's depth when the compressor leaves it (a step there
+// may add a node). The arithmetic is maxAbsDifference's, so the number is the same; a
+// negative result (depths out of order: the input is not valid) asks for the general measure.
 template <int C>
-void compressContinuous(const VisibilityFunction& input, double eps, float (*quantize)(float), VisibilityFunction& out)
+double compressContinuous(const VisibilityFunction& input, double eps, float (*quantize)(float), VisibilityFunction& out)
 {
     constexpr int channels = C;
     const std::size_t n = input.size();
     out.reset(channels);
     if (n == 0) {
-        return;
+        return 0.0;
     }
     // Raw arrays and a constant channel count keep the window in registers.
     const float* depth = input.depths().data();
@@ -59,6 +67,24 @@ void compressContinuous(const VisibilityFunction& input, double eps, float (*qua
         }
         return j;
     };
+
+    // The error measure. originFirst: the first input node at the origin's depth.
+    double worst = 0.0;
+    bool ordered = true;
+    std::size_t originFirst = 0;
+    auto account = [&worst](double d) { worst = std::max(worst, std::isnan(d) ? INFINITY : d); };
+    for (int c = 0; c < channels; ++c) { // the first depth, before any step there
+        account(std::abs(double(valueAt(0, c)) - vo[c]));
+    }
+    // The origin's depth, after its last output node (vo): the value after the input's step.
+    auto leaveOrigin = [&]() {
+        const std::size_t last = lastAtDepth(originFirst);
+        for (int c = 0; c < channels; ++c) {
+            account(std::abs(double(valueAt(last, c)) - vo[c]));
+        }
+        return last + 1;
+    };
+
     // Emits the end of the current window at node `accepted`, on the line of slope `slope`.
     auto emit = [&](const double* slope) {
         const double z = depth[accepted];
@@ -70,10 +96,39 @@ void compressContinuous(const VisibilityFunction& input, double eps, float (*qua
             // rounding (and makes eps = 0 exact).
             value = std::clamp(value, std::max(target - eps, 0.0), std::min(target + eps, 1.0));
             v[c] = quantize(static_cast<float>(value));
+        }
+        // The input depths the new segment spans, strictly inside it, against its line (vo
+        // is the value of the origin's last output node).
+        std::size_t i = leaveOrigin();
+        std::size_t endFirst = accepted;
+        while (endFirst > 0 && depth[endFirst - 1] == depth[accepted]) {
+            --endFirst;
+        }
+        const double z0 = zo, span = z - zo;
+        while (i < endFirst) {
+            const float zi = depth[i];
+            std::size_t e = i + 1;
+            while (e < endFirst && depth[e] == zi) {
+                ++e;
+            }
+            ordered = ordered && zi > z0 && zi < z;
+            const double t = (static_cast<double>(zi) - z0) / span;
+            for (int c = 0; c < channels; ++c) {
+                const double a = vo[c];
+                const double line = t == 0.0 ? a : a + t * (double(v[c]) - a);
+                account(std::abs(double(valueAt(i, c)) - line));
+                account(std::abs(double(valueAt(e - 1, c)) - line));
+            }
+            i = e;
+        }
+        // The segment's end, before any step there.
+        for (int c = 0; c < channels; ++c) {
+            account(std::abs(double(valueAt(endFirst, c)) - double(v[c])));
             vo[c] = v[c];
         }
         appendNode<C>(out, depth[accepted], v);
         zo = z;
+        originFirst = endFirst;
         haveWindow = false;
     };
 
@@ -140,6 +195,8 @@ void compressContinuous(const VisibilityFunction& input, double eps, float (*qua
         }
         emit(slope);
     }
+    leaveOrigin();
+    return ordered ? worst : -1.0;
 }
 
 // The staircase for discrete readers (Compressor.h). A stair starts at depth zs and records
@@ -257,73 +314,6 @@ void compressDiscrete(const VisibilityFunction& input, double eps, float (*quant
     endStair(std::numeric_limits<double>::infinity());
 }
 
-// maxAbsDifference(input, Continuous, out, Continuous) for an output whose depths are input
-// depths, as the continuous compressor's are: one walk over the input's depths with a cursor
-// into the output, the same arithmetic as maxAbsDifference's, so the same number. Returns a
-// negative value if the output has a depth the input does not (never, for this compressor).
-template <int C> double differenceOnInputDepths(const VisibilityFunction& input, const VisibilityFunction& out)
-{
-    constexpr int channels = C;
-    const std::size_t n = input.size(), m = out.size();
-    const float* inDepth = input.depths().data();
-    const float* inValues = input.valueData().data();
-    const float* outDepth = out.depths().data();
-    const float* outValues = out.valueData().data();
-    if (m == 0) {
-        return n == 0 ? 0.0 : -1.0;
-    }
-    double worst = 0.0;
-    std::size_t k = 0; // the first output node not passed
-    for (std::size_t i = 0; i < n;) {
-        const float z = inDepth[i];
-        if (std::isnan(z)) {
-            return -1.0;
-        }
-        std::size_t e = i + 1;
-        while (e < n && inDepth[e] == z) {
-            ++e;
-        }
-        if (k < m && outDepth[k] < z) {
-            return -1.0; // an output depth between input depths
-        }
-        // The output's left limit and value at z: its nodes at z, or its line through z.
-        const float* held;
-        const float* next;
-        const float* at = nullptr;
-        double t = 0.0;
-        if (k < m && outDepth[k] == z) {
-            held = next = outValues + k * C;
-            std::size_t end = k + 1;
-            while (end < m && outDepth[end] == z) {
-                ++end;
-            }
-            at = outValues + (end - 1) * C;
-            k = end;
-        } else if (k == 0) {
-            held = next = outValues;
-        } else if (k == m) {
-            held = next = outValues + (m - 1) * C;
-        } else {
-            held = outValues + (k - 1) * C;
-            next = outValues + k * C;
-            const double z0 = outDepth[k - 1], z1 = outDepth[k];
-            t = (static_cast<double>(z) - z0) / (z1 - z0);
-        }
-        const float* inBefore = inValues + i * C;
-        const float* inAt = inValues + (e - 1) * C;
-        for (int c = 0; c < channels; ++c) {
-            const double a = held[c];
-            const double before = t == 0.0 ? a : a + t * (double(next[c]) - a);
-            const double after = at ? double(at[c]) : before;
-            for (const double d : {std::abs(double(inBefore[c]) - before), std::abs(double(inAt[c]) - after)}) {
-                worst = std::max(worst, std::isnan(d) ? INFINITY : d);
-            }
-        }
-        i = e;
-    }
-    return k == m ? worst : -1.0;
-}
-
 } // namespace
 
 VisibilityFunction compress(const VisibilityFunction& input, float epsilon)
@@ -359,14 +349,8 @@ double compress(const VisibilityFunction& input, const CompressionOptions& optio
         compressDiscrete(input, eps, quantize, out);
         return maxAbsDifference(input, Interpretation::Continuous, out, Interpretation::Discrete);
     }
-    double error;
-    if (input.channels() == 1) {
-        compressContinuous<1>(input, eps, quantize, out);
-        error = differenceOnInputDepths<1>(input, out);
-    } else {
-        compressContinuous<3>(input, eps, quantize, out);
-        error = differenceOnInputDepths<3>(input, out);
-    }
+    const double error = input.channels() == 1 ? compressContinuous<1>(input, eps, quantize, out)
+                                               : compressContinuous<3>(input, eps, quantize, out);
     return error >= 0.0 ? error : maxAbsDifference(input, out);
 }
 

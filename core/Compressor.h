@@ -68,8 +68,8 @@ VisibilityFunction compress(const VisibilityFunction& input, const CompressionOp
 /// maxAbsDifference(input, Interpretation::Continuous, out, options.interpretation), exactly.
 ///
 /// For a continuous map it is measured inside the compressor, on the input's own depths
-/// (where the output's are), in one pass over nodes still in cache; for a discrete map by
-/// maxAbsDifference, since stairs start between input depths.
+/// (where the output's are), as each segment is emitted, over the nodes the compressor has
+/// just read; for a discrete map by maxAbsDifference, since stairs start between input depths.
 /// @throw as compress(input, options)
 double compress(const VisibilityFunction& input, const CompressionOptions& options, VisibilityFunction& out);
 

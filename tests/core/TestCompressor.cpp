@@ -265,7 +265,10 @@ TEST_CASE("Compressor: both interpretations keep the bound at depths from 1e-3 t
         const double* placement = placements[trial % 6];
         const VisibilityFunction in = rescaled(merged, placement[0], placement[1]);
         for (Interpretation interpretation : {Interpretation::Continuous, Interpretation::Discrete}) {
-            for (float eps : {0.001f, 0.004f, 0.02f, 0.1f}) {
+            for (float eps : {0.0f, 0.001f, 0.004f, 0.02f, 0.1f}) {
+                if (eps == 0.0f && interpretation == Interpretation::Discrete) {
+                    continue; // lossless stairs are off by half a drop (Compressor.h)
+                }
                 for (bool quantised : {false, true}) {
                     CompressionOptions options;
                     options.epsilon = eps;
