@@ -31,14 +31,17 @@ inline void writeText(const std::string& path, const std::string& text)
 }
 
 /// Runs `dsm ARGS` (a shell fragment; quote paths yourself), stdin from @a input if given.
-/// @a environment: "NAME=value ..." set for this run only.
-inline RunResult runDsm(const std::string& args, const std::string& input = "", const std::string& environment = "")
+/// @a environment: "NAME=value ..." set for this run only. @a launcher: a command that runs
+/// dsm for it (for example one that drops privileges); the output files are opened before.
+inline RunResult runDsm(const std::string& args, const std::string& input = "", const std::string& environment = "",
+                        const std::string& launcher = "")
 {
     static int counter = 0;
     // The process id keeps two test executables sharing this folder apart.
     const std::string base = tmpPath("run" + std::to_string(::getpid()) + "_" + std::to_string(++counter));
-    std::string command = (environment.empty() ? "" : "env " + environment + " ") + std::string(DSM_EXE) + " " + args +
-                          " > '" + base + ".out' 2> '" + base + ".err'";
+    std::string command = (environment.empty() ? "" : "env " + environment + " ") +
+                          (launcher.empty() ? "" : launcher + " ") + std::string(DSM_EXE) + " " + args + " > '" +
+                          base + ".out' 2> '" + base + ".err'";
     if (!input.empty()) {
         writeText(base + ".in", input);
         command += " < '" + base + ".in'";

@@ -210,14 +210,19 @@ TEST_CASE("An unwritable destination is refused before any ray is traced", "[app
     r = runDsm("bake '" + scene + "' -o '" + tmpPath("missing/folder/map.dtex") + "'");
     CHECK(r.code == 1);
     CHECK(r.err.find("does not exist") != std::string::npos);
-    if (::geteuid() != 0) { // root writes into read-only folders
+    {
+        // Root writes into read-only folders: as root (CI), the bake runs as nobody.
         const std::string readOnly = tmpPath("read-only");
         fs::create_directories(readOnly);
-        fs::permissions(readOnly, fs::perms::owner_read | fs::perms::owner_exec);
-        r = runDsm("bake '" + scene + "' -o '" + readOnly + "/map.dtex'");
+        fs::permissions(readOnly, fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read |
+                                      fs::perms::group_exec | fs::perms::others_read | fs::perms::others_exec);
+        const std::string launcher = ::geteuid() == 0 ? "setpriv --reuid=65534 --regid=65534 --clear-groups" : "";
+        REQUIRE(runDsm("--version", "", "", launcher).code == 0); // nobody can run dsm and read the build
+        r = runDsm("bake '" + scene + "' -o '" + readOnly + "/map.dtex'", "", "", launcher);
         CHECK(r.code == 1);
         CHECK(r.err.find("cannot create a file in") != std::string::npos);
         CHECK(r.out.empty());
+        CHECK(fs::is_empty(readOnly));
         fs::permissions(readOnly, fs::perms::owner_all);
     }
     // A size that cannot fit is refused at once.
