@@ -48,6 +48,17 @@ std::string BakeSummary::toString() const
 
 namespace {
 
+// ThreadSanitizer cannot see how TBB (a library built without it) hands work to its threads,
+// and reports the set-up the workers read as races: a TSan build fans the bake out on plain
+// threads instead (the same work on each).
+#if defined(__SANITIZE_THREAD__)
+#define DSM_THREAD_SANITIZER 1
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define DSM_THREAD_SANITIZER 1
+#endif
+#endif
+
 // Below this (after float16 rounding), a discrete map's staircase through smoke would take
 // more than 5,000 nodes per pixel and channel.
 constexpr double MIN_DISCRETE_EPSILON = 1e-4;
@@ -960,11 +971,22 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
             }
         }
     };
+#ifdef DSM_THREAD_SANITIZER
+    std::vector<std::thread> threads;
+    for (int t = 1; t < threadCount; ++t) {
+        threads.emplace_back(work);
+    }
+    work();
+    for (std::thread& t : threads) {
+        t.join();
+    }
+#else
     // TBB's workers (shared with Embree and OpenVDB, so nothing is oversubscribed), each
     // pulling the next bucket: row-major completion, where TBB's own range splitting would
     // hand the threads distant halves of the image and make the writer buffer them.
     tbb::task_arena arena(threadCount);
     arena.execute([&] { tbb::parallel_for(0, threadCount, [&](int) { work(); }, tbb::simple_partitioner()); });
+#endif
     if (firstError) {
         std::rethrow_exception(firstError); // the writer's destructor removes its temporary file
     }

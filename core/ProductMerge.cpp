@@ -1,6 +1,9 @@
 #include "core/ProductMerge.h"
 
+#include "core/Error.h"
+
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 namespace dsm {
@@ -32,6 +35,9 @@ public:
     /// interpolated value at z (the function is continuous there).
     double valueAt(float z, std::size_t count, std::size_t k, int c) const
     {
+        if (mF.empty()) {
+            return 1.0; // an empty function is 1 everywhere
+        }
         const int cc = mF.channels() == 1 ? 0 : c;
         if (count > 0) {
             return mF.value(mI + std::min(k, count - 1), cc);
@@ -49,6 +55,17 @@ public:
     }
 
     void advance(std::size_t count) { mI += count; }
+
+    /// Channel c of the value readers holding node values see at depth z, the cursor
+    /// already past every node at z: the last node at or before z (the first before any).
+    double heldValue(int c) const
+    {
+        if (mF.empty()) {
+            return 1.0;
+        }
+        const int cc = mF.channels() == 1 ? 0 : c;
+        return mF.value(mI == 0 ? 0 : mI - 1, cc);
+    }
 
 private:
     const TransmittanceFunction& mF;
@@ -95,6 +112,138 @@ TransmittanceFunction multiply(const TransmittanceFunction& a, const Transmittan
         cb.advance(nb);
     }
     return result;
+}
+
+namespace {
+
+// The continuous product: union nodes as multiply() makes them, and nodes inside intervals
+// where both inputs slope, until the chord is within tolerance of the parabola.
+double multiplyContinuous(const TransmittanceFunction& a, const TransmittanceFunction& b, double tolerance,
+                          TransmittanceFunction& out)
+{
+    constexpr int MAX_PIECES = 256;
+    const int channels = out.channels();
+    MergeCursor ca(a), cb(b);
+    float values[MAX_CHANNELS];
+    double aRight[MAX_CHANNELS] = {}, bRight[MAX_CHANNELS] = {}; // both inputs after the last depth
+    double zRight = 0.0;
+    bool started = false;
+    double worst = 0.0;
+    while (true) {
+        const float z = std::min(ca.nextDepth(), cb.nextDepth());
+        if (z == std::numeric_limits<float>::infinity()) {
+            break;
+        }
+        const std::size_t na = ca.countAt(z), nb = cb.countAt(z);
+        const std::size_t count = std::max(na, nb);
+        if (started) {
+            // The interval (zRight, z): both inputs linear from their right values to their
+            // left values at z.
+            double da[MAX_CHANNELS], db[MAX_CHANNELS];
+            double chord = 0.0;
+            for (int c = 0; c < channels; ++c) {
+                da[c] = ca.valueAt(z, na, 0, c) - aRight[c];
+                db[c] = cb.valueAt(z, nb, 0, c) - bRight[c];
+                chord = std::max(chord, std::abs(da[c] * db[c]) / 4.0);
+            }
+            if (chord > tolerance) {
+                const int pieces = std::min(MAX_PIECES, static_cast<int>(std::ceil(std::sqrt(chord / tolerance))));
+                const double span = double(z) - zRight;
+                double tPrev = 0.0;
+                for (int k = 1; k <= pieces; ++k) {
+                    // Float depths strictly inside the interval; the last piece ends at z.
+                    double t = 1.0;
+                    if (k < pieces) {
+                        const float zk = static_cast<float>(zRight + span * k / pieces);
+                        if (!(zk > out.depth(out.size() - 1)) || !(zk < z)) {
+                            continue;
+                        }
+                        t = (double(zk) - zRight) / span;
+                        for (int c = 0; c < channels; ++c) {
+                            values[c] = static_cast<float>((aRight[c] + t * da[c]) * (bRight[c] + t * db[c]));
+                        }
+                        out.append(zk, values);
+                    }
+                    worst = std::max(worst, chord * (t - tPrev) * (t - tPrev));
+                    tPrev = t;
+                }
+            } else {
+                worst = std::max(worst, chord);
+            }
+        }
+        for (std::size_t k = 0; k < count; ++k) {
+            for (int c = 0; c < channels; ++c) {
+                values[c] = static_cast<float>(ca.valueAt(z, na, k, c) * cb.valueAt(z, nb, k, c));
+            }
+            out.append(z, values);
+        }
+        for (int c = 0; c < channels; ++c) {
+            aRight[c] = ca.valueAt(z, na, count - 1, c);
+            bRight[c] = cb.valueAt(z, nb, count - 1, c);
+        }
+        zRight = z;
+        started = true;
+        ca.advance(na);
+        cb.advance(nb);
+    }
+    return worst;
+}
+
+// The held product: a step wherever the product of the held values changes.
+void multiplyHeld(const TransmittanceFunction& a, const TransmittanceFunction& b, TransmittanceFunction& out)
+{
+    const int channels = out.channels();
+    MergeCursor ca(a), cb(b);
+    float before[MAX_CHANNELS], after[MAX_CHANNELS];
+    for (int c = 0; c < channels; ++c) { // what readers hold before either's first node
+        before[c] = static_cast<float>(ca.heldValue(c) * cb.heldValue(c));
+    }
+    bool any = false;
+    float firstDepth = 0.0f;
+    while (true) {
+        const float z = std::min(ca.nextDepth(), cb.nextDepth());
+        if (z == std::numeric_limits<float>::infinity()) {
+            break;
+        }
+        if (!any) {
+            firstDepth = z;
+            any = true;
+        }
+        ca.advance(ca.countAt(z));
+        cb.advance(cb.countAt(z));
+        bool changed = false;
+        for (int c = 0; c < channels; ++c) {
+            after[c] = static_cast<float>(ca.heldValue(c) * cb.heldValue(c));
+            changed = changed || after[c] != before[c];
+        }
+        if (changed) {
+            out.append(z, before);
+            out.append(z, after);
+            std::copy(after, after + channels, before);
+        }
+    }
+    if (out.empty() && any) {
+        out.append(firstDepth, before); // a constant product
+    }
+}
+
+} // namespace
+
+double multiplyStored(const TransmittanceFunction& a, const TransmittanceFunction& b, Interpretation interpretation,
+                      double chordTolerance, TransmittanceFunction& out)
+{
+    if (!(chordTolerance > 0.0) || !std::isfinite(chordTolerance)) {
+        DSM_THROW(ValueError, "product chord tolerance is " << chordTolerance << ", expected a finite value > 0");
+    }
+    out.reset(std::max(a.channels(), b.channels()));
+    if (a.empty() && b.empty()) {
+        return 0.0;
+    }
+    if (interpretation == Interpretation::Discrete) {
+        multiplyHeld(a, b, out);
+        return 0.0;
+    }
+    return multiplyContinuous(a, b, chordTolerance, out);
 }
 
 } // namespace dsm

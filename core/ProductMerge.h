@@ -17,4 +17,22 @@ namespace dsm {
 /// everywhere, so the result is the other input.
 TransmittanceFunction multiply(const TransmittanceFunction& a, const TransmittanceFunction& b);
 
+/// @brief out = a(z) b(z) for two stored pixel functions read in @a interpretation (merging
+/// maps): a function whose continuous reading is that product, for compress() to take as
+/// exact, and the largest error left in it.
+///
+/// - Continuous: the union merge above, plus nodes inside an interval where both inputs
+///   slope. There each is linear, so the product is a parabola that its chord misses by
+///   max over channels of |da db| / 4 (da, db: the inputs' changes over the interval); n - 1
+///   evenly spaced nodes divide that by n^2, and n is the smallest that brings it within
+///   @a chordTolerance (at most 256 pieces, and none where float depths run out). Returns the
+///   largest chord error left.
+/// - Discrete: readers hold each node's value, so the product is a staircase with a stair
+///   wherever either input has one, exact; it is returned as steps (two nodes at a depth:
+///   the value before and after), and 0.
+/// A grey and an RGB input give RGB; an empty input is 1 everywhere.
+/// @throw ValueError if chordTolerance is not finite and > 0
+double multiplyStored(const TransmittanceFunction& a, const TransmittanceFunction& b, Interpretation interpretation,
+                      double chordTolerance, TransmittanceFunction& out);
+
 } // namespace dsm

@@ -1,6 +1,6 @@
 # libFuzzer targets, one per parser (built on demand with clang: -DDSM_BUILD_FUZZ=ON):
 # dsm_fuzz_dtex (DTEX reader), dsm_fuzz_hair (.hair), dsm_fuzz_embree_xml (Embree XML curves),
-# dsm_fuzz_ply (the native PLY reader),
+# dsm_fuzz_ply (the native PLY reader), dsm_fuzz_vdb (OpenVDB files as volumes),
 # dsm_fuzz_scene (scene JSON; needs the apps, on by default), dsm_fuzz_exr_export (a map
 # through dsm export and OpenEXR's checker).
 #   CXX=clang++ cmake -S . -B build-fuzz -DDSM_BUILD_FUZZ=ON -DDSM_BUILD_TESTS=OFF
@@ -20,6 +20,9 @@ if(TARGET dsm_surface)
   dsm_add_fuzz_target(dsm_fuzz_hair FuzzHairFile.cpp dsm::surface)
   dsm_add_fuzz_target(dsm_fuzz_embree_xml FuzzEmbreeXml.cpp dsm::surface)
   dsm_add_fuzz_target(dsm_fuzz_ply FuzzPlyFile.cpp dsm::surface)
+endif()
+if(TARGET dsm_volume)
+  dsm_add_fuzz_target(dsm_fuzz_vdb FuzzVdbFile.cpp dsm::volume)
 endif()
 if(TARGET dsm_app) # needs -DDSM_BUILD_APPS=ON (the default) with surfaces and volumes
   dsm_add_fuzz_target(dsm_fuzz_scene FuzzSceneFile.cpp dsm_app)

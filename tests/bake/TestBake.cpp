@@ -145,7 +145,7 @@ TEST_CASE("Bake: a hair strand of known width across a pixel gives its coverage"
     }
 }
 
-TEST_CASE("Bake: 1 and 2 threads give byte-identical files", "[bake][determinism]")
+TEST_CASE("Bake: 1, 2 and 4 threads give byte-identical files", "[bake][determinism]")
 {
     const SphereAndHairScene sphereAndHair;
     const BakeScene& scene = sphereAndHair.scene;
@@ -160,7 +160,10 @@ TEST_CASE("Bake: 1 and 2 threads give byte-identical files", "[bake][determinism
     const BakeSummary one = bake(scene, settings, tmpPath("one.dtex"));
     settings.threads = 2;
     const BakeSummary two = bake(scene, settings, tmpPath("two.dtex"));
+    settings.threads = 4; // more workers than this machine's cores: the ThreadSanitizer run's case
+    bake(scene, settings, tmpPath("four.dtex"));
     CHECK(one.nodesAfterCompression == two.nodesAfterCompression);
+    CHECK(readBytes(tmpPath("one.dtex")) == readBytes(tmpPath("four.dtex")));
     // The summary's error is the file's: measured here against a lossless bake.
     settings.epsilon = 0.0f;
     bake(scene, settings, tmpPath("lossless.dtex"));

@@ -69,7 +69,7 @@ TEST_CASE("Bake: a volume behind, in front of and around a semi-transparent quad
     }
 }
 
-TEST_CASE("Bake: volumes and surfaces give byte-identical files for 1 and 2 threads", "[bake][volume][determinism]")
+TEST_CASE("Bake: volumes and surfaces give byte-identical files for 1, 2 and 4 threads", "[bake][volume][determinism]")
 {
     SurfaceScene surfaces;
     surfaces.addMesh(makeSphere({0.3, 2.5, 0}, 0.7, 3, Rgb{0.5f, 0.5f, 0.5f}));
@@ -95,8 +95,11 @@ TEST_CASE("Bake: volumes and surfaces give byte-identical files for 1 and 2 thre
     bake(scene, settings, tmpPath("vol1.dtex"));
     settings.threads = 2;
     const BakeSummary two = bake(scene, settings, tmpPath("vol2.dtex"));
+    settings.threads = 4;
+    bake(scene, settings, tmpPath("vol4.dtex"));
     CHECK(two.channels == 3);
     CHECK(readBytes(tmpPath("vol1.dtex")) == readBytes(tmpPath("vol2.dtex")));
+    CHECK(readBytes(tmpPath("vol1.dtex")) == readBytes(tmpPath("vol4.dtex")));
 }
 
 TEST_CASE("Bake: a smoke slab is within epsilon of exp(-sigma d) in both interpretations and both encodings, "

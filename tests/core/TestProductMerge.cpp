@@ -1,3 +1,4 @@
+#include "core/Error.h"
 #include "core/ProductMerge.h"
 #include "core/SurfaceTransmittance.h"
 #include "core/VolumeTransmittance.h"
@@ -172,4 +173,86 @@ TEST_CASE("Product merge equals brute-force resampling on random inputs", "[core
             }
         }
     }
+}
+
+TEST_CASE("multiplyStored: the product of two stored functions as readers of either interpretation see them, "
+          "with the chord error within its tolerance",
+          "[core][merge][property]")
+{
+    std::mt19937 rng(29);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    TransmittanceFunction out(1);
+    int refined = 0;
+    for (int trial = 0; trial < 3000; ++trial) {
+        const TransmittanceFunction a = test::randomFunction(rng, trial % 4 == 0 ? 3 : 1, 12);
+        const TransmittanceFunction b = test::randomFunction(rng, trial % 5 == 0 ? 3 : 1, 12);
+        const double tolerance = trial % 3 == 0 ? 1e-4 : 0.01;
+        // Probes: every node depth, and 40 random depths across and beyond both.
+        std::vector<double> probes = test::probeDepths({&a, &b});
+        for (int k = 0; k < 40; ++k) {
+            probes.push_back(-1.0 + 18.0 * unit(rng));
+        }
+        for (Interpretation interpretation : {Interpretation::Continuous, Interpretation::Discrete}) {
+            const double chord = multiplyStored(a, b, interpretation, tolerance, out);
+            REQUIRE(out.channels() == std::max(a.channels(), b.channels()));
+            REQUIRE_NOTHROW(out.validate(0.0f));
+            REQUIRE(chord <= tolerance);
+            if (interpretation == Interpretation::Discrete) {
+                REQUIRE(chord == 0.0);
+            }
+            refined += out.size() > a.size() + b.size();
+            for (const double z : probes) {
+                for (int c = 0; c < out.channels(); ++c) {
+                    // The exact product of what readers of the inputs see; the output is read
+                    // as continuous (compress() takes it as the exact visibility).
+                    const double exact = test::referenceValue(a, z, c, interpretation) *
+                                         test::referenceValue(b, z, c, interpretation);
+                    const double got = test::referenceValue(out, z, c);
+                    INFO("trial " << trial << " " << toString(interpretation) << ", z " << z << ", channel " << c
+                                  << "\na " << a << "\nb " << b << "\nout " << out);
+                    REQUIRE(std::abs(got - exact) <= chord + 1e-6);
+                    if (interpretation == Interpretation::Discrete) {
+                        const double exactBefore = test::referenceDiscreteValueBefore(a, z, c) *
+                                                   test::referenceDiscreteValueBefore(b, z, c);
+                        REQUIRE(test::referenceValueBefore(out, z, c) == Approx(exactBefore).margin(1e-6));
+                    }
+                }
+            }
+        }
+    }
+    CHECK(refined > 100); // the chord refinement was exercised
+}
+
+TEST_CASE("multiplyStored: a grey ramp times itself is refined until the chord meets the tolerance",
+          "[core][merge]")
+{
+    // a = b = 1 - z on [0, 1]: the product (1 - z)^2 misses its chord by 1/4 at z = 1/2.
+    TransmittanceFunction ramp(1);
+    ramp.appendUniform(0.0f, 1.0f);
+    ramp.appendUniform(1.0f, 0.0f);
+    TransmittanceFunction out(1);
+    for (const double tolerance : {0.3, 0.01, 1e-4}) {
+        const double chord = multiplyStored(ramp, ramp, Interpretation::Continuous, tolerance, out);
+        const double pieces = std::ceil(std::sqrt(0.25 / tolerance));
+        CHECK(out.size() == static_cast<std::size_t>(std::max(1.0, pieces)) + 1);
+        CHECK(chord == Approx(0.25 / (pieces * pieces)).epsilon(1e-3));
+        double worst = 0.0;
+        for (int k = 0; k <= 1000; ++k) {
+            const double z = k / 1000.0;
+            worst = std::max(worst, std::abs(out.evaluate(z) - (1 - z) * (1 - z)));
+        }
+        CHECK(worst <= chord + 1e-6);
+        CHECK(worst >= 0.9 * chord); // the bound is what is left, not a loose one
+    }
+    // Empty inputs are 1 everywhere, in both readings.
+    CHECK(multiplyStored(TransmittanceFunction(1), ramp, Interpretation::Continuous, 0.01, out) == 0.0);
+    CHECK(out == ramp);
+    // Read as held values the ramp is a step at its second node.
+    CHECK(multiplyStored(TransmittanceFunction(1), ramp, Interpretation::Discrete, 0.01, out) == 0.0);
+    REQUIRE(out.size() == 2);
+    CHECK((out.depth(0) == 1.0f && out.depth(1) == 1.0f && out.value(0) == 1.0f && out.value(1) == 0.0f));
+    multiplyStored(TransmittanceFunction(3), TransmittanceFunction(1), Interpretation::Continuous, 0.01, out);
+    CHECK(out.empty());
+    CHECK(out.channels() == 3);
+    CHECK_THROWS_AS(multiplyStored(ramp, ramp, Interpretation::Continuous, 0.0, out), ValueError);
 }
