@@ -16,6 +16,7 @@
 #include "core/VisibilityMerge.h"
 #include "core/VolumeTransmittance.h"
 #include "io/DeepShadowMap.h"
+#include "io/MapMerge.h"
 #include "io/TemporaryFile.h"
 
 #include <CLI/CLI.hpp>
@@ -600,6 +601,62 @@ json headerJson(const DeepShadowMap& map)
     }
     j["metadata"] = meta;
     return j;
+}
+
+struct MergeArgs
+{
+    std::vector<std::string> inputs;
+    std::string output;
+    float epsilon = -1.0f;
+    int threads = 0;
+    std::string compression = "zstd";
+    bool quiet = false;
+    bool asJson = false;
+};
+
+int runMerge(const MergeArgs& a)
+{
+    checkOutput(a.output, {".dtex"}, "maps");
+    MapMergeOptions options;
+    options.epsilon = a.epsilon;
+    options.threads = a.threads;
+    options.compression = a.compression == "none"   ? TileCompression::None
+                          : a.compression == "zlib" ? TileCompression::Zlib
+                                                    : TileCompression::Zstd;
+    options.cancel = &gInterrupted;
+    const MapMergeSummary s = mergeMaps(a.inputs, a.output, options);
+    for (const std::string& w : s.warnings) {
+        std::fprintf(stderr, "dsm: warning: %s\n", w.c_str());
+    }
+    if (a.asJson) {
+        std::cout << json{{"output", a.output},
+                          {"inputs", a.inputs},
+                          {"resolution", {s.width, s.height}},
+                          {"channels", s.channels},
+                          {"interpretation", toString(s.interpretation)},
+                          {"epsilon", s.epsilon},
+                          {"error_bound", s.errorBound},
+                          {"max_error", s.maxError},
+                          {"input_nodes", s.inputNodes},
+                          {"product_nodes", s.productNodes},
+                          {"nodes", s.nodes},
+                          {"file_bytes", s.fileBytes},
+                          {"seconds", s.seconds},
+                          {"warnings", s.warnings}}
+                         .dump()
+                  << "\n";
+    } else if (!a.quiet) {
+        std::printf("merged %zu maps into %s: %d x %d, %d %s, %s\n", a.inputs.size(), a.output.c_str(), s.width,
+                    s.height, s.channels, s.channels == 1 ? "channel" : "channels", toString(s.interpretation));
+        std::printf("nodes %llu in the inputs, %llu in their products, %llu after compression within %g "
+                    "(largest error %.3g)\n",
+                    static_cast<unsigned long long>(s.inputNodes), static_cast<unsigned long long>(s.productNodes),
+                    static_cast<unsigned long long>(s.nodes), s.epsilon, s.maxError);
+        std::printf("within %g of the product of the inputs' exact visibilities (its epsilon plus theirs)\n",
+                    s.errorBound);
+        std::printf("file %llu bytes, %.2f s\n", static_cast<unsigned long long>(s.fileBytes), s.seconds);
+    }
+    return 0;
 }
 
 int runInfo(const std::string& path, bool asJson)
@@ -1366,6 +1423,23 @@ int main(int argc, char** argv)
     exportCmd->add_option("-o,--output", output, "deep EXR to write")->required();
     exportCmd->add_flag("--json", asJson, "print the summary as one JSON object");
 
+    MergeArgs mergeArgs;
+    CLI::App* mergeCmd =
+        app.add_subcommand("merge", "Multiply maps of one light baked separately into one map (like dsmmerge)");
+    mergeCmd->add_option("maps", mergeArgs.inputs, "two or more .dtex maps of the same light and resolution")
+        ->required()
+        ->expected(2, 1 << 16);
+    mergeCmd->add_option("-o,--output", mergeArgs.output, "merged map to write (.dtex)")->required();
+    mergeCmd->add_option("--epsilon", mergeArgs.epsilon,
+                         "compression tolerance of the merged map (default: the largest of the inputs')")
+        ->check(finiteRange(0.0, 1.0));
+    mergeCmd->add_option("--threads", mergeArgs.threads, "threads (0: all)")->check(CLI::Range(0, 1024));
+    mergeCmd->add_option("--compression", mergeArgs.compression, "tile compression: zstd, zlib or none")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"zstd", "zlib", "none"}));
+    mergeCmd->add_flag("-q,--quiet", mergeArgs.quiet, "print nothing but errors and warnings");
+    mergeCmd->add_flag("--json", mergeArgs.asJson, "print the summary as one JSON object");
+
     StudyArgs studyArgs;
     CLI::App* studyCmd =
         app.add_subcommand("study", "Measure what samples, volume step and epsilon cost and buy on a scene");
@@ -1422,7 +1496,7 @@ int main(int argc, char** argv)
         return 2;
     }
     installSignalHandlers();
-    gCooperative = bakeCmd->parsed() || studyCmd->parsed();
+    gCooperative = bakeCmd->parsed() || studyCmd->parsed() || mergeCmd->parsed();
     try {
         if (demo->parsed()) {
             return runDemo(samples, epsilon, step);
@@ -1450,6 +1524,9 @@ int main(int argc, char** argv)
         }
         if (studyCmd->parsed()) {
             return runStudyCommand(studyArgs);
+        }
+        if (mergeCmd->parsed()) {
+            return runMerge(mergeArgs);
         }
         if (slice->parsed()) {
             checkOutput(output, {".png", ".exr"}, "slices");

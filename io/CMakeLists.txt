@@ -16,11 +16,13 @@ add_library(dsm_io
   DtexWriter.cpp
   Half.cpp
   LookupContext.cpp
+  MapMerge.cpp
   TileCache.cpp
   TileCodec.cpp
   TemporaryFile.cpp
   TileSource.cpp
 )
 add_library(dsm::io ALIAS dsm_io)
-target_link_libraries(dsm_io PUBLIC dsm::core PRIVATE ZLIB::ZLIB ${DSM_ZSTD_TARGET} dsm_warnings)
+find_package(Threads REQUIRED)
+target_link_libraries(dsm_io PUBLIC dsm::core PRIVATE ZLIB::ZLIB ${DSM_ZSTD_TARGET} Threads::Threads dsm_warnings)
 target_compile_definitions(dsm_io PRIVATE DSM_VERSION_STRING="${PROJECT_VERSION}")

@@ -8,6 +8,7 @@ dsm_add_test_executable(dsm_io_tests
     TestTileSource.cpp
     TestTileCache.cpp
     TestDeepShadowMap.cpp
+    TestMapMerge.cpp
   LIBS dsm::io
   LABELS io)
 find_package(Threads REQUIRED)

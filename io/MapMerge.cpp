@@ -1,0 +1,309 @@
+#include "io/MapMerge.h"
+
+#include "core/Compressor.h"
+#include "core/Error.h"
+#include "core/ProductMerge.h"
+#include "io/DeepShadowMap.h"
+#include "io/DtexWriter.h"
+#include "io/Half.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+namespace dsm {
+
+namespace {
+
+std::string fileName(const std::string& path) { return std::filesystem::path(path).filename().string(); }
+
+// The first element where two matrices differ by more than 1e-9 of their largest element, or
+// -1: maps merged pixel by pixel must see the world through the same pixels and depths.
+int differingElement(const Matrix4& a, const Matrix4& b)
+{
+    double scale = 1.0;
+    for (int r = 0; r < 4; ++r) {
+        for (int c = 0; c < 4; ++c) {
+            scale = std::max({scale, std::abs(a.m[r][c]), std::abs(b.m[r][c])});
+        }
+    }
+    for (int r = 0; r < 4; ++r) {
+        for (int c = 0; c < 4; ++c) {
+            if (!(std::abs(a.m[r][c] - b.m[r][c]) <= 1e-9 * scale)) {
+                return 4 * r + c;
+            }
+        }
+    }
+    return -1;
+}
+
+std::string describeRow(const Matrix4& m, int row)
+{
+    std::ostringstream os;
+    os.precision(9);
+    os << "(" << m.m[row][0] << ", " << m.m[row][1] << ", " << m.m[row][2] << ", " << m.m[row][3] << ")";
+    return os.str();
+}
+
+// Readers tolerate values that rise with depth (rounding noise, FORMAT.md), but the product
+// of rising functions is no visibility and the compressor keeps its output from rising: noise
+// up to MAX_RISE is levelled (returning by how much), more is a corrupt map.
+constexpr double MAX_RISE = 1e-4;
+
+double levelRises(VisibilityFunction& f, const std::string& name, int i, int j)
+{
+    double levelled = 0.0;
+    float lowest[MAX_CHANNELS] = {1.0f, 1.0f, 1.0f};
+    for (std::size_t k = 0; k < f.size(); ++k) {
+        float v[MAX_CHANNELS];
+        bool changed = false;
+        for (int c = 0; c < f.channels(); ++c) {
+            v[c] = f.value(k, c);
+            if (k > 0 && v[c] > lowest[c]) {
+                if (double(v[c]) - lowest[c] > MAX_RISE) {
+                    DSM_THROW(FormatError, name << ": pixel (" << i << ", " << j << ") rises from " << lowest[c]
+                                                << " to " << v[c] << " at depth " << f.depth(k)
+                                                << "; visibility never increases with depth, so the map is "
+                                                   "corrupt: re-bake it");
+                }
+                levelled = std::max(levelled, double(v[c]) - lowest[c]);
+                v[c] = lowest[c];
+                changed = true;
+            }
+            lowest[c] = v[c];
+        }
+        if (changed) {
+            f.setValues(k, v);
+        }
+    }
+    return levelled;
+}
+
+} // namespace
+
+void checkMergeable(const std::vector<const DeepShadowMap*>& maps, const std::vector<std::string>& names)
+{
+    if (maps.size() < 2 || names.size() != maps.size()) {
+        DSM_THROW(ValueError, "merging needs at least two maps; got " << maps.size());
+    }
+    const DeepShadowMap& first = *maps[0];
+    const std::string& firstName = names[0];
+    for (std::size_t k = 1; k < maps.size(); ++k) {
+        const DeepShadowMap& map = *maps[k];
+        const std::string prefix = "cannot merge " + names[k] + " with " + firstName + ": ";
+        if (map.width() != first.width() || map.height() != first.height()) {
+            DSM_THROW(ValueError, prefix << "it is " << map.width() << " x " << map.height() << " pixels, "
+                                         << firstName << " " << first.width() << " x " << first.height()
+                                         << "; merged maps must be baked at one resolution");
+        }
+        if (map.interpretation() != first.interpretation()) {
+            DSM_THROW(ValueError, prefix << "it is read as " << toString(map.interpretation()) << ", " << firstName
+                                         << " as " << toString(first.interpretation())
+                                         << "; bake both with the same interpretation");
+        }
+        struct Named
+        {
+            const char* name;
+            const Matrix4& a;
+            const Matrix4& b;
+        };
+        for (const Named& m : {Named{"world-to-light", map.worldToLight(), first.worldToLight()},
+                               Named{"light-to-raster", map.lightToRaster(), first.lightToRaster()}}) {
+            const int e = differingElement(m.a, m.b);
+            if (e >= 0) {
+                DSM_THROW(ValueError,
+                          prefix << "another light: its " << m.name << " matrix row " << e / 4 << " is "
+                                 << describeRow(m.a, e / 4) << ", " << firstName << "'s "
+                                 << describeRow(m.b, e / 4)
+                                 << "; merged maps must be baked for one light (a light fitted automatically "
+                                    "fits each scene's own objects: give its size, near and far, or fov, "
+                                    "explicitly)");
+            }
+        }
+    }
+}
+
+MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::string& output,
+                          const MapMergeOptions& options)
+{
+    const auto start = std::chrono::steady_clock::now();
+    std::vector<std::unique_ptr<DeepShadowMap>> owned;
+    std::vector<const DeepShadowMap*> maps;
+    std::vector<std::string> names;
+    for (const std::string& path : inputs) {
+        owned.push_back(std::make_unique<DeepShadowMap>(path));
+        maps.push_back(owned.back().get());
+        names.push_back(fileName(path));
+    }
+    checkMergeable(maps, names);
+    const DeepShadowMap& first = *maps[0];
+
+    MapMergeSummary summary;
+    summary.width = first.width();
+    summary.height = first.height();
+    summary.interpretation = first.interpretation();
+    summary.valueEncoding = ValueEncoding::Float16;
+    float largestEpsilon = 0.0f;
+    double inputEpsilons = 0.0;
+    for (const DeepShadowMap* m : maps) {
+        summary.channels = std::max(summary.channels, m->channels());
+        if (m->header().valueEncoding != ValueEncoding::Float16) {
+            summary.valueEncoding = ValueEncoding::Float32;
+        }
+        largestEpsilon = std::max(largestEpsilon, m->epsilon());
+        inputEpsilons += m->epsilon();
+    }
+    if (options.epsilon >= 0.0f && !std::isfinite(options.epsilon)) {
+        DSM_THROW(ValueError, "merge tolerance is " << options.epsilon << ", expected a finite value >= 0");
+    }
+    const float epsilon = options.epsilon >= 0.0f ? options.epsilon : largestEpsilon;
+    summary.epsilon = epsilon;
+    summary.errorBound = double(epsilon) + inputEpsilons;
+
+    // The error budget: an eighth of epsilon for the products' chords, the rest compression.
+    const double chordBudget = epsilon > 0.0f ? epsilon / 8.0 : 1e-5;
+    const double chordPerProduct = chordBudget / double(maps.size() - 1);
+    CompressionOptions compression;
+    compression.epsilon = epsilon > 0.0f ? static_cast<float>(epsilon - chordBudget) : 0.0f;
+    compression.interpretation = summary.interpretation;
+    if (summary.valueEncoding == ValueEncoding::Float16) {
+        compression.quantize = quantizeToHalf;
+        compression.quantizationError = HALF_ROUNDING_IN_UNIT_INTERVAL;
+        if (compression.epsilon < compression.quantizationError) {
+            DSM_THROW(ValueError, "every input stores float16 values, which round by up to "
+                                      << HALF_ROUNDING_IN_UNIT_INTERVAL << ": a merge tolerance of " << epsilon
+                                      << " cannot hold; use at least "
+                                      << HALF_ROUNDING_IN_UNIT_INTERVAL * 8.0 / 7.0);
+        }
+    }
+
+    // The first input's reader metadata; what was merged, and the bound.
+    DtexWriterSettings ws;
+    ws.width = summary.width;
+    ws.height = summary.height;
+    ws.tileWidth = static_cast<int>(first.header().tileWidth);
+    ws.tileHeight = static_cast<int>(first.header().tileHeight);
+    ws.channels = summary.channels;
+    ws.valueEncoding = summary.valueEncoding;
+    ws.compression = options.compression;
+    ws.compressionLevel = options.compressionLevel;
+    ws.worldToLight = first.worldToLight();
+    ws.lightToRaster = first.lightToRaster();
+    ws.epsilon = static_cast<float>(summary.errorBound);
+    ws.interpretation = summary.interpretation;
+    ws.durable = options.durable;
+    for (const char* key : {"filter", "lookup_filter", "light", "depth_origin"}) {
+        const std::string value = first.header().metadataValue(key);
+        if (!value.empty()) {
+            ws.metadata.emplace_back(key, value);
+        }
+    }
+    std::ostringstream merge;
+    for (std::size_t k = 0; k < maps.size(); ++k) {
+        merge << (k ? " x " : "") << names[k];
+    }
+    merge << "; compressed within " << epsilon << ", within " << summary.errorBound
+          << " of the product of their exact visibilities";
+    ws.metadata.emplace_back("merge", merge.str());
+    for (std::size_t k = 0; k < maps.size(); ++k) {
+        std::ostringstream in;
+        in << names[k] << ": epsilon " << maps[k]->epsilon();
+        const std::string bake = maps[k]->header().metadataValue("bake");
+        if (!bake.empty()) {
+            in << "; " << bake;
+        }
+        ws.metadata.emplace_back("merge_input_" + std::to_string(k + 1), in.str());
+        const std::string filter = maps[k]->header().metadataValue("filter");
+        const std::string firstFilter = first.header().metadataValue("filter");
+        if (k > 0 && filter != firstFilter) {
+            summary.warnings.push_back(names[k] + " was baked with the filter '" + filter + "', " + names[0] +
+                                       " with '" + firstFilter + "': the merged map's shadow edges mix both");
+        }
+    }
+
+    DtexWriter writer(output, ws);
+    const int tilesX = (summary.width + ws.tileWidth - 1) / ws.tileWidth;
+    const int tilesY = (summary.height + ws.tileHeight - 1) / ws.tileHeight;
+    const int tileCount = tilesX * tilesY;
+    const int threadCount =
+        std::max(1, std::min(tileCount, options.threads > 0 ? options.threads
+                                                             : static_cast<int>(std::thread::hardware_concurrency())));
+    std::atomic<int> nextTile{0};
+    std::atomic<bool> failed{false};
+    std::mutex mutex; // guards the summary's counters and firstError
+    std::exception_ptr firstError;
+
+    auto work = [&]() {
+        try {
+            std::vector<VisibilityFunction> tile;
+            VisibilityFunction product(1), next(1);
+            std::uint64_t inputNodes = 0, productNodes = 0, nodes = 0;
+            double maxError = 0.0;
+            for (int t = nextTile++; t < tileCount && !failed; t = nextTile++) {
+                if (options.cancel && options.cancel->load()) {
+                    DSM_THROW(InterruptedError, "merge interrupted; " << output << " was not written");
+                }
+                const int x0 = (t % tilesX) * ws.tileWidth, y0 = (t / tilesX) * ws.tileHeight;
+                const int x1 = std::min(summary.width, x0 + ws.tileWidth);
+                const int y1 = std::min(summary.height, y0 + ws.tileHeight);
+                tile.resize(static_cast<std::size_t>(x1 - x0) * static_cast<std::size_t>(y1 - y0), VisibilityFunction(1));
+                std::size_t p = 0;
+                for (int j = y0; j < y1; ++j) {
+                    for (int i = x0; i < x1; ++i, ++p) {
+                        product = maps[0]->pixelFunction(i, j);
+                        inputNodes += product.size();
+                        // Levelling noise changes the product by at most the sum of the rises.
+                        double chord = levelRises(product, names[0], i, j);
+                        for (std::size_t k = 1; k < maps.size(); ++k) {
+                            VisibilityFunction other = maps[k]->pixelFunction(i, j);
+                            inputNodes += other.size();
+                            chord += levelRises(other, names[k], i, j);
+                            chord += multiplyStored(product, other, summary.interpretation, chordPerProduct, next);
+                            std::swap(product, next);
+                        }
+                        productNodes += product.size();
+                        const double error = compress(product, compression, tile[p]);
+                        maxError = std::max(maxError, error + chord);
+                        nodes += tile[p].size();
+                    }
+                }
+                writer.writeBucket(x0, y0, x1 - x0, y1 - y0, tile);
+            }
+            std::lock_guard<std::mutex> lock(mutex);
+            summary.inputNodes += inputNodes;
+            summary.productNodes += productNodes;
+            summary.nodes += nodes;
+            summary.maxError = std::max(summary.maxError, maxError);
+        } catch (...) {
+            failed = true;
+            std::lock_guard<std::mutex> lock(mutex);
+            if (!firstError) {
+                firstError = std::current_exception();
+            }
+        }
+    };
+    std::vector<std::thread> threads;
+    for (int k = 1; k < threadCount; ++k) {
+        threads.emplace_back(work);
+    }
+    work();
+    for (std::thread& thread : threads) {
+        thread.join();
+    }
+    if (firstError) {
+        std::rethrow_exception(firstError); // the writer's destructor removes its temporary file
+    }
+    writer.finish();
+    std::error_code ec;
+    summary.fileBytes = std::filesystem::file_size(output, ec);
+    summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return summary;
+}
+
+} // namespace dsm

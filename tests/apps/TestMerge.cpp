@@ -1,0 +1,110 @@
+// dsm merge end to end: maps of one light baked separately, merged by the real binary, against
+// the map of everything baked together.
+
+#include "CliTestUtil.h"
+#include "io/DeepShadowMap.h"
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+using namespace dsm::test;
+
+namespace {
+
+// One light and map block for every scene: merged maps must share the light exactly.
+std::string sceneWith(const std::string& objects)
+{
+    return R"({"light": {"type": "directional", "from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1],
+                         "size": [4, 4], "near": 5, "far": 15},
+               "map": {"resolution": [32, 32], "samples": 3, "epsilon": 0.005, "volume_step": 0.05},
+               "objects": [)" +
+           objects + "]}";
+}
+
+const char* SURFACES = R"({"type": "quad", "center": [0.3, 2, 0.1], "normal": [0, 1, 0], "size": [2, 2],
+                           "opacity": 0.4},
+                          {"type": "quad", "center": [-0.6, 0.5, -0.4], "normal": [0, 1, 0], "size": [1.5, 1.2],
+                           "opacity": 0.5},
+                          {"type": "sphere", "center": [0.8, -0.2, -0.8], "radius": 0.4, "opacity": 0.3})";
+// A slab wider than the map's window: every sample of every pixel crosses the same density.
+const char* SLAB = R"({"type": "box_volume", "min": [-3, -1, -3], "max": [3, 1.5, 3], "density": 0.8})";
+
+} // namespace
+
+TEST_CASE("dsm merge: surfaces times a slab equals their joint bake within the epsilons, at every pixel and depth",
+          "[apps][merge]")
+{
+    const std::string surfaces = tmpPath("merge-surfaces.json"), slab = tmpPath("merge-slab.json"),
+                      joint = tmpPath("merge-joint.json");
+    writeText(surfaces, sceneWith(SURFACES));
+    writeText(slab, sceneWith(SLAB));
+    writeText(joint, sceneWith(std::string(SURFACES) + ", " + SLAB));
+    for (const auto& [scene, map] : {std::pair{surfaces, "merge-surfaces.dtex"}, std::pair{slab, "merge-slab.dtex"},
+                                     std::pair{joint, "merge-joint.dtex"}}) {
+        const RunResult r = runDsm("bake '" + scene + "' -o '" + tmpPath(map) + "' -q");
+        REQUIRE(r.code == 0);
+    }
+    const std::string merged = tmpPath("merge-merged.dtex");
+    const RunResult r = runDsm("merge '" + tmpPath("merge-surfaces.dtex") + "' '" + tmpPath("merge-slab.dtex") +
+                               "' -o '" + merged + "' --json");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    const nlohmann::json summary = nlohmann::json::parse(r.out);
+    CHECK(summary["error_bound"].get<double>() == Approx(0.015));
+    CHECK(summary["max_error"].get<double>() <= 0.005 + 1e-6);
+
+    // The slab's transmittance is the same for every sample of a pixel, so the pixel average
+    // of (surfaces x slab) is (the pixel average of the surfaces) x slab: merging is exact
+    // here, and the maps differ only by the three compressions and the joint bake's own.
+    const dsm::DeepShadowMap a(merged), b(tmpPath("merge-joint.dtex")), s(tmpPath("merge-surfaces.dtex"));
+    double worst = 0.0, surfaceOnly = 0.0;
+    for (int j = 0; j < 32; ++j) {
+        for (int i = 0; i < 32; ++i) {
+            for (int k = 0; k <= 200; ++k) {
+                const double z = 5.0 + 10.0 * k / 200.0;
+                worst = std::max(worst, double(std::abs(a.pixelVisibility(i, j, z) - b.pixelVisibility(i, j, z))));
+                surfaceOnly =
+                    std::max(surfaceOnly, double(std::abs(s.pixelVisibility(i, j, z) - b.pixelVisibility(i, j, z))));
+            }
+        }
+    }
+    CHECK(worst <= 0.005 * 4 + 1e-5);
+    CHECK(surfaceOnly > 0.5); // the slab matters: a merge that dropped it would fail above
+    CHECK(a.epsilon() == Approx(0.015));
+}
+
+TEST_CASE("dsm merge: another light, a missing map or a bad output is refused with one line, and nothing is written",
+          "[apps][merge]")
+{
+    const std::string one = tmpPath("merge-refuse-1.json"), other = tmpPath("merge-refuse-2.json");
+    writeText(one, sceneWith(SLAB));
+    std::string moved = sceneWith(SLAB);
+    moved.replace(moved.find("\"size\": [4, 4]"), 14, "\"size\": [5, 5]");
+    writeText(other, moved);
+    REQUIRE(runDsm("bake '" + one + "' -o '" + tmpPath("merge-refuse-1.dtex") + "' -q").code == 0);
+    REQUIRE(runDsm("bake '" + other + "' -o '" + tmpPath("merge-refuse-2.dtex") + "' -q").code == 0);
+    const std::string out = tmpPath("merge-refused.dtex");
+    RunResult r = runDsm("merge '" + tmpPath("merge-refuse-1.dtex") + "' '" + tmpPath("merge-refuse-2.dtex") +
+                         "' -o '" + out + "'");
+    CHECK(r.code == 1);
+    CHECK(lineCount(r.err) == 1);
+    CHECK(r.err.find("merge-refuse-2.dtex") != std::string::npos);
+    CHECK(r.err.find("another light") != std::string::npos);
+    CHECK(!std::filesystem::exists(out));
+    r = runDsm("merge '" + tmpPath("merge-refuse-1.dtex") + "' '" + tmpPath("no-such.dtex") + "' -o '" + out + "'");
+    CHECK(r.code == 1);
+    CHECK(lineCount(r.err) == 1);
+    CHECK(r.err.find("no-such.dtex") != std::string::npos);
+    CHECK(!std::filesystem::exists(out));
+    r = runDsm("merge '" + tmpPath("merge-refuse-1.dtex") + "' -o '" + out + "'");
+    CHECK(r.code == 2); // one map is a usage error
+    r = runDsm("merge '" + tmpPath("merge-refuse-1.dtex") + "' '" + tmpPath("merge-refuse-1.dtex") + "' -o '" +
+               tmpPath("merge.png") + "'");
+    CHECK(r.code == 2);
+    CHECK(r.err.find(".dtex") != std::string::npos);
+}
