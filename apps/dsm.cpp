@@ -16,6 +16,7 @@
 #include "core/VisibilityMerge.h"
 #include "core/VolumeTransmittance.h"
 #include "io/DeepShadowMap.h"
+#include "io/DtexImageSet.h"
 #include "io/MapMerge.h"
 #include "io/TemporaryFile.h"
 
@@ -603,6 +604,16 @@ json headerJson(const DeepShadowMap& map)
     return j;
 }
 
+// --image of the commands that read a map: which image of an image set.
+std::string gImage;
+
+DeepShadowMapOptions mapOptions()
+{
+    DeepShadowMapOptions options;
+    options.image = gImage;
+    return options;
+}
+
 struct MergeArgs
 {
     std::vector<std::string> inputs;
@@ -661,7 +672,9 @@ int runMerge(const MergeArgs& a)
 
 int runInfo(const std::string& path, bool asJson)
 {
-    const DeepShadowMap map(path);
+    const std::vector<DtexImageEntry> images = readDtexImages(path);
+    const bool imageSet = !(images.size() == 1 && images[0].offset == 0 && images[0].name.empty());
+    const DeepShadowMap map(path, mapOptions());
     map.validateAllTiles(); // info promises the whole file is sound
     const DtexHeader& h = map.header();
     std::uint64_t emptyTiles = 0, nodes = 0, emptyPixels = 0, litPixels = 0, maxNodes = 0;
@@ -741,8 +754,26 @@ int runInfo(const std::string& path, bool asJson)
         j["depth_origin"] = std::strtod(depthOrigin.c_str(), nullptr);
         j["lookup_defaults"] = {{"filter", lookupFilter.name()},
                                 {"bias_45_degrees", anyNodes ? json{biasNear, biasFar} : json(nullptr)}};
+        if (imageSet) {
+            json list = json::array();
+            for (const DtexImageEntry& e : images) {
+                list.push_back({{"name", e.name}, {"offset", e.offset}, {"bytes", e.size}});
+            }
+            j["images"] = list;
+            j["image"] = images[findDtexImage(images, gImage, path)].name;
+        }
         std::cout << j.dump(2) << "\n";
         return 0;
+    }
+    if (imageSet) {
+        std::printf("%s: an image set (DTEX 1.1) of %zu images:\n", path.c_str(), images.size());
+        for (std::size_t k = 0; k < images.size(); ++k) {
+            std::printf("  %zu '%s': %llu bytes at byte %llu\n", k, images[k].name.c_str(),
+                        static_cast<unsigned long long>(images[k].size),
+                        static_cast<unsigned long long>(images[k].offset));
+        }
+        std::printf("image %zu '%s' (--image picks another):\n", findDtexImage(images, gImage, path),
+                    images[findDtexImage(images, gImage, path)].name.c_str());
     }
     std::printf("%s: DTEX %u.%u, %u x %u pixels, %u channel%s, %s values, %s interpretation, epsilon %g\n",
                 path.c_str(), h.versionMajor, h.versionMinor, h.width, h.height, unsigned(h.channels),
@@ -816,7 +847,7 @@ int runPlot(const std::string& path, const std::vector<int>& pixel, const std::v
             const std::string& output)
 {
     checkOutput(output, {".png", ".pdf", ".svg"}, "plots");
-    const DeepShadowMap map(path);
+    const DeepShadowMap map(path, mapOptions());
     RasterPoint at;
     const std::array<int, 2> ij = choosePixel(map, "plot", pixel, world, at);
     const VisibilityFunction f = map.pixelFunction(ij[0], ij[1]);
@@ -877,7 +908,7 @@ int runPlot(const std::string& path, const std::vector<int>& pixel, const std::v
 
 int runDump(const std::string& path, const std::vector<int>& pixel, const std::vector<double>& world, bool asJson)
 {
-    const DeepShadowMap map(path);
+    const DeepShadowMap map(path, mapOptions());
     RasterPoint at;
     const std::array<int, 2> ij = choosePixel(map, "dump", pixel, world, at);
     const int i = ij[0], j = ij[1];
@@ -943,7 +974,7 @@ void checkBias(double bias)
 
 int runLookup(const LookupArgs& a)
 {
-    const DeepShadowMap map(a.map);
+    const DeepShadowMap map(a.map, mapOptions());
     LookupOptions options;
     options.filter = lookupFilterFor(&map, a.filter, a.width);
     if (a.bias) {
@@ -1082,7 +1113,7 @@ int runRender(const RenderArgs& a)
         if (a.map.empty()) {
             DSM_USAGE("rendering with deep shadow map shadows needs --map MAP.dtex");
         }
-        DeepShadowMapOptions options;
+        DeepShadowMapOptions options = mapOptions();
         if (a.cacheMb >= 0) {
             options.cacheBytes = static_cast<std::size_t>(a.cacheMb * 1048576.0);
         }
@@ -1423,6 +1454,17 @@ int main(int argc, char** argv)
     exportCmd->add_option("-o,--output", output, "deep EXR to write")->required();
     exportCmd->add_flag("--json", asJson, "print the summary as one JSON object");
 
+    for (CLI::App* reader : {info, dump, plot, lookup, renderCmd, slice, exportCmd}) {
+        reader->add_option("--image", gImage, "which image of an image set: its name or index (default: the first)");
+    }
+
+    std::vector<std::string> packInputs, packNames;
+    std::string packOutput;
+    CLI::App* packCmd = app.add_subcommand("pack", "Put several maps into one file, an image set (DTEX 1.1)");
+    packCmd->add_option("maps", packInputs, "the .dtex maps, one image each")->required()->expected(1, 4096);
+    packCmd->add_option("-o,--output", packOutput, "image set to write (.dtex)")->required();
+    packCmd->add_option("--names", packNames, "one name per map (default: the file names without .dtex)");
+
     MergeArgs mergeArgs;
     CLI::App* mergeCmd =
         app.add_subcommand("merge", "Multiply maps of one light baked separately into one map (like dsmmerge)");
@@ -1528,14 +1570,29 @@ int main(int argc, char** argv)
         if (mergeCmd->parsed()) {
             return runMerge(mergeArgs);
         }
+        if (packCmd->parsed()) {
+            checkOutput(packOutput, {".dtex"}, "maps");
+            if (!packNames.empty() && packNames.size() != packInputs.size()) {
+                DSM_USAGE("--names gives " << packNames.size() << " names for " << packInputs.size() << " maps");
+            }
+            std::vector<std::pair<std::string, std::string>> images;
+            for (std::size_t k = 0; k < packInputs.size(); ++k) {
+                images.emplace_back(packNames.empty() ? std::filesystem::path(packInputs[k]).stem().string()
+                                                      : packNames[k],
+                                    packInputs[k]);
+            }
+            writeDtexImageSet(packOutput, images);
+            std::printf("wrote %s: %zu images\n", packOutput.c_str(), images.size());
+            return 0;
+        }
         if (slice->parsed()) {
             checkOutput(output, {".png", ".exr"}, "slices");
-            writeSlice(DeepShadowMap(mapPath), depth, output, sliceBits);
+            writeSlice(DeepShadowMap(mapPath, mapOptions()), depth, output, sliceBits);
             return 0;
         }
         if (exportCmd->parsed()) {
             checkOutput(output, {".exr"}, "deep images");
-            const DeepShadowMap map(mapPath);
+            const DeepShadowMap map(mapPath, mapOptions());
             const DeepExrStats stats = exportDeepExr(map, output);
             if (asJson) {
                 const std::uint64_t pixels = std::uint64_t(map.width()) * std::uint64_t(map.height());

@@ -1,8 +1,13 @@
 // libFuzzer target for the DTEX reader: any bytes must open cleanly or throw dsm::Error, and
-// every lookup on a map that opened must work. Build with -DDSM_BUILD_FUZZ=ON and clang.
+// every lookup on a map that opened must work; in an image set (DTEX 1.1), each of its first
+// 8 images. Build with -DDSM_BUILD_FUZZ=ON and clang.
 
 #include "core/Error.h"
 #include "io/DeepShadowMap.h"
+#include "io/DtexImageSet.h"
+
+#include <algorithm>
+#include <string>
 
 #include "FuzzUtil.h"
 
@@ -14,24 +19,33 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (path.empty()) {
         return 0;
     }
+    std::size_t images = 1;
     try {
-        dsm::DeepShadowMapOptions options;
-        options.cacheBytes = 1 << 20;
-        const dsm::DeepShadowMap map(path, options);
-        map.validateAllTiles();
-        dsm::LookupContext context;
-        dsm::LookupOptions lookup;
-        lookup.filter = dsm::PixelFilter(dsm::FilterType::Gaussian, 3.0);
-        float out[3];
-        for (int j = 0; j < map.height() && j < 8; ++j) {
-            for (int i = 0; i < map.width() && i < 8; ++i) {
-                map.pixelVisibility(i, j, 1.0, out, context);
-                map.lookupRaster(i + 0.5, j + 0.5, 2.0, lookup, context, out);
-            }
-        }
-        (void)map.visibility(dsm::Vec3{0.1, 0.2, 0.3}, lookup, context);
+        images = std::min<std::size_t>(8, dsm::readDtexImages(path).size());
     } catch (const dsm::Error&) {
-        // Rejected with a message: what a bad file must do.
+        return 0;
+    }
+    for (std::size_t image = 0; image < images; ++image) {
+        try {
+            dsm::DeepShadowMapOptions options;
+            options.cacheBytes = 1 << 20;
+            options.image = images > 1 ? std::to_string(image) : "";
+            const dsm::DeepShadowMap map(path, options);
+            map.validateAllTiles();
+            dsm::LookupContext context;
+            dsm::LookupOptions lookup;
+            lookup.filter = dsm::PixelFilter(dsm::FilterType::Gaussian, 3.0);
+            float out[3];
+            for (int j = 0; j < map.height() && j < 8; ++j) {
+                for (int i = 0; i < map.width() && i < 8; ++i) {
+                    map.pixelVisibility(i, j, 1.0, out, context);
+                    map.lookupRaster(i + 0.5, j + 0.5, 2.0, lookup, context, out);
+                }
+            }
+            (void)map.visibility(dsm::Vec3{0.1, 0.2, 0.3}, lookup, context);
+        } catch (const dsm::Error&) {
+            // Rejected with a message: what a bad file must do.
+        }
     }
     return 0;
 }

@@ -13,6 +13,7 @@ add_library(dsm_io
   DeepShadowMap.cpp
   DeepTile.cpp
   DtexFormat.cpp
+  DtexImageSet.cpp
   DtexWriter.cpp
   Half.cpp
   LookupContext.cpp

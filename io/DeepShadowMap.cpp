@@ -35,8 +35,24 @@ struct Tap
 
 } // namespace
 
+namespace {
+
+std::shared_ptr<TileSource> openImage(const std::string& path, const std::string& selector)
+{
+    const std::vector<DtexImageEntry> images = readDtexImages(path);
+    if (images.size() == 1 && images[0].offset == 0 && images[0].name.empty()) {
+        // A single-image file (or a broken one: its own checks say what is wrong first).
+        auto source = std::make_shared<TileSource>(path);
+        findDtexImage(images, selector, path);
+        return source;
+    }
+    return std::make_shared<TileSource>(path, &images[findDtexImage(images, selector, path)]);
+}
+
+} // namespace
+
 DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions& options)
-    : mSource(std::make_shared<TileSource>(path)), mId(gNextMapId++)
+    : mSource(openImage(path, options.image)), mId(gNextMapId++)
 {
     const DtexHeader& h = mSource->header();
     for (int t = 0; t < mSource->tileCount(); ++t) {

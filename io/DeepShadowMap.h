@@ -27,6 +27,9 @@ struct DeepShadowMapOptions
     static constexpr std::size_t AUTO_CACHE = std::numeric_limits<std::size_t>::max();
     static constexpr std::size_t AUTO_CACHE_MAX_BYTES = std::size_t(1) << 30; // 1 GiB
     std::size_t cacheBytes = AUTO_CACHE; ///< tile cache budget in bytes, or AUTO_CACHE
+    /// Which image of an image set (io/DtexImageSet.h) to open: its name, or its index as
+    /// digits; empty: the first. A single-image file has one image, index 0.
+    std::string image;
 };
 
 /// How a lookup filters and biases.

@@ -58,7 +58,9 @@ bool matrixFinite(const Matrix4& m)
 
 } // namespace
 
-TileSource::TileSource(const std::string& path) : mPath(path)
+TileSource::TileSource(const std::string& path, const DtexImageEntry* image)
+    : mPath(path), mLabel(image && !image->name.empty() ? path + " image '" + image->name + "'" : path),
+      mBase(image ? image->offset : 0)
 {
     mFd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (mFd < 0) {
@@ -71,6 +73,13 @@ TileSource::TileSource(const std::string& path) : mPath(path)
             DSM_THROW(IoError, path << ": not a regular file");
         }
         mActualSize = static_cast<std::uint64_t>(st.st_size);
+        if (image) { // an image of an image set: its bytes are the image's own file
+            if (image->offset > mActualSize || image->size > mActualSize - image->offset) {
+                DSM_THROW(FormatError, mLabel << ": bytes [" << image->offset << ", +" << image->size
+                                              << ") are outside the file (" << mActualSize << " bytes)" << REBAKE);
+            }
+            mActualSize = image->size;
+        }
         readHeader();
         readTable();
     } catch (...) {
@@ -90,16 +99,16 @@ TileSource::~TileSource()
 void TileSource::readAt(std::uint64_t offset, std::uint8_t* out, std::size_t size, const char* what) const
 {
     while (size > 0) {
-        const ssize_t n = ::pread(mFd, out, size, static_cast<off_t>(offset));
+        const ssize_t n = ::pread(mFd, out, size, static_cast<off_t>(mBase + offset));
         if (n < 0) {
             if (errno == EINTR) {
                 continue;
             }
             const int error = errno;
-            DSM_THROW(IoError, mPath << ": reading " << what << " at byte " << offset << " failed: " << std::strerror(error));
+            DSM_THROW(IoError, mLabel << ": reading " << what << " at byte " << offset << " failed: " << std::strerror(error));
         }
         if (n == 0) { // the file shrank after it was opened
-            DSM_THROW(FormatError, mPath << ": " << what << " at byte " << offset << " ends early: expected " << size
+            DSM_THROW(FormatError, mLabel << ": " << what << " at byte " << offset << " ends early: expected " << size
                                          << " more bytes" << REBAKE);
         }
         out += n;
@@ -110,7 +119,7 @@ void TileSource::readAt(std::uint64_t offset, std::uint8_t* out, std::size_t siz
 
 void TileSource::readHeader()
 {
-    const std::string& f = mPath;
+    const std::string& f = mLabel;
     DtexHeader& h = mHeader;
     // 1. Magic: first, so a file of another type gets the clearest message.
     std::uint8_t fixed[DTEX_FIXED_HEADER_SIZE];
@@ -141,6 +150,10 @@ void TileSource::readHeader()
                                  << ".x" << (h.versionMajor > DTEX_VERSION_MAJOR ? "; update the software" : REBAKE));
     }
     h.featureFlags = getU32(fixed + dtexoffset::FEATURE_FLAGS);
+    if (h.featureFlags & DTEX_FEATURE_IMAGE_TABLE) {
+        DSM_THROW(FormatError, f << ": an image set (DTEX 1.1 with an image table), not one image: open one of "
+                                    "its images (readDtexImages, DeepShadowMapOptions::image)");
+    }
     const std::uint32_t unknown = h.featureFlags & DTEX_REQUIRED_FEATURES_MASK & ~DTEX_KNOWN_REQUIRED_FEATURES;
     if (unknown != 0) {
         DSM_THROW(FormatError, f << ": feature flags 0x" << std::hex << h.featureFlags << " at byte " << std::dec
@@ -306,7 +319,7 @@ void TileSource::readHeader()
 
 void TileSource::readTable()
 {
-    const std::string& f = mPath;
+    const std::string& f = mLabel;
     const DtexHeader& h = mHeader;
     // Bounded by the file size (checked in readHeader) and by DTEX_MAX_TILE_COUNT entries.
     std::vector<std::uint8_t> bytes(static_cast<std::size_t>(h.tileCount) * h.tableEntrySize);
@@ -439,7 +452,7 @@ template <class Where>
 std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
 {
     if (tileX < 0 || tileY < 0 || tileX >= tilesX() || tileY >= tilesY()) {
-        DSM_THROW(ValueError, mPath << ": tile (" << tileX << ", " << tileY << ") is outside the " << tilesX() << "x"
+        DSM_THROW(ValueError, mLabel << ": tile (" << tileX << ", " << tileY << ") is outside the " << tilesX() << "x"
                                     << tilesY() << " tile grid");
     }
     const DtexHeader& h = mHeader;
@@ -455,7 +468,7 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
     }
     auto where = [&]() {
         std::ostringstream os;
-        os << mPath << ": tile (" << tileX << ", " << tileY << ") at byte " << e.offset;
+        os << mLabel << ": tile (" << tileX << ", " << tileY << ") at byte " << e.offset;
         return os.str();
     };
 
@@ -590,7 +603,7 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
 std::shared_ptr<const DeepTile> TileSource::loadTile(int index) const
 {
     if (index < 0 || index >= tileCount()) {
-        DSM_THROW(ValueError, mPath << ": tile index " << index << " is outside [0, " << tileCount() << ")");
+        DSM_THROW(ValueError, mLabel << ": tile index " << index << " is outside [0, " << tileCount() << ")");
     }
     return loadTile(index % tilesX(), index / tilesX());
 }

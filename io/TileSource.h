@@ -4,6 +4,7 @@
 
 #include "io/DeepTile.h"
 #include "io/DtexFormat.h"
+#include "io/DtexImageSet.h"
 
 #include <cstdint>
 #include <memory>
@@ -32,14 +33,19 @@ namespace dsm {
 class TileSource
 {
 public:
+    /// @param image null: the file is one image (DTEX 1.0); else the image of an image set
+    ///        (readDtexImages) to read: its bytes are read as a file of their own, and
+    ///        messages name it
     /// @throw IoError if the file cannot be opened or read; FormatError if it is not a valid
     ///        DTEX file
-    explicit TileSource(const std::string& path);
+    explicit TileSource(const std::string& path, const DtexImageEntry* image = nullptr);
     ~TileSource();
     TileSource(const TileSource&) = delete;
     TileSource& operator=(const TileSource&) = delete;
 
     const std::string& path() const { return mPath; }
+    /// The file, and the image's name for an image of an image set: for messages.
+    const std::string& label() const { return mLabel; }
     const DtexHeader& header() const { return mHeader; }
     int width() const { return static_cast<int>(mHeader.width); }
     int height() const { return static_cast<int>(mHeader.height); }
@@ -69,6 +75,8 @@ private:
     void readAt(std::uint64_t offset, std::uint8_t* out, std::size_t size, const char* what) const;
 
     std::string mPath;
+    std::string mLabel;
+    std::uint64_t mBase = 0; // where the image starts in the file
     int mFd = -1;
     std::uint64_t mActualSize = 0;
     DtexHeader mHeader;

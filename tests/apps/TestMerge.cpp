@@ -108,3 +108,32 @@ TEST_CASE("dsm merge: another light, a missing map or a bad output is refused wi
     CHECK(r.code == 2);
     CHECK(r.err.find(".dtex") != std::string::npos);
 }
+
+TEST_CASE("dsm pack: several maps in one image set, listed by dsm info and read by --image", "[apps][imageset]")
+{
+    const std::string scene = tmpPath("pack-slab.json");
+    writeText(scene, sceneWith(SLAB));
+    const std::string a = tmpPath("pack-a.dtex"), b = tmpPath("pack-b.dtex"), set = tmpPath("pack-set.dtex");
+    REQUIRE(runDsm("bake '" + scene + "' -o '" + a + "' -q").code == 0);
+    REQUIRE(runDsm("bake '" + scene + "' -o '" + b + "' -q --resolution 8 4").code == 0);
+    RunResult r = runDsm("pack '" + a + "' '" + b + "' -o '" + set + "' --names key rim");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    r = runDsm("info '" + set + "' --image rim --json");
+    REQUIRE(r.code == 0);
+    const nlohmann::json info = nlohmann::json::parse(r.out);
+    REQUIRE(info["images"].size() == 2);
+    CHECK(info["images"][0]["name"] == "key");
+    CHECK(info["images"][1]["bytes"].get<std::uint64_t>() == std::filesystem::file_size(b));
+    CHECK(info["image"] == "rim");
+    CHECK(info["resolution"] == nlohmann::json::array({8, 4}));
+    // A lookup through the set equals one through the map it holds.
+    const std::string point = " --world 0.3 0.2 -0.4 --bias 0";
+    CHECK(runDsm("lookup '" + set + "' --image 1" + point).out == runDsm("lookup '" + b + "'" + point).out);
+    CHECK(runDsm("lookup '" + set + "'" + point).out == runDsm("lookup '" + a + "'" + point).out);
+    r = runDsm("lookup '" + set + "' --image fill" + point);
+    CHECK(r.code == 1);
+    CHECK(r.err.find("has no image 'fill'; it has 2 images: 0 'key', 1 'rim'") != std::string::npos);
+    r = runDsm("pack '" + a + "' '" + b + "' -o '" + set + "' --names key");
+    CHECK(r.code == 2);
+}

@@ -9,6 +9,7 @@ dsm_add_test_executable(dsm_io_tests
     TestTileCache.cpp
     TestDeepShadowMap.cpp
     TestMapMerge.cpp
+    TestDtexImageSet.cpp
   LIBS dsm::io
   LABELS io)
 find_package(Threads REQUIRED)
