@@ -196,124 +196,134 @@ void VolumeScene::addVdb(const VdbVolumeDesc& desc, std::string* note)
         notes.push_back("converted double grid '" + desc.grid + "' in " + fileName(path) + " to float");
     }
 
-    // 4. The grid's transform must be affine (index space to world by one matrix).
-    if (!grid->transform().isLinear()) {
-        DSM_THROW(SceneError, "grid '" << desc.grid << "' in " << fileName(path) << " has a "
-                                       << grid->transform().mapType()
-                                       << " transform; only linear (affine) grid transforms are supported: "
-                                          "resample it to a linear transform");
-    }
+    // 4. to 8. OpenVDB throws its own exceptions on a grid it read but cannot use (a
+    // transform of zero scale, say): each is a SceneError naming the grid.
+    std::shared_ptr<VolumeData> data;
+    try {
+        // 4. The grid's transform must be affine (index space to world by one matrix).
+        if (!grid->transform().isLinear()) {
+            DSM_THROW(SceneError, "grid '" << desc.grid << "' in " << fileName(path) << " has a "
+                                           << grid->transform().mapType()
+                                           << " transform; only linear (affine) grid transforms are supported: "
+                                              "resample it to a linear transform");
+        }
 
-    // 5. Level sets are distances, not densities.
-    if (grid->getGridClass() == openvdb::GRID_LEVEL_SET) {
-        if (desc.levelSet == LevelSetPolicy::Refuse) {
-            DSM_THROW(SceneError,
-                      "grid '" << desc.grid << "' in " << fileName(path)
-                               << " is a level set, not a density; convert it to a fog volume (Houdini: Convert "
-                                  "VDB, Convert To: Fog Volume; OpenVDB: tools::sdfToFogVolume) or set level_set: "
-                                  "fog to convert it on load");
+        // 5. Level sets are distances, not densities.
+        if (grid->getGridClass() == openvdb::GRID_LEVEL_SET) {
+            if (desc.levelSet == LevelSetPolicy::Refuse) {
+                DSM_THROW(SceneError,
+                          "grid '" << desc.grid << "' in " << fileName(path)
+                                   << " is a level set, not a density; convert it to a fog volume (Houdini: Convert "
+                                      "VDB, Convert To: Fog Volume; OpenVDB: tools::sdfToFogVolume) or set level_set: "
+                                      "fog to convert it on load");
+            }
+            float minValue = std::numeric_limits<float>::infinity();
+            for (auto it = grid->cbeginValueOn(); it; ++it) {
+                minValue = std::min(minValue, *it);
+            }
+            const float band = std::min(std::abs(minValue), grid->background());
+            openvdb::tools::sdfToFogVolume(*grid);
+            std::ostringstream os;
+            os << "converted level set '" << desc.grid << "' in " << fileName(path)
+               << " to fog: density ramps from 0 at the surface to 1 at " << band
+               << " world units inside (the inner half of the narrow band), 1 deeper inside";
+            notes.push_back(os.str());
+        } else if (grid->background() != 0.0f) {
+            // Only active regions are marched; inside them the inactive voxels would read the
+            // background, so a non-zero background would add density in patches.
+            const float bg = grid->background();
+            openvdb::tools::changeBackground(grid->tree(), 0.0f);
+            std::ostringstream os;
+            os << "grid '" << desc.grid << "' in " << fileName(path) << " has background " << bg
+               << "; inactive voxels are read as 0 (only active voxels carry density)";
+            notes.push_back(os.str());
         }
-        float minValue = std::numeric_limits<float>::infinity();
-        for (auto it = grid->cbeginValueOn(); it; ++it) {
-            minValue = std::min(minValue, *it);
-        }
-        const float band = std::min(std::abs(minValue), grid->background());
-        openvdb::tools::sdfToFogVolume(*grid);
-        std::ostringstream os;
-        os << "converted level set '" << desc.grid << "' in " << fileName(path)
-           << " to fog: density ramps from 0 at the surface to 1 at " << band
-           << " world units inside (the inner half of the narrow band), 1 deeper inside";
-        notes.push_back(os.str());
-    } else if (grid->background() != 0.0f) {
-        // Only active regions are marched; inside them the inactive voxels would read the
-        // background, so a non-zero background would add density in patches.
-        const float bg = grid->background();
-        openvdb::tools::changeBackground(grid->tree(), 0.0f);
-        std::ostringstream os;
-        os << "grid '" << desc.grid << "' in " << fileName(path) << " has background " << bg
-           << "; inactive voxels are read as 0 (only active voxels carry density)";
-        notes.push_back(os.str());
-    }
 
-    // 6. NaN voxels would spread through trilinear interpolation: read them as 0.
-    std::size_t nanCount = 0;
-    for (auto it = grid->tree().beginValueAll(); it; ++it) {
-        if (std::isnan(*it)) {
-            it.setValue(0.0f);
-            ++nanCount;
+        // 6. NaN voxels would spread through trilinear interpolation: read them as 0.
+        std::size_t nanCount = 0;
+        for (auto it = grid->tree().beginValueAll(); it; ++it) {
+            if (std::isnan(*it)) {
+                it.setValue(0.0f);
+                ++nanCount;
+            }
         }
-    }
-    if (nanCount > 0) {
-        std::ostringstream os;
-        os << "grid '" << desc.grid << "' in " << fileName(path) << " has " << nanCount
-           << " NaN values; they are read as 0 (empty)";
-        notes.push_back(os.str());
-    }
+        if (nanCount > 0) {
+            std::ostringstream os;
+            os << "grid '" << desc.grid << "' in " << fileName(path) << " has " << nanCount
+               << " NaN values; they are read as 0 (empty)";
+            notes.push_back(os.str());
+        }
 
-    // 7. Index space to world: the file's own map, then the scene transform.
-    // OpenVDB's Mat4d acts on row vectors (p' = p M, translation in row 3): transpose it.
-    const openvdb::Mat4d gm = grid->transform().baseMap()->getAffineMap()->getMat4();
-    Matrix4 indexToGrid;
-    for (int r = 0; r < 4; ++r) {
-        for (int c = 0; c < 4; ++c) {
-            indexToGrid.m[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)] = gm(c, r);
+        // 7. Index space to world: the file's own map, then the scene transform.
+        // OpenVDB's Mat4d acts on row vectors (p' = p M, translation in row 3): transpose it.
+        const openvdb::Mat4d gm = grid->transform().baseMap()->getAffineMap()->getMat4();
+        Matrix4 indexToGrid;
+        for (int r = 0; r < 4; ++r) {
+            for (int c = 0; c < 4; ++c) {
+                indexToGrid.m[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)] = gm(c, r);
+            }
         }
-    }
-    auto data = std::make_shared<VolumeData>();
-    data->kind = VolumeData::Kind::Grid;
-    data->label = label;
-    data->localToWorld = desc.transform * indexToGrid;
-    data->worldToLocal = checkedInverse(data->localToWorld, "grid '" + desc.grid + "' in " + fileName(path) +
-                                                                " (its own transform times the scene's)");
-    for (int c = 0; c < 3; ++c) {
-        data->sigma[c] = desc.densityScale * desc.color[static_cast<std::size_t>(c)];
-    }
-    data->rgb = !allEqual(data->sigma);
+        data = std::make_shared<VolumeData>();
+        data->kind = VolumeData::Kind::Grid;
+        data->label = label;
+        data->localToWorld = desc.transform * indexToGrid;
+        data->worldToLocal = checkedInverse(data->localToWorld, "grid '" + desc.grid + "' in " + fileName(path) +
+                                                                    " (its own transform times the scene's)");
+        for (int c = 0; c < 3; ++c) {
+            data->sigma[c] = desc.densityScale * desc.color[static_cast<std::size_t>(c)];
+        }
+        data->rgb = !allEqual(data->sigma);
 
-    const std::uint64_t voxels = grid->activeVoxelCount();
-    const openvdb::Vec3d voxelSize = grid->voxelSize();
-    data->hasDensity = !grid->empty() && grid->tree().activeVoxelCount() + grid->tree().activeTileCount() > 0;
-    if (data->hasDensity) {
-        const openvdb::CoordBBox box = grid->evalActiveVoxelBoundingBox();
-        // Trilinear density is non-zero only within one voxel of an active voxel's centre.
-        data->localMin = Vec3(box.min().x() - 1, box.min().y() - 1, box.min().z() - 1);
-        data->localMax = Vec3(box.max().x() + 1, box.max().y() + 1, box.max().z() + 1);
-        // Marching happens in index space: an identity-transform shallow copy (sharing the
-        // tree) lets the intersector accept grids with non-uniform voxels too.
-        // The marcher reads leaf buffers directly (TrilinearSampler.h): make sure every one
-        // is allocated and loaded now, on this thread.
-        for (auto leaf = grid->tree().beginLeaf(); leaf; ++leaf) {
-            leaf->buffer().data();
+        const std::uint64_t voxels = grid->activeVoxelCount();
+        const openvdb::Vec3d voxelSize = grid->voxelSize();
+        data->hasDensity = !grid->empty() && grid->tree().activeVoxelCount() + grid->tree().activeTileCount() > 0;
+        if (data->hasDensity) {
+            const openvdb::CoordBBox box = grid->evalActiveVoxelBoundingBox();
+            // Trilinear density is non-zero only within one voxel of an active voxel's centre.
+            data->localMin = Vec3(box.min().x() - 1, box.min().y() - 1, box.min().z() - 1);
+            data->localMax = Vec3(box.max().x() + 1, box.max().y() + 1, box.max().z() + 1);
+            // Marching happens in index space: an identity-transform shallow copy (sharing the
+            // tree) lets the intersector accept grids with non-uniform voxels too.
+            // The marcher reads leaf buffers directly (TrilinearSampler.h): make sure every one
+            // is allocated and loaded now, on this thread.
+            for (auto leaf = grid->tree().beginLeaf(); leaf; ++leaf) {
+                leaf->buffer().data();
+            }
+            openvdb::FloatGrid::Ptr indexGrid = grid->copy();
+            indexGrid->setTransform(openvdb::math::Transform::createLinearTransform(1.0));
+            data->grid = indexGrid;
+            // Dilation 1: the trilinear stencil reads one voxel beyond the active ones.
+            data->intersector = std::make_shared<detail::GridIntersector>(*indexGrid, 1);
+        } else {
+            notes.push_back("grid '" + desc.grid + "' in " + fileName(path) + " has no active voxels: it adds no density");
         }
-        openvdb::FloatGrid::Ptr indexGrid = grid->copy();
-        indexGrid->setTransform(openvdb::math::Transform::createLinearTransform(1.0));
-        data->grid = indexGrid;
-        // Dilation 1: the trilinear stencil reads one voxel beyond the active ones.
-        data->intersector = std::make_shared<detail::GridIntersector>(*indexGrid, 1);
-    } else {
-        notes.push_back("grid '" + desc.grid + "' in " + fileName(path) + " has no active voxels: it adds no density");
+        std::ostringstream d;
+        d << label << ": " << (base->isType<openvdb::DoubleGrid>() ? "double" : "float") << " "
+          << gridClassName(grid->getGridClass()) << ", " << voxels << " active voxels, voxel size " << voxelSize.x();
+        if (voxelSize.x() != voxelSize.y() || voxelSize.x() != voxelSize.z()) {
+            d << " x " << voxelSize.y() << " x " << voxelSize.z();
+        }
+        d << ", extinction " << data->sigma[0];
+        if (data->rgb) {
+            d << ' ' << data->sigma[1] << ' ' << data->sigma[2];
+        }
+        d << " per unit density";
+        if (data->hasDensity) {
+            // What the user placed, in the scene's units: where it is, and the densities it holds
+            // (a transform that scales the grid does not scale its density: docs/SCENE.md).
+            const openvdb::math::MinMax<float> range = openvdb::tools::minMax(grid->tree());
+            Vec3 lo, hi;
+            detail::worldBox(*data, lo, hi);
+            d << ", densities " << range.min() << " to " << range.max() << ", world box (" << lo.x << ", " << lo.y << ", "
+              << lo.z << ") to (" << hi.x << ", " << hi.y << ", " << hi.z << ")";
+        }
+        data->description = d.str();
+    } catch (const dsm::Error&) {
+        throw;
+    } catch (const std::exception& e) {
+        DSM_THROW(SceneError, "grid '" << desc.grid << "' in " << fileName(path) << " cannot be used: " << e.what()
+                                       << "; the file may be corrupt");
     }
-    std::ostringstream d;
-    d << label << ": " << (base->isType<openvdb::DoubleGrid>() ? "double" : "float") << " "
-      << gridClassName(grid->getGridClass()) << ", " << voxels << " active voxels, voxel size " << voxelSize.x();
-    if (voxelSize.x() != voxelSize.y() || voxelSize.x() != voxelSize.z()) {
-        d << " x " << voxelSize.y() << " x " << voxelSize.z();
-    }
-    d << ", extinction " << data->sigma[0];
-    if (data->rgb) {
-        d << ' ' << data->sigma[1] << ' ' << data->sigma[2];
-    }
-    d << " per unit density";
-    if (data->hasDensity) {
-        // What the user placed, in the scene's units: where it is, and the densities it holds
-        // (a transform that scales the grid does not scale its density: docs/SCENE.md).
-        const openvdb::math::MinMax<float> range = openvdb::tools::minMax(grid->tree());
-        Vec3 lo, hi;
-        detail::worldBox(*data, lo, hi);
-        d << ", densities " << range.min() << " to " << range.max() << ", world box (" << lo.x << ", " << lo.y << ", "
-          << lo.z << ") to (" << hi.x << ", " << hi.y << ", " << hi.z << ")";
-    }
-    data->description = d.str();
 
     mImpl->volumes.push_back(std::move(data));
     if (mImpl->volumes.back()->rgb) {
