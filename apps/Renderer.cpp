@@ -2,6 +2,7 @@
 
 #include "apps/TracedLight.h"
 #include "core/Error.h"
+#include "core/Threads.h"
 #include "io/TemporaryFile.h"
 #include "core/ProductMerge.h"
 
@@ -259,16 +260,7 @@ Image render(const Scene& scene, const DeepShadowMap* map, const RenderSettings&
             nextRow = image.height;
         }
     };
-    const int threads =
-        settings.threads > 0 ? settings.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) {
-        pool.emplace_back(work);
-    }
-    work();
-    for (std::thread& t : pool) {
-        t.join();
-    }
+    runOnThreads(threadsFor(settings.threads), work);
     if (error) {
         std::rethrow_exception(error);
     }

@@ -6,6 +6,7 @@
 #include "core/ProductMerge.h"
 #include "core/SamplePattern.h"
 #include "core/SceneBounds.h"
+#include "core/Threads.h"
 #include "core/VisibilityMerge.h"
 #include "io/DtexWriter.h"
 #include "io/Half.h"
@@ -779,8 +780,7 @@ void checkBakeFits(const BakeSettings& settings, const Baker& baker)
                                    << " buckets, more than 10^8: lower the samples or the resolution");
     }
     const double side = double(bucket) + 2.0 * baker.margin();
-    const int threads = settings.threads > 0 ? settings.threads
-                                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    const int threads = threadsFor(settings.threads);
     const double floor = double(threads) * side * side * baker.samplesPerPixel() * 64.0 + buckets * 16.0;
     const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
     if (memory > 0.0 && floor > 0.8 * memory) {
@@ -895,8 +895,7 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
     }
 
     const std::vector<Bucket> buckets = makeBuckets(settings, baker.bucketSize(settings.tileSize));
-    const int threadCount = settings.threads > 0 ? settings.threads
-                                                 : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    const int threadCount = threadsFor(settings.threads);
 
     BakeSummary summary;
     summary.width = settings.width;
@@ -972,14 +971,7 @@ BakeSummary bake(const BakeScene& scene, const BakeSettings& requested, const st
         }
     };
 #ifdef DSM_THREAD_SANITIZER
-    std::vector<std::thread> threads;
-    for (int t = 1; t < threadCount; ++t) {
-        threads.emplace_back(work);
-    }
-    work();
-    for (std::thread& t : threads) {
-        t.join();
-    }
+    runOnThreads(threadCount, work);
 #else
     // TBB's workers (shared with Embree and OpenVDB, so nothing is oversubscribed), each
     // pulling the next bucket: row-major completion, where TBB's own range splitting would
@@ -1034,8 +1026,7 @@ BakeEstimate estimateBake(const BakeScene& scene, const BakeSettings& requested)
                                              4096.0);
     // Working memory: each worker's sample functions of its largest bucket (16 bytes a node
     // with the vectors' overhead), and tiles waiting in the writer (about two rows of them).
-    const int threads = settings.threads > 0 ? settings.threads
-                                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    const int threads = threadsFor(settings.threads);
     const double tilesPerRow = std::ceil(double(settings.width) / settings.tileSize);
     e.memoryBytes = static_cast<std::uint64_t>(threads * largestBucketRays * (perRay * 4.0 * (1 + e.channels) + 64.0) +
                                                2.0 * tilesPerRow * settings.tileSize * settings.tileSize *

@@ -72,54 +72,14 @@ private:
     std::size_t mI = 0;
 };
 
-} // namespace
 
-TransmittanceFunction multiply(const TransmittanceFunction& a, const TransmittanceFunction& b)
-{
-    const int channels = std::max(a.channels(), b.channels());
-    if (a.empty() || b.empty()) {
-        const TransmittanceFunction& other = a.empty() ? b : a;
-        if (other.channels() == channels) {
-            return other;
-        }
-        TransmittanceFunction widened(channels);
-        widened.reserve(other.size());
-        for (std::size_t i = 0; i < other.size(); ++i) {
-            widened.appendUniform(other.depth(i), other.value(i));
-        }
-        return widened;
-    }
-
-    TransmittanceFunction result(channels);
-    result.reserve(a.size() + b.size());
-    MergeCursor ca(a), cb(b);
-    float values[MAX_CHANNELS];
-    while (true) {
-        const float z = std::min(ca.nextDepth(), cb.nextDepth());
-        if (z == std::numeric_limits<float>::infinity()) {
-            break;
-        }
-        const std::size_t na = ca.countAt(z), nb = cb.countAt(z);
-        // Steps in both inputs at one depth pair up node for node: max(na, nb) nodes.
-        const std::size_t count = std::max(na, nb);
-        for (std::size_t k = 0; k < count; ++k) {
-            for (int c = 0; c < channels; ++c) {
-                values[c] = static_cast<float>(ca.valueAt(z, na, k, c) * cb.valueAt(z, nb, k, c));
-            }
-            result.append(z, values);
-        }
-        ca.advance(na);
-        cb.advance(nb);
-    }
-    return result;
-}
-
-namespace {
-
-// The continuous product: union nodes as multiply() makes them, and nodes inside intervals
-// where both inputs slope, until the chord is within tolerance of the parabola.
-double multiplyContinuous(const TransmittanceFunction& a, const TransmittanceFunction& b, double tolerance,
-                          TransmittanceFunction& out)
+// The interpolated union merge into out (of max(channels) channels): a node at every depth
+// of either input, pairing steps node for node. REFINE: also nodes inside intervals where
+// both inputs slope, until the chord is within tolerance of the parabola; returns the
+// largest chord error left (0 without REFINE: multiply() states its bound instead).
+template <bool REFINE>
+double multiplyUnion(const TransmittanceFunction& a, const TransmittanceFunction& b, double tolerance,
+                     TransmittanceFunction& out)
 {
     constexpr int MAX_PIECES = 256;
     const int channels = out.channels();
@@ -136,7 +96,7 @@ double multiplyContinuous(const TransmittanceFunction& a, const TransmittanceFun
         }
         const std::size_t na = ca.countAt(z), nb = cb.countAt(z);
         const std::size_t count = std::max(na, nb);
-        if (started) {
+        if (REFINE && started) {
             // The interval (zRight, z): both inputs linear from their right values to their
             // left values at z.
             double da[MAX_CHANNELS], db[MAX_CHANNELS];
@@ -171,15 +131,18 @@ double multiplyContinuous(const TransmittanceFunction& a, const TransmittanceFun
                 worst = std::max(worst, chord);
             }
         }
+        // Steps in both inputs at one depth pair up node for node: max(na, nb) nodes.
         for (std::size_t k = 0; k < count; ++k) {
             for (int c = 0; c < channels; ++c) {
                 values[c] = static_cast<float>(ca.valueAt(z, na, k, c) * cb.valueAt(z, nb, k, c));
             }
             out.append(z, values);
         }
-        for (int c = 0; c < channels; ++c) {
-            aRight[c] = ca.valueAt(z, na, count - 1, c);
-            bRight[c] = cb.valueAt(z, nb, count - 1, c);
+        if (REFINE) {
+            for (int c = 0; c < channels; ++c) {
+                aRight[c] = ca.valueAt(z, na, count - 1, c);
+                bRight[c] = cb.valueAt(z, nb, count - 1, c);
+            }
         }
         zRight = z;
         started = true;
@@ -188,6 +151,32 @@ double multiplyContinuous(const TransmittanceFunction& a, const TransmittanceFun
     }
     return worst;
 }
+
+} // namespace
+
+TransmittanceFunction multiply(const TransmittanceFunction& a, const TransmittanceFunction& b)
+{
+    const int channels = std::max(a.channels(), b.channels());
+    if (a.empty() || b.empty()) {
+        const TransmittanceFunction& other = a.empty() ? b : a;
+        if (other.channels() == channels) {
+            return other;
+        }
+        TransmittanceFunction widened(channels);
+        widened.reserve(other.size());
+        for (std::size_t i = 0; i < other.size(); ++i) {
+            widened.appendUniform(other.depth(i), other.value(i));
+        }
+        return widened;
+    }
+
+    TransmittanceFunction result(channels);
+    result.reserve(a.size() + b.size());
+    multiplyUnion<false>(a, b, 0.0, result);
+    return result;
+}
+
+namespace {
 
 // The held product: a step wherever the product of the held values changes.
 void multiplyHeld(const TransmittanceFunction& a, const TransmittanceFunction& b, TransmittanceFunction& out)
@@ -243,7 +232,7 @@ double multiplyStored(const TransmittanceFunction& a, const TransmittanceFunctio
         multiplyHeld(a, b, out);
         return 0.0;
     }
-    return multiplyContinuous(a, b, chordTolerance, out);
+    return multiplyUnion<true>(a, b, chordTolerance, out);
 }
 
 } // namespace dsm

@@ -3,6 +3,7 @@
 #include "core/Compressor.h"
 #include "core/Error.h"
 #include "core/ProductMerge.h"
+#include "core/Threads.h"
 #include "io/DeepShadowMap.h"
 #include "io/DtexWriter.h"
 #include "io/Half.h"
@@ -15,7 +16,6 @@
 #include <memory>
 #include <mutex>
 #include <sstream>
-#include <thread>
 
 namespace dsm {
 
@@ -231,9 +231,7 @@ MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::str
     const int tilesX = (summary.width + ws.tileWidth - 1) / ws.tileWidth;
     const int tilesY = (summary.height + ws.tileHeight - 1) / ws.tileHeight;
     const int tileCount = tilesX * tilesY;
-    const int threadCount =
-        std::max(1, std::min(tileCount, options.threads > 0 ? options.threads
-                                                             : static_cast<int>(std::thread::hardware_concurrency())));
+    const int threadCount = std::min(tileCount, threadsFor(options.threads));
     std::atomic<int> nextTile{0};
     std::atomic<bool> failed{false};
     std::mutex mutex; // guards the summary's counters and firstError
@@ -288,14 +286,7 @@ MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::str
             }
         }
     };
-    std::vector<std::thread> threads;
-    for (int k = 1; k < threadCount; ++k) {
-        threads.emplace_back(work);
-    }
-    work();
-    for (std::thread& thread : threads) {
-        thread.join();
-    }
+    runOnThreads(threadCount, work);
     if (firstError) {
         std::rethrow_exception(firstError); // the writer's destructor removes its temporary file
     }
