@@ -18,6 +18,7 @@
 #include "io/DeepShadowMap.h"
 #include "io/DtexImageSet.h"
 #include "io/MapMerge.h"
+#include "io/MipMap.h"
 #include "io/TemporaryFile.h"
 
 #include <CLI/CLI.hpp>
@@ -952,6 +953,7 @@ struct LookupArgs
     std::string filter;          ///< empty: the map's recommended lookup filter
     double width = -1;           ///< < 0: that filter's width (or 2 for a named filter)
     std::optional<double> bias;  ///< unset: the map's self-shadowing bias for each point
+    double footprint = 0.0;      ///< world radius of the lookup, for mip-mapped maps
     bool json = false;
 };
 
@@ -977,6 +979,7 @@ int runLookup(const LookupArgs& a)
     const DeepShadowMap map(a.map, mapOptions());
     LookupOptions options;
     options.filter = lookupFilterFor(&map, a.filter, a.width);
+    options.footprint = a.footprint;
     if (a.bias) {
         checkBias(*a.bias);
         options.bias = *a.bias;
@@ -1407,6 +1410,10 @@ int main(int argc, char** argv)
                        "45 degrees or along --normal; 0 for points inside volumes)");
     lookup->add_option("--normal", lookupArgs.normal, "NX NY NZ: the surface normal at the points, for the bias")
         ->expected(3);
+    lookup->add_option("--footprint", lookupArgs.footprint,
+                       "R: the world radius each lookup stands for; a mip-mapped map (dsm mipmap) reads the "
+                       "levels that fit it")
+        ->check(finiteRange(0.0, 1e30));
     lookup->add_flag("--json", lookupArgs.json, "print JSON, one object a line");
 
     RenderArgs renderArgs;
@@ -1457,6 +1464,15 @@ int main(int argc, char** argv)
     for (CLI::App* reader : {info, dump, plot, lookup, renderCmd, slice, exportCmd}) {
         reader->add_option("--image", gImage, "which image of an image set: its name or index (default: the first)");
     }
+
+    std::string mipInput, mipOutput;
+    MipMapOptions mipOptions;
+    CLI::App* mipCmd = app.add_subcommand("mipmap", "Add prefiltered levels to a map, for lookups with a footprint");
+    mipCmd->add_option("map", mipInput, "a .dtex map")->required();
+    mipCmd->add_option("-o,--output", mipOutput, "mip-mapped map to write (.dtex, an image set)")->required();
+    mipCmd->add_option("--epsilon", mipOptions.epsilon, "compression tolerance of the levels (default: the map's)")
+        ->check(finiteRange(0.0, 1.0));
+    mipCmd->add_option("--threads", mipOptions.threads, "threads (0: all)")->check(CLI::Range(0, 1024));
 
     std::vector<std::string> packInputs, packNames;
     std::string packOutput;
@@ -1538,7 +1554,7 @@ int main(int argc, char** argv)
         return 2;
     }
     installSignalHandlers();
-    gCooperative = bakeCmd->parsed() || studyCmd->parsed() || mergeCmd->parsed();
+    gCooperative = bakeCmd->parsed() || studyCmd->parsed() || mergeCmd->parsed() || mipCmd->parsed();
     try {
         if (demo->parsed()) {
             return runDemo(samples, epsilon, step);
@@ -1569,6 +1585,19 @@ int main(int argc, char** argv)
         }
         if (mergeCmd->parsed()) {
             return runMerge(mergeArgs);
+        }
+        if (mipCmd->parsed()) {
+            checkOutput(mipOutput, {".dtex"}, "maps");
+            mipOptions.cancel = &gInterrupted;
+            const MipMapSummary m = writeMipMap(mipInput, mipOutput, mipOptions);
+            std::printf("wrote %s: %zu levels (", mipOutput.c_str(), m.sizes.size());
+            for (std::size_t l = 0; l < m.sizes.size(); ++l) {
+                std::printf("%s%d x %d", l ? ", " : "", m.sizes[l].first, m.sizes[l].second);
+            }
+            std::printf("), %llu nodes above level 0, largest error %.3g, %llu bytes, %.2f s\n",
+                        static_cast<unsigned long long>(m.nodes), m.maxError,
+                        static_cast<unsigned long long>(m.fileBytes), m.seconds);
+            return 0;
         }
         if (packCmd->parsed()) {
             checkOutput(packOutput, {".dtex"}, "maps");

@@ -1,6 +1,7 @@
 #include "io/DeepShadowMap.h"
 
 #include "core/Error.h"
+#include "io/MipMap.h"
 
 #include <algorithm>
 #include <atomic>
@@ -70,6 +71,19 @@ DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions
                           std::min(mDecodedBytes, DeepShadowMapOptions::AUTO_CACHE_MAX_BYTES));
     }
     mCache = std::make_unique<TileCache>(mSource, budget);
+    // A mip-mapped file (io/MipMap.h) opened at level 0: its levels come with it.
+    if (options.image.empty() || options.image == "0" || options.image == mipLevelName(0)) {
+        const std::vector<DtexImageEntry> images = readDtexImages(path);
+        bool mipmapped = images.size() > 1;
+        for (std::size_t k = 0; k < images.size() && mipmapped; ++k) {
+            mipmapped = images[k].name == mipLevelName(static_cast<int>(k));
+        }
+        for (std::size_t k = 1; mipmapped && k < images.size(); ++k) {
+            DeepShadowMapOptions level;
+            level.image = mipLevelName(static_cast<int>(k));
+            mLevels.push_back(std::make_unique<DeepShadowMap>(path, level));
+        }
+    }
     mWidth = static_cast<int>(h.width);
     mHeight = static_cast<int>(h.height);
     mChannels = h.channels;
@@ -434,6 +448,46 @@ void DeepShadowMap::lookupRaster(double x, double y, double depth, const LookupO
 void DeepShadowMap::lookupWorld(const Vec3& worldPoint, const RasterPoint& rp, const LookupOptions& options,
                                 LookupContext& context, float* out) const
 {
+    if (options.footprint > 0.0 && !mLevels.empty()) {
+        // The footprint in this map's pixels, across the light's x axis at the point.
+        const auto& m = worldToLight().m;
+        const Vec3 across = normalize(Vec3(m[0][0], m[0][1], m[0][2]));
+        const RasterPoint side = worldToRaster(worldPoint + across * options.footprint);
+        const double pixels = side.valid ? std::hypot(side.x - rp.x, side.y - rp.y) : 0.0;
+        // Level L's filter covers 2^L times the base pixels: the level whose filter fits.
+        const double level =
+            std::min(double(mLevels.size()), std::log2(pixels / std::max(0.5, options.filter.radius())));
+        if (level > 0.0) {
+            LookupOptions plain = options;
+            plain.footprint = 0.0;
+            const int below = static_cast<int>(std::floor(level));
+            const double above = level - below;
+            float lower[MAX_CHANNELS], upper[MAX_CHANNELS] = {};
+            auto levelLookup = [&](int l, float* v) {
+                if (l == 0) {
+                    lookupWorld(worldPoint, rp, plain, context, v);
+                    return;
+                }
+                if (context.mLevels.size() < mLevels.size()) {
+                    context.mLevels.resize(mLevels.size());
+                }
+                std::unique_ptr<LookupContext>& c = context.mLevels[static_cast<std::size_t>(l - 1)];
+                if (!c) {
+                    c = std::make_unique<LookupContext>();
+                }
+                const DeepShadowMap& map = *mLevels[static_cast<std::size_t>(l - 1)];
+                map.lookupWorld(worldPoint, map.worldToRaster(worldPoint), plain, *c, v);
+            };
+            levelLookup(below, lower);
+            if (above > 0.0) {
+                levelLookup(below + 1, upper);
+            }
+            for (int c = 0; c < mChannels; ++c) {
+                out[c] = static_cast<float>((1.0 - above) * lower[c] + above * upper[c]);
+            }
+            return;
+        }
+    }
     if (!options.autoBias) {
         lookupRaster(rp.x, rp.y, rp.depth, options, context, out);
         return;

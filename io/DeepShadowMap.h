@@ -47,6 +47,11 @@ struct LookupOptions
     /// (DeepShadowMap::selfShadowBias), slope-scaled by @c normal when it is not zero.
     bool autoBias = false;
     Vec3 normal{0, 0, 0}; ///< the surface's world-space normal at the point, for autoBias (either side)
+    /// World-point lookups into a mip-mapped map only (io/MipMap.h): the radius, in world
+    /// units, of the area the lookup stands for (a renderer's ray differentials). Where it
+    /// covers more of the map's pixels than the filter does, the lookup reads the two levels
+    /// whose pixels fit it best and blends them; 0 (the default), or no levels: the map as it is.
+    double footprint = 0.0;
 };
 
 /// A pixel's depth range: its first and last node depths.
@@ -128,6 +133,9 @@ public:
     /// The lookup filter the bake recommends (its `lookup_filter` metadata; a width-2
     /// triangle, bilinear, for maps without it).
     const PixelFilter& recommendedLookupFilter() const { return mLookupFilter; }
+    /// Prefiltered levels above this map (io/MipMap.h), 0 if it has none; level L >= 1.
+    int mipLevels() const { return static_cast<int>(mLevels.size()); }
+    const DeepShadowMap& mipLevel(int level) const { return *mLevels.at(static_cast<std::size_t>(level - 1)); }
     /// The radius in pixels of the filter the map was baked with (its `filter` metadata; 1,
     /// the default Gaussian's, for maps without it).
     double bakeFilterRadius() const { return mBakeFilterRadius; }
@@ -190,6 +198,7 @@ private:
 
     std::shared_ptr<TileSource> mSource;
     std::unique_ptr<TileCache> mCache;
+    std::vector<std::unique_ptr<DeepShadowMap>> mLevels; // a mip-mapped map's levels 1, 2, ...
     std::vector<std::uint8_t> mEmptyTile; // per tile: 1 if stored as offset 0
     std::uint64_t mId;
     std::size_t mDecodedBytes = 0;

@@ -12,6 +12,7 @@ void LookupContext::reset()
     }
     mSweptEpoch = 0;
     mRetired.clear();
+    mLevels.clear();
 }
 
 int LookupContext::heldTiles() const

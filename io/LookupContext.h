@@ -74,6 +74,8 @@ private:
     // current lookup: a filtered lookup still reads them in its later passes, so they are
     // released only when the next lookup starts.
     std::vector<std::shared_ptr<const DeepTile>> mRetired;
+    // A mip-mapped map's lookups into its levels, one context per level (created on use).
+    std::vector<std::unique_ptr<LookupContext>> mLevels;
     std::uint64_t mSweptEpoch = 0; // the cache's dropEpoch() at the last sweep
 };
 
