@@ -602,6 +602,11 @@ void parseObject(const Value& v, Scene& scene)
         v.onlyKeys({"type", "file", "grid", "density_scale", "color", "shadow_tint", "level_set", "transform", "name"});
         VdbVolumeDesc d;
         d.file = resolve(v.at("file"), scene.folder);
+        // What OpenVDB may allocate reading it: far beyond what a file of its size holds,
+        // short of what one garbage size field in a corrupt file asks for.
+        std::error_code sizeError;
+        const std::uint64_t fileBytes = std::filesystem::file_size(d.file, sizeError);
+        d.readMemoryLimit = (std::uint64_t(1) << 30) + 64 * (sizeError ? 0 : fileBytes);
         if (v.has("grid")) {
             d.grid = v.at("grid").string();
         }

@@ -10,6 +10,12 @@
 
 #include "FuzzUtil.h"
 
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define DSM_FUZZ_ASAN 1
+#endif
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -25,6 +31,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         dsm::VdbVolumeDesc desc;
         desc.file = path;
         desc.levelSet = dsm::LevelSetPolicy::ConvertToFog; // exercise the conversion too
+#if !defined(__SANITIZE_ADDRESS__) && !defined(DSM_FUZZ_ASAN)
+        // As the scene loader does (the cap would break AddressSanitizer's own reservations).
+        desc.readMemoryLimit = (std::uint64_t(1) << 30) + 64 * std::uint64_t(size);
+#endif
         std::string note;
         scene.addVdb(desc, &note);
         dsm::Vec3 corners[8];

@@ -9,6 +9,7 @@ function(dsm_add_test_executable name)
   target_link_libraries(${name} PRIVATE Catch2::Catch2 dsm_warnings ${ARG_LIBS})
   target_compile_definitions(${name} PRIVATE
     DSM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+    DSM_FUZZ_CORPUS_DIR="${PROJECT_SOURCE_DIR}/fuzz/corpus"
     DSM_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp")
   file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
   # The cases of one executable share its tmp folder's file names, so they never run at the
@@ -54,6 +55,7 @@ function(dsm_add_corpus_test target source)
 endfunction()
 dsm_add_corpus_test(dtex FuzzDtexReader.cpp dsm::io)
 dsm_add_corpus_test(merge FuzzMapMerge.cpp dsm::io)
+dsm_add_corpus_test(mipmap FuzzMipMap.cpp dsm::io)
 if(TARGET dsm_surface)
   dsm_add_corpus_test(hair FuzzHairFile.cpp dsm::surface)
   dsm_add_corpus_test(embree_xml FuzzEmbreeXml.cpp dsm::surface)

@@ -14,7 +14,11 @@
 #include <filesystem>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <sstream>
+
+#include <sys/resource.h>
+#include <unistd.h>
 
 namespace dsm {
 
@@ -27,6 +31,50 @@ struct VolumeScene::Impl
 };
 
 namespace {
+
+// Caps the process's address space at what it has now plus @a extra bytes, for its lifetime
+// (VdbVolumeDesc::readMemoryLimit); does nothing for 0 or when the current size is unknown.
+class AddressSpaceCap
+{
+public:
+    explicit AddressSpaceCap(std::uint64_t extra)
+    {
+        if (extra == 0 || ::getrlimit(RLIMIT_AS, &mOld) != 0) {
+            return;
+        }
+        std::uint64_t pages = 0;
+        if (FILE* f = std::fopen("/proc/self/statm", "r")) {
+            unsigned long long p = 0;
+            if (std::fscanf(f, "%llu", &p) == 1) {
+                pages = p;
+            }
+            std::fclose(f);
+        }
+        if (pages == 0) {
+            return;
+        }
+        const std::uint64_t now = pages * static_cast<std::uint64_t>(::sysconf(_SC_PAGESIZE));
+        rlimit capped = mOld;
+        const std::uint64_t limit = now + extra;
+        if (mOld.rlim_cur != RLIM_INFINITY && limit >= mOld.rlim_cur) {
+            return; // already tighter
+        }
+        capped.rlim_cur = static_cast<rlim_t>(limit);
+        mActive = ::setrlimit(RLIMIT_AS, &capped) == 0;
+    }
+    ~AddressSpaceCap()
+    {
+        if (mActive) {
+            ::setrlimit(RLIMIT_AS, &mOld);
+        }
+    }
+    AddressSpaceCap(const AddressSpaceCap&) = delete;
+    AddressSpaceCap& operator=(const AddressSpaceCap&) = delete;
+
+private:
+    rlimit mOld{};
+    bool mActive = false;
+};
 
 void initializeOpenVdb()
 {
@@ -145,8 +193,13 @@ void VolumeScene::addVdb(const VdbVolumeDesc& desc, std::string* note)
     checkInputFile(path, "volume file");
     initializeOpenVdb();
     openvdb::io::File file(path);
+    std::optional<AddressSpaceCap> cap; // while OpenVDB reads the file
+    cap.emplace(desc.readMemoryLimit);
     try {
         file.open(/*delayLoad=*/false);
+    } catch (const std::bad_alloc&) {
+        DSM_THROW(FormatError, "'" << path << "': reading it needed more than " << desc.readMemoryLimit
+                                   << " bytes of memory, more than a file of its size can hold; it is corrupt");
     } catch (const std::exception& e) {
         DSM_THROW(FormatError, "'" << path << "' is not a readable OpenVDB file (" << e.what()
                                    << "); expected a .vdb written by OpenVDB 3 or later");
@@ -181,8 +234,14 @@ void VolumeScene::addVdb(const VdbVolumeDesc& desc, std::string* note)
         }
         base = file.readGrid(desc.grid);
         file.close();
+        cap.reset();
     } catch (const dsm::Error&) {
         throw;
+    } catch (const std::bad_alloc&) {
+        DSM_THROW(FormatError, "cannot read grid '" << desc.grid << "' from '" << path << "': it needed more than "
+                                                    << desc.readMemoryLimit
+                                                    << " bytes of memory, more than a file of its size can hold; "
+                                                       "it is corrupt");
     } catch (const std::exception& e) {
         DSM_THROW(FormatError, "cannot read grid '" << desc.grid << "' from '" << path << "': " << e.what()
                                                     << "; the file may be truncated or corrupt");

@@ -25,6 +25,7 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -51,6 +52,12 @@ struct VdbVolumeDesc
     /// Extinction colour multiplier per channel, each >= 0; if not all equal the scene is RGB.
     std::array<float, 3> color{1.0f, 1.0f, 1.0f};
     LevelSetPolicy levelSet = LevelSetPolicy::Refuse;
+    /// The most address space OpenVDB may take, beyond what the process already has, while it
+    /// reads the file (a hostile file can make its reader allocate and clear gigabytes from
+    /// one garbage size field); 0: no limit. It is a process-wide limit (RLIMIT_AS) for the
+    /// duration of the read, so leave it 0 where other threads allocate meanwhile or under
+    /// AddressSanitizer. The scene loader sets it from the file's size.
+    std::uint64_t readMemoryLimit = 0;
 };
 
 /// @brief A box of constant extinction between two corners in its local space, placed by an

@@ -308,3 +308,19 @@ TEST_CASE("Lookups keep answering from the map they opened while a bake renames 
     CHECK(replaced > 10);
     CHECK(mismatches == 0);
 }
+
+TEST_CASE("A corrupt VDB whose reader asks for gigabytes is refused at once, with a small footprint", "[apps][faults]")
+{
+    // Found by dsm_fuzz_vdb: one garbage size field makes OpenVDB's reader allocate and clear
+    // 5 GB (20 s) before it fails. The scene loader caps what the read may take.
+    const std::string scene = tmpPath("hostile-vdb.json");
+    writeText(scene, std::string(R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "size": [2, 2]},
+        "objects": [{"type": "vdb", "file": ")") + DSM_FUZZ_CORPUS_DIR + "/vdb/crash-openvdb-blosc-size.vdb\"}]}");
+    const auto start = Clock::now();
+    const RunResult r = runDsm("bake '" + scene + "' -o '" + tmpPath("hostile-vdb.dtex") + "'");
+    CHECK(r.code == 1);
+    CHECK(lineCount(r.err) == 1);
+    CHECK(r.err.find("more than a file of its size can hold") != std::string::npos);
+    CHECK(std::chrono::duration<double>(Clock::now() - start).count() < 10.0);
+    CHECK(!fs::exists(tmpPath("hostile-vdb.dtex")));
+}
