@@ -276,10 +276,13 @@ void parseMap(const Value& v, Scene& scene)
 {
     BakeSettings& s = scene.settings;
     v.onlyKeys({"resolution", "samples", "filter", "epsilon", "volume_step", "tile_size", "cutoff", "seed",
-                "jitter", "encoding", "compression", "interpretation", "max_hits", "max_error"});
+                "jitter", "encoding", "compression", "interpretation", "max_hits", "max_error", "mipmap"});
     scene.explicitKnobs.samples = v.has("samples");
     scene.explicitKnobs.volumeStep = v.has("volume_step");
     scene.explicitKnobs.epsilon = v.has("epsilon");
+    if (v.has("mipmap")) {
+        scene.mipmap = v.at("mipmap").boolean();
+    }
     if (v.has("max_error")) {
         scene.maxError = v.at("max_error").number(1e-4, 0.5, "in [0.0001, 0.5]");
     }

@@ -52,6 +52,7 @@ struct Scene
     BakeSettings settings;
     ExplicitKnobs explicitKnobs;
     double maxError = 0; ///< the map block's `max_error` (0: none): choose the knobs for it
+    bool mipmap = false; ///< the map block's `mipmap`: write prefiltered levels too (io/MipMap.h)
     std::unique_ptr<SurfaceScene> surfaces; ///< null when the scene has no surfaces
     std::unique_ptr<VolumeScene> volumes;   ///< null when the scene has no volumes
     std::vector<std::string> notes;         ///< things worth telling the user (converted grids...)

@@ -474,7 +474,25 @@ int runBake(const BakeOptions& o)
         return 0;
     }
     Progress progress(o.quiet || o.json);
-    const BakeSummary summary = bake(scene.bakeScene(), s, o.output, std::ref(progress));
+    BakeSummary summary = bake(scene.bakeScene(), s, o.output, std::ref(progress));
+    std::optional<MipMapSummary> levels;
+    if (scene.mipmap) {
+        // The levels go into a new file that replaces the map whole: a kill in between leaves
+        // the map without its levels, never a partial file.
+        const std::string temporary = temporaryPathFor(o.output);
+        MipMapOptions mipOptions;
+        mipOptions.threads = s.threads;
+        mipOptions.compression = s.compression;
+        mipOptions.cancel = &gInterrupted;
+        try {
+            levels = writeMipMap(o.output, temporary, mipOptions);
+        } catch (...) {
+            std::remove(temporary.c_str());
+            throw;
+        }
+        renameIntoPlace(temporary, o.output);
+        summary.fileBytes = levels->fileBytes;
+    }
     if (summary.surface.hits == 0 && summary.volume.samples == 0 && (scene.surfaces || scene.volumes)) {
         std::fprintf(stderr, "dsm: warning: no light ray met a surface or a volume: the map is empty; check the "
                              "light's from, to and %s\n",
@@ -506,6 +524,9 @@ int runBake(const BakeOptions& o)
                   {"seconds", summary.seconds}};
         if (scene.lightFit.any()) {
             j["light_fit"] = describeFit(light, scene.lightFit);
+        }
+        if (levels) {
+            j["mipmap_levels"] = levels->sizes.size();
         }
         if (scene.volumes) {
             j["volume_step"] = s.volumeStep;
@@ -545,6 +566,10 @@ int runBake(const BakeOptions& o)
                         ? 100.0 * double(summary.nodesAfterCompression) / double(summary.nodesBeforeCompression)
                         : 100.0,
                     summary.maxCompressionError, double(s.epsilon));
+        if (levels) {
+            std::printf("mip-mapped: %zu levels down to 1 x 1, largest level error %.3g, %.2f s\n",
+                        levels->sizes.size(), levels->maxError, levels->seconds);
+        }
         std::printf("file %s, time %.2f s\n", formatBytes(summary.fileBytes).c_str(), summary.seconds);
         if (choice) {
             std::printf("max error %g: map error p99 %.4g (max %.4g) on the pilot tiles, %s\n", maxError,

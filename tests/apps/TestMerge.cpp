@@ -137,3 +137,37 @@ TEST_CASE("dsm pack: several maps in one image set, listed by dsm info and read 
     r = runDsm("pack '" + a + "' '" + b + "' -o '" + set + "' --names key");
     CHECK(r.code == 2);
 }
+
+TEST_CASE("dsm mipmap and \"mipmap\": true write the levels; lookups with a footprint read them", "[apps][mipmap]")
+{
+    const std::string plainScene = tmpPath("mip-plain.json"), mipScene = tmpPath("mip-levels.json");
+    writeText(plainScene, sceneWith(SURFACES));
+    std::string withLevels = sceneWith(SURFACES);
+    withLevels.replace(withLevels.find("\"map\": {"), 8, "\"map\": {\"mipmap\": true, ");
+    writeText(mipScene, withLevels);
+    const std::string plain = tmpPath("mip-plain.dtex"), baked = tmpPath("mip-baked.dtex"),
+                      made = tmpPath("mip-made.dtex");
+    REQUIRE(runDsm("bake '" + plainScene + "' -o '" + plain + "' -q").code == 0);
+    RunResult r = runDsm("bake '" + mipScene + "' -o '" + baked + "'");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK(r.out.find("mip-mapped: 6 levels") != std::string::npos); // 32, 16, 8, 4, 2, 1
+    r = runDsm("mipmap '" + plain + "' -o '" + made + "'");
+    REQUIRE(r.code == 0);
+    const nlohmann::json info = nlohmann::json::parse(runDsm("info '" + baked + "' --json").out);
+    REQUIRE(info["images"].size() == 6);
+    CHECK(info["images"][0]["name"] == "level 0");
+    CHECK(info["images"][5]["name"] == "level 5");
+    // Level 0 is the map: without a footprint, the same lookups.
+    const std::string point = " --world 0.3 1.0 0.2 --bias 0";
+    CHECK(runDsm("lookup '" + baked + "'" + point).out == runDsm("lookup '" + plain + "'" + point).out);
+    // A footprint of a quarter of the map averages over the quad's edge: not the point's own value.
+    CHECK(runDsm("lookup '" + baked + "'" + point + " --footprint 1").out !=
+          runDsm("lookup '" + plain + "'" + point).out);
+    CHECK(runDsm("lookup '" + plain + "'" + point + " --footprint 1").out == runDsm("lookup '" + plain + "'" + point).out);
+    // The same levels either way (the files differ only in the names they record).
+    for (const char* footprint : {" --footprint 0.3", " --footprint 1", " --footprint 3"}) {
+        CHECK(runDsm("lookup '" + baked + "'" + point + footprint).out ==
+              runDsm("lookup '" + made + "'" + point + footprint).out);
+    }
+}
