@@ -1,6 +1,12 @@
 // DTEX benchmarks: lookups per second (point and 3x3, warm and cold cache, coherent and
 // random), and writer throughput in MB/s. Built with -DDSM_BUILD_BENCH=ON.
 //
+// `dsm_bench_io --mipmap [--runs=N] [--seconds=S]` prints random lookups per second on one
+// thread at footprints of 1, 4, 16 and 64 base pixels (radius): the base map with a box
+// filter as wide as the footprint (what a lookup without levels must do), and the mip-mapped
+// map (dsm mipmap of it, epsilon 0.01) with a width-2 triangle and LookupOptions::footprint,
+// and the difference between the two values (mean absolute, over the points).
+//
 // `dsm_bench_io --scaling [--runs=N] [--seconds=S] [--map=FILE.dtex]` instead prints a table:
 // per-thread lookup rates on 1 and 2 threads for point and 3x3 lookups, random, coherent and
 // render-shaped (camera-ordered points, below), each for the library and for a baseline (the
@@ -17,6 +23,7 @@
 
 #include "io/DeepShadowMap.h"
 #include "io/DtexWriter.h"
+#include "io/MipMap.h"
 
 #include <benchmark/benchmark.h>
 
@@ -587,11 +594,69 @@ int runScaling(int runs, double seconds, const std::string& extraMap)
     return 0;
 }
 
+int runMipMap(int runs, double seconds)
+{
+    const std::string mipPath = benchPath("mip.dtex");
+    const auto made = std::chrono::steady_clock::now();
+    MipMapOptions options;
+    options.durable = false;
+    options.epsilon = 0.01f; // the map is lossless: at epsilon 0 every level would be as large as it
+    const MipMapSummary summary = writeMipMap(mapPath(), mipPath, options);
+    std::printf("mip-mapped the %d^2 map (%d nodes a pixel) in %.2f s: %zu levels, %.1f MB\n", SIZE, NODES,
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - made).count(), summary.sizes.size(),
+                double(summary.fileBytes) / 1e6);
+    const DeepShadowMap base(mapPath()), mip(mipPath);
+    const std::vector<Vec3> points = randomPoints(7);
+    // Lookups per second of one kind, median of the runs, and the values of one pass.
+    auto rate = [&](const DeepShadowMap& map, const LookupOptions& lookup, std::vector<float>& values) {
+        LookupContext context;
+        values.assign(points.size(), 0.0f);
+        for (std::size_t k = 0; k < points.size(); ++k) { // warm, and the values
+            values[k] = map.visibility(points[k], lookup, context);
+        }
+        std::vector<double> rates;
+        for (int r = 0; r < runs; ++r) {
+            std::size_t n = 0;
+            float sink = 0.0f;
+            const auto start = std::chrono::steady_clock::now();
+            double elapsed = 0.0;
+            while (elapsed < seconds) {
+                for (int k = 0; k < 1024; ++k, ++n) {
+                    sink += map.visibility(points[n % points.size()], lookup, context);
+                }
+                elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            }
+            benchmark::DoNotOptimize(sink);
+            rates.push_back(double(n) / elapsed);
+        }
+        std::sort(rates.begin(), rates.end());
+        return rates[rates.size() / 2];
+    };
+    std::printf("%-10s %16s %16s %8s %14s\n", "footprint", "box, no levels", "mip-mapped", "ratio", "mean |diff|");
+    for (const double footprint : {1.0, 4.0, 16.0, 64.0}) {
+        LookupOptions wide;
+        wide.filter = PixelFilter(FilterType::Box, 2.0 * footprint);
+        LookupOptions levels;
+        levels.filter = PixelFilter(FilterType::Triangle, 2.0);
+        levels.footprint = footprint; // identity matrices: world units are pixels
+        std::vector<float> a, b;
+        const double withoutLevels = rate(base, wide, a), withLevels = rate(mip, levels, b);
+        double difference = 0.0;
+        for (std::size_t k = 0; k < a.size(); ++k) {
+            difference += std::abs(double(a[k]) - double(b[k]));
+        }
+        std::printf("%-10.0f %14.2f M/s %14.2f M/s %8.1f %14.4f\n", footprint, withoutLevels / 1e6,
+                    withLevels / 1e6, withLevels / withoutLevels, difference / double(a.size()));
+    }
+    std::remove(mipPath.c_str());
+    return 0;
+}
+
 } // namespace
 
 int main(int argc, char** argv)
 {
-    bool scaling = false;
+    bool scaling = false, mipmap = false;
     int runs = 5;
     double seconds = 0.3;
     std::string extraMap;
@@ -599,6 +664,8 @@ int main(int argc, char** argv)
     for (int a = 0; a < argc; ++a) {
         if (std::strcmp(argv[a], "--scaling") == 0) {
             scaling = true;
+        } else if (std::strcmp(argv[a], "--mipmap") == 0) {
+            mipmap = true;
         } else if (std::strncmp(argv[a], "--runs=", 7) == 0) {
             runs = std::atoi(argv[a] + 7);
         } else if (std::strncmp(argv[a], "--seconds=", 10) == 0) {
@@ -611,6 +678,9 @@ int main(int argc, char** argv)
     }
     if (scaling) {
         return runScaling(runs, seconds, extraMap);
+    }
+    if (mipmap) {
+        return runMipMap(runs, seconds);
     }
     int n = static_cast<int>(rest.size());
     benchmark::Initialize(&n, rest.data());
