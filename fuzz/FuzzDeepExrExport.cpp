@@ -6,6 +6,7 @@
 #include "core/Error.h"
 #include "io/DeepShadowMap.h"
 
+#include "FuzzMapUtil.h"
 #include "FuzzUtil.h"
 
 #include <ImfCheckFile.h>
@@ -23,14 +24,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     const std::string exr = "/tmp/dsm-fuzz-exr-out-" + std::to_string(::getpid()) + ".exr";
     try {
-        dsm::DeepShadowMapOptions options;
-        options.cacheBytes = 1 << 20;
-        const dsm::DeepShadowMap map(path, options);
-        if (std::int64_t(map.width()) * map.height() > 64 * 64) {
-            return 0; // large legal maps export slowly; their pixels are the same code
+        const std::unique_ptr<dsm::DeepShadowMap> map = dsm::fuzz::smallValidMap(path);
+        if (!map) {
+            return 0;
         }
-        map.validateAllTiles();
-        dsm::exportDeepExr(map, exr);
+        dsm::exportDeepExr(*map, exr);
         if (Imf::checkOpenEXRFile(exr.c_str())) {
             std::fprintf(stderr, "dsm export wrote a deep EXR that OpenEXR's checker refuses\n");
             std::abort();

@@ -7,6 +7,7 @@
 #include "io/DeepShadowMap.h"
 #include "io/MapMerge.h"
 
+#include "FuzzMapUtil.h"
 #include "FuzzUtil.h"
 
 #include <cmath>
@@ -23,14 +24,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     const std::string out = "/tmp/dsm-fuzz-merge-out-" + std::to_string(::getpid()) + ".dtex";
     try {
-        {
-            dsm::DeepShadowMapOptions options;
-            options.cacheBytes = 1 << 20;
-            const dsm::DeepShadowMap map(path, options);
-            if (std::int64_t(map.width()) * map.height() > 64 * 64) {
-                return 0; // large legal maps merge slowly; their pixels are the same code
-            }
-            map.validateAllTiles(); // the merge reads every pixel: refuse what the reader refuses
+        if (!dsm::fuzz::smallValidMap(path)) {
+            return 0;
         }
         dsm::MapMergeOptions options;
         options.durable = false;

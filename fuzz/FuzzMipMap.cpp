@@ -7,6 +7,7 @@
 #include "io/DeepShadowMap.h"
 #include "io/MipMap.h"
 
+#include "FuzzMapUtil.h"
 #include "FuzzUtil.h"
 
 #include <cstdint>
@@ -22,14 +23,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     const std::string out = "/tmp/dsm-fuzz-mip-out-" + std::to_string(::getpid()) + ".dtex";
     try {
-        {
-            dsm::DeepShadowMapOptions options;
-            options.cacheBytes = 1 << 20;
-            const dsm::DeepShadowMap map(path, options);
-            if (std::int64_t(map.width()) * map.height() > 64 * 64) {
-                return 0; // large legal maps are slow; their pixels are the same code
-            }
-            map.validateAllTiles();
+        if (!dsm::fuzz::smallValidMap(path)) {
+            return 0;
         }
         dsm::MipMapOptions options;
         options.durable = false;

@@ -38,9 +38,9 @@ struct Tap
 
 namespace {
 
-std::shared_ptr<TileSource> openImage(const std::string& path, const std::string& selector)
+std::shared_ptr<TileSource> openImage(const std::string& path, const std::string& selector,
+                                      const std::vector<DtexImageEntry>& images)
 {
-    const std::vector<DtexImageEntry> images = readDtexImages(path);
     if (images.size() == 1 && images[0].offset == 0 && images[0].name.empty()) {
         // A single-image file (or a broken one: its own checks say what is wrong first).
         auto source = std::make_shared<TileSource>(path);
@@ -53,7 +53,13 @@ std::shared_ptr<TileSource> openImage(const std::string& path, const std::string
 } // namespace
 
 DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions& options)
-    : mSource(openImage(path, options.image)), mId(gNextMapId++)
+    : DeepShadowMap(path, options, readDtexImages(path))
+{
+}
+
+DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions& options,
+                             const std::vector<DtexImageEntry>& images)
+    : mSource(openImage(path, options.image, images)), mId(gNextMapId++)
 {
     const DtexHeader& h = mSource->header();
     for (int t = 0; t < mSource->tileCount(); ++t) {
@@ -73,7 +79,6 @@ DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions
     mCache = std::make_unique<TileCache>(mSource, budget);
     // A mip-mapped file (io/MipMap.h) opened at level 0: its levels come with it.
     if (options.image.empty() || options.image == "0" || options.image == mipLevelName(0)) {
-        const std::vector<DtexImageEntry> images = readDtexImages(path);
         bool mipmapped = images.size() > 1;
         for (std::size_t k = 0; k < images.size() && mipmapped; ++k) {
             mipmapped = images[k].name == mipLevelName(static_cast<int>(k));
@@ -81,7 +86,7 @@ DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions
         for (std::size_t k = 1; mipmapped && k < images.size(); ++k) {
             DeepShadowMapOptions level;
             level.image = mipLevelName(static_cast<int>(k));
-            mLevels.push_back(std::make_unique<DeepShadowMap>(path, level));
+            mLevels.push_back(std::unique_ptr<DeepShadowMap>(new DeepShadowMap(path, level, images)));
         }
     }
     mWidth = static_cast<int>(h.width);

@@ -194,6 +194,10 @@ private:
     [[gnu::noinline]] const DeepTile* fetchTile(int tileIndex, LookupContext& context) const;
     void evaluatePixelInImage(int i, int j, double z, float* out, LookupContext& context) const;
     void bindContext(LookupContext& context) const;
+    // Opens image options.image of @a images, the file's image table (read once for a
+    // mip-mapped map and all its levels).
+    DeepShadowMap(const std::string& path, const DeepShadowMapOptions& options,
+                  const std::vector<DtexImageEntry>& images);
     static LookupContext& threadContext();
 
     std::shared_ptr<TileSource> mSource;

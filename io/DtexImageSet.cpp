@@ -242,7 +242,8 @@ void writeDtexImageSet(const std::string& output, const std::vector<std::pair<st
         if (!names.insert(name).second) {
             DSM_THROW(ValueError, "image name '" << name << "' is given twice");
         }
-        if (readDtexImages(path).size() != 1 || readDtexImages(path)[0].offset != 0) {
+        const std::vector<DtexImageEntry> inside = readDtexImages(path);
+        if (inside.size() != 1 || !inside[0].name.empty()) {
             DSM_THROW(ValueError, path << " is itself an image set; give its images as separate files");
         }
         const TileSource source(path); // a valid single-image map, checked in full

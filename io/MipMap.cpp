@@ -41,12 +41,10 @@ struct LevelFiles
 MipMapSummary writeMipMap(const std::string& input, const std::string& output, const MipMapOptions& options)
 {
     const auto start = std::chrono::steady_clock::now();
-    DeepShadowMapOptions open;
-    open.image = "0";
-    const DeepShadowMap map(input, open);
     if (readDtexImages(input).size() != 1) {
         DSM_THROW(ValueError, input << " is an image set; give one map (dsm pack and dsm mipmap take single maps)");
     }
+    const DeepShadowMap map(input);
     const DtexHeader& h = map.header();
     const float epsilon = options.epsilon >= 0.0f ? options.epsilon : h.epsilon;
     if (!std::isfinite(epsilon)) {
