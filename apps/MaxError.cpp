@@ -475,6 +475,10 @@ MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const Expl
     if (!(maxError > 0.0 && maxError <= 0.5)) {
         DSM_THROW(ValueError, "max error is " << maxError << "; expected a value in (0, 0.5]");
     }
+    if (scene.light.type == LightType::Point) {
+        // Its probes and pilot tiles are of one image; a point light's map has six.
+        DSM_THROW(SceneError, scene.path << ": max_error (choosing the knobs from pilot tiles) is not available for point lights yet");
+    }
     MaxErrorChoice choice;
     choice.requested = maxError;
     BakeSettings base = scene.settings;

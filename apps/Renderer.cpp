@@ -86,15 +86,17 @@ public:
         const LightDesc& d = mScene.light;
         towardsLight = d.type == LightType::Directional ? normalize(d.from - d.to) : normalize(d.from - p);
         // The map's own matrices decide where it covers; the scene's light when tracing.
+        // A point light's map and traced light are in the face the point falls in.
         double rx, ry, depth;
         bool valid;
-        int width, height;
+        int width, height, face;
         if (mSettings.shadows == ShadowMode::Dsm) {
             const RasterPoint r = mMap->worldToRaster(p);
-            rx = r.x, ry = r.y, depth = r.depth, valid = r.valid;
-            width = mMap->width(), height = mMap->height();
+            rx = r.x, ry = r.y, depth = r.depth, valid = r.valid, face = r.face;
+            width = mMap->cubeFace(face).width(), height = mMap->cubeFace(face).height();
         } else {
-            const LightProjection& lp = mTraced.light();
+            face = mTraced.faceOf(p);
+            const LightProjection& lp = mTraced.light(face);
             const auto r = lp.project(p);
             rx = r.x, ry = r.y, depth = r.depth, valid = r.valid;
             width = lp.width(), height = lp.height();
@@ -126,7 +128,7 @@ public:
         }
         float v[3];
         mTraced.visibility(rx, ry, depth, mSettings.raytraceBias, w.tracer.get(), w.marcher.get(), w.builder, w.shadow,
-                           v);
+                           v, face);
         for (int c = 0; c < 3; ++c) {
             out[c] = v[c];
         }

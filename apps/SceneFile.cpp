@@ -180,11 +180,48 @@ bool isAuto(const Value& v, const char* key)
     return !v.has(key) || (v.at(key).raw().is_string() && v.at(key).raw().get<std::string>() == "auto");
 }
 
+// near and far, omitted or "auto": fitted.
+void parseDepthRange(const Value& v, LightDesc& light, LightFitParts& fit)
+{
+    fit.nearDepth = isAuto(v, "near");
+    fit.farDepth = isAuto(v, "far");
+    if (!fit.nearDepth) {
+        light.nearDepth = v.at("near").number(0.0, INFINITY, ">= 0");
+    }
+    if (!fit.farDepth) {
+        light.farDepth = v.at("far").number(0.0, INFINITY, "> near");
+    }
+    if (fit.farDepth && !fit.nearDepth && light.farDepth <= light.nearDepth) {
+        light.farDepth = 2.0 * light.nearDepth + 1.0; // a placeholder past near until fitted
+    }
+}
+
+// A point light shines every way: a position, a depth range and the faces' overlap.
+LightDesc parsePointLight(const Value& v, LightFitParts& fit)
+{
+    v.onlyKeys({"type", "from", "near", "far", "overlap"});
+    LightDesc light;
+    light.type = LightType::Point;
+    light.from = v.at("from").vec3();
+    if (v.has("overlap")) {
+        light.cubeOverlap = static_cast<int>(v.at("overlap").integer(0, 1024));
+    }
+    parseDepthRange(v, light, fit);
+    if (!(light.nearDepth >= 0.0 && light.farDepth > light.nearDepth)) {
+        v.fail("the light's depth range is near " + std::to_string(light.nearDepth) + ", far " +
+               std::to_string(light.farDepth) + "; expected 0 <= near < far");
+    }
+    return light;
+}
+
 LightDesc parseLight(const Value& v, LightFitParts& fit)
 {
-    v.onlyKeys({"type", "from", "to", "up", "size", "fov", "near", "far"});
     LightDesc light;
     const std::string type = v.has("type") ? v.at("type").string() : "directional";
+    if (type == "point") {
+        return parsePointLight(v, fit);
+    }
+    v.onlyKeys({"type", "from", "to", "up", "size", "fov", "near", "far"});
     // Omitted or "auto": fitted to the objects (placeholders until then keep the checks below).
     if (type == "directional") {
         light.type = LightType::Directional;
@@ -212,7 +249,7 @@ LightDesc parseLight(const Value& v, LightFitParts& fit)
             light.fov = v.at("fov").number(1e-6, 179.999, "in (0, 180) degrees");
         }
     } else {
-        v.at("type").fail("unknown light type \"" + type + "\"; expected \"directional\" or \"spot\"");
+        v.at("type").fail("unknown light type \"" + type + "\"; expected \"directional\", \"spot\" or \"point\"");
     }
     light.from = v.at("from").vec3();
     light.to = v.at("to").vec3();
@@ -227,17 +264,7 @@ LightDesc parseLight(const Value& v, LightFitParts& fit)
         const double len = length(view);
         light.up = len > 0.0 && std::abs(view.z) > 0.999 * len ? Vec3(0, 1, 0) : Vec3(0, 0, 1);
     }
-    fit.nearDepth = isAuto(v, "near");
-    fit.farDepth = isAuto(v, "far");
-    if (!fit.nearDepth) {
-        light.nearDepth = v.at("near").number(0.0, INFINITY, ">= 0");
-    }
-    if (!fit.farDepth) {
-        light.farDepth = v.at("far").number(0.0, INFINITY, "> near");
-    }
-    if (fit.farDepth && !fit.nearDepth && light.farDepth <= light.nearDepth) {
-        light.farDepth = 2.0 * light.nearDepth + 1.0; // a placeholder past near until fitted
-    }
+    parseDepthRange(v, light, fit);
     try {
         LightProjection check(light, 1, 1); // from == to, parallel up, near >= far
     } catch (const ValueError& e) {
@@ -288,11 +315,15 @@ void parseMap(const Value& v, Scene& scene)
     }
     if (v.has("resolution")) {
         const Value r = v.at("resolution");
-        if (!r.raw().is_array() || r.raw().size() != 2) {
-            r.fail("expected [width, height], got " + describe(r.raw()));
+        if (r.raw().is_number()) { // N: N x N (a point light's faces)
+            s.width = s.height = r.integer(1, 1 << 16);
+        } else {
+            if (!r.raw().is_array() || r.raw().size() != 2) {
+                r.fail("expected [width, height] or one number for a square map, got " + describe(r.raw()));
+            }
+            s.width = r.at(std::size_t(0)).integer(1, 1 << 16);
+            s.height = r.at(std::size_t(1)).integer(1, 1 << 16);
         }
-        s.width = r.at(std::size_t(0)).integer(1, 1 << 16);
-        s.height = r.at(std::size_t(1)).integer(1, 1 << 16);
     }
     if (v.has("samples")) {
         const Value n = v.at("samples");
@@ -686,7 +717,11 @@ LightDesc Scene::lightFor(int width, int height) const
 std::vector<std::string> Scene::objectsOutsideLight(int width, int height) const
 {
     std::vector<std::string> lines;
-    const LightProjection projection(lightFor(width, height), width, height);
+    // A point light takes in every direction (its extents have no width): only depth can
+    // leave an object out, and any face's projection says so.
+    const LightDesc fitted = lightFor(width, height);
+    const LightProjection projection(fitted.type == LightType::Point ? cubeFaceLight(fitted, 0, width) : fitted, width,
+                                     height);
     std::vector<bool> partly;
     for (const ObjectExtent& o : objectExtents) {
         partly.push_back(windowCover(projection, o.extent) == WindowCover::Partly);
@@ -737,6 +772,22 @@ Scene parseScene(const std::string& text, const std::string& path, const std::st
     }
     if (top.has("map")) {
         parseMap(top.at("map"), scene);
+    }
+    if (scene.light.type == LightType::Point) {
+        const BakeSettings& s = scene.settings;
+        if (s.width != s.height) {
+            DSM_THROW(SceneError, path << ": map.resolution: a point light's cube faces are square; give one number, not "
+                                       << s.width << " x " << s.height);
+        }
+        if (s.width <= 2 * scene.light.cubeOverlap) {
+            DSM_THROW(SceneError, path << ": light.overlap: faces of " << s.width << " pixels cannot reach "
+                                       << scene.light.cubeOverlap << " pixels past their edges; expected an overlap below "
+                                       << (s.width + 1) / 2);
+        }
+        if (scene.mipmap) {
+            DSM_THROW(SceneError, path << ": map.mipmap: levels of a point light's cube faces are not made yet; "
+                                       << "bake without \"mipmap\"");
+        }
     }
     if (top.has("objects")) {
         const Value objects = top.at("objects");

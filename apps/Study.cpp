@@ -89,6 +89,10 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     if (options.outputDir.empty()) {
         DSM_THROW(ValueError, "the study needs an output folder (-o DIR)");
     }
+    if (scene.light.type == LightType::Point) {
+        // Its probes and pilot tiles are of one image; a point light's map has six.
+        DSM_THROW(SceneError, scene.path << ": dsm study is not available for point lights yet");
+    }
     if (options.referenceSamples < 1 || options.referenceSamples > 64 || options.referenceStepDivisor < 1 ||
         options.probes < 10) {
         DSM_THROW(ValueError, "study options out of range: reference samples " << options.referenceSamples

@@ -11,14 +11,24 @@ TracedLight::TracedLight(const Scene& scene, int width, int height)
 {
     mClip = rayStartBounds(scene.surfaces.get(), scene.volumes.get(), mClipLo, mClipHi);
     const LightDesc light = scene.lightFor(width, height);
-    mLight = LightProjection(light, width, height, LightProjection::chooseDepthOrigin(light, mClipLo, mClipHi));
+    mPoint = light.type == LightType::Point;
+    mFrom = light.from;
+    for (int f = 0; f < (mPoint ? CUBE_FACES : 1); ++f) {
+        const LightDesc face = mPoint ? cubeFaceLight(light, f, width) : light;
+        mFaces.emplace_back(face, width, height, LightProjection::chooseDepthOrigin(face, mClipLo, mClipHi));
+    }
+}
+
+int TracedLight::faceOf(const Vec3& p) const
+{
+    return mPoint ? cubeFaceOf(p - mFrom) : 0;
 }
 
 void TracedLight::visibility(double rx, double ry, double depth, double bias, SurfaceHitTracer* tracer,
                              VolumeMarcher* marcher, VolumeTransmittanceBuilder& builder,
-                             TransmittanceFunction& scratch, float* out) const
+                             TransmittanceFunction& scratch, float* out, int face) const
 {
-    Ray ray = mLight.ray(rx, ry);
+    Ray ray = light(face).ray(rx, ry);
     if (mClip) {
         ray.clipToBox(mClipLo, mClipHi);
     }

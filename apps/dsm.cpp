@@ -528,6 +528,9 @@ int runBake(const BakeOptions& o)
         if (levels) {
             j["mipmap_levels"] = levels->sizes.size();
         }
+        if (light.type == LightType::Point) {
+            j["cube_faces"] = CUBE_FACES; // the resolution is each face's
+        }
         if (scene.volumes) {
             j["volume_step"] = s.volumeStep;
             j["volume_steps"] = s.volumeSteps.empty() ? json(nullptr) : json(s.volumeSteps);
@@ -540,8 +543,9 @@ int runBake(const BakeOptions& o)
         }
         std::cout << j.dump() << "\n";
     } else if (!o.quiet) {
-        std::printf("baked %s: %d x %d, %d channel%s\n", o.output.c_str(), summary.width, summary.height,
-                    summary.channels, summary.channels > 1 ? "s" : "");
+        std::printf("baked %s: %s%d x %d, %d channel%s\n", o.output.c_str(),
+                    light.type == LightType::Point ? "a point light's 6 cube faces of " : "", summary.width,
+                    summary.height, summary.channels, summary.channels > 1 ? "s" : "");
         if (scene.lightFit.any()) {
             std::printf("light fitted to the objects: %s\n", describeFit(light, scene.lightFit).c_str());
         }
@@ -1189,17 +1193,29 @@ int runRender(const RenderArgs& a)
                     static_cast<unsigned long long>(stats.shadingPoints));
     }
     if (map) {
-        const TileCache::Stats cs = map->cache().stats();
+        // A point light's map: all six faces' caches together.
+        TileCache::Stats cs;
+        int tiles = 0;
+        std::size_t budget = 0;
+        for (int f = 0; f < (map->isCubeMap() ? CUBE_FACES : 1); ++f) {
+            const DeepShadowMap& face = map->cubeFace(f);
+            const TileCache::Stats fs = face.cache().stats();
+            cs.loads += fs.loads;
+            cs.evictions += fs.evictions;
+            cs.bytes += fs.bytes;
+            tiles += face.source().tileCount();
+            budget += face.cache().budget();
+        }
         summary["map_tiles"] = {{"decodes", cs.loads},
-                                {"tiles", map->source().tileCount()},
+                                {"tiles", tiles},
                                 {"evictions", cs.evictions},
                                 {"cache_bytes", cs.bytes},
-                                {"cache_budget", map->cache().budget()}};
+                                {"cache_budget", budget}};
         if (!a.json) {
             std::printf("map tiles: %llu decodes of %d tiles, %llu evictions, cache %.1f of %.1f MiB\n",
-                        static_cast<unsigned long long>(cs.loads), map->source().tileCount(),
+                        static_cast<unsigned long long>(cs.loads), tiles,
                         static_cast<unsigned long long>(cs.evictions), static_cast<double>(cs.bytes) / 1048576.0,
-                        static_cast<double>(map->cache().budget()) / 1048576.0);
+                        static_cast<double>(budget) / 1048576.0);
         }
     }
     if (a.compare) {

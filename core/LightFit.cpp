@@ -18,7 +18,9 @@ constexpr double DEGREES = 180.0 / 3.14159265358979323846;
 } // namespace
 
 LightExtent::LightExtent(const LightDesc& light)
-    : mType(light.type), mWorldToCamera(LightProjection::worldToCamera(light)),
+    : mType(light.type),
+      mWorldToCamera(light.type == LightType::Point ? Matrix4::translate(-light.from)
+                                                    : LightProjection::worldToCamera(light)),
       mLo{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()},
       mHi{-std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()},
       mMinDepth(std::numeric_limits<double>::infinity()), mMaxDepth(-std::numeric_limits<double>::infinity())
@@ -33,6 +35,21 @@ void LightExtent::add(const Vec3& world, double radius)
     }
     const double r = std::abs(radius);
     ++mPoints;
+    if (mType == LightType::Point) {
+        // The depth in the face the point falls in: its largest coordinate off the light
+        // (which a ball of radius r changes by at most r). Nothing is outside a point light.
+        const double depth = std::max({std::abs(c.x), std::abs(c.y), std::abs(c.z)});
+        mMaxDepth = std::max(mMaxDepth, depth + r);
+        mMinPointDepth = std::min(mMinPointDepth, depth - r);
+        mBoxLo = Vec3(std::min(mBoxLo.x, c.x - r), std::min(mBoxLo.y, c.y - r), std::min(mBoxLo.z, c.z - r));
+        mBoxHi = Vec3(std::max(mBoxHi.x, c.x + r), std::max(mBoxHi.y, c.y + r), std::max(mBoxHi.z, c.z + r));
+        updatePointMinDepth();
+        for (int a = 0; a < 2; ++a) {
+            mLo[a] = std::min(mLo[a], 0.0);
+            mHi[a] = std::max(mHi[a], 0.0);
+        }
+        return;
+    }
     mMinDepth = std::min(mMinDepth, c.z - r);
     mMaxDepth = std::max(mMaxDepth, c.z + r);
     double x0 = c.x - r, x1 = c.x + r, y0 = c.y - r, y1 = c.y + r;
@@ -64,6 +81,23 @@ void LightExtent::merge(const LightExtent& other)
     }
     mMinDepth = std::min(mMinDepth, other.mMinDepth);
     mMaxDepth = std::max(mMaxDepth, other.mMaxDepth);
+    if (mType == LightType::Point) {
+        mMinPointDepth = std::min(mMinPointDepth, other.mMinPointDepth);
+        mBoxLo = Vec3(std::min(mBoxLo.x, other.mBoxLo.x), std::min(mBoxLo.y, other.mBoxLo.y),
+                      std::min(mBoxLo.z, other.mBoxLo.z));
+        mBoxHi = Vec3(std::max(mBoxHi.x, other.mBoxHi.x), std::max(mBoxHi.y, other.mBoxHi.y),
+                      std::max(mBoxHi.z, other.mBoxHi.z));
+        updatePointMinDepth();
+    }
+}
+
+void LightExtent::updatePointMinDepth()
+{
+    // The nearest depth of any point in the box around the points (which holds the objects
+    // whose vertices they are: a large quad's middle can be far nearer than its corners): the
+    // largest of the box's gaps to the light along the axes, 0 when it holds the light.
+    auto gap = [](double lo, double hi) { return lo > 0.0 ? lo : hi < 0.0 ? -hi : 0.0; };
+    mMinDepth = std::max({gap(mBoxLo.x, mBoxHi.x), gap(mBoxLo.y, mBoxHi.y), gap(mBoxLo.z, mBoxHi.z)});
 }
 
 LightDesc fitLight(const LightDesc& light, const LightFitParts& parts, const LightExtent& extent, int width,
@@ -96,6 +130,21 @@ LightDesc fitLight(const LightDesc& light, const LightFitParts& parts, const Lig
             const double t = (1.0 + MARGIN) * std::max(hw * narrow / w, hh * narrow / h);
             fitted.fov = std::min(MAX_FITTED_FOV, 2.0 * std::atan(t) * DEGREES);
         }
+    }
+    if (light.type == LightType::Point) {
+        // Depths are each face's: at most the largest coordinate off the light, and at least
+        // that over the face's tangent in the overlap, where a face sees its neighbour's part.
+        const int faceSize = std::min(width, height);
+        const double t = faceSize > 2 * light.cubeOverlap ? cubeFaceTangent(faceSize, light.cubeOverlap) : 1.0;
+        const double pad = MARGIN * (extent.maxDepth() - extent.minDepth()) + 1e-6 * std::abs(extent.maxDepth());
+        if (parts.nearDepth) {
+            const double nearest = (extent.minDepth() - pad) / t;
+            fitted.nearDepth = nearest > 0.0 ? nearest : std::max(0.5 * extent.minDepth() / t, 1e-6 * extent.maxDepth());
+        }
+        if (parts.farDepth) {
+            fitted.farDepth = std::max(extent.maxDepth() + pad, fitted.nearDepth + std::max(pad, 1e-6));
+        }
+        return fitted;
     }
     if (parts.nearDepth || parts.farDepth) {
         const double depthSpan = extent.maxDepth() - extent.minDepth();
@@ -199,8 +248,8 @@ std::string describeOutside(const LightProjection& light, const LightExtent& ext
         }
     }
     const double scale = std::max({std::abs(extent.minDepth()), std::abs(extent.maxDepth()), 1e-30});
-    if (extent.minDepth() < d.nearDepth - SLACK * scale) {
-        add("starts ", d.nearDepth - extent.minDepth(), " before near (", d.nearDepth, ")");
+    if (extent.minPointDepth() < d.nearDepth - SLACK * scale) {
+        add("starts ", d.nearDepth - extent.minPointDepth(), " before near (", d.nearDepth, ")");
     }
     if (extent.maxDepth() > d.farDepth + SLACK * scale) {
         add("ends ", extent.maxDepth() - d.farDepth, " beyond far (", d.farDepth, ")");

@@ -27,7 +27,10 @@ struct LightFitParts
 ///
 /// Directional: the range of x and y (world units off the light's axis). Spot: the range of
 /// x / z and y / z (tangents off its axis) of the points in front of the light; points at or
-/// behind its plane are counted in behind(). Both: the nearest and farthest depth z.
+/// behind its plane are counted in behind(). Both: the nearest and farthest depth z. Point:
+/// depth is the largest coordinate off the light (the depth in the cube face the point falls
+/// in), the nearest taken over the box around the points (the objects between them can be
+/// nearer than any of them), and every point is inside (the ranges across are 0).
 class LightExtent
 {
 public:
@@ -50,6 +53,10 @@ public:
     double halfWidth() const { return std::max(-mLo[0], mHi[0]) + 0.0; } // + 0: never -0
     double halfHeight() const { return std::max(-mLo[1], mHi[1]) + 0.0; }
     double minDepth() const { return mMinDepth; }
+    /// The nearest depth of the points themselves: minDepth(), but for a point light, whose
+    /// minDepth() is the box bound (nearer than any point when the box holds the light: a
+    /// shell around it), the nearest point's. Where an object surely starts.
+    double minPointDepth() const { return mType == LightType::Point ? mMinPointDepth : mMinDepth; }
     double maxDepth() const { return mMaxDepth; }
 
 private:
@@ -58,6 +65,10 @@ private:
     double mLo[2], mHi[2];
     double mMinDepth, mMaxDepth;
     std::size_t mPoints = 0, mBehind = 0;
+    // Point: the box around the points (balls), light at the origin, and its nearest depth.
+    Vec3 mBoxLo{INFINITY, INFINITY, INFINITY}, mBoxHi{-INFINITY, -INFINITY, -INFINITY};
+    double mMinPointDepth = INFINITY;
+    void updatePointMinDepth();
 };
 
 /// @brief @a light with the parts @a parts names fitted to @a extent for a width x height map.
@@ -67,7 +78,9 @@ private:
 /// - A spot fov takes in every point in front of the light, 5% wider in tangent, at most 170
 ///   degrees (points behind the light cannot be taken in; describeOutside() says so).
 /// - near and far take in every depth with a margin of 5% of the scene's larger extent
-///   (across or in depth); near stays >= 0 (a spot's > 0).
+///   (across or in depth); near stays >= 0 (a spot's > 0). A point light's near is divided
+///   by its faces' tangent (cubeFaceTangent), for the overlap where a face sees its
+///   neighbour's objects at smaller depths.
 /// @throw ValueError if the extent is empty, or fitting the window or fov finds no extent
 ///        across the light (all points on its axis)
 LightDesc fitLight(const LightDesc& light, const LightFitParts& parts, const LightExtent& extent, int width,

@@ -12,7 +12,55 @@ namespace dsm {
 
 const char* toString(LightType type)
 {
-    return type == LightType::Directional ? "directional" : "spot";
+    return type == LightType::Directional ? "directional" : type == LightType::Spot ? "spot" : "point";
+}
+
+const char* cubeFaceName(int face)
+{
+    static const char* const NAMES[CUBE_FACES] = {"+x", "-x", "+y", "-y", "+z", "-z"};
+    return face >= 0 && face < CUBE_FACES ? NAMES[face] : "?";
+}
+
+Vec3 cubeFaceAxis(int face)
+{
+    const double s = face % 2 == 0 ? 1.0 : -1.0;
+    return face / 2 == 0 ? Vec3(s, 0, 0) : face / 2 == 1 ? Vec3(0, s, 0) : Vec3(0, 0, s);
+}
+
+int cubeFaceOf(const Vec3& d)
+{
+    const double ax = std::abs(d.x), ay = std::abs(d.y), az = std::abs(d.z);
+    if (ax >= ay && ax >= az) {
+        return d.x >= 0.0 ? 0 : 1;
+    }
+    if (ay >= az) {
+        return d.y >= 0.0 ? 2 : 3;
+    }
+    return d.z >= 0.0 ? 4 : 5;
+}
+
+double cubeFaceTangent(int resolution, int overlap)
+{
+    return double(resolution) / double(resolution - 2 * overlap);
+}
+
+LightDesc cubeFaceLight(const LightDesc& point, int face, int resolution)
+{
+    if (point.cubeOverlap < 0 || resolution <= 2 * point.cubeOverlap) {
+        DSM_THROW(ValueError, "a point light's faces of " << resolution << " pixels cannot reach " << point.cubeOverlap
+                                                          << " pixels past their edges: expected a resolution above "
+                                                          << 2 * point.cubeOverlap << " and an overlap >= 0");
+    }
+    if (face < 0 || face >= CUBE_FACES) {
+        DSM_THROW(ValueError, "cube face " << face << " does not exist: expected 0 to 5");
+    }
+    LightDesc d = point;
+    d.type = LightType::Spot;
+    const Vec3 axis = cubeFaceAxis(face);
+    d.to = point.from + axis;
+    d.up = face / 2 == 1 ? Vec3(0, 0, 1) : Vec3(0, 1, 0);
+    d.fov = 2.0 * std::atan(cubeFaceTangent(resolution, point.cubeOverlap)) * 180.0 / 3.14159265358979323846;
+    return d;
 }
 
 Matrix4 LightProjection::worldToCamera(const LightDesc& desc)
@@ -47,6 +95,10 @@ LightProjection::LightProjection(const LightDesc& desc, int width, int height, d
     }
     if (width <= 0 || height <= 0) {
         DSM_THROW(ValueError, "the map resolution is " << width << " x " << height << ", expected positive sizes");
+    }
+    if (desc.type == LightType::Point) {
+        DSM_THROW(ValueError, "a point light has no single projection: each of its six cube faces has one "
+                              "(cubeFaceLight)");
     }
     mWorldToCamera = worldToCamera(desc);
     mCameraToWorld = mWorldToCamera.inverse();

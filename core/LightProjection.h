@@ -13,6 +13,7 @@ namespace dsm {
 enum class LightType {
     Directional, ///< orthographic: parallel rays through a window of a given size
     Spot,        ///< perspective: rays from the light's position within a field of view
+    Point,       ///< every direction: six cube faces, each baked as a square spot light (cubeFaceLight)
 };
 
 const char* toString(LightType type);
@@ -26,9 +27,37 @@ struct LightDesc
     Vec3 up{0, 0, 1};         ///< roughly up in the map; must not be parallel to to - from
     double size[2] = {4, 4};  ///< directional: the window's width and height in world units
     double fov = 45;          ///< spot: full angle in degrees across the shorter image side
-    double nearDepth = 0.01;  ///< depth range of the map along the viewing axis
+    double nearDepth = 0.01;  ///< depth range of the map along the viewing axis (a point light's: each face's)
     double farDepth = 1e4;
+    /// Point: the pixels each cube face reaches past its 90 degrees on every side, so that a
+    /// lookup filter up to this radius near a face's edge stays inside the face's image.
+    int cubeOverlap = 8;
 };
+
+/// The cube faces of a point light, in file order: +x, -x, +y, -y, +z, -z.
+constexpr int CUBE_FACES = 6;
+
+/// "+x", "-x", "+y", "-y", "+z", "-z": the image names of a point light's map.
+const char* cubeFaceName(int face);
+
+/// The unit axis face @a face looks down.
+Vec3 cubeFaceAxis(int face);
+
+/// @brief The face a direction from the light falls in: its dominant axis (ties go to the
+/// earlier face in file order). Lookups into a point light's map read this face.
+int cubeFaceOf(const Vec3& direction);
+
+/// @brief Face @a face of point light @a point for faces of @a resolution pixels a side: a
+/// square spot light at the point's position looking down the face's axis (up: +y for the
+/// x and z faces, +z for the y faces), its fov widened from 90 degrees so that the face's
+/// own 90 degrees span the middle resolution - 2 x cubeOverlap pixels. near and far are the
+/// point's.
+/// @throw ValueError if resolution <= 2 x cubeOverlap, or cubeOverlap < 0
+LightDesc cubeFaceLight(const LightDesc& point, int face, int resolution);
+
+/// The tangent a cube face of @a resolution pixels and @a overlap pixels reaches: 1 for no
+/// overlap (90 degrees), resolution / (resolution - 2 overlap).
+double cubeFaceTangent(int resolution, int overlap);
 
 /// @brief The light's camera and raster transforms for a map of width x height pixels.
 ///
@@ -45,7 +74,8 @@ struct LightDesc
 class LightProjection
 {
 public:
-    /// @throw ValueError if the light has no extent (zero size or fov outside (0, 180)),
+    /// @throw ValueError for a point light (bake its faces: cubeFaceLight), if the light has
+    ///        no extent (zero size or fov outside (0, 180)),
     ///        from == to, up parallel to the view, near/far not 0 <= near < far, or a zero
     ///        resolution, or a non-finite depth origin
     /// @param depthOrigin  subtracted from every depth (see depthOrigin())

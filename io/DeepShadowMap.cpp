@@ -1,6 +1,7 @@
 #include "io/DeepShadowMap.h"
 
 #include "core/Error.h"
+#include "core/LightProjection.h"
 #include "io/MipMap.h"
 
 #include <algorithm>
@@ -50,6 +51,49 @@ std::shared_ptr<TileSource> openImage(const std::string& path, const std::string
     return std::make_shared<TileSource>(path, &images[findDtexImage(images, selector, path)]);
 }
 
+// The centre of projection of a perspective map (where its rows x, y and w of the world to
+// homogeneous raster transform all vanish), and the map's viewing axis (where w grows).
+// @return false when the map is not perspective
+bool perspectiveCentre(const Matrix4& worldToLight, const Matrix4& lightToRaster, Vec3& centre, Vec3& axis)
+{
+    const Matrix4 m = lightToRaster * worldToLight;
+    const auto& r = m.m;
+    const int rows[3] = {0, 1, 3};
+    double a[3][3], b[3];
+    for (int k = 0; k < 3; ++k) {
+        for (int c = 0; c < 3; ++c) {
+            a[k][c] = r[rows[k]][c];
+        }
+        b[k] = -r[rows[k]][3];
+    }
+    auto det3 = [](const double x[3][3]) {
+        return x[0][0] * (x[1][1] * x[2][2] - x[1][2] * x[2][1]) - x[0][1] * (x[1][0] * x[2][2] - x[1][2] * x[2][0]) +
+               x[0][2] * (x[1][0] * x[2][1] - x[1][1] * x[2][0]);
+    };
+    const double det = det3(a);
+    if (!(std::abs(det) > 0.0) || !std::isfinite(det)) {
+        return false;
+    }
+    double solution[3];
+    for (int c = 0; c < 3; ++c) {
+        double x[3][3];
+        for (int k = 0; k < 3; ++k) {
+            for (int cc = 0; cc < 3; ++cc) {
+                x[k][cc] = cc == c ? b[k] : a[k][cc];
+            }
+        }
+        solution[c] = det3(x) / det;
+    }
+    centre = Vec3(solution[0], solution[1], solution[2]);
+    axis = Vec3(r[3][0], r[3][1], r[3][2]);
+    const double len = length(axis);
+    if (!(len > 0.0) || !std::isfinite(len) || !std::isfinite(length(centre))) {
+        return false;
+    }
+    axis = axis * (1.0 / len);
+    return true;
+}
+
 } // namespace
 
 DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions& options)
@@ -87,6 +131,32 @@ DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions
             DeepShadowMapOptions level;
             level.image = mipLevelName(static_cast<int>(k));
             mLevels.push_back(std::unique_ptr<DeepShadowMap>(new DeepShadowMap(path, level, images)));
+        }
+    }
+    // A point light's map opened without naming a face: this map is face +x, the others
+    // come with it.
+    if (options.image.empty() && dsm::isCubeMap(images)) {
+        for (int f = 0; f < CUBE_FACES; ++f) {
+            const DtexHeader* face = &h;
+            if (f > 0) {
+                DeepShadowMapOptions faceOptions;
+                faceOptions.cacheBytes = options.cacheBytes;
+                faceOptions.image = cubeFaceName(f);
+                mFaces.push_back(std::unique_ptr<DeepShadowMap>(new DeepShadowMap(path, faceOptions, images)));
+                face = &mFaces.back()->header();
+                if (face->channels != h.channels) {
+                    DSM_THROW(FormatError, path << ": image \"" << cubeFaceName(f) << "\" of a point light's map has "
+                                                << face->channels << " channels, face +x " << h.channels);
+                }
+            }
+            Vec3 centre;
+            if (!perspectiveCentre(face->worldToLight, face->lightToRaster, centre, mCubeAxes[f])) {
+                DSM_THROW(FormatError, path << ": image \"" << cubeFaceName(f)
+                                            << "\" of a point light's map is not a perspective projection");
+            }
+            if (f == 0) {
+                mCubeCentre = centre;
+            }
         }
     }
     mWidth = static_cast<int>(h.width);
@@ -153,7 +223,67 @@ void DeepShadowMap::bindContext(LookupContext& context) const
     }
 }
 
+int DeepShadowMap::cubeFaceOf(const Vec3& p) const
+{
+    if (mFaces.empty()) {
+        return 0;
+    }
+    const Vec3 d = p - mCubeCentre;
+    int best = 0;
+    double bestScore = -INFINITY;
+    for (int f = 0; f < CUBE_FACES; ++f) {
+        const double score = dot(mCubeAxes[static_cast<std::size_t>(f)], d);
+        if (score > bestScore) { // ties (an edge) go to the earlier face
+            best = f;
+            bestScore = score;
+        }
+    }
+    return best;
+}
+
+const DeepShadowMap& DeepShadowMap::faceFor(const Vec3& p, LookupContext& context, LookupContext*& faceContext) const
+{
+    const int f = cubeFaceOf(p);
+    if (f == 0) {
+        faceContext = &context;
+        return *this;
+    }
+    std::unique_ptr<LookupContext>& c = context.mFaces[static_cast<std::size_t>(f - 1)];
+    if (!c) {
+        c = std::make_unique<LookupContext>();
+    }
+    faceContext = c.get();
+    return *mFaces[static_cast<std::size_t>(f - 1)];
+}
+
+LookupOptions DeepShadowMap::insideFace(const DeepShadowMap& face, const Vec3& p, const LookupOptions& options) const
+{
+    // The point is at least the overlap inside its face's image; a wider filter is narrowed
+    // to its distance to the edge, which is continuous across the edge (both faces' images
+    // reach equally far past it), so the narrowing leaves no seam.
+    const RasterPoint r = face.worldToRasterInImage(p);
+    const double room = std::min({r.x, r.y, face.mWidth - r.x, face.mHeight - r.y});
+    if (!r.valid || options.filter.radius() <= room) {
+        return options;
+    }
+    LookupOptions narrowed = options;
+    const double width = std::max(1e-3, 2.0 * room);
+    narrowed.filter = PixelFilter(options.filter.type(), width, options.filter.gaussianAlpha());
+    return narrowed;
+}
+
 RasterPoint DeepShadowMap::worldToRaster(const Vec3& p) const
+{
+    if (!mFaces.empty()) {
+        const int f = cubeFaceOf(p);
+        RasterPoint r = cubeFace(f).worldToRasterInImage(p);
+        r.face = f;
+        return r;
+    }
+    return worldToRasterInImage(p);
+}
+
+RasterPoint DeepShadowMap::worldToRasterInImage(const Vec3& p) const
 {
     RasterPoint r;
     const Vec3 cam = worldToLight().transformPoint(p);
@@ -174,9 +304,12 @@ RasterPoint DeepShadowMap::worldToRaster(const Vec3& p) const
 
 double DeepShadowMap::selfShadowBias(const Vec3& p, const Vec3* normal, const PixelFilter& lookupFilter) const
 {
+    if (!mFaces.empty() && cubeFaceOf(p) != 0) {
+        return cubeFace(cubeFaceOf(p)).selfShadowBias(p, normal, lookupFilter);
+    }
     // Gradients of raster x, raster y and depth with respect to the world point, by central
     // differences (exact for a directional light's affine map, and to O(h^2) for a spot's).
-    const RasterPoint r = worldToRaster(p);
+    const RasterPoint r = worldToRasterInImage(p);
     if (!r.valid) {
         return 0.0;
     }
@@ -185,7 +318,7 @@ double DeepShadowMap::selfShadowBias(const Vec3& p, const Vec3* normal, const Pi
     Vec3 gx, gy, gz;
     for (int a = 0; a < 3; ++a) {
         const Vec3 e(a == 0 ? h : 0.0, a == 1 ? h : 0.0, a == 2 ? h : 0.0);
-        const RasterPoint hi = worldToRaster(p + e), lo = worldToRaster(p - e);
+        const RasterPoint hi = worldToRasterInImage(p + e), lo = worldToRasterInImage(p - e);
         if (!hi.valid || !lo.valid) {
             return 0.0;
         }
@@ -457,7 +590,7 @@ void DeepShadowMap::lookupWorld(const Vec3& worldPoint, const RasterPoint& rp, c
         // The footprint in this map's pixels, across the light's x axis at the point.
         const auto& m = worldToLight().m;
         const Vec3 across = normalize(Vec3(m[0][0], m[0][1], m[0][2]));
-        const RasterPoint side = worldToRaster(worldPoint + across * options.footprint);
+        const RasterPoint side = worldToRasterInImage(worldPoint + across * options.footprint);
         const double pixels = side.valid ? std::hypot(side.x - rp.x, side.y - rp.y) : 0.0;
         // Level L's filter covers 2^L times the base pixels: the level whose filter fits.
         const double level =
@@ -481,7 +614,7 @@ void DeepShadowMap::lookupWorld(const Vec3& worldPoint, const RasterPoint& rp, c
                     c = std::make_unique<LookupContext>();
                 }
                 const DeepShadowMap& map = *mLevels[static_cast<std::size_t>(l - 1)];
-                map.lookupWorld(worldPoint, map.worldToRaster(worldPoint), plain, *c, v);
+                map.lookupWorld(worldPoint, map.worldToRasterInImage(worldPoint), plain, *c, v);
             };
             levelLookup(below, lower);
             if (above > 0.0) {
@@ -502,14 +635,27 @@ void DeepShadowMap::lookupWorld(const Vec3& worldPoint, const RasterPoint& rp, c
     lookupRaster(rp.x, rp.y, rp.depth, biased, context, out);
 }
 
+void DeepShadowMap::lookupWorldPoint(const Vec3& worldPoint, const LookupOptions& options, LookupContext& context,
+                                     float* out) const
+{
+    const RasterPoint rp = worldToRasterInImage(worldPoint);
+    if (!rp.valid) {
+        std::fill(out, out + mChannels, 1.0f);
+        return;
+    }
+    lookupWorld(worldPoint, rp, options, context, out);
+}
+
 float DeepShadowMap::visibility(const Vec3& worldPoint, const LookupOptions& options, LookupContext& context) const
 {
-    const RasterPoint rp = worldToRaster(worldPoint);
-    if (!rp.valid) {
-        return 1.0f;
-    }
     float v[MAX_CHANNELS];
-    lookupWorld(worldPoint, rp, options, context, v);
+    if (mFaces.empty()) {
+        lookupWorldPoint(worldPoint, options, context, v);
+    } else {
+        LookupContext* faceContext = nullptr;
+        const DeepShadowMap& face = faceFor(worldPoint, context, faceContext);
+        face.lookupWorldPoint(worldPoint, insideFace(face, worldPoint, options), *faceContext, v);
+    }
     return mChannels == 1 ? v[0] : (v[0] + v[1] + v[2]) / 3.0f;
 }
 
@@ -522,11 +668,13 @@ std::array<float, 3> DeepShadowMap::visibilityRgb(const Vec3& worldPoint, const 
                                                   LookupContext& context) const
 {
     std::array<float, 3> rgb = {1.0f, 1.0f, 1.0f};
-    const RasterPoint rp = worldToRaster(worldPoint);
-    if (!rp.valid) {
-        return rgb;
+    if (mFaces.empty()) {
+        lookupWorldPoint(worldPoint, options, context, rgb.data());
+    } else {
+        LookupContext* faceContext = nullptr;
+        const DeepShadowMap& face = faceFor(worldPoint, context, faceContext);
+        face.lookupWorldPoint(worldPoint, insideFace(face, worldPoint, options), *faceContext, rgb.data());
     }
-    lookupWorld(worldPoint, rp, options, context, rgb.data());
     if (mChannels == 1) {
         rgb[1] = rgb[2] = rgb[0];
     }

@@ -70,6 +70,9 @@ struct RasterPoint
     double y = 0; ///< raster y: pixel j covers [j, j + 1), j = 0 the top row
     double depth = 0; ///< light camera-space z (distance along the light's +z viewing axis)
     bool valid = false; ///< false behind a perspective light (w <= 0) or for non-finite input
+    /// A point light's map (DeepShadowMap::isCubeMap): the face the position is in, whose
+    /// raster it is (DeepShadowMap::cubeFace). 0 for other maps.
+    int face = 0;
 };
 
 /// @brief An open deep shadow map: the header, a tile cache, and visibility lookups.
@@ -85,6 +88,16 @@ struct RasterPoint
 /// interpretation (continuous: linear between nodes; discrete: a staircase), constant
 /// before the first node and after the last, 1 for an empty pixel. A filtered lookup is
 /// sum_k w_k V_k(z - bias) / sum_k w_k over the pixels whose centres fall in the footprint.
+///
+/// A point light's map (six images named "+x", "-x", "+y", "-y", "+z", "-z", each a
+/// perspective face of the cube around the light) opened without naming an image is a cube
+/// map: it is face +x for the per-pixel calls (width(), pixelVisibility(), lookupRaster()),
+/// and its world-point calls (worldToRaster(), visibility(), visibilityRgb(),
+/// selfShadowBias()) read the face the point falls in: the face whose axis is nearest the
+/// direction from the light to the point (its dominant axis). Each face reaches past its 90
+/// degrees (the bake's overlap, docs/SCENE.md), so a filter up to that radius never leaves
+/// the face; a wider one is narrowed, only where it would, to the distance to the face's
+/// edge, which is the same on both sides of the edge: no seam.
 ///
 /// All lookups are const and safe to call from many threads at once; each thread passes
 /// its own LookupContext (or uses the overloads without one, which use a thread_local
@@ -136,6 +149,15 @@ public:
     /// Prefiltered levels above this map (io/MipMap.h), 0 if it has none; level L >= 1.
     int mipLevels() const { return static_cast<int>(mLevels.size()); }
     const DeepShadowMap& mipLevel(int level) const { return *mLevels.at(static_cast<std::size_t>(level - 1)); }
+    /// A point light's map opened as a cube (see the class comment).
+    bool isCubeMap() const { return !mFaces.empty(); }
+    /// Face @a face (0 to 5, in cubeFaceName order) of a cube map; face 0 is this map.
+    const DeepShadowMap& cubeFace(int face) const
+    {
+        return face == 0 ? *this : *mFaces.at(static_cast<std::size_t>(face - 1));
+    }
+    /// The face a world point falls in (0 for a map that is not a cube).
+    int cubeFaceOf(const Vec3& worldPoint) const;
     /// The radius in pixels of the filter the map was baked with (its `filter` metadata; 1,
     /// the default Gaussian's, for maps without it).
     double bakeFilterRadius() const { return mBakeFilterRadius; }
@@ -194,6 +216,13 @@ private:
     [[gnu::noinline]] const DeepTile* fetchTile(int tileIndex, LookupContext& context) const;
     void evaluatePixelInImage(int i, int j, double z, float* out, LookupContext& context) const;
     void bindContext(LookupContext& context) const;
+    // The world-point calls within this image (a cube map's go to a face first).
+    RasterPoint worldToRasterInImage(const Vec3& worldPoint) const;
+    void lookupWorldPoint(const Vec3& worldPoint, const LookupOptions& options, LookupContext& context,
+                          float* out) const;
+    // A cube map's face for a world point, with its context and a filter kept inside its image.
+    const DeepShadowMap& faceFor(const Vec3& worldPoint, LookupContext& context, LookupContext*& faceContext) const;
+    LookupOptions insideFace(const DeepShadowMap& face, const Vec3& worldPoint, const LookupOptions& options) const;
     // Opens image options.image of @a images, the file's image table (read once for a
     // mip-mapped map and all its levels).
     DeepShadowMap(const std::string& path, const DeepShadowMapOptions& options,
@@ -203,6 +232,9 @@ private:
     std::shared_ptr<TileSource> mSource;
     std::unique_ptr<TileCache> mCache;
     std::vector<std::unique_ptr<DeepShadowMap>> mLevels; // a mip-mapped map's levels 1, 2, ...
+    std::vector<std::unique_ptr<DeepShadowMap>> mFaces;  // a cube map's faces 1 to 5
+    Vec3 mCubeCentre;                                    // a cube map's light position
+    std::array<Vec3, 6> mCubeAxes{};                     // and each face's viewing axis
     std::vector<std::uint8_t> mEmptyTile; // per tile: 1 if stored as offset 0
     std::uint64_t mId;
     std::size_t mDecodedBytes = 0;

@@ -1,5 +1,7 @@
 #include "io/DtexImageSet.h"
 
+#include "core/LightProjection.h"
+
 #include "core/Error.h"
 #include "io/Crc32.h"
 #include "io/DtexFormat.h"
@@ -193,6 +195,19 @@ std::vector<DtexImageEntry> readDtexImages(const std::string& path)
         images.push_back(std::move(image));
     }
     return images;
+}
+
+bool isCubeMap(const std::vector<DtexImageEntry>& images)
+{
+    if (images.size() != CUBE_FACES) {
+        return false;
+    }
+    for (int f = 0; f < CUBE_FACES; ++f) {
+        if (images[static_cast<std::size_t>(f)].name != cubeFaceName(f)) {
+            return false;
+        }
+    }
+    return true;
 }
 
 std::size_t findDtexImage(const std::vector<DtexImageEntry>& images, const std::string& selector,

@@ -42,6 +42,10 @@ struct DtexImageEntry
 /// @throw IoError if the file cannot be read; FormatError naming the field and byte offset
 std::vector<DtexImageEntry> readDtexImages(const std::string& path);
 
+/// A point light's map: six images named by the cube faces ("+x", "-x", "+y", "-y", "+z",
+/// "-z", core/LightProjection.h's cubeFaceName), in that order.
+bool isCubeMap(const std::vector<DtexImageEntry>& images);
+
 /// @brief Which image of @a images @a selector names: its index ("2") or its name ("+x").
 /// An empty selector is image 0.
 /// @throw ValueError naming the images there are

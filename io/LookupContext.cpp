@@ -13,6 +13,9 @@ void LookupContext::reset()
     mSweptEpoch = 0;
     mRetired.clear();
     mLevels.clear();
+    for (std::unique_ptr<LookupContext>& face : mFaces) {
+        face.reset();
+    }
 }
 
 int LookupContext::heldTiles() const

@@ -2,11 +2,14 @@
 
 #include "core/Compressor.h"
 #include "core/Error.h"
+#include "core/LightProjection.h"
 #include "core/ProductMerge.h"
 #include "core/Threads.h"
 #include "io/DeepShadowMap.h"
+#include "io/DtexImageSet.h"
 #include "io/DtexWriter.h"
 #include "io/Half.h"
+#include "io/TemporaryFile.h"
 
 #include <algorithm>
 #include <chrono>
@@ -129,15 +132,20 @@ void checkMergeable(const std::vector<const DeepShadowMap*>& maps, const std::ve
     }
 }
 
-MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::string& output,
-                          const MapMergeOptions& options)
+namespace {
+
+// The merge of image @a image (DeepShadowMapOptions::image) of every input.
+MapMergeSummary mergeImage(const std::vector<std::string>& inputs, const std::string& image, const std::string& output,
+                           const MapMergeOptions& options)
 {
     const auto start = std::chrono::steady_clock::now();
     std::vector<std::unique_ptr<DeepShadowMap>> owned;
     std::vector<const DeepShadowMap*> maps;
     std::vector<std::string> names;
+    DeepShadowMapOptions open;
+    open.image = image;
     for (const std::string& path : inputs) {
-        owned.push_back(std::make_unique<DeepShadowMap>(path));
+        owned.push_back(std::make_unique<DeepShadowMap>(path, open));
         maps.push_back(owned.back().get());
         names.push_back(fileName(path));
     }
@@ -198,7 +206,7 @@ MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::str
     ws.epsilon = static_cast<float>(summary.errorBound);
     ws.interpretation = summary.interpretation;
     ws.durable = options.durable;
-    for (const char* key : {"filter", "lookup_filter", "light", "depth_origin"}) {
+    for (const char* key : {"filter", "lookup_filter", "light", "depth_origin", "cube_face"}) {
         const std::string value = first.header().metadataValue(key);
         if (!value.empty()) {
             ws.metadata.emplace_back(key, value);
@@ -295,6 +303,70 @@ MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::str
     summary.fileBytes = std::filesystem::file_size(output, ec);
     summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return summary;
+}
+
+} // namespace
+
+MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::string& output,
+                          const MapMergeOptions& options)
+{
+    // Point lights' maps are merged face by face into a point light's map.
+    std::size_t cubes = 0;
+    for (const std::string& path : inputs) {
+        cubes += isCubeMap(readDtexImages(path)) ? 1 : 0;
+    }
+    if (cubes == 0) {
+        return mergeImage(inputs, "", output, options);
+    }
+    if (cubes != inputs.size()) {
+        for (const std::string& path : inputs) {
+            if (!isCubeMap(readDtexImages(path))) {
+                DSM_THROW(ValueError, fileName(path) << " is not a point light's map (six cube faces) and "
+                                                     << fileName(inputs[0] == path ? inputs.back() : inputs[0])
+                                                     << " is: maps of different lights cannot be merged");
+            }
+        }
+    }
+    const auto start = std::chrono::steady_clock::now();
+    std::vector<std::pair<std::string, std::string>> faces;
+    struct RemoveFaces
+    {
+        std::vector<std::pair<std::string, std::string>>& faces;
+        ~RemoveFaces()
+        {
+            for (const auto& f : faces) {
+                std::error_code ec;
+                std::filesystem::remove(f.second, ec);
+            }
+        }
+    } removeFaces{faces};
+    MapMergeSummary total;
+    for (int f = 0; f < CUBE_FACES; ++f) {
+        faces.emplace_back(cubeFaceName(f), temporaryPathFor(output));
+        MapMergeOptions faceOptions = options;
+        faceOptions.durable = false; // the image set is made durable
+        MapMergeSummary s;
+        try {
+            s = mergeImage(inputs, cubeFaceName(f), faces.back().second, faceOptions);
+        } catch (const ValueError& e) {
+            DSM_THROW(ValueError, "face " << cubeFaceName(f) << ": " << e.what());
+        }
+        if (f == 0) {
+            total = s;
+        } else {
+            total.channels = std::max(total.channels, s.channels);
+            total.errorBound = std::max(total.errorBound, s.errorBound);
+            total.maxError = std::max(total.maxError, s.maxError);
+            total.inputNodes += s.inputNodes;
+            total.productNodes += s.productNodes;
+            total.nodes += s.nodes;
+        }
+    }
+    writeDtexImageSet(output, faces, options.durable);
+    std::error_code ec;
+    total.fileBytes = std::filesystem::file_size(output, ec);
+    total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return total;
 }
 
 } // namespace dsm

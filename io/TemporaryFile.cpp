@@ -80,11 +80,24 @@ std::vector<std::string> removeStaleTemporaries(const std::string& destination)
         if (name.compare(0, prefix.size(), prefix) != 0) {
             continue;
         }
-        // The rest is PID-N (a host name may hold '-', which the prefix already matched).
+        // The rest is PID-N (a host name may hold '-', which the prefix already matched), or
+        // PID-N.partial-HOST-PID-M: the same process's temporary of its temporary (a point
+        // light's face, written before the faces go into the map).
         const std::string_view rest = std::string_view(name).substr(prefix.size());
         const std::size_t dash = rest.find('-');
-        if (dash == std::string_view::npos || !allDigits(rest.substr(0, dash)) || !allDigits(rest.substr(dash + 1)) ||
-            dash > 9) {
+        if (dash == std::string_view::npos || !allDigits(rest.substr(0, dash)) || dash > 9) {
+            continue;
+        }
+        std::string_view counter = rest.substr(dash + 1);
+        const std::size_t nested = counter.find(".partial-");
+        if (nested != std::string_view::npos) {
+            const std::string inner = ".partial-" + thisHost() + "-" + std::string(rest.substr(0, dash)) + "-";
+            if (counter.substr(nested, inner.size()) != inner || !allDigits(counter.substr(nested + inner.size()))) {
+                continue;
+            }
+            counter = counter.substr(0, nested);
+        }
+        if (!allDigits(counter)) {
             continue;
         }
         const pid_t pid = static_cast<pid_t>(std::strtol(std::string(rest.substr(0, dash)).c_str(), nullptr, 10));

@@ -7,7 +7,9 @@
 /// one file system and is atomic): the host and process that write it, and a per-process
 /// counter. A process killed with SIGKILL (or a machine that lost power) leaves one behind;
 /// the next writer to DEST on the same host removes those whose process is gone. Files of
-/// other hosts (a shared network folder) or of live processes are never touched.
+/// other hosts (a shared network folder) or of live processes are never touched. A process's
+/// temporary of its own temporary (`DEST.partial-HOST-PID-N.partial-HOST-PID-M`, a point
+/// light's face before the faces go into the map) is cleaned up with it.
 
 #include <string>
 #include <vector>
