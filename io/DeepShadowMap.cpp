@@ -30,6 +30,7 @@ struct Tap
     const float* depths;
     const float* values;
     std::uint32_t count;
+    double depth; // where the pixel is read (a cube map's face: its own depth on the sphere)
     int cursor; // the pixel's cursor slot in the context; -1: lit (outside, or an empty tile)
     std::int64_t key;
     double weight;
@@ -133,24 +134,32 @@ DeepShadowMap::DeepShadowMap(const std::string& path, const DeepShadowMapOptions
             mLevels.push_back(std::unique_ptr<DeepShadowMap>(new DeepShadowMap(path, level, images)));
         }
     }
-    // A point light's map opened without naming a face: this map is face +x, the others
-    // come with it.
+    // A point light's map opened without naming a face: its six faces come with it (this
+    // map is also face +x, for the per-pixel calls).
     if (options.image.empty() && dsm::isCubeMap(images)) {
         for (int f = 0; f < CUBE_FACES; ++f) {
-            const DtexHeader* face = &h;
-            if (f > 0) {
-                DeepShadowMapOptions faceOptions;
-                faceOptions.cacheBytes = options.cacheBytes;
-                faceOptions.image = cubeFaceName(f);
-                mFaces.push_back(std::unique_ptr<DeepShadowMap>(new DeepShadowMap(path, faceOptions, images)));
-                face = &mFaces.back()->header();
-                if (face->channels != h.channels) {
-                    DSM_THROW(FormatError, path << ": image \"" << cubeFaceName(f) << "\" of a point light's map has "
-                                                << face->channels << " channels, face +x " << h.channels);
-                }
+            DeepShadowMapOptions faceOptions;
+            faceOptions.cacheBytes = options.cacheBytes;
+            faceOptions.image = cubeFaceName(f);
+            mFaces.push_back(std::unique_ptr<DeepShadowMap>(new DeepShadowMap(path, faceOptions, images)));
+            DeepShadowMap& face = *mFaces.back();
+            if (face.header().channels != h.channels) {
+                DSM_THROW(FormatError, path << ": image \"" << cubeFaceName(f) << "\" of a point light's map has "
+                                            << face.header().channels << " channels, face +x " << h.channels);
             }
+            const auto& m = face.lightToRaster().m;
+            // A perspective face as cubeFaceLight makes them (raster x from camera x / z only,
+            // y from y / z): its footprints can be read on the sphere (lookupRaster).
+            face.mRadialTaps = m[0][0] != 0.0 && m[1][1] != 0.0 && m[0][1] == 0.0 && m[1][0] == 0.0 &&
+                               m[3][0] == 0.0 && m[3][1] == 0.0 && m[3][2] == 1.0;
+            face.mRadialOrigin = m[3][3];
+            face.mRadialRaster[0] = m[0][2];
+            face.mRadialRaster[1] = m[0][0];
+            face.mRadialRaster[2] = m[1][2];
+            face.mRadialRaster[3] = m[1][1];
             Vec3 centre;
-            if (!perspectiveCentre(face->worldToLight, face->lightToRaster, centre, mCubeAxes[f])) {
+            if (!perspectiveCentre(face.worldToLight(), face.lightToRaster(), centre,
+                                   mCubeAxes[static_cast<std::size_t>(f)])) {
                 DSM_THROW(FormatError, path << ": image \"" << cubeFaceName(f)
                                             << "\" of a point light's map is not a perspective projection");
             }
@@ -243,17 +252,13 @@ int DeepShadowMap::cubeFaceOf(const Vec3& p) const
 
 const DeepShadowMap& DeepShadowMap::faceFor(const Vec3& p, LookupContext& context, LookupContext*& faceContext) const
 {
-    const int f = cubeFaceOf(p);
-    if (f == 0) {
-        faceContext = &context;
-        return *this;
-    }
-    std::unique_ptr<LookupContext>& c = context.mFaces[static_cast<std::size_t>(f - 1)];
+    const std::size_t f = static_cast<std::size_t>(cubeFaceOf(p));
+    std::unique_ptr<LookupContext>& c = context.mFaces[f];
     if (!c) {
         c = std::make_unique<LookupContext>();
     }
     faceContext = c.get();
-    return *mFaces[static_cast<std::size_t>(f - 1)];
+    return *mFaces[f];
 }
 
 LookupOptions DeepShadowMap::insideFace(const DeepShadowMap& face, const Vec3& p, const LookupOptions& options) const
@@ -304,7 +309,7 @@ RasterPoint DeepShadowMap::worldToRasterInImage(const Vec3& p) const
 
 double DeepShadowMap::selfShadowBias(const Vec3& p, const Vec3* normal, const PixelFilter& lookupFilter) const
 {
-    if (!mFaces.empty() && cubeFaceOf(p) != 0) {
+    if (!mFaces.empty()) {
         return cubeFace(cubeFaceOf(p)).selfShadowBias(p, normal, lookupFilter);
     }
     // Gradients of raster x, raster y and depth with respect to the world point, by central
@@ -336,7 +341,16 @@ double DeepShadowMap::selfShadowBias(const Vec3& p, const Vec3* normal, const Pi
         // a dx + b dy, where gz = a gx + b gy + c n: solve the 3x3 system by Cramer's rule.
         const Vec3 n = normalize(*normal);
         const double det = dot(gx, cross(gy, n));
-        const double a = dot(gz, cross(gy, n)), b = dot(gx, cross(gz, n));
+        double a = dot(gz, cross(gy, n)), b = dot(gx, cross(gz, n));
+        if (mRadialTaps && std::abs(det) > 0.0) {
+            // A cube map's footprint is read on the sphere through the point (lookupRaster):
+            // what matters is the surface's depth off the sphere's, whose depth per pixel is
+            // d(R / g)/dx = -z u / (g^2 du/dx), g = sqrt(1 + u^2 + v^2).
+            const double u = radialU(r.x), v = radialV(r.y), g2 = 1.0 + u * u + v * v;
+            const double camZ = r.depth + mRadialOrigin;
+            a -= det * (-camZ * u / (g2 * mRadialRaster[1]));
+            b -= det * (-camZ * v / (g2 * mRadialRaster[3]));
+        }
         slope = std::abs(det) > 0.0 ? (std::abs(a) + std::abs(b)) / std::abs(det) / perPixel : INFINITY;
         slope = std::min(slope, 4.0);
     }
@@ -459,6 +473,17 @@ void DeepShadowMap::lookupRaster(double x, double y, double depth, const LookupO
     for (int k = 0; k < ny; ++k) {
         wy[k] = filter.weight1d(j0 + k + 0.5 - y);
     }
+    // A cube map's face reads each pixel of a footprint at the depth where that pixel's ray
+    // meets the sphere around the light through the point, not at the face's depth plane:
+    // the sphere is the same for the two faces at an edge, so wide filters leave no seam.
+    double radial = 0.0;
+    if (mRadialTaps) {
+        radial = (depth + mRadialOrigin) * std::sqrt(1.0 + square(radialU(x)) + square(radialV(y)));
+    }
+    auto depthAt = [&](int i, int j) {
+        return radial / std::sqrt(1.0 + square(radialU(i + 0.5)) + square(radialV(j + 0.5))) - mRadialOrigin -
+               options.bias;
+    };
     double sum[MAX_CHANNELS] = {0.0, 0.0, 0.0};
     double weightSum = 0.0;
     float v[MAX_CHANNELS];
@@ -497,6 +522,7 @@ void DeepShadowMap::lookupRaster(double x, double y, double depth, const LookupO
                 const int i = i0 + a;
                 Tap& tap = taps[count++];
                 tap.weight = w;
+                tap.depth = mRadialTaps ? depthAt(i, j) : z;
                 tap.cursor = -1; // lit: outside the image or an empty tile
                 if (rowInside && i >= 0 && i < mWidth) {
                     const int tx = tileOf(i, mTileWidth, mTileShiftX);
@@ -534,7 +560,7 @@ void DeepShadowMap::lookupRaster(double x, double y, double depth, const LookupO
                 LookupContext::CursorSlot& slot = context.mCursors[static_cast<std::size_t>(tap.cursor)];
                 EvaluationCursor cursor;
                 cursor.node = slot.node;
-                evaluateNodes(tap.depths, tap.values, tap.count, mChannels, z, v, cursor, mInterpretation);
+                evaluateNodes(tap.depths, tap.values, tap.count, mChannels, tap.depth, v, cursor, mInterpretation);
                 slot.node = static_cast<std::uint32_t>(cursor.node);
                 for (int c = 0; c < mChannels; ++c) {
                     sum[c] += tap.weight * v[c];
@@ -560,7 +586,7 @@ void DeepShadowMap::lookupRaster(double x, double y, double depth, const LookupO
                 const int i = i0 + a;
                 weightSum += w;
                 if (rowInside && i >= 0 && i < mWidth) {
-                    evaluatePixelInImage(i, j, z, v, context);
+                    evaluatePixelInImage(i, j, mRadialTaps ? depthAt(i, j) : z, v, context);
                     for (int c = 0; c < mChannels; ++c) {
                         sum[c] += w * v[c];
                     }

@@ -91,13 +91,17 @@ struct RasterPoint
 ///
 /// A point light's map (six images named "+x", "-x", "+y", "-y", "+z", "-z", each a
 /// perspective face of the cube around the light) opened without naming an image is a cube
-/// map: it is face +x for the per-pixel calls (width(), pixelVisibility(), lookupRaster()),
-/// and its world-point calls (worldToRaster(), visibility(), visibilityRgb(),
-/// selfShadowBias()) read the face the point falls in: the face whose axis is nearest the
-/// direction from the light to the point (its dominant axis). Each face reaches past its 90
-/// degrees (the bake's overlap, docs/SCENE.md), so a filter up to that radius never leaves
-/// the face; a wider one is narrowed, only where it would, to the distance to the face's
-/// edge, which is the same on both sides of the edge: no seam.
+/// map. Its world-point calls (worldToRaster(), visibility(), visibilityRgb(),
+/// selfShadowBias()) go to the face the point falls in: the face whose axis is nearest the
+/// direction from the light to the point (its dominant axis). There, a footprint's pixels
+/// are each read at the depth where their own ray meets the sphere around the light through
+/// the point (not at the face's depth plane, which differs between two faces), and each face
+/// reaches past its 90 degrees (the bake's overlap, docs/SCENE.md), so a filter up to that
+/// radius never leaves the face; a wider one is narrowed, only where it would, to the
+/// distance to the face's edge, which is the same on both sides of the edge. cubeFace(f) is
+/// face f by itself; the per-pixel calls (width(), pixelVisibility(), lookupRaster(), ...)
+/// of the cube map itself are face +x's, read as a plain perspective map. docs/FORMAT.md,
+/// "Point lights: cube maps".
 ///
 /// All lookups are const and safe to call from many threads at once; each thread passes
 /// its own LookupContext (or uses the overloads without one, which use a thread_local
@@ -151,11 +155,9 @@ public:
     const DeepShadowMap& mipLevel(int level) const { return *mLevels.at(static_cast<std::size_t>(level - 1)); }
     /// A point light's map opened as a cube (see the class comment).
     bool isCubeMap() const { return !mFaces.empty(); }
-    /// Face @a face (0 to 5, in cubeFaceName order) of a cube map; face 0 is this map.
-    const DeepShadowMap& cubeFace(int face) const
-    {
-        return face == 0 ? *this : *mFaces.at(static_cast<std::size_t>(face - 1));
-    }
+    /// Face @a face (0 to 5, in cubeFaceName order) of a cube map, a plain perspective map
+    /// whose footprints are read on the sphere around the light (see the class comment).
+    const DeepShadowMap& cubeFace(int face) const { return *mFaces.at(static_cast<std::size_t>(face)); }
     /// The face a world point falls in (0 for a map that is not a cube).
     int cubeFaceOf(const Vec3& worldPoint) const;
     /// The radius in pixels of the filter the map was baked with (its `filter` metadata; 1,
@@ -168,7 +170,7 @@ public:
     /// R (|dz/dx| + |dz/dy|) (dz/dx, dz/dy: its depth per raster pixel, from the map's own
     /// matrices at that point), capped at a slope of 4 (76 degrees: grazing surfaces are
     /// dark anyway). Without a normal (null or zero), a surface at 45 degrees: R pixels'
-    /// world size in depth. Plus a few float ulps of the depth. docs/LOOKUP.md.
+    /// world size in depth. Plus a few float ulps of the depth. docs/FORMAT.md.
     double selfShadowBias(const Vec3& worldPoint, const Vec3* normal, const PixelFilter& lookupFilter) const;
 
     /// @brief Filtered grey visibility at a world point: for an RGB map, the mean of the
@@ -232,8 +234,16 @@ private:
     std::shared_ptr<TileSource> mSource;
     std::unique_ptr<TileCache> mCache;
     std::vector<std::unique_ptr<DeepShadowMap>> mLevels; // a mip-mapped map's levels 1, 2, ...
-    std::vector<std::unique_ptr<DeepShadowMap>> mFaces;  // a cube map's faces 1 to 5
+    std::vector<std::unique_ptr<DeepShadowMap>> mFaces;  // a cube map's six faces
     Vec3 mCubeCentre;                                    // a cube map's light position
+    // A cube map's face: footprints read on the sphere around the light (lookupRaster), from
+    // the tangents u = (x - a) / b, v = (y - c) / d of raster (x, y), and the depth origin.
+    bool mRadialTaps = false;
+    double mRadialOrigin = 0.0;
+    double mRadialRaster[4] = {0, 1, 0, 1}; // a, b, c, d
+    double radialU(double x) const { return (x - mRadialRaster[0]) / mRadialRaster[1]; }
+    double radialV(double y) const { return (y - mRadialRaster[2]) / mRadialRaster[3]; }
+    static double square(double t) { return t * t; }
     std::array<Vec3, 6> mCubeAxes{};                     // and each face's viewing axis
     std::vector<std::uint8_t> mEmptyTile; // per tile: 1 if stored as offset 0
     std::uint64_t mId;

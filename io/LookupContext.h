@@ -76,8 +76,8 @@ private:
     std::vector<std::shared_ptr<const DeepTile>> mRetired;
     // A mip-mapped map's lookups into its levels, one context per level (created on use).
     std::vector<std::unique_ptr<LookupContext>> mLevels;
-    // A cube map's lookups into its faces 1 to 5, one context per face (created on use).
-    std::array<std::unique_ptr<LookupContext>, 5> mFaces;
+    // A cube map's lookups into its six faces, one context per face (created on use).
+    std::array<std::unique_ptr<LookupContext>, 6> mFaces;
     std::uint64_t mSweptEpoch = 0; // the cache's dropEpoch() at the last sweep
 };
 

@@ -170,3 +170,34 @@ TEST_CASE("fitLight refuses what it cannot fit", "[core][light][fit][errors]")
     CHECK(depths.nearDepth < 8);
     CHECK(depths.farDepth > 9);
 }
+
+TEST_CASE("fitLight: a point light's near takes in the middle of a large quad under it, not just its corners",
+          "[core][light][fit][point]")
+{
+    LightDesc point;
+    point.type = LightType::Point;
+    point.from = {0, 3, 0};
+    point.cubeOverlap = 8;
+    LightExtent extent(point);
+    for (const Vec3& corner : {Vec3(-50, 0, -50), Vec3(50, 0, -50), Vec3(-50, 0, 50), Vec3(50, 0, 50)}) {
+        extent.add(corner);
+    }
+    CHECK(extent.minPointDepth() == Approx(50.0)); // the corners' depth
+    CHECK(extent.minDepth() == Approx(3.0));       // the quad's middle, straight below
+    CHECK(extent.maxDepth() == Approx(50.0));
+    LightFitParts parts;
+    parts.nearDepth = parts.farDepth = true;
+    const LightDesc fitted = fitLight(point, parts, extent, 64, 64);
+    CHECK(fitted.nearDepth > 0.0);
+    CHECK(fitted.nearDepth < 3.0 / cubeFaceTangent(64, 8)); // the overlap sees it nearer
+    CHECK(fitted.farDepth > 50.0);
+    // A shell around the light: the box holds the light, near is tiny but positive.
+    LightExtent shell(point);
+    shell.add(point.from + Vec3(1, 0, 0));
+    shell.add(point.from + Vec3(-1, 0, 0));
+    shell.add(point.from + Vec3(0, 0, 1));
+    CHECK(shell.minDepth() == 0.0);
+    const LightDesc around = fitLight(point, parts, shell, 64, 64);
+    CHECK(around.nearDepth > 0.0);
+    CHECK(around.nearDepth < 1e-3);
+}

@@ -206,3 +206,58 @@ TEST_CASE("LightProjection: a light with no extent is refused", "[core][light][e
     depth.farDepth = depth.nearDepth;
     CHECK_THROWS_WITH(LightProjection(depth, 10, 10), Catch::Contains("near"));
 }
+
+TEST_CASE("Cube faces: the dominant axis picks the face; each face's own 90 degrees span its middle pixels, the "
+          "overlap the rest",
+          "[core][light][point]")
+{
+    CHECK(cubeFaceOf({2, 1, -1}) == 0);
+    CHECK(cubeFaceOf({-2, 1, -1}) == 1);
+    CHECK(cubeFaceOf({0.1, 3, -1}) == 2);
+    CHECK(cubeFaceOf({0.1, -3, -1}) == 3);
+    CHECK(cubeFaceOf({0.1, 0.2, 0.3}) == 4);
+    CHECK(cubeFaceOf({0.1, 0.2, -0.3}) == 5);
+    CHECK(cubeFaceOf({1, 1, 1}) == 0); // ties: the earlier face
+    CHECK(cubeFaceOf({0, -1, -1}) == 3);
+    LightDesc point;
+    point.type = LightType::Point;
+    point.from = {1e5, -3, 2}; // far from the origin
+    point.nearDepth = 0.01;
+    point.farDepth = 100;
+    point.cubeOverlap = 6;
+    const int n = 64;
+    CHECK(cubeFaceTangent(n, 6) == Approx(64.0 / 52.0));
+    CHECK_THROWS_WITH(LightProjection(point, n, n), Catch::Contains("cube faces"));
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> uni(-1.0, 1.0);
+    for (int f = 0; f < CUBE_FACES; ++f) {
+        INFO("face " << cubeFaceName(f));
+        const LightDesc face = cubeFaceLight(point, f, n);
+        CHECK(face.type == LightType::Spot);
+        const LightProjection light(face, n, n);
+        const Vec3 axis = cubeFaceAxis(f);
+        // The centre of the face looks down its axis; depth is the distance along it.
+        const auto centre = light.project(point.from + axis * 5.0);
+        CHECK(centre.x == Approx(32.0));
+        CHECK(centre.y == Approx(32.0));
+        CHECK(centre.depth == Approx(5.0));
+        // The face's 45-degree edges land exactly `overlap` pixels inside the image.
+        const Vec3 side = std::abs(axis.x) > 0 ? Vec3(0, 1, 0) : Vec3(1, 0, 0);
+        const Vec3 other = cross(axis, side);
+        for (const Vec3& edge : {side, side * -1.0, other, other * -1.0}) {
+            const auto p = light.project(point.from + (axis + edge) * 2.0);
+            const double fromEdge = std::min({p.x, p.y, n - p.x, n - p.y});
+            CHECK(fromEdge == Approx(6.0).margin(1e-6));
+        }
+        // Every direction whose dominant axis is this face's lands inside the inner part.
+        for (int k = 0; k < 200; ++k) {
+            const Vec3 d = axis + side * uni(rng) + other * uni(rng);
+            REQUIRE(cubeFaceOf(d) == f);
+            const auto p = light.project(point.from + d * 3.0);
+            CHECK(p.valid);
+            CHECK(std::min({p.x, p.y, n - p.x, n - p.y}) >= 6.0 - 1e-6);
+        }
+    }
+    point.cubeOverlap = 32;
+    CHECK_THROWS_WITH(cubeFaceLight(point, 0, n), Catch::Contains("resolution above 64"));
+}
