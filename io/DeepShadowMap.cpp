@@ -238,11 +238,14 @@ int DeepShadowMap::cubeFaceOf(const Vec3& p) const
         return 0;
     }
     const Vec3 d = p - mCubeCentre;
+    // Ties (an edge, a corner) go to the earlier face, as cubeFaceOf's: axes read from the
+    // matrices are a few ulps off, so scores within 1e-12 of each other tie.
+    const double tie = 1e-12 * std::max({std::abs(d.x), std::abs(d.y), std::abs(d.z)});
     int best = 0;
     double bestScore = -INFINITY;
     for (int f = 0; f < CUBE_FACES; ++f) {
         const double score = dot(mCubeAxes[static_cast<std::size_t>(f)], d);
-        if (score > bestScore) { // ties (an edge) go to the earlier face
+        if (score > bestScore + tie) {
             best = f;
             bestScore = score;
         }

@@ -324,3 +324,51 @@ TEST_CASE("A corrupt VDB whose reader asks for gigabytes is refused at once, wit
     CHECK(std::chrono::duration<double>(Clock::now() - start).count() < 10.0);
     CHECK(!fs::exists(tmpPath("hostile-vdb.dtex")));
 }
+
+TEST_CASE("A point light's bake killed at any point, during any face or the image set, leaves the previous map or "
+          "the new one; the next bake removes every face's temporary file",
+          "[apps][faults][point]")
+{
+    const std::string scene = tmpPath("killed-point.json");
+    writeText(scene, R"({"light": {"type": "point", "from": [0.3, 0.2, -0.1]},
+                         "map": {"resolution": 224, "samples": 4},
+                         "objects": [{"type": "sphere", "center": [0.3, 0.2, -0.1], "radius": 1, "opacity": 0.4}]})");
+    const std::string previous = tmpPath("killed-point-previous.dtex"), complete = tmpPath("killed-point-complete.dtex");
+    REQUIRE(runDsm("bake '" + scene + "' -o '" + previous + "' --resolution 32 32 --samples 1 -q").code == 0);
+    const auto start = Clock::now();
+    REQUIRE(runDsm("bake '" + scene + "' -o '" + complete + "' -q").code == 0);
+    const double solo = std::chrono::duration<double>(Clock::now() - start).count();
+    const std::string previousBytes = readText(previous), completeBytes = readText(complete);
+    const std::string dest = tmpPath("killed-point.dtex");
+    int sawPrevious = 0, sawLeft = 0;
+    // In the first face, in later ones, while the faces go into the image set, around the rename.
+    for (const double fraction : {0.0, 0.2, 0.5, 0.8, 0.95, 1.0, 1.1}) {
+        INFO("killed at " << fraction << " of " << solo << " s");
+        copyFile(previous, dest);
+        for (const std::string& t : temporariesOf(dest)) {
+            fs::remove(t);
+        }
+        const auto begun = Clock::now();
+        Process bake({"bake", scene, "-o", dest, "-q"}, tmpPath("killed-point.log"));
+        if (fraction == 0.0) {
+            REQUIRE(waitForTemporary(dest));
+        } else {
+            std::this_thread::sleep_until(begun + std::chrono::duration<double>(fraction * solo));
+        }
+        ::kill(bake.pid, SIGKILL);
+        bake.wait();
+        const std::string now = readText(dest);
+        CHECK((now == previousBytes || now == completeBytes));
+        sawPrevious += now == previousBytes;
+        const bool left = !temporariesOf(dest).empty();
+        sawLeft += left;
+        const RunResult next = runDsm("bake '" + scene + "' -o '" + dest + "' --resolution 32 32 --samples 1 -q");
+        CHECK(next.code == 0);
+        CHECK(temporariesOf(dest).empty());
+        if (left) {
+            CHECK(next.err.find("left by a bake that was killed") != std::string::npos);
+        }
+    }
+    CHECK(sawPrevious > 0);
+    CHECK(sawLeft > 0); // some kills did land while faces were being written
+}

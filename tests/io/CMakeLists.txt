@@ -10,6 +10,7 @@ dsm_add_test_executable(dsm_io_tests
     TestDeepShadowMap.cpp
     TestMapMerge.cpp
     TestDtexImageSet.cpp
+    TestCubeMap.cpp
     TestMipMap.cpp
   LIBS dsm::io
   LABELS io)
