@@ -156,8 +156,12 @@ public:
     /// A point light's map opened as a cube (see the class comment).
     bool isCubeMap() const { return !mFaces.empty(); }
     /// Face @a face (0 to 5, in cubeFaceName order) of a cube map, a plain perspective map
-    /// whose footprints are read on the sphere around the light (see the class comment).
-    const DeepShadowMap& cubeFace(int face) const { return *mFaces.at(static_cast<std::size_t>(face)); }
+    /// whose footprints are read on the sphere around the light (see the class comment);
+    /// for a map that is not a cube, the map itself (its only "face", 0).
+    const DeepShadowMap& cubeFace(int face) const
+    {
+        return mFaces.empty() ? *this : *mFaces.at(static_cast<std::size_t>(face));
+    }
     /// The face a world point falls in (0 for a map that is not a cube).
     int cubeFaceOf(const Vec3& worldPoint) const;
     /// The radius in pixels of the filter the map was baked with (its `filter` metadata; 1,
