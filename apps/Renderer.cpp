@@ -75,6 +75,8 @@ public:
         : mScene(scene), mMap(map), mSettings(settings), mCamera(*scene.camera),
           mTraced(scene, map ? map->width() : scene.settings.width, map ? map->height() : scene.settings.height)
     {
+        // Half a pixel's spacing at unit distance (PinholeCamera::ray: the fov spans the shorter side).
+        mPixelRadiusPerDistance = mCamera.tanHalf / std::min(mCamera.width, mCamera.height);
     }
 
     // The light reaching world point p, per channel, and the unit direction towards it.
@@ -112,6 +114,9 @@ public:
         }
         if (mSettings.shadows == ShadowMode::Dsm) {
             LookupOptions lookup = mSettings.lookup;
+            if (mSettings.mipFootprints && mMap->mipLevels() > 0) {
+                lookup.footprint = mPixelRadiusPerDistance * length(p - mCamera.from);
+            }
             if (lookup.autoBias) {
                 if (normal) {
                     lookup.normal = *normal;
@@ -213,6 +218,7 @@ private:
     const DeepShadowMap* mMap;
     const RenderSettings& mSettings;
     PinholeCamera mCamera;
+    double mPixelRadiusPerDistance = 0; // a camera pixel's world radius at unit distance
     TracedLight mTraced; // the light's rays, for traced shadows
 };
 

@@ -33,6 +33,10 @@ struct RenderSettings
     LookupOptions lookup;      ///< filter and depth bias of map lookups
     double raytraceBias = 1e-3; ///< depth bias of traced shadow rays (world units)
     double volumeStep = 0.05;  ///< camera and shadow ray marching step
+    /// A mip-mapped map's lookups get the world radius of the camera pixel at the shading
+    /// point as their footprint (LookupOptions::footprint): the pixel's angle times its
+    /// distance, as ray differentials of a pinhole camera give it. Off: the base level only.
+    bool mipFootprints = true;
     int threads = 0;
 };
 

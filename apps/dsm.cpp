@@ -1082,7 +1082,7 @@ struct RenderArgs
     std::vector<int> resolution; ///< empty: the camera's
     std::string saveDiff;        ///< --compare: a folder for the other image and the difference
     int threads = 0;
-    bool compare = false, json = false;
+    bool compare = false, json = false, noMip = false;
 };
 
 // The difference of two renders: signed (first - second) per channel as a float EXR, and
@@ -1120,6 +1120,7 @@ int runRender(const RenderArgs& a)
     }
     RenderSettings settings;
     settings.threads = a.threads;
+    settings.mipFootprints = !a.noMip;
     settings.volumeStep = scene.settings.volumeStep;
     if (a.step > 0) {
         settings.volumeStep = a.step;
@@ -1187,6 +1188,9 @@ int runRender(const RenderArgs& a)
                     {"shadows", a.shadows},
                     {"seconds", stats.seconds},
                     {"shading_points", stats.shadingPoints}};
+    if (map && map->mipLevels() > 0) {
+        summary["mip_footprints"] = settings.mipFootprints;
+    }
     if (!a.json) {
         std::printf("rendered %s: %d x %d, %s shadows, %.2f s (%llu shading points)\n", a.output.c_str(),
                     image.width, image.height, a.shadows.c_str(), stats.seconds,
@@ -1471,6 +1475,9 @@ int main(int argc, char** argv)
         ->expected(2)
         ->check(CLI::Range(1, 16384));
     renderCmd->add_flag("--json", renderArgs.json, "print the summary as one JSON object");
+    renderCmd->add_flag("--no-mip", renderArgs.noMip,
+                        "a mip-mapped map: read its base level only (default: the levels that fit each camera "
+                        "pixel's footprint)");
     renderCmd->add_option("--filter", renderArgs.filter,
                           "lookup filter: box, triangle or gaussian (default: the map's lookup_filter, triangle 2)")
         ->check(filterNames);

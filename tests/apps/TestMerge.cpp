@@ -7,10 +7,13 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include <ImfRgbaFile.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 using namespace dsm::test;
 
@@ -170,4 +173,82 @@ TEST_CASE("dsm mipmap and \"mipmap\": true write the levels; lookups with a foot
         CHECK(runDsm("lookup '" + baked + "'" + point + footprint).out ==
               runDsm("lookup '" + made + "'" + point + footprint).out);
     }
+}
+
+namespace {
+
+// A linear RGB EXR as written by dsm render, row-major.
+std::vector<float> readRgbExr(const std::string& path, int& width, int& height)
+{
+    Imf::RgbaInputFile file(path.c_str());
+    const Imath::Box2i window = file.dataWindow();
+    width = window.max.x - window.min.x + 1;
+    height = window.max.y - window.min.y + 1;
+    std::vector<Imf::Rgba> pixels(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+    file.setFrameBuffer(pixels.data() - window.min.x - window.min.y * width, 1, static_cast<std::size_t>(width));
+    file.readPixels(window.min.y, window.max.y);
+    std::vector<float> rgb;
+    for (const Imf::Rgba& p : pixels) {
+        rgb.insert(rgb.end(), {float(p.r), float(p.g), float(p.b)});
+    }
+    return rgb;
+}
+
+} // namespace
+
+TEST_CASE("dsm render of a distant furball's shadow with a mip-mapped map is less noisy against a supersampled "
+          "reference than with the base level alone",
+          "[apps][mipmap]")
+{
+    // The built-in example's furball on a large ground, seen from below the ground from far
+    // (an opaque ground hides the furball itself, so the image is its shadow alone): each
+    // camera pixel covers about 4 map pixels.
+    const std::string scene = tmpPath("mip-furball.json"), map = tmpPath("mip-furball.dtex");
+    writeText(scene, R"({"light": {"type": "directional", "from": [3, 9, 3], "to": [0, 1, 0], "up": [0, 1, 0],
+                                   "size": [6, 6], "near": 0.1, "far": 30},
+        "camera": {"from": [-1.9, -40, 0.6], "to": [-1.9, 0, 0.6], "up": [0, 0, 1], "fov": 3.5, "resolution": [64, 48]},
+        "map": {"resolution": [512, 512], "samples": 3, "epsilon": 0.02, "mipmap": true},
+        "objects": [{"type": "quad", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [40, 40]},
+                    {"type": "curves", "file": "/usr/share/doc/embree3/models/furBall_A.xml", "opacity": 0.35,
+                     "transform": {"scale": 0.6, "translate": [-1.6, 0.75, 0.9]}}]})");
+    const RunResult baked = runDsm("bake '" + scene + "' -o '" + map + "' -q");
+    INFO(baked.err);
+    REQUIRE(baked.code == 0);
+    auto render = [&](const std::string& name, const std::string& extra) {
+        const std::string out = tmpPath(name);
+        const RunResult r = runDsm("render '" + scene + "' --map '" + map + "' -o '" + out + "' --json " + extra);
+        INFO(r.err);
+        REQUIRE(r.code == 0);
+        return nlohmann::json::parse(r.out);
+    };
+    const nlohmann::json mip = render("mip-furball-mip.exr", ""), base = render("mip-furball-base.exr", "--no-mip");
+    CHECK(mip["mip_footprints"] == true);
+    CHECK(base["mip_footprints"] == false);
+    // The reference: 8 x 8 camera rays a pixel on the base level, averaged.
+    render("mip-furball-ref.exr", "--no-mip --resolution 512 384");
+    int w = 0, h = 0, rw = 0, rh = 0;
+    const std::vector<float> withLevels = readRgbExr(tmpPath("mip-furball-mip.exr"), w, h);
+    const std::vector<float> baseOnly = readRgbExr(tmpPath("mip-furball-base.exr"), w, h);
+    const std::vector<float> reference = readRgbExr(tmpPath("mip-furball-ref.exr"), rw, rh);
+    REQUIRE((w == 64 && h == 48 && rw == 512 && rh == 384));
+    double errorLevels = 0.0, errorBase = 0.0, shadowed = 0.0;
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            double ref = 0.0;
+            for (int v = 0; v < 8; ++v) {
+                for (int u = 0; u < 8; ++u) {
+                    ref += reference[3 * static_cast<std::size_t>((8 * y + v) * rw + 8 * x + u)] / 64.0;
+                }
+            }
+            const std::size_t k = 3 * static_cast<std::size_t>(y * w + x);
+            errorLevels += (withLevels[k] - ref) * (withLevels[k] - ref);
+            errorBase += (baseOnly[k] - ref) * (baseOnly[k] - ref);
+            shadowed += ref < 0.5 ? 1.0 : 0.0;
+        }
+    }
+    const double rmsLevels = std::sqrt(errorLevels / (w * h)), rmsBase = std::sqrt(errorBase / (w * h));
+    INFO("rms against the reference: with levels " << rmsLevels << ", base level " << rmsBase << "; "
+                                                   << shadowed << " pixels in shadow");
+    CHECK(shadowed > 100);          // the shadow is in the picture
+    CHECK(rmsLevels < 0.7 * rmsBase); // less noisy
 }
