@@ -2,8 +2,8 @@ cmake_minimum_required(VERSION 3.20)
 project(dsm VERSION 0.1.0 LANGUAGES CXX)
 
 # Deep shadow map toolkit. Modules and what they may depend on (arrows point toward core):
-#   core    <- io <- apps
-#   core    <- surface (Embree) , volume (OpenVDB)
+#   core    <- io <- bake <- scene <- render <- apps
+#   core    <- surface (Embree), volume (OpenVDB) <- scene
 option(DSM_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(DSM_BUILD_BENCH "Build the Google Benchmark programs in bench/" OFF)
 option(DSM_BUILD_APPS "Build the dsm command line" ON)
@@ -49,8 +49,12 @@ endif()
 if(DSM_WITH_VOLUME AND EXISTS ${PROJECT_SOURCE_DIR}/volume/CMakeLists.txt)
   add_subdirectory(volume)
 endif()
-if(DSM_BUILD_APPS AND TARGET dsm_surface AND TARGET dsm_volume)
-  add_subdirectory(apps)
+if(TARGET dsm_surface AND TARGET dsm_volume)
+  add_subdirectory(scene)
+  add_subdirectory(render)
+  if(DSM_BUILD_APPS)
+    add_subdirectory(apps)
+  endif()
 endif()
 if(DSM_BUILD_TESTS)
   enable_testing()
@@ -77,6 +81,21 @@ foreach(module core io)
   install(FILES ${module_headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dsm/${module})
 endforeach()
 install(EXPORT dsmTargets NAMESPACE dsm:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dsm)
+# The pipeline's half, for find_package(dsm COMPONENTS scene): scene files, the bake and the
+# preview renderer (dsm::scene, dsm::render) with surface/ and volume/ under them. These are
+# static libraries, so a consumer also needs their dependencies (Embree, OpenVDB, TBB, ...),
+# which the package config finds only when the component is asked for.
+if(TARGET dsm_scene AND TARGET dsm_render)
+  foreach(module bake surface volume scene render)
+    set_target_properties(dsm_${module} PROPERTIES EXPORT_NAME ${module})
+    file(GLOB module_headers ${PROJECT_SOURCE_DIR}/${module}/*.h)
+    install(FILES ${module_headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dsm/${module})
+  endforeach()
+  install(TARGETS dsm_bake dsm_surface dsm_volume dsm_scene dsm_render EXPORT dsmSceneTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(EXPORT dsmSceneTargets NAMESPACE dsm:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dsm)
+  install(FILES cmake/DsmFindOpenVDB.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dsm)
+endif()
 configure_package_config_file(cmake/dsmConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/dsmConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dsm)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/dsmConfigVersion.cmake

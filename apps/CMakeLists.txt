@@ -1,15 +1,14 @@
-# The dsm command line: scene files, bake, inspect, look up, render, export.
-# dsm_app holds everything but main(), so tests/apps can test its parts.
+# The dsm command line: bake, inspect, look up, render, export, study. Scene files and the
+# renderer are libraries of their own (scene/, render/); dsm_app holds the commands' parts
+# (the example, probes, the study, max_error's choice) and everything but main(), so
+# tests/apps can test them.
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 CONFIG REQUIRED)
-find_package(OpenEXR 3 CONFIG REQUIRED)
-find_package(PNG REQUIRED)
 
-add_library(dsm_app STATIC SceneFile.cpp TracedLight.cpp Renderer.cpp MapExport.cpp Example.cpp Probes.cpp Study.cpp
-  MaxError.cpp Python.cpp)
+add_library(dsm_app STATIC Example.cpp Probes.cpp Study.cpp MaxError.cpp Python.cpp)
 target_link_libraries(dsm_app
-  PUBLIC dsm::bake dsm::io dsm::surface dsm::volume nlohmann_json::nlohmann_json
-  PRIVATE OpenEXR::OpenEXR PNG::PNG dsm_warnings)
+  PUBLIC dsm::render dsm::scene dsm::bake dsm::io dsm::surface dsm::volume nlohmann_json::nlohmann_json
+  PRIVATE dsm_warnings)
 
 add_executable(dsm dsm.cpp)
 target_link_libraries(dsm PRIVATE dsm_app CLI11::CLI11 dsm_warnings)

@@ -1,7 +1,7 @@
 #include "apps/MaxError.h"
 
 #include "apps/Probes.h"
-#include "apps/TracedLight.h"
+#include "render/TracedLight.h"
 #include "core/Error.h"
 #include "core/SceneBounds.h"
 

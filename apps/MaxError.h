@@ -3,7 +3,7 @@
 /// @brief `dsm bake --max-error E`: the cheapest samples, volume step and epsilon for a map
 /// error, measured on pilot tiles (docs/ACCURACY.md).
 
-#include "apps/SceneFile.h"
+#include "scene/SceneFile.h"
 
 #include <functional>
 #include <string>

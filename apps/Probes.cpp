@@ -1,7 +1,7 @@
 #include "apps/Probes.h"
 
-#include "apps/Renderer.h"
-#include "apps/TracedLight.h"
+#include "render/Renderer.h"
+#include "render/TracedLight.h"
 #include "core/ProductMerge.h"
 #include "core/SceneBounds.h"
 #include "core/SurfaceTransmittance.h"

@@ -3,7 +3,7 @@
 /// @brief Probe points where shadows matter, a map's lookups at them, and error statistics:
 /// what `dsm study` and `dsm bake --max-error` measure maps with (docs/ACCURACY.md).
 
-#include "apps/SceneFile.h"
+#include "scene/SceneFile.h"
 #include "io/DeepShadowMap.h"
 
 #include <array>

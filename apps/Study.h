@@ -5,7 +5,7 @@
 /// probe points where shadows matter (docs/ACCURACY.md).
 
 #include "apps/Probes.h"
-#include "apps/SceneFile.h"
+#include "scene/SceneFile.h"
 #include "io/DeepShadowMap.h"
 
 #include <cstdint>

@@ -1,13 +1,13 @@
 // dsm: the deep shadow map command line. The only place that reads argv, prints usage or exits.
 
 #include "apps/Example.h"
-#include "apps/MapExport.h"
+#include "render/MapExport.h"
 #include "apps/MaxError.h"
 #include "apps/Python.h"
-#include "apps/Renderer.h"
-#include "apps/SceneFile.h"
+#include "render/Renderer.h"
+#include "scene/SceneFile.h"
 #include "apps/Study.h"
-#include "apps/TracedLight.h"
+#include "render/TracedLight.h"
 #include "bake/Bake.h"
 #include "core/Compressor.h"
 #include "core/Error.h"

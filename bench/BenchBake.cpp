@@ -17,7 +17,7 @@
 // the libraries).
 
 #include "apps/Example.h"
-#include "apps/SceneFile.h"
+#include "scene/SceneFile.h"
 #include "bake/Bake.h"
 
 #include <nlohmann/json.hpp>

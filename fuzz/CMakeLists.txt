@@ -26,8 +26,8 @@ endif()
 if(TARGET dsm_volume)
   dsm_add_fuzz_target(dsm_fuzz_vdb FuzzVdbFile.cpp dsm::volume)
 endif()
-if(TARGET dsm_app) # needs -DDSM_BUILD_APPS=ON (the default) with surfaces and volumes
-  dsm_add_fuzz_target(dsm_fuzz_scene FuzzSceneFile.cpp dsm_app)
+if(TARGET dsm_scene) # needs surfaces and volumes
+  dsm_add_fuzz_target(dsm_fuzz_scene FuzzSceneFile.cpp dsm::scene)
   find_package(OpenEXR 3 CONFIG REQUIRED)
-  dsm_add_fuzz_target(dsm_fuzz_exr_export FuzzDeepExrExport.cpp dsm_app OpenEXR::OpenEXRUtil)
+  dsm_add_fuzz_target(dsm_fuzz_exr_export FuzzDeepExrExport.cpp dsm::render OpenEXR::OpenEXRUtil)
 endif()

@@ -2,7 +2,7 @@
 // every tile validated, written as a deep scanline OpenEXR, and read back by OpenEXR's own
 // checker. A map the reader accepts must export to a file OpenEXR accepts.
 
-#include "apps/MapExport.h"
+#include "render/MapExport.h"
 #include "core/Error.h"
 #include "io/DeepShadowMap.h"
 

@@ -2,7 +2,7 @@
 // a crash, a hang or a huge allocation. Relative paths resolve inside an empty scratch
 // folder, so inputs exercise the JSON checks and the built-in shapes and volumes.
 
-#include "apps/SceneFile.h"
+#include "scene/SceneFile.h"
 #include "core/Error.h"
 
 #include <cstdint>

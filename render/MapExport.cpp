@@ -1,4 +1,4 @@
-#include "apps/MapExport.h"
+#include "render/MapExport.h"
 
 #include "core/Error.h"
 #include "io/TemporaryFile.h"

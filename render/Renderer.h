@@ -3,7 +3,7 @@
 /// @brief `dsm render`: a camera view of a scene lit by its light, shadowed either by deep
 /// shadow map lookups or by tracing transmittance to the light from every shading point.
 
-#include "apps/SceneFile.h"
+#include "scene/SceneFile.h"
 #include "io/DeepShadowMap.h"
 
 #include <string>

@@ -1,4 +1,4 @@
-#include "apps/SceneFile.h"
+#include "scene/SceneFile.h"
 
 #include "core/Error.h"
 #include "core/InputFile.h"

@@ -5,7 +5,7 @@
 /// read at the point's depth. What `dsm render --shadows raytrace` shows and what
 /// `dsm study` measures maps against.
 
-#include "apps/SceneFile.h"
+#include "scene/SceneFile.h"
 #include "core/LightProjection.h"
 #include "core/SurfaceSource.h"
 #include "core/VolumeSource.h"

@@ -1,6 +1,6 @@
-#include "apps/Renderer.h"
+#include "render/Renderer.h"
 
-#include "apps/TracedLight.h"
+#include "render/TracedLight.h"
 #include "core/Error.h"
 #include "core/Threads.h"
 #include "io/TemporaryFile.h"

@@ -1,4 +1,4 @@
-#include "apps/TracedLight.h"
+#include "render/TracedLight.h"
 
 #include "core/ProductMerge.h"
 #include "core/SceneBounds.h"
