@@ -3,6 +3,7 @@ project(dsm VERSION 0.1.0 LANGUAGES CXX)
 
 # Deep shadow map toolkit. Modules and what they may depend on (arrows point toward core):
 #   core    <- io <- bake <- scene <- render <- apps
+#   core    <- io <- capi (the C API, libdsm_c)
 #   core    <- surface (Embree), volume (OpenVDB) <- scene
 option(DSM_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(DSM_BUILD_BENCH "Build the Google Benchmark programs in bench/" OFF)
@@ -43,6 +44,8 @@ include(GNUInstallDirs)
 add_subdirectory(core)
 add_subdirectory(io)
 add_subdirectory(bake)
+set(DSM_C_SOVERSION 1) # DSM_API_VERSION of include/dsm/dsm.h
+add_subdirectory(capi)
 if(DSM_WITH_SURFACE AND EXISTS ${PROJECT_SOURCE_DIR}/surface/CMakeLists.txt)
   add_subdirectory(surface)
 endif()
@@ -73,9 +76,13 @@ include(CMakePackageConfigHelpers)
 set_target_properties(dsm_core PROPERTIES EXPORT_NAME core)
 set_target_properties(dsm_io PROPERTIES EXPORT_NAME io)
 set_target_properties(dsm_warnings PROPERTIES EXPORT_NAME warnings)
-install(TARGETS dsm_core dsm_io dsm_warnings EXPORT dsmTargets
+install(TARGETS dsm_core dsm_io dsm_warnings dsm_c EXPORT dsmTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+# The C API: its header, and a pkg-config file (relocatable: paths from its own folder).
+install(FILES ${PROJECT_SOURCE_DIR}/include/dsm/dsm.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dsm)
+configure_file(cmake/dsm_c.pc.in ${CMAKE_CURRENT_BINARY_DIR}/dsm_c.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/dsm_c.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 foreach(module core io)
   file(GLOB module_headers ${PROJECT_SOURCE_DIR}/${module}/*.h)
   install(FILES ${module_headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dsm/${module})

@@ -24,6 +24,7 @@ function(dsm_add_test_executable name)
 endfunction()
 
 add_subdirectory(core)
+add_subdirectory(capi)
 foreach(module io bake surface volume apps)
   if(TARGET dsm_${module} OR (module STREQUAL "apps" AND TARGET dsm))
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)

@@ -1,0 +1,15 @@
+# The C API from a C program: WriteCapiMaps (C++, dsm::io) writes maps of known values, and
+# dsm_capi_test (C11) reads them through libdsm_c.
+enable_language(C)
+add_executable(dsm_capi_write_maps WriteCapiMaps.cpp)
+target_link_libraries(dsm_capi_write_maps PRIVATE dsm::io dsm_warnings)
+add_executable(dsm_capi_test TestCapi.c)
+set_target_properties(dsm_capi_test PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(dsm_capi_test PRIVATE -Wall -Wextra -Wpedantic $<$<BOOL:${DSM_WERROR}>:-Werror>)
+target_link_libraries(dsm_capi_test PRIVATE dsm::c m)
+set(work ${CMAKE_CURRENT_BINARY_DIR}/tmp)
+file(MAKE_DIRECTORY ${work})
+add_test(NAME capi_write_maps COMMAND dsm_capi_write_maps ${work})
+set_tests_properties(capi_write_maps PROPERTIES FIXTURES_SETUP capi_maps LABELS capi)
+add_test(NAME capi_c_program COMMAND dsm_capi_test ${work})
+set_tests_properties(capi_c_program PROPERTIES FIXTURES_REQUIRED capi_maps LABELS capi)
