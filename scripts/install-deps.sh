@@ -15,6 +15,7 @@ PACKAGES=(
   libassimp-dev libtinyxml2-dev          # mesh (OBJ, PLY) and Embree XML hair loaders
   embree-tools                           # furBall_A hair for tests and the example
   python3 python3-matplotlib             # dsm study and dsm plot draw with matplotlib (scripts/)
+  python3-dev pybind11-dev python3-numpy python3-pytest  # import dsm (python/) and its tests
   openimageio-tools                      # tests read dsm export's deep EXRs with an independent reader
 )
 

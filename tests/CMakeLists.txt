@@ -33,12 +33,27 @@ foreach(module io bake surface volume apps)
   endif()
 endforeach()
 
+# import dsm: pytest (Debian's python3-pytest) on the module in the build tree, with the real
+# dsm binary for the C++ results it is compared with.
+if(TARGET dsm_python AND TARGET dsm AND NOT DSM_SANITIZE)
+  add_test(NAME python_pytest COMMAND ${DSM_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
+    ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python_pytest PROPERTIES LABELS python TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;DSM_EXE=$<TARGET_FILE:dsm>")
+  # The pipeline example runs as users run it (its own data, matplotlib's files).
+  add_test(NAME python_example COMMAND ${DSM_PYTHON_EXECUTABLE}
+    ${PROJECT_SOURCE_DIR}/examples/point_cloud_shadows.py ${CMAKE_CURRENT_BINARY_DIR}/python-example)
+  set_tests_properties(python_example PROPERTIES LABELS python TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+endif()
+
 # The installed package, used the way another renderer would: find_package(dsm), dsm::io.
 # (Not in sanitizer builds: the consumer would link instrumented libraries without the runtime.)
 if(NOT DSM_SANITIZE)
   add_test(NAME install_package_find_package_dsm_io
     COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
-            -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-test -P ${CMAKE_CURRENT_SOURCE_DIR}/install/RunInstallTest.cmake)
+            -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-test "-DPYTHON=${DSM_PYTHON_EXECUTABLE}"
+            "-DPYTHON_DIR=${DSM_PYTHON_INSTALL_DIR}" -P ${CMAKE_CURRENT_SOURCE_DIR}/install/RunInstallTest.cmake)
   set_tests_properties(install_package_find_package_dsm_io PROPERTIES LABELS install TIMEOUT 300)
 endif()
 

@@ -76,3 +76,14 @@ execute_process(COMMAND ${CMAKE_COMMAND} -E env LD_LIBRARY_PATH=${WORK_DIR}/pref
 if(rc)
   message(FATAL_ERROR "the C test built with pkg-config failed: ${rc}")
 endif()
+
+# import dsm from the installed prefix's site-packages, with one PYTHONPATH.
+if(PYTHON AND PYTHON_DIR)
+  execute_process(COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${WORK_DIR}/prefix/${PYTHON_DIR} ${PYTHON} -c
+    "import dsm, numpy; m = dsm.Map('${WORK_DIR}/grey.dtex'); v = m.visibility(numpy.array([[-1.5, 1.5, 6.0]])); \
+assert abs(v[0] - 0.05) < 1e-6, v; print('import dsm from the prefix:', dsm.__file__)"
+    RESULT_VARIABLE rc)
+  if(rc)
+    message(FATAL_ERROR "import dsm from ${WORK_DIR}/prefix/${PYTHON_DIR} failed: ${rc}")
+  endif()
+endif()
