@@ -83,7 +83,7 @@ public:
         for (const auto& [key, value] : m.metadata()) {
             metadata[py::str(key)] = value;
         }
-        std::uint64_t nodes = 0, largest = 0;
+        std::uint64_t nodes = 0;
         for (int t = 0; t < m.source().tileCount(); ++t) {
             nodes += m.source().entry(t).nodeCount;
         }
@@ -101,7 +101,6 @@ public:
         d["metadata"] = metadata;
         d["nodes"] = nodes;
         d["nodes_per_pixel"] = double(nodes) / (double(m.width()) * m.height());
-        (void)largest;
         d["cube_map"] = m.isCubeMap();
         d["mip_levels"] = m.mipLevels();
         return d;
