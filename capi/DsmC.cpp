@@ -75,7 +75,7 @@ dsm::LookupOptions toLookup(const dsm_map& map, const dsm_lookup_options* option
     } else {
         require(options->filter >= DSM_FILTER_BOX && options->filter <= DSM_FILTER_GAUSSIAN,
                 "lookup options: filter is not DSM_FILTER_BOX, DSM_FILTER_TRIANGLE or DSM_FILTER_GAUSSIAN");
-        const dsm::FilterType type = options->filter == DSM_FILTER_BOX        ? dsm::FilterType::Box
+        const dsm::FilterType type = options->filter == DSM_FILTER_BOX      ? dsm::FilterType::Box
                                      : options->filter == DSM_FILTER_TRIANGLE ? dsm::FilterType::Triangle
                                                                               : dsm::FilterType::Gaussian;
         lookup.filter = dsm::PixelFilter(type, options->width); // checks the width

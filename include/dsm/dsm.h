@@ -88,7 +88,7 @@ typedef struct dsm_map_info {
 
 /* How a lookup filters and biases (LookupOptions in io/DeepShadowMap.h). */
 typedef struct dsm_lookup_options {
-    dsm_filter filter;
+    int filter;        /* a dsm_filter (an int, so that any value a caller stores is checked, not UB) */
     double width;      /* the filter's footprint in map pixels, in (0, 1024] */
     double bias;       /* subtracted from the point's depth; ignored when auto_bias is set */
     int auto_bias;     /* 1: the map's own self-shadowing bias for the point (and normal) */

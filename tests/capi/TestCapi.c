@@ -144,7 +144,7 @@ int main(int argc, char** argv)
     zero.width = 0.0;
     CHECK(dsm_visibility(map, context, &zero, corner, NULL, &v) == DSM_ERROR_VALUE);
     zero = point;
-    zero.filter = (dsm_filter)7;
+    zero.filter = 7;
     CHECK(dsm_visibility(map, context, &zero, corner, NULL, &v) == DSM_ERROR_VALUE);
     CHECK(dsm_visibility(map, context, &point, corner, NULL, NULL) == DSM_ERROR_VALUE);
     CHECK(dsm_visibility(map, context, &point, corner, NULL, &v) == DSM_OK);
