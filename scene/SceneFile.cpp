@@ -609,20 +609,27 @@ void parseObject(const Value& v, Scene& scene)
     } else if (type == "curves") {
         v.onlyKeys({"type", "file", "opacity", "transform", "shape", "name"});
         const std::string path = resolve(v.at("file"), scene.folder);
-        CurveSet curves = loading(v, [&] { return loadCurves(path, transform); });
-        curves.opacity = opacity();
-        if (v.has("shape")) {
-            const std::string shape = v.at("shape").string();
-            if (shape == "flat") {
-                curves.shape = CurveShape::Flat;
-            } else if (shape == "round") {
-                curves.shape = CurveShape::Round;
-            } else {
-                v.at("shape").fail("unknown curve shape \"" + shape + "\"; expected \"flat\" or \"round\"");
+        // A file may hold several kinds of curves (Bezier and B-spline hair): one set each.
+        std::vector<CurveSet> sets = loading(v, [&] { return loadCurveSets(path, transform); });
+        LightExtent extent(scene.light);
+        for (CurveSet& curves : sets) {
+            curves.opacity = opacity();
+            if (v.has("shape")) {
+                const std::string shape = v.at("shape").string();
+                if (shape == "flat") {
+                    curves.shape = CurveShape::Flat;
+                } else if (shape == "round") {
+                    curves.shape = CurveShape::Round;
+                } else {
+                    v.at("shape").fail("unknown curve shape \"" + shape + "\"; expected \"flat\" or \"round\"");
+                }
             }
+            extent.merge(curveExtent(scene.light, curves));
         }
-        placed(curveExtent(scene.light, curves));
-        loading(v, [&] { surfaces().addCurves(std::move(curves)); });
+        placed(extent);
+        for (CurveSet& curves : sets) {
+            loading(v, [&] { surfaces().addCurves(std::move(curves)); });
+        }
     } else if (type == "box_volume") {
         v.onlyKeys({"type", "min", "max", "density", "transform", "name"});
         BoxVolumeDesc box;

@@ -84,18 +84,32 @@ void grow(Vec3& lo, Vec3& hi, double x, double y, double z, double r)
 // last segment's strand is the highest one; this keeps addStrand() O(strand length).
 std::size_t CurveSet::strandCount() const { return segmentStrand.empty() ? 0 : std::size_t(segmentStrand.back()) + 1; }
 
+const char* toString(CurveBasis basis)
+{
+    switch (basis) {
+    case CurveBasis::Linear: return "linear";
+    case CurveBasis::BSpline: return "B-spline";
+    case CurveBasis::Bezier: return "Bezier";
+    case CurveBasis::CatmullRom: return "Catmull-Rom";
+    }
+    return "?";
+}
+
 void CurveSet::addStrand(const std::vector<float>& strandVertices, float strandOpacityValue)
 {
-    const std::size_t minVertices = basis == CurveBasis::Linear ? 2 : 4;
+    const std::size_t minVertices = curveSpan(basis), stride = curveStride(basis);
     if (strandVertices.size() % 4 != 0) {
         DSM_THROW(ValueError, curveLabel(*this) << ": a strand needs x y z radius per control vertex, got "
                                                 << strandVertices.size() << " floats (not a multiple of 4)");
     }
     const std::size_t n = strandVertices.size() / 4;
     if (n < minVertices) {
-        DSM_THROW(ValueError, curveLabel(*this)
-                                  << ": a " << (basis == CurveBasis::Linear ? "linear" : "B-spline")
-                                  << " strand needs at least " << minVertices << " control vertices, got " << n);
+        DSM_THROW(ValueError, curveLabel(*this) << ": a " << toString(basis) << " strand needs at least "
+                                                << minVertices << " control vertices, got " << n);
+    }
+    if ((n - 1) % stride != 0) {
+        DSM_THROW(ValueError, curveLabel(*this) << ": a Bezier strand needs 3k + 1 control vertices (segments share "
+                                                << "their ends), got " << n);
     }
     const std::size_t base = vertexCount();
     if (base + n > std::numeric_limits<std::uint32_t>::max()) {
@@ -110,9 +124,9 @@ void CurveSet::addStrand(const std::vector<float>& strandVertices, float strandO
         vertexOpacity.resize(base + n, 1.0f); // keep one value per vertex
     }
     vertices.insert(vertices.end(), strandVertices.begin(), strandVertices.end());
-    const std::size_t segs = n - (minVertices - 1);
+    const std::size_t segs = (n - minVertices) / stride + 1;
     for (std::size_t k = 0; k < segs; ++k) {
-        segments.push_back(static_cast<std::uint32_t>(base + k));
+        segments.push_back(static_cast<std::uint32_t>(base + k * stride));
         segmentStrand.push_back(static_cast<std::uint32_t>(strand));
     }
 }
@@ -214,8 +228,8 @@ void validate(const CurveSet& curves)
                                         << ", expected a finite value >= 0");
         }
     }
-    // 3. Segments in range: a linear segment reads 2 control vertices, a B-spline one 4.
-    const std::size_t span = curves.basis == CurveBasis::Linear ? 2 : 4;
+    // 3. Segments in range: a linear segment reads 2 control vertices, a cubic one 4.
+    const std::size_t span = curveSpan(curves.basis);
     for (std::size_t s = 0; s < curves.segments.size(); ++s) {
         const std::uint64_t first = curves.segments[s];
         if (first + span > nv) {

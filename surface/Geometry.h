@@ -41,15 +41,25 @@ enum class CurveShape {
 };
 
 enum class CurveBasis {
-    Linear,  ///< straight segments between consecutive control vertices
-    BSpline, ///< uniform cubic B-spline: each segment uses 4 consecutive control vertices
+    Linear,     ///< straight segments between consecutive control vertices
+    BSpline,    ///< uniform cubic B-spline: each segment uses 4 consecutive control vertices
+    Bezier,     ///< cubic Bezier: each segment its 4 control vertices, strands share the ends (3k + 1 vertices)
+    CatmullRom, ///< Catmull-Rom spline: a segment runs between the middle two of its 4 vertices
 };
+
+/// Control vertices a segment of @a basis reads: 2 (linear) or 4.
+inline unsigned curveSpan(CurveBasis basis) { return basis == CurveBasis::Linear ? 2u : 4u; }
+/// How far a strand's next segment starts from the last: 3 for Bezier (segments share their
+/// end vertices), 1 for the others.
+inline unsigned curveStride(CurveBasis basis) { return basis == CurveBasis::Bezier ? 3u : 1u; }
+/// "linear", "B-spline", "Bezier", "Catmull-Rom".
+const char* toString(CurveBasis basis);
 
 /// @brief Hair or fur: strands of control vertices with a radius each.
 ///
 /// Embree's layout: `vertices` holds x y z radius per control vertex; `segments` holds the
-/// first control vertex of each segment (a linear segment uses 2 vertices, a B-spline
-/// segment 4). `segmentStrand` says which strand each segment belongs to, so hits at a joint
+/// first control vertex of each segment (a linear segment uses 2 vertices, a cubic one 4:
+/// curveSpan). `segmentStrand` says which strand each segment belongs to, so hits at a joint
 /// between two segments of one strand count as one crossing.
 struct CurveSet
 {
@@ -71,7 +81,7 @@ struct CurveSet
     std::size_t strandCount() const;
 
     /// @brief Appends one strand of control vertices (x y z radius each, at least 2 for linear,
-    /// 4 for B-spline), making its segments.
+    /// 4 for the cubic bases, 3k + 1 for Bezier), making its segments (curveStride apart).
     void addStrand(const std::vector<float>& strandVertices, float strandOpacityValue = 1.0f);
 };
 

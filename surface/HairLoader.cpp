@@ -76,7 +76,7 @@ class XmlCurveReader
 public:
     XmlCurveReader(const std::string& xmlPath, const Matrix4& transform) : mPath(xmlPath), mTransform(transform) {}
 
-    CurveSet read()
+    std::vector<CurveSet> read()
     {
         // 1. Parse the document.
         checkInputFile(mPath, "curves");
@@ -118,23 +118,40 @@ public:
             loadBinary(needed);
         }
 
-        // 4. Convert and merge.
-        CurveSet out;
-        out.name = mPath;
-        out.shape = mCurves.front().shape;
-        out.basis = mCurves.front().basis;
+        // 4. Convert and merge: one set per kind (shape and basis), in the order they appear.
+        std::vector<CurveSet> sets;
         for (const CurveElement& c : mCurves) {
-            if (c.shape != out.shape || c.basis != out.basis) {
-                DSM_THROW(SceneError, "Embree XML '" << mPath << "' mixes curve kinds (<"
-                                                     << mCurves.front().element->Name() << "> at line "
-                                                     << mCurves.front().element->GetLineNum() << " and <"
-                                                     << c.element->Name() << "> at line " << c.element->GetLineNum()
-                                                     << "); a CurveSet has one shape and basis: split the file");
+            CurveSet* out = nullptr;
+            for (CurveSet& set : sets) {
+                out = set.shape == c.shape && set.basis == c.basis ? &set : out;
             }
-            append(out, c);
+            if (!out) {
+                sets.emplace_back();
+                out = &sets.back();
+                out->name = mPath;
+                out->shape = c.shape;
+                out->basis = c.basis;
+            }
+            append(*out, c);
         }
-        validate(out);
-        return out;
+        for (CurveSet& set : sets) {
+            validate(set);
+        }
+        return sets;
+    }
+
+    /// The first element of another kind than the first element's, for messages.
+    std::string mixedKinds() const
+    {
+        for (const CurveElement& c : mCurves) {
+            if (c.shape != mCurves.front().shape || c.basis != mCurves.front().basis) {
+                std::ostringstream os;
+                os << "<" << mCurves.front().element->Name() << "> at line " << mCurves.front().element->GetLineNum()
+                   << " and <" << c.element->Name() << "> at line " << c.element->GetLineNum();
+                return os.str();
+            }
+        }
+        return "";
     }
 
 private:
@@ -242,6 +259,14 @@ private:
             {"RoundBSplineCurves", CurveShape::Round, CurveBasis::BSpline},
             {"BSplineHair", CurveShape::Flat, CurveBasis::BSpline},
             {"FlatBSplineCurves", CurveShape::Flat, CurveBasis::BSpline},
+            {"BezierCurves", CurveShape::Round, CurveBasis::Bezier},
+            {"RoundBezierCurves", CurveShape::Round, CurveBasis::Bezier},
+            {"BezierHair", CurveShape::Flat, CurveBasis::Bezier},
+            {"FlatBezierCurves", CurveShape::Flat, CurveBasis::Bezier},
+            {"CatmullRomCurves", CurveShape::Round, CurveBasis::CatmullRom},
+            {"RoundCatmullRomCurves", CurveShape::Round, CurveBasis::CatmullRom},
+            {"CatmullRomHair", CurveShape::Flat, CurveBasis::CatmullRom},
+            {"FlatCatmullRomCurves", CurveShape::Flat, CurveBasis::CatmullRom},
         };
         for (const Kind& k : kinds) {
             if (tag == k.tag) {
@@ -259,6 +284,9 @@ private:
                 shape = CurveShape::Round;
             } else if (typeName == "flat") {
                 shape = CurveShape::Flat;
+            } else if (typeName == "normal_oriented") {
+                DSM_THROW(SceneError, where(c) << ": normal-oriented curves (ribbons turned by per-vertex normals) "
+                                                  "are not supported yet; make them round or flat");
             } else {
                 DSM_THROW(SceneError, where(c) << ": curve type '" << typeName
                                                << "' is not supported; expected round or flat");
@@ -267,16 +295,22 @@ private:
                 basis = CurveBasis::Linear;
             } else if (basisName == "bspline") {
                 basis = CurveBasis::BSpline;
+            } else if (basisName == "bezier") {
+                basis = CurveBasis::Bezier;
+            } else if (basisName == "catmull_rom" || basisName == "catmullrom") {
+                basis = CurveBasis::CatmullRom;
+            } else if (basisName == "hermite") {
+                DSM_THROW(SceneError, where(c) << ": Hermite curves (positions and tangents) are not supported yet; "
+                                                  "use Bezier, B-spline, Catmull-Rom or linear curves");
             } else {
                 DSM_THROW(SceneError, where(c) << ": curve basis '" << basisName
-                                               << "' is not supported; expected linear or bspline");
+                                               << "' is not supported; expected linear, bspline, bezier or catmull_rom");
             }
             return true;
         }
-        if (tag.find("Bezier") != std::string::npos || tag.find("Hermite") != std::string::npos ||
-            tag.find("CatmullRom") != std::string::npos) {
-            DSM_THROW(SceneError, where(c) << ": this curve basis is not supported; convert the hair to linear "
-                                              "segments or B-splines");
+        if (tag.find("Hermite") != std::string::npos) {
+            DSM_THROW(SceneError, where(c) << ": Hermite curves (positions and tangents) are not supported yet; use "
+                                              "Bezier, B-spline, Catmull-Rom or linear curves");
         }
         return false;
     }
@@ -428,11 +462,42 @@ private:
             }
         }
 
-        // 3. Strands: a segment continues the previous one's strand when it starts one vertex later.
+        // 3. Like Embree, skip the segments with a non-finite control vertex (Embree's own
+        // hair0.xml has them on purpose), and zero such vertices once no segment uses them.
+        const unsigned span = curveSpan(c.basis);
+        std::vector<bool> used(part.vertexCount(), false);
+        std::size_t kept = 0;
+        for (std::size_t k = 0; k < part.segments.size(); ++k) {
+            const std::uint64_t first = part.segments[k];
+            bool finite = first + span <= part.vertexCount();
+            for (unsigned i = 0; finite && i < span; ++i) {
+                for (int a = 0; a < 4; ++a) {
+                    finite = finite && std::isfinite(part.vertices[4 * (first + i) + a]);
+                }
+            }
+            if (!finite && first + span <= part.vertexCount()) {
+                continue; // out-of-range indices stay, for validate() to name
+            }
+            for (unsigned i = 0; i < span && first + i < used.size(); ++i) {
+                used[first + i] = true;
+            }
+            part.segments[kept++] = part.segments[k];
+        }
+        part.segments.resize(kept);
+        for (std::size_t v = 0; v < used.size(); ++v) {
+            for (int a = 0; a < 4 && !used[v]; ++a) {
+                float& x = part.vertices[4 * v + a];
+                x = std::isfinite(x) ? x : 0.0f;
+            }
+        }
+
+        // 4. Strands: a segment continues the previous one's strand when it starts where the
+        // basis's next segment would (one vertex later; three for Bezier, which shares its ends).
         part.segmentStrand.resize(part.segments.size());
         std::uint32_t strand = 0;
+        const std::uint32_t step = curveStride(c.basis);
         for (std::size_t k = 0; k < part.segments.size(); ++k) {
-            if (k > 0 && part.segments[k] != part.segments[k - 1] + 1) {
+            if (k > 0 && part.segments[k] != part.segments[k - 1] + step) {
                 ++strand;
             }
             part.segmentStrand[k] = strand;
@@ -440,7 +505,7 @@ private:
         validate(part); // indices in range of this element's own vertices
         transformCurves(part, c.toWorld);
 
-        // 4. Merge, renumbering vertices and strands.
+        // 5. Merge, renumbering vertices and strands.
         const std::uint64_t vertexBase = out.vertexCount();
         const std::uint64_t strandBase = out.strandCount();
         if (vertexBase + part.vertexCount() > std::numeric_limits<std::uint32_t>::max()) {
@@ -512,10 +577,21 @@ std::vector<unsigned char> readWholeFile(const std::string& path, const char* wh
 
 } // namespace
 
+std::vector<CurveSet> loadEmbreeXmlCurveSets(const std::string& xmlPath, const Matrix4& transform)
+{
+    return XmlCurveReader(xmlPath, transform).read();
+}
+
 CurveSet loadEmbreeXmlCurves(const std::string& xmlPath, const Matrix4& transform)
 {
     XmlCurveReader reader(xmlPath, transform);
-    return reader.read();
+    std::vector<CurveSet> sets = reader.read();
+    if (sets.size() > 1) {
+        DSM_THROW(SceneError, "Embree XML '" << xmlPath << "' mixes curve kinds (" << reader.mixedKinds()
+                                             << "); a CurveSet has one shape and basis: load it with "
+                                                "loadEmbreeXmlCurveSets");
+    }
+    return std::move(sets.front());
 }
 
 CurveSet loadCyHair(const std::string& path, const Matrix4& transform, CurveShape shape, CurveBasis basis)
@@ -579,7 +655,11 @@ CurveSet loadCyHair(const std::string& path, const Matrix4& transform, CurveShap
     out.name = path;
     out.shape = shape;
     out.basis = basis;
-    const std::uint64_t span = basis == CurveBasis::Linear ? 2 : 4;
+    if (basis == CurveBasis::Bezier) {
+        DSM_THROW(ValueError, "hair file '" << path << "': its strands are polylines; read them as linear, B-spline "
+                                            "or Catmull-Rom curves, not Bezier");
+    }
+    const std::uint64_t span = curveSpan(basis);
     const bool hasTransparency = (flags & HAIR_HAS_TRANSPARENCY) != 0;
     out.vertices.reserve(std::size_t(points) * 4);
     out.segments.reserve(std::size_t(points));
@@ -620,6 +700,16 @@ CurveSet loadCyHair(const std::string& path, const Matrix4& transform, CurveShap
     transformCurves(out, transform);
     validate(out);
     return out;
+}
+
+std::vector<CurveSet> loadCurveSets(const std::string& path, const Matrix4& transform)
+{
+    if (lowerExtension(path) == ".xml") {
+        return loadEmbreeXmlCurveSets(path, transform);
+    }
+    std::vector<CurveSet> one;
+    one.push_back(loadCurves(path, transform));
+    return one;
 }
 
 CurveSet loadCurves(const std::string& path, const Matrix4& transform)

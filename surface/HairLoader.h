@@ -11,6 +11,7 @@
 #include "surface/Geometry.h"
 
 #include <string>
+#include <vector>
 
 namespace dsm {
 
@@ -22,25 +23,37 @@ namespace dsm {
 ///   - `RoundLineSegments` (round, linear); `LineSegments`, `FlatLineSegments` (flat, linear)
 ///   - `BSplineCurves`, `RoundBSplineCurves` (round, B-spline); `BSplineHair`, `FlatBSplineCurves`
 ///     (flat, B-spline)
-///   - `Curves type="round|flat" basis="linear|bspline"` (type defaults to round)
+///   - `BezierCurves`, `RoundBezierCurves` (round, Bezier); `BezierHair`, `FlatBezierCurves`
+///     (flat, Bezier); the same names with `CatmullRom` (Catmull-Rom)
+///   - `Curves type="round|flat" basis="linear|bspline|bezier|catmull_rom"` (type defaults to round)
 ///
 /// Each needs `<positions>` (x y z radius per control vertex) and `<indices>` (the first
 /// control vertex of each segment), either inline as numbers or as `<positions ofs="bytes"
 /// size="count"/>` into the binary file beside the XML: the first of `X.xml.bin`, `X.bin`,
 /// `X.xml.bin.gz`, `X.bin.gz` that exists (gzipped or not, read through zlib; little-endian
 /// uint32 indices and float4 positions). All curve elements are merged into one set and must
-/// agree on shape and basis. Meshes, lights, cameras and materials in the file are ignored.
+/// agree on shape and basis (loadEmbreeXmlCurveSets takes files that mix them). Meshes,
+/// lights, cameras and materials in the file are ignored.
+///
+/// A segment with a non-finite control vertex is skipped, as Embree skips it (Embree's own
+/// hair0.xml has such segments on purpose).
 ///
 /// Strands: consecutive segments whose first vertices follow each other (index[k+1] ==
-/// index[k] + 1) belong to one strand; any other step starts a new strand.
+/// index[k] + curveStride: 1, or 3 for Bezier) belong to one strand; any other step starts a
+/// new strand.
 ///
-/// Not supported (SceneError): Bezier, Hermite and Catmull-Rom bases, normal-oriented curves,
-/// `extern`, `TransformAnimation`, motion-blurred positions.
+/// Not supported (SceneError): the Hermite basis, normal-oriented curves, `extern`,
+/// `TransformAnimation`, motion-blurred positions.
 ///
 /// @throw IoError    if the XML or its binary file cannot be opened or read
 /// @throw SceneError if the XML is malformed, uses an unsupported element, points outside the
 ///                   binary file, has no curves, or fails validate()
 CurveSet loadEmbreeXmlCurves(const std::string& xmlPath, const Matrix4& transform = Matrix4::identity());
+
+/// @brief As loadEmbreeXmlCurves, for files that hold several kinds of curves (hair0.xml:
+/// Bezier and B-spline hair): one set per kind (shape and basis), in the order they appear.
+std::vector<CurveSet> loadEmbreeXmlCurveSets(const std::string& xmlPath,
+                                             const Matrix4& transform = Matrix4::identity());
 
 /// @brief Loads a Cem Yuksel .hair file (http://www.cemyuksel.com/research/hairmodels/).
 ///
@@ -74,5 +87,7 @@ CurveSet loadCyHair(const std::string& path, const Matrix4& transform = Matrix4:
 /// fur.opacity = {0.3f, 0.3f, 0.3f};
 /// @endcode
 CurveSet loadCurves(const std::string& path, const Matrix4& transform = Matrix4::identity());
+/// loadCurves for files with several kinds of curves: one set per kind.
+std::vector<CurveSet> loadCurveSets(const std::string& path, const Matrix4& transform = Matrix4::identity());
 
 } // namespace dsm

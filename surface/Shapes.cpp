@@ -180,6 +180,9 @@ CurveSet makeProceduralHair(const ProceduralHairDesc& d)
                                         "segmentsPerStrand > 0, finite length > 0, radii >= 0, jitters in [0, 1] "
                                         "(directionJitter in [0, pi]) and a positive emitter size");
     }
+    if (d.basis != CurveBasis::Linear && d.basis != CurveBasis::BSpline) {
+        DSM_THROW(ValueError, d.name << ": procedural hair is linear or B-spline, not " << toString(d.basis));
+    }
     const bool bspline = d.basis == CurveBasis::BSpline;
     const std::uint64_t perStrand = std::uint64_t(d.segmentsPerStrand) + (bspline ? 3 : 1);
     if (perStrand * d.strandCount > std::numeric_limits<std::uint32_t>::max()) {

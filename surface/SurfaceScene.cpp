@@ -705,11 +705,19 @@ void SurfaceScene::addCurves(CurveSet curves)
 
 void SurfaceScene::Impl::buildCurves(CurveSet& c, unsigned object)
 {
-    RTCGeometryType type;
-    if (c.basis == CurveBasis::Linear) {
-        type = c.shape == CurveShape::Flat ? RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE : RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE;
-    } else {
-        type = c.shape == CurveShape::Flat ? RTC_GEOMETRY_TYPE_FLAT_BSPLINE_CURVE : RTC_GEOMETRY_TYPE_ROUND_BSPLINE_CURVE;
+    const bool flat = c.shape == CurveShape::Flat;
+    RTCGeometryType type = flat ? RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE : RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE;
+    switch (c.basis) {
+    case CurveBasis::Linear: break;
+    case CurveBasis::BSpline:
+        type = flat ? RTC_GEOMETRY_TYPE_FLAT_BSPLINE_CURVE : RTC_GEOMETRY_TYPE_ROUND_BSPLINE_CURVE;
+        break;
+    case CurveBasis::Bezier:
+        type = flat ? RTC_GEOMETRY_TYPE_FLAT_BEZIER_CURVE : RTC_GEOMETRY_TYPE_ROUND_BEZIER_CURVE;
+        break;
+    case CurveBasis::CatmullRom:
+        type = flat ? RTC_GEOMETRY_TYPE_FLAT_CATMULL_ROM_CURVE : RTC_GEOMETRY_TYPE_ROUND_CATMULL_ROM_CURVE;
+        break;
     }
     // To local coordinates in place (radii unchanged): the scene owns the set, and nothing
     // else reads its positions.
@@ -734,7 +742,7 @@ void SurfaceScene::Impl::buildCurves(CurveSet& c, unsigned object)
     info.object = object;
     info.isCurve = true;
     info.curves = &c;
-    info.curveVertices = c.basis == CurveBasis::Linear ? 2u : 4u;
+    info.curveVertices = curveSpan(c.basis);
     info.geometry = geom;
     info.opacity = c.opacity;
     info.vertexOpacity = setVertexOpacity(geom, c.vertexOpacity);

@@ -119,17 +119,35 @@ TEST_CASE("Bake: a quad over half a pixel gives 1 - alpha / 2 behind it", "[bake
     CHECK(map.pixelVisibility(0, 0, 6.5) == 1.0f);
 }
 
-TEST_CASE("Bake: a hair strand of known width across a pixel gives its coverage", "[bake][curves]")
+TEST_CASE("Bake: a hair strand of known width across a pixel gives its coverage, in every basis and shape",
+          "[bake][curves]")
 {
     // A strand of radius 0.1 and opacity 0.5 along z through a pixel 1 unit wide: it covers
     // 0.2 of the pixel, so V behind it is 1 - 0.2 * 0.5 = 0.9, up to stratified sampling noise
     // (32 x 32 samples: about 0.005). Counting a round strand's entry and exit as two
     // crossings would give 1 - 0.2 * 0.75 = 0.85; an opaque strand could not tell.
+    // Every basis draws the same straight strand: collinear control vertices, evenly spaced
+    // (a cubic segment through such points is the straight line between its ends; a
+    // Catmull-Rom segment runs between its middle two, a B-spline one between (B0 + 4 B1 +
+    // B2) / 6 and (B1 + 4 B2 + B3) / 6), reaching well past the pixel's z in [-0.5, 0.5].
+    const std::vector<std::pair<CurveBasis, std::vector<float>>> strands = {
+        {CurveBasis::Linear, {-2, 2}},
+        {CurveBasis::BSpline, {-4, -2, 0, 2, 4}},
+        {CurveBasis::Bezier, {-2, -2.0f / 3, 2.0f / 3, 2}},
+        {CurveBasis::CatmullRom, {-4, -2, 2, 4}},
+    };
+    for (const auto& [basis, zs] : strands) {
     for (CurveShape shape : {CurveShape::Flat, CurveShape::Round}) {
+        INFO(toString(basis) << (shape == CurveShape::Flat ? ", flat" : ", round"));
         CurveSet hair;
         hair.name = "strand";
         hair.shape = shape;
-        hair.addStrand({0.1f, 3, -2, 0.1f, 0.1f, 3, 2, 0.1f});
+        hair.basis = basis;
+        std::vector<float> strand;
+        for (const float z : zs) {
+            strand.insert(strand.end(), {0.1f, 3, z, 0.1f});
+        }
+        hair.addStrand(strand);
         hair.opacity = Rgb{0.5f, 0.5f, 0.5f};
         SurfaceScene surfaces;
         surfaces.addCurves(hair);
@@ -142,6 +160,7 @@ TEST_CASE("Bake: a hair strand of known width across a pixel gives its coverage"
         bake(scene, settings, tmpPath("strand.dtex"));
         const DeepShadowMap map(tmpPath("strand.dtex"));
         CHECK(map.pixelVisibility(0, 0, 7.5) == Approx(0.9).margin(0.012));
+    }
     }
 }
 

@@ -558,15 +558,37 @@ TEST_CASE("loadEmbreeXmlCurves: inline data, transforms, refs and curve kinds", 
     CHECK(kind("BSplineHair", "BSplineHair").shape == CurveShape::Flat);
     CHECK(kind("BSplineCurves", "BSplineCurves").shape == CurveShape::Round);
     CHECK(kind("Curves basis=\"linear\"", "Curves").basis == CurveBasis::Linear);
-    CHECK(throwsWith<SceneError>([&] { kind("BezierCurves", "BezierCurves"); }, "not supported"));
+    CHECK(kind("BezierCurves", "BezierCurves").basis == CurveBasis::Bezier);
+    CHECK(kind("BezierCurves", "BezierCurves").shape == CurveShape::Round);
+    CHECK(kind("BezierHair", "BezierHair").shape == CurveShape::Flat);
+    CHECK(kind("FlatCatmullRomCurves", "FlatCatmullRomCurves").basis == CurveBasis::CatmullRom);
+    CHECK(kind("Curves type=\"flat\" basis=\"bezier\"", "Curves").basis == CurveBasis::Bezier);
+    CHECK(kind("Curves basis=\"catmull_rom\"", "Curves").basis == CurveBasis::CatmullRom);
     CHECK(throwsWith<SceneError>([&] { kind("Curves type=\"normal_oriented\" basis=\"bspline\"", "Curves"); },
-                                 "'normal_oriented' is not supported"));
-    CHECK(throwsWith<SceneError>([&] { kind("Curves basis=\"hermite\"", "Curves"); }, "'hermite' is not supported"));
+                                 "normal-oriented curves"));
+    CHECK(throwsWith<SceneError>([&] { kind("Curves basis=\"hermite\"", "Curves"); }, "Hermite curves"));
+    CHECK(throwsWith<SceneError>([&] { kind("Curves basis=\"nurbs\"", "Curves"); }, "'nurbs' is not supported"));
 
-    // Two kinds in one file cannot share a CurveSet.
+    // Bezier strands continue 3 vertices on: indices 0 3 are one strand, 7 another.
+    std::string positions;
+    for (int k = 0; k < 11; ++k) {
+        positions += "0 0 " + std::to_string(k) + " 0.1 ";
+    }
+    writeFile(xml, "<scene><BezierCurves><positions>" + positions +
+                       "</positions><indices>0 3 7</indices></BezierCurves></scene>");
+    CHECK(loadEmbreeXmlCurves(xml).segmentStrand == std::vector<std::uint32_t>{0, 0, 1});
+
+    // Two kinds in one file cannot share a CurveSet: one set each.
     writeFile(xml, "<scene><LineSegments><positions>0 0 0 1 0 1 0 1</positions><indices>0</indices></LineSegments>"
-                   "<RoundLineSegments><positions>0 0 0 1 0 1 0 1</positions><indices>0</indices></RoundLineSegments></scene>");
+                   "<RoundLineSegments><positions>0 0 0 1 0 1 0 1</positions><indices>0</indices></RoundLineSegments>"
+                   "<LineSegments><positions>0 0 0 1 0 2 0 1</positions><indices>0</indices></LineSegments></scene>");
     CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "mixes curve kinds"));
+    const std::vector<CurveSet> sets = loadEmbreeXmlCurveSets(xml);
+    REQUIRE(sets.size() == 2);
+    CHECK(sets[0].shape == CurveShape::Flat);
+    CHECK(sets[0].segmentCount() == 2); // both flat elements
+    CHECK(sets[1].shape == CurveShape::Round);
+    CHECK(loadCurveSets(xml).size() == 2);
 
     writeFile(xml, "<scene><LineSegments><positions>0 0 0 1 0 1 0</positions><indices>0</indices></LineSegments></scene>");
     CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "not a multiple of 4"));

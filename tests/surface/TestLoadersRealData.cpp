@@ -1,6 +1,7 @@
 // Loaders on real files from ../shared/data and Debian's embree-tools (ctest label realdata):
 // a user's checkout does not have them, so these tests skip with a warning when they are absent.
 
+#include "core/Error.h"
 #include "core/Math.h"
 #include "surface/Geometry.h"
 #include "surface/HairLoader.h"
@@ -144,4 +145,46 @@ TEST_CASE("realdata: Embree's furBall_A.xml with its gzipped .bin", "[surface][l
     CHECK(lo.x < hi.x);
     INFO("furBall bounds " << lo << " .. " << hi << ", radii " << minRadius << " .. " << maxRadius);
     CHECK(hi.y - lo.y > 0.0);
+}
+
+TEST_CASE("realdata: Embree's Bezier, B-spline and Catmull-Rom curve models load as their own bases",
+          "[surface][loaders][realdata]")
+{
+    const std::string models = "/usr/share/doc/embree3/models/";
+    if (!exists(models + "hair0.xml")) {
+        WARN("skipped: " << models << " is missing (install Debian's embree-tools)");
+        return;
+    }
+    struct Expected
+    {
+        std::string file;
+        std::vector<std::pair<CurveShape, CurveBasis>> sets;
+    };
+    const std::vector<Expected> cases = {
+        {"hair0.xml", {{CurveShape::Flat, CurveBasis::Bezier}, {CurveShape::Flat, CurveBasis::BSpline}}},
+        {"hair1.xml", {{CurveShape::Flat, CurveBasis::Bezier}}},
+        {"curve0.xml", {{CurveShape::Round, CurveBasis::Bezier}, {CurveShape::Round, CurveBasis::BSpline}}},
+        {"curve_round.xml", {{CurveShape::Round, CurveBasis::Bezier}}},
+        {"curve_flat.xml", {{CurveShape::Flat, CurveBasis::Bezier}}},
+    };
+    for (const Expected& e : cases) {
+        INFO(e.file);
+        const std::vector<CurveSet> sets = loadEmbreeXmlCurveSets(models + e.file);
+        REQUIRE(sets.size() == e.sets.size());
+        for (std::size_t k = 0; k < sets.size(); ++k) {
+            std::vector<std::pair<CurveShape, CurveBasis>> found;
+            for (const CurveSet& s : sets) {
+                found.emplace_back(s.shape, s.basis);
+            }
+            CHECK(std::find(found.begin(), found.end(), e.sets[k]) != found.end());
+            CHECK(sets[k].segmentCount() > 0);
+        }
+    }
+    // Normal-oriented and Hermite curves are refused, naming what is missing.
+    try {
+        loadEmbreeXmlCurveSets(models + "curve_geometry.xml");
+        FAIL("curve_geometry.xml has normal-oriented curves");
+    } catch (const SceneError& e) {
+        CHECK(std::string(e.what()).find("normal-oriented") != std::string::npos);
+    }
 }

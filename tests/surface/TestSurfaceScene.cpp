@@ -838,3 +838,49 @@ TEST_CASE("SurfaceScene: a folded face in a large scene is two surfaces, however
     REQUIRE(hits.size() == 3); // both faces of the fold, then the ground
     CHECK(hits[1].z - hits[0].z == Approx(0.005).margin(1e-5));
 }
+
+TEST_CASE("SurfaceScene: each curve basis is traced as its own curve: a straight strand ends where its basis puts "
+          "the ends",
+          "[surface][curves]")
+{
+    // Control vertices along z (x = 0, y = 3, radius 0.05) chosen so that, read in their own
+    // basis, every strand runs from z = -2 to 2; read in another basis it would end elsewhere
+    // (these Bezier vertices as a B-spline end at +-0.67, the Catmull-Rom ones at +-1.67).
+    const std::vector<std::pair<CurveBasis, std::vector<float>>> strands = {
+        {CurveBasis::Linear, {-2, 2}},
+        {CurveBasis::BSpline, {-4, -2, 0, 2, 4}},
+        {CurveBasis::Bezier, {-2, -2.0f / 3, 2.0f / 3, 2}},
+        {CurveBasis::CatmullRom, {-4, -2, 2, 4}},
+    };
+    for (const auto& [basis, zs] : strands) {
+        for (CurveShape shape : {CurveShape::Round, CurveShape::Flat}) {
+            INFO(toString(basis) << (shape == CurveShape::Flat ? ", flat" : ", round"));
+            CurveSet hair;
+            hair.name = "strand";
+            hair.shape = shape;
+            hair.basis = basis;
+            std::vector<float> strand;
+            for (const float z : zs) {
+                strand.insert(strand.end(), {0.0f, 3.0f, z, 0.05f});
+            }
+            hair.addStrand(strand);
+            SurfaceScene scene;
+            scene.addCurves(hair);
+            scene.commit();
+            for (const double z : {-1.9, -1.0, 0.0, 0.7, 1.9}) {
+                CHECK(traceOne(scene, downAt(0.0, z)).size() == 1);
+            }
+            // Past the ends (beyond a round strand's end cap of one radius).
+            CHECK(traceOne(scene, downAt(0.0, 2.12)).empty());
+            CHECK(traceOne(scene, downAt(0.0, -2.12)).empty());
+        }
+    }
+    // A Bezier strand shares its segments' ends: 3k + 1 vertices.
+    CurveSet bezier;
+    bezier.name = "bezier";
+    bezier.basis = CurveBasis::Bezier;
+    CHECK_THROWS_WITH(bezier.addStrand(std::vector<float>(5 * 4, 0.1f)), Catch::Contains("3k + 1"));
+    bezier.addStrand(std::vector<float>(7 * 4, 0.1f));
+    CHECK(bezier.segments == std::vector<std::uint32_t>{0, 3});
+    CHECK(bezier.segmentStrand == std::vector<std::uint32_t>{0, 0});
+}
