@@ -169,25 +169,52 @@ private:
         if (depth > 256) {
             DSM_THROW(SceneError, where(e) << ": elements nested more than 256 deep");
         }
+        // Ids may be assigned again (cornell_box_instanced.xml grows its id four times): a <ref>
+        // means the definition last completed before it in the file. Elements are numbered in
+        // document order, an <assign> after its own contents.
         for (const tinyxml2::XMLElement* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
             if (std::strcmp(c->Name(), "assign") == 0) {
                 const char* id = c->Attribute("id");
                 if (!id) {
                     DSM_THROW(SceneError, where(c) << ": <assign> without an id");
                 }
-                mAssigns[id] = c;
+                collectAssigns(c, depth + 1);
+                mAssigns[id].emplace_back(mOrder[c] = mNextOrder++, c);
             } else {
+                mOrder[c] = mNextOrder++;
                 collectAssigns(c, depth + 1);
             }
         }
     }
 
+    /// The definition of @a id that a <ref> at @a ref means, or null.
+    const tinyxml2::XMLElement* definition(const char* id, const tinyxml2::XMLElement* ref) const
+    {
+        const auto it = id ? mAssigns.find(id) : mAssigns.end();
+        const auto at = mOrder.find(ref);
+        if (it == mAssigns.end() || at == mOrder.end()) {
+            return nullptr;
+        }
+        const tinyxml2::XMLElement* found = nullptr;
+        for (const auto& [order, element] : it->second) {
+            found = order < at->second ? element : found;
+        }
+        return found;
+    }
+
     void walk(const tinyxml2::XMLElement* e, const Matrix4& toWorld, int depth)
     {
-        if (depth > 64) {
-            DSM_THROW(SceneError, where(e) << ": scene graph deeper than 64 levels (a <ref> cycle?)");
+        // A level of instancing is three (<ref>, its <Transform>, its <Group>): 256 is 85 levels.
+        if (depth > 256) {
+            DSM_THROW(SceneError, where(e) << ": scene graph deeper than 256 levels (a <ref> cycle?)");
         }
         for (const tinyxml2::XMLElement* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
+            // Instances of instances multiply (4 of 4 of 4 ...): a file of a few lines can name
+            // billions of copies. Each element reached counts once per path that reaches it.
+            if (++mVisits > MAX_VISITS) {
+                DSM_THROW(SceneError, where(c) << ": the scene graph's instances expand to more than " << MAX_VISITS
+                                               << " elements; flatten it, or load fewer copies");
+            }
             visit(c, toWorld, depth);
         }
     }
@@ -200,11 +227,12 @@ private:
         }
         if (tag == "ref") {
             const char* id = c->Attribute("id");
-            const auto it = id ? mAssigns.find(id) : mAssigns.end();
-            if (it == mAssigns.end()) {
-                DSM_THROW(SceneError, where(c) << ": refers to id '" << (id ? id : "") << "' that no <assign> defines");
+            const tinyxml2::XMLElement* target = definition(id, c);
+            if (!target) {
+                DSM_THROW(SceneError, where(c) << ": refers to id '" << (id ? id : "")
+                                               << "' that no <assign> before it defines");
             }
-            walk(it->second, toWorld, depth + 1);
+            walk(target, toWorld, depth + 1);
             return;
         }
         if (tag == "Group" || tag == "Flatten" || tag == "scene") {
@@ -530,10 +558,14 @@ private:
         return mBin.data() + r.offset;
     }
 
+    static constexpr std::uint64_t MAX_VISITS = 1000000;
+    std::uint64_t mVisits = 0;
     std::string mPath;
     Matrix4 mTransform;
     tinyxml2::XMLDocument mDoc;
-    std::map<std::string, const tinyxml2::XMLElement*> mAssigns;
+    std::map<std::string, std::vector<std::pair<std::uint64_t, const tinyxml2::XMLElement*>>> mAssigns;
+    std::map<const tinyxml2::XMLElement*, std::uint64_t> mOrder; // document order (collectAssigns)
+    std::uint64_t mNextOrder = 0;
     std::vector<CurveElement> mCurves;
     std::string mBinPath;
     std::vector<unsigned char> mBin;

@@ -597,9 +597,26 @@ TEST_CASE("loadEmbreeXmlCurves: inline data, transforms, refs and curve kinds", 
     writeFile(xml, "<scene><LineSegments><positions>0 0 0 1 0 1 0 1</positions><indices>-1</indices></LineSegments></scene>");
     CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "not an unsigned 32-bit integer"));
     writeFile(xml, "<scene><Group><ref id=\"nothing\"/></Group></scene>");
-    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "'nothing' that no <assign> defines"));
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "'nothing' that no <assign> before it defines"));
+    // A <ref> means the definition completed before it, so an assign cannot refer to itself...
     writeFile(xml, "<scene><assign id=\"a\"><Group><ref id=\"a\"/></Group></assign><ref id=\"a\"/></scene>");
-    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "cycle"));
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "'a' that no <assign> before it defines"));
+    // ...and an id assigned again doubles what it held (as cornell_box_instanced.xml does).
+    const std::string twice = "<Group><ref id=\"a\"/><Transform><AffineSpace>1 0 0 5 0 1 0 0 0 0 1 0</AffineSpace>"
+                              "<ref id=\"a\"/></Transform></Group>";
+    std::string doubling = "<scene><assign id=\"a\"><LineSegments><positions>0 0 0 0.1 0 1 0 0.1</positions>"
+                           "<indices>0</indices></LineSegments></assign>";
+    for (int k = 0; k < 3; ++k) {
+        doubling += "<assign id=\"a\">" + twice + "</assign>";
+    }
+    writeFile(xml, doubling + "<ref id=\"a\"/></scene>");
+    CHECK(loadEmbreeXmlCurves(xml).segmentCount() == 8);
+    // Instances of instances of ...: 2^24 copies are refused before they are made.
+    for (int k = 3; k < 24; ++k) {
+        doubling += "<assign id=\"a\">" + twice + "</assign>";
+    }
+    writeFile(xml, doubling + "<ref id=\"a\"/></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "expand to more than 1000000 elements"));
     writeFile(xml, "<scene><TriangleMesh/></scene>");
     CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "contains no supported curves"));
     writeFile(xml, "<scene><LineSegments><positions>0 0 0 1</positions></scene>");
