@@ -213,6 +213,13 @@ DeepShadowMap::~DeepShadowMap()
     if (context.mMapId == mId) {
         context.reset();
     }
+    // A cube map's lookups went through the thread context's face contexts.
+    for (std::size_t f = 0; f < mFaces.size(); ++f) {
+        std::unique_ptr<LookupContext>& face = context.mFaces[f];
+        if (face && face->mMapId == mFaces[f]->mId) {
+            face.reset();
+        }
+    }
 }
 
 LookupContext& DeepShadowMap::threadContext()
