@@ -64,6 +64,14 @@ struct CurveElement
     CurveBasis basis;
 };
 
+/// A triangle or quad mesh element of the XML, and where it is placed.
+struct MeshElement
+{
+    const tinyxml2::XMLElement* element;
+    Matrix4 toWorld;
+    bool quads;
+};
+
 /// A data child (<positions> or <indices>) that lives in the binary file.
 struct BinaryRange
 {
@@ -76,7 +84,8 @@ class XmlCurveReader
 public:
     XmlCurveReader(const std::string& xmlPath, const Matrix4& transform) : mPath(xmlPath), mTransform(transform) {}
 
-    std::vector<CurveSet> read()
+    /// Parses the file and walks its scene graph (curves and meshes both collected).
+    void parse()
     {
         // 1. Parse the document.
         checkInputFile(mPath, "curves");
@@ -95,9 +104,14 @@ public:
             DSM_THROW(SceneError, "Embree XML '" << mPath << "' has no root element");
         }
 
-        // 2. Collect assign ids, then walk the scene graph for curve elements.
+        // 2. Collect assign ids, then walk the scene graph for curve and mesh elements.
         collectAssigns(root, 0);
         walk(root, mTransform, 0);
+    }
+
+    std::vector<CurveSet> read()
+    {
+        parse();
         if (mCurves.empty()) {
             DSM_THROW(SceneError, "Embree XML '" << mPath
                                                  << "' contains no supported curves (RoundLineSegments, "
@@ -138,6 +152,37 @@ public:
             validate(set);
         }
         return sets;
+    }
+
+    /// The triangle and quad meshes of the file, merged into one (each with its transforms).
+    TriangleMesh readMesh()
+    {
+        parse();
+        if (mMeshes.empty()) {
+            DSM_THROW(SceneError, "Embree XML '" << mPath << "' contains no TriangleMesh or QuadMesh"
+                                                 << (mSubdivisionMeshes > 0
+                                                         ? " (its SubdivisionMesh elements are not supported yet)"
+                                                         : ""));
+        }
+        std::uint64_t needed = 0;
+        for (const MeshElement& m : mMeshes) {
+            for (const char* child : {"positions", m.quads ? "quads" : "triangles"}) {
+                BinaryRange r;
+                if (binaryRange(m.element, child, r)) {
+                    needed = std::max(needed, r.offset + r.count * (std::strcmp(child, "quads") == 0 ? 16 : 12));
+                }
+            }
+        }
+        if (needed > 0) {
+            loadBinary(needed);
+        }
+        TriangleMesh out;
+        out.name = mPath;
+        for (const MeshElement& m : mMeshes) {
+            appendMesh(out, m);
+        }
+        validate(out);
+        return out;
     }
 
     /// The first element of another kind than the first element's, for messages.
@@ -261,12 +306,20 @@ private:
         if (tag == "extern" || tag == "TransformAnimation" || tag == "MultiTransform") {
             DSM_THROW(SceneError, where(c) << ": <" << tag << "> is not supported by the curve loader");
         }
+        if (tag == "TriangleMesh" || tag == "QuadMesh") {
+            mMeshes.push_back({c, toWorld, tag == "QuadMesh"});
+            return;
+        }
+        if (tag == "SubdivisionMesh") {
+            ++mSubdivisionMeshes;
+            return;
+        }
         CurveShape shape;
         CurveBasis basis;
         if (curveKind(c, shape, basis)) {
             mCurves.push_back({c, toWorld, shape, basis});
         }
-        // Anything else (meshes, points, lights, cameras, materials) is not hair: ignored.
+        // Anything else (points, lights, cameras, materials) is neither: ignored.
     }
 
     /// Whether @a c is a curve element, and which kind; throws for curves we cannot represent.
@@ -380,7 +433,12 @@ private:
     /// Whether the child @a name of @a c refers to the binary file, and where.
     bool binaryRange(const CurveElement& c, const char* name, BinaryRange& r) const
     {
-        const tinyxml2::XMLElement* d = c.element->FirstChildElement(name);
+        return binaryRange(c.element, name, r);
+    }
+
+    bool binaryRange(const tinyxml2::XMLElement* e, const char* name, BinaryRange& r) const
+    {
+        const tinyxml2::XMLElement* d = e->FirstChildElement(name);
         if (!d || !d->Attribute("ofs")) {
             return false;
         }
@@ -546,6 +604,72 @@ private:
         }
     }
 
+    void appendMesh(TriangleMesh& out, const MeshElement& m) const
+    {
+        const char* facesName = m.quads ? "quads" : "triangles";
+        const unsigned corners = m.quads ? 4u : 3u;
+        const tinyxml2::XMLElement* pos = m.element->FirstChildElement("positions");
+        const tinyxml2::XMLElement* faces = m.element->FirstChildElement(facesName);
+        if (!pos || !faces) {
+            DSM_THROW(SceneError, where(m.element) << ": needs <positions> and <" << facesName << ">");
+        }
+        // Positions: x y z per vertex (float3 in the binary file).
+        std::vector<double> xyz;
+        BinaryRange r;
+        if (binaryRange(m.element, "positions", r)) {
+            const unsigned char* p = binaryData(pos, r, 12);
+            xyz.resize(std::size_t(r.count) * 3);
+            for (std::size_t i = 0; i < xyz.size(); ++i) {
+                xyz[i] = readF32(p + 4 * i);
+            }
+        } else {
+            xyz = numbers(pos);
+            if (xyz.size() % 3 != 0) {
+                DSM_THROW(SceneError, where(pos) << ": " << xyz.size()
+                                                 << " numbers is not a multiple of 3 (x y z per vertex)");
+            }
+        }
+        // Faces: vertex indices, 3 or 4 a face (uint32 in the binary file).
+        std::vector<std::uint64_t> idx;
+        if (binaryRange(m.element, facesName, r)) {
+            const unsigned char* p = binaryData(faces, r, 4 * corners);
+            idx.resize(std::size_t(r.count) * corners);
+            for (std::size_t i = 0; i < idx.size(); ++i) {
+                idx[i] = readU32(p + 4 * i);
+            }
+        } else {
+            for (const double v : numbers(faces)) {
+                if (!(v >= 0 && v <= double(std::numeric_limits<std::uint32_t>::max())) || v != std::floor(v)) {
+                    DSM_THROW(SceneError, where(faces) << ": index " << v << " is not an unsigned 32-bit integer");
+                }
+                idx.push_back(static_cast<std::uint64_t>(v));
+            }
+            if (idx.size() % corners != 0) {
+                DSM_THROW(SceneError, where(faces) << ": " << idx.size() << " indices is not a multiple of "
+                                                   << corners);
+            }
+        }
+        const std::uint64_t base = out.vertexCount(), n = xyz.size() / 3;
+        if (base + n > std::numeric_limits<std::uint32_t>::max()) {
+            DSM_THROW(SceneError, "Embree XML '" << mPath << "' has more than 2^32 - 1 mesh vertices");
+        }
+        for (const std::uint64_t i : idx) {
+            if (i >= n) {
+                DSM_THROW(SceneError, where(faces) << ": vertex index " << i << " but the mesh has " << n
+                                                   << " vertices");
+            }
+        }
+        for (std::uint64_t v = 0; v < n; ++v) {
+            const Vec3 p = m.toWorld.transformPoint({xyz[3 * v], xyz[3 * v + 1], xyz[3 * v + 2]});
+            out.positions.insert(out.positions.end(),
+                                 {static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z)});
+        }
+        std::vector<std::uint32_t>& dst = m.quads ? out.quads : out.triangles;
+        for (const std::uint64_t i : idx) {
+            dst.push_back(static_cast<std::uint32_t>(base + i));
+        }
+    }
+
     const unsigned char* binaryData(const tinyxml2::XMLElement* d, const BinaryRange& r, std::uint64_t elementSize) const
     {
         const std::uint64_t end = r.offset + r.count * elementSize;
@@ -567,6 +691,8 @@ private:
     std::map<const tinyxml2::XMLElement*, std::uint64_t> mOrder; // document order (collectAssigns)
     std::uint64_t mNextOrder = 0;
     std::vector<CurveElement> mCurves;
+    std::vector<MeshElement> mMeshes;
+    std::size_t mSubdivisionMeshes = 0;
     std::string mBinPath;
     std::vector<unsigned char> mBin;
 };
@@ -608,6 +734,11 @@ std::vector<unsigned char> readWholeFile(const std::string& path, const char* wh
 }
 
 } // namespace
+
+TriangleMesh loadEmbreeXmlMesh(const std::string& xmlPath, const Matrix4& transform)
+{
+    return XmlCurveReader(xmlPath, transform).readMesh();
+}
 
 std::vector<CurveSet> loadEmbreeXmlCurveSets(const std::string& xmlPath, const Matrix4& transform)
 {

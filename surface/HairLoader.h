@@ -50,6 +50,13 @@ namespace dsm {
 ///                   binary file, has no curves, or fails validate()
 CurveSet loadEmbreeXmlCurves(const std::string& xmlPath, const Matrix4& transform = Matrix4::identity());
 
+/// @brief The triangle and quad meshes of an Embree XML scene (`TriangleMesh`: `<positions>`
+/// x y z per vertex and `<triangles>`; `QuadMesh`: `<quads>`; inline or in the binary file as
+/// float3 and uint32), through the same scene graph as the curves, merged into one mesh.
+/// Materials, normals and texture coordinates are ignored; `SubdivisionMesh` is not supported.
+/// @throw IoError, SceneError as loadEmbreeXmlCurves; SceneError if the file has no mesh
+TriangleMesh loadEmbreeXmlMesh(const std::string& xmlPath, const Matrix4& transform = Matrix4::identity());
+
 /// @brief As loadEmbreeXmlCurves, for files that hold several kinds of curves (hair0.xml:
 /// Bezier and B-spline hair): one set per kind (shape and basis), in the order they appear.
 std::vector<CurveSet> loadEmbreeXmlCurveSets(const std::string& xmlPath,

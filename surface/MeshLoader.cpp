@@ -2,6 +2,7 @@
 
 #include "core/Error.h"
 #include "core/InputFile.h"
+#include "surface/HairLoader.h"
 #include "surface/PlyReader.h"
 
 #include <assimp/Importer.hpp>
@@ -20,14 +21,15 @@
 namespace dsm {
 namespace {
 
-bool hasPlyExtension(const std::string& path)
+bool hasExtension(const std::string& path, const char* extension)
 {
-    if (path.size() < 4) {
+    const std::size_t n = std::strlen(extension);
+    if (path.size() < n) {
         return false;
     }
-    std::string ext = path.substr(path.size() - 4);
+    std::string ext = path.substr(path.size() - n);
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-    return ext == ".ply";
+    return ext == extension;
 }
 
 } // namespace
@@ -36,7 +38,10 @@ TriangleMesh loadMesh(const std::string& path, const Matrix4& transform)
 {
     // A .ply file is read natively: one streaming pass straight into the final arrays, where
     // assimp's importer needed about 650 bytes a vertex (issue 11).
-    if (hasPlyExtension(path)) {
+    if (hasExtension(path, ".xml")) {
+        return loadEmbreeXmlMesh(path, transform); // Embree's scenes: their triangle and quad meshes
+    }
+    if (hasExtension(path, ".ply")) {
         TriangleMesh mesh = readPly(path);
         transformMesh(mesh, transform);
         validate(mesh);

@@ -14,3 +14,11 @@ dsm_add_test_executable(dsm_study_tests
   LABELS apps)
 target_compile_definitions(dsm_study_tests PRIVATE DSM_EXE="$<TARGET_FILE:dsm>")
 add_dependencies(dsm_study_tests dsm)
+
+# Embree's own models (Debian's embree-tools) through the real binary.
+dsm_add_test_executable(dsm_apps_realdata_tests
+  SOURCES TestEmbreeModels.cpp
+  LIBS dsm_app
+  LABELS realdata)
+target_compile_definitions(dsm_apps_realdata_tests PRIVATE DSM_EXE="$<TARGET_FILE:dsm>")
+add_dependencies(dsm_apps_realdata_tests dsm)

@@ -502,6 +502,62 @@ TEST_CASE("loadEmbreeXmlCurves: binary data beside the XML, plain or gzipped", "
     }
 }
 
+TEST_CASE("loadEmbreeXmlMesh: triangle and quad meshes through the scene graph, inline and binary",
+          "[surface][loaders]")
+{
+    TempFiles files;
+    const std::string xml = files.add("mesh.xml");
+    // A triangle inline, a quad instanced twice (once moved by 10 in x), curves ignored.
+    writeFile(xml, R"(<scene>
+  <assign id="q"><QuadMesh><positions>0 0 0  1 0 0  1 0 1  0 0 1</positions><quads>0 1 2 3</quads></QuadMesh></assign>
+  <TriangleMesh><positions>0 5 0  1 5 0  0 5 1</positions><triangles>0 1 2</triangles></TriangleMesh>
+  <ref id="q"/>
+  <Transform><AffineSpace>1 0 0 10  0 1 0 0  0 0 1 0</AffineSpace><ref id="q"/></Transform>
+  <LineSegments><positions>0 0 0 1 0 1 0 1</positions><indices>0</indices></LineSegments>
+</scene>)");
+    const TriangleMesh m = loadMesh(xml); // by extension
+    CHECK(m.vertexCount() == 11);
+    CHECK(m.triangles == std::vector<std::uint32_t>{0, 1, 2});
+    CHECK(m.quads == std::vector<std::uint32_t>{3, 4, 5, 6, 7, 8, 9, 10});
+    CHECK(m.positions[3 * 7] == 10.0f); // the moved instance
+    CHECK(m.positions[1] == 5.0f);
+    // Binary: float3 positions and uint32 triangles in X.xml.bin.
+    std::vector<unsigned char> bin;
+    auto f32 = [&](float v) {
+        unsigned char b[4];
+        std::memcpy(b, &v, 4);
+        bin.insert(bin.end(), b, b + 4);
+    };
+    auto u32 = [&](std::uint32_t v) {
+        for (int k = 0; k < 4; ++k) {
+            bin.push_back(static_cast<unsigned char>(v >> (8 * k)));
+        }
+    };
+    for (const float v : {0.0f, 0.0f, 0.0f, 2.0f, 0.0f, 0.0f, 0.0f, 0.0f, 2.0f}) {
+        f32(v);
+    }
+    u32(0), u32(2), u32(1);
+    const std::string binXml = files.add("meshbin.xml");
+    files.add("meshbin.xml.bin");
+    writeFile(binXml + ".bin", std::string(bin.begin(), bin.end()));
+    writeFile(binXml, R"(<scene><TriangleMesh><positions ofs="0" size="3"/><triangles ofs="36" size="1"/></TriangleMesh></scene>)");
+    const TriangleMesh b = loadEmbreeXmlMesh(binXml);
+    CHECK(b.vertexCount() == 3);
+    CHECK(b.triangles == std::vector<std::uint32_t>{0, 2, 1});
+    CHECK(b.positions[3] == 2.0f);
+    // Bad meshes say what is wrong, where.
+    writeFile(binXml, R"(<scene><TriangleMesh><positions ofs="0" size="3"/><triangles ofs="36" size="2"/></TriangleMesh></scene>)");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(binXml); }, "truncated"));
+    writeFile(xml, "<scene><TriangleMesh><positions>0 0 0 1 0 0 0 0 1</positions><triangles>0 1 3</triangles></TriangleMesh></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "vertex index 3 but the mesh has 3 vertices"));
+    writeFile(xml, "<scene><TriangleMesh><positions>0 0 0 1 0</positions><triangles>0 1 2</triangles></TriangleMesh></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "not a multiple of 3"));
+    writeFile(xml, "<scene><SubdivisionMesh/></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "SubdivisionMesh elements are not supported"));
+    writeFile(xml, "<scene><LineSegments><positions>0 0 0 1 0 1 0 1</positions><indices>0</indices></LineSegments></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "contains no TriangleMesh or QuadMesh"));
+}
+
 TEST_CASE("loadEmbreeXmlCurves: inline data, transforms, refs and curve kinds", "[surface][loaders]")
 {
     TempFiles files;

@@ -188,3 +188,22 @@ TEST_CASE("realdata: Embree's Bezier, B-spline and Catmull-Rom curve models load
         CHECK(std::string(e.what()).find("normal-oriented") != std::string::npos);
     }
 }
+
+TEST_CASE("realdata: Embree's cornell_box.xml as a mesh: its triangles from the binary file", "[surface][loaders][realdata]")
+{
+    const std::string xml = "/usr/share/doc/embree3/models/cornell_box.xml";
+    if (!exists(xml)) {
+        WARN("skipped: " << xml << " is missing (install Debian's embree-tools)");
+        return;
+    }
+    // The file's own attributes: 8 TriangleMesh elements of 68 positions and 34 triangles in all.
+    const TriangleMesh box = loadMesh(xml);
+    CHECK(box.vertexCount() == 68);
+    CHECK(box.triangles.size() == 3 * 34);
+    CHECK(box.quads.empty());
+    Vec3 lo, hi;
+    bounds(box, lo, hi);
+    INFO("bounds " << lo << " .. " << hi);
+    CHECK(hi.x - lo.x == Approx(556).margin(1)); // the Cornell box is 556 units across
+    CHECK(hi.y - lo.y == Approx(549).margin(1));
+}
