@@ -52,6 +52,9 @@ std::string lowerExtension(const std::string& path)
     return ext;
 }
 
+// Embree XML, or gzipped Embree XML.
+bool gzipped(const std::string& path) { return lowerExtension(path) == ".gz"; }
+
 // ---------------------------------------------------------------------------------------------
 // Embree XML
 
@@ -89,13 +92,19 @@ public:
     {
         // 1. Parse the document.
         checkInputFile(mPath, "curves");
-        std::FILE* f = std::fopen(mPath.c_str(), "rb");
-        if (!f) {
-            const int err = errno;
-            DSM_THROW(IoError, "cannot open curves '" << mPath << "': " << std::strerror(err));
+        tinyxml2::XMLError status;
+        if (gzipped(mPath)) {
+            const std::string text = readGzipped(mPath, MAX_XML_BYTES, "Embree XML");
+            status = mDoc.Parse(text.data(), text.size());
+        } else {
+            std::FILE* f = std::fopen(mPath.c_str(), "rb");
+            if (!f) {
+                const int err = errno;
+                DSM_THROW(IoError, "cannot open curves '" << mPath << "': " << std::strerror(err));
+            }
+            status = mDoc.LoadFile(f);
+            std::fclose(f);
         }
-        const tinyxml2::XMLError status = mDoc.LoadFile(f);
-        std::fclose(f);
         if (status != tinyxml2::XML_SUCCESS) {
             DSM_THROW(SceneError, "cannot parse Embree XML '" << mPath << "': " << mDoc.ErrorStr());
         }
@@ -457,11 +466,15 @@ private:
     {
         // Embree writes X.xml.bin; Debian's tutorial models come as X.bin.gz. gzread reads
         // plain files unchanged, so one path serves all four names.
-        std::string stem = mPath;
+        std::string xml = mPath; // X.xml of X.xml.gz
+        if (gzipped(xml)) {
+            xml.resize(xml.size() - 3);
+        }
+        std::string stem = xml;
         if (lowerExtension(stem) == ".xml") {
             stem.resize(stem.size() - 4);
         }
-        const std::string candidates[] = {mPath + ".bin", stem + ".bin", mPath + ".bin.gz", stem + ".bin.gz"};
+        const std::string candidates[] = {xml + ".bin", stem + ".bin", xml + ".bin.gz", stem + ".bin.gz"};
         for (const std::string& c : candidates) {
             std::error_code ec; // exists(), not fopen(): opening a pipe would block
             if (std::filesystem::exists(c, ec)) {
@@ -683,6 +696,38 @@ private:
     }
 
     static constexpr std::uint64_t MAX_VISITS = 1000000;
+    static constexpr std::uint64_t MAX_XML_BYTES = std::uint64_t(1) << 30; // a gzipped XML, uncompressed
+
+    // The whole of a gzipped file, refused past @a limit bytes uncompressed (a small file can
+    // claim to inflate without end).
+    static std::string readGzipped(const std::string& path, std::uint64_t limit, const char* what)
+    {
+        gzFile gz = gzopen(path.c_str(), "rb");
+        if (!gz) {
+            DSM_THROW(IoError, "cannot open " << what << " '" << path << "': " << std::strerror(errno));
+        }
+        std::string text;
+        char buffer[1 << 16];
+        for (;;) {
+            const int n = gzread(gz, buffer, sizeof buffer);
+            if (n < 0) {
+                int code = 0;
+                const std::string message = gzerror(gz, &code);
+                gzclose(gz);
+                DSM_THROW(SceneError, what << " '" << path << "' is not valid gzip data: " << message);
+            }
+            if (n == 0) {
+                break;
+            }
+            text.append(buffer, static_cast<std::size_t>(n));
+            if (text.size() > limit) {
+                gzclose(gz);
+                DSM_THROW(SceneError, what << " '" << path << "' inflates to more than " << (limit >> 20) << " MiB");
+            }
+        }
+        gzclose(gz);
+        return text;
+    }
     std::uint64_t mVisits = 0;
     std::string mPath;
     Matrix4 mTransform;
@@ -865,9 +910,18 @@ CurveSet loadCyHair(const std::string& path, const Matrix4& transform, CurveShap
     return out;
 }
 
+bool isEmbreeXmlPath(const std::string& path)
+{
+    std::string xml = path;
+    if (gzipped(xml)) {
+        xml.resize(xml.size() - 3);
+    }
+    return lowerExtension(xml) == ".xml";
+}
+
 std::vector<CurveSet> loadCurveSets(const std::string& path, const Matrix4& transform)
 {
-    if (lowerExtension(path) == ".xml") {
+    if (isEmbreeXmlPath(path)) {
         return loadEmbreeXmlCurveSets(path, transform);
     }
     std::vector<CurveSet> one;
@@ -878,14 +932,14 @@ std::vector<CurveSet> loadCurveSets(const std::string& path, const Matrix4& tran
 CurveSet loadCurves(const std::string& path, const Matrix4& transform)
 {
     const std::string ext = lowerExtension(path);
-    if (ext == ".xml") {
+    if (isEmbreeXmlPath(path)) {
         return loadEmbreeXmlCurves(path, transform);
     }
     if (ext == ".hair") {
         return loadCyHair(path, transform);
     }
     DSM_THROW(SceneError, "cannot load curves '" << path << "': unknown extension '" << ext
-                                                 << "', expected .xml (Embree) or .hair (Cem Yuksel)");
+                                                 << "', expected .xml or .xml.gz (Embree) or .hair (Cem Yuksel)");
 }
 
 } // namespace dsm

@@ -94,6 +94,9 @@ CurveSet loadCyHair(const std::string& path, const Matrix4& transform = Matrix4:
 /// fur.opacity = {0.3f, 0.3f, 0.3f};
 /// @endcode
 CurveSet loadCurves(const std::string& path, const Matrix4& transform = Matrix4::identity());
+/// Whether @a path names an Embree XML file: `.xml`, or `.xml.gz` (read through zlib, at most
+/// 1 GiB uncompressed).
+bool isEmbreeXmlPath(const std::string& path);
 /// loadCurves for files with several kinds of curves: one set per kind.
 std::vector<CurveSet> loadCurveSets(const std::string& path, const Matrix4& transform = Matrix4::identity());
 

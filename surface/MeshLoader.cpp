@@ -38,7 +38,7 @@ TriangleMesh loadMesh(const std::string& path, const Matrix4& transform)
 {
     // A .ply file is read natively: one streaming pass straight into the final arrays, where
     // assimp's importer needed about 650 bytes a vertex (issue 11).
-    if (hasExtension(path, ".xml")) {
+    if (isEmbreeXmlPath(path)) {
         return loadEmbreeXmlMesh(path, transform); // Embree's scenes: their triangle and quad meshes
     }
     if (hasExtension(path, ".ply")) {

@@ -22,13 +22,12 @@ TEST_CASE("realdata: Embree's models bake, or are refused for a documented reaso
         return;
     }
     const std::vector<std::string> reasons = {
-        "SubdivisionMesh elements are not supported yet", // subdiv*.xml, cylinder.xml
+        "SubdivisionMesh elements are not supported yet", // subdiv*.xml, subdiv5.xml.gz, cylinder.xml
         "normal-oriented curves",                         // oriented_*.xml, curve_oriented.xml, curve_geometry.xml
         "<assign> without an id",                         // mblur_time_range_*.xml (motion blur)
         "<extern> is not supported",                      // cornell_box_instanced.xml (an OBJ by reference)
-        "unknown extension '.gz'",                        // oriented_curves.xml.gz, subdiv5.xml.gz
         "contains no TriangleMesh or QuadMesh",           // points.xml (points)
-        "expected 12 numbers",                            // oriented_curve1.xml (an AffineSpace from/to/up)
+        "expected 12 numbers", // oriented_curve1.xml, oriented_curves.xml.gz (an AffineSpace from/to/up)
     };
     std::vector<std::string> baked, refused;
     for (const auto& entry : fs::directory_iterator(models)) {

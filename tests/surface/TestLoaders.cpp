@@ -552,6 +552,14 @@ TEST_CASE("loadEmbreeXmlMesh: triangle and quad meshes through the scene graph, 
     CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "vertex index 3 but the mesh has 3 vertices"));
     writeFile(xml, "<scene><TriangleMesh><positions>0 0 0 1 0</positions><triangles>0 1 2</triangles></TriangleMesh></scene>");
     CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "not a multiple of 3"));
+    // Gzipped XML reads as the plain file; its binary data beside it as X.xml.bin.
+    const std::string gz = files.add("meshbin.xml.gz");
+    writeGzip(gz, R"(<scene><TriangleMesh><positions ofs="0" size="3"/><triangles ofs="36" size="1"/></TriangleMesh></scene>)");
+    CHECK(loadMesh(gz).triangles == std::vector<std::uint32_t>{0, 2, 1});
+    CHECK(isEmbreeXmlPath(gz));
+    CHECK_FALSE(isEmbreeXmlPath(files.add("x.bin.gz")));
+    writeFile(gz, "not gzip, not XML");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(gz); }, "cannot parse Embree XML"));
     writeFile(xml, "<scene><SubdivisionMesh/></scene>");
     CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "SubdivisionMesh elements are not supported"));
     writeFile(xml, "<scene><LineSegments><positions>0 0 0 1 0 1 0 1</positions><indices>0</indices></LineSegments></scene>");
