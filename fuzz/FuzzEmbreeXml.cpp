@@ -1,6 +1,6 @@
-// libFuzzer target for the Embree XML curve loader: any bytes load or throw dsm::Error, never
-// a crash, a hang or a huge allocation. The binary data file beside it does not exist, so
-// inputs exercise the XML itself and its inline vertex and index data.
+// libFuzzer target for the Embree XML loader, its curves (of every kind) and its meshes: any
+// bytes load or throw dsm::Error, never a crash, a hang or a huge allocation. The binary data
+// file beside it does not exist, so inputs exercise the XML itself and its inline data.
 
 #include "core/Error.h"
 #include "surface/HairLoader.h"
@@ -16,8 +16,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         return 0;
     }
     try {
-        const dsm::CurveSet curves = dsm::loadEmbreeXmlCurves(path);
-        (void)curves.segmentCount();
+        for (const dsm::CurveSet& curves : dsm::loadEmbreeXmlCurveSets(path)) {
+            (void)curves.segmentCount();
+        }
+    } catch (const dsm::Error&) {
+    }
+    try {
+        const dsm::TriangleMesh mesh = dsm::loadEmbreeXmlMesh(path);
+        (void)mesh.faceCount();
     } catch (const dsm::Error&) {
     }
     return 0;
