@@ -137,30 +137,30 @@ TEST_CASE("Bake: a hair strand of known width across a pixel gives its coverage,
         {CurveBasis::CatmullRom, {-4, -2, 2, 4}},
     };
     for (const auto& [basis, zs] : strands) {
-    for (CurveShape shape : {CurveShape::Flat, CurveShape::Round}) {
-        INFO(toString(basis) << (shape == CurveShape::Flat ? ", flat" : ", round"));
-        CurveSet hair;
-        hair.name = "strand";
-        hair.shape = shape;
-        hair.basis = basis;
-        std::vector<float> strand;
-        for (const float z : zs) {
-            strand.insert(strand.end(), {0.1f, 3, z, 0.1f});
+        for (CurveShape shape : {CurveShape::Flat, CurveShape::Round}) {
+            INFO(toString(basis) << (shape == CurveShape::Flat ? ", flat" : ", round"));
+            CurveSet hair;
+            hair.name = "strand";
+            hair.shape = shape;
+            hair.basis = basis;
+            std::vector<float> strand;
+            for (const float z : zs) {
+                strand.insert(strand.end(), {0.1f, 3, z, 0.1f});
+            }
+            hair.addStrand(strand);
+            hair.opacity = Rgb{0.5f, 0.5f, 0.5f};
+            SurfaceScene surfaces;
+            surfaces.addCurves(hair);
+            surfaces.commit();
+            BakeScene scene;
+            scene.light = lightAbove(1, 1);
+            scene.surfaces = &surfaces;
+            BakeSettings settings = exactSettings(1, 1);
+            settings.samples = 32;
+            bake(scene, settings, tmpPath("strand.dtex"));
+            const DeepShadowMap map(tmpPath("strand.dtex"));
+            CHECK(map.pixelVisibility(0, 0, 7.5) == Approx(0.9).margin(0.012));
         }
-        hair.addStrand(strand);
-        hair.opacity = Rgb{0.5f, 0.5f, 0.5f};
-        SurfaceScene surfaces;
-        surfaces.addCurves(hair);
-        surfaces.commit();
-        BakeScene scene;
-        scene.light = lightAbove(1, 1);
-        scene.surfaces = &surfaces;
-        BakeSettings settings = exactSettings(1, 1);
-        settings.samples = 32;
-        bake(scene, settings, tmpPath("strand.dtex"));
-        const DeepShadowMap map(tmpPath("strand.dtex"));
-        CHECK(map.pixelVisibility(0, 0, 7.5) == Approx(0.9).margin(0.012));
-    }
     }
 }
 
