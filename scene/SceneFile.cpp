@@ -630,6 +630,56 @@ void parseObject(const Value& v, Scene& scene)
         for (CurveSet& curves : sets) {
             loading(v, [&] { surfaces().addCurves(std::move(curves)); });
         }
+    } else if (type == "points") {
+        // Particles: an Embree XML file's Points, or a random cloud in a box; "radius"
+        // multiplies each point's own (a file's) or is every point's (a cloud's).
+        v.onlyKeys({"type", "file", "random", "radius", "opacity", "shape", "transform", "name"});
+        if (v.has("file") == v.has("random")) {
+            v.fail("a points object takes a \"file\" (Embree XML) or a \"random\" cloud, one of the two");
+        }
+        const double radius = v.has("radius") ? v.at("radius").number(0.0, INFINITY, ">= 0") : 1.0;
+        std::vector<PointSet> sets;
+        if (v.has("file")) {
+            const std::string path = resolve(v.at("file"), scene.folder);
+            sets = loading(v, [&] { return loadEmbreeXmlPoints(path, transform); });
+            for (PointSet& p : sets) {
+                for (std::size_t i = 3; i < p.points.size(); i += 4) {
+                    p.points[i] = static_cast<float>(p.points[i] * radius);
+                }
+            }
+        } else {
+            const Value r = v.at("random");
+            r.onlyKeys({"count", "min", "max", "seed"});
+            const int count = r.at("count").integer(1, 1 << 26);
+            const Vec3 lo = r.at("min").vec3(), hi = r.at("max").vec3();
+            const std::uint64_t seed = r.has("seed") ? static_cast<std::uint64_t>(r.at("seed").integer(0, 1 << 30)) : 0;
+            sets.push_back(loading(v, [&] {
+                PointSet p = makeRandomPoints(static_cast<std::uint64_t>(count), lo, hi, static_cast<float>(radius), seed);
+                transformPoints(p, transform);
+                return p;
+            }));
+        }
+        LightExtent extent(scene.light);
+        for (PointSet& p : sets) {
+            p.opacity = opacity();
+            if (v.has("shape")) {
+                const std::string shape = v.at("shape").string();
+                if (shape == "sphere") {
+                    p.shape = PointShape::Sphere;
+                } else if (shape == "disc") {
+                    p.shape = PointShape::Disc;
+                } else {
+                    v.at("shape").fail("unknown point shape \"" + shape + "\"; expected \"sphere\" or \"disc\"");
+                }
+            }
+            for (std::size_t i = 0; i + 3 < p.points.size(); i += 4) {
+                extent.add(Vec3(p.points[i], p.points[i + 1], p.points[i + 2]), p.points[i + 3]);
+            }
+        }
+        placed(extent);
+        for (PointSet& p : sets) {
+            loading(v, [&] { surfaces().addPoints(std::move(p)); });
+        }
     } else if (type == "box_volume") {
         v.onlyKeys({"type", "min", "max", "density", "transform", "name"});
         BoxVolumeDesc box;
@@ -690,7 +740,7 @@ void parseObject(const Value& v, Scene& scene)
         }
     } else {
         v.at("type").fail("unknown object type \"" + type +
-                          "\"; expected quad, sphere, box, mesh, curves, box_volume or vdb");
+                          "\"; expected quad, sphere, box, mesh, curves, points, box_volume or vdb");
     }
 }
 

@@ -267,13 +267,116 @@ void bounds(const TriangleMesh& mesh, Vec3& lo, Vec3& hi)
 
 void bounds(const CurveSet& curves, Vec3& lo, Vec3& hi)
 {
-    // A curve point is an affine combination with weights in [0, 1] of control vertices and its
-    // radius the same combination of their radii, so the boxes around the control vertices,
-    // each grown by its radius, bound the swept curve for both bases.
+    // A linear, B-spline or Bezier curve point is an affine combination with weights in [0, 1]
+    // of its control vertices and its radius the same combination of their radii, so the
+    // boxes around the control vertices, each grown by its radius, bound the swept curve.
     emptyBounds(lo, hi);
-    for (std::size_t i = 0; i + 3 < curves.vertices.size(); i += 4) {
-        grow(lo, hi, curves.vertices[i], curves.vertices[i + 1], curves.vertices[i + 2],
-             std::abs(double(curves.vertices[i + 3])));
+    if (curves.basis != CurveBasis::CatmullRom) {
+        for (std::size_t i = 0; i + 3 < curves.vertices.size(); i += 4) {
+            grow(lo, hi, curves.vertices[i], curves.vertices[i + 1], curves.vertices[i + 2],
+                 std::abs(double(curves.vertices[i + 3])));
+        }
+        return;
+    }
+    // Catmull-Rom weights go negative (the curve overshoots its control polygon): bound each
+    // segment by its Bezier control points C1, C1 + (C2 - C0) / 6, C2 - (C3 - C1) / 6, C2.
+    for (const std::uint32_t first : curves.segments) {
+        if (std::size_t(first) + 4 > curves.vertexCount()) {
+            continue; // validate() names it
+        }
+        const float* c = &curves.vertices[4 * std::size_t(first)];
+        for (int k = 0; k < 4; ++k) {
+            double p[4];
+            for (int a = 0; a < 4; ++a) {
+                const double c0 = c[a], c1 = c[4 + a], c2 = c[8 + a], c3 = c[12 + a];
+                p[a] = k == 0 ? c1 : k == 1 ? c1 + (c2 - c0) / 6 : k == 2 ? c2 - (c3 - c1) / 6 : c2;
+            }
+            grow(lo, hi, static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]), std::abs(p[3]));
+        }
+    }
+}
+
+void bounds(const PointSet& points, Vec3& lo, Vec3& hi)
+{
+    emptyBounds(lo, hi);
+    for (std::size_t i = 0; i + 3 < points.points.size(); i += 4) {
+        grow(lo, hi, points.points[i], points.points[i + 1], points.points[i + 2], std::abs(double(points.points[i + 3])));
+    }
+}
+
+void transformPoints(PointSet& points, const Matrix4& m)
+{
+    if (m == Matrix4::identity()) {
+        return;
+    }
+    checkTransform(m, "points '" + points.name + "'");
+    const double s = radiusScale(m);
+    for (std::size_t i = 0; i + 3 < points.points.size(); i += 4) {
+        const Vec3 p = m.transformPoint({points.points[i], points.points[i + 1], points.points[i + 2]});
+        points.points[i] = static_cast<float>(p.x);
+        points.points[i + 1] = static_cast<float>(p.y);
+        points.points[i + 2] = static_cast<float>(p.z);
+        points.points[i + 3] = static_cast<float>(points.points[i + 3] * s);
+    }
+    // Normals by the inverse transpose (the linear part's; its scale is irrelevant).
+    const Matrix4 inv = m.inverse();
+    for (std::size_t i = 0; i + 2 < points.normals.size(); i += 3) {
+        const double x = points.normals[i], y = points.normals[i + 1], z = points.normals[i + 2];
+        for (int r = 0; r < 3; ++r) {
+            points.normals[i + std::size_t(r)] =
+                static_cast<float>(inv.m[0][r] * x + inv.m[1][r] * y + inv.m[2][r] * z);
+        }
+    }
+}
+
+void validate(const PointSet& points)
+{
+    const std::string label = "points '" + points.name + "'";
+    if (points.points.size() % 4 != 0) {
+        DSM_THROW(SceneError, label << ": " << points.points.size()
+                                    << " floats is not a multiple of 4 (x y z radius per point)");
+    }
+    if (points.count() > std::numeric_limits<std::uint32_t>::max()) {
+        DSM_THROW(SceneError, label << ": more than 2^32 - 1 points");
+    }
+    for (std::size_t v = 0; v < points.count(); ++v) {
+        const float* p = &points.points[4 * v];
+        if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) {
+            DSM_THROW(SceneError, label << ": point " << v << " is (" << p[0] << ", " << p[1] << ", " << p[2]
+                                        << "), expected finite coordinates");
+        }
+        if (!(p[3] >= 0.0f) || !std::isfinite(p[3])) {
+            DSM_THROW(SceneError, label << ": point " << v << " has radius " << p[3] << ", expected a finite value >= 0");
+        }
+    }
+    for (int c = 0; c < 3; ++c) {
+        if (!(points.opacity[c] >= 0.0f && points.opacity[c] <= 1.0f)) {
+            DSM_THROW(SceneError, label << ": opacity " << points.opacity[c] << " is outside [0, 1]");
+        }
+    }
+    if (points.shape == PointShape::OrientedDisc) {
+        if (points.normals.size() != 3 * points.count()) {
+            DSM_THROW(SceneError, label << ": oriented discs need a normal each: " << points.normals.size() / 3
+                                        << " normals for " << points.count() << " points");
+        }
+        for (std::size_t v = 0; v < points.count(); ++v) {
+            const float* n = &points.normals[3 * v];
+            if (!std::isfinite(n[0]) || !std::isfinite(n[1]) || !std::isfinite(n[2]) ||
+                !(n[0] * n[0] + n[1] * n[1] + n[2] * n[2] > 0.0f)) {
+                DSM_THROW(SceneError, label << ": point " << v << " has normal (" << n[0] << ", " << n[1] << ", "
+                                            << n[2] << "), expected a finite non-zero vector");
+            }
+        }
+    }
+    if (!points.pointOpacity.empty() && points.pointOpacity.size() != points.count()) {
+        DSM_THROW(SceneError, label << ": " << points.pointOpacity.size() << " point opacities for " << points.count()
+                                    << " points; give one per point");
+    }
+    for (std::size_t v = 0; v < points.pointOpacity.size(); ++v) {
+        if (!(points.pointOpacity[v] >= 0.0f && points.pointOpacity[v] <= 1.0f)) {
+            DSM_THROW(SceneError, label << ": point " << v << " has opacity " << points.pointOpacity[v]
+                                        << ", expected a value in [0, 1]");
+        }
     }
 }
 

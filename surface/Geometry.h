@@ -85,18 +85,43 @@ struct CurveSet
     void addStrand(const std::vector<float>& strandVertices, float strandOpacityValue = 1.0f);
 };
 
-/// Applies @a m to every position; curve radii scale by the cube root of |det| of m's
-/// linear part (exact for uniform scale).
+enum class PointShape {
+    Sphere, ///< a ball: Embree reports entry and exit, merged into one crossing
+    Disc,   ///< a disc always facing the ray: one hit per crossing (sprites, dust)
+    OrientedDisc, ///< a disc of its own normal (`normals`): flakes, leaves
+};
+
+/// @brief Particles: dust, sparks, sprite smoke. `points` holds x y z radius per point, as
+/// Embree's sphere and disc points take them.
+struct PointSet
+{
+    std::string name;
+    PointShape shape = PointShape::Sphere;
+    std::vector<float> points;     ///< x y z radius per point
+    Rgb opacity{1.0f, 1.0f, 1.0f}; ///< the object's opacity
+    /// Optional, one value per point in [0, 1], multiplying the object's opacity.
+    std::vector<float> pointOpacity;
+    /// OrientedDisc: x y z per point, each disc's normal (non-zero).
+    std::vector<float> normals;
+
+    std::size_t count() const { return points.size() / 4; }
+};
+
+/// Applies @a m to every position; curve and point radii scale by the cube root of |det| of
+/// m's linear part (exact for uniform scale).
 void transformMesh(TriangleMesh& mesh, const Matrix4& m);
 void transformCurves(CurveSet& curves, const Matrix4& m);
+void transformPoints(PointSet& points, const Matrix4& m);
 
 /// @brief Checks sizes, indices in range, finite coordinates, radii >= 0, opacities in [0, 1].
 /// @throw SceneError naming the object (its name) and the first problem
 void validate(const TriangleMesh& mesh);
 void validate(const CurveSet& curves);
+void validate(const PointSet& points);
 
 /// World-space bounds (lo > hi when empty); curves include their radius.
 void bounds(const TriangleMesh& mesh, Vec3& lo, Vec3& hi);
 void bounds(const CurveSet& curves, Vec3& lo, Vec3& hi);
+void bounds(const PointSet& points, Vec3& lo, Vec3& hi);
 
 } // namespace dsm

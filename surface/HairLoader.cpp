@@ -73,6 +73,7 @@ struct MeshElement
     const tinyxml2::XMLElement* element;
     Matrix4 toWorld;
     bool quads;
+    PointShape points = PointShape::Sphere; // a Points element's shape
 };
 
 /// A data child (<positions> or <indices>) that lives in the binary file.
@@ -194,6 +195,84 @@ public:
         return out;
     }
 
+    /// The points of the file, one set per shape (sphere, disc) in the order they appear.
+    std::vector<PointSet> readPoints()
+    {
+        parse();
+        if (mPointElements.empty()) {
+            DSM_THROW(SceneError, "Embree XML '" << mPath << "' contains no Points");
+        }
+        std::uint64_t needed = 0;
+        for (const MeshElement& m : mPointElements) {
+            BinaryRange r;
+            if (binaryRange(m.element, "positions", r)) {
+                needed = std::max(needed, r.offset + r.count * 16);
+            }
+        }
+        if (needed > 0) {
+            loadBinary(needed);
+        }
+        std::vector<PointSet> sets;
+        for (const MeshElement& m : mPointElements) {
+            const PointShape shape = m.points;
+            PointSet* out = nullptr;
+            for (PointSet& set : sets) {
+                out = set.shape == shape ? &set : out;
+            }
+            if (!out) {
+                sets.emplace_back();
+                out = &sets.back();
+                out->name = mPath;
+                out->shape = shape;
+            }
+            const tinyxml2::XMLElement* pos = m.element->FirstChildElement("positions");
+            if (!pos) {
+                DSM_THROW(SceneError, where(m.element) << ": needs <positions>");
+            }
+            PointSet part;
+            part.name = mPath;
+            BinaryRange r;
+            if (binaryRange(m.element, "positions", r)) {
+                const unsigned char* p = binaryData(pos, r, 16);
+                part.points.resize(std::size_t(r.count) * 4);
+                for (std::size_t i = 0; i < part.points.size(); ++i) {
+                    part.points[i] = readF32(p + 4 * i);
+                }
+            } else {
+                const std::vector<double> v = numbers(pos);
+                if (v.size() % 4 != 0) {
+                    DSM_THROW(SceneError, where(pos) << ": " << v.size()
+                                                     << " numbers is not a multiple of 4 (x y z radius per point)");
+                }
+                for (const double x : v) {
+                    part.points.push_back(static_cast<float>(x));
+                }
+            }
+            part.shape = shape;
+            if (shape == PointShape::OrientedDisc) {
+                const tinyxml2::XMLElement* normals = m.element->FirstChildElement("normals");
+                if (!normals) {
+                    DSM_THROW(SceneError, where(m.element) << ": oriented points need <normals>");
+                }
+                BinaryRange nr;
+                if (binaryRange(m.element, "normals", nr)) {
+                    DSM_THROW(SceneError, where(normals) << ": normals in the binary file are not supported yet");
+                }
+                for (const double x : numbers(normals)) {
+                    part.normals.push_back(static_cast<float>(x));
+                }
+            }
+            validate(part);
+            transformPoints(part, m.toWorld);
+            out->points.insert(out->points.end(), part.points.begin(), part.points.end());
+            out->normals.insert(out->normals.end(), part.normals.begin(), part.normals.end());
+        }
+        for (PointSet& set : sets) {
+            validate(set);
+        }
+        return sets;
+    }
+
     /// The first element of another kind than the first element's, for messages.
     std::string mixedKinds() const
     {
@@ -312,8 +391,16 @@ private:
             walk(c, toWorld * m, depth + 1);
             return;
         }
-        if (tag == "extern" || tag == "TransformAnimation" || tag == "MultiTransform") {
-            DSM_THROW(SceneError, where(c) << ": <" << tag << "> is not supported by the curve loader");
+        if (tag == "extern" || tag == "TransformAnimation" || tag == "MultiTransform" || tag == "TimeRange") {
+            DSM_THROW(SceneError, where(c) << ": <" << tag << "> is not supported by the Embree XML loader"
+                                           << (tag == "extern" ? "" : " (motion blur)"));
+        }
+        // Motion blur: one <positions> per time step. The first alone would be a still frame
+        // the file did not ask for.
+        if (const tinyxml2::XMLElement* first = c->FirstChildElement("positions")) {
+            if (first->NextSiblingElement("positions")) {
+                DSM_THROW(SceneError, where(c) << ": several <positions> (motion blur) are not supported yet");
+            }
         }
         if (tag == "TriangleMesh" || tag == "QuadMesh") {
             mMeshes.push_back({c, toWorld, tag == "QuadMesh"});
@@ -321,6 +408,19 @@ private:
         }
         if (tag == "SubdivisionMesh") {
             ++mSubdivisionMeshes;
+            return;
+        }
+        if (tag == "Points") {
+            const char* type = c->Attribute("type");
+            const std::string name = type ? type : "sphere";
+            if (name != "sphere" && name != "disc" && name != "oriented") {
+                DSM_THROW(SceneError, where(c) << ": points of type '" << name
+                                               << "' are not supported; expected sphere, disc or oriented");
+            }
+            mPointElements.push_back({c, toWorld, false,
+                                      name == "sphere" ? PointShape::Sphere
+                                      : name == "disc" ? PointShape::Disc
+                                                       : PointShape::OrientedDisc});
             return;
         }
         CurveShape shape;
@@ -737,6 +837,7 @@ private:
     std::uint64_t mNextOrder = 0;
     std::vector<CurveElement> mCurves;
     std::vector<MeshElement> mMeshes;
+    std::vector<MeshElement> mPointElements;
     std::size_t mSubdivisionMeshes = 0;
     std::string mBinPath;
     std::vector<unsigned char> mBin;
@@ -779,6 +880,11 @@ std::vector<unsigned char> readWholeFile(const std::string& path, const char* wh
 }
 
 } // namespace
+
+std::vector<PointSet> loadEmbreeXmlPoints(const std::string& xmlPath, const Matrix4& transform)
+{
+    return XmlCurveReader(xmlPath, transform).readPoints();
+}
 
 TriangleMesh loadEmbreeXmlMesh(const std::string& xmlPath, const Matrix4& transform)
 {

@@ -57,6 +57,12 @@ CurveSet loadEmbreeXmlCurves(const std::string& xmlPath, const Matrix4& transfor
 /// @throw IoError, SceneError as loadEmbreeXmlCurves; SceneError if the file has no mesh
 TriangleMesh loadEmbreeXmlMesh(const std::string& xmlPath, const Matrix4& transform = Matrix4::identity());
 
+/// @brief The points of an Embree XML scene (`<Points type="sphere|disc|oriented">`,
+/// `<positions>` x y z radius per point, inline or float4 in the binary file; oriented discs
+/// their `<normals>` inline), one set per shape.
+/// @throw IoError, SceneError as loadEmbreeXmlCurves; SceneError if the file has no points
+std::vector<PointSet> loadEmbreeXmlPoints(const std::string& xmlPath, const Matrix4& transform = Matrix4::identity());
+
 /// @brief As loadEmbreeXmlCurves, for files that hold several kinds of curves (hair0.xml:
 /// Bezier and B-spline hair): one set per kind (shape and basis), in the order they appear.
 std::vector<CurveSet> loadEmbreeXmlCurveSets(const std::string& xmlPath,

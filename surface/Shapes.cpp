@@ -265,4 +265,26 @@ CurveSet makeProceduralHair(const ProceduralHairDesc& d)
     return out;
 }
 
+PointSet makeRandomPoints(std::uint64_t count, const Vec3& lo, const Vec3& hi, float radius, std::uint64_t seed,
+                          PointShape shape)
+{
+    if (!(lo.x < hi.x && lo.y < hi.y && lo.z < hi.z) || !std::isfinite(length(hi - lo)) || !(radius >= 0.0f) ||
+        !std::isfinite(radius) || count > (std::uint64_t(1) << 26)) {
+        DSM_THROW(ValueError, "random points: expected a box with min < max, a finite radius >= 0 and at most 2^26 "
+                              "points");
+    }
+    PointSet out;
+    out.name = "random points";
+    out.shape = shape;
+    out.points.reserve(std::size_t(count) * 4);
+    SplitMix64 rng(seed);
+    for (std::uint64_t k = 0; k < count; ++k) {
+        const double x = rng.uniform(), y = rng.uniform(), z = rng.uniform();
+        out.points.insert(out.points.end(), {static_cast<float>(lo.x + x * (hi.x - lo.x)),
+                                             static_cast<float>(lo.y + y * (hi.y - lo.y)),
+                                             static_cast<float>(lo.z + z * (hi.z - lo.z)), radius});
+    }
+    return out;
+}
+
 } // namespace dsm

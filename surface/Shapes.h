@@ -91,4 +91,10 @@ struct ProceduralHairDesc
 /// @endcode
 CurveSet makeProceduralHair(const ProceduralHairDesc& desc);
 
+/// @brief @a count points uniformly distributed in the box [lo, hi], each of @a radius, from
+/// @a seed (the same seed gives the same points): a dust cloud, for tests and scene files.
+/// @throw ValueError for an empty box, a negative or non-finite radius, or more than 2^26 points
+PointSet makeRandomPoints(std::uint64_t count, const Vec3& lo, const Vec3& hi, float radius, std::uint64_t seed,
+                          PointShape shape = PointShape::Disc);
+
 } // namespace dsm

@@ -33,6 +33,7 @@ struct GeometryInfo
     RTCGeometry geometry = nullptr;
     const CurveSet* curves = nullptr;
     unsigned curveVertices = 2;     // control vertices per segment
+    const PointSet* points = nullptr; // a point set: isCurve is false, no mesh
     const TriangleMesh* mesh = nullptr; // for face normals
     bool quads = false;
     unsigned object = 0; // the scene object: a mesh's triangles and quads share it
@@ -103,9 +104,11 @@ struct SurfaceScene::Impl
     bool built = false; // the Embree geometries exist (commit() started)
     std::deque<TriangleMesh> meshes; // deques: stable addresses for GeometryInfo pointers
     std::deque<CurveSet> curves;     // vertices in local coordinates once built (Embree shares them)
-    // The objects in the order they were added (true: curves), built at commit(): the local
-    // origin is only known once everything is in.
-    std::vector<std::pair<bool, std::size_t>> objects;
+    std::deque<PointSet> points;     // likewise
+    // The objects in the order they were added (their kind and index), built at commit():
+    // the local origin is only known once everything is in.
+    enum class Kind { Mesh, Curves, Points };
+    std::vector<std::pair<Kind, std::size_t>> objects;
     std::vector<GeometryInfo> geometries;
     std::size_t primitives = 0;
     int channels = 1;
@@ -133,6 +136,7 @@ struct SurfaceScene::Impl
     // Hand object @a object to Embree, in local coordinates.
     void buildMesh(const TriangleMesh& m, unsigned object);
     void buildCurves(CurveSet& c, unsigned object);
+    void buildPoints(PointSet& p, unsigned object);
 
     void grow(const Vec3& a, const Vec3& b)
     {
@@ -367,6 +371,8 @@ struct SurfaceTracer::Impl
             double window = settings.meshDuplicateTolerance * std::max(std::abs(h.t), scene->coordinateScale);
             if (g.isCurve) {
                 window += settings.curveCrossingRadii * curveRadius(g, h.primID);
+            } else if (g.points) {
+                window += settings.curveCrossingRadii * g.points->points[4 * std::size_t(h.primID) + 3];
             }
             // Strands are looked up only when a hit of the same object lies within the window
             // (the table is large and not in cache, unlike the vertices Embree just read).
@@ -379,6 +385,14 @@ struct SurfaceTracer::Impl
                     break;
                 }
                 if (geometries[kh.geomID].object != g.object) {
+                    continue;
+                }
+                if (g.points) {
+                    // A sphere point's entry and exit: the same point, one crossing.
+                    if (kh.primID == h.primID) {
+                        duplicate = true;
+                        break;
+                    }
                     continue;
                 }
                 if (!g.isCurve) {
@@ -422,6 +436,9 @@ struct SurfaceTracer::Impl
             float factor = 1.0f;
             if (g.vertexOpacity) {
                 rtcInterpolate0(g.geometry, h.primID, h.u, h.v, RTC_BUFFER_TYPE_VERTEX_ATTRIBUTE, 0, &factor, 1);
+            }
+            if (g.points && !g.points->pointOpacity.empty()) {
+                factor *= g.points->pointOpacity[h.primID];
             }
             if (g.isCurve && !g.curves->strandOpacity.empty()) {
                 if (strand == UNKNOWN_STRAND) {
@@ -626,7 +643,7 @@ void SurfaceScene::addMesh(TriangleMesh mesh)
     }
     impl.meshes.push_back(std::move(mesh));
     const TriangleMesh& m = impl.meshes.back();
-    impl.objects.emplace_back(false, impl.meshes.size() - 1);
+    impl.objects.emplace_back(Impl::Kind::Mesh, impl.meshes.size() - 1);
     Vec3 lo, hi;
     dsm::bounds(m, lo, hi);
     impl.grow(lo, hi);
@@ -685,7 +702,7 @@ void SurfaceScene::addCurves(CurveSet curves)
     }
     impl.curves.push_back(std::move(curves));
     const CurveSet& c = impl.curves.back();
-    impl.objects.emplace_back(true, impl.curves.size() - 1);
+    impl.objects.emplace_back(Impl::Kind::Curves, impl.curves.size() - 1);
     Vec3 lo, hi;
     dsm::bounds(c, lo, hi);
     // Embree ignores a flat curve closer to a ray's origin than its diameter (measured: no
@@ -754,6 +771,66 @@ void SurfaceScene::Impl::buildCurves(CurveSet& c, unsigned object)
     attachGeometry(geom, info, "add curves '" + c.name + "'");
 }
 
+void SurfaceScene::addPoints(PointSet points)
+{
+    Impl& impl = *mImpl;
+    if (impl.committed || impl.built) {
+        DSM_THROW(SceneError, "cannot add points '" << points.name << "': the surface scene is already committed");
+    }
+    validate(points);
+    if (points.count() == 0) {
+        return;
+    }
+    impl.points.push_back(std::move(points));
+    const PointSet& p = impl.points.back();
+    impl.objects.emplace_back(Impl::Kind::Points, impl.points.size() - 1);
+    Vec3 lo, hi;
+    dsm::bounds(p, lo, hi);
+    // As for flat curves (addCurves): Embree ignores a disc nearer a ray's origin than its
+    // diameter, and rays start on these bounds.
+    double maxRadius = 0.0;
+    for (std::size_t i = 3; i < p.points.size(); i += 4) {
+        maxRadius = std::max(maxRadius, std::abs(double(p.points[i])));
+    }
+    const Vec3 margin(2 * maxRadius, 2 * maxRadius, 2 * maxRadius);
+    impl.grow(lo - margin, hi + margin);
+    impl.primitives += p.count();
+    if (!isGrey(p.opacity)) {
+        impl.channels = 3;
+    }
+}
+
+void SurfaceScene::Impl::buildPoints(PointSet& p, unsigned object)
+{
+    // To local coordinates in place, as curves (buildCurves).
+    const double o[3] = {origin.x, origin.y, origin.z};
+    for (std::size_t v = 0; v < p.count(); ++v) {
+        for (int a = 0; a < 3; ++a) {
+            float& x = p.points[4 * v + a];
+            x = static_cast<float>(double(x) - o[a]);
+        }
+    }
+    RTCGeometry geom = rtcNewGeometry(device, p.shape == PointShape::Sphere ? RTC_GEOMETRY_TYPE_SPHERE_POINT
+                                              : p.shape == PointShape::Disc ? RTC_GEOMETRY_TYPE_DISC_POINT
+                                                                            : RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT);
+    rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, p.points.data(), 0,
+                               4 * sizeof(float), p.count());
+    if (p.shape == PointShape::OrientedDisc) {
+        rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_NORMAL, 0, RTC_FORMAT_FLOAT3, p.normals.data(), 0,
+                                   3 * sizeof(float), p.count());
+    }
+    GeometryInfo info;
+    info.object = object;
+    info.points = &p;
+    info.geometry = geom;
+    info.opacity = p.opacity;
+    // A sphere's entry and exit must be merged before Embree picks a nearest hit.
+    info.opaque = false;
+    info.plainOpacity = p.pointOpacity.empty();
+    info.stopsLight = info.plainOpacity && p.opacity == Rgb{1, 1, 1};
+    attachGeometry(geom, info, "add points '" + p.name + "'");
+}
+
 void SurfaceScene::commit()
 {
     Impl& impl = *mImpl;
@@ -772,9 +849,11 @@ void SurfaceScene::commit()
     }
     // 2. Every object, in the order it was added (its object number).
     for (std::size_t k = 0; k < impl.objects.size(); ++k) {
-        const auto [isCurves, index] = impl.objects[k];
-        if (isCurves) {
+        const auto [kind, index] = impl.objects[k];
+        if (kind == Impl::Kind::Curves) {
             impl.buildCurves(impl.curves[index], static_cast<unsigned>(k));
+        } else if (kind == Impl::Kind::Points) {
+            impl.buildPoints(impl.points[index], static_cast<unsigned>(k));
         } else {
             impl.buildMesh(impl.meshes[index], static_cast<unsigned>(k));
         }

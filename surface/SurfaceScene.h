@@ -78,6 +78,9 @@ public:
     void addMesh(TriangleMesh mesh);
     /// @throw SceneError if the curves are invalid or the scene is committed
     void addCurves(CurveSet curves);
+    /// Embree sphere or disc points; a sphere's entry and exit are one crossing.
+    /// @throw SceneError if the points are invalid or the scene is committed
+    void addPoints(PointSet points);
 
     /// Builds the acceleration structure. Call once, after adding everything.
     void commit();

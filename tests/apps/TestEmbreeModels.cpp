@@ -1,5 +1,5 @@
 // A peer's test suite: every Embree XML scene of Debian's embree-tools models folder through
-// the real dsm bake, as a curves object, or as a mesh when it holds no curves. Each one bakes,
+// the real dsm bake, as a curves object, or as a mesh or points when it holds no curves. Each one bakes,
 // or is refused for a reason docs/SCENE.md lists ("Embree's own models").
 
 #include "CliTestUtil.h"
@@ -23,10 +23,11 @@ TEST_CASE("realdata: Embree's models bake, or are refused for a documented reaso
     }
     const std::vector<std::string> reasons = {
         "SubdivisionMesh elements are not supported yet", // subdiv*.xml, subdiv5.xml.gz, cylinder.xml
+        "contains no",                                    // (then the loaders found nothing they read)
         "normal-oriented curves",                         // oriented_*.xml, curve_oriented.xml, curve_geometry.xml
         "<assign> without an id",                         // mblur_time_range_*.xml (motion blur)
+        "(motion blur)",                                  // cornell_box_mblur.xml
         "<extern> is not supported",                      // cornell_box_instanced.xml (an OBJ by reference)
-        "contains no TriangleMesh or QuadMesh",           // points.xml (points)
         "expected 12 numbers", // oriented_curve1.xml, oriented_curves.xml.gz (an AffineSpace from/to/up)
     };
     std::vector<std::string> baked, refused;
@@ -38,7 +39,7 @@ TEST_CASE("realdata: Embree's models bake, or are refused for a documented reaso
         INFO(name);
         std::string error;
         bool ok = false;
-        for (const char* type : {"curves", "mesh"}) {
+        for (const char* type : {"curves", "mesh", "points"}) {
             writeText(tmpPath("model.json"), std::string(R"({"light": {"from": [0, 100, 0], "to": [0, 0, 0]},
                 "map": {"resolution": [32, 32], "samples": 1},
                 "objects": [{"type": ")") + type + R"(", "file": ")" + entry.path().string() + R"("}]})");
@@ -47,10 +48,14 @@ TEST_CASE("realdata: Embree's models bake, or are refused for a documented reaso
                 ok = true;
                 break;
             }
-            error = r.err;
             CHECK(lineCount(r.err) == 1);
-            if (error.find("contains no supported curves") == std::string::npos) {
-                break; // a reason about the file itself; the mesh loader would not do better
+            // "contains no ..." says only that this object type finds nothing: the next may.
+            const bool nothingOfThisType = r.err.find("contains no") != std::string::npos;
+            if (error.empty() || (error.find("contains no") != std::string::npos && !nothingOfThisType)) {
+                error = r.err; // the most telling reason
+            }
+            if (!nothingOfThisType) {
+                break; // a reason about the file itself; another loader would not do better
             }
         }
         if (ok) {

@@ -150,3 +150,31 @@ TEST_CASE("Scene files: a file name the file system refuses is a scene error, no
                                                        Catch::Contains("cannot be looked up: File name too long"));
     CHECK_THROWS_AS(parseScene(text, "long.json"), SceneError);
 }
+
+TEST_CASE("Scene files: points objects, a random cloud or an Embree XML file's, and their errors", "[apps][scene]")
+{
+    const std::string light = R"("light": {"from": [0, 10, 0], "to": [0, 0, 0], "size": [4, 4], "near": 1, "far": 20})";
+    const Scene cloud = parseScene("{" + light + R"(, "objects": [{"type": "points", "radius": 0.05, "opacity": 0.5,
+        "shape": "sphere", "random": {"count": 1000, "min": [-1, 1, -1], "max": [1, 2, 1], "seed": 3}}]})",
+                                   "s.json");
+    REQUIRE(cloud.surfaces);
+    CHECK(cloud.surfaces->primitiveCount() == 1000);
+    CHECK(cloud.objectExtents.size() == 1);
+    CHECK(cloud.objectExtents[0].extent.maxDepth() <= 9.0 + 0.05 + 1e-6); // the cloud's top at y = 1
+    const std::vector<std::pair<std::string, std::string>> bad = {
+        {R"({"type": "points", "random": {"count": 10, "min": [0, 0, 0], "max": [1, 1, 1]}, "file": "x.xml"})",
+         "objects[0]: a points object takes a \"file\""},
+        {R"({"type": "points"})", "one of the two"},
+        {R"({"type": "points", "random": {"count": 10, "min": [1, 0, 0], "max": [0, 1, 1]}})", "min < max"},
+        {R"({"type": "points", "random": {"count": 10, "min": [0, 0, 0], "max": [1, 1, 1]}, "shape": "cube"})",
+         "objects[0].shape: unknown point shape \"cube\""},
+        {R"({"type": "points", "random": {"count": 10, "min": [0, 0, 0], "max": [1, 1, 1]}, "radius": -1})",
+         "objects[0].radius"},
+        {R"({"type": "points", "random": {"count": 0, "min": [0, 0, 0], "max": [1, 1, 1]}})", "objects[0].random.count"},
+    };
+    for (const auto& [object, message] : bad) {
+        INFO(object);
+        CHECK_THROWS_WITH(parseScene("{" + light + ", \"objects\": [" + object + "]}", "s.json"),
+                          Catch::Contains(message));
+    }
+}

@@ -625,3 +625,40 @@ TEST_CASE("estimateBake: exact rays, and nodes and bytes near the bake's own", "
     CHECK(none.storedNodes == 0);
     CHECK(none.rays == 8 * 8 * 4);
 }
+
+TEST_CASE("Bake: a random cloud of small discs or spheres in a slab gives the Poisson answer beneath it",
+          "[bake][points]")
+{
+    // 50,930 points of radius 0.02 uniform in an 8 x 1 x 8 slab: n pi r^2 d = 1 (n points per
+    // unit volume, d the depth). A ray beneath misses each with probability 1 - pi r^2 / 64, so
+    // with opacity a the mean V is E[(1 - a)^K], K ~ Poisson(1): exp(-a) (a = 0.5: 0.607;
+    // a sphere's entry and exit counted twice would give exp(-0.75) = 0.472). Averaged over the
+    // 2 x 2 window in the middle (32^2 pixels, 2 x 2 samples each: the cloud's own variation
+    // over about 3,200 points there, 0.01, dominates), within 0.03.
+    for (const PointShape shape : {PointShape::Disc, PointShape::Sphere}) {
+        for (const float alpha : {1.0f, 0.5f}) {
+            INFO((shape == PointShape::Disc ? "discs" : "spheres") << ", opacity " << alpha);
+            PointSet cloud = makeRandomPoints(50930, {-4, 1, -4}, {4, 2, 4}, 0.02f, 11, shape);
+            cloud.opacity = Rgb{alpha, alpha, alpha};
+            SurfaceScene surfaces;
+            surfaces.addPoints(cloud);
+            surfaces.commit();
+            BakeScene scene;
+            scene.light = lightAbove(2, 2);
+            scene.surfaces = &surfaces;
+            BakeSettings settings = exactSettings(32, 32);
+            settings.threads = 0;
+            bake(scene, settings, tmpPath("cloud.dtex"));
+            const DeepShadowMap map(tmpPath("cloud.dtex"));
+            double mean = 0.0, above = 0.0;
+            for (int j = 0; j < 32; ++j) {
+                for (int i = 0; i < 32; ++i) {
+                    mean += map.pixelVisibility(i, j, 9.5) / 1024.0; // beneath the slab (depth 8 to 9)
+                    above += map.pixelVisibility(i, j, 7.9) / 1024.0;
+                }
+            }
+            CHECK(mean == Approx(std::exp(-double(alpha))).margin(0.03));
+            CHECK(above == 1.0);
+        }
+    }
+}

@@ -566,6 +566,46 @@ TEST_CASE("loadEmbreeXmlMesh: triangle and quad meshes through the scene graph, 
     CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "contains no TriangleMesh or QuadMesh"));
 }
 
+TEST_CASE("loadEmbreeXmlPoints: sphere, disc and oriented disc points, one set per shape, transformed",
+          "[surface][loaders]")
+{
+    TempFiles files;
+    const std::string xml = files.add("points.xml");
+    writeFile(xml, R"(<scene>
+  <Points type="sphere"><positions>0 0 0 0.5  1 0 0 0.25</positions></Points>
+  <Transform><AffineSpace>2 0 0 0  0 2 0 0  0 0 2 0</AffineSpace>
+    <Points type="disc"><positions>1 1 1 0.5</positions></Points></Transform>
+  <Points><positions>5 5 5 1</positions></Points>
+</scene>)");
+    const std::vector<PointSet> sets = loadEmbreeXmlPoints(xml);
+    REQUIRE(sets.size() == 2);
+    CHECK(sets[0].shape == PointShape::Sphere);
+    CHECK(sets[0].count() == 3); // type defaults to sphere
+    CHECK(sets[1].shape == PointShape::Disc);
+    CHECK(sets[1].points == std::vector<float>{2, 2, 2, 1}); // radius scaled with the transform
+    // Oriented discs keep their normals, turned with the transform (the inverse transpose).
+    writeFile(xml, R"(<scene><Transform><AffineSpace>1 0 0 0  0 2 0 0  0 0 1 0</AffineSpace>
+      <Points type="oriented"><positions>0 0 0 1</positions><normals>0 1 1</normals></Points></Transform></scene>)");
+    const std::vector<PointSet> oriented = loadEmbreeXmlPoints(xml);
+    REQUIRE(oriented.size() == 1);
+    CHECK(oriented[0].shape == PointShape::OrientedDisc);
+    CHECK(oriented[0].normals == std::vector<float>{0, 0.5f, 1});
+    writeFile(xml, R"(<scene><Points type="oriented"><positions>0 0 0 1</positions></Points></scene>)");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlPoints(xml); }, "oriented points need <normals>"));
+    writeFile(xml, R"(<scene><Points type="oriented"><positions>0 0 0 1</positions><normals>0 0 0</normals></Points></scene>)");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlPoints(xml); }, "expected a finite non-zero vector"));
+    writeFile(xml, R"(<scene><Points type="square"><positions>0 0 0 1</positions></Points></scene>)");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlPoints(xml); }, "type 'square' are not supported"));
+    writeFile(xml, R"(<scene><Points><positions>0 0 0 1</positions><positions>1 0 0 1</positions></Points></scene>)");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlPoints(xml); }, "several <positions> (motion blur)"));
+    writeFile(xml, R"(<scene><Points><positions>0 0 0 -1</positions></Points></scene>)");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlPoints(xml); }, "radius -1"));
+    writeFile(xml, R"(<scene><Points><positions>0 0 0</positions></Points></scene>)");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlPoints(xml); }, "not a multiple of 4"));
+    writeFile(xml, "<scene><TriangleMesh/></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlPoints(xml); }, "contains no Points"));
+}
+
 TEST_CASE("loadEmbreeXmlCurves: inline data, transforms, refs and curve kinds", "[surface][loaders]")
 {
     TempFiles files;
