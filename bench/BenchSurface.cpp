@@ -14,6 +14,7 @@
 
 #include "core/SurfaceTransmittance.h"
 #include "surface/HairLoader.h"
+#include "surface/Shapes.h"
 #include "surface/SurfaceScene.h"
 
 #include <embree3/rtcore.h>
@@ -96,8 +97,12 @@ void addRawMesh(RTCDevice device, RTCScene scene, const TriangleMesh& m)
 
 void addRawCurves(RTCDevice device, RTCScene scene, const CurveSet& c)
 {
-    RTCGeometry g = rtcNewGeometry(device, c.shape == CurveShape::Round ? RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE
-                                                                        : RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE);
+    const bool round = c.shape == CurveShape::Round;
+    RTCGeometryType type = round ? RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE : RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE;
+    if (c.basis == CurveBasis::Bezier) {
+        type = round ? RTC_GEOMETRY_TYPE_ROUND_BEZIER_CURVE : RTC_GEOMETRY_TYPE_FLAT_BEZIER_CURVE;
+    }
+    RTCGeometry g = rtcNewGeometry(device, type);
     auto* v = static_cast<float*>(
         rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 16, c.vertexCount()));
     std::copy(c.vertices.begin(), c.vertices.end(), v);
@@ -108,6 +113,47 @@ void addRawCurves(RTCDevice device, RTCScene scene, const CurveSet& c)
     rtcCommitGeometry(g);
     rtcAttachGeometry(scene, g);
     rtcReleaseGeometry(g);
+}
+
+void addRawPoints(RTCDevice device, RTCScene scene, const PointSet& p)
+{
+    RTCGeometry g = rtcNewGeometry(device, p.shape == PointShape::Sphere ? RTC_GEOMETRY_TYPE_SPHERE_POINT
+                                                                         : RTC_GEOMETRY_TYPE_DISC_POINT);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 16, p.count()));
+    std::copy(p.points.begin(), p.points.end(), v);
+    rtcSetGeometryIntersectFilterFunction(g, countFilter);
+    rtcCommitGeometry(g);
+    rtcAttachGeometry(scene, g);
+    rtcReleaseGeometry(g);
+}
+
+// The furball's linear strands as Bezier curves (each segment's inner control points at its
+// thirds): the same hair through Embree's cubic curve code.
+CurveSet asBezier(const CurveSet& linear)
+{
+    CurveSet out;
+    out.name = linear.name + " (Bezier)";
+    out.shape = linear.shape;
+    out.basis = CurveBasis::Bezier;
+    out.opacity = linear.opacity;
+    std::vector<float> strand;
+    for (std::size_t s = 0; s < linear.segments.size(); ++s) {
+        const float* a = &linear.vertices[4 * std::size_t(linear.segments[s])];
+        const float* b = a + 4;
+        if (strand.empty()) {
+            strand.insert(strand.end(), a, a + 4);
+        }
+        for (const float t : {1.0f / 3, 2.0f / 3, 1.0f}) {
+            for (int k = 0; k < 4; ++k) {
+                strand.push_back(a[k] + t * (b[k] - a[k]));
+            }
+        }
+        if (s + 1 == linear.segments.size() || linear.segmentStrand[s + 1] != linear.segmentStrand[s]) {
+            out.addStrand(strand);
+            strand.clear();
+        }
+    }
+    return out;
 }
 
 // An orthographic grid of rays along -z covering the bounds' x-y extent.
@@ -135,14 +181,23 @@ Fixture* makeFixture(const std::string& name)
     f->device = rtcNewDevice(nullptr);
     f->raw = rtcNewScene(f->device);
     rtcSetSceneFlags(f->raw, RTC_SCENE_FLAG_ROBUST);
-    if (name == "furball") {
+    if (name == "furball" || name == "bezier-furball") {
         if (!std::filesystem::exists(FURBALL)) {
             return nullptr;
         }
         CurveSet hair = loadEmbreeXmlCurves(FURBALL);
         hair.opacity = {0.2f, 0.2f, 0.2f};
+        if (name == "bezier-furball") {
+            hair = asBezier(hair);
+        }
         addRawCurves(f->device, f->raw, hair);
         f->scene->addCurves(std::move(hair));
+    } else if (name == "points") {
+        // A million discs of radius 0.004 in a unit cube: dust, sprite smoke.
+        PointSet dust = makeRandomPoints(1000000, {-1, -1, -1}, {1, 1, 1}, 0.004f, 1, PointShape::Disc);
+        dust.opacity = {0.3f, 0.3f, 0.3f};
+        addRawPoints(f->device, f->raw, dust);
+        f->scene->addPoints(std::move(dust));
     } else {
         std::mt19937 rng(1);
         std::uniform_real_distribution<float> pos(-1.0f, 1.0f), small(-0.05f, 0.05f);
@@ -331,7 +386,7 @@ int main(int argc, char** argv)
         }
     }
     argc = kept;
-    for (const char* name : {"mesh", "furball"}) {
+    for (const char* name : {"mesh", "furball", "bezier-furball", "points"}) {
         benchmark::RegisterBenchmark((std::string("RawEmbreeCountHits/") + name).c_str(), BM_RawEmbreeAllHits, name,
                                      false)
             ->Unit(benchmark::kMillisecond)->MinTime(1.0);
@@ -347,7 +402,7 @@ int main(int argc, char** argv)
     std::printf("\nSurface stage against the raw loop that records (t, geomID, primID) of every hit, %d x %d "
                 "rays, one thread:\n",
                 gGridSize, gGridSize);
-    for (const char* name : {"mesh", "furball"}) {
+    for (const char* name : {"mesh", "furball", "bezier-furball", "points"}) {
         pairedRatio(name, rounds);
     }
     return 0;
