@@ -1091,18 +1091,8 @@ BakeSummary bakeCube(const BakeScene& scene, const BakeSettings& requested, cons
     }
     // Each face goes to a temporary file of the output (removed whatever happens; a killed
     // bake's are found by the next one's clean-up), then all six into the image set.
+    TemporaryFiles temporaries;
     std::vector<std::pair<std::string, std::string>> faces;
-    struct RemoveFaces
-    {
-        std::vector<std::pair<std::string, std::string>>& faces;
-        ~RemoveFaces()
-        {
-            for (const auto& f : faces) {
-                std::error_code ec;
-                std::filesystem::remove(f.second, ec);
-            }
-        }
-    } removeFaces{faces};
     for (int face = 0; face < CUBE_FACES; ++face) {
         BakeSettings s = settings;
         s.metadata.emplace_back("cube_face", cubeFaceName(face));
@@ -1119,7 +1109,7 @@ BakeSummary bakeCube(const BakeScene& scene, const BakeSettings& requested, cons
         }
         std::string path;
         if (!settings.traceOnly) {
-            path = temporaryPathFor(outputPath);
+            path = temporaries.add(outputPath);
             faces.emplace_back(cubeFaceName(face), path);
         }
         const BakeSummary f = bakeImage(faceScene(scene, face, settings.width), s, path, faceProgress);

@@ -328,21 +328,11 @@ MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::str
         }
     }
     const auto start = std::chrono::steady_clock::now();
+    TemporaryFiles temporaries; // the merged faces, until they are in the image set
     std::vector<std::pair<std::string, std::string>> faces;
-    struct RemoveFaces
-    {
-        std::vector<std::pair<std::string, std::string>>& faces;
-        ~RemoveFaces()
-        {
-            for (const auto& f : faces) {
-                std::error_code ec;
-                std::filesystem::remove(f.second, ec);
-            }
-        }
-    } removeFaces{faces};
     MapMergeSummary total;
     for (int f = 0; f < CUBE_FACES; ++f) {
-        faces.emplace_back(cubeFaceName(f), temporaryPathFor(output));
+        faces.emplace_back(cubeFaceName(f), temporaries.add(output));
         MapMergeOptions faceOptions = options;
         faceOptions.durable = false; // the image set is made durable
         MapMergeSummary s;

@@ -64,6 +64,20 @@ void renameIntoPlace(const std::string& temporary, const std::string& destinatio
     }
 }
 
+TemporaryFiles::~TemporaryFiles()
+{
+    for (const std::string& path : mPaths) {
+        std::error_code ec;
+        fs::remove(path, ec);
+    }
+}
+
+std::string TemporaryFiles::add(const std::string& destination)
+{
+    mPaths.push_back(temporaryPathFor(destination));
+    return mPaths.back();
+}
+
 std::vector<std::string> removeStaleTemporaries(const std::string& destination)
 {
     std::vector<std::string> removed;

@@ -24,6 +24,23 @@ std::string temporaryPathFor(const std::string& destination);
 /// @throw IoError naming both paths and the reason
 void renameIntoPlace(const std::string& temporary, const std::string& destination);
 
+/// @brief Temporary files removed when this goes out of scope, whatever happens: the parts of
+/// an output made in pieces (a point light's six faces before they go into the map).
+class TemporaryFiles
+{
+public:
+    TemporaryFiles() = default;
+    ~TemporaryFiles();
+    TemporaryFiles(const TemporaryFiles&) = delete;
+    TemporaryFiles& operator=(const TemporaryFiles&) = delete;
+
+    /// A new temporary path for @a destination (temporaryPathFor), removed with the others.
+    std::string add(const std::string& destination);
+
+private:
+    std::vector<std::string> mPaths;
+};
+
 /// @brief Removes the temporary files of @a destination left by dead processes of this host.
 /// @return the paths removed (for a note to the user)
 std::vector<std::string> removeStaleTemporaries(const std::string& destination);
