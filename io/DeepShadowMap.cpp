@@ -260,31 +260,30 @@ int DeepShadowMap::cubeFaceOf(const Vec3& p) const
     return best;
 }
 
-const DeepShadowMap& DeepShadowMap::faceFor(const Vec3& p, LookupContext& context, LookupContext*& faceContext) const
+void DeepShadowMap::lookupCube(const Vec3& p, const LookupOptions& options, LookupContext& context, float* out) const
 {
     const std::size_t f = static_cast<std::size_t>(cubeFaceOf(p));
-    std::unique_ptr<LookupContext>& c = context.mFaces[f];
-    if (!c) {
-        c = std::make_unique<LookupContext>();
+    std::unique_ptr<LookupContext>& faceContext = context.mFaces[f];
+    if (!faceContext) {
+        faceContext = std::make_unique<LookupContext>();
     }
-    faceContext = c.get();
-    return *mFaces[f];
-}
-
-LookupOptions DeepShadowMap::insideFace(const DeepShadowMap& face, const Vec3& p, const LookupOptions& options) const
-{
+    const DeepShadowMap& face = *mFaces[f];
+    const RasterPoint r = face.worldToRasterInImage(p);
+    if (!r.valid) {
+        std::fill(out, out + mChannels, 1.0f);
+        return;
+    }
     // The point is at least the overlap inside its face's image; a wider filter is narrowed
     // to its distance to the edge, which is continuous across the edge (both faces' images
     // reach equally far past it), so the narrowing leaves no seam.
-    const RasterPoint r = face.worldToRasterInImage(p);
     const double room = std::min({r.x, r.y, face.mWidth - r.x, face.mHeight - r.y});
-    if (!r.valid || options.filter.radius() <= room) {
-        return options;
+    if (options.filter.radius() <= room) {
+        face.lookupWorld(p, r, options, *faceContext, out);
+        return;
     }
     LookupOptions narrowed = options;
-    const double width = std::max(1e-3, 2.0 * room);
-    narrowed.filter = PixelFilter(options.filter.type(), width, options.filter.gaussianAlpha());
-    return narrowed;
+    narrowed.filter = PixelFilter(options.filter.type(), std::max(1e-3, 2.0 * room), options.filter.gaussianAlpha());
+    face.lookupWorld(p, r, narrowed, *faceContext, out);
 }
 
 RasterPoint DeepShadowMap::worldToRaster(const Vec3& p) const
@@ -688,9 +687,7 @@ float DeepShadowMap::visibility(const Vec3& worldPoint, const LookupOptions& opt
     if (mFaces.empty()) {
         lookupWorldPoint(worldPoint, options, context, v);
     } else {
-        LookupContext* faceContext = nullptr;
-        const DeepShadowMap& face = faceFor(worldPoint, context, faceContext);
-        face.lookupWorldPoint(worldPoint, insideFace(face, worldPoint, options), *faceContext, v);
+        lookupCube(worldPoint, options, context, v);
     }
     return mChannels == 1 ? v[0] : (v[0] + v[1] + v[2]) / 3.0f;
 }
@@ -707,9 +704,7 @@ std::array<float, 3> DeepShadowMap::visibilityRgb(const Vec3& worldPoint, const 
     if (mFaces.empty()) {
         lookupWorldPoint(worldPoint, options, context, rgb.data());
     } else {
-        LookupContext* faceContext = nullptr;
-        const DeepShadowMap& face = faceFor(worldPoint, context, faceContext);
-        face.lookupWorldPoint(worldPoint, insideFace(face, worldPoint, options), *faceContext, rgb.data());
+        lookupCube(worldPoint, options, context, rgb.data());
     }
     if (mChannels == 1) {
         rgb[1] = rgb[2] = rgb[0];

@@ -226,9 +226,9 @@ private:
     RasterPoint worldToRasterInImage(const Vec3& worldPoint) const;
     void lookupWorldPoint(const Vec3& worldPoint, const LookupOptions& options, LookupContext& context,
                           float* out) const;
-    // A cube map's face for a world point, with its context and a filter kept inside its image.
-    const DeepShadowMap& faceFor(const Vec3& worldPoint, LookupContext& context, LookupContext*& faceContext) const;
-    LookupOptions insideFace(const DeepShadowMap& face, const Vec3& worldPoint, const LookupOptions& options) const;
+    // A cube map's lookup: in the face the point falls in, with that face's context, the
+    // filter kept inside the face's image.
+    void lookupCube(const Vec3& worldPoint, const LookupOptions& options, LookupContext& context, float* out) const;
     // Opens image options.image of @a images, the file's image table (read once for a
     // mip-mapped map and all its levels).
     DeepShadowMap(const std::string& path, const DeepShadowMapOptions& options,

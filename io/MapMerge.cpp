@@ -311,21 +311,20 @@ MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::str
                           const MapMergeOptions& options)
 {
     // Point lights' maps are merged face by face into a point light's map.
-    std::size_t cubes = 0;
+    std::vector<bool> cube;
     for (const std::string& path : inputs) {
-        cubes += isCubeMap(readDtexImages(path)) ? 1 : 0;
+        cube.push_back(isCubeMap(readDtexImages(path)));
     }
+    const auto cubes = static_cast<std::size_t>(std::count(cube.begin(), cube.end(), true));
     if (cubes == 0) {
         return mergeImage(inputs, "", output, options);
     }
     if (cubes != inputs.size()) {
-        for (const std::string& path : inputs) {
-            if (!isCubeMap(readDtexImages(path))) {
-                DSM_THROW(ValueError, fileName(path) << " is not a point light's map (six cube faces) and "
-                                                     << fileName(inputs[0] == path ? inputs.back() : inputs[0])
-                                                     << " is: maps of different lights cannot be merged");
-            }
-        }
+        const std::size_t plain = static_cast<std::size_t>(std::find(cube.begin(), cube.end(), false) - cube.begin());
+        const std::size_t point = static_cast<std::size_t>(std::find(cube.begin(), cube.end(), true) - cube.begin());
+        DSM_THROW(ValueError, fileName(inputs[plain]) << " is not a point light's map (six cube faces) and "
+                                                      << fileName(inputs[point])
+                                                      << " is: maps of different lights cannot be merged");
     }
     const auto start = std::chrono::steady_clock::now();
     TemporaryFiles temporaries; // the merged faces, until they are in the image set

@@ -58,6 +58,20 @@ double radiusScale(const Matrix4& m)
     return std::cbrt(std::abs(det));
 }
 
+// x y z radius per element (curve control vertices, points): positions by @a m, radii by its
+// radiusScale.
+void transformCentresAndRadii(std::vector<float>& xyzr, const Matrix4& m)
+{
+    const double s = radiusScale(m);
+    for (std::size_t i = 0; i + 3 < xyzr.size(); i += 4) {
+        const Vec3 p = m.transformPoint({xyzr[i], xyzr[i + 1], xyzr[i + 2]});
+        xyzr[i] = static_cast<float>(p.x);
+        xyzr[i + 1] = static_cast<float>(p.y);
+        xyzr[i + 2] = static_cast<float>(p.z);
+        xyzr[i + 3] = static_cast<float>(xyzr[i + 3] * s);
+    }
+}
+
 void checkTransform(const Matrix4& m, const std::string& label)
 {
     if (!m.isFinite()) {
@@ -151,14 +165,7 @@ void transformCurves(CurveSet& curves, const Matrix4& m)
         return;
     }
     checkTransform(m, curveLabel(curves));
-    const double s = radiusScale(m);
-    for (std::size_t i = 0; i + 3 < curves.vertices.size(); i += 4) {
-        const Vec3 p = m.transformPoint({curves.vertices[i], curves.vertices[i + 1], curves.vertices[i + 2]});
-        curves.vertices[i] = static_cast<float>(p.x);
-        curves.vertices[i + 1] = static_cast<float>(p.y);
-        curves.vertices[i + 2] = static_cast<float>(p.z);
-        curves.vertices[i + 3] = static_cast<float>(curves.vertices[i + 3] * s);
-    }
+    transformCentresAndRadii(curves.vertices, m);
 }
 
 void validate(const TriangleMesh& mesh)
@@ -310,14 +317,7 @@ void transformPoints(PointSet& points, const Matrix4& m)
         return;
     }
     checkTransform(m, "points '" + points.name + "'");
-    const double s = radiusScale(m);
-    for (std::size_t i = 0; i + 3 < points.points.size(); i += 4) {
-        const Vec3 p = m.transformPoint({points.points[i], points.points[i + 1], points.points[i + 2]});
-        points.points[i] = static_cast<float>(p.x);
-        points.points[i + 1] = static_cast<float>(p.y);
-        points.points[i + 2] = static_cast<float>(p.z);
-        points.points[i + 3] = static_cast<float>(points.points[i + 3] * s);
-    }
+    transformCentresAndRadii(points.points, m);
     // Normals by the inverse transpose (the linear part's; its scale is irrelevant).
     const Matrix4 inv = m.inverse();
     for (std::size_t i = 0; i + 2 < points.normals.size(); i += 3) {

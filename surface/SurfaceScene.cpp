@@ -138,6 +138,32 @@ struct SurfaceScene::Impl
     void buildCurves(CurveSet& c, unsigned object);
     void buildPoints(PointSet& p, unsigned object);
 
+    // Grows the world bounds by [a, b] and two more of the largest radius of @a xyzr (x y z
+    // radius each): Embree ignores a flat curve or a disc closer to a ray's origin than its
+    // diameter (measured: no hit from 1.99 radii, a hit from 2), and the bake starts rays on
+    // these bounds.
+    void growByRadii(const Vec3& a, const Vec3& b, const std::vector<float>& xyzr)
+    {
+        double maxRadius = 0.0;
+        for (std::size_t i = 3; i < xyzr.size(); i += 4) {
+            maxRadius = std::max(maxRadius, std::abs(double(xyzr[i])));
+        }
+        const Vec3 margin(2 * maxRadius, 2 * maxRadius, 2 * maxRadius);
+        grow(a - margin, b + margin);
+    }
+
+    // x y z radius each to local coordinates in place (radii unchanged): the scene owns the
+    // set, Embree shares the array, and nothing else reads its positions.
+    void toLocal(std::vector<float>& xyzr) const
+    {
+        const double o[3] = {origin.x, origin.y, origin.z};
+        for (std::size_t i = 0; i + 3 < xyzr.size(); i += 4) {
+            for (int a = 0; a < 3; ++a) {
+                xyzr[i + std::size_t(a)] = static_cast<float>(double(xyzr[i + std::size_t(a)]) - o[a]);
+            }
+        }
+    }
+
     void grow(const Vec3& a, const Vec3& b)
     {
         lo = {std::min(lo.x, a.x), std::min(lo.y, a.y), std::min(lo.z, a.z)};
@@ -705,15 +731,7 @@ void SurfaceScene::addCurves(CurveSet curves)
     impl.objects.emplace_back(Impl::Kind::Curves, impl.curves.size() - 1);
     Vec3 lo, hi;
     dsm::bounds(c, lo, hi);
-    // Embree ignores a flat curve closer to a ray's origin than its diameter (measured: no
-    // hit from 1.99 radii, a hit from 2), and the bake starts rays on these bounds: keep them
-    // two more radii out.
-    double maxRadius = 0.0;
-    for (std::size_t i = 3; i < c.vertices.size(); i += 4) {
-        maxRadius = std::max(maxRadius, std::abs(double(c.vertices[i])));
-    }
-    const Vec3 margin(2 * maxRadius, 2 * maxRadius, 2 * maxRadius);
-    impl.grow(lo - margin, hi + margin);
+    impl.growByRadii(lo, hi, c.vertices);
     impl.primitives += c.segmentCount();
     if (!isGrey(c.opacity)) {
         impl.channels = 3;
@@ -736,15 +754,7 @@ void SurfaceScene::Impl::buildCurves(CurveSet& c, unsigned object)
         type = flat ? RTC_GEOMETRY_TYPE_FLAT_CATMULL_ROM_CURVE : RTC_GEOMETRY_TYPE_ROUND_CATMULL_ROM_CURVE;
         break;
     }
-    // To local coordinates in place (radii unchanged): the scene owns the set, and nothing
-    // else reads its positions.
-    const double o[3] = {origin.x, origin.y, origin.z};
-    for (std::size_t v = 0; v < c.vertexCount(); ++v) {
-        for (int a = 0; a < 3; ++a) {
-            float& x = c.vertices[4 * v + a];
-            x = static_cast<float>(double(x) - o[a]);
-        }
-    }
+    toLocal(c.vertices);
     RTCGeometry geom = rtcNewGeometry(device, type);
     // Embree reads our vertex and index arrays in place (the deque keeps them alive and put):
     // hair is the bulk of a fur scene's memory, and the duplicate test's radius lookups then
@@ -786,14 +796,7 @@ void SurfaceScene::addPoints(PointSet points)
     impl.objects.emplace_back(Impl::Kind::Points, impl.points.size() - 1);
     Vec3 lo, hi;
     dsm::bounds(p, lo, hi);
-    // As for flat curves (addCurves): Embree ignores a disc nearer a ray's origin than its
-    // diameter, and rays start on these bounds.
-    double maxRadius = 0.0;
-    for (std::size_t i = 3; i < p.points.size(); i += 4) {
-        maxRadius = std::max(maxRadius, std::abs(double(p.points[i])));
-    }
-    const Vec3 margin(2 * maxRadius, 2 * maxRadius, 2 * maxRadius);
-    impl.grow(lo - margin, hi + margin);
+    impl.growByRadii(lo, hi, p.points);
     impl.primitives += p.count();
     if (!isGrey(p.opacity)) {
         impl.channels = 3;
@@ -802,14 +805,7 @@ void SurfaceScene::addPoints(PointSet points)
 
 void SurfaceScene::Impl::buildPoints(PointSet& p, unsigned object)
 {
-    // To local coordinates in place, as curves (buildCurves).
-    const double o[3] = {origin.x, origin.y, origin.z};
-    for (std::size_t v = 0; v < p.count(); ++v) {
-        for (int a = 0; a < 3; ++a) {
-            float& x = p.points[4 * v + a];
-            x = static_cast<float>(double(x) - o[a]);
-        }
-    }
+    toLocal(p.points);
     RTCGeometry geom = rtcNewGeometry(device, p.shape == PointShape::Sphere ? RTC_GEOMETRY_TYPE_SPHERE_POINT
                                               : p.shape == PointShape::Disc ? RTC_GEOMETRY_TYPE_DISC_POINT
                                                                             : RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT);

@@ -8,54 +8,31 @@ execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_
 if(rc)
   message(FATAL_ERROR "cmake --install failed: ${rc}")
 endif()
-execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/install/consumer -B ${WORK_DIR}/consumer
-  -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "configuring the consumer against the installed package failed: ${rc}")
-endif()
-execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK_DIR}/consumer RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "building the consumer failed: ${rc}")
-endif()
-execute_process(COMMAND ${WORK_DIR}/consumer/consumer ${WORK_DIR}/consumer.dtex RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "the consumer's lookup was wrong: ${rc}")
-endif()
+# Runs a command; a non-zero exit fails the test with @a what.
+function(run what)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc)
+  if(rc)
+    message(FATAL_ERROR "${what} failed: ${rc}")
+  endif()
+endfunction()
 
-execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/install/pipeline -B ${WORK_DIR}/pipeline
-  -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "configuring the pipeline against the installed package (COMPONENTS scene render) failed: ${rc}")
-endif()
-execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK_DIR}/pipeline RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "building the pipeline failed: ${rc}")
-endif()
-execute_process(COMMAND ${WORK_DIR}/pipeline/pipeline ${WORK_DIR} RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "the pipeline's bake, lookup or render was wrong: ${rc}")
-endif()
+# Configures and builds tests/install/<project> against the prefix (extra -D arguments after
+# the name), then runs its program <program> with <argument>.
+function(build_and_run project program argument)
+  run("configuring ${project} against the installed package" ${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/install/${project}
+      -B ${WORK_DIR}/${project} -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release ${ARGN})
+  run("building ${project}" ${CMAKE_COMMAND} --build ${WORK_DIR}/${project})
+  run("running ${project} (its checks)" ${WORK_DIR}/${project}/${program} ${argument})
+endfunction()
+
+# dsm::io alone, as a renderer; the pipeline's COMPONENTS scene render (bake, lookup, render).
+build_and_run(consumer consumer ${WORK_DIR}/consumer.dtex)
+build_and_run(pipeline pipeline ${WORK_DIR})
 
 # The C API: the C test program against the installed header and libdsm_c, on the maps the
 # build tree's writer makes.
-execute_process(COMMAND ${BUILD_DIR}/tests/capi/dsm_capi_write_maps ${WORK_DIR} RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "writing the C API test's maps failed: ${rc}")
-endif()
-execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/install/c_consumer -B ${WORK_DIR}/c_consumer
-  -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release
-  -DDSM_TEST_SOURCE=${SOURCE_DIR}/tests/capi/TestCapi.c RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "configuring the C consumer against the installed package failed: ${rc}")
-endif()
-execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK_DIR}/c_consumer RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "building the C consumer failed: ${rc}")
-endif()
-execute_process(COMMAND ${WORK_DIR}/c_consumer/c_consumer ${WORK_DIR} RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "the C consumer's checks failed: ${rc}")
-endif()
+run("writing the C API test's maps" ${BUILD_DIR}/tests/capi/dsm_capi_write_maps ${WORK_DIR})
+build_and_run(c_consumer c_consumer ${WORK_DIR} -DDSM_TEST_SOURCE=${SOURCE_DIR}/tests/capi/TestCapi.c)
 # And as a Makefile would: the C compiler with pkg-config's flags, nothing of CMake.
 find_program(PKG_CONFIG pkg-config REQUIRED)
 find_program(CC NAMES cc gcc REQUIRED)
@@ -66,24 +43,14 @@ if(rc)
   message(FATAL_ERROR "pkg-config does not know dsm_c: ${rc}")
 endif()
 separate_arguments(flags UNIX_COMMAND "${flags}")
-execute_process(COMMAND ${CC} -std=c11 ${SOURCE_DIR}/tests/capi/TestCapi.c ${flags} -lm -o ${WORK_DIR}/c_pkgconfig
-  RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "compiling the C test with pkg-config's flags (${flags}) failed: ${rc}")
-endif()
-execute_process(COMMAND ${CMAKE_COMMAND} -E env LD_LIBRARY_PATH=${WORK_DIR}/prefix/lib ${WORK_DIR}/c_pkgconfig ${WORK_DIR}
-  RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "the C test built with pkg-config failed: ${rc}")
-endif()
+run("compiling the C test with pkg-config's flags (${flags})"
+    ${CC} -std=c11 ${SOURCE_DIR}/tests/capi/TestCapi.c ${flags} -lm -o ${WORK_DIR}/c_pkgconfig)
+run("the C test built with pkg-config"
+    ${CMAKE_COMMAND} -E env LD_LIBRARY_PATH=${WORK_DIR}/prefix/lib ${WORK_DIR}/c_pkgconfig ${WORK_DIR})
 
 # import dsm from the installed prefix's site-packages, with one PYTHONPATH.
 if(PYTHON AND PYTHON_DIR)
-  execute_process(COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${WORK_DIR}/prefix/${PYTHON_DIR} ${PYTHON} -c
-    "import dsm, numpy; m = dsm.Map('${WORK_DIR}/grey.dtex'); v = m.visibility(numpy.array([[-1.5, 1.5, 6.0]])); \
-assert abs(v[0] - 0.05) < 1e-6, v; print('import dsm from the prefix:', dsm.__file__)"
-    RESULT_VARIABLE rc)
-  if(rc)
-    message(FATAL_ERROR "import dsm from ${WORK_DIR}/prefix/${PYTHON_DIR} failed: ${rc}")
-  endif()
+  run("import dsm from ${WORK_DIR}/prefix/${PYTHON_DIR}"
+      ${CMAKE_COMMAND} -E env PYTHONPATH=${WORK_DIR}/prefix/${PYTHON_DIR} ${PYTHON}
+      ${SOURCE_DIR}/tests/install/import_dsm.py ${WORK_DIR}/grey.dtex)
 endif()
