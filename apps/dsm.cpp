@@ -18,6 +18,7 @@
 #include "io/DeepShadowMap.h"
 #include "io/DtexImageSet.h"
 #include "io/MapMerge.h"
+#include "io/MapStitch.h"
 #include "io/MipMap.h"
 #include "io/TemporaryFile.h"
 
@@ -43,6 +44,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <fcntl.h>
+#include <sys/resource.h>
 #include <unistd.h>
 #include <vector>
 
@@ -211,6 +213,7 @@ struct BakeOptions
 {
     std::string scene, output;
     std::vector<int> resolution;
+    std::vector<int> region; ///< X0 Y0 X1 Y1: bake only these pixels (a part for dsm stitch)
     int samples = 0, minSamples = -1, threads = -1;
     double epsilon = -1, maxError = 0;
     std::optional<std::string> step; ///< "auto" or a number of world units; unset: the scene's
@@ -363,6 +366,15 @@ BakeEstimate estimateAndCheck(const Scene& scene, const BakeSettings& s, const B
     return estimate;
 }
 
+// User plus system CPU seconds of this process so far, all threads.
+double processCpuSeconds()
+{
+    rusage usage{};
+    ::getrusage(RUSAGE_SELF, &usage);
+    auto seconds = [](const timeval& t) { return double(t.tv_sec) + 1e-6 * double(t.tv_usec); };
+    return seconds(usage.ru_utime) + seconds(usage.ru_stime);
+}
+
 int runBake(const BakeOptions& o)
 {
     checkOutput(o.output, {".dtex"}, "maps");
@@ -411,6 +423,25 @@ int runBake(const BakeOptions& o)
     s.metadata.emplace_back("scene",
                             o.scene == "-" ? "standard input" : std::filesystem::path(o.scene).filename().string());
     const double maxError = o.maxError > 0 ? o.maxError : scene.maxError;
+    if (!o.region.empty()) {
+        const PixelRect r{o.region[0], o.region[1], o.region[2], o.region[3]};
+        if (r.empty() || r.x0 < 0 || r.y0 < 0 || r.x1 > s.width || r.y1 > s.height) {
+            DSM_USAGE("--region " << r.x0 << " " << r.y0 << " " << r.x1 << " " << r.y1
+                                  << " is not a non-empty rectangle X0 Y0 X1 Y1 (X0 < X1, Y0 < Y1) inside the "
+                                  << s.width << " x " << s.height << " map");
+        }
+        if (scene.light.type == LightType::Point) {
+            DSM_USAGE("--region is a rectangle of one image; a point light's map has six cube faces: bake it whole");
+        }
+        if (maxError > 0) {
+            DSM_USAGE("--region with a max_error: each part would choose its own knobs. Bake the whole map with "
+                      "--max-error once, or set samples, volume step and epsilon, then bake the parts with them");
+        }
+        s.region = r;
+        if (scene.mipmap) {
+            s.metadata.emplace_back("region_mipmap", "yes"); // dsm stitch builds the levels
+        }
+    }
     if (s.autoVolumeStep && scene.volumes) {
         if (maxError > 0 && !(s.autoVolumeStepError > 0)) {
             s.autoVolumeStepError = maxError / 3; // the step's share, as --max-error splits it
@@ -474,9 +505,11 @@ int runBake(const BakeOptions& o)
         return 0;
     }
     Progress progress(o.quiet || o.json);
+    const double cpuBeforeBake = processCpuSeconds();
     BakeSummary summary = bake(scene.bakeScene(), s, o.output, std::ref(progress));
+    const double cpuOfBake = processCpuSeconds() - cpuBeforeBake;
     std::optional<MipMapSummary> levels;
-    if (scene.mipmap) {
+    if (scene.mipmap && s.region.empty()) {
         // The levels go into a new file that replaces the map whole: a kill in between leaves
         // the map without its levels, never a partial file.
         const std::string temporary = temporaryPathFor(o.output);
@@ -521,7 +554,10 @@ int runBake(const BakeOptions& o)
                   {"nodes_after_compression", summary.nodesAfterCompression},
                   {"max_compression_error", summary.maxCompressionError},
                   {"file_bytes", summary.fileBytes},
-                  {"seconds", summary.seconds}};
+                  {"seconds", summary.seconds},
+                  // CPU seconds of every thread: the bake itself, and everything before it
+                  // (loading, BVH builds, estimate): what a farm job repeats for each part.
+                  {"cpu_seconds", {{"bake", cpuOfBake}, {"before_bake", cpuBeforeBake}}}};
         if (scene.lightFit.any()) {
             j["light_fit"] = describeFit(light, scene.lightFit);
         }
@@ -546,6 +582,10 @@ int runBake(const BakeOptions& o)
         std::printf("baked %s: %s%d x %d, %d channel%s\n", o.output.c_str(),
                     light.type == LightType::Point ? "a point light's 6 cube faces of " : "", summary.width,
                     summary.height, summary.channels, summary.channels > 1 ? "s" : "");
+        if (!s.region.empty()) {
+            std::printf("region [%d, %d) x [%d, %d) only (%llu pixels), a part for dsm stitch\n", s.region.x0,
+                        s.region.x1, s.region.y0, s.region.y1, static_cast<unsigned long long>(summary.pixels));
+        }
         if (scene.lightFit.any()) {
             std::printf("light fitted to the objects: %s\n", describeFit(light, scene.lightFit).c_str());
         }
@@ -642,6 +682,37 @@ DeepShadowMapOptions mapOptions()
     DeepShadowMapOptions options;
     options.image = gImage;
     return options;
+}
+
+int runStitch(const std::vector<std::string>& parts, const std::string& output, int threads, bool quiet, bool asJson)
+{
+    checkOutput(output, {".dtex"}, "maps");
+    MapStitchOptions options;
+    options.threads = threads;
+    options.cancel = &gInterrupted;
+    const MapStitchSummary s = stitchMaps(parts, output, options);
+    if (asJson) {
+        std::cout << json{{"output", output},
+                          {"parts", parts},
+                          {"resolution", {s.width, s.height}},
+                          {"channels", s.channels},
+                          {"tiles_copied", s.tilesCopied},
+                          {"tiles_encoded", s.tilesEncoded},
+                          {"nodes", s.nodes},
+                          {"mipmapped", s.mipmapped},
+                          {"file_bytes", s.fileBytes},
+                          {"seconds", s.seconds}}
+                         .dump()
+                  << "\n";
+    } else if (!quiet) {
+        std::printf("stitched %zu parts into %s: %d x %d, %d %s%s\n", s.parts, output.c_str(), s.width, s.height,
+                    s.channels, s.channels == 1 ? "channel" : "channels", s.mipmapped ? ", with mip levels" : "");
+        std::printf("tiles %llu copied whole, %llu shared by parts and encoded again; nodes %llu; file %llu bytes, "
+                    "%.2f s\n",
+                    static_cast<unsigned long long>(s.tilesCopied), static_cast<unsigned long long>(s.tilesEncoded),
+                    static_cast<unsigned long long>(s.nodes), static_cast<unsigned long long>(s.fileBytes), s.seconds);
+    }
+    return 0;
 }
 
 struct MergeArgs
@@ -1392,6 +1463,10 @@ int main(int argc, char** argv)
     bakeCmd->add_option("--resolution", bakeOptions.resolution, "W H: map resolution (default: the scene's, or 512 512)")
         ->expected(2)
         ->check(CLI::Range(1, 65536));
+    bakeCmd->add_option("--region", bakeOptions.region,
+                        "X0 Y0 X1 Y1: bake only the pixels [X0, X1) x [Y0, Y1), a part of the map for dsm stitch")
+        ->expected(4)
+        ->check(CLI::Range(0, 1 << 20));
     bakeCmd->add_option("--samples", bakeOptions.samples, "N: N x N samples per pixel (default: the scene's, or 4)")
         ->check(CLI::Range(1, 64));
     bakeCmd->add_option("--min-samples", bakeOptions.minSamples,
@@ -1546,6 +1621,18 @@ int main(int argc, char** argv)
     mergeCmd->add_flag("-q,--quiet", mergeArgs.quiet, "print nothing but errors and warnings");
     mergeCmd->add_flag("--json", mergeArgs.asJson, "print the summary as one JSON object");
 
+    std::vector<std::string> stitchParts;
+    std::string stitchOutput;
+    int stitchThreads = 0;
+    bool stitchQuiet = false, stitchJson = false;
+    CLI::App* stitchCmd = app.add_subcommand(
+        "stitch", "Assemble region bakes (dsm bake --region) into the whole map, byte for byte one bake's");
+    stitchCmd->add_option("parts", stitchParts, "the parts' .dtex files, in any order")->required()->expected(1, 1 << 20);
+    stitchCmd->add_option("-o,--output", stitchOutput, "the map to write (.dtex)")->required();
+    stitchCmd->add_option("--threads", stitchThreads, "threads for mip levels (0: all)")->check(CLI::Range(0, 1024));
+    stitchCmd->add_flag("-q,--quiet", stitchQuiet, "print nothing but errors and warnings");
+    stitchCmd->add_flag("--json", stitchJson, "print the summary as one JSON object");
+
     StudyArgs studyArgs;
     CLI::App* studyCmd =
         app.add_subcommand("study", "Measure what samples, volume step and epsilon cost and buy on a scene");
@@ -1602,7 +1689,8 @@ int main(int argc, char** argv)
         return 2;
     }
     installSignalHandlers();
-    gCooperative = bakeCmd->parsed() || studyCmd->parsed() || mergeCmd->parsed() || mipCmd->parsed();
+    gCooperative = bakeCmd->parsed() || studyCmd->parsed() || mergeCmd->parsed() || mipCmd->parsed() ||
+                   stitchCmd->parsed();
     try {
         if (demo->parsed()) {
             return runDemo(samples, epsilon, step);
@@ -1633,6 +1721,9 @@ int main(int argc, char** argv)
         }
         if (mergeCmd->parsed()) {
             return runMerge(mergeArgs);
+        }
+        if (stitchCmd->parsed()) {
+            return runStitch(stitchParts, stitchOutput, stitchThreads, stitchQuiet, stitchJson);
         }
         if (mipCmd->parsed()) {
             checkOutput(mipOutput, {".dtex"}, "maps");

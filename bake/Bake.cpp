@@ -709,27 +709,25 @@ std::string describeSettings(const BakeSettings& s)
 
 // Buckets are tiles, or quarters, sixteenths... of tiles when a worker's sample functions
 // (bucket plus filter margin, times samples per pixel) would exceed MAX_BUCKET_SAMPLES; only
-// those of the tiles the settings' region and tile list ask for, in row-major order.
+// those of the tiles the settings' tile list asks for, cut to the settings' region, in
+// row-major order.
 std::vector<Bucket> makeBuckets(const BakeSettings& settings, int bucketSize)
 {
     std::vector<Bucket> buckets;
-    const BakeSettings::Region& region = settings.region;
-    const int tilesX = (settings.width + settings.tileSize - 1) / settings.tileSize;
-    auto inRegion = [&](int x, int y) { // the tile of the bucket at (x, y) is to be baked
-        const int t = settings.tileSize, tx0 = x / t * t, ty0 = y / t * t;
-        if (!settings.tiles.empty() &&
-            std::find(settings.tiles.begin(), settings.tiles.end(), (y / t) * tilesX + x / t) == settings.tiles.end()) {
-            return false;
-        }
-        return region.empty() || (tx0 < region.x1 && tx0 + t > region.x0 && ty0 < region.y1 && ty0 + t > region.y0);
+    const PixelRect all{0, 0, settings.width, settings.height};
+    const PixelRect region = settings.region.empty() ? all : settings.region.intersect(all);
+    const int t = settings.tileSize;
+    const int tilesX = (settings.width + t - 1) / t;
+    auto inTiles = [&](int x, int y) {
+        return settings.tiles.empty() ||
+               std::find(settings.tiles.begin(), settings.tiles.end(), (y / t) * tilesX + x / t) != settings.tiles.end();
     };
-    for (int y = 0; y < settings.height; y += bucketSize) {
-        for (int x = 0; x < settings.width; x += bucketSize) {
-            if (!inRegion(x, y)) {
-                continue;
+    for (int y = region.y0 / bucketSize * bucketSize; y < region.y1; y += bucketSize) {
+        for (int x = region.x0 / bucketSize * bucketSize; x < region.x1; x += bucketSize) {
+            const PixelRect cut = PixelRect{x, y, x + bucketSize, y + bucketSize}.intersect(region);
+            if (!cut.empty() && inTiles(x, y)) {
+                buckets.push_back({cut.x0, cut.y0, cut.x1, cut.y1});
             }
-            buckets.push_back(
-                {x, y, std::min(settings.width, x + bucketSize), std::min(settings.height, y + bucketSize)});
         }
     }
     return buckets;
@@ -893,10 +891,14 @@ BakeSummary bakeImage(const BakeScene& scene, const BakeSettings& requested, con
     ws.metadata.emplace_back("lookup_filter", PixelFilter(FilterType::Triangle, 2.0).name());
     ws.metadata.emplace_back("light", baker.light().toString());
     if (!settings.region.empty()) {
+        // What `dsm stitch` needs beyond the header: which pixels this part holds, and how
+        // the whole map's tiles are compressed (the stitch encodes shared tiles again).
         const BakeSettings::Region& r = settings.region;
         std::ostringstream region;
         region << r.x0 << " " << r.y0 << " " << r.x1 << " " << r.y1;
-        ws.metadata.emplace_back("region", region.str()); // the pixels asked for; their tiles are baked
+        ws.metadata.emplace_back("region", region.str());
+        ws.metadata.emplace_back("region_compression", toString(settings.compression));
+        ws.region = settings.region;
     }
     if (baker.light().depthOrigin() != 0.0) {
         std::ostringstream origin;

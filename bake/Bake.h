@@ -60,17 +60,17 @@ struct BakeSettings
     TileCompression compression = TileCompression::None;
     Interpretation interpretation = Interpretation::Continuous;
     DtexMetadata metadata;         ///< extra records for the file (bake settings are added)
-    /// @brief Bake only the pixels of the tiles that meet [x0, x1) x [y0, y1) (empty, the
-    /// default: all). Other tiles are stored empty (V = 1). A baked pixel is bit for bit the
-    /// one a whole-map bake gives (each pixel depends only on its own samples), which is what
-    /// lets `--max-error` verify a map on a few tiles of it.
-    struct Region
-    {
-        int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
-        bool empty() const { return x0 >= x1 || y0 >= y1; }
-    } region;
+    /// @brief Bake only the pixels of [x0, x1) x [y0, y1) (empty, the default: all), tracing
+    /// the filter's margin around them; the other pixels are stored empty (V = 1). A baked
+    /// pixel is bit for bit the one a whole-map bake gives (each pixel depends only on its
+    /// own samples), so parts baked on several machines stitch into the whole map byte for
+    /// byte (`dsm stitch`, io/MapStitch.h), and `--max-error` can verify a map on a few
+    /// tiles of it. The file records the region (metadata "region") and its tile
+    /// compression ("region_compression"), which the stitch needs.
+    using Region = PixelRect;
+    Region region;
     /// Bake only these tiles (row-major indices; empty: no restriction): pilot bakes of a
-    /// few tiles spread over the map. With a region too, a tile must be in both.
+    /// few tiles spread over the map. With a region too, only the region's pixels of them.
     std::vector<int> tiles;
     /// Trace every ray the bake would (surfaces and volumes, margins included) and build
     /// nothing else: no visibility, no compression, no file. The floor the bake's own work

@@ -18,6 +18,7 @@ add_library(dsm_io
   Half.cpp
   LookupContext.cpp
   MapMerge.cpp
+  MapStitch.cpp
   MipMap.cpp
   TileCache.cpp
   TileCodec.cpp

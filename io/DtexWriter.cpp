@@ -100,6 +100,11 @@ DtexWriter::DtexWriter(const std::string& path, const DtexWriterSettings& settin
     }
     mDataOffset = headerSize + static_cast<std::uint64_t>(tileCount) * DTEX_TABLE_ENTRY_SIZE;
     mNextOffset = mDataOffset + s.sparseGapBytes;
+    const PixelRect& r = s.region;
+    if (!r.empty() && (r.x0 < 0 || r.y0 < 0 || r.x1 > s.width || r.y1 > s.height)) {
+        DSM_THROW(ValueError, path << ": region [" << r.x0 << ", " << r.x1 << ") x [" << r.y0 << ", " << r.y1
+                                   << ") is not inside the " << s.width << "x" << s.height << " image");
+    }
     mStates.assign(static_cast<std::size_t>(tileCount), TileState::Untouched);
     mTable.resize(static_cast<std::size_t>(tileCount));
 
@@ -119,6 +124,27 @@ DtexWriter::DtexWriter(const std::string& path, const DtexWriterSettings& settin
         DSM_THROW(IoError, mTempPath << ": cannot create the temporary file for " << path << ": " << errnoText(error)
                                      << "; check that the directory exists and is writable");
     }
+    // Tiles the region leaves out are complete (and empty) already; flushReadyTiles stores them.
+    if (!r.empty()) {
+        for (int i = 0; i < static_cast<int>(tileCount); ++i) {
+            if (pixelsToWrite(i) == 0) {
+                mStates[static_cast<std::size_t>(i)] = TileState::Done;
+            }
+        }
+        flushReadyTiles();
+    }
+}
+
+PixelRect DtexWriter::tileRect(int tileIndex) const
+{
+    const int x0 = tileIndex % mTilesX * mSettings.tileWidth, y0 = tileIndex / mTilesX * mSettings.tileHeight;
+    return {x0, y0, std::min(mSettings.width, x0 + mSettings.tileWidth), std::min(mSettings.height, y0 + mSettings.tileHeight)};
+}
+
+std::size_t DtexWriter::pixelsToWrite(int tileIndex) const
+{
+    const PixelRect tile = tileRect(tileIndex);
+    return static_cast<std::size_t>(mSettings.region.empty() ? tile.area() : tile.intersect(mSettings.region).area());
 }
 
 DtexWriter::~DtexWriter()
@@ -155,6 +181,11 @@ void DtexWriter::checkFunction(int x, int y, const VisibilityFunction& f) const
     if (x < 0 || y < 0 || x >= mSettings.width || y >= mSettings.height) {
         DSM_THROW(ValueError, mPath << ": pixel (" << x << ", " << y << ") is outside the " << mSettings.width << "x"
                                     << mSettings.height << " image");
+    }
+    if (!mSettings.region.empty() && !mSettings.region.contains(x, y)) {
+        const PixelRect& r = mSettings.region;
+        DSM_THROW(ValueError, mPath << ": pixel (" << x << ", " << y << ") is outside the region [" << r.x0 << ", "
+                                    << r.x1 << ") x [" << r.y0 << ", " << r.y1 << ") this writer stores");
     }
     if (f.channels() > mSettings.channels) {
         DSM_THROW(ValueError, mPath << ": pixel (" << x << ", " << y << ") has " << f.channels()
@@ -263,6 +294,14 @@ template <class Function> void DtexWriter::store(int x, int y, Function&& functi
         tile->pixels.assign(pixels, VisibilityFunction(mSettings.channels));
         tile->written.assign(pixels, 0);
         tile->remaining = pixels;
+        if (!mSettings.region.empty()) { // pixels outside the region are empty, and done
+            for (int j = y0; j < y0 + h; ++j) {
+                for (int i = x0; i < x0 + w; ++i) {
+                    tile->written[static_cast<std::size_t>(j - y0) * w + (i - x0)] = !mSettings.region.contains(i, j);
+                }
+            }
+            tile->remaining = pixelsToWrite(tileIndex);
+        }
         mPending.emplace(tileIndex, std::move(tile));
         state = TileState::Filling;
         mStats.peakBufferedTiles = std::max(mStats.peakBufferedTiles, mPending.size() + mReady.size() + mEncodingCount);
@@ -276,6 +315,46 @@ template <class Function> void DtexWriter::store(int x, int y, Function&& functi
     if (--tile.remaining == 0) {
         completeTile(lock, tileIndex);
     }
+}
+
+void DtexWriter::writeStoredTile(int tileIndex, const TileTableEntry& entry, std::vector<std::uint8_t> stored)
+{
+    if (tileIndex < 0 || tileIndex >= static_cast<int>(mStates.size())) {
+        DSM_THROW(ValueError, mPath << ": tile " << tileIndex << " is outside the " << mTilesX << "x" << mTilesY
+                                    << " tile grid");
+    }
+    const int tx = tileIndex % mTilesX, ty = tileIndex / mTilesX;
+    if (pixelsToWrite(tileIndex) != static_cast<std::size_t>(tileRect(tileIndex).area())) {
+        DSM_THROW(ValueError, mPath << ": tile (" << tx << ", " << ty << ") is not wholly inside the region this writer stores");
+    }
+    EncodedTile tile;
+    tile.entry = entry;
+    tile.entry.tileX = static_cast<std::uint32_t>(tx);
+    tile.entry.tileY = static_cast<std::uint32_t>(ty);
+    if (entry.empty()) {
+        tile.entry = TileTableEntry{};
+        tile.entry.tileX = static_cast<std::uint32_t>(tx);
+        tile.entry.tileY = static_cast<std::uint32_t>(ty);
+    } else {
+        if (stored.size() != entry.storedSize || crc32(stored.data(), stored.size()) != entry.crc ||
+            entry.uncompressedSize > DTEX_MAX_TILE_BYTES) {
+            DSM_THROW(ValueError, mPath << ": tile (" << tx << ", " << ty << ")'s " << stored.size()
+                                        << " stored bytes do not match their table entry (" << entry.storedSize
+                                        << " bytes, checksum 0x" << std::hex << entry.crc << std::dec << ")");
+        }
+        tile.rawBytes = entry.uncompressedSize;
+        tile.bytes = std::move(stored);
+        tile.entry.offset = 1; // placeholder: non-empty; the real offset is set when written
+    }
+    std::lock_guard<std::mutex> lock(mMutex);
+    failIfBroken();
+    if (mStates[static_cast<std::size_t>(tileIndex)] != TileState::Untouched) {
+        DSM_THROW(ValueError, mPath << ": tile (" << tx << ", " << ty << ") written twice");
+    }
+    mStates[static_cast<std::size_t>(tileIndex)] = TileState::Done;
+    mReady.emplace(tileIndex, std::move(tile));
+    mStats.peakBufferedTiles = std::max(mStats.peakBufferedTiles, mPending.size() + mReady.size() + mEncodingCount);
+    flushReadyTiles();
 }
 
 void DtexWriter::completeTile(std::unique_lock<std::mutex>& lock, int tileIndex)
@@ -409,7 +488,16 @@ void DtexWriter::writeAt(std::uint64_t offset, const std::uint8_t* data, std::si
 
 void DtexWriter::flushReadyTiles()
 {
-    while (!mReady.empty() && mReady.begin()->first == mNextTile) {
+    for (;;) {
+        if (mNextTile < static_cast<int>(mTable.size()) && !mSettings.region.empty() && pixelsToWrite(mNextTile) == 0) {
+            mTable[static_cast<std::size_t>(mNextTile)] = encodeTile(mNextTile, nullptr).entry; // outside the region
+            ++mStats.emptyTiles;
+            ++mNextTile;
+            continue;
+        }
+        if (mReady.empty() || mReady.begin()->first != mNextTile) {
+            break;
+        }
         EncodedTile& tile = mReady.begin()->second;
         if (!tile.entry.empty()) {
             tile.entry.offset = mNextOffset;

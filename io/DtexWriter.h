@@ -32,6 +32,11 @@ struct DtexWriterSettings
     float epsilon = 0.0f;     ///< the compression tolerance used (recorded, not applied)
     Interpretation interpretation = Interpretation::Continuous;
     DtexMetadata metadata; ///< stored in this order; "software" is added if absent
+    /// @brief Only the pixels of this rectangle will be written (empty, the default: all).
+    /// The others are empty (V = 1) and count as written, so a tile completes when its
+    /// pixels inside have arrived, and tiles wholly outside are stored empty at once: a
+    /// region bake's file streams like a whole map's.
+    PixelRect region;
     /// fsync the file before renaming it into place, so a power cut leaves either the old map
     /// or the whole new one. Costs a disk flush; off for scratch output.
     bool durable = true;
@@ -89,6 +94,14 @@ public:
     /// @throw as writePixel, and ValueError if functions.size() != w * h
     void writeBucket(int x0, int y0, int w, int h, const std::vector<VisibilityFunction>& functions);
 
+    /// @brief Stores tile @a tileIndex (row-major) as the bytes @a stored another writer with
+    /// the same settings encoded (TileSource::loadStoredTile), so it is copied, not encoded
+    /// again: how `dsm stitch` copies the tiles one part holds whole. @a entry gives the
+    /// bytes' compression, sizes, node count and checksum; its offset is assigned here.
+    /// @throw ValueError if the tile is outside the grid, already (partly) written, or the
+    ///        entry does not describe the bytes; IoError if writing fails
+    void writeStoredTile(int tileIndex, const TileTableEntry& entry, std::vector<std::uint8_t> stored);
+
     /// @brief Flushes the remaining tiles, writes header and table, syncs and renames the
     /// temporary file to the destination. Calling it twice is an error.
     /// @throw IoError on any write, sync or rename failure (the temporary file is removed)
@@ -127,6 +140,10 @@ private:
         std::uint64_t rawBytes = 0;
     };
     enum class TileState : std::uint8_t { Untouched, Filling, Encoding, Done };
+
+    // A tile's pixel rectangle, and how many of its pixels the settings' region leaves to write.
+    PixelRect tileRect(int tileIndex) const;
+    std::size_t pixelsToWrite(int tileIndex) const;
 
     template <class Function> void store(int x, int y, Function&& function);
     void checkFunction(int x, int y, const VisibilityFunction& function) const;

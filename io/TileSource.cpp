@@ -600,6 +600,27 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
     return std::make_shared<const DeepTile>(x0, y0, w, ht, std::move(buffer));
 }
 
+std::vector<std::uint8_t> TileSource::loadStoredTile(int index) const
+{
+    if (index < 0 || index >= tileCount()) {
+        DSM_THROW(ValueError, mLabel << ": tile " << index << " is outside the " << tilesX() << "x" << tilesY()
+                                    << " tile grid");
+    }
+    const TileTableEntry& e = mTable[static_cast<std::size_t>(index)];
+    std::vector<std::uint8_t> stored(static_cast<std::size_t>(e.storedSize));
+    if (e.empty()) {
+        return {};
+    }
+    readAt(e.offset, stored.data(), stored.size(), "a tile");
+    const std::uint32_t crc = crc32(stored.data(), stored.size());
+    if (crc != e.crc && !SKIP_CHECKSUMS) {
+        DSM_THROW(FormatError, mLabel << ": tile (" << e.tileX << ", " << e.tileY << ") at byte " << e.offset
+                                      << ": checksum mismatch: the table holds 0x" << std::hex << e.crc << ", the tile's "
+                                      << std::dec << e.storedSize << " bytes give 0x" << std::hex << crc << REBAKE);
+    }
+    return stored;
+}
+
 std::shared_ptr<const DeepTile> TileSource::loadTile(int index) const
 {
     if (index < 0 || index >= tileCount()) {

@@ -69,6 +69,13 @@ public:
     /// The same, by row-major tile index.
     std::shared_ptr<const DeepTile> loadTile(int index) const;
 
+    /// @brief The stored (possibly compressed) bytes of tile @a index, checksum checked, for
+    /// copying a tile whole into another file (DtexWriter::writeStoredTile); empty for an
+    /// empty tile. Call loadTile() too to check what they hold.
+    /// @throw ValueError if the index is outside the tile grid; FormatError on a checksum
+    ///        mismatch; IoError if reading fails
+    std::vector<std::uint8_t> loadStoredTile(int index) const;
+
 private:
     void readHeader();
     void readTable();

@@ -383,7 +383,7 @@ TEST_CASE("Bake: a wider Gaussian gives a proportionally wider penumbra", "[bake
     CHECK(wide / narrow == Approx(2.0).epsilon(0.05));
 }
 
-TEST_CASE("Bake: a region bakes its tiles bit for bit as the whole map does, and nothing else", "[bake][region]")
+TEST_CASE("Bake: a region bakes its pixels bit for bit as the whole map does, and nothing else", "[bake][region]")
 {
     const SphereAndHairScene sphereAndHair;
     const BakeScene& scene = sphereAndHair.scene;
@@ -394,16 +394,19 @@ TEST_CASE("Bake: a region bakes its tiles bit for bit as the whole map does, and
     settings.tileSize = 8;
     settings.filter = PixelFilter(FilterType::Gaussian, 2.0); // margins cross tile edges
     const BakeSummary whole = bake(scene, settings, tmpPath("whole.dtex"));
-    settings.region = {13, 9, 21, 10}; // not tile-aligned: tiles x 8..24, y 8..16
+    settings.region = {13, 9, 21, 12}; // not tile-aligned: it cuts tiles x 8..24, y 8..16
     settings.threads = 2;
     const BakeSummary part = bake(scene, settings, tmpPath("part.dtex"));
-    CHECK(part.pixels == 2 * 8 * 8);
+    CHECK(part.pixels == 8 * 3);
+    // Two buckets, x 13..16 and 16..21 (the tiles' columns), each with a pixel of margin all
+    // round, at 2 x 2 samples: the margin is all that is traced beyond the region.
+    CHECK(part.rays == ((3 + 2) * (3 + 2) + (5 + 2) * (3 + 2)) * 4u);
     CHECK(part.rays < whole.rays);
     const DeepShadowMap a(tmpPath("whole.dtex")), b(tmpPath("part.dtex"));
     int baked = 0, nonEmpty = 0;
     for (int j = 0; j < settings.height; ++j) {
         for (int i = 0; i < settings.width; ++i) {
-            const bool inside = i >= 8 && i < 24 && j >= 8 && j < 16;
+            const bool inside = i >= 13 && i < 21 && j >= 9 && j < 12;
             const VisibilityFunction f = b.pixelFunction(i, j);
             if (inside) {
                 ++baked;
@@ -414,11 +417,11 @@ TEST_CASE("Bake: a region bakes its tiles bit for bit as the whole map does, and
             }
         }
     }
-    CHECK(baked == 128);
-    CHECK(nonEmpty > 64); // the region is in the sphere's and the hair's shadow
+    CHECK(baked == 24);
+    CHECK(nonEmpty > 12); // the region is in the sphere's and the hair's shadow
     bool recorded = false;
     for (const auto& [key, value] : b.header().metadata) {
-        recorded = recorded || (key == "region" && value == "13 9 21 10");
+        recorded = recorded || (key == "region" && value == "13 9 21 12");
     }
     CHECK(recorded);
 

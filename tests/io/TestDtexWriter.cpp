@@ -476,3 +476,64 @@ TEST_CASE("DtexWriter: a map whose tiles lie past 4 GiB reads back exactly", "[i
     CHECK(anyStored);
     requireSameMap(file.path, map);
 }
+
+TEST_CASE("DtexWriter: a region's writer stores only its pixels, streams, and copies stored tiles exactly",
+          "[io][writer][region]")
+{
+    DtexWriterSettings s = basicSettings(23, 17, 5);
+    s.compression = TileCompression::Zstd;
+    const RandomMap map = randomMap(7, s, 10, 0.0);
+    TempFile whole("region_whole.dtex");
+    writeMap(whole.path, map);
+
+    // A region that cuts tiles: only its pixels are written, in row order, one at a time.
+    s.region = {7, 6, 19, 13};
+    TempFile part("region_part.dtex");
+    {
+        DtexWriter writer(part.path, s);
+        for (int y = s.region.y0; y < s.region.y1; ++y) {
+            for (int x = s.region.x0; x < s.region.x1; ++x) {
+                writer.writePixel(x, y, map.at(x, y));
+            }
+        }
+        CHECK_THROWS_WITH(writer.writePixel(6, 6, map.at(6, 6)), Catch::Contains("outside the region [7, 19) x [6, 13)"));
+        // Tiles wholly outside were stored at once and tiles complete with their region's
+        // pixels: at most one row of tiles (5 a row) was ever held.
+        CHECK(writer.stats().peakBufferedTiles <= 5);
+        writer.finish();
+    }
+    const DeepShadowMap read(part.path), reference(whole.path);
+    for (int y = 0; y < s.height; ++y) {
+        for (int x = 0; x < s.width; ++x) {
+            INFO("pixel " << x << " " << y);
+            CHECK(read.pixelFunction(x, y) == (s.region.contains(x, y) ? reference.pixelFunction(x, y)
+                                                                        : VisibilityFunction(1)));
+        }
+    }
+    CHECK_THROWS_WITH(DtexWriter(tmpPath("region_bad.dtex"), [&] {
+                          DtexWriterSettings bad = s;
+                          bad.region = {0, 0, 24, 3};
+                          return bad;
+                      }()),
+                      Catch::Contains("is not inside the 23x17 image"));
+
+    // Every tile copied as stored from the whole map gives the whole map's bytes.
+    s.region = {};
+    const TileSource source(whole.path);
+    TempFile copy("region_copy.dtex");
+    {
+        DtexWriter writer(copy.path, s);
+        for (int i = source.tileCount() - 1; i >= 0; --i) { // any order
+            writer.writeStoredTile(i, source.entry(i), source.loadStoredTile(i));
+        }
+        CHECK_THROWS_WITH(writer.writeStoredTile(0, source.entry(0), source.loadStoredTile(0)),
+                          Catch::Contains("written twice"));
+        writer.finish();
+    }
+    CHECK(readBytes(copy.path) == readBytes(whole.path));
+    DtexWriter writer(tmpPath("region_wrong.dtex"), s);
+    std::vector<std::uint8_t> bytes = source.loadStoredTile(1);
+    REQUIRE(!bytes.empty());
+    bytes[0] ^= 1;
+    CHECK_THROWS_WITH(writer.writeStoredTile(1, source.entry(1), bytes), Catch::Contains("do not match their table entry"));
+}
