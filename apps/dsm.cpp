@@ -214,6 +214,7 @@ struct BakeOptions
     std::string scene, output;
     std::vector<int> resolution;
     std::vector<int> region; ///< X0 Y0 X1 Y1: bake only these pixels (a part for dsm stitch)
+    std::string frames;      ///< A-B[:STEP]: bake these frames, $F and $F4 in paths replaced
     int samples = 0, minSamples = -1, threads = -1;
     double epsilon = -1, maxError = 0;
     std::optional<std::string> step; ///< "auto" or a number of world units; unset: the scene's
@@ -366,6 +367,54 @@ BakeEstimate estimateAndCheck(const Scene& scene, const BakeSettings& s, const B
     return estimate;
 }
 
+int bakeScene(const BakeOptions& o, Scene& scene);
+
+int runBake(const BakeOptions& o)
+{
+    if (o.frames.empty()) {
+        if (namesFrame(o.output)) {
+            DSM_USAGE("-o " << o.output << " names a frame ($F); give the frames with --frames A-B");
+        }
+        checkOutput(o.output, {".dtex"}, "maps");
+        Scene scene = loadScene(o.scene);
+        return bakeScene(o, scene);
+    }
+    FrameRange range;
+    try {
+        range = parseFrameRange(o.frames);
+    } catch (const ValueError& e) {
+        DSM_USAGE(e.what());
+    }
+    const std::vector<int> frames = range.frames();
+    if (frames.size() > 1 && !namesFrame(o.output)) {
+        DSM_USAGE("-o " << o.output << " is one file for " << frames.size()
+                        << " frames; name each frame's map with $F or $F4 (map.$F4.dtex)");
+    }
+    for (const int f : frames) { // every frame's output checked before the first is baked
+        checkOutput(substituteFrame(o.output, f), {".dtex"}, "maps");
+    }
+    SceneSequence sequence(o.scene);
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+        BakeOptions frame = o;
+        frame.output = substituteFrame(o.output, frames[k]);
+        if (!o.quiet && !o.json) {
+            std::printf("frame %d (%zu of %zu): %s\n", frames[k], k + 1, frames.size(), frame.output.c_str());
+            std::fflush(stdout);
+        }
+        Scene& scene = sequence.load(frames[k]);
+        if (!o.quiet && !o.json && (scene.reusedSurfaces || scene.reusedVolumes)) {
+            std::printf("kept from the frame before: %s\n", scene.reusedSurfaces && scene.reusedVolumes ? "surfaces and volumes"
+                                                        : scene.reusedSurfaces                        ? "surfaces"
+                                                                                                      : "volumes");
+        }
+        const int code = bakeScene(frame, scene);
+        if (code != 0) {
+            return code;
+        }
+    }
+    return 0;
+}
+
 // User plus system CPU seconds of this process so far, all threads.
 double processCpuSeconds()
 {
@@ -375,10 +424,9 @@ double processCpuSeconds()
     return seconds(usage.ru_utime) + seconds(usage.ru_stime);
 }
 
-int runBake(const BakeOptions& o)
+// Bakes @a scene as the options say (one frame of a sequence, or the scene).
+int bakeScene(const BakeOptions& o, Scene& scene)
 {
-    checkOutput(o.output, {".dtex"}, "maps");
-    Scene scene = loadScene(o.scene);
     for (const std::string& note : scene.notes) {
         std::fprintf(stderr, "dsm: note: %s\n", note.c_str());
     }
@@ -558,6 +606,10 @@ int runBake(const BakeOptions& o)
                   // CPU seconds of every thread: the bake itself, and everything before it
                   // (loading, BVH builds, estimate): what a farm job repeats for each part.
                   {"cpu_seconds", {{"bake", cpuOfBake}, {"before_bake", cpuBeforeBake}}}};
+        if (scene.frame) {
+            j["frame"] = *scene.frame;
+            j["reused"] = {{"surfaces", scene.reusedSurfaces}, {"volumes", scene.reusedVolumes}};
+        }
         if (scene.lightFit.any()) {
             j["light_fit"] = describeFit(light, scene.lightFit);
         }
@@ -1463,6 +1515,9 @@ int main(int argc, char** argv)
     bakeCmd->add_option("--resolution", bakeOptions.resolution, "W H: map resolution (default: the scene's, or 512 512)")
         ->expected(2)
         ->check(CLI::Range(1, 65536));
+    bakeCmd->add_option("--frames", bakeOptions.frames,
+                        "A-B[:STEP] or A: bake each frame, $F (and $F4, zero-padded) in the scene's paths and in -o "
+                        "replaced by its number");
     bakeCmd->add_option("--region", bakeOptions.region,
                         "X0 Y0 X1 Y1: bake only the pixels [X0, X1) x [Y0, Y1), a part of the map for dsm stitch")
         ->expected(4)

@@ -469,9 +469,19 @@ Matrix4 parseTransform(const Value& v)
 
 // A data file named in the scene, relative to @a folder (the scene file's, or the working
 // folder for a scene from a pipe).
-std::string resolve(const Value& v, const std::string& folder)
+std::string resolve(const Value& v, const Scene& scene)
 {
-    const std::string name = v.string();
+    const std::string& folder = scene.folder;
+    const std::string written = v.string();
+    std::string name = written;
+    std::string frameNote; // ", frame 42" for messages
+    if (namesFrame(written)) {
+        if (!scene.frame) {
+            v.fail("file \"" + written + "\" names a frame ($F); bake it with --frames A-B");
+        }
+        name = substituteFrame(written, *scene.frame);
+        frameNote = "\" at frame " + std::to_string(*scene.frame) + " (\"" + name;
+    }
     fs::path p(name);
     if (p.is_relative()) {
         p = fs::path(folder) / p;
@@ -485,7 +495,8 @@ std::string resolve(const Value& v, const std::string& folder)
                ec.message());
     }
     if (!exists) {
-        v.fail("file \"" + name + "\" does not exist (looked for " + p.string() + ")");
+        v.fail("file \"" + (frameNote.empty() ? name : written + frameNote + "\")") + " does not exist (looked for " +
+               p.string() + ")");
     }
     return p.string();
 }
@@ -600,7 +611,7 @@ void parseObject(const Value& v, Scene& scene)
         loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
     } else if (type == "mesh") {
         v.onlyKeys({"type", "file", "opacity", "transform", "name"});
-        const std::string path = resolve(v.at("file"), scene.folder);
+        const std::string path = resolve(v.at("file"), scene);
         TriangleMesh mesh = loading(v, [&] { return loadMesh(path, transform); });
         const Rgb o = opacity();
         mesh.opacity = o;
@@ -608,7 +619,7 @@ void parseObject(const Value& v, Scene& scene)
         loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
     } else if (type == "curves") {
         v.onlyKeys({"type", "file", "opacity", "transform", "shape", "name"});
-        const std::string path = resolve(v.at("file"), scene.folder);
+        const std::string path = resolve(v.at("file"), scene);
         // A file may hold several kinds of curves (Bezier and B-spline hair): one set each.
         std::vector<CurveSet> sets = loading(v, [&] { return loadCurveSets(path, transform); });
         LightExtent extent(scene.light);
@@ -640,7 +651,7 @@ void parseObject(const Value& v, Scene& scene)
         const double radius = v.has("radius") ? v.at("radius").number(0.0, INFINITY, ">= 0") : 1.0;
         std::vector<PointSet> sets;
         if (v.has("file")) {
-            const std::string path = resolve(v.at("file"), scene.folder);
+            const std::string path = resolve(v.at("file"), scene);
             sets = loading(v, [&] { return loadEmbreeXmlPoints(path, transform); });
             for (PointSet& p : sets) {
                 for (std::size_t i = 3; i < p.points.size(); i += 4) {
@@ -692,7 +703,7 @@ void parseObject(const Value& v, Scene& scene)
     } else if (type == "vdb") {
         v.onlyKeys({"type", "file", "grid", "density_scale", "color", "shadow_tint", "level_set", "transform", "name"});
         VdbVolumeDesc d;
-        d.file = resolve(v.at("file"), scene.folder);
+        d.file = resolve(v.at("file"), scene);
         // What OpenVDB may allocate reading it: far beyond what a file of its size holds,
         // short of what one garbage size field in a corrupt file asks for.
         std::error_code sizeError;
@@ -806,7 +817,41 @@ BakeScene Scene::bakeScene() const
     return b;
 }
 
-Scene parseScene(const std::string& text, const std::string& path, const std::string& folder)
+namespace {
+
+bool isVolumeType(const json& object)
+{
+    const auto type = object.find("type");
+    return type != object.end() && type->is_string() && (*type == "box_volume" || *type == "vdb");
+}
+
+// What the surfaces and the volumes of a scene are built from: the light (extents are measured
+// in its view) and each group's objects, their frame paths substituted.
+void groupKeys(const json& root, std::optional<int> frame, std::string& surfaceKey, std::string& volumeKey)
+{
+    json surfaces = json::array(), volumes = json::array();
+    const auto light = root.find("light");
+    const std::string lightKey = light == root.end() ? "" : light->dump();
+    const auto objects = root.find("objects");
+    if (objects != root.end() && objects->is_array()) {
+        for (json object : *objects) {
+            if (object.is_object()) {
+                const auto file = object.find("file");
+                if (file != object.end() && file->is_string() && frame) {
+                    *file = substituteFrame(file->get<std::string>(), *frame);
+                }
+            }
+            (object.is_object() && isVolumeType(object) ? volumes : surfaces).push_back(std::move(object));
+        }
+    }
+    surfaceKey = lightKey + surfaces.dump();
+    volumeKey = lightKey + volumes.dump();
+}
+
+} // namespace
+
+Scene parseScene(const std::string& text, const std::string& path, const std::string& folder,
+                 std::optional<int> frame, Scene* previous)
 {
     json root;
     try {
@@ -821,6 +866,11 @@ Scene parseScene(const std::string& text, const std::string& path, const std::st
     Scene scene;
     scene.path = path;
     scene.folder = folder;
+    scene.frame = frame;
+    groupKeys(root, frame, scene.surfaceKey, scene.volumeKey);
+    // The frame before's surfaces or volumes, when this frame's are built from the same.
+    const bool keepSurfaces = previous && previous->surfaces && previous->surfaceKey == scene.surfaceKey;
+    const bool keepVolumes = previous && previous->volumes && previous->volumeKey == scene.volumeKey;
     const Value top(root, "", scene.path);
     top.onlyKeys({"light", "camera", "map", "objects"});
     scene.light = parseLight(top.at("light"), scene.lightFit);
@@ -852,11 +902,24 @@ Scene parseScene(const std::string& text, const std::string& path, const std::st
             objects.fail("expected an array of objects, got " + describe(objects.raw()));
         }
         for (std::size_t i = 0; i < objects.raw().size(); ++i) {
-            parseObject(objects.at(i), scene);
+            const bool volume = objects.raw()[i].is_object() && isVolumeType(objects.raw()[i]);
+            if ((volume && keepVolumes) || (!volume && keepSurfaces)) {
+                scene.objectExtents.push_back(previous->objectExtents[i]); // the same object, the same light
+            } else {
+                parseObject(objects.at(i), scene);
+            }
         }
     }
-    if (scene.surfaces) {
+    if (keepSurfaces) {
+        scene.surfaces = std::move(previous->surfaces);
+        scene.reusedSurfaces = true;
+    } else if (scene.surfaces) {
         scene.surfaces->commit();
+    }
+    if (keepVolumes) {
+        scene.volumes = std::move(previous->volumes);
+        scene.reusedVolumes = true;
+        scene.notes.insert(scene.notes.end(), previous->notes.begin(), previous->notes.end()); // the volumes' notes
     }
     if (scene.lightFit.extent) {
         bool anything = false;
@@ -891,6 +954,113 @@ Scene loadScene(const std::string& path)
                       path.rfind("/proc/", 0) == 0;
     return parseScene(readInputFile(path, "scene file", MAX_SCENE_BYTES), path,
                       pipe ? "." : fs::path(path).parent_path().string());
+}
+
+std::string substituteFrame(const std::string& text, int frame)
+{
+    std::string out;
+    out.reserve(text.size() + 8);
+    for (std::size_t i = 0; i < text.size(); ++i) {
+        if (text[i] == '$' && i + 1 < text.size() && text[i + 1] == '$') {
+            out += '$';
+            ++i;
+        } else if (text[i] == '$' && i + 1 < text.size() && text[i + 1] == 'F') {
+            int digits = 0;
+            if (i + 2 < text.size() && text[i + 2] >= '2' && text[i + 2] <= '9') {
+                digits = text[i + 2] - '0';
+            }
+            char number[32];
+            std::snprintf(number, sizeof number, "%0*d", digits, frame);
+            out += number;
+            i += digits > 0 ? 2 : 1;
+        } else {
+            out += text[i];
+        }
+    }
+    return out;
+}
+
+bool namesFrame(const std::string& text)
+{
+    for (std::size_t i = 0; i + 1 < text.size(); ++i) {
+        if (text[i] == '$' && text[i + 1] == '$') {
+            ++i;
+        } else if (text[i] == '$' && text[i + 1] == 'F') {
+            return true;
+        }
+    }
+    return false;
+}
+
+std::vector<int> FrameRange::frames() const
+{
+    std::vector<int> out;
+    for (long long f = first; f <= last; f += step) {
+        out.push_back(static_cast<int>(f));
+    }
+    return out;
+}
+
+FrameRange parseFrameRange(const std::string& text)
+{
+    // A-B[:STEP] or A, whole numbers from 0 to 10^8; at most 10^6 frames.
+    auto number = [&](const std::string& part, const char* what) {
+        if (part.empty() || part.size() > 9 || part.find_first_not_of("0123456789") != std::string::npos) {
+            DSM_THROW(ValueError, "--frames " << text << ": the " << what << " \"" << part
+                                              << "\" is not a whole number from 0 to 99999999 (expected A-B[:STEP] or A)");
+        }
+        return std::stoi(part);
+    };
+    FrameRange r;
+    const std::size_t colon = text.find(':');
+    const std::string range = text.substr(0, colon);
+    const std::size_t dash = range.find('-');
+    r.first = number(range.substr(0, dash), "first frame");
+    r.last = dash == std::string::npos ? r.first : number(range.substr(dash + 1), "last frame");
+    r.step = colon == std::string::npos ? 1 : number(text.substr(colon + 1), "step");
+    if (r.last < r.first) {
+        DSM_THROW(ValueError, "--frames " << text << ": the last frame is before the first");
+    }
+    if (r.step < 1) {
+        DSM_THROW(ValueError, "--frames " << text << ": the step must be at least 1");
+    }
+    if ((r.last - r.first) / r.step >= 1000000) {
+        DSM_THROW(ValueError, "--frames " << text << ": more than a million frames");
+    }
+    return r;
+}
+
+SceneSequence::SceneSequence(const std::string& path) : mPath(path)
+{
+    constexpr std::uint64_t MAX_SCENE_BYTES = std::uint64_t(64) << 20;
+    mText = readInputFile(path == "-" ? "/dev/stdin" : path, "scene file", MAX_SCENE_BYTES);
+    std::error_code ec;
+    const bool pipe = path == "-" || fs::status(path, ec).type() == fs::file_type::fifo || path.rfind("/dev/", 0) == 0 ||
+                      path.rfind("/proc/", 0) == 0;
+    mFolder = pipe ? "." : fs::path(path).parent_path().string();
+    if (path == "-") {
+        mPath = "standard input";
+    }
+    // Whether any object's file names a frame (a bad file only fails when a frame is parsed).
+    try {
+        const json root = json::parse(mText);
+        const auto objects = root.find("objects");
+        if (objects != root.end() && objects->is_array()) {
+            for (const json& object : *objects) {
+                const auto file = object.is_object() ? object.find("file") : object.end();
+                mAnimated = mAnimated || (object.is_object() && file != object.end() && file->is_string() &&
+                                          namesFrame(file->get<std::string>()));
+            }
+        }
+    } catch (const json::exception&) {
+    }
+}
+
+Scene& SceneSequence::load(int frame)
+{
+    auto next = std::make_unique<Scene>(parseScene(mText, mPath, mFolder, frame, mScene.get()));
+    mScene = std::move(next);
+    return *mScene;
 }
 
 } // namespace dsm

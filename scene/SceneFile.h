@@ -45,6 +45,11 @@ struct Scene
 {
     std::string path;           ///< for messages ("standard input" for "-")
     std::string folder;         ///< where relative data paths start
+    std::optional<int> frame;   ///< the frame its `$F` paths name (SceneSequence), if any
+    /// What the surfaces and the volumes were built from (the objects' JSON, frame paths
+    /// substituted): a frame whose keys are the previous frame's keeps its surfaces or volumes.
+    std::string surfaceKey, volumeKey;
+    bool reusedSurfaces = false, reusedVolumes = false; ///< kept from the previous frame
     LightDesc light;            ///< as written; the parts lightFit names are placeholders
     LightFitParts lightFit;     ///< the light's omitted or "auto" size (fov), near and far
     std::vector<ObjectExtent> objectExtents; ///< one per object, in file order
@@ -74,6 +79,43 @@ struct Scene
     std::vector<std::string> objectsOutsideLight(int width, int height) const;
 };
 
+/// @brief @a text with `$F` replaced by @a frame and `$F2` ... `$F9` by @a frame padded
+/// with zeros to that many digits (Houdini's `$F4`: smoke.0042.vdb), `$$` by `$`.
+std::string substituteFrame(const std::string& text, int frame);
+/// Whether @a text names a frame: `$F` or `$F2` ... `$F9`.
+bool namesFrame(const std::string& text);
+
+/// `--frames A-B[:STEP]` or `A`: frames A, A + STEP, ... up to B.
+struct FrameRange
+{
+    int first = 1, last = 1, step = 1;
+    std::vector<int> frames() const;
+};
+/// @throw ValueError naming what is wrong ("--frames 10-1: the last frame is before the first")
+FrameRange parseFrameRange(const std::string& text);
+
+/// @brief A scene file baked frame after frame: its text is read once; each frame's data paths
+/// have `$F`, `$F4`... replaced by the frame's number, and what the frame before loaded is kept
+/// when its files and settings are the same: a static groom or mesh is read and its BVH built
+/// once, a static VDB read once, while an animated smoke is read frame by frame.
+class SceneSequence
+{
+public:
+    /// @throw IoError if the file cannot be read
+    explicit SceneSequence(const std::string& path);
+    /// The scene at @a frame (a file it names that does not exist is a SceneError naming the
+    /// frame and the path). The Scene of the call before is consumed: keep no reference to it.
+    /// @throw SceneError as loadScene
+    Scene& load(int frame);
+    /// Whether any of the scene's data paths names a frame.
+    bool animated() const { return mAnimated; }
+
+private:
+    std::string mPath, mText, mFolder;
+    bool mAnimated = false;
+    std::unique_ptr<Scene> mScene;
+};
+
 /// @brief Reads and checks a scene file, loads every file it names (relative to the scene's
 /// folder; to the working folder for "-", standard input, or another pipe), and builds the
 /// surfaces and volumes.
@@ -83,7 +125,10 @@ Scene loadScene(const std::string& path);
 
 /// Parses scene JSON text (for tests); @a path names it in messages and anchors relative paths.
 Scene parseScene(const std::string& text, const std::string& path);
-/// Parses scene JSON text named @a path in messages, its relative paths under @a folder.
-Scene parseScene(const std::string& text, const std::string& path, const std::string& folder);
+/// Parses scene JSON text named @a path in messages, its relative paths under @a folder; at
+/// @a frame if given (without one, a path naming a frame is refused). The surfaces or volumes
+/// of @a previous (the frame before) are moved into the result when their keys match.
+Scene parseScene(const std::string& text, const std::string& path, const std::string& folder,
+                 std::optional<int> frame = std::nullopt, Scene* previous = nullptr);
 
 } // namespace dsm
