@@ -5,7 +5,7 @@
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 CONFIG REQUIRED)
 
-add_library(dsm_app STATIC Example.cpp Probes.cpp Study.cpp MaxError.cpp Python.cpp)
+add_library(dsm_app STATIC Example.cpp Farm.cpp Probes.cpp Study.cpp MaxError.cpp Python.cpp)
 target_link_libraries(dsm_app
   PUBLIC dsm::render dsm::scene dsm::bake dsm::io dsm::surface dsm::volume nlohmann_json::nlohmann_json
   PRIVATE dsm_warnings)

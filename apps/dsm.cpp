@@ -1,6 +1,7 @@
 // dsm: the deep shadow map command line. The only place that reads argv, prints usage or exits.
 
 #include "apps/Example.h"
+#include "apps/Farm.h"
 #include "render/MapExport.h"
 #include "apps/MaxError.h"
 #include "apps/Python.h"
@@ -215,6 +216,7 @@ struct BakeOptions
     std::vector<int> resolution;
     std::vector<int> region; ///< X0 Y0 X1 Y1: bake only these pixels (a part for dsm stitch)
     std::string frames;      ///< A-B[:STEP]: bake these frames, $F and $F4 in paths replaced
+    std::string part;        ///< K/N: bake part K of the N that mapPart cuts (dsm farm's tasks)
     int samples = 0, minSamples = -1, threads = -1;
     double epsilon = -1, maxError = 0;
     std::optional<std::string> step; ///< "auto" or a number of world units; unset: the scene's
@@ -471,8 +473,25 @@ int bakeScene(const BakeOptions& o, Scene& scene)
     s.metadata.emplace_back("scene",
                             o.scene == "-" ? "standard input" : std::filesystem::path(o.scene).filename().string());
     const double maxError = o.maxError > 0 ? o.maxError : scene.maxError;
-    if (!o.region.empty()) {
-        const PixelRect r{o.region[0], o.region[1], o.region[2], o.region[3]};
+    std::vector<int> region = o.region;
+    if (!o.part.empty()) {
+        int k = 0, n = 0;
+        char rest = 0;
+        if (!o.region.empty()) {
+            DSM_USAGE("give --part or --region, not both");
+        }
+        if (std::sscanf(o.part.c_str(), "%d/%d%c", &k, &n, &rest) != 2 || n < 1 || n > 65536 || k < 1 || k > n) {
+            DSM_USAGE("--part " << o.part << ": expected K/N, part K of N (1 <= K <= N <= 65536)");
+        }
+        try {
+            const PixelRect r = mapPart(s.width, s.height, s.tileSize, k - 1, n);
+            region = {r.x0, r.y0, r.x1, r.y1};
+        } catch (const ValueError& e) {
+            DSM_USAGE("--part " << o.part << ": " << e.what());
+        }
+    }
+    if (!region.empty()) {
+        const PixelRect r{region[0], region[1], region[2], region[3]};
         if (r.empty() || r.x0 < 0 || r.y0 < 0 || r.x1 > s.width || r.y1 > s.height) {
             DSM_USAGE("--region " << r.x0 << " " << r.y0 << " " << r.x1 << " " << r.y1
                                   << " is not a non-empty rectangle X0 Y0 X1 Y1 (X0 < X1, Y0 < Y1) inside the "
@@ -736,13 +755,21 @@ DeepShadowMapOptions mapOptions()
     return options;
 }
 
-int runStitch(const std::vector<std::string>& parts, const std::string& output, int threads, bool quiet, bool asJson)
+int runStitch(const std::vector<std::string>& parts, const std::string& output, int threads, bool quiet, bool asJson,
+              bool removeParts)
 {
     checkOutput(output, {".dtex"}, "maps");
     MapStitchOptions options;
     options.threads = threads;
     options.cancel = &gInterrupted;
     const MapStitchSummary s = stitchMaps(parts, output, options);
+    if (removeParts) { // only once the whole map is in place
+        for (const std::string& part : parts) {
+            if (std::remove(part.c_str()) != 0) {
+                std::fprintf(stderr, "dsm: warning: cannot remove %s: %s\n", part.c_str(), std::strerror(errno));
+            }
+        }
+    }
     if (asJson) {
         std::cout << json{{"output", output},
                           {"parts", parts},
@@ -1518,6 +1545,8 @@ int main(int argc, char** argv)
     bakeCmd->add_option("--frames", bakeOptions.frames,
                         "A-B[:STEP] or A: bake each frame, $F (and $F4, zero-padded) in the scene's paths and in -o "
                         "replaced by its number");
+    bakeCmd->add_option("--part", bakeOptions.part,
+                        "K/N: bake part K of N, the map cut along tile edges into N nearly square regions (dsm farm)");
     bakeCmd->add_option("--region", bakeOptions.region,
                         "X0 Y0 X1 Y1: bake only the pixels [X0, X1) x [Y0, Y1), a part of the map for dsm stitch")
         ->expected(4)
@@ -1679,7 +1708,7 @@ int main(int argc, char** argv)
     std::vector<std::string> stitchParts;
     std::string stitchOutput;
     int stitchThreads = 0;
-    bool stitchQuiet = false, stitchJson = false;
+    bool stitchQuiet = false, stitchJson = false, stitchRemove = false;
     CLI::App* stitchCmd = app.add_subcommand(
         "stitch", "Assemble region bakes (dsm bake --region) into the whole map, byte for byte one bake's");
     stitchCmd->add_option("parts", stitchParts, "the parts' .dtex files, in any order")->required()->expected(1, 1 << 20);
@@ -1687,6 +1716,27 @@ int main(int argc, char** argv)
     stitchCmd->add_option("--threads", stitchThreads, "threads for mip levels (0: all)")->check(CLI::Range(0, 1024));
     stitchCmd->add_flag("-q,--quiet", stitchQuiet, "print nothing but errors and warnings");
     stitchCmd->add_flag("--json", stitchJson, "print the summary as one JSON object");
+    stitchCmd->add_flag("--remove-parts", stitchRemove, "remove the parts once the map is written");
+
+    FarmOptions farmOptions;
+    std::string farmJobs, farmSbatchArgs;
+    bool farmSlurm = false, farmDryRun = false;
+    CLI::App* farmCmd = app.add_subcommand(
+        "farm", "Cut a bake into jobs for a farm: Slurm job arrays, or shell commands (docs/FARM.md)");
+    farmCmd->add_option("scene", farmOptions.scene, "scene file, on a file system every node shares")->required();
+    farmCmd->add_option("-o,--output", farmOptions.output, "the map ($F or $F4 in it for several frames)")->required();
+    farmCmd->add_option("--frames", farmOptions.frames, "A-B[:STEP] or A: the frames to bake");
+    farmCmd->add_option("--regions", farmOptions.regions, "N: parts per frame, stitched by a job of their own")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 65536));
+    farmCmd->add_option("--threads", farmOptions.threads,
+                        "threads per task (0: the CPUs Slurm gives the task, or all)")
+        ->check(CLI::Range(0, 1024));
+    farmCmd->add_flag("--slurm", farmSlurm, "submit a Slurm job array and a stitch job per frame (sbatch)");
+    farmCmd->add_option("--partition", farmOptions.partition, "the Slurm partition");
+    farmCmd->add_option("--sbatch-args", farmSbatchArgs, "more sbatch options for every job, e.g. \"--mem=8G\"");
+    farmCmd->add_flag("--dry-run", farmDryRun, "print the batch scripts and sbatch commands, submit nothing");
+    farmCmd->add_option("--jobs", farmJobs, "write one shell command per line (bakes, then stitches) to this file");
 
     StudyArgs studyArgs;
     CLI::App* studyCmd =
@@ -1778,7 +1828,41 @@ int main(int argc, char** argv)
             return runMerge(mergeArgs);
         }
         if (stitchCmd->parsed()) {
-            return runStitch(stitchParts, stitchOutput, stitchThreads, stitchQuiet, stitchJson);
+            return runStitch(stitchParts, stitchOutput, stitchThreads, stitchQuiet, stitchJson, stitchRemove);
+        }
+        if (farmCmd->parsed()) {
+            if (int(farmSlurm) + int(farmDryRun) + int(!farmJobs.empty()) != 1) {
+                DSM_USAGE("dsm farm needs one of --slurm, --dry-run or --jobs FILE");
+            }
+            farmOptions.mode = farmSlurm    ? FarmOptions::Mode::Slurm
+                               : farmDryRun ? FarmOptions::Mode::DryRun
+                                            : FarmOptions::Mode::Jobs;
+            farmOptions.jobsFile = farmJobs;
+            std::istringstream words(farmSbatchArgs);
+            for (std::string w; words >> w;) {
+                farmOptions.sbatchArgs.push_back(w);
+            }
+            std::error_code ec;
+            farmOptions.dsm = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+            if (ec || farmOptions.dsm.empty()) {
+                farmOptions.dsm = std::filesystem::absolute(argv[0]).string();
+            }
+            std::string line;
+            for (int i = 0; i < argc; ++i) {
+                std::string a = i == 0 ? std::string("dsm") : std::string(argv[i]);
+                const bool plain = !a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                                                     "0123456789-_./=:,+") == std::string::npos;
+                std::string word = "'";
+                for (const char c : a) {
+                    word += c == '\'' ? std::string("'\\''") : std::string(1, c);
+                }
+                line += (i ? " " : "") + (plain ? a : word + "'");
+            }
+            farmOptions.commandLine = "cd '" + std::filesystem::current_path().string() + "' && " + line;
+            if (!farmOptions.jobsFile.empty()) {
+                checkOutput(farmOptions.jobsFile, {".sh", ".txt", ".jobs"}, "job lists");
+            }
+            return runFarm(farmOptions);
         }
         if (mipCmd->parsed()) {
             checkOutput(mipOutput, {".dtex"}, "maps");

@@ -810,6 +810,40 @@ BakeSettings resolvedSettings(const BakeScene& scene, const BakeSettings& reques
 } // namespace
 
 
+PixelRect mapPart(int width, int height, int tileSize, int part, int parts)
+{
+    if (parts < 1 || part < 0 || part >= parts || width < 1 || height < 1 || tileSize < 1) {
+        DSM_THROW(ValueError, "part " << part + 1 << " of " << parts << " is not a part of a map");
+    }
+    const int tilesX = (width + tileSize - 1) / tileSize, tilesY = (height + tileSize - 1) / tileSize;
+    // The grid whose pieces are the most nearly square, of those the tiles allow.
+    int columns = 0;
+    double best = INFINITY;
+    for (int c = 1; c <= parts; ++c) {
+        const int r = parts / c;
+        if (c * r != parts || c > tilesX || r > tilesY) {
+            continue;
+        }
+        const double aspect = std::abs(std::log((double(width) / c) / (double(height) / r)));
+        if (aspect < best) {
+            best = aspect;
+            columns = c;
+        }
+    }
+    if (columns == 0) {
+        DSM_THROW(ValueError, "a " << width << " x " << height << " map has " << tilesX << " x " << tilesY << " tiles of "
+                                   << tileSize << " pixels, too few to cut into " << parts
+                                   << " parts along tile edges: use fewer parts or smaller tiles");
+    }
+    const int rows = parts / columns;
+    auto edge = [&](int k, int n, int tiles, int size) { // the k-th of n cuts, on a tile edge
+        return std::min(size, static_cast<int>((static_cast<long long>(tiles) * k + n / 2) / n) * tileSize);
+    };
+    const int i = part % columns, j = part / columns;
+    return {edge(i, columns, tilesX, width), edge(j, rows, tilesY, height), edge(i + 1, columns, tilesX, width),
+            edge(j + 1, rows, tilesY, height)};
+}
+
 void useFloat32IfEpsilonIsBelowHalfRounding(BakeSettings& s)
 {
     if (s.valueEncoding == ValueEncoding::Float16 && s.epsilon < HALF_ROUNDING_IN_UNIT_INTERVAL) {

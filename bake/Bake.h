@@ -82,6 +82,12 @@ struct BakeSettings
     const std::atomic<bool>* cancel = nullptr;
 };
 
+/// @brief Part @a part (0-based) of @a parts of a width x height map in tiles of @a tileSize:
+/// the map cut into a grid of columns x rows = parts (the most nearly square pieces), every
+/// cut on a tile edge, parts numbered row by row. A split that dsm farm gives region bakes.
+/// @throw ValueError if the map has fewer tile columns or rows than the grid needs
+PixelRect mapPart(int width, int height, int tileSize, int part, int parts);
+
 /// Float32 values when @a s asks for float16 but its epsilon is below float16's rounding (the
 /// bake refuses that combination): for callers that choose epsilon themselves.
 void useFloat32IfEpsilonIsBelowHalfRounding(BakeSettings& s);

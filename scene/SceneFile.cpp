@@ -495,7 +495,7 @@ std::string resolve(const Value& v, const Scene& scene)
                ec.message());
     }
     if (!exists) {
-        v.fail("file \"" + (frameNote.empty() ? name : written + frameNote + "\")") + " does not exist (looked for " +
+        v.fail("file \"" + (frameNote.empty() ? name + "\"" : written + frameNote + "\")") + " does not exist (looked for " +
                p.string() + ")");
     }
     return p.string();

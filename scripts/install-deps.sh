@@ -17,6 +17,7 @@ PACKAGES=(
   python3 python3-matplotlib             # dsm study and dsm plot draw with matplotlib (scripts/)
   python3-dev pybind11-dev python3-numpy python3-pytest  # import dsm (python/) and its tests
   openimageio-tools                      # tests read dsm export's deep EXRs with an independent reader
+  slurm-wlm munge                        # dsm farm's test runs a one-node Slurm (tests/farm)
 )
 
 missing=()

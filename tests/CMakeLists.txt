@@ -47,6 +47,13 @@ if(TARGET dsm_python AND TARGET dsm AND NOT DSM_SANITIZE)
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
 endif()
 
+# dsm farm on a real Slurm started for the test (needs root and slurm-wlm; skipped otherwise).
+if(TARGET dsm AND NOT DSM_SANITIZE)
+  add_test(NAME slurm_farm COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/slurm_farm_test.sh $<TARGET_FILE:dsm>
+           ${CMAKE_CURRENT_BINARY_DIR}/slurm-farm)
+  set_tests_properties(slurm_farm PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 600)
+endif()
+
 # The installed package, used the way another renderer would: find_package(dsm), dsm::io.
 # (Not in sanitizer builds: the consumer would link instrumented libraries without the runtime.)
 if(NOT DSM_SANITIZE)
