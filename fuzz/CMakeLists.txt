@@ -1,5 +1,5 @@
 # libFuzzer targets, one per parser (built on demand with clang: -DDSM_BUILD_FUZZ=ON):
-# dsm_fuzz_dtex (DTEX reader), dsm_fuzz_merge (dsm merge), dsm_fuzz_mipmap (dsm mipmap), dsm_fuzz_hair (.hair), dsm_fuzz_embree_xml (Embree XML curves),
+# dsm_fuzz_dtex (DTEX reader), dsm_fuzz_merge (dsm merge), dsm_fuzz_mipmap (dsm mipmap), dsm_fuzz_stitch (dsm stitch), dsm_fuzz_hair (.hair), dsm_fuzz_embree_xml (Embree XML curves),
 # dsm_fuzz_ply (the native PLY reader), dsm_fuzz_vdb (OpenVDB files as volumes),
 # dsm_fuzz_scene (scene JSON; needs the apps, on by default), dsm_fuzz_exr_export (a map
 # through dsm export and OpenEXR's checker).
@@ -18,6 +18,7 @@ endfunction()
 dsm_add_fuzz_target(dsm_fuzz_dtex FuzzDtexReader.cpp dsm::io)
 dsm_add_fuzz_target(dsm_fuzz_merge FuzzMapMerge.cpp dsm::io)
 dsm_add_fuzz_target(dsm_fuzz_mipmap FuzzMipMap.cpp dsm::io)
+dsm_add_fuzz_target(dsm_fuzz_stitch FuzzMapStitch.cpp dsm::io)
 if(TARGET dsm_surface)
   dsm_add_fuzz_target(dsm_fuzz_hair FuzzHairFile.cpp dsm::surface)
   dsm_add_fuzz_target(dsm_fuzz_embree_xml FuzzEmbreeXml.cpp dsm::surface)

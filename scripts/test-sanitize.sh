@@ -14,7 +14,7 @@ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDSM_SANITI
 targets=(dsm_core_tests dsm_io_tests dsm_bake_tests dsm_capi_write_maps dsm_capi_test)
 # The kept fuzz corpora of the parsers this build has (the scene and export ones need the
 # command line, left out here).
-for target in dtex merge mipmap ply hair embree_xml; do
+for target in dtex merge mipmap stitch ply hair embree_xml; do
   if [ -d "fuzz/corpus/$target" ]; then
     targets+=("dsm_corpus_$target")
   fi
