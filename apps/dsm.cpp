@@ -583,6 +583,7 @@ int bakeScene(const BakeOptions& o, Scene& scene)
         MipMapOptions mipOptions;
         mipOptions.threads = s.threads;
         mipOptions.compression = s.compression;
+        mipOptions.compressionLevel = s.compressionLevel;
         mipOptions.cancel = &gInterrupted;
         try {
             levels = writeMipMap(o.output, temporary, mipOptions);

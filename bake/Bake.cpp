@@ -160,6 +160,7 @@ struct Worker
     std::vector<TransmittanceFunction> surfaces; // one packet's, when volumes follow
     BucketFilter filter;
     std::vector<VisibilityFunction> compressed; // the bucket's pixels as stored, reused
+    std::vector<VisibilityFunction> tileFunctions; // one tile of them, for the writer
 
     // Adaptive sampling: samples used per region pixel, and which pixels of the region and
     // a ring around it have coarse samples that disagree.
@@ -418,11 +419,14 @@ public:
         stats.storedNodes += double(compress(mergeVisibility(samples, weights), mSettings.epsilon).size());
     }
 
-    // The largest bucket side up to the tile size whose samples fit MAX_BUCKET_SAMPLES.
-    int bucketSize(int tileSize) const
+    // The largest bucket side up to the tile size whose samples fit MAX_BUCKET_SAMPLES; two
+    // tiles a side under a filter with a margin (each bucket traces its margin again: 34^2 /
+    // 32^2 = 1.13 of the rays at 32-pixel tiles and a one-pixel margin, 66^2 / 64^2 = 1.06
+    // with 2 x 2 tiles), unless the bake is of chosen tiles.
+    int bucketSize(int tileSize, bool chosenTiles) const
     {
         constexpr std::uint64_t MAX_BUCKET_SAMPLES = 1u << 20; // about 60 MB of functions a worker
-        int size = tileSize;
+        int size = mMargin > 0 && !chosenTiles ? 2 * tileSize : tileSize;
         auto samples = [&](int b) {
             const std::uint64_t side = static_cast<std::uint64_t>(b) + 2 * static_cast<std::uint64_t>(mMargin);
             return side * side * static_cast<std::uint64_t>(mPattern.samplesPerPixel());
@@ -541,7 +545,31 @@ public:
             }
             band0 = band1;
         }
-        writer->writeBucket(b.x0, b.y0, bw, b.y1 - b.y0, w.compressed);
+        // Tile by tile, so that whole tiles are encoded straight from the functions.
+        const int tile = mSettings.tileSize;
+        for (int ty = b.y0; ty < b.y1; ty = (ty / tile + 1) * tile) {
+            const int ty1 = std::min(b.y1, (ty / tile + 1) * tile);
+            for (int tx = b.x0; tx < b.x1; tx = (tx / tile + 1) * tile) {
+                const int tx1 = std::min(b.x1, (tx / tile + 1) * tile);
+                if (tx == b.x0 && ty == b.y0 && tx1 == b.x1 && ty1 == b.y1) {
+                    writer->writeBucket(b.x0, b.y0, bw, b.y1 - b.y0, w.compressed);
+                    continue;
+                }
+                w.tileFunctions.resize(static_cast<std::size_t>(tx1 - tx) * static_cast<std::size_t>(ty1 - ty),
+                                       VisibilityFunction(1));
+                auto swapTile = [&]() { // the tile's functions in and out of the bucket's, not copied
+                    for (int j = ty; j < ty1; ++j) {
+                        for (int i = tx; i < tx1; ++i) {
+                            std::swap(w.tileFunctions[static_cast<std::size_t>(j - ty) * (tx1 - tx) + (i - tx)],
+                                      w.compressed[static_cast<std::size_t>(j - b.y0) * bw + (i - b.x0)]);
+                        }
+                    }
+                };
+                swapTile();
+                writer->writeBucket(tx, ty, tx1 - tx, ty1 - ty, w.tileFunctions);
+                swapTile();
+            }
+        }
     }
 
 private:
@@ -772,7 +800,7 @@ std::vector<double> probeBuckets(const BakeScene& scene, const BakeSettings& set
 // million samples).
 void checkBakeFits(const BakeSettings& settings, const Baker& baker)
 {
-    const int bucket = baker.bucketSize(settings.tileSize);
+    const int bucket = baker.bucketSize(settings.tileSize, !settings.tiles.empty());
     const double buckets = std::ceil(double(settings.width) / bucket) * std::ceil(double(settings.height) / bucket);
     if (buckets > 1e8) {
         DSM_THROW(ValueError, "a " << settings.width << " x " << settings.height << " map at " << settings.samples << " x "
@@ -912,6 +940,7 @@ BakeSummary bakeImage(const BakeScene& scene, const BakeSettings& requested, con
     ws.channels = baker.channels();
     ws.valueEncoding = settings.valueEncoding;
     ws.compression = settings.compression;
+    ws.compressionLevel = settings.compressionLevel;
     ws.worldToLight = baker.light().worldToLight();
     ws.lightToRaster = baker.light().lightToRaster();
     ws.epsilon = settings.epsilon;
@@ -931,7 +960,9 @@ BakeSummary bakeImage(const BakeScene& scene, const BakeSettings& requested, con
         std::ostringstream region;
         region << r.x0 << " " << r.y0 << " " << r.x1 << " " << r.y1;
         ws.metadata.emplace_back("region", region.str());
-        ws.metadata.emplace_back("region_compression", toString(settings.compression));
+        ws.metadata.emplace_back("region_compression",
+                                 std::string(toString(settings.compression)) +
+                                     (settings.compressionLevel != 0 ? " " + std::to_string(settings.compressionLevel) : ""));
         ws.region = settings.region;
     }
     if (baker.light().depthOrigin() != 0.0) {
@@ -945,7 +976,7 @@ BakeSummary bakeImage(const BakeScene& scene, const BakeSettings& requested, con
         writer.emplace(outputPath, ws);
     }
 
-    const std::vector<Bucket> buckets = makeBuckets(settings, baker.bucketSize(settings.tileSize));
+    const std::vector<Bucket> buckets = makeBuckets(settings, baker.bucketSize(settings.tileSize, !settings.tiles.empty()));
     const int threadCount = threadsFor(settings.threads);
 
     BakeSummary summary;
@@ -1048,7 +1079,7 @@ BakeEstimate estimateImage(const BakeScene& scene, const BakeSettings& requested
     const BakeSettings settings = resolvedSettings(scene, requested);
     const Baker baker(scene, settings);
     checkBakeFits(settings, baker);
-    const std::vector<Bucket> buckets = makeBuckets(settings, baker.bucketSize(settings.tileSize));
+    const std::vector<Bucket> buckets = makeBuckets(settings, baker.bucketSize(settings.tileSize, !settings.tiles.empty()));
     ProbeStats probes;
     probeBuckets(scene, settings, baker, buckets, &probes);
     BakeEstimate e;

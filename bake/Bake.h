@@ -58,6 +58,7 @@ struct BakeSettings
     SurfaceTraceSettings trace;
     ValueEncoding valueEncoding = ValueEncoding::Float32;
     TileCompression compression = TileCompression::None;
+    int compressionLevel = 0;      ///< zlib 1-9, zstd 1-19; 0: the writer's default (zlib 6, zstd 1)
     Interpretation interpretation = Interpretation::Continuous;
     DtexMetadata metadata;         ///< extra records for the file (bake settings are added)
     /// @brief Bake only the pixels of [x0, x1) x [y0, y1) (empty, the default: all), tracing

@@ -26,7 +26,7 @@ struct DtexWriterSettings
     int channels = 1; ///< 1 (grey) or 3 (RGB)
     ValueEncoding valueEncoding = ValueEncoding::Float32;
     TileCompression compression = TileCompression::None;
-    int compressionLevel = 0; ///< 0: the library default (zlib 6, zstd 3)
+    int compressionLevel = 0; ///< 0: the default (zlib 6, zstd 1: io/TileCodec.cpp says why)
     Matrix4 worldToLight;     ///< world -> light camera space (the light looks down +z)
     Matrix4 lightToRaster;    ///< light camera space -> raster: pixel (i, j) covers [i, i+1) x [j, j+1)
     float epsilon = 0.0f;     ///< the compression tolerance used (recorded, not applied)

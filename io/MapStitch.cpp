@@ -198,14 +198,22 @@ std::vector<Part> openParts(const std::vector<std::string>& paths)
     return parts;
 }
 
-TileCompression compressionNamed(const Part& part, const std::string& name)
+// "zstd" or "zstd 7": the compression and its level (0: the default).
+TileCompression compressionNamed(const Part& part, const std::string& text, int& level)
 {
+    std::istringstream in(text);
+    std::string name, rest;
+    level = 0;
+    in >> name;
+    if (!in.eof() && !(in >> level && level >= 1 && level <= 19 && !(in >> rest))) {
+        DSM_THROW(FormatError, part.name << ": region_compression \"" << text << "\" is not a compression and a level");
+    }
     for (const TileCompression c : {TileCompression::None, TileCompression::Zlib, TileCompression::Zstd}) {
         if (name == toString(c)) {
             return c;
         }
     }
-    DSM_THROW(FormatError, part.name << ": unknown region_compression \"" << name << "\"");
+    DSM_THROW(FormatError, part.name << ": unknown region_compression \"" << text << "\"");
 }
 
 } // namespace
@@ -226,7 +234,7 @@ MapStitchSummary stitchMaps(const std::vector<std::string>& paths, const std::st
     ws.tileHeight = static_cast<int>(h.tileHeight);
     ws.channels = h.channels;
     ws.valueEncoding = h.valueEncoding;
-    ws.compression = compressionNamed(first, h.metadataValue("region_compression"));
+    ws.compression = compressionNamed(first, h.metadataValue("region_compression"), ws.compressionLevel);
     ws.worldToLight = h.worldToLight;
     ws.lightToRaster = h.lightToRaster;
     ws.epsilon = h.epsilon;
@@ -283,6 +291,7 @@ MapStitchSummary stitchMaps(const std::vector<std::string>& paths, const std::st
         MipMapOptions mip;
         mip.threads = options.threads;
         mip.compression = ws.compression;
+        mip.compressionLevel = ws.compressionLevel;
         mip.durable = options.durable;
         mip.cancel = options.cancel;
         try {

@@ -80,6 +80,7 @@ MipMapSummary writeMipMap(const std::string& input, const std::string& output, c
         ws.channels = map.channels();
         ws.valueEncoding = h.valueEncoding;
         ws.compression = options.compression;
+        ws.compressionLevel = options.compressionLevel;
         ws.worldToLight = map.worldToLight();
         ws.lightToRaster = map.lightToRaster();
         for (int c = 0; c < 4; ++c) { // raster x and y shrink by the block; depth stays

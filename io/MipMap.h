@@ -19,6 +19,7 @@ struct MipMapOptions
     float epsilon = -1.0f;
     int threads = 0; ///< 0: every core
     TileCompression compression = TileCompression::Zstd;
+    int compressionLevel = 0; ///< 0: the writer's default
     bool durable = true; ///< fsync before the rename
     /// When set and true, the work stops before its next tile and throws InterruptedError.
     const std::atomic<bool>* cancel = nullptr;

@@ -39,6 +39,11 @@ ZSTD_DCtx* threadDecompressionContext()
     return context.get();
 }
 
+// zstd's level when none is asked for: 1, not the library's 3. Measured on the example's
+// hair at 256^2 (bench/BenchBake.cpp, 5 rounds): the bake takes 7% less CPU (1.33 s against
+// 1.23 s; zstd was 6% of it) for files 0.8% larger. `compression_level` chooses another.
+constexpr int ZSTD_DEFAULT_LEVEL = 1;
+
 } // namespace
 
 bool compressionSupported(TileCompression compression)
@@ -64,7 +69,7 @@ std::vector<std::uint8_t> compressBytes(TileCompression compression, int level, 
     } else if (compression == TileCompression::Zstd) {
         out.resize(ZSTD_compressBound(size));
         const std::size_t n =
-            ZSTD_compressCCtx(threadCompressionContext(), out.data(), out.size(), data, size, level == 0 ? 3 : level);
+            ZSTD_compressCCtx(threadCompressionContext(), out.data(), out.size(), data, size, level == 0 ? ZSTD_DEFAULT_LEVEL : level);
         if (ZSTD_isError(n)) {
             DSM_THROW(IoError, "zstd compression of a " << size << "-byte tile failed: " << ZSTD_getErrorName(n));
         }

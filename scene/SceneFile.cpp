@@ -303,7 +303,7 @@ void parseMap(const Value& v, Scene& scene)
 {
     BakeSettings& s = scene.settings;
     v.onlyKeys({"resolution", "samples", "filter", "epsilon", "volume_step", "tile_size", "cutoff", "seed",
-                "jitter", "encoding", "compression", "interpretation", "max_hits", "max_error", "mipmap"});
+                "jitter", "encoding", "compression", "compression_level", "interpretation", "max_hits", "max_error", "mipmap"});
     scene.explicitKnobs.samples = v.has("samples");
     scene.explicitKnobs.volumeStep = v.has("volume_step");
     scene.explicitKnobs.epsilon = v.has("epsilon");
@@ -402,6 +402,13 @@ void parseMap(const Value& v, Scene& scene)
         } else {
             v.at("compression").fail("unknown compression \"" + c + "\"; expected \"none\", \"zlib\" or \"zstd\"");
         }
+    }
+    if (v.has("compression_level")) {
+        if (s.compression == TileCompression::None) {
+            v.at("compression_level").fail("a level needs a \"compression\" (\"zlib\" or \"zstd\")");
+        }
+        s.compressionLevel = s.compression == TileCompression::Zlib ? v.at("compression_level").integer(1, 9)
+                                                                   : v.at("compression_level").integer(1, 19);
     }
     if (v.has("interpretation")) {
         const std::string i = v.at("interpretation").string();

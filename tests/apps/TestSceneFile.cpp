@@ -178,3 +178,19 @@ TEST_CASE("Scene files: points objects, a random cloud or an Embree XML file's, 
                           Catch::Contains(message));
     }
 }
+
+TEST_CASE("Scene files: compression_level per compression, and its bounds", "[apps][scene]")
+{
+    auto scene = [](const std::string& map) {
+        return parseScene(R"({"light": {"from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [1, 1]},
+                             "map": )" + map + "}",
+                          "/tmp/level.json");
+    };
+    CHECK(scene(R"({"compression": "zstd"})").settings.compressionLevel == 0); // the writer's default
+    CHECK(scene(R"({"compression": "zstd", "compression_level": 19})").settings.compressionLevel == 19);
+    CHECK(scene(R"({"compression": "zlib", "compression_level": 9})").settings.compressionLevel == 9);
+    CHECK_THROWS_WITH(scene(R"({"compression": "zlib", "compression_level": 12})"),
+                      Catch::Contains("map.compression_level: expected a whole number from 1 to 9, got 12"));
+    CHECK_THROWS_WITH(scene(R"({"compression_level": 3})"),
+                      Catch::Contains("map.compression_level: a level needs a \"compression\""));
+}

@@ -95,7 +95,7 @@ TEST_CASE("dsm stitch: parts of any split stitch byte for byte into the map one 
     };
     const std::vector<Variant> variants = {
         {"grey", "", false},
-        {"rgb-half-zstd", R"(, "encoding": "float16", "compression": "zstd")", true},
+        {"rgb-half-zstd", R"(, "encoding": "float16", "compression": "zstd", "compression_level": 7)", true},
         {"box-zlib-discrete", R"(, "filter": {"type": "box", "width": 1}, "compression": "zlib",
                                   "interpretation": "discrete", "epsilon": 0.01)",
          false},
