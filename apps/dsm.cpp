@@ -1863,6 +1863,11 @@ int main(int argc, char** argv)
             if (!farmOptions.jobsFile.empty()) {
                 checkOutput(farmOptions.jobsFile, {".sh", ".txt", ".jobs"}, "job lists");
             }
+            // The maps' folder, now rather than in every task.
+            checkOutput(farmOptions.frames.empty()
+                            ? farmOptions.output
+                            : substituteFrame(farmOptions.output, parseFrameRange(farmOptions.frames).first),
+                        {".dtex"}, "maps");
             return runFarm(farmOptions);
         }
         if (mipCmd->parsed()) {
