@@ -960,9 +960,10 @@ BakeSummary bakeImage(const BakeScene& scene, const BakeSettings& requested, con
         std::ostringstream region;
         region << r.x0 << " " << r.y0 << " " << r.x1 << " " << r.y1;
         ws.metadata.emplace_back("region", region.str());
-        ws.metadata.emplace_back("region_compression",
-                                 std::string(toString(settings.compression)) +
-                                     (settings.compressionLevel != 0 ? " " + std::to_string(settings.compressionLevel) : ""));
+        // The level it used, not "the default": a stitch by another version encodes alike.
+        const int level = compressionLevelUsed(settings.compression, settings.compressionLevel);
+        ws.metadata.emplace_back("region_compression", std::string(toString(settings.compression)) +
+                                                           (level != 0 ? " " + std::to_string(level) : ""));
         ws.region = settings.region;
     }
     if (baker.light().depthOrigin() != 0.0) {

@@ -34,6 +34,11 @@ std::string errnoText(int error) { return std::strerror(error); }
 
 } // namespace
 
+int compressionLevelUsed(TileCompression compression, int level)
+{
+    return compression == TileCompression::None ? 0 : level != 0 ? level : defaultCompressionLevel(compression);
+}
+
 DtexWriter::DtexWriter(const std::string& path, const DtexWriterSettings& settings)
     : mPath(path), mSettings(settings)
 {
@@ -327,25 +332,21 @@ void DtexWriter::writeStoredTile(int tileIndex, const TileTableEntry& entry, std
     if (pixelsToWrite(tileIndex) != static_cast<std::size_t>(tileRect(tileIndex).area())) {
         DSM_THROW(ValueError, mPath << ": tile (" << tx << ", " << ty << ") is not wholly inside the region this writer stores");
     }
-    EncodedTile tile;
-    tile.entry = entry;
-    tile.entry.tileX = static_cast<std::uint32_t>(tx);
-    tile.entry.tileY = static_cast<std::uint32_t>(ty);
-    if (entry.empty()) {
-        tile.entry = TileTableEntry{};
-        tile.entry.tileX = static_cast<std::uint32_t>(tx);
-        tile.entry.tileY = static_cast<std::uint32_t>(ty);
-    } else {
+    EncodedTile tile; // an empty tile: no bytes, offset 0
+    if (!entry.empty()) {
         if (stored.size() != entry.storedSize || crc32(stored.data(), stored.size()) != entry.crc ||
             entry.uncompressedSize > DTEX_MAX_TILE_BYTES) {
             DSM_THROW(ValueError, mPath << ": tile (" << tx << ", " << ty << ")'s " << stored.size()
                                         << " stored bytes do not match their table entry (" << entry.storedSize
                                         << " bytes, checksum 0x" << std::hex << entry.crc << std::dec << ")");
         }
+        tile.entry = entry;
         tile.rawBytes = entry.uncompressedSize;
         tile.bytes = std::move(stored);
         tile.entry.offset = 1; // placeholder: non-empty; the real offset is set when written
     }
+    tile.entry.tileX = static_cast<std::uint32_t>(tx);
+    tile.entry.tileY = static_cast<std::uint32_t>(ty);
     std::lock_guard<std::mutex> lock(mMutex);
     failIfBroken();
     if (mStates[static_cast<std::size_t>(tileIndex)] != TileState::Untouched) {

@@ -45,6 +45,10 @@ struct DtexWriterSettings
     std::uint64_t sparseGapBytes = 0;
 };
 
+/// The level a writer compresses tiles with: @a level, or for 0 the default (zlib 6, zstd 1);
+/// 0 for TileCompression::None.
+int compressionLevelUsed(TileCompression compression, int level);
+
 /// @brief Writes a deep shadow map, one pixel (or bucket) at a time, in any order.
 ///
 /// The single entry point for the baker: it tiles, encodes, compresses and checksums the

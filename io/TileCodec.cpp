@@ -43,8 +43,16 @@ ZSTD_DCtx* threadDecompressionContext()
 // hair at 256^2 (bench/BenchBake.cpp, 5 rounds): the bake takes 7% less CPU (1.33 s against
 // 1.23 s; zstd was 6% of it) for files 0.8% larger. `compression_level` chooses another.
 constexpr int ZSTD_DEFAULT_LEVEL = 1;
+constexpr int Z_DEFAULT_COMPRESSION_LEVEL = 6; // what zlib's Z_DEFAULT_COMPRESSION means
 
 } // namespace
+
+int defaultCompressionLevel(TileCompression compression)
+{
+    return compression == TileCompression::Zstd ? ZSTD_DEFAULT_LEVEL
+           : compression == TileCompression::Zlib ? Z_DEFAULT_COMPRESSION_LEVEL
+                                                  : 0;
+}
 
 bool compressionSupported(TileCompression compression)
 {
@@ -61,7 +69,7 @@ std::vector<std::uint8_t> compressBytes(TileCompression compression, int level, 
         uLongf bound = compressBound(static_cast<uLong>(size));
         out.resize(bound);
         const int rc = compress2(out.data(), &bound, data, static_cast<uLong>(size),
-                                 level == 0 ? Z_DEFAULT_COMPRESSION : level);
+                                 level == 0 ? Z_DEFAULT_COMPRESSION_LEVEL : level);
         if (rc != Z_OK) {
             DSM_THROW(IoError, "zlib compression of a " << size << "-byte tile failed (code " << rc << ")");
         }

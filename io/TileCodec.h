@@ -13,6 +13,9 @@ namespace detail {
 /// True if this build can read and write @a compression.
 bool compressionSupported(TileCompression compression);
 
+/// The level @a level 0 stands for: zlib 6, zstd 1 (io/TileCodec.cpp says why); 0 for none.
+int defaultCompressionLevel(TileCompression compression);
+
 /// @brief Compresses @a size bytes; @a level 0 means the library default.
 /// @throw IoError if the library fails (out of memory)
 std::vector<std::uint8_t> compressBytes(TileCompression compression, int level, const std::uint8_t* data,

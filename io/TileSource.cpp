@@ -607,10 +607,10 @@ std::vector<std::uint8_t> TileSource::loadStoredTile(int index) const
                                     << " tile grid");
     }
     const TileTableEntry& e = mTable[static_cast<std::size_t>(index)];
-    std::vector<std::uint8_t> stored(static_cast<std::size_t>(e.storedSize));
     if (e.empty()) {
         return {};
     }
+    std::vector<std::uint8_t> stored(static_cast<std::size_t>(e.storedSize));
     readAt(e.offset, stored.data(), stored.size(), "a tile");
     const std::uint32_t crc = crc32(stored.data(), stored.size());
     if (crc != e.crc && !SKIP_CHECKSUMS) {
