@@ -20,5 +20,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         (void)mesh.faceCount();
     } catch (const dsm::Error&) {
     }
+    try { // the same file as a point cloud
+        const dsm::PointSet points = dsm::readPlyPoints(path);
+        (void)points.count();
+    } catch (const dsm::Error&) {
+    }
     return 0;
 }

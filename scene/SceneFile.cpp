@@ -649,17 +649,18 @@ void parseObject(const Value& v, Scene& scene)
             loading(v, [&] { surfaces().addCurves(std::move(curves)); });
         }
     } else if (type == "points") {
-        // Particles: an Embree XML file's Points, or a random cloud in a box; "radius"
-        // multiplies each point's own (a file's) or is every point's (a cloud's).
+        // Particles: a PLY vertex list's or an Embree XML file's Points, or a random cloud in
+        // a box; "radius" multiplies each point's own (a file's) or is every point's (a cloud's),
+        // and "opacity" multiplies each point's own.
         v.onlyKeys({"type", "file", "random", "radius", "opacity", "shape", "transform", "name"});
         if (v.has("file") == v.has("random")) {
-            v.fail("a points object takes a \"file\" (Embree XML) or a \"random\" cloud, one of the two");
+            v.fail("a points object takes a \"file\" (PLY or Embree XML) or a \"random\" cloud, one of the two");
         }
         const double radius = v.has("radius") ? v.at("radius").number(0.0, INFINITY, ">= 0") : 1.0;
         std::vector<PointSet> sets;
         if (v.has("file")) {
             const std::string path = resolve(v.at("file"), scene);
-            sets = loading(v, [&] { return loadEmbreeXmlPoints(path, transform); });
+            sets = loading(v, [&] { return loadPoints(path, transform); });
             for (PointSet& p : sets) {
                 for (std::size_t i = 3; i < p.points.size(); i += 4) {
                     p.points[i] = static_cast<float>(p.points[i] * radius);

@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <filesystem>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -118,6 +119,23 @@ TriangleMesh loadMeshWithAssimp(const std::string& path, const Matrix4& transfor
     transformMesh(mesh, transform);
     validate(mesh);
     return mesh;
+}
+
+std::vector<PointSet> loadPoints(const std::string& path, const Matrix4& transform)
+{
+    std::string ext = std::filesystem::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    if (ext == ".ply") {
+        PointSet points = readPlyPoints(path);
+        transformPoints(points, transform);
+        validate(points);
+        return {std::move(points)};
+    }
+    if (isEmbreeXmlPath(path)) {
+        return loadEmbreeXmlPoints(path, transform);
+    }
+    DSM_THROW(SceneError, "point cloud '" << path << "': unknown extension '" << ext
+                                          << "'; expected .ply (a vertex list) or Embree .xml / .xml.gz");
 }
 
 } // namespace dsm

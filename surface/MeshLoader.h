@@ -6,6 +6,7 @@
 #include "surface/Geometry.h"
 
 #include <string>
+#include <vector>
 
 namespace dsm {
 
@@ -44,5 +45,11 @@ TriangleMesh loadMesh(const std::string& path, const Matrix4& transform = Matrix
 /// PLY reader is tested against, and a way to get assimp's joined vertices. Same contract as
 /// loadMesh(), at assimp's memory cost (hundreds of bytes a vertex).
 TriangleMesh loadMeshWithAssimp(const std::string& path, const Matrix4& transform = Matrix4::identity());
+
+/// @brief Loads a file's particles: a PLY vertex list (readPlyPoints: `x y z`, optional
+/// `radius` or `pscale`, optional `opacity`) or Embree XML `<Points>` (loadEmbreeXmlPoints, one
+/// set per element), with @a transform applied (radii scale with it) and each set validated.
+/// @throw IoError, SceneError as the readers; SceneError for another extension
+std::vector<PointSet> loadPoints(const std::string& path, const Matrix4& transform = Matrix4::identity());
 
 } // namespace dsm

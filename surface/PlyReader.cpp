@@ -70,7 +70,7 @@ void integerRange(Type t, std::int64_t& lo, std::int64_t& hi)
     }
 }
 
-enum class Role : std::uint8_t { Skip, X, Y, Z, Alpha, Indices };
+enum class Role : std::uint8_t { Skip, X, Y, Z, Alpha, Radius, Indices };
 
 struct Property
 {
@@ -179,12 +179,14 @@ struct FileCloser
 class PlyParser
 {
 public:
-    PlyParser(const std::string& path, std::FILE* file, std::uint64_t fileSize)
-        : mPath(path), mInput(path, file), mFileSize(fileSize)
+    /// @param points read a point cloud (vertices with radius and opacity, faces ignored)
+    PlyParser(const std::string& path, std::FILE* file, std::uint64_t fileSize, bool points = false)
+        : mPath(path), mInput(path, file), mFileSize(fileSize), mPoints(points), mWhat(points ? "point cloud" : "mesh")
     {
     }
 
     TriangleMesh parse();
+    PointSet parsePoints();
 
 private:
     // 1. Header.
@@ -228,11 +230,15 @@ private:
     TriangleMesh mMesh;
     std::vector<float> mAlpha;
     bool mHasAlpha = false;
+    // A point cloud's: x y z radius per vertex (radius 1 without the property).
+    bool mPoints = false;
+    const char* mWhat = "mesh"; // for messages
+    std::vector<float> mPointData;
 };
 
 [[noreturn]] void PlyParser::headerError(const std::string& what) const
 {
-    DSM_THROW(SceneError, "mesh '" << mPath << "': PLY header line " << mLine << ": " << what);
+    DSM_THROW(SceneError, mWhat << " '" << mPath << "': PLY header line " << mLine << ": " << what);
 }
 
 // Reads one header line (without its line end) into @a line; false at the end of the file.
@@ -280,7 +286,7 @@ void PlyParser::readHeader()
     std::string_view line;
     if (!mInput.ensure(4) || std::memcmp(mInput.data(), "ply", 3) != 0 ||
         (mInput.data()[3] != '\n' && mInput.data()[3] != '\r')) {
-        DSM_THROW(SceneError, "mesh '" << mPath << "': not a PLY file (it does not start with the line 'ply'"
+        DSM_THROW(SceneError, mWhat << " '" << mPath << "': not a PLY file (it does not start with the line 'ply'"
                                        << (mFileSize == 0 ? "; it is empty" : "") << ")");
     }
     headerLine(line);
@@ -392,23 +398,34 @@ void PlyParser::assignRoles()
         }
     }
     if (mVertexElement < 0) {
-        DSM_THROW(SceneError, "mesh '" << mPath << "': the PLY header has no 'vertex' element");
+        DSM_THROW(SceneError, mWhat << " '" << mPath << "': the PLY header has no 'vertex' element");
     }
-    if (mFaceElement < 0) {
-        DSM_THROW(SceneError, "mesh '" << mPath
+    if (mFaceElement < 0 && !mPoints) {
+        DSM_THROW(SceneError, mWhat << " '" << mPath
                                        << "' contains no triangles: the PLY header has no 'face' element (a point cloud?)");
     }
     Element& v = mElements[std::size_t(mVertexElement)];
     if (v.count > std::numeric_limits<std::uint32_t>::max()) {
-        DSM_THROW(SceneError, "mesh '" << mPath << "': PLY element 'vertex' has " << v.count
+        DSM_THROW(SceneError, mWhat << " '" << mPath << "': PLY element 'vertex' has " << v.count
                                        << " items, more than the 2^32 - 1 vertices a mesh may have");
     }
     bool have[3] = {false, false, false};
     for (Property& p : v.properties) {
         const int axis = p.name == "x" ? 0 : p.name == "y" ? 1 : p.name == "z" ? 2 : -1;
-        if (axis >= 0 || p.name == "alpha") {
+        // A point cloud's radius: `radius`, or Houdini's `pscale`; its opacity `opacity` or `alpha`.
+        const bool radius = mPoints && (p.name == "radius" || p.name == "pscale");
+        const bool alpha = p.name == "alpha" || (mPoints && p.name == "opacity");
+        if (radius) {
             if (p.isList) {
-                DSM_THROW(SceneError, "mesh '" << mPath << "': PLY element 'vertex' property '" << p.name
+                DSM_THROW(SceneError, mWhat << " '" << mPath << "': PLY element 'vertex' property '" << p.name
+                                            << "' is a list: expected a scalar");
+            }
+            p.role = Role::Radius;
+            continue;
+        }
+        if (axis >= 0 || alpha) {
+            if (p.isList) {
+                DSM_THROW(SceneError, mWhat << " '" << mPath << "': PLY element 'vertex' property '" << p.name
                                                << "' is a list: expected a scalar");
             }
             if (axis >= 0) {
@@ -421,19 +438,22 @@ void PlyParser::assignRoles()
         }
     }
     if (!have[0] || !have[1] || !have[2]) {
-        DSM_THROW(SceneError, "mesh '" << mPath << "': PLY element 'vertex' lacks property '"
+        DSM_THROW(SceneError, mWhat << " '" << mPath << "': PLY element 'vertex' lacks property '"
                                        << (!have[0] ? "x" : !have[1] ? "y" : "z") << "': expected x, y and z");
+    }
+    if (mPoints) {
+        return; // faces, if any, are skipped
     }
     Element& f = mElements[std::size_t(mFaceElement)];
     bool haveIndices = false;
     for (Property& p : f.properties) {
         if (p.name == "vertex_indices" || p.name == "vertex_index") {
             if (haveIndices) {
-                DSM_THROW(SceneError, "mesh '" << mPath
+                DSM_THROW(SceneError, mWhat << " '" << mPath
                                                << "': PLY element 'face' has both 'vertex_indices' and 'vertex_index'");
             }
             if (!p.isList || !isInteger(p.type)) {
-                DSM_THROW(SceneError, "mesh '" << mPath << "': PLY element 'face' property '" << p.name
+                DSM_THROW(SceneError, mWhat << " '" << mPath << "': PLY element 'face' property '" << p.name
                                                << "' must be a list of an integer type");
             }
             p.role = Role::Indices;
@@ -441,7 +461,7 @@ void PlyParser::assignRoles()
         }
     }
     if (!haveIndices) {
-        DSM_THROW(SceneError, "mesh '" << mPath
+        DSM_THROW(SceneError, mWhat << " '" << mPath
                                        << "': PLY element 'face' has no 'vertex_indices' list: expected one");
     }
 }
@@ -462,7 +482,7 @@ void PlyParser::checkSizes() const
             continue; // an element without properties has no data, whatever its count
         }
         if (e.count > (budget - need) / itemBytes) {
-            DSM_THROW(SceneError, "mesh '" << mPath << "': the PLY header declares " << e.count << " '" << e.name
+            DSM_THROW(SceneError, mWhat << " '" << mPath << "': the PLY header declares " << e.count << " '" << e.name
                                            << "' items of at least " << itemBytes << " bytes each, but only " << left
                                            << " bytes follow the header: the file is truncated or its header is corrupt");
         }
@@ -473,7 +493,7 @@ void PlyParser::checkSizes() const
 [[noreturn]] void PlyParser::bodyError(const std::string& what) const
 {
     std::ostringstream where;
-    where << "mesh '" << mPath << "': PLY element '" << mElement->name << "' item " << mItem;
+    where << mWhat << " '" << mPath << "': PLY element '" << mElement->name << "' item " << mItem;
     if (mProperty) {
         where << ", property '" << mProperty->name << "'";
     }
@@ -676,7 +696,7 @@ void PlyParser::readElement(const Element& e)
     for (mItem = 0; mItem < e.count; ++mItem) {
         // A vertex is gathered here and appended to the reserved arrays (no zero-fill pass).
         float xyz[3] = {0, 0, 0};
-        float alpha = 1.0f;
+        float alpha = 1.0f, radius = 1.0f;
         for (const Property& p : e.properties) {
             mProperty = &p;
             if (!p.isList) {
@@ -685,6 +705,15 @@ void PlyParser::readElement(const Element& e)
                     continue;
                 }
                 const double v = readReal(p.type);
+                if (p.role == Role::Radius) {
+                    radius = float(v);
+                    if (!(radius >= 0.0f) || !std::isfinite(radius)) {
+                        std::ostringstream text;
+                        text << "the radius " << v << " is not a finite number >= 0";
+                        bodyError(text.str());
+                    }
+                    continue;
+                }
                 if (p.role == Role::Alpha) {
                     if (isInteger(p.type)) {
                         std::int64_t lo, hi;
@@ -692,6 +721,11 @@ void PlyParser::readElement(const Element& e)
                         alpha = float(v) / float(hi);
                     } else {
                         alpha = float(v);
+                    }
+                    if (mPoints && !(alpha >= 0.0f && alpha <= 1.0f)) {
+                        std::ostringstream text;
+                        text << "the opacity " << v << " is not in [0, 1]";
+                        bodyError(text.str());
                     }
                     continue;
                 }
@@ -733,7 +767,12 @@ void PlyParser::readElement(const Element& e)
             }
         }
         mProperty = nullptr;
-        if (isVertex) {
+        if (isVertex && mPoints) {
+            mPointData.insert(mPointData.end(), {xyz[0], xyz[1], xyz[2], radius});
+            if (mHasAlpha) {
+                mAlpha.push_back(alpha);
+            }
+        } else if (isVertex) {
             mMesh.positions.insert(mMesh.positions.end(), xyz, xyz + 3);
             if (mHasAlpha) {
                 mAlpha.push_back(alpha);
@@ -810,7 +849,7 @@ TriangleMesh PlyParser::parse()
 
     // 4. As assimp gave it: used vertices only, alpha only if it says something.
     if (mMesh.triangles.empty()) {
-        DSM_THROW(SceneError, "mesh '" << mPath << "' contains no triangles (" << face.count
+        DSM_THROW(SceneError, mWhat << " '" << mPath << "' contains no triangles (" << face.count
                                        << " faces); expected a surface mesh");
     }
     dropUnusedVertices();
@@ -818,6 +857,35 @@ TriangleMesh PlyParser::parse()
         mMesh.vertexOpacity = std::move(mAlpha);
     }
     return std::move(mMesh);
+}
+
+PointSet PlyParser::parsePoints()
+{
+    readHeader();
+    assignRoles();
+    checkSizes();
+    const Element& vertex = mElements[std::size_t(mVertexElement)];
+    mPointData.reserve(4 * std::size_t(vertex.count));
+    if (mHasAlpha) {
+        mAlpha.reserve(std::size_t(vertex.count));
+    }
+    mLine += 1; // ascii data starts on the line after end_header
+    for (const Element& e : mElements) { // elements before the vertices are read past, those after not at all
+        readElement(e);
+        if (&e == &vertex) {
+            break;
+        }
+    }
+    if (mPointData.empty()) {
+        DSM_THROW(SceneError, mWhat << " '" << mPath << "' has no points (its 'vertex' element is empty)");
+    }
+    PointSet points;
+    points.name = mPath;
+    points.points = std::move(mPointData);
+    if (mHasAlpha && std::any_of(mAlpha.begin(), mAlpha.end(), [](float a) { return a < 1.0f; })) {
+        points.pointOpacity = std::move(mAlpha);
+    }
+    return points;
 }
 
 } // namespace
@@ -832,6 +900,18 @@ TriangleMesh readPly(const std::string& path)
     }
     PlyParser parser(path, file.get(), size);
     return parser.parse();
+}
+
+PointSet readPlyPoints(const std::string& path)
+{
+    const std::uint64_t size = checkInputFile(path, "point cloud");
+    std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
+    if (!file) {
+        const int error = errno;
+        DSM_THROW(IoError, "cannot open point cloud '" << path << "': " << std::strerror(error));
+    }
+    PlyParser parser(path, file.get(), size, true);
+    return parser.parsePoints();
 }
 
 } // namespace dsm

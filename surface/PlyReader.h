@@ -45,4 +45,12 @@ namespace dsm {
 /// @endcode
 TriangleMesh readPly(const std::string& path);
 
+/// @brief Reads the vertices of a PLY file as a point cloud (particles), with the same formats,
+/// types, checks and messages as readPly: `x`, `y`, `z` each point's centre; optional `radius`
+/// (or Houdini's `pscale`), finite and >= 0, default 1; optional `opacity` (or `alpha`, integer
+/// types normalised as readPly's alpha) in [0, 1], kept in `pointOpacity` only if some point's
+/// is below 1. Faces and other elements are skipped. `name` is @a path; no transform applied.
+/// @throw IoError if the file cannot be read; SceneError if it is not a PLY point cloud
+PointSet readPlyPoints(const std::string& path);
+
 } // namespace dsm

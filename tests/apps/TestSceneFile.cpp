@@ -1,6 +1,13 @@
 #include "scene/SceneFile.h"
 #include "core/LightProjection.h"
 #include "core/Error.h"
+#include "io/DeepShadowMap.h"
+#include "surface/Shapes.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
 
 #include <catch2/catch.hpp>
 
@@ -193,4 +200,45 @@ TEST_CASE("Scene files: compression_level per compression, and its bounds", "[ap
                       Catch::Contains("map.compression_level: expected a whole number from 1 to 9, got 12"));
     CHECK_THROWS_WITH(scene(R"({"compression_level": 3})"),
                       Catch::Contains("map.compression_level: a level needs a \"compression\""));
+}
+
+TEST_CASE("Scene files: a PLY point cloud's pscale and opacity multiply the object's, and bake to the Poisson answer",
+          "[apps][scene][points]")
+{
+    // The cloud of tests/bake's Poisson test (50,930 points in an 8 x 1 x 8 slab, n pi r^2 d =
+    // 1 at radius 0.02), written as a binary PLY with pscale 0.01 (times the object's radius 2)
+    // and a uchar opacity of 128 (0.502, times the object's 1): the mean V beneath is
+    // exp(-0.502) = 0.605, within the cloud's own variation (0.03, as there).
+    const PointSet cloud = makeRandomPoints(50930, {-4, 1, -4}, {4, 2, 4}, 0.02f, 11, PointShape::Disc);
+    const std::string ply = "/tmp/dsm-test-cloud-" + std::to_string(::getpid()) + ".ply";
+    {
+        std::ofstream out(ply, std::ios::binary);
+        out << "ply\nformat binary_little_endian 1.0\nelement vertex " << cloud.count()
+            << "\nproperty float x\nproperty float y\nproperty float z\nproperty float pscale\nproperty uchar opacity\n"
+               "end_header\n";
+        for (std::size_t i = 0; i < cloud.count(); ++i) {
+            const float values[4] = {cloud.points[4 * i], cloud.points[4 * i + 1], cloud.points[4 * i + 2], 0.01f};
+            out.write(reinterpret_cast<const char*>(values), sizeof values); // this machine is little-endian
+            out.put(char(128));
+        }
+    }
+    const Scene s = parseScene(R"({"light": {"type": "directional", "from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1],
+                                             "size": [2, 2], "near": 1, "far": 20},
+                                   "map": {"resolution": [32, 32], "samples": 2, "epsilon": 0,
+                                           "filter": {"type": "box", "width": 1}},
+                                   "objects": [{"type": "points", "file": ")" + ply + R"(", "radius": 2,
+                                                "shape": "disc"}]})",
+                               "/tmp/cloud.json");
+    std::remove(ply.c_str());
+    const std::string map = "/tmp/dsm-test-cloud-" + std::to_string(::getpid()) + ".dtex";
+    bake(s.bakeScene(), s.settings, map);
+    const DeepShadowMap read(map);
+    double mean = 0.0;
+    for (int j = 0; j < 32; ++j) {
+        for (int i = 0; i < 32; ++i) {
+            mean += read.pixelVisibility(i, j, 9.5) / 1024.0; // beneath the slab (depth 8 to 9)
+        }
+    }
+    std::remove(map.c_str());
+    CHECK(mean == Approx(std::exp(-128.0 / 255.0)).margin(0.03));
 }

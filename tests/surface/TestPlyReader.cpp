@@ -532,3 +532,72 @@ TEST_CASE("readPly: ascii files truncated at every byte load or are refused, nev
         }
     }
 }
+
+TEST_CASE("readPlyPoints: centres, radius or pscale, and opacity, in every format", "[surface][ply][points]")
+{
+    TempFiles files;
+    // Three points; pscale as Houdini writes it, opacity as a uchar (255 = 1), faces skipped.
+    const Elem vertices{"vertex",
+                        {{"float", "x", ""}, {"float", "y", ""}, {"double", "z", ""}, {"float", "pscale", ""},
+                         {"uchar", "opacity", ""}, {"float", "nx", ""}},
+                        {{{0}, {1}, {2}, {0.25}, {255}, {9}}, {{-1}, {0.5}, {3}, {0}, {51}, {9}}, {{4}, {5}, {6}, {2}, {102}, {9}}}};
+    const Elem faces{"face", {{"int", "vertex_indices", "uchar"}}, {{{0, 1, 2}}}};
+    const std::vector<float> expected = {0, 1, 2, 0.25f, -1, 0.5f, 3, 0, 4, 5, 6, 2};
+    for (const char* format : FORMATS) {
+        INFO(format);
+        const std::string path = files.add(std::string("points-") + format + ".ply");
+        writeFile(path, plyBytes({vertices, faces}, format));
+        const PointSet p = readPlyPoints(path);
+        CHECK(p.name == path);
+        CHECK(p.points == expected);
+        CHECK(p.pointOpacity == std::vector<float>{1.0f, 0.2f, 0.4f});
+    }
+    // radius instead of pscale, no opacity, no faces: radius 1 where absent is covered below.
+    const std::string bare = files.add("bare.ply");
+    writeFile(bare, "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+                    "property float radius\nend_header\n1 2 3 0.5\n4 5 6 0.125\n");
+    CHECK(readPlyPoints(bare).points == std::vector<float>{1, 2, 3, 0.5f, 4, 5, 6, 0.125f});
+    CHECK(readPlyPoints(bare).pointOpacity.empty());
+    const std::string plain = files.add("plain.ply");
+    writeFile(plain, "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+                     "property float opacity\nend_header\n1 2 3 1\n");
+    CHECK(readPlyPoints(plain).points == std::vector<float>{1, 2, 3, 1});
+    CHECK(readPlyPoints(plain).pointOpacity.empty()); // all opaque: nothing to say
+
+    // loadPoints: the PLY through the transform (radii scale with it), validated.
+    const std::vector<PointSet> loaded = loadPoints(bare, Matrix4::scale({2, 2, 2}));
+    REQUIRE(loaded.size() == 1);
+    CHECK(loaded[0].points == std::vector<float>{2, 4, 6, 1, 8, 10, 12, 0.25f});
+    CHECK_THROWS_WITH(loadPoints(files.add("cloud.xyz")), Catch::Contains("unknown extension '.xyz'"));
+}
+
+TEST_CASE("readPlyPoints: bad point clouds are refused with one message naming the file and the place",
+          "[surface][ply][points][errors]")
+{
+    TempFiles files;
+    const std::string path = files.add("badpoints.ply");
+    const std::string head = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n";
+    struct Case
+    {
+        std::string bytes, message;
+    };
+    const std::vector<Case> cases{
+        {head + "property float pscale\nend_header\n0 0 0 1\n0 0 0 -1\n",
+         "point cloud '" + path + "': PLY element 'vertex' item 1, property 'pscale' (line 10): the radius -1 is not a "
+                                  "finite number >= 0"},
+        {head + "property float opacity\nend_header\n0 0 0 1\n0 0 0 1.5\n", "item 1, property 'opacity' (line 10): "
+                                                                              "the opacity 1.5 is not in [0, 1]"},
+        {"ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nend_header\n",
+         "has no points"},
+        {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n",
+         "lacks property 'z'"},
+        {head + "property list uchar float radius\nend_header\n", "property 'radius' is a list"},
+        {head + "end_header\n0 0 0\n", "truncated"},
+    };
+    for (const Case& c : cases) {
+        INFO(c.bytes);
+        writeFile(path, c.bytes);
+        CHECK_THROWS_AS(readPlyPoints(path), SceneError);
+        CHECK_THROWS_WITH(readPlyPoints(path), Catch::Contains(c.message));
+    }
+}
