@@ -16,6 +16,7 @@
 #include <cstring>
 #include <limits>
 #include <map>
+#include <sstream>
 
 namespace dsm {
 
@@ -377,18 +378,7 @@ private:
             if (!space) {
                 DSM_THROW(SceneError, where(c) << ": <Transform> without an <AffineSpace>");
             }
-            const std::vector<double> v = numbers(space);
-            if (v.size() != 12) {
-                DSM_THROW(SceneError, where(space) << ": expected 12 numbers (a row-major 3x4 matrix), found "
-                                                   << v.size());
-            }
-            Matrix4 m;
-            for (int r = 0; r < 3; ++r) {
-                for (int k = 0; k < 4; ++k) {
-                    m.m[r][k] = v[std::size_t(4 * r + k)];
-                }
-            }
-            walk(c, toWorld * m, depth + 1);
+            walk(c, toWorld * affineSpace(space), depth + 1);
             return;
         }
         if (tag == "extern" || tag == "TransformAnimation" || tag == "MultiTransform" || tag == "TimeRange") {
@@ -503,6 +493,73 @@ private:
                                               "Bezier, B-spline, Catmull-Rom or linear curves");
         }
         return false;
+    }
+
+    /// An <AffineSpace>, in the forms Embree's XML loader reads: one attribute, `translate="x y
+    /// z"`, `scale="x y z"`, `rotate_x` / `rotate_y` / `rotate_z="degrees"`, `angle="degrees"
+    /// axis="x y z"` (about `point="x y z"` if given; Embree 3.13's older files write `rotate`
+    /// for `angle`), or else 12 numbers, a row-major 3 x 4 matrix.
+    Matrix4 affineSpace(const tinyxml2::XMLElement* space) const
+    {
+        auto vector = [&](const char* name) {
+            std::istringstream in(space->Attribute(name));
+            Vec3 v;
+            std::string rest;
+            if (!(in >> v.x >> v.y >> v.z) || (in >> rest) || !std::isfinite(v.x) || !std::isfinite(v.y) ||
+                !std::isfinite(v.z)) {
+                DSM_THROW(SceneError, where(space) << ": " << name << "=\"" << space->Attribute(name)
+                                                   << "\" is not three finite numbers");
+            }
+            return v;
+        };
+        auto degrees = [&](const char* name) {
+            std::istringstream in(space->Attribute(name));
+            double d = 0;
+            std::string rest;
+            if (!(in >> d) || (in >> rest) || !std::isfinite(d)) {
+                DSM_THROW(SceneError, where(space) << ": " << name << "=\"" << space->Attribute(name)
+                                                   << "\" is not an angle in degrees");
+            }
+            return d;
+        };
+        if (space->Attribute("translate")) {
+            return Matrix4::translate(vector("translate"));
+        }
+        if (space->Attribute("scale")) {
+            return Matrix4::scale(vector("scale"));
+        }
+        const char* axes[3] = {"rotate_x", "rotate_y", "rotate_z"};
+        for (int a = 0; a < 3; ++a) {
+            if (space->Attribute(axes[a])) {
+                return Matrix4::rotate(degrees(axes[a]), Vec3(a == 0, a == 1, a == 2));
+            }
+        }
+        const char* angle = space->Attribute("angle") ? "angle" : space->Attribute("rotate") ? "rotate" : nullptr;
+        if (angle && space->Attribute("axis")) {
+            const Vec3 axis = vector("axis");
+            if (!(length(axis) > 0.0)) {
+                DSM_THROW(SceneError, where(space) << ": the rotation axis is zero");
+            }
+            const Matrix4 r = Matrix4::rotate(degrees(angle), axis);
+            if (!space->Attribute("point")) {
+                return r;
+            }
+            const Vec3 p = vector("point");
+            return Matrix4::translate(p) * r * Matrix4::translate(Vec3(-p.x, -p.y, -p.z));
+        }
+        const std::vector<double> v = numbers(space);
+        if (v.size() != 12) {
+            DSM_THROW(SceneError, where(space) << ": expected 12 numbers (a row-major 3x4 matrix) or a translate, "
+                                                  "scale, rotate_x/y/z or angle and axis attribute, found "
+                                               << v.size() << " numbers");
+        }
+        Matrix4 m;
+        for (int r = 0; r < 3; ++r) {
+            for (int k = 0; k < 4; ++k) {
+                m.m[r][k] = v[std::size_t(4 * r + k)];
+            }
+        }
+        return m;
     }
 
     /// The numbers in an element's text (comments skipped).

@@ -24,11 +24,10 @@ TEST_CASE("realdata: Embree's models bake, or are refused for a documented reaso
     const std::vector<std::string> reasons = {
         "SubdivisionMesh elements are not supported yet", // subdiv*.xml, subdiv5.xml.gz, cylinder.xml
         "contains no",                                    // (then the loaders found nothing they read)
-        "normal-oriented curves",                         // oriented_*.xml, curve_oriented.xml, curve_geometry.xml
+        "normal-oriented curves", // oriented_*.xml, oriented_curves.xml.gz, curve_oriented.xml, curve_geometry.xml
         "<assign> without an id",                         // mblur_time_range_*.xml (motion blur)
         "(motion blur)",                                  // cornell_box_mblur.xml
         "<extern> is not supported",                      // cornell_box_instanced.xml (an OBJ by reference)
-        "expected 12 numbers", // oriented_curve1.xml, oriented_curves.xml.gz (an AffineSpace from/to/up)
     };
     std::vector<std::string> baked, refused;
     for (const auto& entry : fs::directory_iterator(models)) {

@@ -731,3 +731,47 @@ TEST_CASE("loadEmbreeXmlCurves: inline data, transforms, refs and curve kinds", 
     const std::string missing = files.add("missing.xml");
     CHECK(throwsWith<IoError>([&] { loadCurves(missing); }, "cannot open curves '" + missing + "'"));
 }
+
+TEST_CASE("Embree XML: an AffineSpace as translate, scale, rotate_x/y/z or angle and axis attributes",
+          "[surface][loaders]")
+{
+    TempFiles files;
+    const std::string xml = files.add("spaces.xml");
+    // Each form moves the point (1, 0, 0), radius 0.5; the expected centres are worked by hand.
+    struct Case
+    {
+        std::string attributes;
+        std::vector<float> expected;
+    };
+    const std::vector<Case> cases = {
+        {R"(translate="-10 1 -4")", {-9, 1, -4, 0.5f}},
+        {R"(scale="2 2 2")", {2, 0, 0, 1}},                          // radius scales by the cube root of 8
+        {R"(rotate_z="90")", {0, 1, 0, 0.5f}},                       // x turns towards y
+        {R"(rotate_y="90")", {0, 0, -1, 0.5f}},                      // x turns towards -z
+        {R"(rotate_x="90")", {1, 0, 0, 0.5f}},                       // x stays
+        {R"(angle="180" axis="0 0 1")", {-1, 0, 0, 0.5f}},
+        {R"(angle="180" axis="0 0 1" point="2 0 0")", {3, 0, 0, 0.5f}}, // about the line through (2, 0, 0)
+        {R"(rotate="90" axis="0 0 2")", {0, 1, 0, 0.5f}},            // Embree's older spelling
+    };
+    for (const Case& c : cases) {
+        INFO(c.attributes);
+        writeFile(xml, "<scene><Transform><AffineSpace " + c.attributes +
+                           "/><Points><positions>1 0 0 0.5</positions></Points></Transform></scene>");
+        const std::vector<PointSet> sets = loadEmbreeXmlPoints(xml);
+        REQUIRE(sets.size() == 1);
+        REQUIRE(sets[0].points.size() == 4);
+        for (int k = 0; k < 4; ++k) {
+            CHECK(sets[0].points[std::size_t(k)] == Approx(c.expected[std::size_t(k)]).margin(1e-6));
+        }
+    }
+    for (const auto& [attributes, message] :
+         {std::pair<std::string, std::string>{R"(translate="1 2")", "translate=\"1 2\" is not three finite numbers"},
+          {R"(rotate_x="ninety")", "rotate_x=\"ninety\" is not an angle in degrees"},
+          {R"(angle="30" axis="0 0 0")", "the rotation axis is zero"},
+          {R"(angle="30")", "expected 12 numbers (a row-major 3x4 matrix) or a translate"}}) {
+        INFO(attributes);
+        writeFile(xml, "<scene><Transform><AffineSpace " + attributes +
+                           "/><Points><positions>1 0 0 0.5</positions></Points></Transform></scene>");
+        CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlPoints(xml); }, message));
+    }
+}
