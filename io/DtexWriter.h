@@ -99,7 +99,7 @@ public:
     void writeBucket(int x0, int y0, int w, int h, const std::vector<VisibilityFunction>& functions);
 
     /// @brief Stores tile @a tileIndex (row-major) as the bytes @a stored another writer with
-    /// the same settings encoded (TileSource::loadStoredTile), so it is copied, not encoded
+    /// the same settings encoded (TileSource::loadTile's stored bytes), so it is copied, not encoded
     /// again: how `dsm stitch` copies the tiles one part holds whole. @a entry gives the
     /// bytes' compression, sizes, node count and checksum; its offset is assigned here.
     /// @throw ValueError if the tile is outside the grid, already (partly) written, or the

@@ -259,18 +259,21 @@ MapStitchSummary stitchMaps(const std::vector<std::string>& paths, const std::st
         const PixelRect tile{x0, y0, std::min(grid.width(), x0 + grid.tileWidth()),
                              std::min(grid.height(), y0 + grid.tileHeight())};
         owners.clear();
-        tiles.clear();
         for (const Part& p : parts) {
             if (!p.region.intersect(tile).empty()) {
                 owners.push_back(&p);
-                tiles.push_back(p.source->loadTile(index)); // checks every byte it holds
             }
         }
-        if (owners.size() == 1) { // held whole by one part: copied as that part stored it
-            writer.writeStoredTile(index, owners[0]->source->entry(index), owners[0]->source->loadStoredTile(index));
+        if (owners.size() == 1) { // held whole by one part: checked, then copied as that part stored it
+            std::vector<std::uint8_t> stored;
+            summary.nodes += owners[0]->source->loadTile(index, stored)->nodeCount();
+            writer.writeStoredTile(index, owners[0]->source->entry(index), std::move(stored));
             ++summary.tilesCopied;
-            summary.nodes += tiles[0]->nodeCount();
             continue;
+        }
+        tiles.clear();
+        for (const Part* p : owners) {
+            tiles.push_back(p->source->loadTile(index)); // checks every byte it holds
         }
         for (std::size_t k = 0; k < owners.size(); ++k) {
             const PixelRect mine = owners[k]->region.intersect(tile);

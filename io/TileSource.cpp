@@ -451,6 +451,11 @@ template <class Where>
 
 std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
 {
+    return loadTile(tileX, tileY, nullptr);
+}
+
+std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY, std::vector<std::uint8_t>* storedOut) const
+{
     if (tileX < 0 || tileY < 0 || tileX >= tilesX() || tileY >= tilesY()) {
         DSM_THROW(ValueError, mLabel << ": tile (" << tileX << ", " << tileY << ") is outside the " << tilesX() << "x"
                                     << tilesY() << " tile grid");
@@ -464,6 +469,9 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
     const int ht = std::min(tileHeight(), height() - y0);
     const int channels = h.channels;
     if (e.empty()) {
+        if (storedOut) {
+            storedOut->clear();
+        }
         return std::make_shared<const DeepTile>(DeepTile::emptyTile(x0, y0, w, ht, channels));
     }
     auto where = [&]() {
@@ -475,10 +483,13 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
     // 1. Stored bytes and their checksum (sizes were bounded when the table was read). Both
     //    buffers are per-thread scratch that only grows: a fresh multi-megabyte buffer per
     //    tile would be zero-filled and page-faulted in on every load, which cost more than
-    //    the decompression itself on the epsilon-0 example map.
+    //    the decompression itself on the epsilon-0 example map. A caller that keeps the
+    //    stored bytes gets them in its own buffer, of exactly their size.
     static thread_local std::vector<std::uint8_t> storedScratch, rawScratch;
-    std::vector<std::uint8_t>& stored = storedScratch;
-    if (stored.size() < e.storedSize) {
+    std::vector<std::uint8_t>& stored = storedOut ? *storedOut : storedScratch;
+    if (storedOut) {
+        stored.resize(static_cast<std::size_t>(e.storedSize));
+    } else if (stored.size() < e.storedSize) {
         stored.resize(static_cast<std::size_t>(e.storedSize));
     }
     readAt(e.offset, stored.data(), static_cast<std::size_t>(e.storedSize), "a tile");
@@ -600,33 +611,20 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY) const
     return std::make_shared<const DeepTile>(x0, y0, w, ht, std::move(buffer));
 }
 
-std::vector<std::uint8_t> TileSource::loadStoredTile(int index) const
-{
-    if (index < 0 || index >= tileCount()) {
-        DSM_THROW(ValueError, mLabel << ": tile " << index << " is outside the " << tilesX() << "x" << tilesY()
-                                    << " tile grid");
-    }
-    const TileTableEntry& e = mTable[static_cast<std::size_t>(index)];
-    if (e.empty()) {
-        return {};
-    }
-    std::vector<std::uint8_t> stored(static_cast<std::size_t>(e.storedSize));
-    readAt(e.offset, stored.data(), stored.size(), "a tile");
-    const std::uint32_t crc = crc32(stored.data(), stored.size());
-    if (crc != e.crc && !SKIP_CHECKSUMS) {
-        DSM_THROW(FormatError, mLabel << ": tile (" << e.tileX << ", " << e.tileY << ") at byte " << e.offset
-                                      << ": checksum mismatch: the table holds 0x" << std::hex << e.crc << ", the tile's "
-                                      << std::dec << e.storedSize << " bytes give 0x" << std::hex << crc << REBAKE);
-    }
-    return stored;
-}
-
 std::shared_ptr<const DeepTile> TileSource::loadTile(int index) const
 {
     if (index < 0 || index >= tileCount()) {
         DSM_THROW(ValueError, mLabel << ": tile index " << index << " is outside [0, " << tileCount() << ")");
     }
     return loadTile(index % tilesX(), index / tilesX());
+}
+
+std::shared_ptr<const DeepTile> TileSource::loadTile(int index, std::vector<std::uint8_t>& stored) const
+{
+    if (index < 0 || index >= tileCount()) {
+        DSM_THROW(ValueError, mLabel << ": tile index " << index << " is outside [0, " << tileCount() << ")");
+    }
+    return loadTile(index % tilesX(), index / tilesX(), &stored);
 }
 
 } // namespace dsm

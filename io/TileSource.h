@@ -68,15 +68,13 @@ public:
     std::shared_ptr<const DeepTile> loadTile(int tileX, int tileY) const;
     /// The same, by row-major tile index.
     std::shared_ptr<const DeepTile> loadTile(int index) const;
-
-    /// @brief The stored (possibly compressed) bytes of tile @a index, checksum checked, for
-    /// copying a tile whole into another file (DtexWriter::writeStoredTile); empty for an
-    /// empty tile. Call loadTile() too to check what they hold.
-    /// @throw ValueError if the index is outside the tile grid; FormatError on a checksum
-    ///        mismatch; IoError if reading fails
-    std::vector<std::uint8_t> loadStoredTile(int index) const;
+    /// The same, also handing back in @a stored the tile's stored (possibly compressed)
+    /// bytes, checked as above (empty for an empty tile): for copying a tile whole into
+    /// another file (DtexWriter::writeStoredTile) after one read.
+    std::shared_ptr<const DeepTile> loadTile(int index, std::vector<std::uint8_t>& stored) const;
 
 private:
+    std::shared_ptr<const DeepTile> loadTile(int tileX, int tileY, std::vector<std::uint8_t>* stored) const;
     void readHeader();
     void readTable();
     void readAt(std::uint64_t offset, std::uint8_t* out, std::size_t size, const char* what) const;

@@ -524,15 +524,20 @@ TEST_CASE("DtexWriter: a region's writer stores only its pixels, streams, and co
     {
         DtexWriter writer(copy.path, s);
         for (int i = source.tileCount() - 1; i >= 0; --i) { // any order
-            writer.writeStoredTile(i, source.entry(i), source.loadStoredTile(i));
+            std::vector<std::uint8_t> stored;
+            source.loadTile(i, stored);
+            writer.writeStoredTile(i, source.entry(i), stored);
         }
-        CHECK_THROWS_WITH(writer.writeStoredTile(0, source.entry(0), source.loadStoredTile(0)),
+        std::vector<std::uint8_t> first;
+        source.loadTile(0, first);
+        CHECK_THROWS_WITH(writer.writeStoredTile(0, source.entry(0), first),
                           Catch::Contains("written twice"));
         writer.finish();
     }
     CHECK(readBytes(copy.path) == readBytes(whole.path));
     DtexWriter writer(tmpPath("region_wrong.dtex"), s);
-    std::vector<std::uint8_t> bytes = source.loadStoredTile(1);
+    std::vector<std::uint8_t> bytes;
+    source.loadTile(1, bytes);
     REQUIRE(!bytes.empty());
     bytes[0] ^= 1;
     CHECK_THROWS_WITH(writer.writeStoredTile(1, source.entry(1), bytes), Catch::Contains("do not match their table entry"));
