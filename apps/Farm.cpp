@@ -1,12 +1,9 @@
 #include "apps/Farm.h"
 
-#include "core/Error.h"
-#include "core/InputFile.h"
 #include "bake/Bake.h"
+#include "core/Error.h"
 #include "io/TemporaryFile.h"
 #include "scene/SceneFile.h"
-
-#include <nlohmann/json.hpp>
 
 #include <sys/wait.h>
 
@@ -62,71 +59,6 @@ std::string farmFolder(const std::string& output)
 }
 
 std::string frameLabel(const std::optional<int>& frame) { return frame ? std::to_string(*frame) : "map"; }
-
-// Before anything is submitted: every file the scene names exists at every frame (a missing
-// frame found now, not by a task hours later). The bakes check everything else.
-void checkSceneFiles(const std::string& scene, const std::vector<std::optional<int>>& frames, int& width, int& height,
-                     int& tileSize, bool& pointLight)
-{
-    const std::string text = readInputFile(scene, "scene file", std::uint64_t(64) << 20);
-    nlohmann::json root;
-    try {
-        root = nlohmann::json::parse(text);
-    } catch (const nlohmann::json::exception& e) {
-        DSM_THROW(SceneError, scene << ": invalid JSON: " << e.what());
-    }
-    const fs::path folder = fs::path(scene).parent_path();
-    // The map's size and tiles, for cutting it (bake/Bake.h's mapPart checks the cut).
-    const auto map = root.find("map");
-    if (map != root.end() && map->is_object()) {
-        const auto resolution = map->find("resolution");
-        if (resolution != map->end() && resolution->is_number_integer()) {
-            width = height = resolution->get<int>();
-        } else if (resolution != map->end() && resolution->is_array() && resolution->size() == 2 &&
-                   (*resolution)[0].is_number_integer() && (*resolution)[1].is_number_integer()) {
-            width = (*resolution)[0].get<int>();
-            height = (*resolution)[1].get<int>();
-        }
-        const auto tiles = map->find("tile_size");
-        if (tiles != map->end() && tiles->is_number_integer()) {
-            tileSize = tiles->get<int>();
-        }
-    }
-    const auto light = root.find("light");
-    pointLight = light != root.end() && light->is_object() && light->value("type", "") == "point";
-    const auto objects = root.find("objects");
-    if (objects == root.end() || !objects->is_array()) {
-        return;
-    }
-    for (std::size_t i = 0; i < objects->size(); ++i) {
-        const nlohmann::json& object = (*objects)[i];
-        const auto file = object.is_object() ? object.find("file") : object.end();
-        if (!object.is_object() || file == object.end() || !file->is_string()) {
-            continue;
-        }
-        const std::string written = file->get<std::string>();
-        for (const std::optional<int>& f : frames) {
-            if (!f && namesFrame(written)) {
-                DSM_THROW(SceneError, scene << ": objects[" << i << "].file: file \"" << written
-                                            << "\" names a frame ($F); give the frames with --frames A-B");
-            }
-            const std::string name = f ? substituteFrame(written, *f) : written;
-            fs::path p(name);
-            if (p.is_relative()) {
-                p = folder / p;
-            }
-            std::error_code ec;
-            if (!fs::exists(p, ec)) {
-                DSM_THROW(SceneError, scene << ": objects[" << i << "].file: file \"" << written << "\""
-                                            << (f ? " at frame " + std::to_string(*f) + " (\"" + name + "\")" : "")
-                                            << " does not exist (looked for " << p.string() << ")");
-            }
-            if (!namesFrame(written)) {
-                break; // the same file at every frame
-            }
-        }
-    }
-}
 
 // Runs @a command in a shell; its standard output and error together, and its exit status.
 int runCommand(const std::string& command, std::string& output)
@@ -280,15 +212,16 @@ FarmPlan planFarm(const FarmOptions& o)
                                         << " frames; name each frame's map with $F or $F4 (map.$F4.dtex)");
         }
     }
-    int width = 512, height = 512, tileSize = 32;
-    bool pointLight = false;
-    checkSceneFiles(o.scene, frames, width, height, tileSize, pointLight);
+    // Before anything is submitted: the scene's light and map as the bake reads them, and
+    // every data file at every frame (a missing frame found now, not by a task hours later).
+    const SceneOutline scene = outlineScene(o.scene, frames);
     if (o.regions > 1) {
-        if (pointLight) {
+        if (scene.lightType == LightType::Point) {
             DSM_THROW(ValueError, "--regions " << o.regions << ": a point light's map has six cube faces, which are "
                                               "not cut into regions; farm it with --regions 1 (a task per frame)");
         }
-        mapPart(width, height, tileSize, 0, o.regions); // refuses a map with too few tiles
+        const BakeSettings& s = scene.settings;
+        mapPart(s.width, s.height, s.tileSize, 0, o.regions); // refuses a map with too few tiles
     }
     FarmPlan plan;
     plan.folder = farmFolder(absolute(o.output));

@@ -856,14 +856,10 @@ void groupKeys(const json& root, std::optional<int> frame, std::string& surfaceK
     volumeKey = lightKey + volumes.dump();
 }
 
-} // namespace
-
-Scene parseScene(const std::string& text, const std::string& path, const std::string& folder,
-                 std::optional<int> frame, Scene* previous)
+json parseJson(const std::string& text, const std::string& path)
 {
-    json root;
     try {
-        root = json::parse(text);
+        return json::parse(text);
     } catch (const json::exception& e) {
         // nlohmann's message names the line and column ("[json.exception.parse_error.101]
         // parse error at line 3, column 5: syntax error ..."); drop its bracketed prefix.
@@ -871,6 +867,25 @@ Scene parseScene(const std::string& text, const std::string& path, const std::st
         const auto close = what.find("] ");
         DSM_THROW(SceneError, path << ": invalid JSON: " << (close == std::string::npos ? what : what.substr(close + 2)));
     }
+}
+
+// A scene file's folder, where its relative data paths start: the working folder for a pipe.
+std::string sceneFolder(const std::string& path)
+{
+    std::error_code ec;
+    const bool pipe = path == "-" || fs::status(path, ec).type() == fs::file_type::fifo || path.rfind("/dev/", 0) == 0 ||
+                      path.rfind("/proc/", 0) == 0;
+    return pipe ? "." : fs::path(path).parent_path().string();
+}
+
+constexpr std::uint64_t MAX_SCENE_BYTES = std::uint64_t(64) << 20; // far more than any scene file
+
+} // namespace
+
+Scene parseScene(const std::string& text, const std::string& path, const std::string& folder,
+                 std::optional<int> frame, Scene* previous)
+{
+    const json root = parseJson(text, path);
     Scene scene;
     scene.path = path;
     scene.folder = folder;
@@ -950,18 +965,46 @@ Scene parseScene(const std::string& text, const std::string& path)
 
 Scene loadScene(const std::string& path)
 {
-    // 64 MiB is far more than any scene file (it names its data files). "-" is standard
-    // input; a scene from a pipe (standard input, <(...), /dev/fd/N) has no folder of its own,
-    // so its relative paths are the working folder's, as the shell's are.
-    constexpr std::uint64_t MAX_SCENE_BYTES = std::uint64_t(64) << 20;
+    // "-" is standard input; a scene from a pipe (standard input, <(...), /dev/fd/N) has no
+    // folder of its own, so its relative paths are the working folder's, as the shell's are.
     if (path == "-") {
         return parseScene(readInputFile("/dev/stdin", "scene file", MAX_SCENE_BYTES), "standard input", ".");
     }
-    std::error_code ec;
-    const bool pipe = fs::status(path, ec).type() == fs::file_type::fifo || path.rfind("/dev/", 0) == 0 ||
-                      path.rfind("/proc/", 0) == 0;
-    return parseScene(readInputFile(path, "scene file", MAX_SCENE_BYTES), path,
-                      pipe ? "." : fs::path(path).parent_path().string());
+    return parseScene(readInputFile(path, "scene file", MAX_SCENE_BYTES), path, sceneFolder(path));
+}
+
+SceneOutline outlineScene(const std::string& path, const std::vector<std::optional<int>>& frames)
+{
+    Scene scene; // its light, map settings and folder; no objects are loaded
+    scene.path = path;
+    scene.folder = sceneFolder(path);
+    const json root = parseJson(readInputFile(path, "scene file", MAX_SCENE_BYTES), path);
+    const Value top(root, "", scene.path);
+    top.onlyKeys({"light", "camera", "map", "objects"});
+    scene.light = parseLight(top.at("light"), scene.lightFit);
+    if (top.has("map")) {
+        parseMap(top.at("map"), scene);
+    }
+    if (top.has("objects") && top.at("objects").raw().is_array()) {
+        const Value objects = top.at("objects");
+        for (std::size_t i = 0; i < objects.raw().size(); ++i) {
+            const Value object = objects.at(i);
+            if (!object.raw().is_object() || !object.has("file")) {
+                continue;
+            }
+            for (const std::optional<int>& frame : frames) {
+                scene.frame = frame;
+                resolve(object.at("file"), scene); // refuses a missing file, or a frame path without frames
+                if (!object.at("file").raw().is_string() || !namesFrame(object.at("file").string())) {
+                    break; // the same file at every frame
+                }
+            }
+        }
+    }
+    SceneOutline outline;
+    outline.settings = scene.settings;
+    outline.lightType = scene.light.type;
+    return outline;
 }
 
 std::string substituteFrame(const std::string& text, int frame)
@@ -1040,12 +1083,8 @@ FrameRange parseFrameRange(const std::string& text)
 
 SceneSequence::SceneSequence(const std::string& path) : mPath(path)
 {
-    constexpr std::uint64_t MAX_SCENE_BYTES = std::uint64_t(64) << 20;
     mText = readInputFile(path == "-" ? "/dev/stdin" : path, "scene file", MAX_SCENE_BYTES);
-    std::error_code ec;
-    const bool pipe = path == "-" || fs::status(path, ec).type() == fs::file_type::fifo || path.rfind("/dev/", 0) == 0 ||
-                      path.rfind("/proc/", 0) == 0;
-    mFolder = pipe ? "." : fs::path(path).parent_path().string();
+    mFolder = sceneFolder(path);
     if (path == "-") {
         mPath = "standard input";
     }

@@ -94,6 +94,21 @@ struct FrameRange
 /// @throw ValueError naming what is wrong ("--frames 10-1: the last frame is before the first")
 FrameRange parseFrameRange(const std::string& text);
 
+/// What a scene file asks for, read without loading its data: for checking a farm's jobs
+/// before they are submitted.
+struct SceneOutline
+{
+    BakeSettings settings; ///< the map block, as parseScene reads it
+    LightType lightType = LightType::Directional;
+};
+
+/// @brief Reads @a path's light and map blocks as parseScene does, and checks that every data
+/// file its objects name exists at each of @a frames (nullopt: the scene as it is), resolved
+/// as the bake resolves them.
+/// @throw IoError if the file cannot be read; SceneError as parseScene, the first missing file
+///        named with its object, frame and path
+SceneOutline outlineScene(const std::string& path, const std::vector<std::optional<int>>& frames);
+
 /// @brief A scene file baked frame after frame: its text is read once; each frame's data paths
 /// have `$F`, `$F4`... replaced by the frame's number, and what the frame before loaded is kept
 /// when its files and settings are the same: a static groom or mesh is read and its BVH built
