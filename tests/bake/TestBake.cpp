@@ -8,6 +8,7 @@
 #include <catch2/catch.hpp>
 
 #include "BakeTestUtil.h"
+#include "../StraightStrands.h"
 
 #include <algorithm>
 #include <filesystem>
@@ -126,17 +127,9 @@ TEST_CASE("Bake: a hair strand of known width across a pixel gives its coverage,
     // 0.2 of the pixel, so V behind it is 1 - 0.2 * 0.5 = 0.9, up to stratified sampling noise
     // (32 x 32 samples: about 0.005). Counting a round strand's entry and exit as two
     // crossings would give 1 - 0.2 * 0.75 = 0.85; an opaque strand could not tell.
-    // Every basis draws the same straight strand: collinear control vertices, evenly spaced
-    // (a cubic segment through such points is the straight line between its ends; a
-    // Catmull-Rom segment runs between its middle two, a B-spline one between (B0 + 4 B1 +
-    // B2) / 6 and (B1 + 4 B2 + B3) / 6), reaching well past the pixel's z in [-0.5, 0.5].
-    const std::vector<std::pair<CurveBasis, std::vector<float>>> strands = {
-        {CurveBasis::Linear, {-2, 2}},
-        {CurveBasis::BSpline, {-4, -2, 0, 2, 4}},
-        {CurveBasis::Bezier, {-2, -2.0f / 3, 2.0f / 3, 2}},
-        {CurveBasis::CatmullRom, {-4, -2, 2, 4}},
-    };
-    for (const auto& [basis, zs] : strands) {
+    // Every basis draws the same straight strand, from z = -2 to 2: well past the pixel's z
+    // in [-0.5, 0.5].
+    for (const auto& [basis, zs] : straightStrandsInEveryBasis()) {
         for (CurveShape shape : {CurveShape::Flat, CurveShape::Round}) {
             INFO(toString(basis) << (shape == CurveShape::Flat ? ", flat" : ", round"));
             CurveSet hair;

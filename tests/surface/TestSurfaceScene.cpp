@@ -2,6 +2,8 @@
 #include "surface/Shapes.h"
 #include "surface/SurfaceScene.h"
 
+#include "../StraightStrands.h"
+
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -13,6 +15,7 @@
 #include <utility>
 
 using namespace dsm;
+using dsm::test::straightStrandsInEveryBasis;
 
 namespace {
 
@@ -843,16 +846,9 @@ TEST_CASE("SurfaceScene: each curve basis is traced as its own curve: a straight
           "the ends",
           "[surface][curves]")
 {
-    // Control vertices along z (x = 0, y = 3, radius 0.05) chosen so that, read in their own
-    // basis, every strand runs from z = -2 to 2; read in another basis it would end elsewhere
-    // (these Bezier vertices as a B-spline end at +-0.67, the Catmull-Rom ones at +-1.67).
-    const std::vector<std::pair<CurveBasis, std::vector<float>>> strands = {
-        {CurveBasis::Linear, {-2, 2}},
-        {CurveBasis::BSpline, {-4, -2, 0, 2, 4}},
-        {CurveBasis::Bezier, {-2, -2.0f / 3, 2.0f / 3, 2}},
-        {CurveBasis::CatmullRom, {-4, -2, 2, 4}},
-    };
-    for (const auto& [basis, zs] : strands) {
+    // Control vertices along z (x = 0, y = 3, radius 0.05) that run from z = -2 to 2 in their
+    // own basis only (tests/StraightStrands.h).
+    for (const auto& [basis, zs] : straightStrandsInEveryBasis()) {
         for (CurveShape shape : {CurveShape::Round, CurveShape::Flat}) {
             INFO(toString(basis) << (shape == CurveShape::Flat ? ", flat" : ", round"));
             CurveSet hair;
