@@ -552,7 +552,7 @@ int runScaling(int runs, double seconds, const std::string& extraMap)
                                     std::strcmp(filterName, "point") == 0 ? box1 : box3f};
                     big.cache().clear();
                     const auto before = big.cache().stats();
-                    // One pass over the points per thread (each thread its own half of the rows).
+                    // One pass over the points.
                     const auto start = std::chrono::steady_clock::now();
                     std::vector<std::thread> pool;
                     LookupOptions options;
@@ -562,8 +562,10 @@ int runScaling(int runs, double seconds, const std::string& extraMap)
                             LookupContext ctx;
                             BaselineContext bctx;
                             float out[MAX_CHANNELS], sum = 0;
+                            // Each thread its own contiguous half of the rows, as dsm render hands them out.
                             const std::size_t n = kind.points.size();
-                            for (std::size_t k = static_cast<std::size_t>(t); k < n; k += static_cast<std::size_t>(threads)) {
+                            const std::size_t end = n * static_cast<std::size_t>(t + 1) / static_cast<std::size_t>(threads);
+                            for (std::size_t k = n * static_cast<std::size_t>(t) / static_cast<std::size_t>(threads); k < end; ++k) {
                                 const RasterSample& p = kind.points[k];
                                 if (base) {
                                     sum += baselineLookup(big, p.x, p.y, p.z, kind.filter, bctx);

@@ -25,6 +25,8 @@ constexpr std::size_t SMALL_PAGE = 4096;
 // evicts and reloads small tiles all the time (a cold benchmark: 5x slower through mmap)
 // then reuses freed memory instead of faulting in fresh zeroed pages for every tile.
 constexpr std::size_t MAP_DIRECT = HUGE_PAGE;
+// Smaller blocks from this size on are populated in one call (see the constructor).
+[[maybe_unused]] constexpr std::size_t POPULATE_FROM = std::size_t(256) << 10;
 } // namespace
 
 TileBuffer::TileBuffer(std::size_t pixels, std::size_t nodes, int channels)
@@ -66,6 +68,19 @@ TileBuffer::TileBuffer(std::size_t pixels, std::size_t nodes, int channels)
 #endif
     mWords = std::unique_ptr<std::uint32_t[], Free>(
         static_cast<std::uint32_t*>(::operator new(std::max<std::size_t>(mBytes, 4))), Free{0});
+#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
+    if (mBytes >= POPULATE_FROM) {
+        // malloc hands out blocks this large as fresh pages more often than not: fault them
+        // in with one call rather than one fault per 4 KiB as the loader writes them (for
+        // pages already in use this finds them present and does nothing).
+        const std::uintptr_t start = reinterpret_cast<std::uintptr_t>(mWords.get());
+        const std::uintptr_t first = (start + SMALL_PAGE - 1) / SMALL_PAGE * SMALL_PAGE;
+        const std::uintptr_t last = (start + mBytes) / SMALL_PAGE * SMALL_PAGE;
+        if (last > first) {
+            ::madvise(reinterpret_cast<void*>(first), last - first, MADV_POPULATE_WRITE); // advice only
+        }
+    }
+#endif
 }
 
 void TileBuffer::Free::operator()(std::uint32_t* p) const

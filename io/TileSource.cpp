@@ -417,6 +417,38 @@ void TileSource::readTable()
 
 namespace {
 
+// A per-thread byte buffer that only grows and is never zero-filled or copied when it does:
+// its bytes are always overwritten (by a read or a decompression) before they are read. A
+// std::vector would zero-fill and copy each growth, on fresh pages that are slow to touch
+// the first time (a few percent of an epsilon-0 render).
+class ScratchBytes
+{
+public:
+    /// At least @a size bytes, uninitialised; earlier contents are lost.
+    std::uint8_t* reserve(std::size_t size)
+    {
+        if (size > mCapacity) {
+            const std::size_t grown = std::max(size, mCapacity + mCapacity / 2);
+            mBytes.reset(); // before the new block: never both at once
+            mBytes.reset(new std::uint8_t[grown]);
+            mCapacity = grown;
+        }
+        return mBytes.get();
+    }
+    /// Frees the buffer if it has grown beyond @a limit bytes.
+    void releaseAbove(std::size_t limit)
+    {
+        if (mCapacity > limit) {
+            mBytes.reset();
+            mCapacity = 0;
+        }
+    }
+
+private:
+    std::unique_ptr<std::uint8_t[]> mBytes;
+    std::size_t mCapacity = 0;
+};
+
 // The checks of loadTile's fast pass, one node at a time, throwing at the first failure with
 // its byte offset: run only for a pixel the fast pass found bad.
 template <class Where>
@@ -485,35 +517,33 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY, std::
     //    tile would be zero-filled and page-faulted in on every load, which cost more than
     //    the decompression itself on the epsilon-0 example map. A caller that keeps the
     //    stored bytes gets them in its own buffer, of exactly their size.
-    static thread_local std::vector<std::uint8_t> storedScratch, rawScratch;
-    std::vector<std::uint8_t>& stored = storedOut ? *storedOut : storedScratch;
+    static thread_local ScratchBytes storedScratch, rawScratch;
+    std::uint8_t* storedBytes;
     if (storedOut) {
-        stored.resize(static_cast<std::size_t>(e.storedSize));
-    } else if (stored.size() < e.storedSize) {
-        stored.resize(static_cast<std::size_t>(e.storedSize));
+        storedOut->resize(static_cast<std::size_t>(e.storedSize));
+        storedBytes = storedOut->data();
+    } else {
+        storedBytes = storedScratch.reserve(static_cast<std::size_t>(e.storedSize));
     }
-    readAt(e.offset, stored.data(), static_cast<std::size_t>(e.storedSize), "a tile");
-    const std::uint32_t crc = crc32(stored.data(), static_cast<std::size_t>(e.storedSize));
+    readAt(e.offset, storedBytes, static_cast<std::size_t>(e.storedSize), "a tile");
+    const std::uint32_t crc = crc32(storedBytes, static_cast<std::size_t>(e.storedSize));
     if (crc != e.crc && !SKIP_CHECKSUMS) {
         DSM_THROW(FormatError, where() << ": checksum mismatch: the table holds 0x" << std::hex << e.crc
                                        << ", the tile's " << std::dec << e.storedSize << " bytes give 0x" << std::hex << crc
                                        << REBAKE);
     }
     // 2. Decompression into exactly the size the table promised.
-    const std::uint8_t* p = stored.data();
+    const std::uint8_t* p = storedBytes;
     std::uint64_t size = e.storedSize;
     if (e.compression != TileCompression::None) {
-        std::vector<std::uint8_t>& raw = rawScratch;
-        if (raw.size() < e.uncompressedSize) {
-            raw.resize(static_cast<std::size_t>(e.uncompressedSize));
-        }
-        if (!decompressBytes(e.compression, stored.data(), static_cast<std::size_t>(e.storedSize), raw.data(),
+        std::uint8_t* raw = rawScratch.reserve(static_cast<std::size_t>(e.uncompressedSize));
+        if (!decompressBytes(e.compression, storedBytes, static_cast<std::size_t>(e.storedSize), raw,
                              static_cast<std::size_t>(e.uncompressedSize))) {
             DSM_THROW(FormatError, where() << ": the " << toString(e.compression) << " stream of " << e.storedSize
                                            << " bytes does not decompress to the expected " << e.uncompressedSize
                                            << " bytes" << REBAKE);
         }
-        p = raw.data();
+        p = raw;
         size = e.uncompressedSize;
     }
     // Scratch beyond 64 MiB is given back after this tile rather than kept per thread.
@@ -521,11 +551,8 @@ std::shared_ptr<const DeepTile> TileSource::loadTile(int tileX, int tileY, std::
     {
         ~Trim()
         {
-            for (std::vector<std::uint8_t>* b : {&storedScratch, &rawScratch}) {
-                if (b->size() > (std::size_t(64) << 20)) {
-                    std::vector<std::uint8_t>().swap(*b);
-                }
-            }
+            storedScratch.releaseAbove(std::size_t(64) << 20);
+            rawScratch.releaseAbove(std::size_t(64) << 20);
         }
     } trim;
     // 3. Tile header.

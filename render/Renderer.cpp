@@ -239,7 +239,10 @@ Image render(const Scene& scene, const DeepShadowMap* map, const RenderSettings&
     image.height = scene.camera->height;
     image.rgb.assign(std::size_t(image.width) * image.height * 3, 0.0f);
 
-    std::atomic<int> nextRow{0};
+    // Rows in one band per thread: neighbouring rows need the same map tiles at once.
+    const int threads = threadsFor(settings.threads);
+    BandedClaims rows(image.height, threads);
+    std::atomic<int> nextWorker{0};
     std::mutex mutex;
     std::exception_ptr error;
     auto work = [&]() {
@@ -251,9 +254,10 @@ Image render(const Scene& scene, const DeepShadowMap* map, const RenderSettings&
             if (scene.volumes) {
                 w.marcher = scene.volumes->makeMarcher(settings.volumeStep);
             }
+            const int worker = nextWorker++;
             while (true) {
-                const int y = nextRow++;
-                if (y >= image.height) {
+                const int y = rows.claim(worker);
+                if (y < 0) {
                     break;
                 }
                 renderer.renderRow(y, w, &image.rgb[std::size_t(y) * image.width * 3]);
@@ -265,10 +269,10 @@ Image render(const Scene& scene, const DeepShadowMap* map, const RenderSettings&
             if (!error) {
                 error = std::current_exception();
             }
-            nextRow = image.height;
+            rows.cancel();
         }
     };
-    runOnThreads(threadsFor(settings.threads), work);
+    runOnThreads(threads, work);
     if (error) {
         std::rethrow_exception(error);
     }
