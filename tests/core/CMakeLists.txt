@@ -14,5 +14,6 @@ dsm_add_test_executable(dsm_core_tests
     TestSamplePattern.cpp
     TestPixelFilter.cpp
     TestInputFile.cpp
+    TestThreads.cpp
   LIBS dsm::core
   LABELS core)
