@@ -638,8 +638,15 @@ void parseObject(const Value& v, Scene& scene)
                     curves.shape = CurveShape::Flat;
                 } else if (shape == "round") {
                     curves.shape = CurveShape::Round;
+                } else if (shape == "normal_oriented") {
+                    if (curves.normals.empty()) {
+                        v.at("shape").fail("\"normal_oriented\" needs per-vertex normals, which '" + path +
+                                           "' does not give (Embree XML <normals> do)");
+                    }
+                    curves.shape = CurveShape::NormalOriented;
                 } else {
-                    v.at("shape").fail("unknown curve shape \"" + shape + "\"; expected \"flat\" or \"round\"");
+                    v.at("shape").fail("unknown curve shape \"" + shape +
+                                       "\"; expected \"flat\", \"round\" or \"normal_oriented\"");
                 }
             }
             extent.merge(curveExtent(scene.light, curves));

@@ -72,6 +72,22 @@ void transformCentresAndRadii(std::vector<float>& xyzr, const Matrix4& m)
     }
 }
 
+// x y z per element: by the inverse transpose of @a m's linear part (its scale is irrelevant
+// to a direction, and linear, so a normal's derivative goes the same way).
+void transformNormals(std::vector<float>& xyz, const Matrix4& m)
+{
+    if (xyz.empty()) {
+        return;
+    }
+    const Matrix4 inv = m.inverse();
+    for (std::size_t i = 0; i + 2 < xyz.size(); i += 3) {
+        const double x = xyz[i], y = xyz[i + 1], z = xyz[i + 2];
+        for (int r = 0; r < 3; ++r) {
+            xyz[i + std::size_t(r)] = static_cast<float>(inv.m[0][r] * x + inv.m[1][r] * y + inv.m[2][r] * z);
+        }
+    }
+}
+
 void checkTransform(const Matrix4& m, const std::string& label)
 {
     if (!m.isFinite()) {
@@ -105,6 +121,17 @@ const char* toString(CurveBasis basis)
     case CurveBasis::BSpline: return "B-spline";
     case CurveBasis::Bezier: return "Bezier";
     case CurveBasis::CatmullRom: return "Catmull-Rom";
+    case CurveBasis::Hermite: return "Hermite";
+    }
+    return "?";
+}
+
+const char* toString(CurveShape shape)
+{
+    switch (shape) {
+    case CurveShape::Flat: return "flat";
+    case CurveShape::Round: return "round";
+    case CurveShape::NormalOriented: return "normal-oriented";
     }
     return "?";
 }
@@ -166,6 +193,18 @@ void transformCurves(CurveSet& curves, const Matrix4& m)
     }
     checkTransform(m, curveLabel(curves));
     transformCentresAndRadii(curves.vertices, m);
+    // Tangents are derivatives of the centre (by the linear part) and of the radius (by the
+    // radii's scale); normals and their derivatives go by the inverse transpose.
+    const double s = radiusScale(m);
+    for (std::size_t i = 0; i + 3 < curves.tangents.size(); i += 4) {
+        const Vec3 t = m.transformVector({curves.tangents[i], curves.tangents[i + 1], curves.tangents[i + 2]});
+        curves.tangents[i] = static_cast<float>(t.x);
+        curves.tangents[i + 1] = static_cast<float>(t.y);
+        curves.tangents[i + 2] = static_cast<float>(t.z);
+        curves.tangents[i + 3] = static_cast<float>(curves.tangents[i + 3] * s);
+    }
+    transformNormals(curves.normals, m);
+    transformNormals(curves.normalDerivatives, m);
 }
 
 void validate(const TriangleMesh& mesh)
@@ -258,7 +297,34 @@ void validate(const CurveSet& curves)
                                         << "; strand indices must start at 0 and grow by 0 or 1 per segment");
         }
     }
-    // 5. Opacities.
+    // 5. What the shape and the basis need besides the control vertices.
+    auto checkPerVertex = [&](const std::vector<float>& a, std::size_t width, bool needed, const char* what,
+                              const char* needer) {
+        if (a.empty() && !needed) {
+            return;
+        }
+        if (a.size() != width * nv) {
+            DSM_THROW(SceneError, label << ": " << needer << " need " << width << " " << what
+                                        << " floats per control vertex (" << width * nv << "), got " << a.size());
+        }
+        for (std::size_t i = 0; i < a.size(); ++i) {
+            if (!std::isfinite(a[i])) {
+                DSM_THROW(SceneError, label << ": " << what << " of control vertex " << i / width << " has "
+                                            << a[i] << ", expected finite values");
+            }
+        }
+    };
+    const bool oriented = curves.shape == CurveShape::NormalOriented;
+    const bool hermite = curves.basis == CurveBasis::Hermite;
+    if (oriented && curves.basis == CurveBasis::Linear) {
+        DSM_THROW(SceneError, label << ": normal-oriented curves need a cubic basis (Bezier, B-spline, Catmull-Rom "
+                                       "or Hermite); Embree has no normal-oriented linear curves");
+    }
+    checkPerVertex(curves.normals, 3, oriented, "normal", "normal-oriented curves");
+    checkPerVertex(curves.tangents, 4, hermite, "tangent (x y z dr)", "Hermite curves");
+    checkPerVertex(curves.normalDerivatives, 3, oriented && hermite, "normal derivative",
+                   "normal-oriented Hermite curves");
+    // 6. Opacities.
     checkObjectOpacity(label, curves.opacity);
     checkOpacityArray(label, curves.strandOpacity, curves.strandCount(), "strand opacity", "strand");
     checkOpacityArray(label, curves.vertexOpacity, nv, "vertex opacity", "control vertex");
@@ -278,6 +344,25 @@ void bounds(const CurveSet& curves, Vec3& lo, Vec3& hi)
     // of its control vertices and its radius the same combination of their radii, so the
     // boxes around the control vertices, each grown by its radius, bound the swept curve.
     emptyBounds(lo, hi);
+    if (curves.basis == CurveBasis::Hermite) {
+        // A Hermite segment is the Bezier segment P0, P0 + T0 / 3, P1 - T1 / 3, P1 (radius
+        // and centre alike), whose control points bound it.
+        for (const std::uint32_t first : curves.segments) {
+            if (std::size_t(first) + 2 > curves.vertexCount() || curves.tangents.size() < 4 * (std::size_t(first) + 2)) {
+                continue; // validate() names it
+            }
+            const float* c = &curves.vertices[4 * std::size_t(first)];
+            const float* t = &curves.tangents[4 * std::size_t(first)];
+            for (int k = 0; k < 4; ++k) {
+                double p[4];
+                for (int a = 0; a < 4; ++a) {
+                    p[a] = k == 0 ? c[a] : k == 1 ? c[a] + t[a] / 3.0 : k == 2 ? c[4 + a] - t[4 + a] / 3.0 : c[4 + a];
+                }
+                grow(lo, hi, p[0], p[1], p[2], std::abs(p[3]));
+            }
+        }
+        return;
+    }
     if (curves.basis != CurveBasis::CatmullRom) {
         for (std::size_t i = 0; i + 3 < curves.vertices.size(); i += 4) {
             grow(lo, hi, curves.vertices[i], curves.vertices[i + 1], curves.vertices[i + 2],
@@ -318,15 +403,7 @@ void transformPoints(PointSet& points, const Matrix4& m)
     }
     checkTransform(m, "points '" + points.name + "'");
     transformCentresAndRadii(points.points, m);
-    // Normals by the inverse transpose (the linear part's; its scale is irrelevant).
-    const Matrix4 inv = m.inverse();
-    for (std::size_t i = 0; i + 2 < points.normals.size(); i += 3) {
-        const double x = points.normals[i], y = points.normals[i + 1], z = points.normals[i + 2];
-        for (int r = 0; r < 3; ++r) {
-            points.normals[i + std::size_t(r)] =
-                static_cast<float>(inv.m[0][r] * x + inv.m[1][r] * y + inv.m[2][r] * z);
-        }
-    }
+    transformNormals(points.normals, m);
 }
 
 void validate(const PointSet& points)

@@ -38,6 +38,9 @@ struct TriangleMesh
 enum class CurveShape {
     Flat,  ///< a ribbon always facing the ray: one hit per crossing (fast, for fine hair)
     Round, ///< a tube: Embree reports entry and exit, merged into one crossing
+    /// A ribbon turned by per-vertex normals (CurveSet::normals): grass blades, feathers,
+    /// flat strips; seen edge-on it covers nothing. One hit per crossing.
+    NormalOriented,
 };
 
 enum class CurveBasis {
@@ -45,15 +48,23 @@ enum class CurveBasis {
     BSpline,    ///< uniform cubic B-spline: each segment uses 4 consecutive control vertices
     Bezier,     ///< cubic Bezier: each segment its 4 control vertices, strands share the ends (3k + 1 vertices)
     CatmullRom, ///< Catmull-Rom spline: a segment runs between the middle two of its 4 vertices
+    /// Cubic Hermite: a segment runs between 2 consecutive control vertices, with the
+    /// derivatives CurveSet::tangents gives there (Embree's Hermite curves)
+    Hermite,
 };
 
-/// Control vertices a segment of @a basis reads: 2 (linear) or 4.
-inline unsigned curveSpan(CurveBasis basis) { return basis == CurveBasis::Linear ? 2u : 4u; }
+/// Control vertices a segment of @a basis reads: 2 (linear, Hermite) or 4.
+inline unsigned curveSpan(CurveBasis basis)
+{
+    return basis == CurveBasis::Linear || basis == CurveBasis::Hermite ? 2u : 4u;
+}
 /// How far a strand's next segment starts from the last: 3 for Bezier (segments share their
 /// end vertices), 1 for the others.
 inline unsigned curveStride(CurveBasis basis) { return basis == CurveBasis::Bezier ? 3u : 1u; }
-/// "linear", "B-spline", "Bezier", "Catmull-Rom".
+/// "linear", "B-spline", "Bezier", "Catmull-Rom", "Hermite".
 const char* toString(CurveBasis basis);
+/// "flat", "round", "normal-oriented".
+const char* toString(CurveShape shape);
 
 /// @brief Hair or fur: strands of control vertices with a radius each.
 ///
@@ -75,6 +86,14 @@ struct CurveSet
     /// Optional, one value per control vertex in [0, 1], multiplying the object's opacity
     /// (interpolated along each segment).
     std::vector<float> vertexOpacity;
+    /// NormalOriented: x y z per control vertex, the ribbon's normal, interpolated along a
+    /// segment in the curve's basis (Embree's normal buffer; need not be unit length).
+    std::vector<float> normals;
+    /// Hermite: x y z dr per control vertex, the derivative of the centre and of the radius
+    /// along a segment's parameter (Embree's tangent buffer).
+    std::vector<float> tangents;
+    /// NormalOriented Hermite: x y z per control vertex, the derivative of the normal.
+    std::vector<float> normalDerivatives;
 
     std::size_t vertexCount() const { return vertices.size() / 4; }
     std::size_t segmentCount() const { return segments.size(); }

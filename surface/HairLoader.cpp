@@ -132,7 +132,7 @@ public:
         // 3. Load the binary file once, as far as the largest range needs.
         std::uint64_t needed = 0;
         for (const CurveElement& c : mCurves) {
-            for (const char* child : {"positions", "indices"}) {
+            for (const char* child : {"positions", "indices", "normals", "tangents", "normal_derivatives"}) {
                 BinaryRange r;
                 if (binaryRange(c, child, r)) {
                     needed = std::max(needed, r.offset + r.count * stride(child));
@@ -289,7 +289,13 @@ public:
     }
 
 private:
-    static std::uint64_t stride(const std::string& child) { return child == "positions" ? 16 : 4; }
+    // Bytes per element of a data child in the binary file (normals are 3 floats there).
+    static std::uint64_t stride(const std::string& child)
+    {
+        return child == "positions" || child == "tangents"                ? 16
+               : child == "normals" || child == "normal_derivatives"     ? 12
+                                                                         : 4;
+    }
 
     std::string where(const tinyxml2::XMLElement* e) const
     {
@@ -387,6 +393,11 @@ private:
         }
         // Motion blur: one <positions> per time step. The first alone would be a still frame
         // the file did not ask for.
+        for (const char* animated : {"animated_positions", "positions2"}) {
+            if (c->FirstChildElement(animated)) {
+                DSM_THROW(SceneError, where(c) << ": <" << animated << "> (motion blur) is not supported yet");
+            }
+        }
         if (const tinyxml2::XMLElement* first = c->FirstChildElement("positions")) {
             if (first->NextSiblingElement("positions")) {
                 DSM_THROW(SceneError, where(c) << ": several <positions> (motion blur) are not supported yet");
@@ -460,16 +471,16 @@ private:
             const char* b = c->Attribute("basis");
             const std::string typeName = type ? type : "round";
             const std::string basisName = b ? b : "";
-            if (typeName == "round") {
+            // Embree's loader takes "ribbon" for flat and "surface" for round too.
+            if (typeName == "round" || typeName == "surface") {
                 shape = CurveShape::Round;
-            } else if (typeName == "flat") {
+            } else if (typeName == "flat" || typeName == "ribbon") {
                 shape = CurveShape::Flat;
             } else if (typeName == "normal_oriented") {
-                DSM_THROW(SceneError, where(c) << ": normal-oriented curves (ribbons turned by per-vertex normals) "
-                                                  "are not supported yet; make them round or flat");
+                shape = CurveShape::NormalOriented;
             } else {
                 DSM_THROW(SceneError, where(c) << ": curve type '" << typeName
-                                               << "' is not supported; expected round or flat");
+                                               << "' is not supported; expected round, flat or normal_oriented");
             }
             if (basisName == "linear") {
                 basis = CurveBasis::Linear;
@@ -480,17 +491,17 @@ private:
             } else if (basisName == "catmull_rom" || basisName == "catmullrom") {
                 basis = CurveBasis::CatmullRom;
             } else if (basisName == "hermite") {
-                DSM_THROW(SceneError, where(c) << ": Hermite curves (positions and tangents) are not supported yet; "
-                                                  "use Bezier, B-spline, Catmull-Rom or linear curves");
+                basis = CurveBasis::Hermite;
             } else {
                 DSM_THROW(SceneError, where(c) << ": curve basis '" << basisName
-                                               << "' is not supported; expected linear, bspline, bezier or catmull_rom");
+                                               << "' is not supported; expected linear, bspline, bezier, catmull_rom "
+                                                  "or hermite");
+            }
+            if (shape == CurveShape::NormalOriented && basis == CurveBasis::Linear) {
+                DSM_THROW(SceneError, where(c) << ": normal-oriented linear curves do not exist in Embree; use "
+                                                  "flat or round, or a cubic basis");
             }
             return true;
-        }
-        if (tag.find("Hermite") != std::string::npos) {
-            DSM_THROW(SceneError, where(c) << ": Hermite curves (positions and tangents) are not supported yet; use "
-                                              "Bezier, B-spline, Catmull-Rom or linear curves");
         }
         return false;
     }
@@ -702,6 +713,44 @@ private:
             }
         }
 
+        // What the shape and basis need per control vertex: normals, tangents (x y z dr), normal
+        // derivatives; other children are ignored, as Embree's loader does.
+        auto perVertex = [&](const char* child, unsigned width, std::vector<float>& into) {
+            const tinyxml2::XMLElement* d = c.element->FirstChildElement(child);
+            if (!d) {
+                DSM_THROW(SceneError, where(c.element) << ": " << toString(c.shape) << " " << toString(c.basis)
+                                                       << " curves need <" << child << ">");
+            }
+            BinaryRange range;
+            if (binaryRange(c, child, range)) {
+                const unsigned char* p = binaryData(d, range, 4u * width);
+                into.resize(std::size_t(range.count) * width);
+                for (std::size_t i = 0; i < into.size(); ++i) {
+                    into[i] = readF32(p + 4 * i);
+                }
+            } else {
+                const std::vector<double> v = numbers(d);
+                if (v.size() % width != 0) {
+                    DSM_THROW(SceneError, where(d) << ": " << v.size() << " numbers is not a multiple of " << width);
+                }
+                into.assign(v.begin(), v.end());
+            }
+            if (into.size() != std::size_t(width) * part.vertexCount()) {
+                DSM_THROW(SceneError, where(d) << ": " << into.size() / width << " entries for "
+                                               << part.vertexCount() << " control vertices; give one per vertex");
+            }
+        };
+        part.shape = c.shape;
+        if (c.shape == CurveShape::NormalOriented) {
+            perVertex("normals", 3, part.normals);
+        }
+        if (c.basis == CurveBasis::Hermite) {
+            perVertex("tangents", 4, part.tangents);
+            if (c.shape == CurveShape::NormalOriented) {
+                perVertex("normal_derivatives", 3, part.normalDerivatives);
+            }
+        }
+
         // 2. Segments: the first control vertex of each.
         if (binaryRange(c, "indices", r)) {
             const unsigned char* p = binaryData(idx, r, 4);
@@ -718,6 +767,9 @@ private:
             }
         }
 
+        // The per-vertex arrays beside the control vertices, with their floats per vertex.
+        const std::pair<std::vector<float>*, unsigned> directions[] = {
+            {&part.normals, 3u}, {&part.tangents, 4u}, {&part.normalDerivatives, 3u}};
         // 3. Like Embree, skip the segments with a non-finite control vertex (Embree's own
         // hair0.xml has them on purpose), and zero such vertices once no segment uses them.
         const unsigned span = curveSpan(c.basis);
@@ -729,6 +781,11 @@ private:
             for (unsigned i = 0; finite && i < span; ++i) {
                 for (int a = 0; a < 4; ++a) {
                     finite = finite && std::isfinite(part.vertices[4 * (first + i) + a]);
+                }
+                for (const auto& [array, width] : directions) {
+                    for (unsigned a = 0; a < width && !array->empty(); ++a) {
+                        finite = finite && std::isfinite((*array)[width * (first + i) + a]);
+                    }
                 }
             }
             if (!finite && first + span <= part.vertexCount()) {
@@ -744,6 +801,12 @@ private:
             for (int a = 0; a < 4 && !used[v]; ++a) {
                 float& x = part.vertices[4 * v + a];
                 x = std::isfinite(x) ? x : 0.0f;
+            }
+            for (const auto& [array, width] : directions) {
+                for (unsigned a = 0; a < width && !used[v] && !array->empty(); ++a) {
+                    float& x = (*array)[width * v + a];
+                    x = std::isfinite(x) ? x : 0.0f;
+                }
             }
         }
 
@@ -768,6 +831,10 @@ private:
             DSM_THROW(SceneError, "Embree XML '" << mPath << "' has more than 2^32 - 1 control vertices");
         }
         out.vertices.insert(out.vertices.end(), part.vertices.begin(), part.vertices.end());
+        out.normals.insert(out.normals.end(), part.normals.begin(), part.normals.end());
+        out.tangents.insert(out.tangents.end(), part.tangents.begin(), part.tangents.end());
+        out.normalDerivatives.insert(out.normalDerivatives.end(), part.normalDerivatives.begin(),
+                                     part.normalDerivatives.end());
         for (std::size_t k = 0; k < part.segments.size(); ++k) {
             out.segments.push_back(static_cast<std::uint32_t>(vertexBase + part.segments[k]));
             out.segmentStrand.push_back(static_cast<std::uint32_t>(strandBase + part.segmentStrand[k]));

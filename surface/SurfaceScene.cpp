@@ -740,20 +740,36 @@ void SurfaceScene::addCurves(CurveSet curves)
 
 void SurfaceScene::Impl::buildCurves(CurveSet& c, unsigned object)
 {
-    const bool flat = c.shape == CurveShape::Flat;
-    RTCGeometryType type = flat ? RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE : RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE;
+    // Embree's geometry type for each basis, by shape: flat, round, normal-oriented (none
+    // for linear curves: validate() refuses them).
+    struct Types
+    {
+        RTCGeometryType flat, round, oriented;
+    };
+    Types types{RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE, RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE,
+                RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE};
     switch (c.basis) {
     case CurveBasis::Linear: break;
     case CurveBasis::BSpline:
-        type = flat ? RTC_GEOMETRY_TYPE_FLAT_BSPLINE_CURVE : RTC_GEOMETRY_TYPE_ROUND_BSPLINE_CURVE;
+        types = {RTC_GEOMETRY_TYPE_FLAT_BSPLINE_CURVE, RTC_GEOMETRY_TYPE_ROUND_BSPLINE_CURVE,
+                 RTC_GEOMETRY_TYPE_NORMAL_ORIENTED_BSPLINE_CURVE};
         break;
     case CurveBasis::Bezier:
-        type = flat ? RTC_GEOMETRY_TYPE_FLAT_BEZIER_CURVE : RTC_GEOMETRY_TYPE_ROUND_BEZIER_CURVE;
+        types = {RTC_GEOMETRY_TYPE_FLAT_BEZIER_CURVE, RTC_GEOMETRY_TYPE_ROUND_BEZIER_CURVE,
+                 RTC_GEOMETRY_TYPE_NORMAL_ORIENTED_BEZIER_CURVE};
         break;
     case CurveBasis::CatmullRom:
-        type = flat ? RTC_GEOMETRY_TYPE_FLAT_CATMULL_ROM_CURVE : RTC_GEOMETRY_TYPE_ROUND_CATMULL_ROM_CURVE;
+        types = {RTC_GEOMETRY_TYPE_FLAT_CATMULL_ROM_CURVE, RTC_GEOMETRY_TYPE_ROUND_CATMULL_ROM_CURVE,
+                 RTC_GEOMETRY_TYPE_NORMAL_ORIENTED_CATMULL_ROM_CURVE};
+        break;
+    case CurveBasis::Hermite:
+        types = {RTC_GEOMETRY_TYPE_FLAT_HERMITE_CURVE, RTC_GEOMETRY_TYPE_ROUND_HERMITE_CURVE,
+                 RTC_GEOMETRY_TYPE_NORMAL_ORIENTED_HERMITE_CURVE};
         break;
     }
+    const RTCGeometryType type = c.shape == CurveShape::Flat    ? types.flat
+                                 : c.shape == CurveShape::Round ? types.round
+                                                                : types.oriented;
     toLocal(c.vertices);
     RTCGeometry geom = rtcNewGeometry(device, type);
     // Embree reads our vertex and index arrays in place (the deque keeps them alive and put):
@@ -764,6 +780,25 @@ void SurfaceScene::Impl::buildCurves(CurveSet& c, unsigned object)
                                4 * sizeof(float), c.vertexCount());
     rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, c.segments.data(), 0,
                                sizeof(std::uint32_t), c.segmentCount());
+    // The per-vertex directions are copied into Embree's own (padded) buffers: a float3
+    // array of ours would be read 4 bytes past its end.
+    auto copyBuffer = [&](RTCBufferType bufferType, RTCFormat format, const std::vector<float>& data, unsigned width) {
+        void* out = rtcSetNewGeometryBuffer(geom, bufferType, 0, format, width * sizeof(float), c.vertexCount());
+        if (!out) {
+            DSM_THROW(SceneError, "add curves '" << c.name << "': Embree could not allocate a buffer of "
+                                                 << c.vertexCount() << " vertices");
+        }
+        std::copy(data.begin(), data.end(), static_cast<float*>(out));
+    };
+    if (c.basis == CurveBasis::Hermite) {
+        copyBuffer(RTC_BUFFER_TYPE_TANGENT, RTC_FORMAT_FLOAT4, c.tangents, 4);
+    }
+    if (c.shape == CurveShape::NormalOriented) {
+        copyBuffer(RTC_BUFFER_TYPE_NORMAL, RTC_FORMAT_FLOAT3, c.normals, 3);
+        if (c.basis == CurveBasis::Hermite) {
+            copyBuffer(RTC_BUFFER_TYPE_NORMAL_DERIVATIVE, RTC_FORMAT_FLOAT3, c.normalDerivatives, 3);
+        }
+    }
 
     GeometryInfo info;
     info.object = object;

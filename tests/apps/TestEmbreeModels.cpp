@@ -24,7 +24,6 @@ TEST_CASE("realdata: Embree's models bake, or are refused for a documented reaso
     const std::vector<std::string> reasons = {
         "SubdivisionMesh elements are not supported yet", // subdiv*.xml, subdiv5.xml.gz, cylinder.xml
         "contains no",                                    // (then the loaders found nothing they read)
-        "normal-oriented curves", // oriented_*.xml, oriented_curves.xml.gz, curve_oriented.xml, curve_geometry.xml
         "<assign> without an id",                         // mblur_time_range_*.xml (motion blur)
         "(motion blur)",                                  // cornell_box_mblur.xml
         "<extern> is not supported",                      // cornell_box_instanced.xml (an OBJ by reference)
@@ -70,7 +69,12 @@ TEST_CASE("realdata: Embree's models bake, or are refused for a documented reaso
     for (const std::string& b : baked) {
         list += " " + b;
     }
-    INFO(baked.size() << " baked:" << list);
-    CHECK(baked.size() >= 17); // 10 when the issue was filed
+    std::string refusedList;
+    for (const std::string& r : refused) {
+        refusedList += " " + r;
+    }
+    INFO(baked.size() << " baked:" << list << "; refused:" << refusedList);
+    CHECK(baked.size() >= 24); // 10 when the issue was filed, 17 before normal-oriented and Hermite curves
+    WARN(baked.size() << " of " << baked.size() + refused.size() << " bake; refused:" << refusedList);
     CHECK(baked.size() + refused.size() == 47);
 }

@@ -157,6 +157,94 @@ TEST_CASE("Bake: a hair strand of known width across a pixel gives its coverage,
     }
 }
 
+TEST_CASE("Bake: a normal-oriented ribbon covers its width times the cosine of its turn; Hermite strands their "
+          "width",
+          "[bake][curves]")
+{
+    // The strand of the test above (radius 0.1, opacity 0.5, along z through a 1-unit pixel),
+    // as a ribbon whose normal n = (sin a, cos a, 0) is turned by a from the light's axis (-y):
+    // seen from the light it is 0.2 cos a wide, so V = 1 - 0.1 cos a. At 90 degrees it is edge-on.
+    struct Strand
+    {
+        CurveBasis basis;
+        std::vector<float> zs, tangents; // tangents: Hermite's dz per vertex
+    };
+    std::vector<Strand> strands;
+    for (const auto& [basis, zs] : straightStrandsInEveryBasis()) {
+        if (basis != CurveBasis::Linear) { // Embree has no normal-oriented linear curves
+            strands.push_back({basis, zs, {}});
+        }
+    }
+    strands.push_back({CurveBasis::Hermite, {-2, 2}, {4, 4}}); // the straight line, at constant speed
+    auto makeStrand = [](const Strand& s, CurveShape shape, const Vec3& normal) {
+        CurveSet hair;
+        hair.name = "ribbon";
+        hair.shape = shape;
+        hair.basis = s.basis;
+        std::vector<float> strand;
+        for (std::size_t k = 0; k < s.zs.size(); ++k) {
+            strand.insert(strand.end(), {0.1f, 3, s.zs[k], 0.1f});
+            if (shape == CurveShape::NormalOriented) {
+                hair.normals.insert(hair.normals.end(),
+                                    {float(normal.x), float(normal.y), float(normal.z)});
+                if (s.basis == CurveBasis::Hermite) {
+                    hair.normalDerivatives.insert(hair.normalDerivatives.end(), {0, 0, 0});
+                }
+            }
+            if (s.basis == CurveBasis::Hermite) {
+                hair.tangents.insert(hair.tangents.end(), {0, 0, s.tangents[k], 0});
+            }
+        }
+        hair.addStrand(strand);
+        hair.opacity = Rgb{0.5f, 0.5f, 0.5f};
+        return hair;
+    };
+    auto coverage = [](CurveSet hair, const Matrix4& transform = Matrix4::identity()) {
+        transformCurves(hair, transform);
+        SurfaceScene surfaces;
+        surfaces.addCurves(hair);
+        surfaces.commit();
+        BakeScene scene;
+        scene.light = lightAbove(1, 1);
+        scene.surfaces = &surfaces;
+        BakeSettings settings = exactSettings(1, 1);
+        settings.samples = 32;
+        bake(scene, settings, tmpPath("ribbon.dtex"));
+        const DeepShadowMap map(tmpPath("ribbon.dtex"));
+        return double(map.pixelVisibility(0, 0, 7.5));
+    };
+    const double pi = 3.14159265358979;
+    for (const Strand& s : strands) {
+        for (const double degrees : {0.0, 60.0, 90.0}) {
+            INFO(toString(s.basis) << " ribbon turned " << degrees << " degrees");
+            const double a = degrees * pi / 180;
+            const double expected = 1.0 - 0.1 * std::cos(a);
+            CHECK(coverage(makeStrand(s, CurveShape::NormalOriented, {std::sin(a), std::cos(a), 0})) ==
+                  Approx(expected).margin(0.006));
+        }
+        if (s.basis == CurveBasis::Hermite) {
+            for (CurveShape shape : {CurveShape::Flat, CurveShape::Round}) {
+                INFO("Hermite, " << toString(shape));
+                CHECK(coverage(makeStrand(s, shape, {})) == Approx(0.9).margin(0.012));
+            }
+        }
+    }
+    // A transform turns the normals with the strand: facing the light, then rotated 30 degrees
+    // about the strand's axis (through the pixel's centre), 0.2 cos 30 wide.
+    const Matrix4 turn = Matrix4::translate({0.1, 3, 0}) * Matrix4::rotate(30, {0, 0, 1}) *
+                         Matrix4::translate({-0.1, -3, 0});
+    CHECK(coverage(makeStrand(strands.back(), CurveShape::NormalOriented, {0, 1, 0}), turn) ==
+          Approx(1.0 - 0.1 * std::cos(pi / 6)).margin(0.006));
+    // What the shape and basis need, refused without it.
+    CurveSet noNormals = makeStrand(strands.front(), CurveShape::Flat, {});
+    noNormals.shape = CurveShape::NormalOriented;
+    SurfaceScene surfaces;
+    CHECK_THROWS_WITH(surfaces.addCurves(noNormals), Catch::Contains("normal-oriented curves need 3 normal floats"));
+    CurveSet noTangents = makeStrand(strands.back(), CurveShape::Flat, {});
+    noTangents.tangents.clear();
+    CHECK_THROWS_WITH(surfaces.addCurves(noTangents), Catch::Contains("Hermite curves need 4 tangent"));
+}
+
 TEST_CASE("Bake: 1, 2 and 4 threads give byte-identical files", "[bake][determinism]")
 {
     const SphereAndHairScene sphereAndHair;

@@ -468,6 +468,29 @@ TEST_CASE("loadEmbreeXmlCurves: binary data beside the XML, plain or gzipped", "
         CHECK(t.vertices[4 * 8 + 1] == Approx(10.0));
         CHECK(t.vertices[4 * 8 + 3] == Approx(0.15));
     }
+    SECTION("a normal-oriented Hermite ribbon's tangents (4 floats), normals and their derivatives (3 floats) in "
+            "the binary file")
+    {
+        Bytes b;
+        b.u32(0);                                                  // index, at 0
+        b.f32(0).f32(0).f32(0).f32(0.1f).f32(0).f32(0).f32(1).f32(0.2f); // positions, at 4
+        b.f32(0).f32(0).f32(1).f32(0.5f).f32(1).f32(0).f32(1).f32(0);   // tangents, at 36
+        b.f32(1).f32(0).f32(0).f32(0).f32(1).f32(0);                    // normals, at 68
+        b.f32(0).f32(1).f32(0).f32(-1).f32(0).f32(0);                   // normal derivatives, at 92
+        const std::string xml = files.add("ribbon.xml");
+        writeFile(xml, "<scene><Curves type=\"normal_oriented\" basis=\"hermite\"><indices ofs=\"0\" size=\"1\"/>"
+                       "<positions ofs=\"4\" size=\"2\"/><tangents ofs=\"36\" size=\"2\"/><normals ofs=\"68\" "
+                       "size=\"2\"/><normal_derivatives ofs=\"92\" size=\"2\"/></Curves></scene>");
+        writeFile(files.add("ribbon.bin"), b.s);
+        const CurveSet c = loadEmbreeXmlCurves(xml);
+        CHECK(c.vertices == std::vector<float>{0, 0, 0, 0.1f, 0, 0, 1, 0.2f});
+        CHECK(c.tangents == std::vector<float>{0, 0, 1, 0.5f, 1, 0, 1, 0});
+        CHECK(c.normals == std::vector<float>{1, 0, 0, 0, 1, 0});
+        CHECK(c.normalDerivatives == std::vector<float>{0, 1, 0, -1, 0, 0});
+        // The last array one byte short of the file: refused with the sizes.
+        writeFile(files.add("ribbon.bin"), b.s.substr(0, b.s.size() - 1));
+        CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "holds only 115 bytes"));
+    }
     SECTION("a binary file too short for the XML's ranges")
     {
         const std::string xml = files.add("fur4.xml");
@@ -668,9 +691,35 @@ TEST_CASE("loadEmbreeXmlCurves: inline data, transforms, refs and curve kinds", 
     CHECK(kind("FlatCatmullRomCurves", "FlatCatmullRomCurves").basis == CurveBasis::CatmullRom);
     CHECK(kind("Curves type=\"flat\" basis=\"bezier\"", "Curves").basis == CurveBasis::Bezier);
     CHECK(kind("Curves basis=\"catmull_rom\"", "Curves").basis == CurveBasis::CatmullRom);
+    CHECK(kind("Curves type=\"ribbon\" basis=\"bezier\"", "Curves").shape == CurveShape::Flat);
+    CHECK(kind("Curves type=\"surface\" basis=\"bezier\"", "Curves").shape == CurveShape::Round);
+    // A normal-oriented curve needs its normals, a Hermite one its tangents, and a
+    // normal-oriented Hermite one its normals' derivatives too: one per control vertex.
     CHECK(throwsWith<SceneError>([&] { kind("Curves type=\"normal_oriented\" basis=\"bspline\"", "Curves"); },
-                                 "normal-oriented curves"));
-    CHECK(throwsWith<SceneError>([&] { kind("Curves basis=\"hermite\"", "Curves"); }, "Hermite curves"));
+                                 "normal-oriented B-spline curves need <normals>"));
+    CHECK(throwsWith<SceneError>([&] { kind("Curves basis=\"hermite\"", "Curves"); },
+                                 "round Hermite curves need <tangents>"));
+    CHECK(throwsWith<SceneError>([&] { kind("Curves type=\"normal_oriented\" basis=\"linear\"", "Curves"); },
+                                 "normal-oriented linear curves do not exist in Embree"));
+    writeFile(xml, "<scene><Curves type=\"normal_oriented\" basis=\"bspline\"><positions>0 0 0 1 0 1 0 1 0 2 0 1 0 3 0 "
+                   "1</positions><normals>1 0 0 1 0 0 1 0 0</normals><indices>0</indices></Curves></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "3 entries for 4 control vertices"));
+    // Inline: a twisted Hermite ribbon, placed by a Transform whose rotation turns the
+    // tangents and normals (about z by 90 degrees: x goes to y) and whose scale of 2 doubles
+    // the radius and its derivative.
+    writeFile(xml, "<scene><Transform><AffineSpace>0 -2 0 0 2 0 0 0 0 0 2 0</AffineSpace>"
+                   "<Curves type=\"normal_oriented\" basis=\"hermite\"><positions>0 0 0 0.1 0 0 1 0.2</positions>"
+                   "<tangents>0 0 1 0.1 1 0 1 0</tangents><normals>1 0 0 0 1 0</normals>"
+                   "<normal_derivatives>0 1 0 -1 0 0</normal_derivatives><indices>0</indices></Curves></Transform></scene>");
+    const CurveSet hermite = loadEmbreeXmlCurves(xml);
+    CHECK(hermite.shape == CurveShape::NormalOriented);
+    CHECK(hermite.basis == CurveBasis::Hermite);
+    CHECK(hermite.segments == std::vector<std::uint32_t>{0});
+    CHECK(hermite.vertices == std::vector<float>{0, 0, 0, 0.2f, 0, 0, 2, 0.4f});
+    CHECK(hermite.tangents == std::vector<float>{0, 0, 2, 0.2f, 0, 2, 2, 0});
+    // Normals by the inverse transpose, up to scale: (1, 0, 0) -> (0, 0.5, 0).
+    CHECK(hermite.normals == std::vector<float>{0, 0.5f, 0, -0.5f, 0, 0});
+    CHECK(hermite.normalDerivatives == std::vector<float>{-0.5f, 0, 0, 0, -0.5f, 0});
     CHECK(throwsWith<SceneError>([&] { kind("Curves basis=\"nurbs\"", "Curves"); }, "'nurbs' is not supported"));
 
     // Bezier strands continue 3 vertices on: indices 0 3 are one strand, 7 another.
