@@ -202,6 +202,28 @@ TEST_CASE("bounds are empty for no vertices and include curve radii", "[surface]
     bounds(c, lo, hi);
     CHECK(lo == Vec3(-0.5, -0.5, -0.5));
     CHECK(hi == Vec3(2.25, 0.5, 0.5));
+
+    // A Hermite segment bulges past its two control vertices: from (0,0,0) to (1,0,0) with
+    // tangents (0, 6, 0) and (0, -6, 0) it reaches y = 6 (t - t^2) = 1.5 at t = 0.5. Every
+    // point of it, sampled from the Hermite basis functions, lies inside the bounds.
+    CurveSet h;
+    h.basis = CurveBasis::Hermite;
+    h.vertices = {0, 0, 0, 0.1f, 1, 0, 0, 0.1f};
+    h.tangents = {0, 6, 0, 0, 0, -6, 0, 0};
+    h.segments = {0};
+    h.segmentStrand = {0};
+    validate(h);
+    bounds(h, lo, hi);
+    for (int k = 0; k <= 100; ++k) {
+        const double t = k / 100.0;
+        const double h10 = t * t * t - 2 * t * t + t, h11 = t * t * t - t * t, h01 = -2 * t * t * t + 3 * t * t;
+        const double x = h01, y = 6 * h10 - 6 * h11;
+        CHECK(x - 0.1 >= lo.x - 1e-9);
+        CHECK(x + 0.1 <= hi.x + 1e-9);
+        CHECK(y + 0.1 <= hi.y + 1e-9);
+        CHECK(y - 0.1 >= lo.y - 1e-9);
+    }
+    CHECK(hi.y >= 1.6 - 1e-6);
 }
 
 TEST_CASE("makeQuad: basis, extents and winding", "[surface][shapes]")
