@@ -301,6 +301,7 @@ public:
             mCompression.quantizationError = HALF_ROUNDING_IN_UNIT_INTERVAL;
         }
         mSurfaceChannels = scene.surfaces ? scene.surfaces->channels() : 1;
+        mMoving = scene.surfaces && scene.surfaces->moving();
         mChannels = std::max(mSurfaceChannels, scene.volumes ? scene.volumes->channels() : 1);
         // Samples of pixels this far outside a bucket still reach its pixels through the filter.
         mMargin = BucketFilter::margin(settings.filter);
@@ -661,6 +662,9 @@ private:
                 double& v = offsets[2 * (first + k) + 1];
                 pattern.offset(px, py, first + k, u, v);
                 w.rays[k] = lightRay(px + u, py + v);
+                if (mMoving) {
+                    w.rays[k].time = static_cast<float>(pattern.time(px, py, first + k));
+                }
             }
             // Without volumes the surface functions go straight into the samples' slots,
             // reusing their memory from the previous bucket.
@@ -706,6 +710,7 @@ private:
     SamplePattern mPattern;
     SamplePattern mCoarse; // adaptive sampling's first pass
     bool mAdaptive;
+    bool mMoving = false; // some surface moves: each sample gets its time in the shutter
     double mRefineThreshold;
     double mShift = 0.0, mShiftSlope = 0.0; // adaptive sampling's depth tolerance: mShift + mShiftSlope z
     int mSurfaceChannels = 1, mChannels = 1;
@@ -951,6 +956,12 @@ BakeSummary bakeImage(const BakeScene& scene, const BakeSettings& requested, con
     // whose footprint a surface's own step is spread over (the self-shadowing bias grows with
     // it), and the lookup filter recommended (bilinear).
     ws.metadata.emplace_back("filter", settings.filter.name());
+    if (settings.shutterClose > settings.shutterOpen) {
+        std::ostringstream shutter;
+        shutter.precision(17);
+        shutter << settings.shutterOpen << " " << settings.shutterClose;
+        ws.metadata.emplace_back("shutter", shutter.str());
+    }
     ws.metadata.emplace_back("lookup_filter", PixelFilter(FilterType::Triangle, 2.0).name());
     ws.metadata.emplace_back("light", baker.light().toString());
     if (!settings.region.empty()) {

@@ -53,6 +53,11 @@ struct BakeSettings
     /// within [0.0005, 0.05].
     double autoVolumeStepError = 0;
     float cutoff = 0.0f;           ///< stop a ray once its transmittance is <= this
+    /// @brief The shutter (`"shutter": [open, close]`), when close > open: moving surfaces
+    /// (their Motion) are traced at a time per sample, stratified over the pixel's samples,
+    /// and the map records it (metadata "shutter"). Times are only labels here: a motion's
+    /// placements span the shutter whatever its values.
+    double shutterOpen = 0.0, shutterClose = 0.0;
     int tileSize = 32;             ///< DTEX tile and bucket size, pixels
     int threads = 0;               ///< 0: all hardware threads
     SurfaceTraceSettings trace;

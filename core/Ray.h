@@ -27,6 +27,9 @@ struct Ray
     double tMax = std::numeric_limits<double>::infinity();
     double depthScale = 1.0;
     double depthOffset = 0.0;
+    /// When in the shutter the ray is traced, in [0, 1] (0: open, 1: close): moving surfaces
+    /// (motion blur) are where they are at that time; others ignore it.
+    float time = 0.0f;
 
     Vec3 at(double t) const { return origin + direction * t; }
     double depth(double t) const { return depthOffset + t * depthScale; }

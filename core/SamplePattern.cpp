@@ -40,4 +40,33 @@ void SamplePattern::offset(int i, int j, int s, double& u, double& v) const
     v = (sy + jv) / mN;
 }
 
+double SamplePattern::time(int i, int j, int s) const
+{
+    const std::uint32_t n = static_cast<std::uint32_t>(mN * mN);
+    const std::uint32_t h = hash32(0x85ebca6bu ^ mSeed ^
+                                   hash32(static_cast<std::uint32_t>(i) ^ hash32(static_cast<std::uint32_t>(j) ^ 0x27d4eb2fu)));
+    // The permutation s -> (a s + b) mod n with a coprime to n: a bijection of [0, n).
+    std::uint32_t a = 1 + h % n;
+    auto gcd = [](std::uint32_t x, std::uint32_t y) {
+        while (y != 0) {
+            const std::uint32_t t = x % y;
+            x = y;
+            y = t;
+        }
+        return x;
+    };
+    while (gcd(a, n) != 1) {
+        ++a;
+    }
+    const std::uint32_t b = hash32(h) % n;
+    const std::uint32_t stratum =
+        static_cast<std::uint32_t>((std::uint64_t(a) * static_cast<std::uint32_t>(s) + b) % n);
+    double jitter = 0.5;
+    if (mJitter) {
+        const std::uint32_t hs = hash32(h ^ hash32(static_cast<std::uint32_t>(s) + 0x165667b1u));
+        jitter = ((hs >> 8) + 0.5) * (1.0 / 16777216.0);
+    }
+    return (stratum + jitter) / n;
+}
+
 } // namespace dsm

@@ -21,6 +21,11 @@ public:
 
     /// Offset in [0, 1)^2 within pixel (i, j) of sample s in [0, n*n): s = sy * n + sx.
     void offset(int i, int j, int s, double& u, double& v) const;
+    /// @brief Time in [0, 1) of sample s of pixel (i, j), for motion blur: the pixel's n*n
+    /// samples take one stratum of [0, 1) each (jittered within it unless the pattern is
+    /// not), assigned by a permutation of the pixel's own, so that time is not correlated with
+    /// the sample's position (a sweep along y would otherwise meet the rows in order).
+    double time(int i, int j, int s) const;
 
 private:
     int mN;

@@ -93,6 +93,8 @@ public:
     /// @brief World-space bounds of all surfaces; empty (lo > hi) if none. A ray started
     /// anywhere outside them (the bake starts rays where they enter them) sees every hit.
     virtual void bounds(Vec3& lo, Vec3& hi) const = 0;
+    /// True if some surface moves over the shutter (motion blur): rays then carry a time.
+    virtual bool moving() const { return false; }
 };
 
 } // namespace dsm

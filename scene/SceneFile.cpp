@@ -303,7 +303,16 @@ void parseMap(const Value& v, Scene& scene)
 {
     BakeSettings& s = scene.settings;
     v.onlyKeys({"resolution", "samples", "filter", "epsilon", "volume_step", "tile_size", "cutoff", "seed",
-                "jitter", "encoding", "compression", "compression_level", "interpretation", "max_hits", "max_error", "mipmap"});
+                "jitter", "encoding", "compression", "compression_level", "interpretation", "max_hits", "max_error", "mipmap",
+                "shutter"});
+    if (v.has("shutter")) {
+        const std::vector<double> shutter = v.at("shutter").numbers(2);
+        if (!std::isfinite(shutter[0]) || !std::isfinite(shutter[1]) || !(shutter[1] > shutter[0])) {
+            v.at("shutter").fail("expected [open, close] with close > open (times, e.g. frames: [-0.25, 0.25])");
+        }
+        s.shutterOpen = shutter[0];
+        s.shutterClose = shutter[1];
+    }
     scene.explicitKnobs.samples = v.has("samples");
     scene.explicitKnobs.volumeStep = v.has("volume_step");
     scene.explicitKnobs.epsilon = v.has("epsilon");
@@ -537,6 +546,12 @@ std::string objectLabel(const Value& v, const std::string& type)
 LightExtent meshExtent(const LightDesc& light, const TriangleMesh& mesh)
 {
     LightExtent e(light);
+    if (!mesh.motion.empty()) { // every placement over the shutter
+        for (std::size_t k = 0; k < mesh.motion.size(); ++k) {
+            e.merge(meshExtent(light, placedAt(mesh, k)));
+        }
+        return e;
+    }
     for (std::size_t i = 0; i + 2 < mesh.positions.size(); i += 3) {
         e.add(Vec3(mesh.positions[i], mesh.positions[i + 1], mesh.positions[i + 2]));
     }
@@ -547,6 +562,12 @@ LightExtent meshExtent(const LightDesc& light, const TriangleMesh& mesh)
 LightExtent curveExtent(const LightDesc& light, const CurveSet& curves)
 {
     LightExtent e(light);
+    if (!curves.motion.empty()) {
+        for (std::size_t k = 0; k < curves.motion.size(); ++k) {
+            e.merge(curveExtent(light, placedAt(curves, k)));
+        }
+        return e;
+    }
     for (std::size_t i = 0; i + 3 < curves.vertices.size(); i += 4) {
         e.add(Vec3(curves.vertices[i], curves.vertices[i + 1], curves.vertices[i + 2]), curves.vertices[i + 3]);
     }
@@ -565,6 +586,21 @@ LightExtent volumeExtent(const LightDesc& light, const VolumeScene& volumes, std
     return e;
 }
 
+LightExtent pointExtent(const LightDesc& light, const PointSet& points)
+{
+    LightExtent e(light);
+    if (!points.motion.empty()) {
+        for (std::size_t k = 0; k < points.motion.size(); ++k) {
+            e.merge(pointExtent(light, placedAt(points, k)));
+        }
+        return e;
+    }
+    for (std::size_t i = 0; i + 3 < points.points.size(); i += 4) {
+        e.add(Vec3(points.points[i], points.points[i + 1], points.points[i + 2]), points.points[i + 3]);
+    }
+    return e;
+}
+
 void parseObject(const Value& v, Scene& scene)
 {
     v.requireObject();
@@ -574,6 +610,30 @@ void parseObject(const Value& v, Scene& scene)
         scene.objectExtents.push_back({label, std::move(extent), type == "quad"});
     };
     const Matrix4 transform = v.has("transform") ? parseTransform(v.at("transform")) : Matrix4();
+    // Motion blur: placements at evenly spaced times over the map's shutter, instead of one
+    // transform (surfaces only: the march of a volume does not move).
+    Motion motion;
+    if (v.has("motion")) {
+        const Value m = v.at("motion");
+        if (type == "box_volume" || type == "vdb") {
+            m.fail("volumes are not motion-blurred (docs/SCENE.md); give a \"transform\"");
+        }
+        if (v.has("transform")) {
+            m.fail("\"motion\" replaces \"transform\": give one of the two");
+        }
+        if (!(scene.settings.shutterClose > scene.settings.shutterOpen)) {
+            m.fail("\"motion\" needs the map's \"shutter\": [open, close], the times its first and last "
+                   "placements are at");
+        }
+        if (!m.raw().is_array() || m.raw().size() < 2 || m.raw().size() > MAX_MOTION_STEPS) {
+            m.fail("expected an array of 2 to " + std::to_string(MAX_MOTION_STEPS) +
+                   " transforms (the placements at the shutter's open, evenly spaced times, and its close), got " +
+                   describe(m.raw()));
+        }
+        for (std::size_t k = 0; k < m.raw().size(); ++k) {
+            motion.push_back(parseTransform(m.at(k)));
+        }
+    }
     auto opacity = [&]() {
         return v.has("opacity") ? v.at("opacity").rgb(0.0, 1.0, "in [0, 1]") : Rgb{1.0f, 1.0f, 1.0f};
     };
@@ -590,7 +650,7 @@ void parseObject(const Value& v, Scene& scene)
         return *scene.volumes;
     };
     if (type == "quad") {
-        v.onlyKeys({"type", "center", "normal", "size", "opacity", "transform", "name"});
+        v.onlyKeys({"type", "center", "normal", "size", "opacity", "transform", "motion", "name"});
         const auto size = v.at("size").numbers(2);
         TriangleMesh mesh = loading(v, [&] {
             return makeQuad(v.at("center").vec3(), v.has("normal") ? v.at("normal").vec3() : Vec3(0, 1, 0),
@@ -598,40 +658,45 @@ void parseObject(const Value& v, Scene& scene)
         });
         mesh.name = v.path();
         transformMesh(mesh, transform);
+        mesh.motion = motion;
         placed(meshExtent(scene.light, mesh));
         loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
     } else if (type == "sphere") {
-        v.onlyKeys({"type", "center", "radius", "opacity", "transform", "name"});
+        v.onlyKeys({"type", "center", "radius", "opacity", "transform", "motion", "name"});
         TriangleMesh mesh = loading(v, [&] {
             return makeSphere(v.at("center").vec3(), v.at("radius").number(1e-12, INFINITY, "> 0"), 4, opacity());
         });
         mesh.name = v.path();
         transformMesh(mesh, transform);
+        mesh.motion = motion;
         placed(meshExtent(scene.light, mesh));
         loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
     } else if (type == "box") {
-        v.onlyKeys({"type", "min", "max", "opacity", "transform", "name"});
+        v.onlyKeys({"type", "min", "max", "opacity", "transform", "motion", "name"});
         TriangleMesh mesh = loading(v, [&] { return makeBox(v.at("min").vec3(), v.at("max").vec3(), opacity()); });
         mesh.name = v.path();
         transformMesh(mesh, transform);
+        mesh.motion = motion;
         placed(meshExtent(scene.light, mesh));
         loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
     } else if (type == "mesh") {
-        v.onlyKeys({"type", "file", "opacity", "transform", "name"});
+        v.onlyKeys({"type", "file", "opacity", "transform", "motion", "name"});
         const std::string path = resolve(v.at("file"), scene);
         TriangleMesh mesh = loading(v, [&] { return loadMesh(path, transform); });
         const Rgb o = opacity();
         mesh.opacity = o;
+        mesh.motion = motion;
         placed(meshExtent(scene.light, mesh));
         loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
     } else if (type == "curves") {
-        v.onlyKeys({"type", "file", "opacity", "transform", "shape", "name"});
+        v.onlyKeys({"type", "file", "opacity", "transform", "motion", "shape", "name"});
         const std::string path = resolve(v.at("file"), scene);
         // A file may hold several kinds of curves (Bezier and B-spline hair): one set each.
         std::vector<CurveSet> sets = loading(v, [&] { return loadCurveSets(path, transform); });
         LightExtent extent(scene.light);
         for (CurveSet& curves : sets) {
             curves.opacity = opacity();
+            curves.motion = motion;
             if (v.has("shape")) {
                 const std::string shape = v.at("shape").string();
                 if (shape == "flat") {
@@ -659,7 +724,7 @@ void parseObject(const Value& v, Scene& scene)
         // Particles: a PLY vertex list's or an Embree XML file's Points, or a random cloud in
         // a box; "radius" multiplies each point's own (a file's) or is every point's (a cloud's),
         // and "opacity" multiplies each point's own.
-        v.onlyKeys({"type", "file", "random", "radius", "opacity", "shape", "transform", "name"});
+        v.onlyKeys({"type", "file", "random", "radius", "opacity", "shape", "transform", "motion", "name"});
         if (v.has("file") == v.has("random")) {
             v.fail("a points object takes a \"file\" (PLY or Embree XML) or a \"random\" cloud, one of the two");
         }
@@ -698,16 +763,15 @@ void parseObject(const Value& v, Scene& scene)
                     v.at("shape").fail("unknown point shape \"" + shape + "\"; expected \"sphere\" or \"disc\"");
                 }
             }
-            for (std::size_t i = 0; i + 3 < p.points.size(); i += 4) {
-                extent.add(Vec3(p.points[i], p.points[i + 1], p.points[i + 2]), p.points[i + 3]);
-            }
+            p.motion = motion;
+            extent.merge(pointExtent(scene.light, p));
         }
         placed(extent);
         for (PointSet& p : sets) {
             loading(v, [&] { surfaces().addPoints(std::move(p)); });
         }
     } else if (type == "box_volume") {
-        v.onlyKeys({"type", "min", "max", "density", "transform", "name"});
+        v.onlyKeys({"type", "min", "max", "density", "transform", "motion", "name"});
         BoxVolumeDesc box;
         box.min = v.at("min").vec3();
         box.max = v.at("max").vec3();
@@ -716,7 +780,7 @@ void parseObject(const Value& v, Scene& scene)
         loading(v, [&] { volumes().addBox(box); });
         placed(volumeExtent(scene.light, *scene.volumes, scene.volumes->size() - 1));
     } else if (type == "vdb") {
-        v.onlyKeys({"type", "file", "grid", "density_scale", "color", "shadow_tint", "level_set", "transform", "name"});
+        v.onlyKeys({"type", "file", "grid", "density_scale", "color", "shadow_tint", "level_set", "transform", "motion", "name"});
         VdbVolumeDesc d;
         d.file = resolve(v.at("file"), scene);
         // What OpenVDB may allocate reading it: far beyond what a file of its size holds,

@@ -108,6 +108,39 @@ void grow(Vec3& lo, Vec3& hi, double x, double y, double z, double r)
     hi = Vec3(std::max(hi.x, x + r), std::max(hi.y, y + r), std::max(hi.z, z + r));
 }
 
+void checkMotion(const Motion& motion, const std::string& label)
+{
+    if (motion.empty()) {
+        return;
+    }
+    if (motion.size() < 2 || motion.size() > MAX_MOTION_STEPS) {
+        DSM_THROW(SceneError, label << ": motion has " << motion.size() << " placements; expected 2 to "
+                                    << MAX_MOTION_STEPS << " (the shutter's open, its close, and evenly spaced "
+                                                           "times between)");
+    }
+    for (std::size_t k = 0; k < motion.size(); ++k) {
+        if (!motion[k].isFinite()) {
+            DSM_THROW(SceneError, label << ": motion placement " << k << " " << motion[k] << " has a non-finite entry");
+        }
+    }
+}
+
+// Bounds of a moving object: the union of its bounds at every placement.
+template <class Geometry> bool motionBounds(const Geometry& g, Vec3& lo, Vec3& hi)
+{
+    if (g.motion.empty()) {
+        return false;
+    }
+    emptyBounds(lo, hi);
+    for (std::size_t k = 0; k < g.motion.size(); ++k) {
+        Vec3 a, b;
+        bounds(placedAt(g, k), a, b);
+        lo = Vec3(std::min(lo.x, a.x), std::min(lo.y, a.y), std::min(lo.z, a.z));
+        hi = Vec3(std::max(hi.x, b.x), std::max(hi.y, b.y), std::max(hi.z, b.z));
+    }
+    return true;
+}
+
 } // namespace
 
 // Strand indices are non-decreasing from 0 in steps of 0 or 1 (validate() checks it), so the
@@ -247,6 +280,7 @@ void validate(const TriangleMesh& mesh)
     // 4. Opacities.
     checkObjectOpacity(label, mesh.opacity);
     checkOpacityArray(label, mesh.vertexOpacity, nv, "vertex opacity", "vertex");
+    checkMotion(mesh.motion, label);
 }
 
 void validate(const CurveSet& curves)
@@ -328,10 +362,14 @@ void validate(const CurveSet& curves)
     checkObjectOpacity(label, curves.opacity);
     checkOpacityArray(label, curves.strandOpacity, curves.strandCount(), "strand opacity", "strand");
     checkOpacityArray(label, curves.vertexOpacity, nv, "vertex opacity", "control vertex");
+    checkMotion(curves.motion, label);
 }
 
 void bounds(const TriangleMesh& mesh, Vec3& lo, Vec3& hi)
 {
+    if (motionBounds(mesh, lo, hi)) {
+        return;
+    }
     emptyBounds(lo, hi);
     for (std::size_t i = 0; i + 2 < mesh.positions.size(); i += 3) {
         grow(lo, hi, mesh.positions[i], mesh.positions[i + 1], mesh.positions[i + 2], 0.0);
@@ -343,6 +381,9 @@ void bounds(const CurveSet& curves, Vec3& lo, Vec3& hi)
     // A linear, B-spline or Bezier curve point is an affine combination with weights in [0, 1]
     // of its control vertices and its radius the same combination of their radii, so the
     // boxes around the control vertices, each grown by its radius, bound the swept curve.
+    if (motionBounds(curves, lo, hi)) {
+        return;
+    }
     emptyBounds(lo, hi);
     if (curves.basis == CurveBasis::Hermite) {
         // A Hermite segment is the Bezier segment P0, P0 + T0 / 3, P1 - T1 / 3, P1 (radius
@@ -390,6 +431,9 @@ void bounds(const CurveSet& curves, Vec3& lo, Vec3& hi)
 
 void bounds(const PointSet& points, Vec3& lo, Vec3& hi)
 {
+    if (motionBounds(points, lo, hi)) {
+        return;
+    }
     emptyBounds(lo, hi);
     for (std::size_t i = 0; i + 3 < points.points.size(); i += 4) {
         grow(lo, hi, points.points[i], points.points[i + 1], points.points[i + 2], std::abs(double(points.points[i + 3])));
@@ -455,6 +499,37 @@ void validate(const PointSet& points)
                                         << ", expected a value in [0, 1]");
         }
     }
+    checkMotion(points.motion, label);
+}
+
+TriangleMesh placedAt(const TriangleMesh& mesh, std::size_t step)
+{
+    TriangleMesh placed = mesh;
+    placed.motion.clear();
+    if (step < mesh.motion.size()) {
+        transformMesh(placed, mesh.motion[step]);
+    }
+    return placed;
+}
+
+CurveSet placedAt(const CurveSet& curves, std::size_t step)
+{
+    CurveSet placed = curves;
+    placed.motion.clear();
+    if (step < curves.motion.size()) {
+        transformCurves(placed, curves.motion[step]);
+    }
+    return placed;
+}
+
+PointSet placedAt(const PointSet& points, std::size_t step)
+{
+    PointSet placed = points;
+    placed.motion.clear();
+    if (step < points.motion.size()) {
+        transformPoints(placed, points.motion[step]);
+    }
+    return placed;
 }
 
 } // namespace dsm

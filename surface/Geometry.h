@@ -17,6 +17,15 @@ namespace dsm {
 /// Opacity per channel; grey when all three are equal.
 using Rgb = std::array<float, 3>;
 
+/// @brief Motion blur (each object's `motion`): the object's placement at evenly spaced times
+/// over the shutter, from its open (the first) to its close (the last), each a transform of
+/// the object's arrays, which then hold it in its own space. Empty: the object stands still
+/// where its arrays put it. Between two placements every vertex moves in a straight line (as
+/// Embree interpolates time steps); at least 2 and at most MAX_MOTION_STEPS placements.
+using Motion = std::vector<Matrix4>;
+/// Embree's limit on time steps.
+constexpr std::size_t MAX_MOTION_STEPS = 129;
+
 inline bool isGrey(const Rgb& c) { return c[0] == c[1] && c[1] == c[2]; }
 
 /// @brief A mesh of triangles and/or quads.
@@ -30,6 +39,7 @@ struct TriangleMesh
     /// Optional, one value per vertex in [0, 1], multiplying the object's opacity
     /// (interpolated across each face with its barycentric coordinates).
     std::vector<float> vertexOpacity;
+    Motion motion; ///< motion blur: see Motion
 
     std::size_t vertexCount() const { return positions.size() / 3; }
     std::size_t faceCount() const { return triangles.size() / 3 + quads.size() / 4; }
@@ -94,6 +104,7 @@ struct CurveSet
     std::vector<float> tangents;
     /// NormalOriented Hermite: x y z per control vertex, the derivative of the normal.
     std::vector<float> normalDerivatives;
+    Motion motion; ///< motion blur: see Motion
 
     std::size_t vertexCount() const { return vertices.size() / 4; }
     std::size_t segmentCount() const { return segments.size(); }
@@ -122,6 +133,7 @@ struct PointSet
     std::vector<float> pointOpacity;
     /// OrientedDisc: x y z per point, each disc's normal (non-zero).
     std::vector<float> normals;
+    Motion motion; ///< motion blur: see Motion
 
     std::size_t count() const { return points.size() / 4; }
 };
@@ -132,13 +144,21 @@ void transformMesh(TriangleMesh& mesh, const Matrix4& m);
 void transformCurves(CurveSet& curves, const Matrix4& m);
 void transformPoints(PointSet& points, const Matrix4& m);
 
-/// @brief Checks sizes, indices in range, finite coordinates, radii >= 0, opacities in [0, 1].
+/// @brief The object as placed at motion step @a step (its arrays transformed by
+/// motion[step]), with no motion of its own; without motion, the object itself.
+TriangleMesh placedAt(const TriangleMesh& mesh, std::size_t step);
+CurveSet placedAt(const CurveSet& curves, std::size_t step);
+PointSet placedAt(const PointSet& points, std::size_t step);
+
+/// @brief Checks sizes, indices in range, finite coordinates, radii >= 0, opacities in [0, 1],
+/// and the motion (2 to MAX_MOTION_STEPS finite placements, or none).
 /// @throw SceneError naming the object (its name) and the first problem
 void validate(const TriangleMesh& mesh);
 void validate(const CurveSet& curves);
 void validate(const PointSet& points);
 
-/// World-space bounds (lo > hi when empty); curves include their radius.
+/// World-space bounds (lo > hi when empty); curves include their radius; a moving object's
+/// cover it at every placement.
 void bounds(const TriangleMesh& mesh, Vec3& lo, Vec3& hi);
 void bounds(const CurveSet& curves, Vec3& lo, Vec3& hi);
 void bounds(const PointSet& points, Vec3& lo, Vec3& hi);

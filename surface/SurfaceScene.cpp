@@ -112,6 +112,7 @@ struct SurfaceScene::Impl
     std::vector<GeometryInfo> geometries;
     std::size_t primitives = 0;
     int channels = 1;
+    bool moving = false; // some object has a Motion
     Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY}; // world space
     // Embree works in float. Far from the world's origin (georeferenced sets at 7e5, where a
     // float's step is 1/16) float world coordinates would move edges by more than a map
@@ -134,7 +135,7 @@ struct SurfaceScene::Impl
     // opaque), commits and attaches it; @a what names it in Embree's errors.
     void attachGeometry(RTCGeometry geom, const GeometryInfo& info, const std::string& what);
     // Hand object @a object to Embree, in local coordinates.
-    void buildMesh(const TriangleMesh& m, unsigned object);
+    void buildMesh(TriangleMesh& m, unsigned object);
     void buildCurves(CurveSet& c, unsigned object);
     void buildPoints(PointSet& p, unsigned object);
 
@@ -508,7 +509,7 @@ struct SurfaceTracer::Impl
             packet.ray.dir_z[k] = static_cast<float>(r.direction.z);
             packet.ray.tnear[k] = static_cast<float>(r.tMin);
             packet.ray.tfar[k] = static_cast<float>(std::min(r.tMax, double(std::numeric_limits<float>::max())));
-            packet.ray.time[k] = 0.0f;
+            packet.ray.time[k] = r.time;
             packet.ray.mask[k] = 0xFFFFFFFFu;
             packet.ray.id[k] = static_cast<unsigned>(k);
             packet.ray.flags[k] = 0;
@@ -667,6 +668,7 @@ void SurfaceScene::addMesh(TriangleMesh mesh)
     if (mesh.faceCount() == 0) {
         return;
     }
+    impl.moving = impl.moving || !mesh.motion.empty();
     impl.meshes.push_back(std::move(mesh));
     const TriangleMesh& m = impl.meshes.back();
     impl.objects.emplace_back(Impl::Kind::Mesh, impl.meshes.size() - 1);
@@ -679,8 +681,39 @@ void SurfaceScene::addMesh(TriangleMesh mesh)
     }
 }
 
-void SurfaceScene::Impl::buildMesh(const TriangleMesh& m, unsigned object)
+// Motion blur: a moving object's arrays become its placement at the shutter's open (what
+// the duplicate tests and the tracer's normals read, as for any object) and its later
+// placements go to Embree as further time steps, each Embree's own buffer.
+namespace {
+
+template <class Geometry> std::vector<Geometry> laterPlacements(Geometry& g)
 {
+    std::vector<Geometry> later;
+    for (std::size_t k = 1; k < g.motion.size(); ++k) {
+        later.push_back(placedAt(g, k));
+    }
+    if (!g.motion.empty()) {
+        g = placedAt(g, 0);
+    }
+    return later;
+}
+
+// A buffer of Embree's own for time step @a slot, filled from @a data.
+float* newBuffer(RTCGeometry geom, RTCBufferType type, unsigned slot, RTCFormat format, unsigned width,
+                 std::size_t count, const std::string& what)
+{
+    float* out = static_cast<float*>(rtcSetNewGeometryBuffer(geom, type, slot, format, width * sizeof(float), count));
+    if (!out) {
+        DSM_THROW(SceneError, what << ": Embree could not allocate a buffer of " << count << " elements");
+    }
+    return out;
+}
+
+} // namespace
+
+void SurfaceScene::Impl::buildMesh(TriangleMesh& m, unsigned object)
+{
+    const std::vector<TriangleMesh> later = laterPlacements(m);
     // Triangles and quads are separate Embree geometries sharing the object's opacity.
     auto attach = [&](bool quads) {
         const std::vector<std::uint32_t>& indices = quads ? m.quads : m.triangles;
@@ -689,11 +722,15 @@ void SurfaceScene::Impl::buildMesh(const TriangleMesh& m, unsigned object)
             return;
         }
         RTCGeometry geom = rtcNewGeometry(device, quads ? RTC_GEOMETRY_TYPE_QUAD : RTC_GEOMETRY_TYPE_TRIANGLE);
-        float* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
-            geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), m.vertexCount()));
+        rtcSetGeometryTimeStepCount(geom, static_cast<unsigned>(later.size() + 1));
         const double o[3] = {origin.x, origin.y, origin.z};
-        for (std::size_t i = 0; i < m.positions.size(); ++i) {
-            vertices[i] = static_cast<float>(double(m.positions[i]) - o[i % 3]);
+        for (std::size_t step = 0; step <= later.size(); ++step) {
+            const std::vector<float>& positions = step == 0 ? m.positions : later[step - 1].positions;
+            float* vertices = newBuffer(geom, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(step), RTC_FORMAT_FLOAT3,
+                                        3, m.vertexCount(), "add mesh '" + m.name + "'");
+            for (std::size_t i = 0; i < positions.size(); ++i) {
+                vertices[i] = static_cast<float>(double(positions[i]) - o[i % 3]);
+            }
         }
         unsigned* index = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
             geom, RTC_BUFFER_TYPE_INDEX, 0, quads ? RTC_FORMAT_UINT4 : RTC_FORMAT_UINT3, corners * sizeof(unsigned),
@@ -726,12 +763,16 @@ void SurfaceScene::addCurves(CurveSet curves)
     if (curves.segmentCount() == 0) {
         return;
     }
+    impl.moving = impl.moving || !curves.motion.empty();
     impl.curves.push_back(std::move(curves));
     const CurveSet& c = impl.curves.back();
     impl.objects.emplace_back(Impl::Kind::Curves, impl.curves.size() - 1);
     Vec3 lo, hi;
     dsm::bounds(c, lo, hi);
     impl.growByRadii(lo, hi, c.vertices);
+    for (std::size_t step = 0; step < c.motion.size(); ++step) { // radii as placed
+        impl.growByRadii(lo, hi, placedAt(c, step).vertices);
+    }
     impl.primitives += c.segmentCount();
     if (!isGrey(c.opacity)) {
         impl.channels = 3;
@@ -770,8 +811,10 @@ void SurfaceScene::Impl::buildCurves(CurveSet& c, unsigned object)
     const RTCGeometryType type = c.shape == CurveShape::Flat    ? types.flat
                                  : c.shape == CurveShape::Round ? types.round
                                                                 : types.oriented;
+    std::vector<CurveSet> later = laterPlacements(c);
     toLocal(c.vertices);
     RTCGeometry geom = rtcNewGeometry(device, type);
+    rtcSetGeometryTimeStepCount(geom, static_cast<unsigned>(later.size() + 1));
     // Embree reads our vertex and index arrays in place (the deque keeps them alive and put):
     // hair is the bulk of a fur scene's memory, and the duplicate test's radius lookups then
     // find in cache the vertices Embree has just intersected. A float4 vertex is 16 bytes, the
@@ -780,23 +823,32 @@ void SurfaceScene::Impl::buildCurves(CurveSet& c, unsigned object)
                                4 * sizeof(float), c.vertexCount());
     rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, c.segments.data(), 0,
                                sizeof(std::uint32_t), c.segmentCount());
-    // The per-vertex directions are copied into Embree's own (padded) buffers: a float3
-    // array of ours would be read 4 bytes past its end.
-    auto copyBuffer = [&](RTCBufferType bufferType, RTCFormat format, const std::vector<float>& data, unsigned width) {
-        void* out = rtcSetNewGeometryBuffer(geom, bufferType, 0, format, width * sizeof(float), c.vertexCount());
-        if (!out) {
-            DSM_THROW(SceneError, "add curves '" << c.name << "': Embree could not allocate a buffer of "
-                                                 << c.vertexCount() << " vertices");
-        }
-        std::copy(data.begin(), data.end(), static_cast<float*>(out));
-    };
-    if (c.basis == CurveBasis::Hermite) {
-        copyBuffer(RTC_BUFFER_TYPE_TANGENT, RTC_FORMAT_FLOAT4, c.tangents, 4);
+    // Later time steps' control vertices, and every step's per-vertex directions, go into
+    // Embree's own (padded) buffers: a float3 array of ours would be read 4 bytes past its end.
+    const std::string what = "add curves '" + c.name + "'";
+    for (std::size_t step = 1; step <= later.size(); ++step) {
+        std::vector<float>& vertices = later[step - 1].vertices;
+        toLocal(vertices);
+        float* out = newBuffer(geom, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(step), RTC_FORMAT_FLOAT4, 4,
+                               c.vertexCount(), what);
+        std::copy(vertices.begin(), vertices.end(), out);
     }
-    if (c.shape == CurveShape::NormalOriented) {
-        copyBuffer(RTC_BUFFER_TYPE_NORMAL, RTC_FORMAT_FLOAT3, c.normals, 3);
+    for (std::size_t step = 0; step <= later.size(); ++step) {
+        const CurveSet& placed = step == 0 ? c : later[step - 1];
+        const unsigned slot = static_cast<unsigned>(step);
+        auto copyBuffer = [&](RTCBufferType bufferType, RTCFormat format, const std::vector<float>& data,
+                              unsigned width) {
+            float* out = newBuffer(geom, bufferType, slot, format, width, c.vertexCount(), what);
+            std::copy(data.begin(), data.end(), out);
+        };
         if (c.basis == CurveBasis::Hermite) {
-            copyBuffer(RTC_BUFFER_TYPE_NORMAL_DERIVATIVE, RTC_FORMAT_FLOAT3, c.normalDerivatives, 3);
+            copyBuffer(RTC_BUFFER_TYPE_TANGENT, RTC_FORMAT_FLOAT4, placed.tangents, 4);
+        }
+        if (c.shape == CurveShape::NormalOriented) {
+            copyBuffer(RTC_BUFFER_TYPE_NORMAL, RTC_FORMAT_FLOAT3, placed.normals, 3);
+            if (c.basis == CurveBasis::Hermite) {
+                copyBuffer(RTC_BUFFER_TYPE_NORMAL_DERIVATIVE, RTC_FORMAT_FLOAT3, placed.normalDerivatives, 3);
+            }
         }
     }
 
@@ -826,12 +878,16 @@ void SurfaceScene::addPoints(PointSet points)
     if (points.count() == 0) {
         return;
     }
+    impl.moving = impl.moving || !points.motion.empty();
     impl.points.push_back(std::move(points));
     const PointSet& p = impl.points.back();
     impl.objects.emplace_back(Impl::Kind::Points, impl.points.size() - 1);
     Vec3 lo, hi;
     dsm::bounds(p, lo, hi);
     impl.growByRadii(lo, hi, p.points);
+    for (std::size_t step = 0; step < p.motion.size(); ++step) { // radii as placed
+        impl.growByRadii(lo, hi, placedAt(p, step).points);
+    }
     impl.primitives += p.count();
     if (!isGrey(p.opacity)) {
         impl.channels = 3;
@@ -840,15 +896,28 @@ void SurfaceScene::addPoints(PointSet points)
 
 void SurfaceScene::Impl::buildPoints(PointSet& p, unsigned object)
 {
+    std::vector<PointSet> later = laterPlacements(p);
     toLocal(p.points);
     RTCGeometry geom = rtcNewGeometry(device, p.shape == PointShape::Sphere ? RTC_GEOMETRY_TYPE_SPHERE_POINT
                                               : p.shape == PointShape::Disc ? RTC_GEOMETRY_TYPE_DISC_POINT
                                                                             : RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT);
+    rtcSetGeometryTimeStepCount(geom, static_cast<unsigned>(later.size() + 1));
     rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, p.points.data(), 0,
                                4 * sizeof(float), p.count());
+    const std::string what = "add points '" + p.name + "'";
+    for (std::size_t step = 1; step <= later.size(); ++step) {
+        toLocal(later[step - 1].points);
+        float* out = newBuffer(geom, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(step), RTC_FORMAT_FLOAT4, 4,
+                               p.count(), what);
+        std::copy(later[step - 1].points.begin(), later[step - 1].points.end(), out);
+    }
     if (p.shape == PointShape::OrientedDisc) {
-        rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_NORMAL, 0, RTC_FORMAT_FLOAT3, p.normals.data(), 0,
-                                   3 * sizeof(float), p.count());
+        for (std::size_t step = 0; step <= later.size(); ++step) {
+            const std::vector<float>& normals = step == 0 ? p.normals : later[step - 1].normals;
+            float* out = newBuffer(geom, RTC_BUFFER_TYPE_NORMAL, static_cast<unsigned>(step), RTC_FORMAT_FLOAT3, 3,
+                                   p.count(), what);
+            std::copy(normals.begin(), normals.end(), out);
+        }
     }
     GeometryInfo info;
     info.object = object;
@@ -897,6 +966,7 @@ void SurfaceScene::commit()
 
 bool SurfaceScene::empty() const { return mImpl->objects.empty(); }
 int SurfaceScene::channels() const { return mImpl->channels; }
+bool SurfaceScene::moving() const { return mImpl->moving; }
 std::size_t SurfaceScene::meshCount() const { return mImpl->meshes.size(); }
 std::size_t SurfaceScene::curveSetCount() const { return mImpl->curves.size(); }
 std::size_t SurfaceScene::primitiveCount() const { return mImpl->primitives; }

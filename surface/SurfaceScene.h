@@ -92,6 +92,8 @@ public:
     std::size_t curveSetCount() const;
     std::size_t primitiveCount() const;
     void bounds(Vec3& lo, Vec3& hi) const override;
+    /// True if some object has a Motion: tracers then place it at each ray's time.
+    bool moving() const override;
 
     /// A tracer for the calling thread.
     /// @throw SceneError if the scene is not committed

@@ -245,6 +245,70 @@ TEST_CASE("Bake: a normal-oriented ribbon covers its width times the cosine of i
     CHECK_THROWS_WITH(surfaces.addCurves(noTangents), Catch::Contains("Hermite curves need 4 tangent"));
 }
 
+TEST_CASE("Bake: motion blur averages a moving surface over the shutter, in coverage and in depth",
+          "[bake][motion]")
+{
+    // The 1-unit pixel under lightAbove(1, 1), 32 x 32 samples, each at its own time.
+    auto bakeMoving = [](TriangleMesh mesh, int threads) {
+        SurfaceScene surfaces;
+        surfaces.addMesh(std::move(mesh));
+        surfaces.commit();
+        BakeScene scene;
+        scene.light = lightAbove(1, 1);
+        scene.surfaces = &surfaces;
+        BakeSettings settings = exactSettings(1, 1);
+        settings.samples = 32;
+        settings.threads = threads;
+        const std::string path = tmpPath("moving" + std::to_string(threads) + ".dtex");
+        bake(scene, settings, path);
+        return path;
+    };
+    SECTION("an opaque quad sweeping across half the pixel covers a quarter of it on average")
+    {
+        // Its edge moves from x = 0.5 (the pixel's edge: nothing covered) to x = 0 (half
+        // covered): coverage 0.5 t, whose mean over the shutter is 0.25.
+        TriangleMesh quad = makeQuad({5.5, 3, 0}, {0, 1, 0}, {10, 10}, Rgb{1, 1, 1});
+        quad.motion = {Matrix4::identity(), Matrix4::translate({-0.5, 0, 0})};
+        const DeepShadowMap map(bakeMoving(quad, 1));
+        CHECK(map.pixelVisibility(0, 0, 7.5) == Approx(0.75).margin(0.01));
+        // Three placements, evenly spaced: there and back again, the same mean.
+        quad.motion = {Matrix4::identity(), Matrix4::translate({-0.5, 0, 0}), Matrix4::identity()};
+        const DeepShadowMap back(bakeMoving(quad, 1));
+        CHECK(back.pixelVisibility(0, 0, 7.5) == Approx(0.75).margin(0.01));
+        // Standing still at its first placement it covers nothing.
+        quad.motion.clear();
+        const DeepShadowMap still(bakeMoving(quad, 1));
+        CHECK(still.pixelVisibility(0, 0, 7.5) == 1.0f);
+    }
+    SECTION("an opaque quad moving along the light's axis steps V down at every depth it visits")
+    {
+        // From y = 3 (depth 7) to y = 1 (depth 9) at constant speed: at depth z the fraction of
+        // the shutter it spent above z is (z - 7) / 2, so V(z) = 1 - (z - 7) / 2 in between.
+        TriangleMesh quad = makeQuad({0, 3, 0}, {0, 1, 0}, {10, 10}, Rgb{1, 1, 1});
+        quad.motion = {Matrix4::identity(), Matrix4::translate({0, -2, 0})};
+        const std::string one = bakeMoving(quad, 1);
+        const DeepShadowMap map(one);
+        for (const double z : {7.25, 7.5, 8.0, 8.5, 8.75}) {
+            INFO("depth " << z);
+            CHECK(map.pixelVisibility(0, 0, z) == Approx(1.0 - (z - 7.0) / 2.0).margin(0.01));
+        }
+        CHECK(map.pixelVisibility(0, 0, 6.9) == 1.0f);
+        CHECK(map.pixelVisibility(0, 0, 9.1) == 0.0f);
+        // Each sample's time depends on its pixel and index alone: any thread count, one file.
+        const std::string two = bakeMoving(quad, 2);
+        CHECK(readBytes(one) == readBytes(two));
+    }
+    SECTION("a motion of one placement, or with a non-finite transform, is refused")
+    {
+        TriangleMesh quad = makeQuad({0, 3, 0}, {0, 1, 0}, {10, 10}, Rgb{1, 1, 1});
+        quad.motion = {Matrix4::identity()};
+        SurfaceScene surfaces;
+        CHECK_THROWS_WITH(surfaces.addMesh(quad), Catch::Contains("motion has 1 placements; expected 2 to 129"));
+        quad.motion = {Matrix4::identity(), Matrix4::translate({NAN, 0, 0})};
+        CHECK_THROWS_WITH(surfaces.addMesh(quad), Catch::Contains("motion placement 1"));
+    }
+}
+
 TEST_CASE("Bake: 1, 2 and 4 threads give byte-identical files", "[bake][determinism]")
 {
     const SphereAndHairScene sphereAndHair;

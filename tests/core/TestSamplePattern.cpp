@@ -39,3 +39,45 @@ TEST_CASE("SamplePattern: one sample in each stratum, deterministic from pixel a
     CHECK(b == 0.75);
     CHECK_THROWS_AS(SamplePattern(0, 1), ValueError);
 }
+
+TEST_CASE("SamplePattern::time: one stratum of [0, 1) per sample of a pixel, in a per-pixel order", "[core][sampling]")
+{
+    for (int n : {1, 2, 3, 4, 7}) {
+        const SamplePattern pattern(n, 5);
+        const int spp = n * n;
+        int samePermutation = 0, pixels = 0;
+        std::vector<int> first;
+        for (int j = 0; j < 6; ++j) {
+            for (int i = 0; i < 6; ++i) {
+                std::vector<int> strata(static_cast<std::size_t>(spp), 0), order;
+                for (int s = 0; s < spp; ++s) {
+                    const double t = pattern.time(i, j, s);
+                    REQUIRE(t >= 0.0);
+                    REQUIRE(t < 1.0);
+                    CHECK(t == pattern.time(i, j, s)); // deterministic
+                    const int k = static_cast<int>(t * spp);
+                    ++strata[static_cast<std::size_t>(k)];
+                    order.push_back(k);
+                }
+                for (int k = 0; k < spp; ++k) {
+                    REQUIRE(strata[static_cast<std::size_t>(k)] == 1); // each stratum once
+                }
+                if (first.empty()) {
+                    first = order;
+                } else {
+                    samePermutation += order == first ? 1 : 0;
+                }
+                ++pixels;
+            }
+        }
+        if (spp >= 4) {
+            CHECK(samePermutation < pixels / 4); // the order changes from pixel to pixel
+        }
+    }
+    // Without jitter, each time is its stratum's centre.
+    const SamplePattern centred(2, 0, false);
+    for (int s = 0; s < 4; ++s) {
+        const double t = centred.time(3, 1, s);
+        CHECK(t * 4 - std::floor(t * 4) == Approx(0.5));
+    }
+}
