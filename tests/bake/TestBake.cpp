@@ -157,7 +157,7 @@ TEST_CASE("Bake: a hair strand of known width across a pixel gives its coverage,
     }
 }
 
-TEST_CASE("Bake: a normal-oriented ribbon covers its width times the cosine of its turn; Hermite strands their "
+TEST_CASE("Bake: a normal-oriented ribbon covers its width times the cosine of its turn, a Hermite strand its "
           "width",
           "[bake][curves]")
 {

@@ -40,7 +40,7 @@ TEST_CASE("SamplePattern: one sample in each stratum, deterministic from pixel a
     CHECK_THROWS_AS(SamplePattern(0, 1), ValueError);
 }
 
-TEST_CASE("SamplePattern::time: one stratum of [0, 1) per sample of a pixel, in a per-pixel order", "[core][sampling]")
+TEST_CASE("SamplePattern::time: one time stratum per sample of a pixel, in a per-pixel order", "[core][sampling]")
 {
     for (int n : {1, 2, 3, 4, 7}) {
         const SamplePattern pattern(n, 5);

@@ -147,7 +147,7 @@ TEST_CASE("realdata: Embree's furBall_A.xml with its gzipped .bin", "[surface][l
     CHECK(hi.y - lo.y > 0.0);
 }
 
-TEST_CASE("realdata: Embree's Bezier, B-spline and Catmull-Rom curve models load as their own bases",
+TEST_CASE("realdata: Embree's Bezier, B-spline, Catmull-Rom and Hermite curve models load as their own bases",
           "[surface][loaders][realdata]")
 {
     const std::string models = "/usr/share/doc/embree3/models/";
@@ -180,13 +180,21 @@ TEST_CASE("realdata: Embree's Bezier, B-spline and Catmull-Rom curve models load
             CHECK(sets[k].segmentCount() > 0);
         }
     }
-    // Normal-oriented and Hermite curves are refused, naming what is missing.
-    try {
-        loadEmbreeXmlCurveSets(models + "curve_geometry.xml");
-        FAIL("curve_geometry.xml has normal-oriented curves");
-    } catch (const SceneError& e) {
-        CHECK(std::string(e.what()).find("normal-oriented") != std::string::npos);
-    }
+    // Normal-oriented ribbons and Hermite curves, with their normals, tangents and normal
+    // derivatives, one per control vertex.
+    const std::vector<CurveSet> geometry = loadEmbreeXmlCurveSets(models + "curve_geometry.xml");
+    REQUIRE(geometry.size() == 3); // flat, round and normal-oriented Catmull-Rom
+    CHECK(geometry[2].shape == CurveShape::NormalOriented);
+    CHECK(geometry[2].basis == CurveBasis::CatmullRom);
+    CHECK(geometry[2].normals.size() == 3 * geometry[2].vertexCount());
+    const std::vector<CurveSet> hermite = loadEmbreeXmlCurveSets(models + "oriented_hermite_curve_twisted.xml");
+    REQUIRE(hermite.size() == 1);
+    CHECK(hermite[0].basis == CurveBasis::Hermite);
+    CHECK(hermite[0].vertexCount() == 11);
+    CHECK(hermite[0].tangents.size() == 4 * 11);
+    CHECK(hermite[0].normalDerivatives.size() == 3 * 11);
+    CHECK(hermite[0].segmentCount() == 10);
+    CHECK(hermite[0].strandCount() == 1); // each segment starts one vertex after the last
 }
 
 TEST_CASE("realdata: Embree's cornell_box.xml as a mesh: its triangles from the binary file", "[surface][loaders][realdata]")
