@@ -682,12 +682,23 @@ void parseObject(const Value& v, Scene& scene)
     } else if (type == "mesh") {
         v.onlyKeys({"type", "file", "opacity", "transform", "motion", "name"});
         const std::string path = resolve(v.at("file"), scene);
-        TriangleMesh mesh = loading(v, [&] { return loadMesh(path, transform); });
-        const Rgb o = opacity();
-        mesh.opacity = o;
-        mesh.motion = motion;
-        placed(meshExtent(scene.light, mesh));
-        loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
+        // An Embree XML scene's moving meshes come apart from its still ones, with their motion.
+        std::vector<TriangleMesh> meshes = loading(v, [&] { return loadMeshes(path, transform); });
+        LightExtent extent(scene.light);
+        for (TriangleMesh& mesh : meshes) {
+            mesh.opacity = opacity();
+            if (!motion.empty()) {
+                if (!mesh.motion.empty()) {
+                    v.at("motion").fail("'" + path + "' moves its meshes itself (a <TransformAnimation>)");
+                }
+                mesh.motion = motion;
+            }
+            extent.merge(meshExtent(scene.light, mesh));
+        }
+        placed(extent);
+        for (TriangleMesh& mesh : meshes) {
+            loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
+        }
     } else if (type == "curves") {
         v.onlyKeys({"type", "file", "opacity", "transform", "motion", "shape", "name"});
         const std::string path = resolve(v.at("file"), scene);
@@ -696,7 +707,12 @@ void parseObject(const Value& v, Scene& scene)
         LightExtent extent(scene.light);
         for (CurveSet& curves : sets) {
             curves.opacity = opacity();
-            curves.motion = motion;
+            if (!motion.empty()) {
+                if (!curves.motion.empty()) {
+                    v.at("motion").fail("'" + path + "' moves its curves itself (a <TransformAnimation>)");
+                }
+                curves.motion = motion;
+            }
             if (v.has("shape")) {
                 const std::string shape = v.at("shape").string();
                 if (shape == "flat") {

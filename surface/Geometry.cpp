@@ -108,10 +108,14 @@ void grow(Vec3& lo, Vec3& hi, double x, double y, double z, double r)
     hi = Vec3(std::max(hi.x, x + r), std::max(hi.y, y + r), std::max(hi.z, z + r));
 }
 
-void checkMotion(const Motion& motion, const std::string& label)
+void checkMotion(const Motion& motion, float start, float end, const std::string& label)
 {
     if (motion.empty()) {
         return;
+    }
+    if (!std::isfinite(start) || !std::isfinite(end) || !(start < end)) {
+        DSM_THROW(SceneError, label << ": motion spans the times [" << start << ", " << end
+                                    << "]; expected finite times, start < end");
     }
     if (motion.size() < 2 || motion.size() > MAX_MOTION_STEPS) {
         DSM_THROW(SceneError, label << ": motion has " << motion.size() << " placements; expected 2 to "
@@ -280,7 +284,7 @@ void validate(const TriangleMesh& mesh)
     // 4. Opacities.
     checkObjectOpacity(label, mesh.opacity);
     checkOpacityArray(label, mesh.vertexOpacity, nv, "vertex opacity", "vertex");
-    checkMotion(mesh.motion, label);
+    checkMotion(mesh.motion, mesh.motionStart, mesh.motionEnd, label);
 }
 
 void validate(const CurveSet& curves)
@@ -362,7 +366,7 @@ void validate(const CurveSet& curves)
     checkObjectOpacity(label, curves.opacity);
     checkOpacityArray(label, curves.strandOpacity, curves.strandCount(), "strand opacity", "strand");
     checkOpacityArray(label, curves.vertexOpacity, nv, "vertex opacity", "control vertex");
-    checkMotion(curves.motion, label);
+    checkMotion(curves.motion, curves.motionStart, curves.motionEnd, label);
 }
 
 void bounds(const TriangleMesh& mesh, Vec3& lo, Vec3& hi)
@@ -499,7 +503,7 @@ void validate(const PointSet& points)
                                         << ", expected a value in [0, 1]");
         }
     }
-    checkMotion(points.motion, label);
+    checkMotion(points.motion, points.motionStart, points.motionEnd, label);
 }
 
 TriangleMesh placedAt(const TriangleMesh& mesh, std::size_t step)

@@ -25,6 +25,10 @@ using Rgb = std::array<float, 3>;
 using Motion = std::vector<Matrix4>;
 /// Embree's limit on time steps.
 constexpr std::size_t MAX_MOTION_STEPS = 129;
+// Each geometry below also takes motionStart and motionEnd: the shutter times (0: open, 1:
+// close) its first and last placements are at (Embree's geometry time range, an Embree XML
+// <TimeRange>); a narrower range than [0, 1] makes the object appear or vanish during the
+// shutter, as in Embree.
 
 inline bool isGrey(const Rgb& c) { return c[0] == c[1] && c[1] == c[2]; }
 
@@ -40,6 +44,7 @@ struct TriangleMesh
     /// (interpolated across each face with its barycentric coordinates).
     std::vector<float> vertexOpacity;
     Motion motion; ///< motion blur: see Motion
+    float motionStart = 0.0f, motionEnd = 1.0f; ///< the times motion spans (see MAX_MOTION_STEPS)
 
     std::size_t vertexCount() const { return positions.size() / 3; }
     std::size_t faceCount() const { return triangles.size() / 3 + quads.size() / 4; }
@@ -105,6 +110,7 @@ struct CurveSet
     /// NormalOriented Hermite: x y z per control vertex, the derivative of the normal.
     std::vector<float> normalDerivatives;
     Motion motion; ///< motion blur: see Motion
+    float motionStart = 0.0f, motionEnd = 1.0f; ///< the times motion spans (see MAX_MOTION_STEPS)
 
     std::size_t vertexCount() const { return vertices.size() / 4; }
     std::size_t segmentCount() const { return segments.size(); }
@@ -134,6 +140,7 @@ struct PointSet
     /// OrientedDisc: x y z per point, each disc's normal (non-zero).
     std::vector<float> normals;
     Motion motion; ///< motion blur: see Motion
+    float motionStart = 0.0f, motionEnd = 1.0f; ///< the times motion spans (see MAX_MOTION_STEPS)
 
     std::size_t count() const { return points.size() / 4; }
 };

@@ -59,11 +59,31 @@ bool gzipped(const std::string& path) { return lowerExtension(path) == ".gz"; }
 // ---------------------------------------------------------------------------------------------
 // Embree XML
 
+/// Where the scene graph puts an element: a transform, or a motion (a <TransformAnimation>'s
+/// placements, each times the transforms around it) over a time range (<TimeRange>).
+struct Placement
+{
+    Matrix4 toWorld; // the caller's transform times the enclosing Transform nodes
+    Motion motion;   // moving: the placements, toWorld unused
+    float start = 0.0f, end = 1.0f;
+    bool moving() const { return !motion.empty(); }
+    // Another transform inside this placement.
+    Placement then(const Matrix4& m) const
+    {
+        Placement p = *this;
+        p.toWorld = toWorld * m;
+        for (Matrix4& step : p.motion) {
+            step = step * m;
+        }
+        return p;
+    }
+};
+
 /// What one curve element of the XML becomes, before merging.
 struct CurveElement
 {
     const tinyxml2::XMLElement* element;
-    Matrix4 toWorld; // the caller's transform times the enclosing Transform nodes
+    Placement placement;
     CurveShape shape;
     CurveBasis basis;
 };
@@ -72,7 +92,7 @@ struct CurveElement
 struct MeshElement
 {
     const tinyxml2::XMLElement* element;
-    Matrix4 toWorld;
+    Placement placement;
     bool quads;
     PointShape points = PointShape::Sphere; // a Points element's shape
 };
@@ -117,7 +137,9 @@ public:
 
         // 2. Collect assign ids, then walk the scene graph for curve and mesh elements.
         collectAssigns(root, 0);
-        walk(root, mTransform, 0);
+        Placement top;
+        top.toWorld = mTransform;
+        walk(root, top, 0);
     }
 
     std::vector<CurveSet> read()
@@ -145,14 +167,24 @@ public:
 
         // 4. Convert and merge: one set per kind (shape and basis), in the order they appear.
         std::vector<CurveSet> sets;
+        std::size_t staticSets = 0; // sets[0 .. staticSets) merge still elements; moving ones follow alone
         for (const CurveElement& c : mCurves) {
             CurveSet* out = nullptr;
-            for (CurveSet& set : sets) {
-                out = set.shape == c.shape && set.basis == c.basis ? &set : out;
+            for (std::size_t k = 0; k < staticSets && !c.placement.moving(); ++k) {
+                out = sets[k].shape == c.shape && sets[k].basis == c.basis ? &sets[k] : out;
             }
-            if (!out) {
+            if (c.placement.moving()) {
                 sets.emplace_back();
                 out = &sets.back();
+                out->name = mPath;
+                out->shape = c.shape;
+                out->basis = c.basis;
+                out->motion = c.placement.motion;
+                out->motionStart = c.placement.start;
+                out->motionEnd = c.placement.end;
+            } else if (!out) {
+                sets.insert(sets.begin() + static_cast<std::ptrdiff_t>(staticSets), CurveSet());
+                out = &sets[staticSets++];
                 out->name = mPath;
                 out->shape = c.shape;
                 out->basis = c.basis;
@@ -165,35 +197,58 @@ public:
         return sets;
     }
 
-    /// The triangle and quad meshes of the file, merged into one (each with its transforms).
-    TriangleMesh readMesh()
+    /// The triangle and quad meshes of the file: the still ones merged into one (each with
+    /// its transforms), first, then each moving one by itself, with its motion.
+    std::vector<TriangleMesh> readMeshes()
     {
         parse();
         if (mMeshes.empty()) {
             DSM_THROW(SceneError, "Embree XML '" << mPath << "' contains no TriangleMesh or QuadMesh"
                                                  << (mSubdivisionMeshes > 0
                                                          ? " (its SubdivisionMesh elements are not supported yet)"
-                                                         : ""));
+                                                     : mGridMeshes > 0 ? " (its GridMesh elements are not supported yet)"
+                                                                       : ""));
         }
         std::uint64_t needed = 0;
         for (const MeshElement& m : mMeshes) {
-            for (const char* child : {"positions", m.quads ? "quads" : "triangles"}) {
+            for (const char* child : {"positions", quadFaces(m)}) {
                 BinaryRange r;
                 if (binaryRange(m.element, child, r)) {
-                    needed = std::max(needed, r.offset + r.count * (std::strcmp(child, "quads") == 0 ? 16 : 12));
+                    needed = std::max(needed, r.offset + r.count * (m.quads && child != std::string("positions") ? 16 : 12));
                 }
             }
         }
         if (needed > 0) {
             loadBinary(needed);
         }
-        TriangleMesh out;
-        out.name = mPath;
+        std::vector<TriangleMesh> meshes(1);
+        meshes[0].name = mPath;
         for (const MeshElement& m : mMeshes) {
-            appendMesh(out, m);
+            if (!m.placement.moving()) {
+                appendMesh(meshes[0], m);
+            }
         }
-        validate(out);
-        return out;
+        if (meshes[0].faceCount() == 0) {
+            meshes.clear();
+        }
+        for (const MeshElement& m : mMeshes) {
+            if (m.placement.moving()) {
+                meshes.emplace_back();
+                meshes.back().name = mPath;
+                appendMesh(meshes.back(), m);
+                meshes.back().motion = m.placement.motion;
+                meshes.back().motionStart = m.placement.start;
+                meshes.back().motionEnd = m.placement.end;
+            }
+        }
+        for (const TriangleMesh& mesh : meshes) {
+            validate(mesh);
+        }
+        if (meshes.empty()) { // elements without faces
+            meshes.emplace_back();
+            meshes.back().name = mPath;
+        }
+        return meshes;
     }
 
     /// The points of the file, one set per shape (sphere, disc) in the order they appear.
@@ -264,7 +319,11 @@ public:
                 }
             }
             validate(part);
-            transformPoints(part, m.toWorld);
+            if (m.placement.moving()) {
+                DSM_THROW(SceneError, where(m.element) << ": moving points (a <TransformAnimation>) are not supported "
+                                                          "from Embree XML yet; give the points object a \"motion\"");
+            }
+            transformPoints(part, m.placement.toWorld);
             out->points.insert(out->points.end(), part.points.begin(), part.points.end());
             out->normals.insert(out->normals.end(), part.normals.begin(), part.normals.end());
         }
@@ -314,15 +373,22 @@ private:
         // document order, an <assign> after its own contents.
         for (const tinyxml2::XMLElement* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
             if (std::strcmp(c->Name(), "assign") == 0) {
+                // Embree's <assign type="scene"> may go without an id when what it holds has
+                // its own (mblur_time_range_*.xml: <TriangleMesh id="cube">).
                 const char* id = c->Attribute("id");
-                if (!id) {
-                    DSM_THROW(SceneError, where(c) << ": <assign> without an id");
-                }
                 collectAssigns(c, depth + 1);
-                mAssigns[id].emplace_back(mOrder[c] = mNextOrder++, c);
-            } else {
                 mOrder[c] = mNextOrder++;
+                if (id) {
+                    mAssigns[id].emplace_back(mOrder[c], c);
+                }
+            } else {
                 collectAssigns(c, depth + 1);
+                mOrder[c] = mNextOrder++;
+                // Any other element with an id is one too (materials have ids, but no <ref>
+                // names them).
+                if (const char* id = c->Attribute("id")) {
+                    mAssigns[id].emplace_back(mOrder[c], c);
+                }
             }
         }
     }
@@ -342,7 +408,7 @@ private:
         return found;
     }
 
-    void walk(const tinyxml2::XMLElement* e, const Matrix4& toWorld, int depth)
+    void walk(const tinyxml2::XMLElement* e, const Placement& placement, int depth)
     {
         // A level of instancing is three (<ref>, its <Transform>, its <Group>): 256 is 85 levels.
         if (depth > 256) {
@@ -355,11 +421,11 @@ private:
                 DSM_THROW(SceneError, where(c) << ": the scene graph's instances expand to more than " << MAX_VISITS
                                                << " elements; flatten it, or load fewer copies");
             }
-            visit(c, toWorld, depth);
+            visit(c, placement, depth);
         }
     }
 
-    void visit(const tinyxml2::XMLElement* c, const Matrix4& toWorld, int depth)
+    void visit(const tinyxml2::XMLElement* c, const Placement& placement, int depth)
     {
         const std::string tag = c->Name();
         if (tag == "assign") {
@@ -370,13 +436,18 @@ private:
             const tinyxml2::XMLElement* target = definition(id, c);
             if (!target) {
                 DSM_THROW(SceneError, where(c) << ": refers to id '" << (id ? id : "")
-                                               << "' that no <assign> before it defines");
+                                               << "' that nothing before it defines (an <assign> or an element "
+                                                  "with that id)");
             }
-            walk(target, toWorld, depth + 1);
+            if (std::strcmp(target->Name(), "assign") == 0) {
+                walk(target, placement, depth + 1); // an <assign>'s contents
+            } else {
+                visit(target, placement, depth + 1); // an element named by its own id
+            }
             return;
         }
         if (tag == "Group" || tag == "Flatten" || tag == "scene") {
-            walk(c, toWorld, depth + 1);
+            walk(c, placement, depth + 1);
             return;
         }
         if (tag == "Transform") {
@@ -384,12 +455,46 @@ private:
             if (!space) {
                 DSM_THROW(SceneError, where(c) << ": <Transform> without an <AffineSpace>");
             }
-            walk(c, toWorld * affineSpace(space), depth + 1);
+            walk(c, placement.then(affineSpace(space)), depth + 1);
             return;
         }
-        if (tag == "extern" || tag == "TransformAnimation" || tag == "MultiTransform" || tag == "TimeRange") {
+        if (tag == "TransformAnimation") {
+            // Placements at evenly spaced times: its <AffineSpace> children, then what they move.
+            if (placement.moving()) {
+                DSM_THROW(SceneError, where(c) << ": a <TransformAnimation> inside another is not supported");
+            }
+            Placement moving = placement;
+            for (const tinyxml2::XMLElement* a = c->FirstChildElement("AffineSpace"); a;
+                 a = a->NextSiblingElement("AffineSpace")) {
+                moving.motion.push_back(placement.toWorld * affineSpace(a));
+            }
+            if (moving.motion.size() < 2 || moving.motion.size() > MAX_MOTION_STEPS) {
+                DSM_THROW(SceneError, where(c) << ": " << moving.motion.size() << " <AffineSpace> placements; expected 2 to "
+                                               << MAX_MOTION_STEPS);
+            }
+            for (const tinyxml2::XMLElement* n = c->FirstChildElement(); n; n = n->NextSiblingElement()) {
+                if (std::strcmp(n->Name(), "AffineSpace") != 0) {
+                    visit(n, moving, depth + 1);
+                }
+            }
+            return;
+        }
+        if (tag == "TimeRange") {
+            // The part of the shutter a motion inside spans (Embree's geometry time range).
+            std::istringstream in(c->Attribute("time") ? c->Attribute("time") : "");
+            Placement ranged = placement;
+            std::string rest;
+            if (!(in >> ranged.start >> ranged.end) || (in >> rest) || !std::isfinite(ranged.start) ||
+                !std::isfinite(ranged.end) || !(ranged.start < ranged.end)) {
+                DSM_THROW(SceneError, where(c) << ": time=\"" << (c->Attribute("time") ? c->Attribute("time") : "")
+                                               << "\" is not two finite times, start < end");
+            }
+            walk(c, ranged, depth + 1);
+            return;
+        }
+        if (tag == "extern" || tag == "MultiTransform") {
             DSM_THROW(SceneError, where(c) << ": <" << tag << "> is not supported by the Embree XML loader"
-                                           << (tag == "extern" ? "" : " (motion blur)"));
+                                           << (tag == "extern" ? "" : " (instancing)"));
         }
         // Motion blur: one <positions> per time step. The first alone would be a still frame
         // the file did not ask for.
@@ -404,11 +509,15 @@ private:
             }
         }
         if (tag == "TriangleMesh" || tag == "QuadMesh") {
-            mMeshes.push_back({c, toWorld, tag == "QuadMesh"});
+            mMeshes.push_back({c, placement, tag == "QuadMesh"});
             return;
         }
         if (tag == "SubdivisionMesh") {
             ++mSubdivisionMeshes;
+            return;
+        }
+        if (tag == "GridMesh") {
+            ++mGridMeshes;
             return;
         }
         if (tag == "Points") {
@@ -418,7 +527,7 @@ private:
                 DSM_THROW(SceneError, where(c) << ": points of type '" << name
                                                << "' are not supported; expected sphere, disc or oriented");
             }
-            mPointElements.push_back({c, toWorld, false,
+            mPointElements.push_back({c, placement, false,
                                       name == "sphere" ? PointShape::Sphere
                                       : name == "disc" ? PointShape::Disc
                                                        : PointShape::OrientedDisc});
@@ -427,7 +536,7 @@ private:
         CurveShape shape;
         CurveBasis basis;
         if (curveKind(c, shape, basis)) {
-            mCurves.push_back({c, toWorld, shape, basis});
+            mCurves.push_back({c, placement, shape, basis});
         }
         // Anything else (points, lights, cameras, materials) is neither: ignored.
     }
@@ -822,7 +931,9 @@ private:
             part.segmentStrand[k] = strand;
         }
         validate(part); // indices in range of this element's own vertices
-        transformCurves(part, c.toWorld);
+        if (!c.placement.moving()) {
+            transformCurves(part, c.placement.toWorld); // a moving set keeps its own space
+        }
 
         // 5. Merge, renumbering vertices and strands.
         const std::uint64_t vertexBase = out.vertexCount();
@@ -841,9 +952,19 @@ private:
         }
     }
 
+    // A mesh element's faces child: <triangles>; a QuadMesh's <indices> (as Embree's loader
+    // reads it), or <quads>.
+    static const char* quadFaces(const MeshElement& m)
+    {
+        if (!m.quads) {
+            return "triangles";
+        }
+        return m.element->FirstChildElement("indices") ? "indices" : "quads";
+    }
+
     void appendMesh(TriangleMesh& out, const MeshElement& m) const
     {
-        const char* facesName = m.quads ? "quads" : "triangles";
+        const char* facesName = quadFaces(m);
         const unsigned corners = m.quads ? 4u : 3u;
         const tinyxml2::XMLElement* pos = m.element->FirstChildElement("positions");
         const tinyxml2::XMLElement* faces = m.element->FirstChildElement(facesName);
@@ -897,7 +1018,8 @@ private:
             }
         }
         for (std::uint64_t v = 0; v < n; ++v) {
-            const Vec3 p = m.toWorld.transformPoint({xyz[3 * v], xyz[3 * v + 1], xyz[3 * v + 2]});
+            const Vec3 p = m.placement.moving() ? Vec3(xyz[3 * v], xyz[3 * v + 1], xyz[3 * v + 2]) // its own space
+                                                : m.placement.toWorld.transformPoint({xyz[3 * v], xyz[3 * v + 1], xyz[3 * v + 2]});
             out.positions.insert(out.positions.end(),
                                  {static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z)});
         }
@@ -963,6 +1085,7 @@ private:
     std::vector<MeshElement> mMeshes;
     std::vector<MeshElement> mPointElements;
     std::size_t mSubdivisionMeshes = 0;
+    std::size_t mGridMeshes = 0;
     std::string mBinPath;
     std::vector<unsigned char> mBin;
 };
@@ -1012,7 +1135,17 @@ std::vector<PointSet> loadEmbreeXmlPoints(const std::string& xmlPath, const Matr
 
 TriangleMesh loadEmbreeXmlMesh(const std::string& xmlPath, const Matrix4& transform)
 {
-    return XmlCurveReader(xmlPath, transform).readMesh();
+    std::vector<TriangleMesh> meshes = XmlCurveReader(xmlPath, transform).readMeshes();
+    if (meshes.size() > 1 || !meshes.front().motion.empty()) {
+        DSM_THROW(SceneError, "Embree XML '" << xmlPath << "' has moving meshes (a <TransformAnimation>); load it "
+                                                "with loadEmbreeXmlMeshes");
+    }
+    return std::move(meshes.front());
+}
+
+std::vector<TriangleMesh> loadEmbreeXmlMeshes(const std::string& xmlPath, const Matrix4& transform)
+{
+    return XmlCurveReader(xmlPath, transform).readMeshes();
 }
 
 std::vector<CurveSet> loadEmbreeXmlCurveSets(const std::string& xmlPath, const Matrix4& transform)

@@ -42,8 +42,10 @@ namespace dsm {
 /// index[k] + curveStride: 1, or 3 for Bezier) belong to one strand; any other step starts a
 /// new strand.
 ///
-/// Not supported (SceneError): the Hermite basis, normal-oriented curves, `extern`,
-/// `TransformAnimation`, motion-blurred positions.
+/// A <TransformAnimation> (evenly spaced <AffineSpace> placements of what follows them) inside
+/// an optional <TimeRange time="start end"> makes the curves it holds a set of their own with
+/// that Motion. Not supported (SceneError): `extern`, `MultiTransform`, nested animations,
+/// motion-blurred positions (<animated_positions>, several <positions>).
 ///
 /// @throw IoError    if the XML or its binary file cannot be opened or read
 /// @throw SceneError if the XML is malformed, uses an unsupported element, points outside the
@@ -55,7 +57,11 @@ CurveSet loadEmbreeXmlCurves(const std::string& xmlPath, const Matrix4& transfor
 /// float3 and uint32), through the same scene graph as the curves, merged into one mesh.
 /// Materials, normals and texture coordinates are ignored; `SubdivisionMesh` is not supported.
 /// @throw IoError, SceneError as loadEmbreeXmlCurves; SceneError if the file has no mesh
+/// @throw SceneError too if a mesh moves (a <TransformAnimation>): load it with loadEmbreeXmlMeshes
 TriangleMesh loadEmbreeXmlMesh(const std::string& xmlPath, const Matrix4& transform = Matrix4::identity());
+/// @brief As loadEmbreeXmlMesh, with the meshes a <TransformAnimation> moves kept apart: the
+/// still ones merged into the first, then each moving one with its Motion and <TimeRange>.
+std::vector<TriangleMesh> loadEmbreeXmlMeshes(const std::string& xmlPath, const Matrix4& transform = Matrix4::identity());
 
 /// @brief The points of an Embree XML scene (`<Points type="sphere|disc|oriented">`,
 /// `<positions>` x y z radius per point, inline or float4 in the binary file; oriented discs

@@ -51,6 +51,16 @@ TriangleMesh loadMesh(const std::string& path, const Matrix4& transform)
     return loadMeshWithAssimp(path, transform);
 }
 
+std::vector<TriangleMesh> loadMeshes(const std::string& path, const Matrix4& transform)
+{
+    if (isEmbreeXmlPath(path)) {
+        return loadEmbreeXmlMeshes(path, transform);
+    }
+    std::vector<TriangleMesh> meshes;
+    meshes.push_back(loadMesh(path, transform));
+    return meshes;
+}
+
 TriangleMesh loadMeshWithAssimp(const std::string& path, const Matrix4& transform)
 {
     // 1. A readable regular file (not a directory or a pipe, on which assimp would hang or

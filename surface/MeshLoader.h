@@ -41,6 +41,11 @@ namespace dsm {
 /// @endcode
 TriangleMesh loadMesh(const std::string& path, const Matrix4& transform = Matrix4::identity());
 
+/// @brief As loadMesh(), keeping apart what moves: an Embree XML scene's still meshes merged
+/// into the first, then each mesh a <TransformAnimation> moves by itself, with its Motion (in
+/// its own space). Other files: loadMesh()'s one mesh.
+std::vector<TriangleMesh> loadMeshes(const std::string& path, const Matrix4& transform = Matrix4::identity());
+
 /// @brief loadMesh() through assimp for every format, `.ply` included: the reference the native
 /// PLY reader is tested against, and a way to get assimp's joined vertices. Same contract as
 /// loadMesh(), at assimp's memory cost (hundreds of bytes a vertex).

@@ -698,7 +698,16 @@ template <class Geometry> std::vector<Geometry> laterPlacements(Geometry& g)
     return later;
 }
 
-// A buffer of Embree's own for time step @a slot, filled from @a data.
+// @a steps time steps (1: still) spread over the shutter times [start, end].
+void setTimeSteps(RTCGeometry geom, std::size_t steps, float start, float end)
+{
+    rtcSetGeometryTimeStepCount(geom, static_cast<unsigned>(steps));
+    if (steps > 1) {
+        rtcSetGeometryTimeRange(geom, start, end);
+    }
+}
+
+// A buffer of Embree's own for time step @a slot.
 float* newBuffer(RTCGeometry geom, RTCBufferType type, unsigned slot, RTCFormat format, unsigned width,
                  std::size_t count, const std::string& what)
 {
@@ -722,7 +731,7 @@ void SurfaceScene::Impl::buildMesh(TriangleMesh& m, unsigned object)
             return;
         }
         RTCGeometry geom = rtcNewGeometry(device, quads ? RTC_GEOMETRY_TYPE_QUAD : RTC_GEOMETRY_TYPE_TRIANGLE);
-        rtcSetGeometryTimeStepCount(geom, static_cast<unsigned>(later.size() + 1));
+        setTimeSteps(geom, later.size() + 1, m.motionStart, m.motionEnd);
         const double o[3] = {origin.x, origin.y, origin.z};
         for (std::size_t step = 0; step <= later.size(); ++step) {
             const std::vector<float>& positions = step == 0 ? m.positions : later[step - 1].positions;
@@ -814,7 +823,7 @@ void SurfaceScene::Impl::buildCurves(CurveSet& c, unsigned object)
     std::vector<CurveSet> later = laterPlacements(c);
     toLocal(c.vertices);
     RTCGeometry geom = rtcNewGeometry(device, type);
-    rtcSetGeometryTimeStepCount(geom, static_cast<unsigned>(later.size() + 1));
+    setTimeSteps(geom, later.size() + 1, c.motionStart, c.motionEnd);
     // Embree reads our vertex and index arrays in place (the deque keeps them alive and put):
     // hair is the bulk of a fur scene's memory, and the duplicate test's radius lookups then
     // find in cache the vertices Embree has just intersected. A float4 vertex is 16 bytes, the
@@ -901,7 +910,7 @@ void SurfaceScene::Impl::buildPoints(PointSet& p, unsigned object)
     RTCGeometry geom = rtcNewGeometry(device, p.shape == PointShape::Sphere ? RTC_GEOMETRY_TYPE_SPHERE_POINT
                                               : p.shape == PointShape::Disc ? RTC_GEOMETRY_TYPE_DISC_POINT
                                                                             : RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT);
-    rtcSetGeometryTimeStepCount(geom, static_cast<unsigned>(later.size() + 1));
+    setTimeSteps(geom, later.size() + 1, p.motionStart, p.motionEnd);
     rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, p.points.data(), 0,
                                4 * sizeof(float), p.count());
     const std::string what = "add points '" + p.name + "'";

@@ -24,8 +24,8 @@ TEST_CASE("realdata: Embree's models bake, or are refused for a documented reaso
     const std::vector<std::string> reasons = {
         "SubdivisionMesh elements are not supported yet", // subdiv*.xml, subdiv5.xml.gz, cylinder.xml
         "contains no",                                    // (then the loaders found nothing they read)
-        "<assign> without an id",                         // mblur_time_range_*.xml (motion blur)
-        "(motion blur)",                                  // cornell_box_mblur.xml
+        "GridMesh elements are not supported yet",        // mblur_time_range_grid.xml
+        "(motion blur)",                                  // oriented_curves.xml.gz: <animated_positions>
         "<extern> is not supported",                      // cornell_box_instanced.xml (an OBJ by reference)
     };
     std::vector<std::string> baked, refused;
@@ -74,7 +74,7 @@ TEST_CASE("realdata: Embree's models bake, or are refused for a documented reaso
         refusedList += " " + r;
     }
     INFO(baked.size() << " baked:" << list << "; refused:" << refusedList);
-    CHECK(baked.size() >= 24); // 10 when the issue was filed, 17 before normal-oriented and Hermite curves
+    CHECK(baked.size() >= 29); // 10 when the issue was filed, 17 before normal-oriented and Hermite curves and motion blur
     WARN(baked.size() << " of " << baked.size() + refused.size() << " bake; refused:" << refusedList);
     CHECK(baked.size() + refused.size() == 47);
 }

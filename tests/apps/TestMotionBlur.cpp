@@ -77,3 +77,25 @@ TEST_CASE("dsm bake: motion blur's mistakes are refused with one line naming the
                                       "motion": [{"translate": [0, 0, 0]}, {"translate": [1, 0, 0]}]})")),
                Catch::Contains("volumes are not motion-blurred"));
 }
+
+TEST_CASE("dsm bake: an Embree XML TransformAnimation blurs as it moves, and a TimeRange shows it only then",
+          "[apps][motion]")
+{
+    auto visibility = [](const std::string& animation) {
+        writeText(tmpPath("animated.xml"),
+                  R"(<scene><assign type="scene"><QuadMesh id="q"><positions>0 3 -5 10 3 -5 10 3 5 0 3 5</positions>
+                     <indices>0 1 2 3</indices></QuadMesh></assign>)" + animation + "</scene>");
+        writeText(tmpPath("animated.json"), sweepScene("", R"({"type": "mesh", "file": ")" + tmpPath("animated.xml") + R"("})"));
+        const RunResult r = runDsm("bake '" + tmpPath("animated.json") + "' -o '" + tmpPath("animated.dtex") + "' -q");
+        INFO(r.err);
+        REQUIRE(r.code == 0);
+        return double(DeepShadowMap(tmpPath("animated.dtex")).pixelVisibility(0, 0, 7.5));
+    };
+    // The quad's edge from x = 0.5 to x = 0 over the shutter: a quarter of the pixel on average.
+    CHECK(visibility(R"(<TransformAnimation><AffineSpace translate="0.5 0 0"/><AffineSpace translate="0 0 0"/>
+                        <ref id="q"/></TransformAnimation>)") == Approx(0.75).margin(0.01));
+    // Standing over the whole pixel (x from -1), but only in the first half of the shutter.
+    CHECK(visibility(R"(<TimeRange time="0 0.5"><TransformAnimation><AffineSpace translate="-1 0 0"/>
+                        <AffineSpace translate="-1 0 0"/><ref id="q"/></TransformAnimation></TimeRange>)") ==
+          Approx(0.5).margin(0.01));
+}

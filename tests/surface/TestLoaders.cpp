@@ -750,10 +750,10 @@ TEST_CASE("loadEmbreeXmlCurves: inline data, transforms, refs and curve kinds", 
     writeFile(xml, "<scene><LineSegments><positions>0 0 0 1 0 1 0 1</positions><indices>-1</indices></LineSegments></scene>");
     CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "not an unsigned 32-bit integer"));
     writeFile(xml, "<scene><Group><ref id=\"nothing\"/></Group></scene>");
-    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "'nothing' that no <assign> before it defines"));
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "'nothing' that nothing before it defines"));
     // A <ref> means the definition completed before it, so an assign cannot refer to itself...
     writeFile(xml, "<scene><assign id=\"a\"><Group><ref id=\"a\"/></Group></assign><ref id=\"a\"/></scene>");
-    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "'a' that no <assign> before it defines"));
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "'a' that nothing before it defines"));
     // ...and an id assigned again doubles what it held (as cornell_box_instanced.xml does).
     const std::string twice = "<Group><ref id=\"a\"/><Transform><AffineSpace>1 0 0 5 0 1 0 0 0 0 1 0</AffineSpace>"
                               "<ref id=\"a\"/></Transform></Group>";
@@ -779,6 +779,60 @@ TEST_CASE("loadEmbreeXmlCurves: inline data, transforms, refs and curve kinds", 
 
     const std::string missing = files.add("missing.xml");
     CHECK(throwsWith<IoError>([&] { loadCurves(missing); }, "cannot open curves '" + missing + "'"));
+}
+
+TEST_CASE("Embree XML: a TransformAnimation moves what it holds, over a TimeRange, apart from what stands still",
+          "[surface][loaders][motion]")
+{
+    // As Embree's mblur_time_range_*.xml: an <assign> without an id holding a mesh named by its
+    // own id, placed by a Transform around a TimeRange around a TransformAnimation.
+    TempFiles files;
+    const std::string xml = files.add("moving.xml");
+    writeFile(xml, R"(<scene>
+  <assign type="scene"><TriangleMesh id="tri"><positions>0 0 0 1 0 0 0 1 0</positions><triangles>0 1 2</triangles>
+  </TriangleMesh></assign>
+  <assign type="scene"><LineSegments id="hair"><positions>0 0 0 0.1 0 1 0 0.1</positions><indices>0</indices>
+  </LineSegments></assign>
+  <TriangleMesh><positions>5 0 0 6 0 0 5 1 0</positions><triangles>0 1 2</triangles></TriangleMesh>
+  <Transform><AffineSpace translate="0 10 0"/>
+    <TimeRange time="-0.5 1.5"><Flatten><TransformAnimation>
+      <AffineSpace translate="-2 0 0"/><AffineSpace translate="0 0 0"/><AffineSpace translate="2 0 0"/>
+      <ref id="tri"/><ref id="hair"/>
+    </TransformAnimation></Flatten></TimeRange>
+  </Transform>
+</scene>)");
+    const std::vector<TriangleMesh> meshes = loadEmbreeXmlMeshes(xml);
+    REQUIRE(meshes.size() == 2);
+    CHECK(meshes[0].motion.empty()); // the still mesh, placed
+    CHECK(meshes[0].positions[0] == 5.0f);
+    const TriangleMesh& moving = meshes[1];
+    REQUIRE(moving.motion.size() == 3);
+    CHECK(moving.positions[0] == 0.0f); // in its own space
+    CHECK(moving.motionStart == -0.5f);
+    CHECK(moving.motionEnd == 1.5f);
+    for (int k = 0; k < 3; ++k) { // the Transform's translation, then the animation's
+        const Vec3 p = moving.motion[static_cast<std::size_t>(k)].transformPoint({0, 0, 0});
+        CHECK(p.x == Approx(-2.0 + 2.0 * k));
+        CHECK(p.y == Approx(10.0));
+    }
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "load it with loadEmbreeXmlMeshes"));
+    const CurveSet hair = loadEmbreeXmlCurves(xml);
+    REQUIRE(hair.motion.size() == 3);
+    CHECK(hair.motion[2].transformPoint({0, 0, 0}).x == Approx(2.0));
+    CHECK(hair.motionStart == -0.5f);
+    // Placed at its last step, the moving mesh's bounds reach x = 3 (its corner at x = 1, + 2).
+    Vec3 lo, hi;
+    bounds(moving, lo, hi);
+    CHECK(lo.x == Approx(-2.0));
+    CHECK(hi.x == Approx(3.0));
+    CHECK(hi.y == Approx(11.0));
+
+    writeFile(xml, "<scene><TransformAnimation><AffineSpace translate=\"1 0 0\"/><LineSegments><positions>0 0 0 1 0 1 "
+                   "0 1</positions><indices>0</indices></LineSegments></TransformAnimation></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "1 <AffineSpace> placements; expected 2 to 129"));
+    writeFile(xml, "<scene><TimeRange time=\"1 0\"><LineSegments><positions>0 0 0 1 0 1 0 1</positions><indices>0"
+                   "</indices></LineSegments></TimeRange></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "start < end"));
 }
 
 TEST_CASE("Embree XML: an AffineSpace as translate, scale, rotate_x/y/z or angle and axis attributes",
