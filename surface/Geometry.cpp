@@ -281,7 +281,59 @@ void validate(const TriangleMesh& mesh)
                                         << " but the mesh has " << nv << " vertices");
         }
     }
-    // 4. Opacities.
+    // 4. Subdivision faces: sizes that add up, indices, holes and creases in range.
+    const SubdivisionFaces& sd = mesh.subdivision;
+    std::uint64_t corners = 0;
+    for (std::size_t f = 0; f < sd.faceSizes.size(); ++f) {
+        if (sd.faceSizes[f] < 3) {
+            DSM_THROW(SceneError, label << ": subdivision face " << f << " has " << sd.faceSizes[f]
+                                        << " vertices; expected 3 or more");
+        }
+        corners += sd.faceSizes[f];
+    }
+    if (corners != sd.indices.size()) {
+        DSM_THROW(SceneError, label << ": the subdivision faces have " << corners << " corners but there are "
+                                    << sd.indices.size() << " indices");
+    }
+    for (std::size_t i = 0; i < sd.indices.size(); ++i) {
+        if (sd.indices[i] >= nv) {
+            DSM_THROW(SceneError, label << ": subdivision index " << i << " is vertex " << sd.indices[i]
+                                        << " but the mesh has " << nv << " vertices");
+        }
+    }
+    for (const std::uint32_t h : sd.holes) {
+        if (h >= sd.faceSizes.size()) {
+            DSM_THROW(SceneError, label << ": hole " << h << " but there are " << sd.faceSizes.size()
+                                        << " subdivision faces");
+        }
+    }
+    if (sd.edgeCreases.size() != 2 * sd.edgeCreaseWeights.size() || sd.vertexCreases.size() != sd.vertexCreaseWeights.size()) {
+        DSM_THROW(SceneError, label << ": " << sd.edgeCreases.size() / 2 << " creased edges with "
+                                    << sd.edgeCreaseWeights.size() << " weights and " << sd.vertexCreases.size()
+                                    << " creased vertices with " << sd.vertexCreaseWeights.size()
+                                    << "; give one weight each");
+    }
+    for (const std::uint32_t v : sd.edgeCreases) {
+        if (v >= nv) {
+            DSM_THROW(SceneError, label << ": a creased edge uses vertex " << v << " but the mesh has " << nv);
+        }
+    }
+    for (const std::uint32_t v : sd.vertexCreases) {
+        if (v >= nv) {
+            DSM_THROW(SceneError, label << ": creased vertex " << v << " but the mesh has " << nv);
+        }
+    }
+    for (const std::vector<float>* weights : {&sd.edgeCreaseWeights, &sd.vertexCreaseWeights}) {
+        for (const float w : *weights) {
+            if (!(w >= 0.0f)) { // +inf is allowed: infinitely sharp
+                DSM_THROW(SceneError, label << ": crease weight " << w << ", expected a value >= 0 (inf: sharp)");
+            }
+        }
+    }
+    if (!sd.empty() && !mesh.vertexOpacity.empty()) {
+        DSM_THROW(SceneError, label << ": per-vertex opacity on subdivision faces is not supported");
+    }
+    // 5. Opacities.
     checkObjectOpacity(label, mesh.opacity);
     checkOpacityArray(label, mesh.vertexOpacity, nv, "vertex opacity", "vertex");
     checkMotion(mesh.motion, mesh.motionStart, mesh.motionEnd, label);

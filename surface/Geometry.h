@@ -32,7 +32,37 @@ constexpr std::size_t MAX_MOTION_STEPS = 129;
 
 inline bool isGrey(const Rgb& c) { return c[0] == c[1] && c[1] == c[2]; }
 
-/// @brief A mesh of triangles and/or quads.
+/// How a subdivision surface treats its boundary (Embree's RTCSubdivisionMode).
+enum class SubdivisionBoundary {
+    None,         ///< boundary faces are not drawn
+    Smooth,       ///< smooth boundary curves, corners of two edges pinned (the default)
+    PinCorners,   ///< every corner vertex pinned
+    PinBoundary,  ///< boundary edges stay the control polygon's
+    PinAll,       ///< every vertex pinned: the control mesh itself
+};
+
+/// @brief Catmull-Clark faces of a mesh: Embree traces their limit surface (its subdivision
+/// geometry, tessellated SubdivisionFaces::TESSELLATION_RATE segments per edge), with
+/// creases and holes as Embree has them. Vertices are the mesh's positions.
+struct SubdivisionFaces
+{
+    /// Segments per face edge Embree tessellates the limit surface into (Embree's
+    /// tessellation rate): the traced surface is within a few percent of a face's size of the
+    /// limit surface between them.
+    static constexpr float TESSELLATION_RATE = 8.0f;
+    std::vector<std::uint32_t> faceSizes;   ///< vertices of each face (3 or more)
+    std::vector<std::uint32_t> indices;     ///< the faces' vertices, face after face
+    std::vector<std::uint32_t> holes;       ///< faces left out (they still shape their neighbours)
+    std::vector<std::uint32_t> edgeCreases; ///< 2 vertex indices per creased edge
+    std::vector<float> edgeCreaseWeights;   ///< one per creased edge, >= 0 (inf: sharp)
+    std::vector<std::uint32_t> vertexCreases; ///< creased vertices
+    std::vector<float> vertexCreaseWeights;   ///< one per creased vertex, >= 0 (inf: a corner)
+    SubdivisionBoundary boundary = SubdivisionBoundary::Smooth;
+
+    bool empty() const { return faceSizes.empty(); }
+};
+
+/// @brief A mesh of triangles and/or quads, and/or subdivision faces.
 struct TriangleMesh
 {
     std::string name;                     ///< for messages: the file or the scene object
@@ -47,7 +77,9 @@ struct TriangleMesh
     float motionStart = 0.0f, motionEnd = 1.0f; ///< the times motion spans (see MAX_MOTION_STEPS)
 
     std::size_t vertexCount() const { return positions.size() / 3; }
-    std::size_t faceCount() const { return triangles.size() / 3 + quads.size() / 4; }
+    SubdivisionFaces subdivision; ///< Catmull-Clark faces over the same positions
+
+    std::size_t faceCount() const { return triangles.size() / 3 + quads.size() / 4 + subdivision.faceSizes.size(); }
 };
 
 enum class CurveShape {

@@ -95,6 +95,7 @@ struct MeshElement
     Placement placement;
     bool quads;
     PointShape points = PointShape::Sphere; // a Points element's shape
+    bool subdivision = false;               // a SubdivisionMesh
 };
 
 /// A data child (<positions> or <indices>) that lives in the binary file.
@@ -203,18 +204,21 @@ public:
     {
         parse();
         if (mMeshes.empty()) {
-            DSM_THROW(SceneError, "Embree XML '" << mPath << "' contains no TriangleMesh or QuadMesh"
-                                                 << (mSubdivisionMeshes > 0
-                                                         ? " (its SubdivisionMesh elements are not supported yet)"
-                                                     : mGridMeshes > 0 ? " (its GridMesh elements are not supported yet)"
-                                                                       : ""));
+            DSM_THROW(SceneError, "Embree XML '" << mPath << "' contains no TriangleMesh, QuadMesh or SubdivisionMesh"
+                                                 << (mGridMeshes > 0 ? " (its GridMesh elements are not supported yet)"
+                                                                     : ""));
         }
         std::uint64_t needed = 0;
         for (const MeshElement& m : mMeshes) {
-            for (const char* child : {"positions", quadFaces(m)}) {
+            const std::pair<const char*, unsigned> children[] = {
+                {"positions", 12}, {quadFaces(m), m.quads ? 16u : 12u}, {"position_indices", 4}, {"faces", 4},
+                {"holes", 4}, {"edge_creases", 8}, {"edge_crease_weights", 4}, {"vertex_creases", 4},
+                {"vertex_crease_weights", 4}};
+            for (const auto& [child, bytes] : children) {
                 BinaryRange r;
-                if (binaryRange(m.element, child, r)) {
-                    needed = std::max(needed, r.offset + r.count * (m.quads && child != std::string("positions") ? 16 : 12));
+                if ((m.subdivision || std::strcmp(child, "positions") == 0 || child == quadFaces(m)) &&
+                    binaryRange(m.element, child, r)) {
+                    needed = std::max(needed, r.offset + r.count * bytes);
                 }
             }
         }
@@ -513,7 +517,7 @@ private:
             return;
         }
         if (tag == "SubdivisionMesh") {
-            ++mSubdivisionMeshes;
+            mMeshes.push_back({c, placement, false, PointShape::Sphere, true});
             return;
         }
         if (tag == "GridMesh") {
@@ -962,9 +966,128 @@ private:
         return m.element->FirstChildElement("indices") ? "indices" : "quads";
     }
 
+    // An element's positions into @a out, placed (a moving element's stay in its own space).
+    static void appendPositions(TriangleMesh& out, const MeshElement& m, const std::vector<double>& xyz)
+    {
+        for (std::size_t v = 0; v + 2 < xyz.size(); v += 3) {
+            const Vec3 p = m.placement.moving() ? Vec3(xyz[v], xyz[v + 1], xyz[v + 2])
+                                                : m.placement.toWorld.transformPoint({xyz[v], xyz[v + 1], xyz[v + 2]});
+            out.positions.insert(out.positions.end(),
+                                 {static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z)});
+        }
+    }
+
+    // A data child of unsigned integers (uint32 in the binary file), or none.
+    std::vector<std::uint32_t> uints(const tinyxml2::XMLElement* parent, const char* child, unsigned perElement) const
+    {
+        std::vector<std::uint32_t> out;
+        const tinyxml2::XMLElement* d = parent->FirstChildElement(child);
+        if (!d) {
+            return out;
+        }
+        BinaryRange r;
+        if (binaryRange(parent, child, r)) {
+            const unsigned char* p = binaryData(d, r, 4u * perElement);
+            out.resize(std::size_t(r.count) * perElement);
+            for (std::size_t i = 0; i < out.size(); ++i) {
+                out[i] = readU32(p + 4 * i);
+            }
+            return out;
+        }
+        for (const double v : numbers(d)) {
+            if (!(v >= 0 && v <= double(std::numeric_limits<std::uint32_t>::max())) || v != std::floor(v)) {
+                DSM_THROW(SceneError, where(d) << ": index " << v << " is not an unsigned 32-bit integer");
+            }
+            out.push_back(static_cast<std::uint32_t>(v));
+        }
+        if (out.size() % perElement != 0) {
+            DSM_THROW(SceneError, where(d) << ": " << out.size() << " numbers is not a multiple of " << perElement);
+        }
+        return out;
+    }
+
+    // A data child of floats (float32 in the binary file), or none; inf allowed (crease weights).
+    std::vector<float> floats(const tinyxml2::XMLElement* parent, const char* child) const
+    {
+        std::vector<float> out;
+        const tinyxml2::XMLElement* d = parent->FirstChildElement(child);
+        if (!d) {
+            return out;
+        }
+        BinaryRange r;
+        if (binaryRange(parent, child, r)) {
+            const unsigned char* p = binaryData(d, r, 4);
+            out.resize(std::size_t(r.count));
+            for (std::size_t i = 0; i < out.size(); ++i) {
+                out[i] = readF32(p + 4 * i);
+            }
+            return out;
+        }
+        for (const double v : numbers(d)) {
+            out.push_back(static_cast<float>(v));
+        }
+        return out;
+    }
+
+    // A SubdivisionMesh's faces into @a out (its positions appended as any mesh's).
+    void appendSubdivision(TriangleMesh& out, const MeshElement& m, std::uint64_t base) const
+    {
+        SubdivisionFaces& sd = out.subdivision;
+        const std::vector<std::uint32_t> faces = uints(m.element, "faces", 1);
+        const std::vector<std::uint32_t> indices = uints(m.element, "position_indices", 1);
+        const std::uint64_t faceBase = sd.faceSizes.size();
+        if (faces.empty() || indices.empty()) {
+            DSM_THROW(SceneError, where(m.element) << ": needs <faces> and <position_indices>");
+        }
+        const std::string mode = m.element->FirstChildElement("position_indices")->Attribute("subdiv_mode")
+                                     ? m.element->FirstChildElement("position_indices")->Attribute("subdiv_mode")
+                                     : "";
+        static const std::pair<const char*, SubdivisionBoundary> modes[] = {
+            {"", SubdivisionBoundary::Smooth},          {"smooth", SubdivisionBoundary::Smooth},
+            {"no_boundary", SubdivisionBoundary::None}, {"pin_corners", SubdivisionBoundary::PinCorners},
+            {"pin_boundary", SubdivisionBoundary::PinBoundary}, {"pin_all", SubdivisionBoundary::PinAll}};
+        bool known = false;
+        for (const auto& [name, boundary] : modes) {
+            if (mode == name) {
+                if (faceBase > 0 && sd.boundary != boundary) {
+                    DSM_THROW(SceneError, where(m.element) << ": subdiv_mode \"" << mode
+                                                           << "\" differs from an earlier SubdivisionMesh's; "
+                                                              "give them one object each");
+                }
+                sd.boundary = boundary;
+                known = true;
+            }
+        }
+        if (!known) {
+            DSM_THROW(SceneError, where(m.element) << ": subdiv_mode \"" << mode
+                                                   << "\" is not no_boundary, smooth, pin_corners, pin_boundary or pin_all");
+        }
+        auto offset = [&](std::vector<std::uint32_t> v, std::uint64_t by, std::vector<std::uint32_t>& into) {
+            for (const std::uint32_t x : v) {
+                into.push_back(static_cast<std::uint32_t>(x + by));
+            }
+        };
+        sd.faceSizes.insert(sd.faceSizes.end(), faces.begin(), faces.end());
+        offset(indices, base, sd.indices);
+        offset(uints(m.element, "holes", 1), faceBase, sd.holes);
+        offset(uints(m.element, "edge_creases", 2), base, sd.edgeCreases);
+        offset(uints(m.element, "vertex_creases", 1), base, sd.vertexCreases);
+        const std::vector<float> ew = floats(m.element, "edge_crease_weights"), vw = floats(m.element, "vertex_crease_weights");
+        sd.edgeCreaseWeights.insert(sd.edgeCreaseWeights.end(), ew.begin(), ew.end());
+        sd.vertexCreaseWeights.insert(sd.vertexCreaseWeights.end(), vw.begin(), vw.end());
+        // Indices in range of this element's own vertices (validate() checks the merged mesh).
+        const std::uint64_t n = out.vertexCount() - base;
+        for (std::size_t k = sd.indices.size() - indices.size(); k < sd.indices.size(); ++k) {
+            if (sd.indices[k] - base >= n) {
+                DSM_THROW(SceneError, where(m.element) << ": position index " << sd.indices[k] - base << " but the mesh has "
+                                                       << n << " vertices");
+            }
+        }
+    }
+
     void appendMesh(TriangleMesh& out, const MeshElement& m) const
     {
-        const char* facesName = quadFaces(m);
+        const char* facesName = m.subdivision ? "position_indices" : quadFaces(m);
         const unsigned corners = m.quads ? 4u : 3u;
         const tinyxml2::XMLElement* pos = m.element->FirstChildElement("positions");
         const tinyxml2::XMLElement* faces = m.element->FirstChildElement(facesName);
@@ -986,6 +1109,15 @@ private:
                 DSM_THROW(SceneError, where(pos) << ": " << xyz.size()
                                                  << " numbers is not a multiple of 3 (x y z per vertex)");
             }
+        }
+        if (m.subdivision) {
+            const std::uint64_t base = out.vertexCount();
+            if (base + xyz.size() / 3 > std::numeric_limits<std::uint32_t>::max()) {
+                DSM_THROW(SceneError, "Embree XML '" << mPath << "' has more than 2^32 - 1 mesh vertices");
+            }
+            appendPositions(out, m, xyz);
+            appendSubdivision(out, m, base);
+            return;
         }
         // Faces: vertex indices, 3 or 4 a face (uint32 in the binary file).
         std::vector<std::uint64_t> idx;
@@ -1017,12 +1149,7 @@ private:
                                                    << " vertices");
             }
         }
-        for (std::uint64_t v = 0; v < n; ++v) {
-            const Vec3 p = m.placement.moving() ? Vec3(xyz[3 * v], xyz[3 * v + 1], xyz[3 * v + 2]) // its own space
-                                                : m.placement.toWorld.transformPoint({xyz[3 * v], xyz[3 * v + 1], xyz[3 * v + 2]});
-            out.positions.insert(out.positions.end(),
-                                 {static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z)});
-        }
+        appendPositions(out, m, xyz);
         std::vector<std::uint32_t>& dst = m.quads ? out.quads : out.triangles;
         for (const std::uint64_t i : idx) {
             dst.push_back(static_cast<std::uint32_t>(base + i));
@@ -1084,7 +1211,6 @@ private:
     std::vector<CurveElement> mCurves;
     std::vector<MeshElement> mMeshes;
     std::vector<MeshElement> mPointElements;
-    std::size_t mSubdivisionMeshes = 0;
     std::size_t mGridMeshes = 0;
     std::string mBinPath;
     std::vector<unsigned char> mBin;

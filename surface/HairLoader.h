@@ -55,7 +55,9 @@ CurveSet loadEmbreeXmlCurves(const std::string& xmlPath, const Matrix4& transfor
 /// @brief The triangle and quad meshes of an Embree XML scene (`TriangleMesh`: `<positions>`
 /// x y z per vertex and `<triangles>`; `QuadMesh`: `<quads>`; inline or in the binary file as
 /// float3 and uint32), through the same scene graph as the curves, merged into one mesh.
-/// Materials, normals and texture coordinates are ignored; `SubdivisionMesh` is not supported.
+/// A `SubdivisionMesh` (`<positions>`, `<position_indices subdiv_mode=...>`, `<faces>`, `<holes>`,
+/// creases) becomes the mesh's SubdivisionFaces. Materials, normals and texture coordinates are
+/// ignored; `GridMesh` is not supported.
 /// @throw IoError, SceneError as loadEmbreeXmlCurves; SceneError if the file has no mesh
 /// @throw SceneError too if a mesh moves (a <TransformAnimation>): load it with loadEmbreeXmlMeshes
 TriangleMesh loadEmbreeXmlMesh(const std::string& xmlPath, const Matrix4& transform = Matrix4::identity());

@@ -36,6 +36,9 @@ struct GeometryInfo
     const PointSet* points = nullptr; // a point set: isCurve is false, no mesh
     const TriangleMesh* mesh = nullptr; // for face normals
     bool quads = false;
+    // A mesh's subdivision faces (mesh is set too): each face's first index in
+    // mesh->subdivision.indices (faceStarts, one more than the faces).
+    const std::vector<std::uint32_t>* faceStarts = nullptr;
     unsigned object = 0; // the scene object: a mesh's triangles and quads share it
 };
 
@@ -136,6 +139,10 @@ struct SurfaceScene::Impl
     void attachGeometry(RTCGeometry geom, const GeometryInfo& info, const std::string& what);
     // Hand object @a object to Embree, in local coordinates.
     void buildMesh(TriangleMesh& m, unsigned object);
+    // A mesh's subdivision faces, as Embree's subdivision geometry (@a later: its motion's
+    // later placements).
+    void buildSubdivision(const TriangleMesh& m, const std::vector<TriangleMesh>& later, unsigned object);
+    std::deque<std::vector<std::uint32_t>> faceStarts; // per subdivision geometry (GeometryInfo::faceStarts)
     void buildCurves(CurveSet& c, unsigned object);
     void buildPoints(PointSet& p, unsigned object);
 
@@ -264,12 +271,26 @@ struct SurfaceTracer::Impl
     // Whether two faces of one mesh (@a a and @a b are its triangle or quad geometries) share a
     // corner: by index, or by position, since loaders keep separate vertices along material
     // and normal seams and Embree reports a ray through such a seam once per face too.
+    // A face's corner indices into its mesh's positions: a triangle's 3, a quad's 4, a
+    // subdivision face's own count.
+    static std::pair<const std::uint32_t*, unsigned> corners(const GeometryInfo& g, unsigned prim)
+    {
+        const TriangleMesh& m = *g.mesh;
+        if (g.faceStarts) {
+            const std::uint32_t first = (*g.faceStarts)[prim];
+            return {&m.subdivision.indices[first], (*g.faceStarts)[prim + 1] - first};
+        }
+        if (g.quads) {
+            return {&m.quads[4 * std::size_t(prim)], 4u};
+        }
+        return {&m.triangles[3 * std::size_t(prim)], 3u};
+    }
+
     static bool sharesVertex(const GeometryInfo& a, unsigned primA, const GeometryInfo& b, unsigned primB)
     {
         const TriangleMesh& m = *a.mesh;
-        const unsigned na = a.quads ? 4u : 3u, nb = b.quads ? 4u : 3u;
-        const std::uint32_t* ca = a.quads ? &m.quads[4 * std::size_t(primA)] : &m.triangles[3 * std::size_t(primA)];
-        const std::uint32_t* cb = b.quads ? &m.quads[4 * std::size_t(primB)] : &m.triangles[3 * std::size_t(primB)];
+        const auto [ca, na] = corners(a, primA);
+        const auto [cb, nb] = corners(b, primB);
         for (unsigned i = 0; i < na; ++i) {
             for (unsigned j = 0; j < nb; ++j) {
                 if (ca[i] == cb[j]) {
@@ -296,8 +317,7 @@ struct SurfaceTracer::Impl
     static double faceReach(const GeometryInfo& g, unsigned prim, const Vec3& origin)
     {
         const TriangleMesh& m = *g.mesh;
-        const unsigned n = g.quads ? 4u : 3u;
-        const std::uint32_t* corner = g.quads ? &m.quads[4 * std::size_t(prim)] : &m.triangles[3 * std::size_t(prim)];
+        const auto [corner, n] = corners(g, prim);
         double reach = 0.0;
         for (unsigned i = 0; i < n; ++i) {
             const float* p = &m.positions[3 * std::size_t(corner[i])];
@@ -354,10 +374,17 @@ struct SurfaceTracer::Impl
 
     // A hit's unit normal for shading: the face normal of a mesh, or facing the ray for hair
     // (computed here, after the fact, so that tracing for the bake never pays for it).
-    static Vec3 normal(const GeometryInfo& g, unsigned primID, const Ray& ray)
+    static Vec3 normal(const GeometryInfo& g, unsigned primID, float hitU, float hitV, const Ray& ray)
     {
         if (!g.mesh) {
             return -ray.direction;
+        }
+        if (g.faceStarts) { // the limit surface's own normal at the hit
+            float p[3], dpdu[3], dpdv[3];
+            rtcInterpolate1(g.geometry, primID, hitU, hitV, RTC_BUFFER_TYPE_VERTEX, 0, p, dpdu, dpdv, 3);
+            const Vec3 n = cross(Vec3(dpdu[0], dpdu[1], dpdu[2]), Vec3(dpdv[0], dpdv[1], dpdv[2]));
+            const double len = length(n);
+            return len > 0.0 ? n / len : -ray.direction;
         }
         const std::uint32_t* corner = g.quads ? &g.mesh->quads[4 * std::size_t(primID)]
                                               : &g.mesh->triangles[3 * std::size_t(primID)];
@@ -373,7 +400,7 @@ struct SurfaceTracer::Impl
     // Sorts one ray's hits, removes the duplicates Embree reports (shared mesh edges and
     // vertices; a curve's entry and exit, and segments meeting at a joint), keeping
     // coincident hits of different objects, and hands each kept hit to @a sink as
-    // (depth, opacity[3], geometry, primID). The sink returns false when later hits no longer
+    // (depth, opacity[3], geometry, the raw hit). The sink returns false when later hits no longer
     // matter.
     template <class Sink> void finishRay(const Ray& ray, LaneHits& lane, SurfaceTraceStats& stats, Sink&& sink)
     {
@@ -426,6 +453,9 @@ struct SurfaceTracer::Impl
                     // Rare: two faces of one mesh within float precision of each other. A
                     // shared edge or vertex is reported once per face; other faces (the two
                     // sides of a thin closed box far away, coincident layers) are surfaces.
+                    // (A subdivision face is tessellated into a grid of triangles, whose inner
+                    // edges report a ray through them once per triangle: the face shares its
+                    // corners with itself, so those are one hit too.)
                     const GeometryInfo& kg = geometries[kh.geomID];
                     if (sharesVertex(g, h.primID, kg, kh.primID) &&
                         t - kh.t <= settings.meshDuplicateTolerance *
@@ -455,7 +485,7 @@ struct SurfaceTracer::Impl
             const float z = static_cast<float>(ray.depth(t));
             if (g.plainOpacity) { // the usual case: the object's opacity, validated in [0, 1]
                 kept[keptCount++] = KeptHit{index, strand};
-                if (!sink(z, g.opacity.data(), g, h.primID) || g.stopsLight) {
+                if (!sink(z, g.opacity.data(), g, h) || g.stopsLight) {
                     break;
                 }
                 continue;
@@ -481,7 +511,7 @@ struct SurfaceTracer::Impl
             // Hits recorded before Embree reached an opaque one may lie behind it: no light
             // gets there, so they are dropped rather than counted.
             const bool opaque = opacity[0] >= 1.0f && opacity[1] >= 1.0f && opacity[2] >= 1.0f;
-            if (!sink(z, opacity, g, h.primID) || opaque) {
+            if (!sink(z, opacity, g, h) || opaque) {
                 break;
             }
         }
@@ -568,13 +598,13 @@ void SurfaceTracer::traceWithNormals(const Ray* rays, int count, std::vector<Sur
             normals[k].clear();
         }
         impl.finishRay(rays[k], impl.lanes[k], mStats,
-                       [&](float z, const float* opacity, const GeometryInfo& g, unsigned primID) {
+                       [&](float z, const float* opacity, const GeometryInfo& g, const RawHit& hit) {
                            SurfaceHit s;
                            s.z = z;
                            std::copy(opacity, opacity + MAX_CHANNELS, s.opacity.begin());
                            hits[k].push_back(s);
                            if (normals) {
-                               normals[k].push_back(Impl::normal(g, primID, rays[k]));
+                               normals[k].push_back(Impl::normal(g, hit.primID, hit.u, hit.v, rays[k]));
                            }
                            return true;
                        });
@@ -591,7 +621,7 @@ void SurfaceTracer::traceTransmittance(const Ray* rays, int count, int channels,
     for (int k = 0; k < count; ++k) {
         impl.builder.begin(out[k], channels, cutoff, impl.lanes[k].hits.size());
         impl.finishRay(rays[k], impl.lanes[k], mStats,
-                       [&](float z, const float* opacity, const GeometryInfo&, unsigned) {
+                       [&](float z, const float* opacity, const GeometryInfo&, const RawHit&) {
                            return impl.builder.addHit(z, opacity);
                        });
         impl.builder.finish();
@@ -760,6 +790,71 @@ void SurfaceScene::Impl::buildMesh(TriangleMesh& m, unsigned object)
     };
     attach(false);
     attach(true);
+    if (!m.subdivision.empty()) {
+        buildSubdivision(m, later, object);
+    }
+}
+
+void SurfaceScene::Impl::buildSubdivision(const TriangleMesh& m, const std::vector<TriangleMesh>& later, unsigned object)
+{
+    const SubdivisionFaces& sd = m.subdivision;
+    const std::string what = "add subdivision faces of mesh '" + m.name + "'";
+    RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_SUBDIVISION);
+    setTimeSteps(geom, later.size() + 1, m.motionStart, m.motionEnd);
+    const double o[3] = {origin.x, origin.y, origin.z};
+    for (std::size_t step = 0; step <= later.size(); ++step) {
+        const std::vector<float>& positions = step == 0 ? m.positions : later[step - 1].positions;
+        float* vertices =
+            newBuffer(geom, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(step), RTC_FORMAT_FLOAT3, 3, m.vertexCount(), what);
+        for (std::size_t i = 0; i < positions.size(); ++i) {
+            vertices[i] = static_cast<float>(double(positions[i]) - o[i % 3]);
+        }
+    }
+    auto copyUints = [&](RTCBufferType type, const std::vector<std::uint32_t>& data, unsigned width) {
+        if (data.empty()) {
+            return;
+        }
+        void* out = rtcSetNewGeometryBuffer(geom, type, 0, width == 2 ? RTC_FORMAT_UINT2 : RTC_FORMAT_UINT,
+                                            width * sizeof(std::uint32_t), data.size() / width);
+        if (!out) {
+            DSM_THROW(SceneError, what << ": Embree could not allocate a buffer of " << data.size() << " indices");
+        }
+        std::copy(data.begin(), data.end(), static_cast<std::uint32_t*>(out));
+    };
+    auto copyFloats = [&](RTCBufferType type, const std::vector<float>& data) {
+        if (!data.empty()) {
+            float* out = newBuffer(geom, type, 0, RTC_FORMAT_FLOAT, 1, data.size(), what);
+            std::copy(data.begin(), data.end(), out);
+        }
+    };
+    copyUints(RTC_BUFFER_TYPE_FACE, sd.faceSizes, 1);
+    copyUints(RTC_BUFFER_TYPE_INDEX, sd.indices, 1);
+    copyUints(RTC_BUFFER_TYPE_HOLE, sd.holes, 1);
+    copyUints(RTC_BUFFER_TYPE_EDGE_CREASE_INDEX, sd.edgeCreases, 2);
+    copyFloats(RTC_BUFFER_TYPE_EDGE_CREASE_WEIGHT, sd.edgeCreaseWeights);
+    copyUints(RTC_BUFFER_TYPE_VERTEX_CREASE_INDEX, sd.vertexCreases, 1);
+    copyFloats(RTC_BUFFER_TYPE_VERTEX_CREASE_WEIGHT, sd.vertexCreaseWeights);
+    static const RTCSubdivisionMode modes[] = {RTC_SUBDIVISION_MODE_NO_BOUNDARY, RTC_SUBDIVISION_MODE_SMOOTH_BOUNDARY,
+                                               RTC_SUBDIVISION_MODE_PIN_CORNERS, RTC_SUBDIVISION_MODE_PIN_BOUNDARY,
+                                               RTC_SUBDIVISION_MODE_PIN_ALL};
+    rtcSetGeometrySubdivisionMode(geom, 0, modes[static_cast<int>(sd.boundary)]);
+    rtcSetGeometryTessellationRate(geom, SubdivisionFaces::TESSELLATION_RATE);
+
+    faceStarts.emplace_back(sd.faceSizes.size() + 1, 0u);
+    std::vector<std::uint32_t>& starts = faceStarts.back();
+    for (std::size_t f = 0; f < sd.faceSizes.size(); ++f) {
+        starts[f + 1] = starts[f] + sd.faceSizes[f];
+    }
+    GeometryInfo info;
+    info.geometry = geom;
+    info.object = object;
+    info.mesh = &m;
+    info.faceStarts = &starts;
+    info.opacity = m.opacity;
+    info.opaque = m.opacity == Rgb{1, 1, 1};
+    info.plainOpacity = true; // validate() refuses per-vertex opacity here
+    info.stopsLight = info.opaque;
+    attachGeometry(geom, info, what);
 }
 
 void SurfaceScene::addCurves(CurveSet curves)

@@ -22,7 +22,6 @@ TEST_CASE("realdata: Embree's models bake, or are refused for a documented reaso
         return;
     }
     const std::vector<std::string> reasons = {
-        "SubdivisionMesh elements are not supported yet", // subdiv*.xml, subdiv5.xml.gz, cylinder.xml
         "contains no",                                    // (then the loaders found nothing they read)
         "GridMesh elements are not supported yet",        // mblur_time_range_grid.xml
         "(motion blur)",                                  // oriented_curves.xml.gz: <animated_positions>
@@ -74,7 +73,8 @@ TEST_CASE("realdata: Embree's models bake, or are refused for a documented reaso
         refusedList += " " + r;
     }
     INFO(baked.size() << " baked:" << list << "; refused:" << refusedList);
-    CHECK(baked.size() >= 29); // 10 when the issue was filed, 17 before normal-oriented and Hermite curves and motion blur
+    CHECK(baked.size() >= 44); // 10 when the issue was filed; 17 before normal-oriented and Hermite curves, motion
+                               // blur and subdivision surfaces
     WARN(baked.size() << " of " << baked.size() + refused.size() << " bake; refused:" << refusedList);
     CHECK(baked.size() + refused.size() == 47);
 }

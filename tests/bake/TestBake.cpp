@@ -309,6 +309,39 @@ TEST_CASE("Bake: motion blur averages a moving surface over the shutter, in cove
     }
 }
 
+TEST_CASE("Bake: a flat subdivision surface covers what its pinned control mesh covers", "[bake][subdivision]")
+{
+    // A 2 x 2 grid of quads over x in [0, 1], z in [-1, 1] at y = 3, opaque, pinned at its
+    // boundary: it covers exactly half of the 1-unit pixel, whose left half is x < 0.
+    TriangleMesh m;
+    m.name = "grid";
+    for (int j = 0; j <= 2; ++j) {
+        for (int i = 0; i <= 2; ++i) {
+            m.positions.insert(m.positions.end(), {0.5f * float(i), 3.0f, float(j - 1)});
+        }
+    }
+    for (int j = 0; j < 2; ++j) {
+        for (int i = 0; i < 2; ++i) {
+            const std::uint32_t v = static_cast<std::uint32_t>(j * 3 + i);
+            m.subdivision.faceSizes.push_back(4);
+            m.subdivision.indices.insert(m.subdivision.indices.end(), {v, v + 1, v + 4, v + 3});
+        }
+    }
+    m.subdivision.boundary = SubdivisionBoundary::PinBoundary;
+    SurfaceScene surfaces;
+    surfaces.addMesh(m);
+    surfaces.commit();
+    BakeScene scene;
+    scene.light = lightAbove(1, 1);
+    scene.surfaces = &surfaces;
+    BakeSettings settings = exactSettings(1, 1);
+    settings.samples = 32;
+    bake(scene, settings, tmpPath("subdivision.dtex"));
+    const DeepShadowMap map(tmpPath("subdivision.dtex"));
+    CHECK(map.pixelVisibility(0, 0, 7.5) == Approx(0.5).margin(0.01));
+    CHECK(map.pixelVisibility(0, 0, 6.5) == 1.0f);
+}
+
 TEST_CASE("Bake: 1, 2 and 4 threads give byte-identical files", "[bake][determinism]")
 {
     const SphereAndHairScene sphereAndHair;

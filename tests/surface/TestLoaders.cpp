@@ -835,6 +835,49 @@ TEST_CASE("Embree XML: a TransformAnimation moves what it holds, over a TimeRang
     CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "start < end"));
 }
 
+TEST_CASE("Embree XML: a SubdivisionMesh's faces, creases, holes and boundary mode, beside a TriangleMesh",
+          "[surface][loaders][subdivision]")
+{
+    TempFiles files;
+    const std::string xml = files.add("subdiv.xml");
+    writeFile(xml, R"(<scene>
+  <TriangleMesh><positions>0 0 0 1 0 0 0 1 0</positions><triangles>0 1 2</triangles></TriangleMesh>
+  <Transform><AffineSpace translate="0 5 0"/>
+  <SubdivisionMesh>
+    <positions>0 0 0 1 0 0 1 0 1 0 0 1 2 0 0 2 0 1</positions>
+    <position_indices subdiv_mode="pin_corners">0 1 2 3 1 4 5 2</position_indices>
+    <faces>4 4</faces>
+    <holes>1</holes>
+    <edge_creases>1 2</edge_creases><edge_crease_weights>+inf</edge_crease_weights>
+    <vertex_creases>0 4</vertex_creases><vertex_crease_weights>2 inf</vertex_crease_weights>
+  </SubdivisionMesh></Transform>
+</scene>)");
+    const TriangleMesh m = loadEmbreeXmlMesh(xml);
+    CHECK(m.vertexCount() == 3 + 6);
+    CHECK(m.triangles == std::vector<std::uint32_t>{0, 1, 2});
+    CHECK(m.positions[3 * 3 + 1] == 5.0f); // the subdivision mesh's vertices, placed
+    const SubdivisionFaces& sd = m.subdivision;
+    CHECK(sd.faceSizes == std::vector<std::uint32_t>{4, 4});
+    CHECK(sd.indices == std::vector<std::uint32_t>{3, 4, 5, 6, 4, 7, 8, 5}); // after the triangle's 3 vertices
+    CHECK(sd.holes == std::vector<std::uint32_t>{1});
+    CHECK(sd.edgeCreases == std::vector<std::uint32_t>{4, 5});
+    CHECK(std::isinf(sd.edgeCreaseWeights[0]));
+    CHECK(sd.vertexCreases == std::vector<std::uint32_t>{3, 7});
+    CHECK(sd.vertexCreaseWeights[0] == 2.0f);
+    CHECK(sd.boundary == SubdivisionBoundary::PinCorners);
+    CHECK(m.faceCount() == 3);
+
+    writeFile(xml, "<scene><SubdivisionMesh><positions>0 0 0 1 0 0 1 0 1</positions><position_indices "
+                   "subdiv_mode=\"sharp\">0 1 2</position_indices><faces>3</faces></SubdivisionMesh></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "subdiv_mode \"sharp\" is not"));
+    writeFile(xml, "<scene><SubdivisionMesh><positions>0 0 0 1 0 0 1 0 1</positions><position_indices>0 1 "
+                   "7</position_indices><faces>3</faces></SubdivisionMesh></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "position index 7 but the mesh has 3 vertices"));
+    writeFile(xml, "<scene><SubdivisionMesh><positions>0 0 0 1 0 0 1 0 1</positions><position_indices>0 1 "
+                   "2</position_indices><faces>4</faces></SubdivisionMesh></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "4 corners but there are 3 indices"));
+}
+
 TEST_CASE("Embree XML: an AffineSpace as translate, scale, rotate_x/y/z or angle and axis attributes",
           "[surface][loaders]")
 {

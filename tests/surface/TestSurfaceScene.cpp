@@ -880,3 +880,61 @@ TEST_CASE("SurfaceScene: each curve basis is traced as its own curve: a straight
     CHECK(bezier.segments == std::vector<std::uint32_t>{0, 3});
     CHECK(bezier.segmentStrand == std::vector<std::uint32_t>{0, 0});
 }
+
+TEST_CASE("SurfaceScene: subdivision faces trace their limit surface, one hit per crossing", "[surface][subdivision]")
+{
+    // A flat 4 x 4 grid of unit quads at y = 3 over x in [0, 4], z in [-2, 2]: its limit
+    // surface is the plane, and with a pinned boundary it ends exactly at the control mesh's.
+    auto grid = [](SubdivisionBoundary boundary) {
+        TriangleMesh m;
+        m.name = "grid";
+        for (int j = 0; j <= 4; ++j) {
+            for (int i = 0; i <= 4; ++i) {
+                m.positions.insert(m.positions.end(), {float(i), 3.0f, float(j - 2)});
+            }
+        }
+        for (int j = 0; j < 4; ++j) {
+            for (int i = 0; i < 4; ++i) {
+                const std::uint32_t v = static_cast<std::uint32_t>(j * 5 + i);
+                m.subdivision.faceSizes.push_back(4);
+                m.subdivision.indices.insert(m.subdivision.indices.end(), {v, v + 1, v + 6, v + 5});
+            }
+        }
+        m.subdivision.boundary = boundary;
+        m.opacity = HALF;
+        return m;
+    };
+    SurfaceScene scene;
+    scene.addMesh(grid(SubdivisionBoundary::PinBoundary));
+    scene.commit();
+    // Inside a face, through the edge two faces share, through the vertex four share, and
+    // along the tessellation's inner edges (x = 0.5 is one at rate 8): one hit at depth 7.
+    for (const auto& [x, z] : std::vector<std::pair<double, double>>{{0.3, 0.3}, {1.0, 0.3}, {1.0, 1.0}, {0.5, 0.25}, {2.0, 0.0}}) {
+        INFO("x " << x << ", z " << z);
+        const std::vector<SurfaceHit> hits = traceOne(scene, downAt(x, z));
+        REQUIRE(hits.size() == 1);
+        CHECK(hits[0].z == Approx(7.0).margin(1e-5));
+    }
+    // The pinned boundary ends at x = 0 and x = 4.
+    CHECK(traceOne(scene, downAt(0.01, 0.0)).size() == 1);
+    CHECK(traceOne(scene, downAt(-0.01, 0.0)).empty());
+    CHECK(traceOne(scene, downAt(3.99, 1.99)).size() == 1);
+    // A smooth boundary pulls the surface in from the control mesh's edge.
+    SurfaceScene smooth;
+    smooth.addMesh(grid(SubdivisionBoundary::Smooth));
+    smooth.commit();
+    CHECK(traceOne(smooth, downAt(2.0, 0.0)).size() == 1);
+    CHECK(traceOne(smooth, downAt(0.01, 1.99)).empty()); // the rounded corner
+
+    // Refusals name the face or index.
+    TriangleMesh bad = grid(SubdivisionBoundary::Smooth);
+    bad.subdivision.faceSizes[3] = 2;
+    SurfaceScene refused;
+    CHECK_THROWS_WITH(refused.addMesh(bad), Catch::Contains("subdivision face 3 has 2 vertices"));
+    bad = grid(SubdivisionBoundary::Smooth);
+    bad.subdivision.indices.back() = 99;
+    CHECK_THROWS_WITH(refused.addMesh(bad), Catch::Contains("is vertex 99 but the mesh has 25 vertices"));
+    bad = grid(SubdivisionBoundary::Smooth);
+    bad.subdivision.vertexCreases = {0};
+    CHECK_THROWS_WITH(refused.addMesh(bad), Catch::Contains("give one weight each"));
+}
