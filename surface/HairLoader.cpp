@@ -2,6 +2,7 @@
 
 #include "core/Error.h"
 #include "core/InputFile.h"
+#include "surface/MeshLoader.h"
 
 #include <tinyxml2.h>
 #include <zlib.h>
@@ -96,6 +97,8 @@ struct MeshElement
     bool quads;
     PointShape points = PointShape::Sphere; // a Points element's shape
     bool subdivision = false;               // a SubdivisionMesh
+    bool grid = false;                      // a GridMesh (quads: true)
+    bool external = false;                  // an <extern src="..."> mesh file
 };
 
 /// A data child (<positions> or <indices>) that lives in the binary file.
@@ -204,9 +207,8 @@ public:
     {
         parse();
         if (mMeshes.empty()) {
-            DSM_THROW(SceneError, "Embree XML '" << mPath << "' contains no TriangleMesh, QuadMesh or SubdivisionMesh"
-                                                 << (mGridMeshes > 0 ? " (its GridMesh elements are not supported yet)"
-                                                                     : ""));
+            DSM_THROW(SceneError, "Embree XML '" << mPath << "' contains no TriangleMesh, QuadMesh, GridMesh or SubdivisionMesh"
+                                                 );
         }
         std::uint64_t needed = 0;
         for (const MeshElement& m : mMeshes) {
@@ -496,9 +498,24 @@ private:
             walk(c, ranged, depth + 1);
             return;
         }
-        if (tag == "extern" || tag == "MultiTransform") {
-            DSM_THROW(SceneError, where(c) << ": <" << tag << "> is not supported by the Embree XML loader"
-                                           << (tag == "extern" ? "" : " (instancing)"));
+        if (tag == "extern") {
+            // Another file's meshes by reference (cornell_box_instanced.xml: an OBJ, instanced):
+            // read once, through loadMesh, and placed as any mesh element.
+            const char* src = c->Attribute("src");
+            if (!src || !*src) {
+                DSM_THROW(SceneError, where(c) << ": <extern> without a src file");
+            }
+            if (isEmbreeXmlPath(src)) {
+                DSM_THROW(SceneError, where(c) << ": <extern src=\"" << src
+                                               << "\">: an Embree XML file by reference is not supported");
+            }
+            MeshElement e{c, placement, false};
+            e.external = true;
+            mMeshes.push_back(e);
+            return;
+        }
+        if (tag == "MultiTransform") {
+            DSM_THROW(SceneError, where(c) << ": <MultiTransform> (instancing) is not supported by the Embree XML loader");
         }
         // Motion blur: one <positions> per time step. The first alone would be a still frame
         // the file did not ask for.
@@ -520,8 +537,8 @@ private:
             mMeshes.push_back({c, placement, false, PointShape::Sphere, true});
             return;
         }
-        if (tag == "GridMesh") {
-            ++mGridMeshes;
+        if (tag == "GridMesh") { // quads, as Embree's grid geometry's bilinear patches
+            mMeshes.push_back({c, placement, true, PointShape::Sphere, false, true});
             return;
         }
         if (tag == "Points") {
@@ -963,7 +980,79 @@ private:
         if (!m.quads) {
             return "triangles";
         }
+        if (m.grid) {
+            return "grids";
+        }
         return m.element->FirstChildElement("indices") ? "indices" : "quads";
+    }
+
+    // A GridMesh: each grid (first vertex, stride, width, height: its vertex (x, y) is first +
+    // y stride + x) becomes (width - 1) (height - 1) quads, Embree's bilinear patches.
+    void appendGrids(TriangleMesh& out, const MeshElement& m, const std::vector<double>& xyz) const
+    {
+        const std::vector<std::uint32_t> grids = uints(m.element, "grids", 4);
+        const std::uint64_t base = out.vertexCount(), n = xyz.size() / 3;
+        if (base + n > std::numeric_limits<std::uint32_t>::max()) {
+            DSM_THROW(SceneError, "Embree XML '" << mPath << "' has more than 2^32 - 1 mesh vertices");
+        }
+        const tinyxml2::XMLElement* d = m.element->FirstChildElement("grids");
+        std::uint64_t quads = out.quads.size() / 4;
+        for (std::size_t g = 0; g + 3 < grids.size(); g += 4) {
+            const std::uint64_t first = grids[g], stride = grids[g + 1], width = grids[g + 2], height = grids[g + 3];
+            // Embree's limits on a grid's size; the last vertex must exist.
+            if (width < 2 || height < 2 || width > 32767 || height > 32767 || stride < width ||
+                first + (height - 1) * stride + (width - 1) >= n) {
+                DSM_THROW(SceneError, where(d) << ": grid " << g / 4 << " (first vertex " << first << ", stride " << stride
+                                               << ", " << width << " x " << height << ") does not fit the " << n
+                                               << " vertices, or is not 2 to 32767 vertices a side with stride >= width");
+            }
+            quads += (width - 1) * (height - 1);
+            if (quads > MAX_GRID_QUADS) {
+                DSM_THROW(SceneError, where(d) << ": the grids make more than " << MAX_GRID_QUADS << " quads");
+            }
+            for (std::uint64_t y = 0; y + 1 < height; ++y) {
+                for (std::uint64_t x = 0; x + 1 < width; ++x) {
+                    const std::uint64_t v = base + first + y * stride + x;
+                    out.quads.insert(out.quads.end(), {static_cast<std::uint32_t>(v), static_cast<std::uint32_t>(v + 1),
+                                                       static_cast<std::uint32_t>(v + 1 + stride),
+                                                       static_cast<std::uint32_t>(v + stride)});
+                }
+            }
+        }
+        appendPositions(out, m, xyz);
+    }
+    static constexpr std::uint64_t MAX_GRID_QUADS = std::uint64_t(1) << 28;
+
+    // An <extern>'s mesh file (relative to the XML's folder), read once however often the
+    // scene graph places it.
+    void appendExternal(TriangleMesh& out, const MeshElement& m) const
+    {
+        const std::string src = m.element->Attribute("src");
+        const std::filesystem::path path = std::filesystem::path(src).is_absolute()
+                                               ? std::filesystem::path(src)
+                                               : std::filesystem::path(mPath).parent_path() / src;
+        auto cached = mExterns.find(path.string());
+        if (cached == mExterns.end()) {
+            TriangleMesh loaded;
+            try {
+                loaded = loadMesh(path.string());
+            } catch (const Error& e) {
+                DSM_THROW(SceneError, where(m.element) << ": <extern src=\"" << src << "\">: " << e.what());
+            }
+            cached = mExterns.emplace(path.string(), std::move(loaded)).first;
+        }
+        const TriangleMesh& e = cached->second;
+        const std::uint64_t base = out.vertexCount();
+        if (base + e.vertexCount() > std::numeric_limits<std::uint32_t>::max()) {
+            DSM_THROW(SceneError, "Embree XML '" << mPath << "' has more than 2^32 - 1 mesh vertices");
+        }
+        appendPositions(out, m, std::vector<double>(e.positions.begin(), e.positions.end()));
+        for (const std::uint32_t v : e.triangles) {
+            out.triangles.push_back(static_cast<std::uint32_t>(base + v));
+        }
+        for (const std::uint32_t v : e.quads) {
+            out.quads.push_back(static_cast<std::uint32_t>(base + v));
+        }
     }
 
     // An element's positions into @a out, placed (a moving element's stay in its own space).
@@ -1087,6 +1176,10 @@ private:
 
     void appendMesh(TriangleMesh& out, const MeshElement& m) const
     {
+        if (m.external) {
+            appendExternal(out, m);
+            return;
+        }
         const char* facesName = m.subdivision ? "position_indices" : quadFaces(m);
         const unsigned corners = m.quads ? 4u : 3u;
         const tinyxml2::XMLElement* pos = m.element->FirstChildElement("positions");
@@ -1117,6 +1210,10 @@ private:
             }
             appendPositions(out, m, xyz);
             appendSubdivision(out, m, base);
+            return;
+        }
+        if (m.grid) {
+            appendGrids(out, m, xyz);
             return;
         }
         // Faces: vertex indices, 3 or 4 a face (uint32 in the binary file).
@@ -1201,6 +1298,7 @@ private:
         gzclose(gz);
         return text;
     }
+    mutable std::map<std::string, TriangleMesh> mExterns; // <extern> files, by path, read once
     std::uint64_t mVisits = 0;
     std::string mPath;
     Matrix4 mTransform;
@@ -1211,7 +1309,6 @@ private:
     std::vector<CurveElement> mCurves;
     std::vector<MeshElement> mMeshes;
     std::vector<MeshElement> mPointElements;
-    std::size_t mGridMeshes = 0;
     std::string mBinPath;
     std::vector<unsigned char> mBin;
 };

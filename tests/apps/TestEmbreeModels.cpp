@@ -23,9 +23,7 @@ TEST_CASE("realdata: Embree's models bake, or are refused for a documented reaso
     }
     const std::vector<std::string> reasons = {
         "contains no",                                    // (then the loaders found nothing they read)
-        "GridMesh elements are not supported yet",        // mblur_time_range_grid.xml
         "(motion blur)",                                  // oriented_curves.xml.gz: <animated_positions>
-        "<extern> is not supported",                      // cornell_box_instanced.xml (an OBJ by reference)
     };
     std::vector<std::string> baked, refused;
     for (const auto& entry : fs::directory_iterator(models)) {
@@ -73,7 +71,7 @@ TEST_CASE("realdata: Embree's models bake, or are refused for a documented reaso
         refusedList += " " + r;
     }
     INFO(baked.size() << " baked:" << list << "; refused:" << refusedList);
-    CHECK(baked.size() >= 44); // 10 when the issue was filed; 17 before normal-oriented and Hermite curves, motion
+    CHECK(baked.size() >= 46); // 10 when the issue was filed; 17 before normal-oriented and Hermite curves, motion
                                // blur and subdivision surfaces
     WARN(baked.size() << " of " << baked.size() + refused.size() << " bake; refused:" << refusedList);
     CHECK(baked.size() + refused.size() == 47);

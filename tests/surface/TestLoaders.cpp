@@ -15,6 +15,7 @@
 #include <zlib.h>
 
 #include <cmath>
+#include <filesystem>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -584,9 +585,34 @@ TEST_CASE("loadEmbreeXmlMesh: triangle and quad meshes through the scene graph, 
     writeFile(gz, "not gzip, not XML");
     CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(gz); }, "cannot parse Embree XML"));
     writeFile(xml, "<scene><SubdivisionMesh/></scene>");
-    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "SubdivisionMesh elements are not supported"));
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "needs <positions> and <position_indices>"));
     writeFile(xml, "<scene><LineSegments><positions>0 0 0 1 0 1 0 1</positions><indices>0</indices></LineSegments></scene>");
-    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "contains no TriangleMesh or QuadMesh"));
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "contains no TriangleMesh, QuadMesh, GridMesh or "
+                                                                 "SubdivisionMesh"));
+
+    // A GridMesh: a 3 x 2-vertex grid (stride 4: one vertex unused per row) is 2 quads.
+    writeFile(xml, "<scene><GridMesh><positions>0 0 0 1 0 0 2 0 0 9 9 9 0 0 1 1 0 1 2 0 1 9 9 9</positions>"
+                   "<grids>0 4 3 2</grids></GridMesh></scene>");
+    const TriangleMesh grid = loadEmbreeXmlMesh(xml);
+    CHECK(grid.quads == std::vector<std::uint32_t>{0, 1, 5, 4, 1, 2, 6, 5});
+    writeFile(xml, "<scene><GridMesh><positions>0 0 0 1 0 0 2 0 0 0 0 1</positions><grids>0 3 3 2</grids></GridMesh>"
+                   "</scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "grid 0 (first vertex 0, stride 3, 3 x 2) does not fit"));
+
+    // An <extern>: another file's mesh, read once and placed at each reference.
+    const std::string obj = files.add("tri.obj");
+    writeFile(obj, "v 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 3\n");
+    const std::string objName = std::filesystem::path(obj).filename().string(); // beside the XML
+    writeFile(xml, "<scene><assign type=\"scene\" id=\"t\"><extern src=\"" + objName + "\"/></assign><ref id=\"t\"/>"
+                   "<Transform><AffineSpace translate=\"0 5 0\"/><ref id=\"t\"/></Transform></scene>");
+    const TriangleMesh twice = loadEmbreeXmlMesh(xml);
+    CHECK(twice.vertexCount() == 6);
+    CHECK(twice.triangles.size() == 6);
+    CHECK(twice.positions[3 * 3 + 1] == 5.0f);
+    writeFile(xml, "<scene><extern src=\"missing.obj\"/></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "<extern src=\"missing.obj\">"));
+    writeFile(xml, "<scene><extern src=\"other.xml\"/></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "an Embree XML file by reference is not supported"));
 }
 
 TEST_CASE("loadEmbreeXmlPoints: sphere, disc and oriented disc points, one set per shape, transformed",
