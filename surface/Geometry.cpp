@@ -301,6 +301,20 @@ void validate(const TriangleMesh& mesh)
                                         << " but the mesh has " << nv << " vertices");
         }
     }
+    // A face through one vertex twice has no Catmull-Clark patch (Embree's builder asserts).
+    std::uint64_t first = 0;
+    for (std::size_t f = 0; f < sd.faceSizes.size(); ++f) {
+        const std::uint32_t* face = &sd.indices[first];
+        for (std::uint32_t a = 0; a < sd.faceSizes[f]; ++a) {
+            for (std::uint32_t b = a + 1; b < sd.faceSizes[f]; ++b) {
+                if (face[a] == face[b]) {
+                    DSM_THROW(SceneError, label << ": subdivision face " << f << " goes through vertex " << face[a]
+                                                << " twice; a face needs distinct vertices");
+                }
+            }
+        }
+        first += sd.faceSizes[f];
+    }
     for (const std::uint32_t h : sd.holes) {
         if (h >= sd.faceSizes.size()) {
             DSM_THROW(SceneError, label << ": hole " << h << " but there are " << sd.faceSizes.size()
@@ -313,9 +327,15 @@ void validate(const TriangleMesh& mesh)
                                     << " creased vertices with " << sd.vertexCreaseWeights.size()
                                     << "; give one weight each");
     }
-    for (const std::uint32_t v : sd.edgeCreases) {
-        if (v >= nv) {
-            DSM_THROW(SceneError, label << ": a creased edge uses vertex " << v << " but the mesh has " << nv);
+    for (std::size_t e = 0; e + 1 < sd.edgeCreases.size(); e += 2) {
+        for (const std::uint32_t v : {sd.edgeCreases[e], sd.edgeCreases[e + 1]}) {
+            if (v >= nv) {
+                DSM_THROW(SceneError, label << ": a creased edge uses vertex " << v << " but the mesh has " << nv);
+            }
+        }
+        if (sd.edgeCreases[e] == sd.edgeCreases[e + 1]) {
+            DSM_THROW(SceneError, label << ": creased edge " << e / 2 << " runs from vertex " << sd.edgeCreases[e]
+                                        << " to itself");
         }
     }
     for (const std::uint32_t v : sd.vertexCreases) {

@@ -268,9 +268,6 @@ struct SurfaceTracer::Impl
         return r;
     }
 
-    // Whether two faces of one mesh (@a a and @a b are its triangle or quad geometries) share a
-    // corner: by index, or by position, since loaders keep separate vertices along material
-    // and normal seams and Embree reports a ray through such a seam once per face too.
     // A face's corner indices into its mesh's positions: a triangle's 3, a quad's 4, a
     // subdivision face's own count.
     static std::pair<const std::uint32_t*, unsigned> corners(const GeometryInfo& g, unsigned prim)
@@ -286,6 +283,10 @@ struct SurfaceTracer::Impl
         return {&m.triangles[3 * std::size_t(prim)], 3u};
     }
 
+    // Whether two faces of one mesh (@a a and @a b are its triangle, quad or subdivision
+    // geometries) share a corner: by index, or by position, since loaders keep separate
+    // vertices along material and normal seams and Embree reports a ray through such a seam
+    // once per face too.
     static bool sharesVertex(const GeometryInfo& a, unsigned primA, const GeometryInfo& b, unsigned primB)
     {
         const TriangleMesh& m = *a.mesh;
