@@ -937,4 +937,11 @@ TEST_CASE("SurfaceScene: subdivision faces trace their limit surface, one hit pe
     bad = grid(SubdivisionBoundary::Smooth);
     bad.subdivision.vertexCreases = {0};
     CHECK_THROWS_WITH(refused.addMesh(bad), Catch::Contains("give one weight each"));
+    bad = grid(SubdivisionBoundary::Smooth);
+    bad.subdivision.indices[2] = bad.subdivision.indices[0]; // face 0: v, v + 1, v, v + 5
+    CHECK_THROWS_WITH(refused.addMesh(bad), Catch::Contains("subdivision face 0 goes through vertex 0 twice"));
+    bad = grid(SubdivisionBoundary::Smooth);
+    bad.subdivision.edgeCreases = {3, 3};
+    bad.subdivision.edgeCreaseWeights = {1};
+    CHECK_THROWS_WITH(refused.addMesh(bad), Catch::Contains("creased edge 0 runs from vertex 3 to itself"));
 }
