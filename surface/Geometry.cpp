@@ -117,6 +117,10 @@ void checkMotion(const Motion& motion, float start, float end, const std::string
         DSM_THROW(SceneError, label << ": motion spans the times [" << start << ", " << end
                                     << "]; expected finite times, start < end");
     }
+    if (!(start < 1.0f && end > 0.0f)) { // (Embree's builder asserts on it)
+        DSM_THROW(SceneError, label << ": motion spans the times [" << start << ", " << end
+                                    << "], outside the shutter [0, 1]: the object would never be seen");
+    }
     if (motion.size() < 2 || motion.size() > MAX_MOTION_STEPS) {
         DSM_THROW(SceneError, label << ": motion has " << motion.size() << " placements; expected 2 to "
                                     << MAX_MOTION_STEPS << " (the shutter's open, its close, and evenly spaced "

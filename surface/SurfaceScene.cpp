@@ -729,13 +729,32 @@ template <class Geometry> std::vector<Geometry> laterPlacements(Geometry& g)
     return later;
 }
 
-// @a steps time steps (1: still) spread over the shutter times [start, end].
+// @a steps time steps (1: still) spread over the shutter times [start, end], which overlap
+// the shutter [0, 1] (validate() checks it).
 void setTimeSteps(RTCGeometry geom, std::size_t steps, float start, float end)
 {
     rtcSetGeometryTimeStepCount(geom, static_cast<unsigned>(steps));
-    if (steps > 1) {
-        rtcSetGeometryTimeRange(geom, start, end);
+    if (steps < 2) {
+        return;
     }
+    // Embree 3.13's motion-blur builder fails an assertion when a step between the first and
+    // the last lands within float rounding of the shutter's open or close (time="-0.1 2.1"
+    // with 3 steps: the middle one at 1.0000001), so such a range is moved by 3e-5 of the
+    // shutter, far below anything a map can show.
+    auto nearEdge = [&](float s, float e) {
+        for (std::size_t k = 1; k + 1 < steps; ++k) {
+            const double t = s + (double(e) - s) * double(k) / double(steps - 1);
+            if (std::abs(t) < 1e-5 || std::abs(t - 1.0) < 1e-5) {
+                return true;
+            }
+        }
+        return false;
+    };
+    if (nearEdge(start, end)) {
+        start += 3e-5f;
+        end += 3e-5f;
+    }
+    rtcSetGeometryTimeRange(geom, start, end);
 }
 
 // A buffer of Embree's own for time step @a slot.

@@ -859,6 +859,11 @@ TEST_CASE("Embree XML: a TransformAnimation moves what it holds, over a TimeRang
     writeFile(xml, "<scene><TimeRange time=\"1 0\"><LineSegments><positions>0 0 0 1 0 1 0 1</positions><indices>0"
                    "</indices></LineSegments></TimeRange></scene>");
     CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "start < end"));
+    // A range wholly before or after the shutter: the object would never be there.
+    writeFile(xml, "<scene><TimeRange time=\"1 2\"><TransformAnimation><AffineSpace translate=\"0 0 0\"/><AffineSpace "
+                   "translate=\"1 0 0\"/><LineSegments><positions>0 0 0 1 0 1 0 1</positions><indices>0</indices>"
+                   "</LineSegments></TransformAnimation></TimeRange></scene>");
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlCurves(xml); }, "outside the shutter [0, 1]"));
 }
 
 TEST_CASE("Embree XML: a SubdivisionMesh's faces, creases, holes and boundary mode, beside a TriangleMesh",
