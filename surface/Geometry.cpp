@@ -582,34 +582,22 @@ void validate(const PointSet& points)
     checkMotion(points.motion, points.motionStart, points.motionEnd, label);
 }
 
-TriangleMesh placedAt(const TriangleMesh& mesh, std::size_t step)
+namespace {
+
+template <class Geometry, class Transform> Geometry placed(const Geometry& g, std::size_t step, Transform transform)
 {
-    TriangleMesh placed = mesh;
-    placed.motion.clear();
-    if (step < mesh.motion.size()) {
-        transformMesh(placed, mesh.motion[step]);
+    Geometry out = g;
+    out.motion.clear();
+    if (step < g.motion.size()) {
+        transform(out, g.motion[step]);
     }
-    return placed;
+    return out;
 }
 
-CurveSet placedAt(const CurveSet& curves, std::size_t step)
-{
-    CurveSet placed = curves;
-    placed.motion.clear();
-    if (step < curves.motion.size()) {
-        transformCurves(placed, curves.motion[step]);
-    }
-    return placed;
-}
+} // namespace
 
-PointSet placedAt(const PointSet& points, std::size_t step)
-{
-    PointSet placed = points;
-    placed.motion.clear();
-    if (step < points.motion.size()) {
-        transformPoints(placed, points.motion[step]);
-    }
-    return placed;
-}
+TriangleMesh placedAt(const TriangleMesh& mesh, std::size_t step) { return placed(mesh, step, transformMesh); }
+CurveSet placedAt(const CurveSet& curves, std::size_t step) { return placed(curves, step, transformCurves); }
+PointSet placedAt(const PointSet& points, std::size_t step) { return placed(points, step, transformPoints); }
 
 } // namespace dsm

@@ -270,6 +270,9 @@ public:
             if (binaryRange(m.element, "positions", r)) {
                 needed = std::max(needed, r.offset + r.count * 16);
             }
+            if (binaryRange(m.element, "normals", r)) {
+                needed = std::max(needed, r.offset + r.count * 12);
+            }
         }
         if (needed > 0) {
             loadBinary(needed);
@@ -316,13 +319,7 @@ public:
                 if (!normals) {
                     DSM_THROW(SceneError, where(m.element) << ": oriented points need <normals>");
                 }
-                BinaryRange nr;
-                if (binaryRange(m.element, "normals", nr)) {
-                    DSM_THROW(SceneError, where(normals) << ": normals in the binary file are not supported yet");
-                }
-                for (const double x : numbers(normals)) {
-                    part.normals.push_back(static_cast<float>(x));
-                }
+                part.normals = floats(m.element, "normals", 3); // float3 in the binary file
             }
             validate(part);
             if (m.placement.moving()) {
@@ -851,20 +848,7 @@ private:
                 DSM_THROW(SceneError, where(c.element) << ": " << toString(c.shape) << " " << toString(c.basis)
                                                        << " curves need <" << child << ">");
             }
-            BinaryRange range;
-            if (binaryRange(c, child, range)) {
-                const unsigned char* p = binaryData(d, range, 4u * width);
-                into.resize(std::size_t(range.count) * width);
-                for (std::size_t i = 0; i < into.size(); ++i) {
-                    into[i] = readF32(p + 4 * i);
-                }
-            } else {
-                const std::vector<double> v = numbers(d);
-                if (v.size() % width != 0) {
-                    DSM_THROW(SceneError, where(d) << ": " << v.size() << " numbers is not a multiple of " << width);
-                }
-                into.assign(v.begin(), v.end());
-            }
+            into = floats(c.element, child, width);
             if (into.size() != std::size_t(width) * part.vertexCount()) {
                 DSM_THROW(SceneError, where(d) << ": " << into.size() / width << " entries for "
                                                << part.vertexCount() << " control vertices; give one per vertex");
@@ -1095,8 +1079,9 @@ private:
         return out;
     }
 
-    // A data child of floats (float32 in the binary file), or none; inf allowed (crease weights).
-    std::vector<float> floats(const tinyxml2::XMLElement* parent, const char* child) const
+    // A data child of floats, @a perElement a element (float32 in the binary file), or none;
+    // inf allowed (crease weights).
+    std::vector<float> floats(const tinyxml2::XMLElement* parent, const char* child, unsigned perElement = 1) const
     {
         std::vector<float> out;
         const tinyxml2::XMLElement* d = parent->FirstChildElement(child);
@@ -1105,8 +1090,8 @@ private:
         }
         BinaryRange r;
         if (binaryRange(parent, child, r)) {
-            const unsigned char* p = binaryData(d, r, 4);
-            out.resize(std::size_t(r.count));
+            const unsigned char* p = binaryData(d, r, 4u * perElement);
+            out.resize(std::size_t(r.count) * perElement);
             for (std::size_t i = 0; i < out.size(); ++i) {
                 out[i] = readF32(p + 4 * i);
             }
@@ -1114,6 +1099,9 @@ private:
         }
         for (const double v : numbers(d)) {
             out.push_back(static_cast<float>(v));
+        }
+        if (out.size() % perElement != 0) {
+            DSM_THROW(SceneError, where(d) << ": " << out.size() << " numbers is not a multiple of " << perElement);
         }
         return out;
     }

@@ -53,6 +53,22 @@ inline BakeSettings exactSettings(int width, int height)
     return s;
 }
 
+/// Bakes the one 1-unit pixel under lightAbove(1, 1) (32 x 32 samples, a width-1 box, epsilon
+/// 0) of @a surfaces into tmp/@a name, and returns the path: a strand's or a quad's coverage
+/// is then V behind it.
+inline std::string bakeOnePixel(const SurfaceSource& surfaces, const std::string& name, int threads = 1)
+{
+    BakeScene scene;
+    scene.light = lightAbove(1, 1);
+    scene.surfaces = &surfaces;
+    BakeSettings settings = exactSettings(1, 1);
+    settings.samples = 32;
+    settings.threads = threads;
+    const std::string path = tmpPath(name);
+    bake(scene, settings, path);
+    return path;
+}
+
 /// A map's pixel read as its interpretation says, by linear scan over the stored nodes (not
 /// the library's evaluator): the value at z, or the left limit at z.
 inline double readStored(const VisibilityFunction& f, Interpretation interpretation, double z, bool before,

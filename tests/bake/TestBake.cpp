@@ -145,13 +145,7 @@ TEST_CASE("Bake: a hair strand of known width across a pixel gives its coverage,
             SurfaceScene surfaces;
             surfaces.addCurves(hair);
             surfaces.commit();
-            BakeScene scene;
-            scene.light = lightAbove(1, 1);
-            scene.surfaces = &surfaces;
-            BakeSettings settings = exactSettings(1, 1);
-            settings.samples = 32;
-            bake(scene, settings, tmpPath("strand.dtex"));
-            const DeepShadowMap map(tmpPath("strand.dtex"));
+            const DeepShadowMap map(bakeOnePixel(surfaces, "strand.dtex"));
             CHECK(map.pixelVisibility(0, 0, 7.5) == Approx(0.9).margin(0.012));
         }
     }
@@ -204,14 +198,7 @@ TEST_CASE("Bake: a normal-oriented ribbon covers its width times the cosine of i
         SurfaceScene surfaces;
         surfaces.addCurves(hair);
         surfaces.commit();
-        BakeScene scene;
-        scene.light = lightAbove(1, 1);
-        scene.surfaces = &surfaces;
-        BakeSettings settings = exactSettings(1, 1);
-        settings.samples = 32;
-        bake(scene, settings, tmpPath("ribbon.dtex"));
-        const DeepShadowMap map(tmpPath("ribbon.dtex"));
-        return double(map.pixelVisibility(0, 0, 7.5));
+        return double(DeepShadowMap(bakeOnePixel(surfaces, "ribbon.dtex")).pixelVisibility(0, 0, 7.5));
     };
     const double pi = 3.14159265358979;
     for (const Strand& s : strands) {
@@ -253,15 +240,7 @@ TEST_CASE("Bake: motion blur averages a moving surface over the shutter, in cove
         SurfaceScene surfaces;
         surfaces.addMesh(std::move(mesh));
         surfaces.commit();
-        BakeScene scene;
-        scene.light = lightAbove(1, 1);
-        scene.surfaces = &surfaces;
-        BakeSettings settings = exactSettings(1, 1);
-        settings.samples = 32;
-        settings.threads = threads;
-        const std::string path = tmpPath("moving" + std::to_string(threads) + ".dtex");
-        bake(scene, settings, path);
-        return path;
+        return bakeOnePixel(surfaces, "moving" + std::to_string(threads) + ".dtex", threads);
     };
     SECTION("an opaque quad sweeping across half the pixel covers a quarter of it on average")
     {
@@ -331,13 +310,7 @@ TEST_CASE("Bake: a flat subdivision surface covers what its pinned control mesh 
     SurfaceScene surfaces;
     surfaces.addMesh(m);
     surfaces.commit();
-    BakeScene scene;
-    scene.light = lightAbove(1, 1);
-    scene.surfaces = &surfaces;
-    BakeSettings settings = exactSettings(1, 1);
-    settings.samples = 32;
-    bake(scene, settings, tmpPath("subdivision.dtex"));
-    const DeepShadowMap map(tmpPath("subdivision.dtex"));
+    const DeepShadowMap map(bakeOnePixel(surfaces, "subdivision.dtex"));
     CHECK(map.pixelVisibility(0, 0, 7.5) == Approx(0.5).margin(0.01));
     CHECK(map.pixelVisibility(0, 0, 6.5) == 1.0f);
 }
