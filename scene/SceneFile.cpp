@@ -700,10 +700,27 @@ void parseObject(const Value& v, Scene& scene)
             loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
         }
     } else if (type == "curves") {
-        v.onlyKeys({"type", "file", "opacity", "transform", "motion", "shape", "name"});
+        v.onlyKeys({"type", "file", "opacity", "transform", "motion", "shape", "basis", "name"});
         const std::string path = resolve(v.at("file"), scene);
         // A file may hold several kinds of curves (Bezier and B-spline hair): one set each.
-        std::vector<CurveSet> sets = loading(v, [&] { return loadCurveSets(path, transform); });
+        // A .hair file's polylines may be read in another basis (the format does not say).
+        std::vector<CurveSet> sets;
+        if (v.has("basis")) {
+            const std::string name = v.at("basis").string();
+            if (isEmbreeXmlPath(path)) {
+                v.at("basis").fail("an Embree XML file gives each curve's basis itself");
+            }
+            if (name != "linear" && name != "bspline" && name != "catmull_rom") {
+                v.at("basis").fail("unknown basis \"" + name + "\" for a .hair file's polylines; expected \"linear\", "
+                                   "\"bspline\" or \"catmull_rom\"");
+            }
+            const CurveBasis basis = name == "linear"    ? CurveBasis::Linear
+                                     : name == "bspline" ? CurveBasis::BSpline
+                                                         : CurveBasis::CatmullRom;
+            sets.push_back(loading(v, [&] { return loadCyHair(path, transform, CurveShape::Flat, basis); }));
+        } else {
+            sets = loading(v, [&] { return loadCurveSets(path, transform); });
+        }
         LightExtent extent(scene.light);
         for (CurveSet& curves : sets) {
             curves.opacity = opacity();

@@ -1437,9 +1437,9 @@ CurveSet loadCyHair(const std::string& path, const Matrix4& transform, CurveShap
     out.name = path;
     out.shape = shape;
     out.basis = basis;
-    if (basis == CurveBasis::Bezier) {
+    if (basis == CurveBasis::Bezier || basis == CurveBasis::Hermite) {
         DSM_THROW(ValueError, "hair file '" << path << "': its strands are polylines; read them as linear, B-spline "
-                                            "or Catmull-Rom curves, not Bezier");
+                                            "or Catmull-Rom curves, not " << toString(basis));
     }
     const std::uint64_t span = curveSpan(basis);
     const bool hasTransparency = (flags & HAIR_HAS_TRANSPARENCY) != 0;

@@ -92,7 +92,9 @@ std::vector<CurveSet> loadEmbreeXmlCurveSets(const std::string& xmlPath,
 /// pass through them). Every count is checked against the file size before anything is
 /// allocated.
 ///
-/// @param shape, basis what the set is drawn as (the format does not say; fine hair is flat)
+/// @param shape, basis what the set is drawn as (the format does not say; fine hair is flat).
+///        Linear, B-spline or Catmull-Rom: Bezier and Hermite curves need more than a polyline
+///        (ValueError). A scene's curves object picks it with "basis".
 /// @throw IoError    if the file cannot be opened or read
 /// @throw SceneError if it is not a .hair file, is truncated, its counts disagree, or the
 ///                   result fails validate()

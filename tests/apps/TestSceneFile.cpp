@@ -242,3 +242,38 @@ TEST_CASE("Scene files: a PLY point cloud's pscale and opacity multiply the obje
     std::remove(map.c_str());
     CHECK(mean == Approx(std::exp(-128.0 / 255.0)).margin(0.03));
 }
+
+TEST_CASE("Scene files: a .hair file's polylines in the basis the object names", "[apps][scene]")
+{
+    // One strand of 4 points along z at (0, 3), z = -4, -2, 2, 4, thickness 0.1: as a polyline
+    // it spans z in [-4, 4], as a Catmull-Rom curve only its middle segment, [-2, 2].
+    std::string hair = "HAIR";
+    auto u32 = [&](std::uint32_t v) { hair.append(reinterpret_cast<const char*>(&v), 4); };
+    auto f32 = [&](float v) { hair.append(reinterpret_cast<const char*>(&v), 4); };
+    u32(1), u32(4), u32(2), u32(3); // strands, points, flags (points only), default segments
+    f32(0.1f), f32(0.0f), f32(1), f32(1), f32(1); // thickness, transparency, colour
+    hair.append(88, '\0');
+    for (const float z : {-4.0f, -2.0f, 2.0f, 4.0f}) {
+        f32(0), f32(3), f32(z);
+    }
+    const std::string path = std::string(DSM_TEST_TMP_DIR) + "/strand.hair";
+    std::ofstream(path, std::ios::binary) << hair;
+    auto zExtent = [&](const std::string& basis) {
+        const Scene s = parseScene(R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "size": [10, 10]},
+            "objects": [{"type": "curves", "file": ")" + path + "\"" + basis + "}]}",
+                                   "s.json");
+        Vec3 lo, hi;
+        s.surfaces->bounds(lo, hi);
+        return hi.z;
+    };
+    CHECK(zExtent("") == Approx(4.0).margin(0.2));
+    CHECK(zExtent(R"(, "basis": "linear")") == Approx(4.0).margin(0.2));
+    CHECK(zExtent(R"(, "basis": "catmull_rom")") == Approx(2.0).margin(0.2));
+    CHECK_THROWS_WITH(zExtent(R"(, "basis": "hermite")"), Catch::Contains("objects[0].basis: unknown basis \"hermite\""));
+    const std::string xml = std::string(DSM_TEST_TMP_DIR) + "/strand.xml";
+    std::ofstream(xml) << "<scene><LineSegments><positions>0 0 0 1 0 1 0 1</positions><indices>0</indices>"
+                          "</LineSegments></scene>";
+    CHECK_THROWS_WITH(parseScene(R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "size": [10, 10]},
+        "objects": [{"type": "curves", "file": ")" + xml + R"(", "basis": "linear"}]})", "s.json"),
+                      Catch::Contains("gives each curve's basis itself"));
+}
