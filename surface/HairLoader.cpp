@@ -227,16 +227,35 @@ public:
         if (needed > 0) {
             loadBinary(needed);
         }
+        // A mesh has one subdivision boundary mode: still SubdivisionMesh elements of another
+        // mode than the first one's go into a mesh of their own (one per mode).
         std::vector<TriangleMesh> meshes(1);
         meshes[0].name = mPath;
         for (const MeshElement& m : mMeshes) {
-            if (!m.placement.moving()) {
-                appendMesh(meshes[0], m);
+            if (m.placement.moving()) {
+                continue;
             }
+            TriangleMesh* out = &meshes[0];
+            if (m.subdivision) {
+                const SubdivisionBoundary boundary = subdivisionBoundary(m);
+                for (TriangleMesh& mesh : meshes) {
+                    if (mesh.subdivision.empty() || mesh.subdivision.boundary == boundary) {
+                        out = &mesh;
+                        break;
+                    }
+                    out = nullptr;
+                }
+                if (!out) {
+                    meshes.emplace_back();
+                    meshes.back().name = mPath;
+                    out = &meshes.back();
+                }
+            }
+            appendMesh(*out, m);
         }
-        if (meshes[0].faceCount() == 0) {
-            meshes.clear();
-        }
+        meshes.erase(std::remove_if(meshes.begin(), meshes.end(),
+                                    [](const TriangleMesh& mesh) { return mesh.faceCount() == 0; }),
+                     meshes.end());
         for (const MeshElement& m : mMeshes) {
             if (m.placement.moving()) {
                 meshes.emplace_back();
@@ -1106,6 +1125,25 @@ private:
         return out;
     }
 
+    // A SubdivisionMesh's boundary mode (its <position_indices subdiv_mode="...">).
+    SubdivisionBoundary subdivisionBoundary(const MeshElement& m) const
+    {
+        const tinyxml2::XMLElement* indices = m.element->FirstChildElement("position_indices");
+        const char* attribute = indices ? indices->Attribute("subdiv_mode") : nullptr;
+        const std::string mode = attribute ? attribute : "";
+        static const std::pair<const char*, SubdivisionBoundary> modes[] = {
+            {"", SubdivisionBoundary::Smooth},          {"smooth", SubdivisionBoundary::Smooth},
+            {"no_boundary", SubdivisionBoundary::None}, {"pin_corners", SubdivisionBoundary::PinCorners},
+            {"pin_boundary", SubdivisionBoundary::PinBoundary}, {"pin_all", SubdivisionBoundary::PinAll}};
+        for (const auto& [name, boundary] : modes) {
+            if (mode == name) {
+                return boundary;
+            }
+        }
+        DSM_THROW(SceneError, where(m.element) << ": subdiv_mode \"" << mode
+                                               << "\" is not no_boundary, smooth, pin_corners, pin_boundary or pin_all");
+    }
+
     // A SubdivisionMesh's faces into @a out (its positions appended as any mesh's).
     void appendSubdivision(TriangleMesh& out, const MeshElement& m, std::uint64_t base) const
     {
@@ -1116,29 +1154,12 @@ private:
         if (faces.empty() || indices.empty()) {
             DSM_THROW(SceneError, where(m.element) << ": needs <faces> and <position_indices>");
         }
-        const std::string mode = m.element->FirstChildElement("position_indices")->Attribute("subdiv_mode")
-                                     ? m.element->FirstChildElement("position_indices")->Attribute("subdiv_mode")
-                                     : "";
-        static const std::pair<const char*, SubdivisionBoundary> modes[] = {
-            {"", SubdivisionBoundary::Smooth},          {"smooth", SubdivisionBoundary::Smooth},
-            {"no_boundary", SubdivisionBoundary::None}, {"pin_corners", SubdivisionBoundary::PinCorners},
-            {"pin_boundary", SubdivisionBoundary::PinBoundary}, {"pin_all", SubdivisionBoundary::PinAll}};
-        bool known = false;
-        for (const auto& [name, boundary] : modes) {
-            if (mode == name) {
-                if (faceBase > 0 && sd.boundary != boundary) {
-                    DSM_THROW(SceneError, where(m.element) << ": subdiv_mode \"" << mode
-                                                           << "\" differs from an earlier SubdivisionMesh's; "
-                                                              "give them one object each");
-                }
-                sd.boundary = boundary;
-                known = true;
-            }
+        const SubdivisionBoundary boundary = subdivisionBoundary(m);
+        if (faceBase > 0 && sd.boundary != boundary) { // readMeshes keeps the modes apart
+            DSM_THROW(SceneError, where(m.element) << ": subdiv_mode differs from an earlier SubdivisionMesh's in "
+                                                      "the same mesh");
         }
-        if (!known) {
-            DSM_THROW(SceneError, where(m.element) << ": subdiv_mode \"" << mode
-                                                   << "\" is not no_boundary, smooth, pin_corners, pin_boundary or pin_all");
-        }
+        sd.boundary = boundary;
         auto offset = [&](std::vector<std::uint32_t> v, std::uint64_t by, std::vector<std::uint32_t>& into) {
             for (const std::uint32_t x : v) {
                 into.push_back(static_cast<std::uint32_t>(x + by));
@@ -1348,8 +1369,9 @@ TriangleMesh loadEmbreeXmlMesh(const std::string& xmlPath, const Matrix4& transf
 {
     std::vector<TriangleMesh> meshes = XmlCurveReader(xmlPath, transform).readMeshes();
     if (meshes.size() > 1 || !meshes.front().motion.empty()) {
-        DSM_THROW(SceneError, "Embree XML '" << xmlPath << "' has moving meshes (a <TransformAnimation>); load it "
-                                                "with loadEmbreeXmlMeshes");
+        DSM_THROW(SceneError, "Embree XML '" << xmlPath << "' has moving meshes (a <TransformAnimation>) or "
+                                                "subdivision meshes of several subdiv_modes; load it with "
+                                                "loadEmbreeXmlMeshes");
     }
     return std::move(meshes.front());
 }

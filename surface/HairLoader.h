@@ -59,10 +59,12 @@ CurveSet loadEmbreeXmlCurves(const std::string& xmlPath, const Matrix4& transfor
 /// creases) becomes the mesh's SubdivisionFaces. Materials, normals and texture coordinates are
 /// ignored; `GridMesh` is not supported.
 /// @throw IoError, SceneError as loadEmbreeXmlCurves; SceneError if the file has no mesh
-/// @throw SceneError too if a mesh moves (a <TransformAnimation>): load it with loadEmbreeXmlMeshes
+/// @throw SceneError too if a mesh moves (a <TransformAnimation>), or subdivision meshes differ
+/// in subdiv_mode: load it with loadEmbreeXmlMeshes
 TriangleMesh loadEmbreeXmlMesh(const std::string& xmlPath, const Matrix4& transform = Matrix4::identity());
 /// @brief As loadEmbreeXmlMesh, with the meshes a <TransformAnimation> moves kept apart: the
-/// still ones merged into the first, then each moving one with its Motion and <TimeRange>.
+/// still ones merged into the first (subdivision meshes of another subdiv_mode than the
+/// first's into one mesh per mode), then each moving one with its Motion and <TimeRange>.
 std::vector<TriangleMesh> loadEmbreeXmlMeshes(const std::string& xmlPath, const Matrix4& transform = Matrix4::identity());
 
 /// @brief The points of an Embree XML scene (`<Points type="sphere|disc|oriented">`,

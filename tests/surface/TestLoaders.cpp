@@ -898,6 +898,19 @@ TEST_CASE("Embree XML: a SubdivisionMesh's faces, creases, holes and boundary mo
     CHECK(sd.boundary == SubdivisionBoundary::PinCorners);
     CHECK(m.faceCount() == 3);
 
+    // Two modes in one file: a mesh each (a mesh has one boundary mode).
+    const std::string tri = "<positions>0 0 0 1 0 0 1 0 1</positions><faces>3</faces>";
+    writeFile(xml, "<scene><SubdivisionMesh>" + tri + "<position_indices subdiv_mode=\"pin_all\">0 1 2</position_indices>"
+                   "</SubdivisionMesh><SubdivisionMesh>" + tri + "<position_indices>0 1 2</position_indices>"
+                   "</SubdivisionMesh><SubdivisionMesh>" + tri + "<position_indices subdiv_mode=\"pin_all\">0 1 2"
+                   "</position_indices></SubdivisionMesh></scene>");
+    const std::vector<TriangleMesh> modes = loadEmbreeXmlMeshes(xml);
+    REQUIRE(modes.size() == 2);
+    CHECK(modes[0].subdivision.boundary == SubdivisionBoundary::PinAll);
+    CHECK(modes[0].subdivision.faceSizes.size() == 2);
+    CHECK(modes[1].subdivision.boundary == SubdivisionBoundary::Smooth);
+    CHECK(modes[1].subdivision.indices == std::vector<std::uint32_t>{0, 1, 2});
+    CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "several subdiv_modes"));
     writeFile(xml, "<scene><SubdivisionMesh><positions>0 0 0 1 0 0 1 0 1</positions><position_indices "
                    "subdiv_mode=\"sharp\">0 1 2</position_indices><faces>3</faces></SubdivisionMesh></scene>");
     CHECK(throwsWith<SceneError>([&] { loadEmbreeXmlMesh(xml); }, "subdiv_mode \"sharp\" is not"));
