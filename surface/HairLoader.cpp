@@ -18,6 +18,7 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <type_traits>
 
 namespace dsm {
 
@@ -315,23 +316,7 @@ public:
             }
             PointSet part;
             part.name = mPath;
-            BinaryRange r;
-            if (binaryRange(m.element, "positions", r)) {
-                const unsigned char* p = binaryData(pos, r, 16);
-                part.points.resize(std::size_t(r.count) * 4);
-                for (std::size_t i = 0; i < part.points.size(); ++i) {
-                    part.points[i] = readF32(p + 4 * i);
-                }
-            } else {
-                const std::vector<double> v = numbers(pos);
-                if (v.size() % 4 != 0) {
-                    DSM_THROW(SceneError, where(pos) << ": " << v.size()
-                                                     << " numbers is not a multiple of 4 (x y z radius per point)");
-                }
-                for (const double x : v) {
-                    part.points.push_back(static_cast<float>(x));
-                }
-            }
+            part.points = dataArray<float>(m.element, "positions", 4, " (x y z radius per point)");
             part.shape = shape;
             if (shape == PointShape::OrientedDisc) {
                 const tinyxml2::XMLElement* normals = m.element->FirstChildElement("normals");
@@ -840,24 +825,7 @@ private:
         CurveSet part;
         part.name = mPath;
         part.basis = c.basis;
-        BinaryRange r;
-        if (binaryRange(c, "positions", r)) {
-            const unsigned char* p = binaryData(pos, r, 16);
-            part.vertices.resize(std::size_t(r.count) * 4);
-            for (std::size_t i = 0; i < part.vertices.size(); ++i) {
-                part.vertices[i] = readF32(p + 4 * i);
-            }
-        } else {
-            const std::vector<double> v = numbers(pos);
-            if (v.size() % 4 != 0) {
-                DSM_THROW(SceneError, where(pos) << ": " << v.size()
-                                                 << " numbers is not a multiple of 4 (x y z radius per vertex)");
-            }
-            part.vertices.resize(v.size());
-            for (std::size_t i = 0; i < v.size(); ++i) {
-                part.vertices[i] = static_cast<float>(v[i]);
-            }
-        }
+        part.vertices = dataArray<float>(c.element, "positions", 4, " (x y z radius per vertex)");
 
         // What the shape and basis need per control vertex: normals, tangents (x y z dr), normal
         // derivatives; other children are ignored, as Embree's loader does.
@@ -885,20 +853,7 @@ private:
         }
 
         // 2. Segments: the first control vertex of each.
-        if (binaryRange(c, "indices", r)) {
-            const unsigned char* p = binaryData(idx, r, 4);
-            part.segments.resize(std::size_t(r.count));
-            for (std::size_t i = 0; i < part.segments.size(); ++i) {
-                part.segments[i] = readU32(p + 4 * i);
-            }
-        } else {
-            for (double v : numbers(idx)) {
-                if (!(v >= 0 && v <= double(std::numeric_limits<std::uint32_t>::max())) || v != std::floor(v)) {
-                    DSM_THROW(SceneError, where(idx) << ": index " << v << " is not an unsigned 32-bit integer");
-                }
-                part.segments.push_back(static_cast<std::uint32_t>(v));
-            }
-        }
+        part.segments = uints(c.element, "indices", 1);
 
         // The per-vertex arrays beside the control vertices, with their floats per vertex.
         const std::pair<std::vector<float>*, unsigned> directions[] = {
@@ -1069,10 +1024,14 @@ private:
         }
     }
 
-    // A data child of unsigned integers (uint32 in the binary file), or none.
-    std::vector<std::uint32_t> uints(const tinyxml2::XMLElement* parent, const char* child, unsigned perElement) const
+    // A data child of @a parent, @a perElement values an element, or none: inline numbers, or
+    // uint32 / float32 values in the binary file. Unsigned values must be whole 32-bit
+    // numbers; floats may be inf (crease weights). @a layout names the layout in messages.
+    template <class T>
+    std::vector<T> dataArray(const tinyxml2::XMLElement* parent, const char* child, unsigned perElement,
+                             const char* layout = "") const
     {
-        std::vector<std::uint32_t> out;
+        std::vector<T> out;
         const tinyxml2::XMLElement* d = parent->FirstChildElement(child);
         if (!d) {
             return out;
@@ -1082,47 +1041,35 @@ private:
             const unsigned char* p = binaryData(d, r, 4u * perElement);
             out.resize(std::size_t(r.count) * perElement);
             for (std::size_t i = 0; i < out.size(); ++i) {
-                out[i] = readU32(p + 4 * i);
+                if constexpr (std::is_same_v<T, float>) {
+                    out[i] = readF32(p + 4 * i);
+                } else {
+                    out[i] = readU32(p + 4 * i);
+                }
             }
             return out;
         }
         for (const double v : numbers(d)) {
-            if (!(v >= 0 && v <= double(std::numeric_limits<std::uint32_t>::max())) || v != std::floor(v)) {
-                DSM_THROW(SceneError, where(d) << ": index " << v << " is not an unsigned 32-bit integer");
+            if constexpr (!std::is_same_v<T, float>) {
+                if (!(v >= 0 && v <= double(std::numeric_limits<std::uint32_t>::max())) || v != std::floor(v)) {
+                    DSM_THROW(SceneError, where(d) << ": index " << v << " is not an unsigned 32-bit integer");
+                }
             }
-            out.push_back(static_cast<std::uint32_t>(v));
+            out.push_back(static_cast<T>(v));
         }
         if (out.size() % perElement != 0) {
-            DSM_THROW(SceneError, where(d) << ": " << out.size() << " numbers is not a multiple of " << perElement);
+            DSM_THROW(SceneError, where(d) << ": " << out.size() << " numbers is not a multiple of " << perElement
+                                           << layout);
         }
         return out;
     }
-
-    // A data child of floats, @a perElement a element (float32 in the binary file), or none;
-    // inf allowed (crease weights).
+    std::vector<std::uint32_t> uints(const tinyxml2::XMLElement* parent, const char* child, unsigned perElement) const
+    {
+        return dataArray<std::uint32_t>(parent, child, perElement);
+    }
     std::vector<float> floats(const tinyxml2::XMLElement* parent, const char* child, unsigned perElement = 1) const
     {
-        std::vector<float> out;
-        const tinyxml2::XMLElement* d = parent->FirstChildElement(child);
-        if (!d) {
-            return out;
-        }
-        BinaryRange r;
-        if (binaryRange(parent, child, r)) {
-            const unsigned char* p = binaryData(d, r, 4u * perElement);
-            out.resize(std::size_t(r.count) * perElement);
-            for (std::size_t i = 0; i < out.size(); ++i) {
-                out[i] = readF32(p + 4 * i);
-            }
-            return out;
-        }
-        for (const double v : numbers(d)) {
-            out.push_back(static_cast<float>(v));
-        }
-        if (out.size() % perElement != 0) {
-            DSM_THROW(SceneError, where(d) << ": " << out.size() << " numbers is not a multiple of " << perElement);
-        }
-        return out;
+        return dataArray<float>(parent, child, perElement);
     }
 
     // A SubdivisionMesh's boundary mode (its <position_indices subdiv_mode="...">).
