@@ -2,6 +2,8 @@
 
 #include "core/Error.h"
 
+#include <numeric>
+
 namespace dsm {
 
 std::uint32_t hash32(std::uint32_t x)
@@ -47,15 +49,7 @@ double SamplePattern::time(int i, int j, int s) const
                                    hash32(static_cast<std::uint32_t>(i) ^ hash32(static_cast<std::uint32_t>(j) ^ 0x27d4eb2fu)));
     // The permutation s -> (a s + b) mod n with a coprime to n: a bijection of [0, n).
     std::uint32_t a = 1 + h % n;
-    auto gcd = [](std::uint32_t x, std::uint32_t y) {
-        while (y != 0) {
-            const std::uint32_t t = x % y;
-            x = y;
-            y = t;
-        }
-        return x;
-    };
-    while (gcd(a, n) != 1) {
+    while (std::gcd(a, n) != 1) {
         ++a;
     }
     const std::uint32_t b = hash32(h) % n;
