@@ -3,7 +3,7 @@
 // packets and OpenVDB marches, results discarded). Alternating rounds, medians, ratios; then
 // the cost of the default Gaussian width 2 against a width-1 box, and 2 threads against 1.
 //
-//   build/bench/dsm_bench_bake [--resolution N] [--rounds R] [--folder DIR]
+//   build/bench/dsm_bench_bake [--resolution N] [--rounds R] [--folder DIR] [--scene NAME]
 //   build/bench/dsm_bench_bake --memory [--folder DIR]
 //
 // Scenes: the built-in example (`dsm example`: procedural smoke, furball hair, ground, ball),
@@ -195,6 +195,7 @@ int main(int argc, char** argv)
     int resolution = 256, rounds = 3;
     bool memory = false;
     std::string folder = (std::filesystem::temp_directory_path() / "dsm_bench_bake").string();
+    std::string only; // --scene: the scenes whose name contains it, and no filter or thread comparison
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--memory") {
@@ -205,6 +206,8 @@ int main(int argc, char** argv)
             rounds = std::atoi(argv[++i]);
         } else if (i + 1 < argc && a == "--folder") {
             folder = argv[++i];
+        } else if (i + 1 < argc && a == "--scene") {
+            only = argv[++i];
         }
     }
     std::filesystem::create_directories(folder);
@@ -230,6 +233,9 @@ int main(int argc, char** argv)
                 "wall: the same ratio in wall-clock time\n");
     std::printf("%-18s %-22s %9s %9s %7s %7s\n", "scene", "settings", "bake s", "floor s", "ratio", "wall");
     for (const Named& n : scenes) {
+        if (std::string(n.name).find(only) == std::string::npos) {
+            continue;
+        }
         const Scene scene = loadScene(n.path);
         BakeSettings base = scene.settings;
         base.width = base.height = resolution;
@@ -253,6 +259,9 @@ int main(int argc, char** argv)
             std::printf("%-18s %-22s %9.3f %9.3f %7.2f %7.2f\n", n.name, v.name, median(cpu.a), median(cpu.b),
                         median(cpu.ratio), median(wall.ratio));
         }
+    }
+    if (!only.empty()) {
+        return 0;
     }
     // The Gaussian's cost over the box, and the thread speedup, on the example.
     const Scene example = loadScene(scenes[0].path);
