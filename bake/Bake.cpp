@@ -523,12 +523,12 @@ public:
             w.filter.filter(region, mSettings.filter, b.x0, band0, b.x1, band1);
             for (int j = band0; j < band1; ++j) {
                 for (int i = b.x0; i < b.x1; ++i) {
-                    const VisibilityFunction& visibility = w.filter.pixel(i, j);
+                    const NodeSpan visibility = w.filter.pixel(i, j);
                     VisibilityFunction& compressed =
                         w.compressed[static_cast<std::size_t>(j - b.y0) * static_cast<std::size_t>(bw) +
                                      static_cast<std::size_t>(i - b.x0)];
                     w.maxError = std::max(w.maxError, compress(visibility, mCompression, compressed));
-                    w.nodesBefore += visibility.size();
+                    w.nodesBefore += visibility.size;
                     w.nodesAfter += compressed.size();
                     ++w.pixels;
                 }

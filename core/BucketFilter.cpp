@@ -48,6 +48,22 @@ void sortByDepth(std::vector<std::uint64_t>& keys, std::vector<std::uint64_t>& s
 
 } // namespace
 
+void BucketFilter::reserveNodes(std::size_t nodes, int valueStride)
+{
+    // Grown by half again so that bands of slowly growing depth do not reallocate each time;
+    // the contents need no initialising (every node is written before it is read).
+    if (nodes > mNodeCapacity) {
+        mNodeCapacity = nodes + nodes / 2;
+        mNodeDepths.reset(new float[mNodeCapacity]);
+    }
+    const std::size_t values = nodes * static_cast<std::size_t>(valueStride);
+    if (values > mValueCapacity) {
+        mValueCapacity = values + values / 2;
+        mNodeValues.reset(new float[mValueCapacity]);
+    }
+    mValueStride = valueStride;
+}
+
 int BucketFilter::margin(const PixelFilter& filter)
 {
     return std::max(0, static_cast<int>(std::ceil(filter.radius() - 0.5)));
@@ -185,10 +201,6 @@ void BucketFilter::filter(const SampleRegion& region, const PixelFilter& filter,
             mChannels[reach.pixel] = std::max(mChannels[reach.pixel], fc);
         }
     }
-    mPixels.resize(pixelCount, VisibilityFunction(1));
-    for (std::size_t t = 0; t < pixelCount; ++t) {
-        mPixels[t].reset(mChannels[t]);
-    }
 
     // 3. and 4. Events, sorted, swept: grey maps never pay for three channels.
     if (regionChannels == 1) {
@@ -220,11 +232,17 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
     // each pixel's value before any node, summed in sample order as the pixel merge does.
     events.clear();
     mKeys.clear();
-    const std::size_t pixelCount = mPixels.size();
+    const std::size_t pixelCount = mChannels.size();
     mStartValues.assign(3 * pixelCount, 0.0);
+    mNodeStart.assign(pixelCount, 0); // each pixel's (event, pixel) pairs, for now
     const std::size_t sampleCount = mReachStart.size() - 1;
     for (std::size_t g = 0; g < sampleCount; ++g) {
         const TransmittanceFunction& f = region.functions[g];
+        if (g + 2 < sampleCount && !region.functions[g + 2].empty()) {
+            // Each sample's nodes are a heap block of their own: fetch them ahead.
+            __builtin_prefetch(region.functions[g + 2].depths().data());
+            __builtin_prefetch(region.functions[g + 2].valueData().data());
+        }
         for (std::uint32_t r = mReachStart[g]; r < mReachStart[g + 1]; ++r) {
             const Reach& reach = mReaches[r];
             double* value = &mStartValues[3 * std::size_t(reach.pixel)];
@@ -238,6 +256,7 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
         const int fc = f.channels();
         const float* z = f.depths().data();
         const std::size_t n = f.size();
+        const std::size_t eventsBefore = events.size();
         double slope[C] = {};
         bool sloped = false;
         for (std::size_t first = 0; first < n;) {
@@ -272,12 +291,28 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
             events.push_back(e);
             first = last + 1;
         }
+        for (std::uint32_t r = mReachStart[g]; r < mReachStart[g + 1]; ++r) {
+            mNodeStart[mReaches[r].pixel] += events.size() - eventsBefore;
+        }
     }
     mEventCount = events.size();
     if (events.size() >= std::numeric_limits<std::uint32_t>::max()) {
         DSM_THROW(ValueError, "bucket filter region has " << events.size() << " events; expected fewer than 2^32");
     }
     sortByDepth(mKeys, mKeysScratch);
+
+    // Room for each pixel's nodes: a pixel adds at most two (before and after a step) at each
+    // depth, and it has at most one depth per pair.
+    std::size_t nodes = 0;
+    for (std::size_t t = 0; t < pixelCount; ++t) {
+        const std::size_t pairs = mNodeStart[t];
+        mNodeStart[t] = nodes;
+        nodes += 2 * pairs;
+    }
+    reserveNodes(nodes, C);
+    mNodeCount.assign(pixelCount, 0);
+    float* const nodeDepths = mNodeDepths.get();
+    float* const nodeValues = mNodeValues.get();
 
     // 4. The sweep. Each event opens the pixels it reaches at its depth (their running value
     // moves along the slope to it, as in the pixel merge) and adds its step and change of
@@ -306,19 +341,21 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
             s.last[c] = out[c];
         }
     };
-    auto append = [](VisibilityFunction& out, float z, const float* values) {
-        if constexpr (C == 1) {
-            out.appendUniform(z, values[0]);
-        } else {
-            out.append(z, values);
+    // Pixel t's next node; a grey pixel of a colour sweep keeps one value per node.
+    auto append = [&](const PixelState<C>& s, std::size_t t, float z, const float* values) {
+        const std::size_t k = mNodeStart[t] + mNodeCount[t]++;
+        nodeDepths[k] = z;
+        float* v = nodeValues + mNodeStart[t] * C + (k - mNodeStart[t]) * static_cast<std::size_t>(channelsOf(s));
+        for (int c = 0; c < channelsOf(s); ++c) {
+            v[c] = values[c];
         }
     };
-    auto close = [&](PixelState<C>& s, VisibilityFunction& out) {
+    auto close = [&](PixelState<C>& s, std::size_t t) {
         if (s.slopedSamples == 0) {
             std::fill(s.slope, s.slope + C, 0.0); // drop accumulated rounding exactly
         }
         const float zf = static_cast<float>(s.depth);
-        append(out, zf, s.before);
+        append(s, t, zf, s.before);
         if (s.stepped) {
             for (int c = 0; c < channelsOf(s); ++c) {
                 s.value[c] += s.jump[c];
@@ -326,7 +363,7 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
             float after[C] = {};
             store(s, after);
             if (!std::equal(s.before, s.before + channelsOf(s), after)) {
-                append(out, zf, after);
+                append(s, t, zf, after);
             }
         }
         s.open = false;
@@ -351,7 +388,7 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
             PixelState<C>& s = states[reach.pixel];
             // A pixel emits a depth's nodes when its next event is deeper (or at the end).
             if (s.open && s.depthKey != depthKey) {
-                close(s, mPixels[reach.pixel]);
+                close(s, reach.pixel);
             }
             if (!s.open) {
                 if (s.started) {
@@ -384,7 +421,7 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
     }
     for (std::size_t t = 0; t < pixelCount; ++t) {
         if (states[t].open) {
-            close(states[t], mPixels[t]);
+            close(states[t], t);
         }
     }
 }

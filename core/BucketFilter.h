@@ -7,6 +7,7 @@
 #include "core/TransmittanceFunction.h"
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace dsm {
@@ -58,11 +59,14 @@ public:
     void filter(const SampleRegion& region, const PixelFilter& filter, int x0, int y0, int x1, int y1);
 
     /// Pixel (i, j)'s visibility, for i in [x0, x1), j in [y0, y1) of the last filter() call;
-    /// valid until the next call.
-    const VisibilityFunction& pixel(int i, int j) const
+    /// valid until the next call. (The pixels' nodes share one buffer, written in place by
+    /// the sweep: no vector grows node by node.)
+    NodeSpan pixel(int i, int j) const
     {
-        return mPixels[static_cast<std::size_t>(j - mY0) * static_cast<std::size_t>(mX1 - mX0) +
-                       static_cast<std::size_t>(i - mX0)];
+        const std::size_t t = static_cast<std::size_t>(j - mY0) * static_cast<std::size_t>(mX1 - mX0) +
+                              static_cast<std::size_t>(i - mX0);
+        return {mNodeDepths.get() + mNodeStart[t], mNodeValues.get() + mNodeStart[t] * mValueStride, mNodeCount[t],
+                mChannels[t]};
     }
 
     /// The filter margin, in pixels, that a region must have around the pixels it filters.
@@ -103,11 +107,19 @@ private:
         bool open, stepped, started;
     };
     template <int C> void sweep(const SampleRegion& region);
+    void reserveNodes(std::size_t nodes, int valueStride);
     void findReaches(const SampleRegion& region, const PixelFilter& filter, bool withFallback);
 
     int mX0 = 0, mY0 = 0, mX1 = 0, mY1 = 0;
     std::uint64_t mEventCount = 0;
-    std::vector<VisibilityFunction> mPixels;
+    // The pixels' nodes: pixel t's at [mNodeStart[t], + mNodeCount[t]) of mNodeDepths, its
+    // values from mNodeStart[t] * mValueStride of mNodeValues (channels per node). Room for
+    // two nodes per (event, pixel) pair, the most a pixel's depth adds; grown, never cleared.
+    std::unique_ptr<float[]> mNodeDepths, mNodeValues;
+    std::size_t mNodeCapacity = 0, mValueCapacity = 0;
+    int mValueStride = 1;
+    std::vector<std::size_t> mNodeStart; // per pixel; filled with its pair count first
+    std::vector<std::uint32_t> mNodeCount;
     std::vector<Reach> mReaches;            // sample-major
     std::vector<std::uint32_t> mReachStart; // per region sample, into mReaches; one past the end last
     std::vector<double> mWeightX, mWeightY; // scratch: a sample's weight1d per column, row

@@ -33,17 +33,17 @@ template <int C> void appendNode(VisibilityFunction& out, float z, const float* 
 // may add a node). The arithmetic is maxAbsDifference's, so the number is the same; a
 // negative result (depths out of order: the input is not valid) asks for the general measure.
 template <int C>
-double compressContinuous(const VisibilityFunction& input, double eps, float (*quantize)(float), VisibilityFunction& out)
+double compressContinuous(const NodeSpan& input, double eps, float (*quantize)(float), VisibilityFunction& out)
 {
     constexpr int channels = C;
-    const std::size_t n = input.size();
+    const std::size_t n = input.size;
     out.reset(channels);
     if (n == 0) {
         return 0.0;
     }
     // Raw arrays and a constant channel count keep the window in registers.
-    const float* depth = input.depths().data();
-    const float* values = input.valueData().data();
+    const float* depth = input.depths;
+    const float* values = input.values;
     auto valueAt = [values](std::size_t i, int c) { return values[i * C + static_cast<std::size_t>(c)]; };
 
     // The origin: the last emitted node. Its value is on the output, which may differ from the
@@ -330,7 +330,12 @@ VisibilityFunction compress(const VisibilityFunction& input, const CompressionOp
     return out;
 }
 
-double compress(const VisibilityFunction& input, const CompressionOptions& options, VisibilityFunction& out)
+namespace {
+
+// compress() of nodes, with the function holding them if there is one (the discrete
+// staircase and the general error measure read functions).
+double compressNodes(const NodeSpan& input, const VisibilityFunction* function, const CompressionOptions& options,
+                     VisibilityFunction& out)
 {
     const float epsilon = options.epsilon;
     if (!(epsilon >= 0.0f) || !std::isfinite(epsilon)) {
@@ -344,14 +349,41 @@ double compress(const VisibilityFunction& input, const CompressionOptions& optio
     // Keep within what the rounding leaves of epsilon, so the stored values are within it.
     const double eps = static_cast<double>(epsilon) - options.quantizationError;
     float (*quantize)(float) = options.quantize ? options.quantize : identity;
+    // Where a function is needed, nodes held elsewhere are copied into one the thread keeps
+    // (no allocation per pixel once it is warm).
+    thread_local VisibilityFunction copy;
+    auto asFunction = [&]() -> const VisibilityFunction& {
+        if (function) {
+            return *function;
+        }
+        copy.reset(input.channels);
+        copy.resize(input.size);
+        std::copy(input.depths, input.depths + input.size, copy.mutableDepths());
+        std::copy(input.values, input.values + input.size * static_cast<std::size_t>(input.channels),
+                  copy.mutableValues());
+        return copy;
+    };
     if (options.interpretation == Interpretation::Discrete) {
         // Stairs start between input depths: the general measure.
-        compressDiscrete(input, eps, quantize, out);
-        return maxAbsDifference(input, Interpretation::Continuous, out, Interpretation::Discrete);
+        const VisibilityFunction& f = asFunction();
+        compressDiscrete(f, eps, quantize, out);
+        return maxAbsDifference(f, Interpretation::Continuous, out, Interpretation::Discrete);
     }
-    const double error = input.channels() == 1 ? compressContinuous<1>(input, eps, quantize, out)
-                                               : compressContinuous<3>(input, eps, quantize, out);
-    return error >= 0.0 ? error : maxAbsDifference(input, out);
+    const double error = input.channels == 1 ? compressContinuous<1>(input, eps, quantize, out)
+                                             : compressContinuous<3>(input, eps, quantize, out);
+    return error >= 0.0 ? error : maxAbsDifference(asFunction(), out);
+}
+
+} // namespace
+
+double compress(const VisibilityFunction& input, const CompressionOptions& options, VisibilityFunction& out)
+{
+    return compressNodes(NodeSpan(input), &input, options, out);
+}
+
+double compress(const NodeSpan& input, const CompressionOptions& options, VisibilityFunction& out)
+{
+    return compressNodes(input, nullptr, options, out);
 }
 
 } // namespace dsm

@@ -73,4 +73,7 @@ VisibilityFunction compress(const VisibilityFunction& input, const CompressionOp
 /// @throw as compress(input, options)
 double compress(const VisibilityFunction& input, const CompressionOptions& options, VisibilityFunction& out);
 
+/// compress(input, options, out) of nodes stored elsewhere (a BucketFilter's pixels).
+double compress(const NodeSpan& input, const CompressionOptions& options, VisibilityFunction& out);
+
 } // namespace dsm

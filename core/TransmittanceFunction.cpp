@@ -315,4 +315,13 @@ double maxAbsDifference(const TransmittanceFunction& a, const TransmittanceFunct
     return maxAbsDifference(a, Interpretation::Continuous, b, Interpretation::Continuous);
 }
 
+TransmittanceFunction NodeSpan::toFunction() const
+{
+    TransmittanceFunction f(channels);
+    f.resize(size);
+    std::copy(depths, depths + size, f.mutableDepths());
+    std::copy(values, values + size * static_cast<std::size_t>(channels), f.mutableValues());
+    return f;
+}
+
 } // namespace dsm

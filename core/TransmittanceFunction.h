@@ -154,6 +154,27 @@ void evaluateNodes(const float* depths, const float* values, std::size_t count, 
 /// A pixel's visibility is the same kind of function as a ray's transmittance.
 using VisibilityFunction = TransmittanceFunction;
 
+/// @brief The nodes of a function stored elsewhere (a bucket filter's arena), as a
+/// TransmittanceFunction lays out its own: @a size depths and size * channels values,
+/// node-major. Valid while the storage is.
+struct NodeSpan
+{
+    const float* depths = nullptr;
+    const float* values = nullptr;
+    std::size_t size = 0;
+    int channels = 1;
+
+    NodeSpan() = default;
+    NodeSpan(const float* d, const float* v, std::size_t n, int c) : depths(d), values(v), size(n), channels(c) {}
+    /// A function's own nodes.
+    explicit NodeSpan(const TransmittanceFunction& f)
+        : depths(f.depths().data()), values(f.valueData().data()), size(f.size()), channels(f.channels())
+    {
+    }
+    /// A function holding a copy of the nodes.
+    TransmittanceFunction toFunction() const;
+};
+
 std::ostream& operator<<(std::ostream& os, const TransmittanceFunction& function);
 
 /// @brief The largest |a(z) - b(z)| over all depths and channels (exact for piecewise-linear

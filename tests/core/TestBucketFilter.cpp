@@ -147,7 +147,7 @@ TEST_CASE("Bucket filter: every pixel is bit for bit the merge of its own footpr
                 CAPTURE(trial, filter.toString(), r.spp, i, j);
                 footprintOf(r, filter, i, j, f, w);
                 const VisibilityFunction expected = mergeVisibility(f, w);
-                requireIdentical(bucket.pixel(i, j), expected);
+                requireIdentical(bucket.pixel(i, j).toFunction(), expected);
             }
         }
     }
@@ -171,7 +171,7 @@ TEST_CASE("Bucket filter: a slab seen by every sample gives the slab, whatever t
     bucket.filter(r.view(), PixelFilter(FilterType::Gaussian, 3.0), 2, 2, 4, 4);
     for (int j = 2; j < 4; ++j) {
         for (int i = 2; i < 4; ++i) {
-            const VisibilityFunction& v = bucket.pixel(i, j);
+            const VisibilityFunction v = bucket.pixel(i, j).toFunction();
             CHECK(v.evaluate(1.9) == 1.0f);
             CHECK(v.evaluate(2.0) == Approx(0.6));
             CHECK(v.evaluate(3.5) == Approx(0.45));
@@ -199,7 +199,7 @@ TEST_CASE("Bucket filter: a pixel no sample reaches with weight averages its own
     BucketFilter bucket;
     bucket.filter(r.view(), PixelFilter(FilterType::Gaussian, 1.0), 0, 0, 3, 1);
     for (int i = 0; i < 3; ++i) {
-        requireIdentical(bucket.pixel(i, 0), r.functions[static_cast<std::size_t>(i)]);
+        requireIdentical(bucket.pixel(i, 0).toFunction(), r.functions[static_cast<std::size_t>(i)]);
     }
 }
 
@@ -240,7 +240,7 @@ TEST_CASE("Bucket filter: adaptive pixels of fewer samples weigh each by its sha
             for (int i = x0; i < x1; ++i) {
                 CAPTURE(trial, filter.toString(), r.spp, i, j);
                 footprintOf(r, filter, i, j, f, w);
-                requireIdentical(bucket.pixel(i, j), mergeVisibility(f, w));
+                requireIdentical(bucket.pixel(i, j).toFunction(), mergeVisibility(f, w));
             }
         }
     }

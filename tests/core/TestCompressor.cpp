@@ -382,3 +382,26 @@ TEST_CASE("Compressor: quantisation larger than epsilon is refused", "[core][com
     const VisibilityFunction smoke = smokeRamp(100);
     CHECK(storedError(smoke, compress(smoke, options), Interpretation::Continuous) <= 1.0 / 1024 + 1e-7);
 }
+
+TEST_CASE("Compressor: nodes held elsewhere compress as the function holding them does",
+          "[core][compress][property]")
+{
+    // A bake compresses its pixels straight from the bucket filter's node buffer; the
+    // discrete staircase and the general error measure then work on a copy.
+    std::mt19937 rng(77);
+    VisibilityFunction viaFunction(1), viaNodes(1);
+    for (int i = 0; i < 400; ++i) {
+        const VisibilityFunction f = test::randomFunction(rng, i % 4 == 0 ? 3 : 1, 40);
+        for (Interpretation interpretation : {Interpretation::Continuous, Interpretation::Discrete}) {
+            CompressionOptions options;
+            options.epsilon = i % 5 == 0 ? 0.0f : 0.02f;
+            options.interpretation = interpretation;
+            const double a = compress(f, options, viaFunction);
+            const double b = compress(NodeSpan(f), options, viaNodes);
+            INFO("input " << f);
+            CHECK(a == b);
+            CHECK(viaFunction == viaNodes);
+            CHECK(NodeSpan(f).toFunction() == f);
+        }
+    }
+}
