@@ -266,7 +266,10 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
             }
             const bool hasNext = last + 1 < n;
             const double dz = hasNext ? static_cast<double>(z[last + 1]) - z[first] : 0.0; // > 0
-            Event<C> e;
+            // Built in place: a copy of one assembled on the stack reloads its narrow
+            // stores as wide loads, which stall (11% of the sweep on the hair).
+            mKeys.push_back(std::uint64_t(orderedDepthBits(z[first])) << 32 | events.size());
+            Event<C>& e = events.emplace_back();
             e.depth = z[first];
             e.reachBegin = mReachStart[g];
             e.reachCount = mReachStart[g + 1] - mReachStart[g];
@@ -287,8 +290,6 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
             }
             e.slopedChange = static_cast<std::int8_t>(static_cast<int>(nowSloped) - static_cast<int>(sloped));
             sloped = nowSloped;
-            mKeys.push_back(std::uint64_t(orderedDepthBits(e.depth)) << 32 | events.size());
-            events.push_back(e);
             first = last + 1;
         }
         for (std::uint32_t r = mReachStart[g]; r < mReachStart[g + 1]; ++r) {
