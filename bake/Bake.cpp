@@ -157,6 +157,7 @@ struct Worker
     std::vector<std::uint64_t> rowNodes;        // sample nodes of the region rows above each row
     TransmittanceFunction volume;               // scratch for the volume function
     std::vector<Ray> rays;
+    std::vector<int> traced; // the samples of a pixel being traced
     std::vector<TransmittanceFunction> surfaces; // one packet's, when volumes follow
     BucketFilter filter;
     std::vector<VisibilityFunction> compressed; // the bucket's pixels as stored, reused
@@ -441,6 +442,33 @@ public:
     int margin() const { return mMargin; }
     int samplesPerPixel() const { return mPattern.samplesPerPixel(); }
 
+    // Of every stride-th margin pixel of @a bucket (1: all): the samples that reach the
+    // bucket's pixels (so are traced), and how many samples those pixels have.
+    std::pair<std::uint64_t, std::uint64_t> marginSamples(const Bucket& bucket, int stride) const
+    {
+        std::uint64_t traced = 0, seen = 0;
+        const int spp = mPattern.samplesPerPixel();
+        int k = 0;
+        for (int py = bucket.y0 - mMargin; py < bucket.y1 + mMargin; ++py) {
+            for (int px = bucket.x0 - mMargin; px < bucket.x1 + mMargin; ++px) {
+                if (px >= bucket.x0 && px < bucket.x1 && py >= bucket.y0 && py < bucket.y1) {
+                    px = bucket.x1 - 1; // skip the bucket's own pixels
+                    continue;
+                }
+                if (k++ % stride != 0) {
+                    continue;
+                }
+                for (int s = 0; s < spp; ++s) {
+                    double u = 0.0, v = 0.0;
+                    mPattern.offset(px, py, s, u, v);
+                    traced += mAdaptive || reachesBucket(px, py, u, v, bucket) ? 1 : 0;
+                }
+                seen += static_cast<std::uint64_t>(spp);
+            }
+        }
+        return {traced, seen};
+    }
+
     // With no writer (BakeSettings::traceOnly) the samples are traced and nothing else.
     void bakeBucket(const Bucket& b, Worker& w, DtexWriter* writer) const
     {
@@ -474,7 +502,7 @@ public:
                     if (used == spp) { // adaptive: coarse pixels were traced by chooseRefinedPixels
                         useSpareMemory(first, static_cast<std::size_t>(spp));
                         traceSamplesOfPixel(rx0 + px, ry0 + tracedRows, mPattern, &w.samples[first],
-                                            &w.offsets[2 * first], w);
+                                            &w.offsets[2 * first], w, mAdaptive ? nullptr : &b);
                     }
                     for (int s = 0; s < used; ++s) {
                         nodes += w.samples[first + s].size();
@@ -648,27 +676,63 @@ private:
         }
     }
 
-    // The transmittance of every sample of pixel (px, py), 16 rays to a packet.
+    // Whether a sample at (u, v) in pixel (px, py) reaches a pixel of @a bucket with a
+    // positive weight, in the arithmetic of BucketFilter::findReaches (so a sample it weighs
+    // is never skipped).
+    bool reachesBucket(int px, int py, double u, double v, const Bucket& bucket) const
+    {
+        const PixelFilter& filter = mSettings.filter;
+        const double radius = filter.radius();
+        auto reaches = [&](int p, double offset, int lo, int hi) {
+            for (int t = std::max(lo, p - mMargin); t <= std::min(hi - 1, p + mMargin); ++t) {
+                const double d = (t + 0.5) - (p + offset);
+                if (!(std::abs(d) > radius) && filter.weight1d(d) > 0.0) {
+                    return true;
+                }
+            }
+            return false;
+        };
+        return reaches(px, u, bucket.x0, bucket.x1) && reaches(py, v, bucket.y0, bucket.y1);
+    }
+
+    // The transmittance of every sample of pixel (px, py), 16 rays to a packet. For a pixel
+    // of a bucket's margin (outside @a bucket, when given), only the samples that reach the
+    // bucket's pixels are traced; the others are left empty, for no pixel weighs them. Under
+    // the Gaussian of width 2 that is half of a margin pixel's samples (the half nearer the
+    // bucket) and a quarter of a corner's: 3% of a 64-pixel bucket's rays.
     void traceSamplesOfPixel(int px, int py, const SamplePattern& pattern, TransmittanceFunction* out,
-                             double* offsets, Worker& w) const
+                             double* offsets, Worker& w, const Bucket* bucket = nullptr) const
     {
         const int spp = pattern.samplesPerPixel();
         w.rays.resize(SurfaceHitTracer::PACKET_SIZE);
         w.surfaces.resize(SurfaceHitTracer::PACKET_SIZE, TransmittanceFunction(1));
-        for (int first = 0; first < spp; first += SurfaceHitTracer::PACKET_SIZE) {
-            const int count = std::min(SurfaceHitTracer::PACKET_SIZE, spp - first);
+        const bool margin = bucket && (px < bucket->x0 || px >= bucket->x1 || py < bucket->y0 || py >= bucket->y1);
+        w.traced.clear();
+        for (int s = 0; s < spp; ++s) {
+            double& u = offsets[2 * s];
+            double& v = offsets[2 * s + 1];
+            pattern.offset(px, py, s, u, v);
+            if (!margin || reachesBucket(px, py, u, v, *bucket)) {
+                w.traced.push_back(s);
+            } else {
+                out[s].reset(1);
+            }
+        }
+        const int tracedCount = static_cast<int>(w.traced.size());
+        // Traced in place unless some samples are skipped: their slots are not contiguous.
+        const bool inPlace = tracedCount == spp;
+        for (int first = 0; first < tracedCount; first += SurfaceHitTracer::PACKET_SIZE) {
+            const int count = std::min(SurfaceHitTracer::PACKET_SIZE, tracedCount - first);
             for (int k = 0; k < count; ++k) {
-                double& u = offsets[2 * (first + k)];
-                double& v = offsets[2 * (first + k) + 1];
-                pattern.offset(px, py, first + k, u, v);
-                w.rays[k] = lightRay(px + u, py + v);
+                const int s = w.traced[static_cast<std::size_t>(first + k)];
+                w.rays[k] = lightRay(px + offsets[2 * s], py + offsets[2 * s + 1]);
                 if (mMoving) {
-                    w.rays[k].time = static_cast<float>(pattern.time(px, py, first + k));
+                    w.rays[k].time = static_cast<float>(pattern.time(px, py, s));
                 }
             }
             // Without volumes the surface functions go straight into the samples' slots,
             // reusing their memory from the previous bucket.
-            TransmittanceFunction* surfaces = w.marcher ? w.surfaces.data() : out + first;
+            TransmittanceFunction* surfaces = w.marcher || !inPlace ? w.surfaces.data() : out + first;
             if (w.tracer) {
                 w.tracer->traceTransmittance(w.rays.data(), count, mSurfaceChannels, mSettings.cutoff, surfaces);
             } else {
@@ -677,8 +741,8 @@ private:
                 }
             }
             for (int k = 0; k < count; ++k) {
-                TransmittanceFunction& result = out[first + k];
-                const TransmittanceFunction& surface = surfaces[k];
+                TransmittanceFunction& result = out[w.traced[static_cast<std::size_t>(first + k)]];
+                TransmittanceFunction& surface = surfaces[k];
                 if (w.marcher) {
                     Ray ray = w.rays[k];
                     // Nothing behind the point where the surfaces block the light matters.
@@ -695,6 +759,8 @@ private:
                         w.builder.finish(w.volume);
                         result = multiply(surface, w.volume);
                     }
+                } else if (!inPlace) {
+                    std::swap(result, surface);
                 }
                 w.sampleNodes += result.size();
             }
@@ -1099,10 +1165,24 @@ BakeEstimate estimateImage(const BakeScene& scene, const BakeSettings& requested
     const int margin = BucketFilter::margin(settings.filter);
     const double spp = double(settings.samples) * settings.samples;
     double largestBucketRays = 0.0;
+    // A margin pixel's samples are traced where they reach the bucket (Baker::
+    // traceSamplesOfPixel): counted one by one, exactly, up to 2^24 margin samples in all;
+    // beyond that every stride-th margin pixel stands for the others.
+    double marginPixels = 0.0;
+    for (const Bucket& b : buckets) {
+        marginPixels += double(b.x1 - b.x0 + 2 * margin) * double(b.y1 - b.y0 + 2 * margin) -
+                        double(b.x1 - b.x0) * double(b.y1 - b.y0);
+    }
+    const int stride = static_cast<int>(std::clamp(std::ceil(marginPixels * spp / double(1u << 24)), 1.0, 1e9));
     for (const Bucket& b : buckets) {
         const double w = b.x1 - b.x0, h = b.y1 - b.y0;
         e.pixels += static_cast<std::uint64_t>(w * h);
-        const double rays = (w + 2 * margin) * (h + 2 * margin) * spp;
+        const double inMargin = (w + 2 * margin) * (h + 2 * margin) - w * h;
+        double rays = w * h * spp;
+        if (inMargin > 0.0) {
+            const auto [traced, seen] = baker.marginSamples(b, stride);
+            rays += stride == 1 ? double(traced) : std::round(inMargin * spp * double(traced) / double(seen));
+        }
         e.rays += static_cast<std::uint64_t>(rays);
         largestBucketRays = std::max(largestBucketRays, rays);
     }

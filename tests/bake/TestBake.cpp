@@ -534,6 +534,38 @@ TEST_CASE("Bake: a wider Gaussian gives a proportionally wider penumbra", "[bake
     CHECK(wide / narrow == Approx(2.0).epsilon(0.05));
 }
 
+TEST_CASE("Bake: pixels do not depend on how the map is cut into buckets, under every filter", "[bake][filter]")
+{
+    // Buckets trace their filter's margin, and of a margin pixel only the samples that reach
+    // the bucket: a sample skipped that a pixel weighs would change the pixels next to bucket
+    // edges, which move with the tile size (4-pixel tiles make 8-pixel buckets, 32 one).
+    const SphereAndHairScene sphereAndHair;
+    for (const PixelFilter& filter :
+         {PixelFilter(FilterType::Gaussian, 2.0), PixelFilter(FilterType::Gaussian, 3.0),
+          PixelFilter(FilterType::Triangle, 2.0), PixelFilter(FilterType::Box, 3.0), PixelFilter(FilterType::Box, 2.0)}) {
+        INFO(filter.toString());
+        BakeSettings settings = exactSettings(30, 26);
+        settings.samples = 3;
+        settings.filter = filter;
+        const BakeSummary small = bake(sphereAndHair.scene, settings, tmpPath("small_buckets.dtex"));
+        settings.tileSize = 32;
+        settings.threads = 2;
+        const BakeSummary large = bake(sphereAndHair.scene, settings, tmpPath("large_buckets.dtex"));
+        CHECK(small.rays > large.rays); // more bucket edges, more margin
+        const DeepShadowMap a(tmpPath("small_buckets.dtex")), b(tmpPath("large_buckets.dtex"));
+        int differing = 0, nonEmpty = 0;
+        for (int j = 0; j < settings.height; ++j) {
+            for (int i = 0; i < settings.width; ++i) {
+                const VisibilityFunction f = a.pixelFunction(i, j);
+                nonEmpty += !f.empty();
+                differing += f != b.pixelFunction(i, j);
+            }
+        }
+        CHECK(differing == 0);
+        CHECK(nonEmpty > 100);
+    }
+}
+
 TEST_CASE("Bake: a region bakes its pixels bit for bit as the whole map does, and nothing else", "[bake][region]")
 {
     const SphereAndHairScene sphereAndHair;
@@ -550,8 +582,11 @@ TEST_CASE("Bake: a region bakes its pixels bit for bit as the whole map does, an
     const BakeSummary part = bake(scene, settings, tmpPath("part.dtex"));
     CHECK(part.pixels == 8 * 3);
     // Two buckets, x 13..16 and 16..21 (the tiles' columns), each with a pixel of margin all
-    // round, at 2 x 2 samples: the margin is all that is traced beyond the region.
-    CHECK(part.rays == ((3 + 2) * (3 + 2) + (5 + 2) * (3 + 2)) * 4u);
+    // round, at 2 x 2 samples: the margin is all that is traced beyond the region, and of a
+    // margin pixel only the samples the Gaussian (radius 1) carries into the bucket: the
+    // strata on its side (u > 1/2 left of it), half of an edge pixel's and one of a corner's.
+    // A w x h bucket traces 4 w h + 2 (2 w + 2 h) + 4 = 4 (w + 1) (h + 1).
+    CHECK(part.rays == (4u * (3 + 1) * (3 + 1) + 4u * (5 + 1) * (3 + 1)));
     CHECK(part.rays < whole.rays);
     const DeepShadowMap a(tmpPath("whole.dtex")), b(tmpPath("part.dtex"));
     int baked = 0, nonEmpty = 0;
