@@ -424,7 +424,8 @@ public:
     // The largest bucket side up to the tile size whose samples fit MAX_BUCKET_SAMPLES; two
     // tiles a side under a filter with a margin (each bucket traces its margin again: 34^2 /
     // 32^2 = 1.13 of the rays at 32-pixel tiles and a one-pixel margin, 66^2 / 64^2 = 1.06
-    // with 2 x 2 tiles), unless the bake is of chosen tiles.
+    // with 2 x 2 tiles; half that under the Gaussian of width 2, whose margin pixels have
+    // half their samples traced), unless the bake is of chosen tiles.
     int bucketSize(int tileSize, bool chosenTiles) const
     {
         constexpr std::uint64_t MAX_BUCKET_SAMPLES = 1u << 20; // about 60 MB of functions a worker
