@@ -6,6 +6,12 @@
 #include <cmath>
 #include <limits>
 
+#if defined(__GNUC__)
+#define DSM_ALWAYS_INLINE __attribute__((always_inline))
+#else
+#define DSM_ALWAYS_INLINE
+#endif
+
 namespace dsm {
 
 namespace {
@@ -86,7 +92,9 @@ double compressContinuous(const NodeSpan& input, double eps, float (*quantize)(f
     };
 
     // Emits the end of the current window at node `accepted`, on the line of slope `slope`.
-    auto emit = [&](const double* slope) {
+    // Inlined, so that the window and the origin it shares with the loop stay in registers
+    // (called out of line, they lived in memory, reloaded and stored at every node).
+    auto emit = [&](const double* slope) DSM_ALWAYS_INLINE {
         const double z = depth[accepted];
         float v[MAX_CHANNELS];
         for (int c = 0; c < channels; ++c) {
