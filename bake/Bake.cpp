@@ -758,7 +758,7 @@ private:
                         w.builder.finish(result);
                     } else {
                         w.builder.finish(w.volume);
-                        result = multiply(surface, w.volume);
+                        multiply(surface, w.volume, result); // in the slot's own memory
                     }
                 } else if (!inPlace) {
                     std::swap(result, surface);

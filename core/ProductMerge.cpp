@@ -156,24 +156,30 @@ double multiplyUnion(const TransmittanceFunction& a, const TransmittanceFunction
 
 TransmittanceFunction multiply(const TransmittanceFunction& a, const TransmittanceFunction& b)
 {
+    TransmittanceFunction result(std::max(a.channels(), b.channels()));
+    multiply(a, b, result);
+    return result;
+}
+
+void multiply(const TransmittanceFunction& a, const TransmittanceFunction& b, TransmittanceFunction& out)
+{
     const int channels = std::max(a.channels(), b.channels());
     if (a.empty() || b.empty()) {
         const TransmittanceFunction& other = a.empty() ? b : a;
         if (other.channels() == channels) {
-            return other;
+            out = other; // the vectors' assignment keeps out's memory when it is large enough
+            return;
         }
-        TransmittanceFunction widened(channels);
-        widened.reserve(other.size());
+        out.reset(channels);
+        out.reserve(other.size());
         for (std::size_t i = 0; i < other.size(); ++i) {
-            widened.appendUniform(other.depth(i), other.value(i));
+            out.appendUniform(other.depth(i), other.value(i));
         }
-        return widened;
+        return;
     }
-
-    TransmittanceFunction result(channels);
-    result.reserve(a.size() + b.size());
-    multiplyUnion<false>(a, b, 0.0, result);
-    return result;
+    out.reset(channels);
+    out.reserve(a.size() + b.size());
+    multiplyUnion<false>(a, b, 0.0, out);
 }
 
 namespace {

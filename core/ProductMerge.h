@@ -17,6 +17,10 @@ namespace dsm {
 /// everywhere, so the result is the other input.
 TransmittanceFunction multiply(const TransmittanceFunction& a, const TransmittanceFunction& b);
 
+/// multiply(a, b) into @a out, reusing its memory (a bake's sample slots); @a out must be
+/// neither input.
+void multiply(const TransmittanceFunction& a, const TransmittanceFunction& b, TransmittanceFunction& out);
+
 /// @brief out = a(z) b(z) for two stored pixel functions read in @a interpretation (merging
 /// maps): a function whose continuous reading is that product, for compress() to take as
 /// exact, and the largest error left in it.

@@ -137,6 +137,12 @@ TEST_CASE("Product merge equals brute-force resampling on random inputs", "[core
         const TransmittanceFunction b = test::randomFunction(rng, cb, 12);
         const TransmittanceFunction t = multiply(a, b);
         REQUIRE(t.size() == expectedProductSize(a, b));
+        // Into a function that held something else (a bake's sample slot): the same product,
+        // nothing of what the slot held.
+        static TransmittanceFunction slot(3);
+        multiply(a, b, slot);
+        REQUIRE(slot == t);
+        slot = test::randomFunction(rng, trial % 3 == 0 ? 3 : 1, 20);
         REQUIRE(t.channels() == std::max(ca, cb));
         REQUIRE_NOTHROW(t.validate());
         // At every node depth (both sides of each step) the product is exact. Between nodes
