@@ -83,11 +83,15 @@ void BucketFilter::findReaches(const SampleRegion& region, const PixelFilter& fi
     mReachStart.clear();
     mTotals.assign(pixelCount, 0.0);
     mHasFootprint.assign(pixelCount, 0);
-    // weight1d per reached column and row, and whether the sample is within the radius there
+    // The columns (cx) and rows (cy) a sample reaches, with their weight1d (wx, wy)
     mWeightX.resize(static_cast<std::size_t>(2 * m + 1));
     mWeightY.resize(static_cast<std::size_t>(2 * m + 1));
+    mReachX.resize(static_cast<std::size_t>(2 * m + 1));
+    mReachY.resize(static_cast<std::size_t>(2 * m + 1));
     double* wx = mWeightX.data();
     double* wy = mWeightY.data();
+    int* cx = mReachX.data();
+    int* cy = mReachY.data();
     for (int ry = 0; ry < region.height; ++ry) {
         const int py = region.y0 + ry;
         const int ty0 = std::max(mY0, py - m), ty1 = std::min(mY1 - 1, py + m);
@@ -109,25 +113,37 @@ void BucketFilter::findReaches(const SampleRegion& region, const PixelFilter& fi
                 }
                 const double u = region.offsets[2 * (base + s)], v = region.offsets[2 * (base + s) + 1];
                 // Offsets from the sample to the centre: the box filter's half-open (-r, r]
-                // then keeps a sample at u = 0, which pixel [i, i + 1) owns.
+                // then keeps a sample at u = 0, which pixel [i, i + 1) owns. Only the columns
+                // and rows within the radius at a positive weight are kept (2 of 3 each under
+                // the Gaussian of width 2), in order.
+                int nx = 0, ny = 0;
                 for (int tx = tx0; tx <= tx1; ++tx) {
                     const double dx = (tx + 0.5) - (px + u);
-                    wx[tx - tx0] = std::abs(dx) > radius ? -1.0 : filter.weight1d(dx);
+                    if (!(std::abs(dx) > radius)) {
+                        const double weight = filter.weight1d(dx);
+                        if (weight > 0.0) {
+                            cx[nx] = tx;
+                            wx[nx++] = weight;
+                        }
+                    }
                 }
                 for (int ty = ty0; ty <= ty1; ++ty) {
                     const double dy = (ty + 0.5) - (py + v);
-                    wy[ty - ty0] = std::abs(dy) > radius ? -1.0 : filter.weight1d(dy);
+                    if (!(std::abs(dy) > radius)) {
+                        const double weight = filter.weight1d(dy);
+                        if (weight > 0.0) {
+                            cy[ny] = ty;
+                            wy[ny++] = weight;
+                        }
+                    }
                 }
-                for (int ty = ty0; ty <= ty1; ++ty) {
-                    for (int tx = tx0; tx <= tx1; ++tx) {
-                        const std::size_t t = static_cast<std::size_t>(ty - mY0) * w + (tx - mX0);
+                for (int iy = 0; iy < ny; ++iy) {
+                    for (int ix = 0; ix < nx; ++ix) {
+                        const std::size_t t = static_cast<std::size_t>(cy[iy] - mY0) * w + (cx[ix] - mX0);
                         if (withFallback && mFallback[t]) {
                             continue;
                         }
-                        if (wx[tx - tx0] < 0.0 || wy[ty - ty0] < 0.0) { // outside the radius
-                            continue;
-                        }
-                        const double weight = wx[tx - tx0] * wy[ty - ty0] * area; // PixelFilter::weight
+                        const double weight = wx[ix] * wy[iy] * area; // PixelFilter::weight
                         if (!(weight > 0.0)) {
                             continue;
                         }

@@ -123,6 +123,7 @@ private:
     std::vector<Reach> mReaches;            // sample-major
     std::vector<std::uint32_t> mReachStart; // per region sample, into mReaches; one past the end last
     std::vector<double> mWeightX, mWeightY; // scratch: a sample's weight1d per column, row
+    std::vector<int> mReachX, mReachY;      // scratch: which columns and rows those are
     std::vector<double> mTotals;            // per pixel: the sum of its float weights
     std::vector<std::uint8_t> mHasFootprint, mFallback;
     std::vector<double> mStartValues; // per pixel, 3 channels: V before any node
