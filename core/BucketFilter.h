@@ -119,7 +119,7 @@ private:
     std::size_t mNodeCapacity = 0, mValueCapacity = 0;
     int mValueStride = 1;
     std::vector<std::size_t> mNodeStart; // per pixel; filled with its pair count first
-    std::vector<std::uint32_t> mNodeCount;
+    std::vector<std::size_t> mNodeCount;
     std::vector<Reach> mReaches;            // sample-major
     std::vector<std::uint32_t> mReachStart; // per region sample, into mReaches; one past the end last
     std::vector<double> mWeightX, mWeightY; // scratch: a sample's weight1d per column, row

@@ -364,11 +364,7 @@ double compressNodes(const NodeSpan& input, const VisibilityFunction* function, 
         if (function) {
             return *function;
         }
-        copy.reset(input.channels);
-        copy.resize(input.size);
-        std::copy(input.depths, input.depths + input.size, copy.mutableDepths());
-        std::copy(input.values, input.values + input.size * static_cast<std::size_t>(input.channels),
-                  copy.mutableValues());
+        input.copyTo(copy);
         return copy;
     };
     if (options.interpretation == Interpretation::Discrete) {

@@ -318,10 +318,16 @@ double maxAbsDifference(const TransmittanceFunction& a, const TransmittanceFunct
 TransmittanceFunction NodeSpan::toFunction() const
 {
     TransmittanceFunction f(channels);
+    copyTo(f);
+    return f;
+}
+
+void NodeSpan::copyTo(TransmittanceFunction& f) const
+{
+    f.reset(channels);
     f.resize(size);
     std::copy(depths, depths + size, f.mutableDepths());
     std::copy(values, values + size * static_cast<std::size_t>(channels), f.mutableValues());
-    return f;
 }
 
 } // namespace dsm

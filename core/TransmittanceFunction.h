@@ -173,6 +173,8 @@ struct NodeSpan
     }
     /// A function holding a copy of the nodes.
     TransmittanceFunction toFunction() const;
+    /// The nodes copied into @a f, reusing its memory.
+    void copyTo(TransmittanceFunction& f) const;
 };
 
 std::ostream& operator<<(std::ostream& os, const TransmittanceFunction& function);
