@@ -552,12 +552,12 @@ public:
             w.filter.filter(region, mSettings.filter, b.x0, band0, b.x1, band1);
             for (int j = band0; j < band1; ++j) {
                 for (int i = b.x0; i < b.x1; ++i) {
-                    const NodeSpan visibility = w.filter.pixel(i, j);
+                    const PixelNodes visibility = w.filter.pixel(i, j);
                     VisibilityFunction& compressed =
                         w.compressed[static_cast<std::size_t>(j - b.y0) * static_cast<std::size_t>(bw) +
                                      static_cast<std::size_t>(i - b.x0)];
                     w.maxError = std::max(w.maxError, compress(visibility, mCompression, compressed));
-                    w.nodesBefore += visibility.size;
+                    w.nodesBefore += visibility.count;
                     w.nodesAfter += compressed.size();
                     ++w.pixels;
                 }
@@ -678,22 +678,13 @@ private:
     }
 
     // Whether a sample at (u, v) in pixel (px, py) reaches a pixel of @a bucket with a
-    // positive weight, in the arithmetic of BucketFilter::findReaches (so a sample it weighs
-    // is never skipped).
+    // positive weight, by the bucket filter's own arithmetic (so a sample it weighs is never
+    // skipped).
     bool reachesBucket(int px, int py, double u, double v, const Bucket& bucket) const
     {
-        const PixelFilter& filter = mSettings.filter;
-        const double radius = filter.radius();
-        auto reaches = [&](int p, double offset, int lo, int hi) {
-            for (int t = std::max(lo, p - mMargin); t <= std::min(hi - 1, p + mMargin); ++t) {
-                const double d = (t + 0.5) - (p + offset);
-                if (!(std::abs(d) > radius) && filter.weight1d(d) > 0.0) {
-                    return true;
-                }
-            }
-            return false;
-        };
-        return reaches(px, u, bucket.x0, bucket.x1) && reaches(py, v, bucket.y0, bucket.y1);
+        const PixelFilter& f = mSettings.filter;
+        return BucketFilter::reachAlongAxis(f, mMargin, px, u, bucket.x0, bucket.x1, nullptr, nullptr) > 0 &&
+               BucketFilter::reachAlongAxis(f, mMargin, py, v, bucket.y0, bucket.y1, nullptr, nullptr) > 0;
     }
 
     // The transmittance of every sample of pixel (px, py), 16 rays to a packet. For a pixel

@@ -75,7 +75,6 @@ int BucketFilter::margin(const PixelFilter& filter)
 void BucketFilter::findReaches(const SampleRegion& region, const PixelFilter& filter, bool withFallback)
 {
     const int m = margin(filter);
-    const double radius = filter.radius();
     const int spp = region.samplesPerPixel;
     const int w = mX1 - mX0;
     const std::size_t pixelCount = static_cast<std::size_t>(w) * static_cast<std::size_t>(mY1 - mY0);
@@ -111,32 +110,10 @@ void BucketFilter::findReaches(const SampleRegion& region, const PixelFilter& fi
                 if (tx0 > tx1 || ty0 > ty1 || s >= used) {
                     continue;
                 }
-                const double u = region.offsets[2 * (base + s)], v = region.offsets[2 * (base + s) + 1];
-                // Offsets from the sample to the centre: the box filter's half-open (-r, r]
-                // then keeps a sample at u = 0, which pixel [i, i + 1) owns. Only the columns
-                // and rows within the radius at a positive weight are kept (2 of 3 each under
-                // the Gaussian of width 2), in order.
-                int nx = 0, ny = 0;
-                for (int tx = tx0; tx <= tx1; ++tx) {
-                    const double dx = (tx + 0.5) - (px + u);
-                    if (!(std::abs(dx) > radius)) {
-                        const double weight = filter.weight1d(dx);
-                        if (weight > 0.0) {
-                            cx[nx] = tx;
-                            wx[nx++] = weight;
-                        }
-                    }
-                }
-                for (int ty = ty0; ty <= ty1; ++ty) {
-                    const double dy = (ty + 0.5) - (py + v);
-                    if (!(std::abs(dy) > radius)) {
-                        const double weight = filter.weight1d(dy);
-                        if (weight > 0.0) {
-                            cy[ny] = ty;
-                            wy[ny++] = weight;
-                        }
-                    }
-                }
+                // Only the columns and rows within the radius at a positive weight (2 of 3
+                // each under the Gaussian of width 2), in order.
+                const int nx = reachAlongAxis(filter, m, px, region.offsets[2 * (base + s)], mX0, mX1, cx, wx);
+                const int ny = reachAlongAxis(filter, m, py, region.offsets[2 * (base + s) + 1], mY0, mY1, cy, wy);
                 for (int iy = 0; iy < ny; ++iy) {
                     for (int ix = 0; ix < nx; ++ix) {
                         const std::size_t t = static_cast<std::size_t>(cy[iy] - mY0) * w + (cx[ix] - mX0);
@@ -323,6 +300,10 @@ template <int C> void BucketFilter::sweep(const SampleRegion& region)
     std::size_t nodes = 0;
     for (std::size_t t = 0; t < pixelCount; ++t) {
         const std::size_t pairs = mNodeStart[t];
+        if (2 * pairs > std::numeric_limits<std::uint32_t>::max()) {
+            DSM_THROW(ValueError, "a pixel of the bucket filter reaches " << pairs
+                                                                          << " sample nodes; expected fewer than 2^31");
+        }
         mNodeStart[t] = nodes;
         nodes += 2 * pairs;
     }

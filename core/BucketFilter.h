@@ -6,6 +6,8 @@
 #include "core/PixelFilter.h"
 #include "core/TransmittanceFunction.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -61,7 +63,7 @@ public:
     /// Pixel (i, j)'s visibility, for i in [x0, x1), j in [y0, y1) of the last filter() call;
     /// valid until the next call. (The pixels' nodes share one buffer, written in place by
     /// the sweep: no vector grows node by node.)
-    NodeSpan pixel(int i, int j) const
+    PixelNodes pixel(int i, int j) const
     {
         const std::size_t t = static_cast<std::size_t>(j - mY0) * static_cast<std::size_t>(mX1 - mX0) +
                               static_cast<std::size_t>(i - mX0);
@@ -71,6 +73,36 @@ public:
 
     /// The filter margin, in pixels, that a region must have around the pixels it filters.
     static int margin(const PixelFilter& filter);
+
+    /// @brief Along one axis: the pixels of [lo, hi) whose centre a sample at @a offset in
+    /// pixel @a p reaches within the radius at a positive weight1d, in order, into @a cells
+    /// and their weight1d into @a weights (each null, or room for 2 margin + 1); returns how
+    /// many. @a margin is margin(filter). A sample's pixels are those of both axes: the bake
+    /// skips tracing a margin sample that reaches none of its bucket's, by this arithmetic.
+    static int reachAlongAxis(const PixelFilter& filter, int margin, int p, double offset, int lo, int hi,
+                              int* cells, double* weights)
+    {
+        const double radius = filter.radius();
+        int n = 0;
+        // Offsets from the sample to the centre: the box filter's half-open (-r, r] then
+        // keeps a sample at offset 0, which pixel [i, i + 1) owns.
+        for (int t = std::max(lo, p - margin); t <= std::min(hi - 1, p + margin); ++t) {
+            const double d = (t + 0.5) - (p + offset);
+            if (!(std::abs(d) > radius)) {
+                const double weight = filter.weight1d(d);
+                if (weight > 0.0) {
+                    if (cells) {
+                        cells[n] = t;
+                    }
+                    if (weights) {
+                        weights[n] = weight;
+                    }
+                    ++n;
+                }
+            }
+        }
+        return n;
+    }
 
     /// The events (distinct node depths) of the samples that last filter() call swept.
     std::uint64_t events() const { return mEventCount; }
@@ -119,7 +151,7 @@ private:
     std::size_t mNodeCapacity = 0, mValueCapacity = 0;
     int mValueStride = 1;
     std::vector<std::size_t> mNodeStart; // per pixel; filled with its pair count first
-    std::vector<std::size_t> mNodeCount;
+    std::vector<std::uint32_t> mNodeCount;
     std::vector<Reach> mReaches;            // sample-major
     std::vector<std::uint32_t> mReachStart; // per region sample, into mReaches; one past the end last
     std::vector<double> mWeightX, mWeightY; // scratch: a sample's weight1d per column, row

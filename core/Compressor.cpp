@@ -39,10 +39,10 @@ template <int C> void appendNode(VisibilityFunction& out, float z, const float* 
 // may add a node). The arithmetic is maxAbsDifference's, so the number is the same; a
 // negative result (depths out of order: the input is not valid) asks for the general measure.
 template <int C>
-double compressContinuous(const NodeSpan& input, double eps, float (*quantize)(float), VisibilityFunction& out)
+double compressContinuous(const PixelNodes& input, double eps, float (*quantize)(float), VisibilityFunction& out)
 {
     constexpr int channels = C;
-    const std::size_t n = input.size;
+    const std::size_t n = input.count;
     out.reset(channels);
     if (n == 0) {
         return 0.0;
@@ -342,7 +342,7 @@ namespace {
 
 // compress() of nodes, with the function holding them if there is one (the discrete
 // staircase and the general error measure read functions).
-double compressNodes(const NodeSpan& input, const VisibilityFunction* function, const CompressionOptions& options,
+double compressNodes(const PixelNodes& input, const VisibilityFunction* function, const CompressionOptions& options,
                      VisibilityFunction& out)
 {
     const float epsilon = options.epsilon;
@@ -382,10 +382,10 @@ double compressNodes(const NodeSpan& input, const VisibilityFunction* function, 
 
 double compress(const VisibilityFunction& input, const CompressionOptions& options, VisibilityFunction& out)
 {
-    return compressNodes(NodeSpan(input), &input, options, out);
+    return compressNodes(nodesOf(input), &input, options, out);
 }
 
-double compress(const NodeSpan& input, const CompressionOptions& options, VisibilityFunction& out)
+double compress(const PixelNodes& input, const CompressionOptions& options, VisibilityFunction& out)
 {
     return compressNodes(input, nullptr, options, out);
 }

@@ -74,6 +74,6 @@ VisibilityFunction compress(const VisibilityFunction& input, const CompressionOp
 double compress(const VisibilityFunction& input, const CompressionOptions& options, VisibilityFunction& out);
 
 /// compress(input, options, out) of nodes stored elsewhere (a BucketFilter's pixels).
-double compress(const NodeSpan& input, const CompressionOptions& options, VisibilityFunction& out);
+double compress(const PixelNodes& input, const CompressionOptions& options, VisibilityFunction& out);
 
 } // namespace dsm

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <ostream>
 #include <sstream>
 
@@ -315,19 +316,27 @@ double maxAbsDifference(const TransmittanceFunction& a, const TransmittanceFunct
     return maxAbsDifference(a, Interpretation::Continuous, b, Interpretation::Continuous);
 }
 
-TransmittanceFunction NodeSpan::toFunction() const
+TransmittanceFunction PixelNodes::toFunction() const
 {
     TransmittanceFunction f(channels);
     copyTo(f);
     return f;
 }
 
-void NodeSpan::copyTo(TransmittanceFunction& f) const
+void PixelNodes::copyTo(TransmittanceFunction& f) const
 {
     f.reset(channels);
-    f.resize(size);
-    std::copy(depths, depths + size, f.mutableDepths());
-    std::copy(values, values + size * static_cast<std::size_t>(channels), f.mutableValues());
+    f.resize(count);
+    std::copy(depths, depths + count, f.mutableDepths());
+    std::copy(values, values + static_cast<std::size_t>(count) * static_cast<std::size_t>(channels), f.mutableValues());
+}
+
+PixelNodes nodesOf(const TransmittanceFunction& f)
+{
+    if (f.size() > std::numeric_limits<std::uint32_t>::max()) {
+        DSM_THROW(ValueError, "a function of " << f.size() << " nodes; a pixel holds fewer than 2^32");
+    }
+    return {f.depths().data(), f.valueData().data(), static_cast<std::uint32_t>(f.size()), f.channels()};
 }
 
 } // namespace dsm

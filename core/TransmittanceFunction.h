@@ -3,6 +3,7 @@
 /// @brief A piecewise-linear function of depth, for transmittance and visibility alike.
 
 #include <cstddef>
+#include <cstdint>
 #include <iosfwd>
 #include <string>
 #include <vector>
@@ -154,28 +155,25 @@ void evaluateNodes(const float* depths, const float* values, std::size_t count, 
 /// A pixel's visibility is the same kind of function as a ray's transmittance.
 using VisibilityFunction = TransmittanceFunction;
 
-/// @brief The nodes of a function stored elsewhere (a bucket filter's arena), as a
-/// TransmittanceFunction lays out its own: @a size depths and size * channels values,
-/// node-major. Valid while the storage is.
-struct NodeSpan
+/// @brief The nodes of one pixel's function held elsewhere (a loaded DTEX tile, a bucket
+/// filter's buffer), laid out as a TransmittanceFunction lays out its own: a view, valid while
+/// the storage is. A pixel holds fewer than 2^32 nodes (the file's per-pixel index).
+struct PixelNodes
 {
-    const float* depths = nullptr;
-    const float* values = nullptr;
-    std::size_t size = 0;
+    const float* depths = nullptr; ///< @c count depths, non-decreasing
+    const float* values = nullptr; ///< @c count * channels values, node-major
+    std::uint32_t count = 0;
     int channels = 1;
 
-    NodeSpan() = default;
-    NodeSpan(const float* d, const float* v, std::size_t n, int c) : depths(d), values(v), size(n), channels(c) {}
-    /// A function's own nodes.
-    explicit NodeSpan(const TransmittanceFunction& f)
-        : depths(f.depths().data()), values(f.valueData().data()), size(f.size()), channels(f.channels())
-    {
-    }
     /// A function holding a copy of the nodes.
     TransmittanceFunction toFunction() const;
     /// The nodes copied into @a f, reusing its memory.
     void copyTo(TransmittanceFunction& f) const;
 };
+
+/// @brief A function's own nodes as PixelNodes.
+/// @throw ValueError if it has 2^32 nodes or more
+PixelNodes nodesOf(const TransmittanceFunction& f);
 
 std::ostream& operator<<(std::ostream& os, const TransmittanceFunction& function);
 

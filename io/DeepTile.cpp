@@ -159,13 +159,7 @@ VisibilityFunction DeepTile::function(int lx, int ly) const
         DSM_THROW(ValueError, "pixel (" << lx << ", " << ly << ") is outside the " << mWidth << "x" << mHeight
                                         << " tile at (" << mX0 << ", " << mY0 << ")");
     }
-    const PixelNodes nodes = pixel(lx, ly);
-    VisibilityFunction f(mChannels);
-    f.reserve(nodes.count);
-    for (std::uint32_t k = 0; k < nodes.count; ++k) {
-        f.append(nodes.depths[k], nodes.values + static_cast<std::size_t>(k) * static_cast<std::size_t>(mChannels));
-    }
-    return f;
+    return pixel(lx, ly).toFunction();
 }
 
 } // namespace dsm

@@ -44,15 +44,6 @@ private:
     std::unique_ptr<std::uint32_t[], Free> mWords;
 };
 
-/// @brief The nodes of one pixel inside a DeepTile: a view, valid while the tile lives.
-struct PixelNodes
-{
-    const float* depths = nullptr; ///< @c count depths, non-decreasing
-    const float* values = nullptr; ///< @c count * channels values, node-major
-    std::uint32_t count = 0;
-    int channels = 1;
-};
-
 /// @brief Evaluates a pixel's function at depth @a z into out[0 .. channels-1], starting the
 /// search at @a cursor (the node used last, relative to the pixel) and leaving it at the node
 /// used. The same results as TransmittanceFunction::evaluate (empty: 1; before the first node:

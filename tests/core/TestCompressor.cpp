@@ -397,11 +397,11 @@ TEST_CASE("Compressor: nodes held elsewhere compress as the function holding the
             options.epsilon = i % 5 == 0 ? 0.0f : 0.02f;
             options.interpretation = interpretation;
             const double a = compress(f, options, viaFunction);
-            const double b = compress(NodeSpan(f), options, viaNodes);
+            const double b = compress(nodesOf(f), options, viaNodes);
             INFO("input " << f);
             CHECK(a == b);
             CHECK(viaFunction == viaNodes);
-            CHECK(NodeSpan(f).toFunction() == f);
+            CHECK(nodesOf(f).toFunction() == f);
         }
     }
 }

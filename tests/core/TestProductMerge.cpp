@@ -130,6 +130,7 @@ TEST_CASE("Product merge: an empty function is 1; grey times RGB is RGB", "[core
 TEST_CASE("Product merge equals brute-force resampling on random inputs", "[core][merge][property]")
 {
     std::mt19937 rng(3);
+    TransmittanceFunction slot(3); // a bake's sample slot, holding the last trial's leftovers
     for (int trial = 0; trial < 3000; ++trial) {
         const int ca = trial % 4 == 0 ? 3 : 1;
         const int cb = trial % 5 == 0 ? 3 : 1;
@@ -137,9 +138,8 @@ TEST_CASE("Product merge equals brute-force resampling on random inputs", "[core
         const TransmittanceFunction b = test::randomFunction(rng, cb, 12);
         const TransmittanceFunction t = multiply(a, b);
         REQUIRE(t.size() == expectedProductSize(a, b));
-        // Into a function that held something else (a bake's sample slot): the same product,
-        // nothing of what the slot held.
-        static TransmittanceFunction slot(3);
+        // Into a function that held something else: the same product, nothing of what the
+        // slot held.
         multiply(a, b, slot);
         REQUIRE(slot == t);
         slot = test::randomFunction(rng, trial % 3 == 0 ? 3 : 1, 20);
