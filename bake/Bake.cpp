@@ -142,6 +142,12 @@ void checkSettings(const BakeSettings& s)
     }
 }
 
+// A sample of a batch being traced: its pixel and its index in the pixel's pattern.
+struct TracedSample
+{
+    int px, py, s;
+};
+
 // One thread's tracing state and scratch buffers, reused bucket after bucket.
 struct Worker
 {
@@ -157,7 +163,8 @@ struct Worker
     std::vector<std::uint64_t> rowNodes;        // sample nodes of the region rows above each row
     TransmittanceFunction volume;               // scratch for the volume function
     std::vector<Ray> rays;
-    std::vector<int> traced; // the samples of a pixel being traced
+    std::vector<int> traced;               // slots of the samples of a batch being traced
+    std::vector<TracedSample> tracedPixel; // and their pixels and pattern indices
     std::vector<TransmittanceFunction> surfaces; // one packet's, when volumes follow
     BucketFilter filter;
     std::vector<VisibilityFunction> compressed; // the bucket's pixels as stored, reused
@@ -495,18 +502,23 @@ public:
         }
         auto traceRowsBefore = [&](int rows) { // region rows [tracedRows, rows)
             for (; tracedRows < rows; ++tracedRows) {
-                std::uint64_t nodes = 0;
+                const std::size_t rowFirst = static_cast<std::size_t>(tracedRows) * rw * spp;
                 for (int px = 0; px < rw; ++px) {
                     const std::size_t pixel = static_cast<std::size_t>(tracedRows) * rw + px;
                     const std::size_t first = pixel * spp;
-                    const int used = mAdaptive ? w.counts[pixel] : spp;
-                    if (used == spp) { // adaptive: coarse pixels were traced by chooseRefinedPixels
+                    if (!mAdaptive || w.counts[pixel] == spp) { // adaptive: coarse pixels were traced by chooseRefinedPixels
                         useSpareMemory(first, static_cast<std::size_t>(spp));
-                        traceSamplesOfPixel(rx0 + px, ry0 + tracedRows, mPattern, &w.samples[first],
-                                            &w.offsets[2 * first], w, mAdaptive ? nullptr : &b);
+                        addPixelToBatch(rx0 + px, ry0 + tracedRows, mPattern, &w.samples[first], &w.offsets[2 * first],
+                                        static_cast<int>(first - rowFirst), w, mAdaptive ? nullptr : &b);
                     }
+                }
+                traceBatch(mPattern, &w.samples[rowFirst], &w.offsets[2 * rowFirst], w);
+                std::uint64_t nodes = 0;
+                for (int px = 0; px < rw; ++px) {
+                    const std::size_t pixel = static_cast<std::size_t>(tracedRows) * rw + px;
+                    const int used = mAdaptive ? w.counts[pixel] : spp;
                     for (int s = 0; s < used; ++s) {
-                        nodes += w.samples[first + s].size();
+                        nodes += w.samples[pixel * spp + s].size();
                     }
                 }
                 const std::size_t r = static_cast<std::size_t>(tracedRows);
@@ -618,9 +630,15 @@ private:
         w.coarseOffsets.resize(2 * ringPixels * coarse);
         w.disagree.assign(ringPixels, 0);
         for (int cy = 0; cy < ch; ++cy) {
+            const std::size_t rowFirst = static_cast<std::size_t>(cy) * cw * coarse;
             for (int cx = 0; cx < cw; ++cx) {
-                const std::size_t first = (static_cast<std::size_t>(cy) * cw + cx) * coarse;
-                traceSamplesOfPixel(rx0 - 1 + cx, ry0 - 1 + cy, mCoarse, &w.coarse[first], &w.coarseOffsets[2 * first], w);
+                const std::size_t first = rowFirst + static_cast<std::size_t>(cx) * coarse;
+                addPixelToBatch(rx0 - 1 + cx, ry0 - 1 + cy, mCoarse, &w.coarse[first], &w.coarseOffsets[2 * first],
+                                static_cast<int>(first - rowFirst), w);
+            }
+            traceBatch(mCoarse, &w.coarse[rowFirst], &w.coarseOffsets[2 * rowFirst], w);
+            for (int cx = 0; cx < cw; ++cx) {
+                const std::size_t first = rowFirst + static_cast<std::size_t>(cx) * coarse;
                 if (coarse > 1) {
                     w.compared.clear();
                     for (int k = 0; k < coarse; ++k) {
@@ -687,44 +705,57 @@ private:
                BucketFilter::reachAlongAxis(f, mMargin, py, v, bucket.y0, bucket.y1, nullptr, nullptr) > 0;
     }
 
-    // The transmittance of every sample of pixel (px, py), 16 rays to a packet. For a pixel
-    // of a bucket's margin (outside @a bucket, when given), only the samples that reach the
-    // bucket's pixels are traced; the others are left empty, for no pixel weighs them. Under
-    // the Gaussian of width 2 that is half of a margin pixel's samples (the half nearer the
-    // bucket) and a quarter of a corner's: 3% of a 64-pixel bucket's rays.
-    void traceSamplesOfPixel(int px, int py, const SamplePattern& pattern, TransmittanceFunction* out,
-                             double* offsets, Worker& w, const Bucket* bucket = nullptr) const
+    // Picks which samples of pixel (px, py) to trace into a row's batch: their (u, v) go to
+    // @a offsets (the pixel's, pattern-sized), and the index of each traced sample's slot,
+    // counted from the batch's first slot @a slot0, to w.traced. For a pixel of a bucket's
+    // margin (outside @a bucket, when given), only the samples that reach the bucket's pixels
+    // are traced; the others are left empty, for no pixel weighs them. Under the Gaussian of
+    // width 2 that is half of a margin pixel's samples (the half nearer the bucket) and a
+    // quarter of a corner's: 3% of a 64-pixel bucket's rays.
+    void addPixelToBatch(int px, int py, const SamplePattern& pattern, TransmittanceFunction* out, double* offsets,
+                         int slot0, Worker& w, const Bucket* bucket = nullptr) const
     {
         const int spp = pattern.samplesPerPixel();
-        w.rays.resize(SurfaceHitTracer::PACKET_SIZE);
-        w.surfaces.resize(SurfaceHitTracer::PACKET_SIZE, TransmittanceFunction(1));
         const bool margin = bucket && (px < bucket->x0 || px >= bucket->x1 || py < bucket->y0 || py >= bucket->y1);
-        w.traced.clear();
         for (int s = 0; s < spp; ++s) {
             double& u = offsets[2 * s];
             double& v = offsets[2 * s + 1];
             pattern.offset(px, py, s, u, v);
             if (!margin || reachesBucket(px, py, u, v, *bucket)) {
-                w.traced.push_back(s);
+                w.traced.push_back(slot0 + s);
+                w.tracedPixel.push_back({px, py, s});
             } else {
                 out[s].reset(1);
             }
         }
+    }
+
+    // The transmittance of the samples w.traced names (slots of @a out) and w.tracedPixel
+    // places (their (u, v) in @a offsets, by slot), 16 rays to a packet. A row's samples go
+    // in one batch, so that packets stay full where pixels have fewer samples than a packet
+    // (adaptive sampling's coarse pass, margin pixels): a packet costs Embree about the same
+    // with 1 ray as with 16.
+    void traceBatch(const SamplePattern& pattern, TransmittanceFunction* out, const double* offsets, Worker& w) const
+    {
+        w.rays.resize(SurfaceHitTracer::PACKET_SIZE);
+        w.surfaces.resize(SurfaceHitTracer::PACKET_SIZE, TransmittanceFunction(1));
         const int tracedCount = static_cast<int>(w.traced.size());
-        // Traced in place unless some samples are skipped: their slots are not contiguous.
-        const bool inPlace = tracedCount == spp;
+        // Traced in place when the slots are contiguous (no sample skipped).
+        const bool inPlace = tracedCount == 0 || w.traced.back() - w.traced.front() == tracedCount - 1;
         for (int first = 0; first < tracedCount; first += SurfaceHitTracer::PACKET_SIZE) {
             const int count = std::min(SurfaceHitTracer::PACKET_SIZE, tracedCount - first);
             for (int k = 0; k < count; ++k) {
-                const int s = w.traced[static_cast<std::size_t>(first + k)];
-                w.rays[k] = lightRay(px + offsets[2 * s], py + offsets[2 * s + 1]);
+                const int slot = w.traced[static_cast<std::size_t>(first + k)];
+                const TracedSample& t = w.tracedPixel[static_cast<std::size_t>(first + k)];
+                w.rays[k] = lightRay(t.px + offsets[2 * slot], t.py + offsets[2 * slot + 1]);
                 if (mMoving) {
-                    w.rays[k].time = static_cast<float>(pattern.time(px, py, s));
+                    w.rays[k].time = static_cast<float>(pattern.time(t.px, t.py, t.s));
                 }
             }
             // Without volumes the surface functions go straight into the samples' slots,
             // reusing their memory from the previous bucket.
-            TransmittanceFunction* surfaces = w.marcher || !inPlace ? w.surfaces.data() : out + first;
+            TransmittanceFunction* surfaces =
+                w.marcher || !inPlace ? w.surfaces.data() : out + w.traced[static_cast<std::size_t>(first)];
             if (w.tracer) {
                 w.tracer->traceTransmittance(w.rays.data(), count, mSurfaceChannels, mSettings.cutoff, surfaces);
             } else {
@@ -758,6 +789,8 @@ private:
             }
             w.raysTraced += static_cast<std::uint64_t>(count);
         }
+        w.traced.clear();
+        w.tracedPixel.clear();
     }
 
     const BakeSettings& mSettings;
@@ -1158,7 +1191,7 @@ BakeEstimate estimateImage(const BakeScene& scene, const BakeSettings& requested
     const double spp = double(settings.samples) * settings.samples;
     double largestBucketRays = 0.0;
     // A margin pixel's samples are traced where they reach the bucket (Baker::
-    // traceSamplesOfPixel): counted one by one, exactly, up to 2^24 margin samples in all;
+    // addPixelToBatch): counted one by one, exactly, up to 2^24 margin samples in all;
     // beyond that every stride-th margin pixel stands for the others.
     double marginPixels = 0.0;
     for (const Bucket& b : buckets) {
