@@ -177,7 +177,8 @@ struct Worker
     std::vector<TransmittanceFunction> coarse; // coarse samples of the region and its ring
     std::vector<double> coarseOffsets;
     std::vector<const TransmittanceFunction*> compared; // scratch of disagree()
-    std::vector<float> depths;                 // scratch of disagree()
+    std::vector<float> depths, mergedDepths;   // scratch of disagree()
+    std::vector<std::size_t> runEnds;
     std::vector<std::size_t> nextLeft, nextRight;
 
     std::uint64_t raysTraced = 0, sampleNodes = 0, nodesBefore = 0, nodesAfter = 0, pixels = 0, refined = 0;
@@ -213,6 +214,26 @@ inline float valueAt(const TransmittanceFunction& f, double z, int c, bool left,
     return static_cast<float>(z1 > z0 ? v0 + (v1 - v0) * (z - z0) / (z1 - z0) : v1);
 }
 
+// Sorts @a values, made of sorted runs ending at @a runEnds, by merging the runs pairwise
+// (@a scratch is a buffer of the same size, reused).
+void mergeSortedRuns(std::vector<float>& values, std::vector<std::size_t>& runEnds, std::vector<float>& scratch)
+{
+    scratch.resize(values.size());
+    while (runEnds.size() > 1) {
+        std::size_t begin = 0, kept = 0;
+        for (std::size_t r = 0; r < runEnds.size(); r += 2) {
+            const std::size_t middle = runEnds[r], end = r + 1 < runEnds.size() ? runEnds[r + 1] : middle;
+            std::merge(values.begin() + std::ptrdiff_t(begin), values.begin() + std::ptrdiff_t(middle),
+                       values.begin() + std::ptrdiff_t(middle), values.begin() + std::ptrdiff_t(end),
+                       scratch.begin() + std::ptrdiff_t(begin));
+            runEnds[kept++] = end;
+            begin = end;
+        }
+        runEnds.resize(kept);
+        values.swap(scratch);
+    }
+}
+
 // Whether n sample functions disagree by more than threshold beyond a shift in depth: the
 // largest
 //   max_k T_k(z-) - min_l T_l(z - delta(z)),   delta(z) = shift + shiftSlope z,
@@ -238,21 +259,30 @@ bool disagree(const TransmittanceFunction* const* f, int n, double shift, double
             return true;
         }
     }
+    // Each function's depths, and the same shifted (a monotonic map), are sorted runs: merged
+    // rather than sorted (through smoke a sort of 9 long functions' depths was a fifth of
+    // the bake).
     w.depths.clear();
+    w.runEnds.clear();
     int channels = 1;
     for (int k = 0; k < n; ++k) {
+        if (f[k]->empty()) {
+            continue;
+        }
+        channels = std::max(channels, f[k]->channels());
         for (const float d : f[k]->depths()) {
             w.depths.push_back(d);
+        }
+        w.runEnds.push_back(w.depths.size());
+        for (const float d : f[k]->depths()) {
             w.depths.push_back(static_cast<float>((double(d) + shift) / (1.0 - shiftSlope)));
         }
-        if (!f[k]->empty()) {
-            channels = std::max(channels, f[k]->channels());
-        }
+        w.runEnds.push_back(w.depths.size());
     }
     if (w.depths.empty()) {
         return false; // all empty: 1 everywhere
     }
-    std::sort(w.depths.begin(), w.depths.end());
+    mergeSortedRuns(w.depths, w.runEnds, w.mergedDepths);
     w.depths.erase(std::unique(w.depths.begin(), w.depths.end()), w.depths.end());
     for (int c = 0; c < channels; ++c) {
         w.nextLeft.assign(static_cast<std::size_t>(n), 0);
