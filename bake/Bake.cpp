@@ -176,6 +176,8 @@ struct Worker
     std::vector<std::uint8_t> disagree;
     std::vector<TransmittanceFunction> coarse; // coarse samples of the region and its ring
     std::vector<double> coarseOffsets;
+    std::vector<int> nested;            // the full pattern's samples a pixel's coarse ones are
+    std::vector<std::uint8_t> present;  // the slots of a refined pixel its coarse samples fill
     std::vector<const TransmittanceFunction*> compared; // scratch of disagree()
     std::vector<float> depths, mergedDepths;   // scratch of disagree()
     std::vector<std::size_t> runEnds;
@@ -185,6 +187,15 @@ struct Worker
     double maxError = 0;
 
     Worker(int volumeChannels, float cutoff) : builder(volumeChannels, cutoff) {}
+
+    // Gives @a f, about to be traced, the memory of a spare function if it has none.
+    void reuseSpare(TransmittanceFunction& f)
+    {
+        if (f.capacity() == 0 && !spare.empty()) {
+            std::swap(f, spare.back());
+            spare.pop_back();
+        }
+    }
 };
 
 struct Bucket
@@ -321,6 +332,7 @@ public:
         : mSettings(settings), mPattern(settings.samples, settings.seed, settings.jitter),
           mCoarse(std::max(1, settings.minSamples), settings.seed, settings.jitter),
           mAdaptive(settings.minSamples >= 1 && settings.minSamples < settings.samples),
+          mNested(mAdaptive && settings.samples % settings.minSamples == 0),
           mRefineThreshold(settings.refineThreshold > 0.0f ? double(settings.refineThreshold)
                                                            : std::max(1e-3, double(settings.epsilon)))
     {
@@ -519,14 +531,6 @@ public:
         // rowNodes[r]: the sample nodes of the region's rows before row r, for the rows traced.
         w.rowNodes.assign(static_cast<std::size_t>(rh) + 1, 0);
         int tracedRows = 0, releasedRows = 0;
-        auto useSpareMemory = [&](std::size_t first, std::size_t count) {
-            for (std::size_t i = first; i < first + count; ++i) {
-                if (w.samples[i].capacity() == 0 && !w.spare.empty()) {
-                    std::swap(w.samples[i], w.spare.back());
-                    w.spare.pop_back();
-                }
-            }
-        };
         if (mAdaptive) {
             chooseRefinedPixels(b, rx0, ry0, rw, rh, w);
         }
@@ -536,11 +540,26 @@ public:
                 for (int px = 0; px < rw; ++px) {
                     const std::size_t pixel = static_cast<std::size_t>(tracedRows) * rw + px;
                     const std::size_t first = pixel * spp;
-                    if (!mAdaptive || w.counts[pixel] == spp) { // adaptive: coarse pixels were traced by chooseRefinedPixels
-                        useSpareMemory(first, static_cast<std::size_t>(spp));
-                        addPixelToBatch(rx0 + px, ry0 + tracedRows, mPattern, &w.samples[first], &w.offsets[2 * first],
-                                        static_cast<int>(first - rowFirst), w, mAdaptive ? nullptr : &b);
+                    if (mAdaptive && w.counts[pixel] != spp) {
+                        continue; // a coarse pixel: traced by chooseRefinedPixels
                     }
+                    const std::uint8_t* present = nullptr;
+                    if (mNested) { // a refined pixel keeps its coarse samples and adds the others
+                        w.present.assign(static_cast<std::size_t>(spp), 0);
+                        nestedSamples(rx0 + px, ry0 + tracedRows, w);
+                        for (const int s : w.nested) {
+                            w.present[static_cast<std::size_t>(s)] = 1;
+                        }
+                        present = w.present.data();
+                    }
+                    for (int s = 0; s < spp; ++s) {
+                        if (!present || !present[s]) {
+                            w.reuseSpare(w.samples[first + static_cast<std::size_t>(s)]);
+                        }
+                    }
+                    addPixelToBatch(rx0 + px, ry0 + tracedRows, mPattern, nullptr, spp, &w.samples[first],
+                                    &w.offsets[2 * first], static_cast<int>(first - rowFirst), w,
+                                    mAdaptive ? nullptr : &b, present);
                 }
                 traceBatch(mPattern, &w.samples[rowFirst], &w.offsets[2 * rowFirst], w);
                 std::uint64_t nodes = 0;
@@ -654,6 +673,8 @@ private:
     void chooseRefinedPixels(const Bucket& b, int rx0, int ry0, int rw, int rh, Worker& w) const
     {
         const int spp = mPattern.samplesPerPixel(), coarse = mCoarse.samplesPerPixel();
+        // Nested: the coarse samples are some of the full pattern's (SamplePattern::nestedSample).
+        const SamplePattern& first = mNested ? mPattern : mCoarse;
         const int cw = rw + 2, ch = rh + 2;
         const std::size_t ringPixels = static_cast<std::size_t>(cw) * ch;
         w.coarse.resize(ringPixels * coarse, TransmittanceFunction(1));
@@ -662,17 +683,23 @@ private:
         for (int cy = 0; cy < ch; ++cy) {
             const std::size_t rowFirst = static_cast<std::size_t>(cy) * cw * coarse;
             for (int cx = 0; cx < cw; ++cx) {
-                const std::size_t first = rowFirst + static_cast<std::size_t>(cx) * coarse;
-                addPixelToBatch(rx0 - 1 + cx, ry0 - 1 + cy, mCoarse, &w.coarse[first], &w.coarseOffsets[2 * first],
-                                static_cast<int>(first - rowFirst), w);
+                const std::size_t slot = rowFirst + static_cast<std::size_t>(cx) * coarse;
+                if (mNested) {
+                    nestedSamples(rx0 - 1 + cx, ry0 - 1 + cy, w);
+                }
+                for (int k = 0; k < coarse; ++k) {
+                    w.reuseSpare(w.coarse[slot + static_cast<std::size_t>(k)]);
+                }
+                addPixelToBatch(rx0 - 1 + cx, ry0 - 1 + cy, first, mNested ? w.nested.data() : nullptr, coarse,
+                                &w.coarse[slot], &w.coarseOffsets[2 * slot], static_cast<int>(slot - rowFirst), w);
             }
-            traceBatch(mCoarse, &w.coarse[rowFirst], &w.coarseOffsets[2 * rowFirst], w);
+            traceBatch(first, &w.coarse[rowFirst], &w.coarseOffsets[2 * rowFirst], w);
             for (int cx = 0; cx < cw; ++cx) {
-                const std::size_t first = rowFirst + static_cast<std::size_t>(cx) * coarse;
+                const std::size_t slot = rowFirst + static_cast<std::size_t>(cx) * coarse;
                 if (coarse > 1) {
                     w.compared.clear();
                     for (int k = 0; k < coarse; ++k) {
-                        w.compared.push_back(&w.coarse[first + k]);
+                        w.compared.push_back(&w.coarse[slot + k]);
                     }
                     w.disagree[static_cast<std::size_t>(cy) * cw + cx] =
                         disagree(w.compared.data(), coarse, mShift, mShiftSlope, mRefineThreshold, w);
@@ -708,18 +735,25 @@ private:
                 }
             }
         }
-        // The coarse samples of pixels not refined become theirs (trading memory, not copying).
+        // The coarse samples of pixels not refined become theirs, in their first slots; with
+        // nested patterns, those of refined pixels go to their slots of the full pattern
+        // (trading memory, not copying).
         for (int y = 0; y < rh; ++y) {
             for (int x = 0; x < rw; ++x) {
                 const std::size_t pixel = static_cast<std::size_t>(y) * rw + x;
-                if (w.counts[pixel] == spp) {
+                const bool refined = w.counts[pixel] == spp;
+                if (refined && !mNested) {
                     continue;
+                }
+                if (refined) {
+                    nestedSamples(rx0 + x, ry0 + y, w);
                 }
                 const std::size_t from = (static_cast<std::size_t>(y + 1) * cw + (x + 1)) * coarse;
                 for (int k = 0; k < coarse; ++k) {
-                    std::swap(w.samples[pixel * spp + k], w.coarse[from + k]);
-                    w.offsets[2 * (pixel * spp + k)] = w.coarseOffsets[2 * (from + k)];
-                    w.offsets[2 * (pixel * spp + k) + 1] = w.coarseOffsets[2 * (from + k) + 1];
+                    const std::size_t to = pixel * spp + static_cast<std::size_t>(refined ? w.nested[std::size_t(k)] : k);
+                    std::swap(w.samples[to], w.coarse[from + static_cast<std::size_t>(k)]);
+                    w.offsets[2 * to] = w.coarseOffsets[2 * (from + static_cast<std::size_t>(k))];
+                    w.offsets[2 * to + 1] = w.coarseOffsets[2 * (from + static_cast<std::size_t>(k)) + 1];
                 }
             }
         }
@@ -742,21 +776,40 @@ private:
     // are traced; the others are left empty, for no pixel weighs them. Under the Gaussian of
     // width 2 that is half of a margin pixel's samples (the half nearer the bucket) and a
     // quarter of a corner's: 3% of a 64-pixel bucket's rays.
-    void addPixelToBatch(int px, int py, const SamplePattern& pattern, TransmittanceFunction* out, double* offsets,
-                         int slot0, Worker& w, const Bucket* bucket = nullptr) const
+    //
+    // Slot k holds the pattern's sample which[k] (k itself without @a which), for k below
+    // @a count; slots @a present marks already hold their sample (adaptive sampling's coarse
+    // samples, kept in a refined pixel) and are left alone.
+    void addPixelToBatch(int px, int py, const SamplePattern& pattern, const int* which, int count,
+                         TransmittanceFunction* out, double* offsets, int slot0, Worker& w,
+                         const Bucket* bucket = nullptr, const std::uint8_t* present = nullptr) const
     {
-        const int spp = pattern.samplesPerPixel();
         const bool margin = bucket && (px < bucket->x0 || px >= bucket->x1 || py < bucket->y0 || py >= bucket->y1);
-        for (int s = 0; s < spp; ++s) {
-            double& u = offsets[2 * s];
-            double& v = offsets[2 * s + 1];
+        for (int k = 0; k < count; ++k) {
+            if (present && present[k]) {
+                continue;
+            }
+            const int s = which ? which[k] : k;
+            double& u = offsets[2 * k];
+            double& v = offsets[2 * k + 1];
             pattern.offset(px, py, s, u, v);
             if (!margin || reachesBucket(px, py, u, v, *bucket)) {
-                w.traced.push_back(slot0 + s);
+                w.traced.push_back(slot0 + k);
                 w.tracedPixel.push_back({px, py, s});
             } else {
-                out[s].reset(1);
+                out[k].reset(1);
             }
+        }
+    }
+
+    // Adaptive sampling with nested patterns: the samples of the n x n pattern pixel (px,
+    // py) starts from, one per coarse stratum, into w.nested.
+    void nestedSamples(int px, int py, Worker& w) const
+    {
+        const int m = mCoarse.samplesPerSide(), coarse = mCoarse.samplesPerPixel();
+        w.nested.resize(static_cast<std::size_t>(coarse));
+        for (int c = 0; c < coarse; ++c) {
+            w.nested[static_cast<std::size_t>(c)] = mPattern.nestedSample(px, py, m, c);
         }
     }
 
@@ -831,6 +884,8 @@ private:
     SamplePattern mPattern;
     SamplePattern mCoarse; // adaptive sampling's first pass
     bool mAdaptive;
+    // The coarse samples are some of the full pattern's, and refining adds the others (m divides n).
+    bool mNested;
     bool mMoving = false; // some surface moves: each sample gets its time in the shutter
     double mRefineThreshold;
     double mShift = 0.0, mShiftSlope = 0.0; // adaptive sampling's depth tolerance: mShift + mShiftSlope z

@@ -42,6 +42,21 @@ void SamplePattern::offset(int i, int j, int s, double& u, double& v) const
     v = (sy + jv) / mN;
 }
 
+int SamplePattern::nestedSample(int i, int j, int m, int c) const
+{
+    if (m < 1 || mN % m != 0 || c < 0 || c >= m * m) {
+        DSM_THROW(ValueError, "coarse stratum " << c << " of " << m << " x " << m << " in a " << mN << " x " << mN
+                                                << " pattern: expected m dividing " << mN << " and c in [0, m^2)");
+    }
+    const int k = mN / m;
+    const std::uint32_t h = hash32(0x632be5abu ^ mSeed ^
+                                   hash32(static_cast<std::uint32_t>(i) ^
+                                          hash32(static_cast<std::uint32_t>(j) ^ hash32(static_cast<std::uint32_t>(c) + 0x9e3779b9u))));
+    const int a = static_cast<int>(h % static_cast<std::uint32_t>(k));
+    const int b = static_cast<int>(hash32(h) % static_cast<std::uint32_t>(k));
+    return ((c / m) * k + b) * mN + (c % m) * k + a;
+}
+
 double SamplePattern::time(int i, int j, int s) const
 {
     const std::uint32_t n = static_cast<std::uint32_t>(mN * mN);

@@ -26,6 +26,12 @@ public:
     /// not), assigned by a permutation of the pixel's own, so that time is not correlated with
     /// the sample's position (a sweep along y would otherwise meet the rows in order).
     double time(int i, int j, int s) const;
+    /// @brief The sample of this pattern that stands for stratum c (c = cy * m + cx) of a
+    /// coarser m x m grid over pixel (i, j), m dividing n: one of the (n / m)^2 strata inside
+    /// it, chosen by a hash of (i, j, c, seed). The m^2 samples so chosen are a stratified
+    /// pattern of their own (each uniform over its coarse stratum, when jittered), so adaptive
+    /// sampling can start from them and add the rest of this pattern where it refines.
+    int nestedSample(int i, int j, int m, int c) const;
 
 private:
     int mN;

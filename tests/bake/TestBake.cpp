@@ -1,5 +1,6 @@
 #include "bake/Bake.h"
 #include "core/Error.h"
+#include "core/SamplePattern.h"
 #include "io/DeepShadowMap.h"
 #include "surface/Geometry.h"
 #include "surface/Shapes.h"
@@ -657,47 +658,98 @@ bool sameFunction(const VisibilityFunction& a, const VisibilityFunction& b)
 
 } // namespace
 
-TEST_CASE("Bake: adaptive samples give each pixel the coarse or the full bake's function, bit for bit",
+TEST_CASE("Bake: adaptive samples keep a pixel's coarse samples, or add the rest of the full bake's, bit for bit",
           "[bake][adaptive]")
 {
-    // With a box filter one pixel wide a pixel merges its own samples only: an adaptive map's
-    // pixel is the 2x2 map's or the 8x8 map's, exactly. Every pixel the two disagree on by
-    // more than a little must have been refined.
+    // With a box filter one pixel wide a pixel merges its own samples only. A refined pixel is
+    // the 8x8 map's, exactly: its 2x2 coarse samples are four of the 8x8 pattern's and the
+    // other 60 are added. A pixel not refined is the mean of those four, which the test reads
+    // from a 1-sample map at 8 times the resolution: without jitter its pixel centres are the
+    // 8x8 pattern's samples. At threshold 0.01 the strands' pixels are refined; at 0.7, above
+    // the strands' opacity, they stay coarse.
     const StrandsScene strands;
-    bake(strands.scene, strandSettings(2, 0), tmpPath("strands2.dtex"));
-    bake(strands.scene, strandSettings(8, 0), tmpPath("strands8.dtex"));
-    const BakeSummary adaptive = bake(strands.scene, strandSettings(8, 2), tmpPath("strands28.dtex"));
-    const DeepShadowMap coarse(tmpPath("strands2.dtex")), full(tmpPath("strands8.dtex")),
-        mixed(tmpPath("strands28.dtex"));
-    int fromFull = 0, fromCoarse = 0, different = 0;
-    for (int j = 0; j < 64; ++j) {
-        for (int i = 0; i < 64; ++i) {
-            const VisibilityFunction m = mixed.pixelFunction(i, j), c = coarse.pixelFunction(i, j),
-                                     f = full.pixelFunction(i, j);
-            const bool isFull = sameFunction(m, f), isCoarse = sameFunction(m, c);
-            CAPTURE(i, j);
-            REQUIRE((isFull || isCoarse));
-            fromFull += isFull && !isCoarse;
-            fromCoarse += isCoarse;
-            double gap = 0.0;
-            for (double z = 8.7; z <= 10.5; z += 0.01) {
-                gap = std::max(gap, std::abs(double(c.evaluate(z)) - double(f.evaluate(z))));
-            }
-            if (gap > 0.1) {
-                ++different;
-                CHECK(isFull); // where 2x2 samples are far off, the pixel was refined
+    BakeSettings fullSettings = strandSettings(8, 0), fineSettings = strandSettings(1, 0);
+    fineSettings.width = fineSettings.height = 8 * 64;
+    fineSettings.tileSize = 64;
+    fullSettings.jitter = fineSettings.jitter = false;
+    bake(strands.scene, fullSettings, tmpPath("strands8.dtex"));
+    bake(strands.scene, fineSettings, tmpPath("strands1_512.dtex"));
+    const DeepShadowMap full(tmpPath("strands8.dtex")), fine(tmpPath("strands1_512.dtex"));
+    const SamplePattern pattern(8, fullSettings.seed, false);
+    for (const float threshold : {0.01f, 0.7f}) {
+        BakeSettings mixedSettings = strandSettings(8, 2);
+        mixedSettings.jitter = false;
+        mixedSettings.refineThreshold = threshold;
+        const BakeSummary adaptive = bake(strands.scene, mixedSettings, tmpPath("strands28.dtex"));
+        const DeepShadowMap mixed(tmpPath("strands28.dtex"));
+        int fromFull = 0, fromCoarse = 0;
+        double worst = 0.0;
+        for (int j = 0; j < 64; ++j) {
+            for (int i = 0; i < 64; ++i) {
+                const VisibilityFunction m = mixed.pixelFunction(i, j);
+                if (sameFunction(m, full.pixelFunction(i, j))) {
+                    ++fromFull;
+                    continue;
+                }
+                ++fromCoarse;
+                for (double z = 8.705; z <= 10.5; z += 0.01) {
+                    double coarse = 0.0;
+                    for (int c = 0; c < 4; ++c) {
+                        const int sample = pattern.nestedSample(i, j, 2, c);
+                        coarse += 0.25 * fine.pixelVisibility(8 * i + sample % 8, 8 * j + sample / 8, z);
+                    }
+                    worst = std::max(worst, std::abs(coarse - double(m.evaluate(z))));
+                }
             }
         }
+        INFO("threshold " << threshold << ": refined " << adaptive.refinedPixels << ", the full bake's " << fromFull
+                          << ", the coarse mean " << fromCoarse);
+        CHECK(worst < 1e-5); // a pixel not refined is its coarse samples' mean (to float rounding of the rays)
+        CHECK(static_cast<std::uint64_t>(fromFull) >= adaptive.refinedPixels);
+        if (threshold < 0.1f) {
+            CHECK(adaptive.refinedPixels > 200);
+        } else {
+            CHECK(fromCoarse > 300); // the strands' pixels (the ground alone is the same at any samples)
+        }
+        // Rays: the 2x2 coarse samples of each 16-pixel bucket and a ring around it, and 60
+        // more per refined pixel (its 4 coarse samples are kept, not traced again).
+        CHECK(adaptive.rays == 16u * 18u * 18u * 4u + 60u * adaptive.refinedPixels);
     }
-    INFO("refined " << adaptive.refinedPixels << ", from the full bake only " << fromFull << ", as the coarse "
-                    << fromCoarse << ", far apart " << different);
-    CHECK(different > 100);
-    // Every pixel not refined is the coarse bake's (on the ground alone, 2x2 is as good as 8x8).
-    CHECK(static_cast<std::uint64_t>(fromCoarse) >= 64u * 64u - adaptive.refinedPixels);
-    CHECK(adaptive.refinedPixels >= static_cast<std::uint64_t>(fromFull));
+}
+
+TEST_CASE("Bake: adaptive samples refine every pixel whose coarse samples are far from the full bake",
+          "[bake][adaptive]")
+{
+    // Jittered, as bakes are: a pixel not refined keeps its 2x2 coarse samples, which should
+    // then be within 0.1 of the 8x8 map. A uniform 2x2 map is further than that in many
+    // pixels, so the scene tests the choice. The choice sees coarse samples only: a strand
+    // that slips between all the coarse samples of a pixel and its 8 neighbours is missed,
+    // rarely (1 of 142 such pixels here).
+    const StrandsScene strands;
+    bake(strands.scene, strandSettings(2, 0), tmpPath("strands2j.dtex"));
+    bake(strands.scene, strandSettings(8, 0), tmpPath("strands8j.dtex"));
+    const BakeSummary adaptive = bake(strands.scene, strandSettings(8, 2), tmpPath("strands28j.dtex"));
+    const DeepShadowMap coarse(tmpPath("strands2j.dtex")), full(tmpPath("strands8j.dtex")),
+        mixed(tmpPath("strands28j.dtex"));
+    auto gap = [](const VisibilityFunction& a, const VisibilityFunction& b) {
+        double g = 0.0;
+        for (double z = 8.7; z <= 10.5; z += 0.01) {
+            g = std::max(g, std::abs(double(a.evaluate(z)) - double(b.evaluate(z))));
+        }
+        return g;
+    };
+    int farCoarse = 0, missed = 0;
+    for (int j = 0; j < 64; ++j) {
+        for (int i = 0; i < 64; ++i) {
+            const VisibilityFunction m = mixed.pixelFunction(i, j), f = full.pixelFunction(i, j);
+            farCoarse += gap(coarse.pixelFunction(i, j), f) > 0.1;
+            missed += !sameFunction(m, f) && gap(m, f) > 0.1;
+        }
+    }
+    INFO("refined " << adaptive.refinedPixels << ", missed " << missed << ", uniform 2x2 far off " << farCoarse);
+    CHECK(farCoarse > 100);
+    CHECK(missed <= farCoarse / 50);
     CHECK(adaptive.refinedPixels < 64u * 64u / 2u);
-    // Rays: 4 per pixel (and a ring around each bucket) plus 64 per refined pixel.
-    CHECK(adaptive.rays < 4u * 64u * 64u * 2u + 64u * adaptive.refinedPixels);
 }
 
 TEST_CASE("Bake: adaptive samples reach the full bake's error with fewer rays, the same for any thread count",
