@@ -3,7 +3,9 @@
 
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <set>
+#include <vector>
 
 using namespace dsm;
 
@@ -80,4 +82,38 @@ TEST_CASE("SamplePattern::time: one time stratum per sample of a pixel, in a per
         const double t = centred.time(3, 1, s);
         CHECK(t * 4 - std::floor(t * 4) == Approx(0.5));
     }
+}
+
+TEST_CASE("SamplePattern::nestedSample: one sample of each coarse stratum, uniform over its fine strata",
+          "[core][samples]")
+{
+    // 8x8 samples, coarse 2x2: each coarse stratum holds 4 x 4 fine ones. The chosen sample
+    // lies in its coarse stratum, and over many pixels each of the 16 is chosen about as
+    // often (the coarse sample is then uniform over its stratum, as a jittered 2x2 one is).
+    const SamplePattern pattern(8, 3);
+    std::vector<int> chosen(64, 0);
+    const int pixels = 16000;
+    for (int p = 0; p < pixels; ++p) {
+        const int i = p % 160, j = p / 160;
+        for (int c = 0; c < 4; ++c) {
+            const int s = pattern.nestedSample(i, j, 2, c);
+            REQUIRE(s >= 0);
+            REQUIRE(s < 64);
+            double u, v;
+            pattern.offset(i, j, s, u, v);
+            CHECK(static_cast<int>(u * 2) == c % 2); // inside coarse stratum c
+            CHECK(static_cast<int>(v * 2) == c / 2);
+            ++chosen[static_cast<std::size_t>(s)];
+        }
+    }
+    // Each fine sample is expected pixels / 16 = 1000 times, standard deviation about 31.
+    for (int s = 0; s < 64; ++s) {
+        CAPTURE(s);
+        CHECK(std::abs(chosen[static_cast<std::size_t>(s)] - pixels / 16) < 150);
+    }
+    CHECK(pattern.nestedSample(5, 6, 2, 1) == SamplePattern(8, 3).nestedSample(5, 6, 2, 1)); // deterministic
+    CHECK(pattern.nestedSample(5, 6, 8, 63) == 63); // m = n: the sample itself
+    CHECK(pattern.nestedSample(5, 6, 1, 0) >= 0);  // 1x1: any of the 64
+    CHECK_THROWS_AS(pattern.nestedSample(0, 0, 3, 0), ValueError); // 3 does not divide 8
+    CHECK_THROWS_AS(pattern.nestedSample(0, 0, 2, 4), ValueError);
 }
