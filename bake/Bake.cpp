@@ -674,7 +674,7 @@ private:
     {
         const int spp = mPattern.samplesPerPixel(), coarse = mCoarse.samplesPerPixel();
         // Nested: the coarse samples are some of the full pattern's (SamplePattern::nestedSample).
-        const SamplePattern& first = mNested ? mPattern : mCoarse;
+        const SamplePattern& coarsePattern = mNested ? mPattern : mCoarse;
         const int cw = rw + 2, ch = rh + 2;
         const std::size_t ringPixels = static_cast<std::size_t>(cw) * ch;
         w.coarse.resize(ringPixels * coarse, TransmittanceFunction(1));
@@ -690,10 +690,10 @@ private:
                 for (int k = 0; k < coarse; ++k) {
                     w.reuseSpare(w.coarse[slot + static_cast<std::size_t>(k)]);
                 }
-                addPixelToBatch(rx0 - 1 + cx, ry0 - 1 + cy, first, mNested ? w.nested.data() : nullptr, coarse,
+                addPixelToBatch(rx0 - 1 + cx, ry0 - 1 + cy, coarsePattern, mNested ? w.nested.data() : nullptr, coarse,
                                 &w.coarse[slot], &w.coarseOffsets[2 * slot], static_cast<int>(slot - rowFirst), w);
             }
-            traceBatch(first, &w.coarse[rowFirst], &w.coarseOffsets[2 * rowFirst], w);
+            traceBatch(coarsePattern, &w.coarse[rowFirst], &w.coarseOffsets[2 * rowFirst], w);
             for (int cx = 0; cx < cw; ++cx) {
                 const std::size_t slot = rowFirst + static_cast<std::size_t>(cx) * coarse;
                 if (coarse > 1) {
