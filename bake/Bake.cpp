@@ -332,7 +332,6 @@ public:
         : mSettings(settings), mPattern(settings.samples, settings.seed, settings.jitter),
           mCoarse(std::max(1, settings.minSamples), settings.seed, settings.jitter),
           mAdaptive(settings.minSamples >= 1 && settings.minSamples < settings.samples),
-          mNested(mAdaptive && settings.samples % settings.minSamples == 0),
           mRefineThreshold(settings.refineThreshold > 0.0f ? double(settings.refineThreshold)
                                                            : std::max(1e-3, double(settings.epsilon)))
     {
@@ -352,6 +351,10 @@ public:
         }
         mSurfaceChannels = scene.surfaces ? scene.surfaces->channels() : 1;
         mMoving = scene.surfaces && scene.surfaces->moving();
+        // Nested coarse samples would take the full pattern's times, which are not stratified
+        // over the m^2 of them (a pixel left coarse could miss a quarter of the shutter): a
+        // moving scene's coarse pass has its own pattern, times and all.
+        mNested = mAdaptive && settings.samples % settings.minSamples == 0 && !mMoving;
         mChannels = std::max(mSurfaceChannels, scene.volumes ? scene.volumes->channels() : 1);
         // Samples of pixels this far outside a bucket still reach its pixels through the filter.
         mMargin = BucketFilter::margin(settings.filter);
@@ -884,8 +887,9 @@ private:
     SamplePattern mPattern;
     SamplePattern mCoarse; // adaptive sampling's first pass
     bool mAdaptive;
-    // The coarse samples are some of the full pattern's, and refining adds the others (m divides n).
-    bool mNested;
+    // The coarse samples are some of the full pattern's, and refining adds the others (m divides
+    // n, nothing moves).
+    bool mNested = false;
     bool mMoving = false; // some surface moves: each sample gets its time in the shutter
     double mRefineThreshold;
     double mShift = 0.0, mShiftSlope = 0.0; // adaptive sampling's depth tolerance: mShift + mShiftSlope z

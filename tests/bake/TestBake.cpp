@@ -278,6 +278,36 @@ TEST_CASE("Bake: motion blur averages a moving surface over the shutter, in cove
         const std::string two = bakeMoving(quad, 2);
         CHECK(readBytes(one) == readBytes(two));
     }
+    SECTION("adaptive samples left coarse take one time from each quarter of the shutter")
+    {
+        // A half-transparent quad from depth 7 to 9: a sample at time t steps T to 0.5 at
+        // 7 + 2t. Adaptive 2x2 to 4x4 with a threshold above the samples' spread (0.5) keeps
+        // the pixel's 4 coarse samples; stratified in time, one falls in each quarter of the
+        // shutter, so V is exactly 1 - 0.5 k / 4 at the quarters' depths, jitter or not.
+        TriangleMesh quad = makeQuad({0, 3, 0}, {0, 1, 0}, {10, 10}, Rgb{0.5f, 0.5f, 0.5f});
+        quad.motion = {Matrix4::identity(), Matrix4::translate({0, -2, 0})};
+        SurfaceScene surfaces;
+        surfaces.addMesh(std::move(quad));
+        surfaces.commit();
+        BakeScene scene;
+        scene.light = lightAbove(1, 1);
+        scene.surfaces = &surfaces;
+        BakeSettings settings = exactSettings(1, 1);
+        settings.samples = 4;
+        settings.minSamples = 2;
+        settings.refineThreshold = 0.7f;
+        for (int seed = 0; seed < 8; ++seed) {
+            settings.seed = static_cast<std::uint32_t>(seed);
+            const BakeSummary summary = bake(scene, settings, tmpPath("moving_adaptive.dtex"));
+            const DeepShadowMap map(tmpPath("moving_adaptive.dtex"));
+            INFO("seed " << seed);
+            CHECK(summary.refinedPixels == 0);
+            CHECK(map.pixelVisibility(0, 0, 7.5) == Approx(0.875).margin(1e-6));
+            CHECK(map.pixelVisibility(0, 0, 8.0) == Approx(0.75).margin(1e-6));
+            CHECK(map.pixelVisibility(0, 0, 8.5) == Approx(0.625).margin(1e-6));
+            CHECK(map.pixelVisibility(0, 0, 9.1) == Approx(0.5).margin(1e-6));
+        }
+    }
     SECTION("a motion of one placement, or with a non-finite transform, is refused")
     {
         TriangleMesh quad = makeQuad({0, 3, 0}, {0, 1, 0}, {10, 10}, Rgb{1, 1, 1});
