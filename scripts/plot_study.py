@@ -43,8 +43,12 @@ def main(argv):
         print("plot_study.py: cannot read %s: %s" % (argv[1], e), file=sys.stderr)
         return 2
     has_volumes = any(r.get("volume_step") is not None for r in runs)
+    # A given reference (--reference MAP) has no measured error: no line for it then.
+    self_error = study["reference"].get("self_error") or {}
+    ref_err = max([v["p99"] for v in self_error.values()] or [0.0])
+    positive = [e for e in [r["map_error"]["p99"] for r in runs] + [ref_err] if e > 0]
     # An error of 0 (at the reference's own resolution) still has to sit on a log axis.
-    floor = min([r["map_error"]["p99"] for r in runs if r["map_error"]["p99"] > 0] + [1e-6]) / 2
+    floor = (min(positive) if positive else 1e-6) / 2
     err = [max(r["map_error"]["p99"], floor) for r in runs]
     knobs = sorted(set(r["knob"] for r in runs))
     colours = {k: "C%d" % i for i, k in enumerate(knobs)}
@@ -68,10 +72,9 @@ def main(argv):
         ax.set_xlabel(xlabel)
         ax.set_ylabel("map error, p99 of |V - V_reference|")
         ax.grid(True, which="both", alpha=0.3)
-    self_error = study["reference"].get("self_error") or {}
-    ref_err = max([v["p99"] for v in self_error.values()] or [0.0])
-    for ax in axes:
-        ax.axhline(max(ref_err, floor), color="grey", ls="--", lw=0.8, label="reference's own error")
+    if self_error:
+        for ax in axes:
+            ax.axhline(max(ref_err, floor), color="grey", ls="--", lw=0.8, label="reference's own error")
     axes[0].legend(fontsize=8)
     fig.suptitle("dsm study: %s (%d x %d, %s filter width %g)" % (
         study["scene"], study["base"]["resolution"][0], study["base"]["resolution"][1],
