@@ -6,6 +6,7 @@
 #include "core/SceneBounds.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -222,11 +223,18 @@ public:
 
     // The map error of settings @a s on the pilot (p99 and max over its probes), and the
     // pilot bake's seconds.
-    ErrorStats error(const BakeSettings& s, double* seconds)
+    ErrorStats error(const BakeSettings& s, double* seconds) { return error(s, seconds, nullptr); }
+
+    // The same, also giving the map's values at the probes.
+    ErrorStats error(const BakeSettings& s, double* seconds, std::vector<std::array<float, 3>>* values)
     {
         const std::string path = bake(s, seconds);
-        const ErrorStats e = errorOf(path);
+        std::vector<std::array<float, 3>> v = lookUp(open(path), mProbes, mLookup, nullptr);
+        const ErrorStats e = errorsAgainst(v, mProbes, false);
         remove(path);
+        if (values) {
+            *values = std::move(v);
+        }
         return e;
     }
 
@@ -308,14 +316,16 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
             measured.push_back(n);
         }
     }
-    std::vector<double> perSampleCost; // seconds / n^2 at the fine step
+    const int stepSamples = fixed.samples ? base.samples : 4;
+    std::vector<std::array<float, 3>> atFineStep; // the stepSamples run's values at the probes
+    std::vector<double> perSampleCost;            // seconds / n^2 at the fine step
     for (const int n : measured) {
         BakeSettings s = base;
         s.samples = n;
         setVolumeStep(s, fineStep);
         s.epsilon = 1e-4f;
         double seconds = 0;
-        k.samples[n] = pilot.error(s, &seconds).p99;
+        k.samples[n] = pilot.error(s, &seconds, n == stepSamples ? &atFineStep : nullptr).p99;
         perSampleCost.push_back(seconds / (double(n) * n));
         std::ostringstream line;
         line << "  " << n << "x" << n << " samples: error p99 " << k.samples[n] << " (" << seconds << " s)";
@@ -334,7 +344,11 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
             log(line.str());
         }
     }
-    const int stepSamples = fixed.samples ? base.samples : 4;
+    // The step's error is measured against the same samples at the fine step, probe by probe:
+    // the same rays, so their coverage noise cancels. The difference of the two runs' p99s
+    // would not do: at 4x4 the hair's noise sets the p99 and the step's error, on other
+    // probes, hides under it (the example: 0.039 at every step, while at 20x20 step 0.08
+    // measured 0.009 for a model of 0.004).
     std::vector<double> invH, cost;
     for (const double f : {4.0, 2.0, 1.0}) {
         BakeSettings s = base;
@@ -342,12 +356,21 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
         setVolumeStep(s, f * h0);
         s.epsilon = 1e-4f;
         double seconds = 0;
-        const double e = pilot.error(s, &seconds).p99;
-        k.step[f * h0] = std::max(0.0, e - k.samples[stepSamples]);
+        std::vector<std::array<float, 3>> values;
+        const double e = pilot.error(s, &seconds, &values).p99;
+        std::vector<double> stepError(values.size());
+        for (std::size_t i = 0; i < values.size() && i < atFineStep.size(); ++i) {
+            for (int c = 0; c < 3; ++c) {
+                stepError[i] = std::max(stepError[i], double(std::abs(values[i][c] - atFineStep[i][c])));
+            }
+        }
+        const double paired = ErrorStats::of(std::move(stepError)).p99;
+        k.step[f * h0] = std::max({0.0, e - k.samples[stepSamples], paired});
         invH.push_back(1.0 / (f * h0));
         cost.push_back(seconds / (double(stepSamples) * stepSamples));
         std::ostringstream line;
-        line << "  step " << f * h0 << ": error p99 " << e << " (" << seconds << " s)";
+        line << "  step " << f * h0 << ": error p99 " << e << ", against the same samples at step " << fineStep
+             << " " << paired << " (" << seconds << " s)";
         log(line.str());
     }
     // Least squares of cost = alpha + beta / h.
@@ -361,24 +384,14 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
     return k;
 }
 
-// One combination of the knobs the model can predict: its error (samples' + step's +
-// epsilon) and its cost, n^2 (a + b / h) from the pilot times.
-struct Combination
-{
-    int n;
-    double h;
-    float eps;
-    double predicted, cost;
-};
-
-std::vector<Combination> combinations(const KnobErrors& k, const std::vector<int>& sampleCandidates,
+std::vector<KnobCombination> combinations(const KnobErrors& k, const std::vector<int>& sampleCandidates,
                                       const std::vector<float>& epsilonCandidates)
 {
-    std::vector<Combination> all;
+    std::vector<KnobCombination> all;
     for (const int n : sampleCandidates) {
         for (const auto& [h, eh] : k.step) {
             for (const float eps : epsilonCandidates) {
-                all.push_back({n, h, eps, interpolateLogLog(k.samples, n) + eh + double(eps),
+                all.push_back({n, h, eps, eh, interpolateLogLog(k.samples, n) + eh + double(eps),
                                double(n) * n * (k.alpha + k.beta / h)});
             }
         }
@@ -386,7 +399,7 @@ std::vector<Combination> combinations(const KnobErrors& k, const std::vector<int
     return all;
 }
 
-void apply(const Combination& c, MaxErrorChoice& choice)
+void apply(const KnobCombination& c, MaxErrorChoice& choice)
 {
     choice.settings.samples = c.n;
     setVolumeStep(choice.settings, c.h);
@@ -401,7 +414,7 @@ void pickCheapest(const KnobErrors& k, const std::vector<int>& sampleCandidates,
 {
     double bestCost = INFINITY;
     bool found = false;
-    for (const Combination& c : combinations(k, sampleCandidates, epsilonCandidates)) {
+    for (const KnobCombination& c : combinations(k, sampleCandidates, epsilonCandidates)) {
         if (c.predicted <= 0.9 * maxError && c.cost < bestCost * (1.0 - 1e-9)) {
             bestCost = c.cost;
             found = true;
@@ -410,7 +423,7 @@ void pickCheapest(const KnobErrors& k, const std::vector<int>& sampleCandidates,
     }
     if (!found) {
         const auto& finest = *k.step.begin();
-        apply({sampleCandidates.back(), finest.first, epsilonCandidates.back(),
+        apply({sampleCandidates.back(), finest.first, epsilonCandidates.back(), finest.second,
                interpolateLogLog(k.samples, sampleCandidates.back()) + finest.second +
                    double(epsilonCandidates.back()),
                0.0},
@@ -419,51 +432,39 @@ void pickCheapest(const KnobErrors& k, const std::vector<int>& sampleCandidates,
 }
 
 // The model adds the knobs' p99s, which peak at different probes, so a choice it makes can
-// measure far below E. Then up to three cheaper combinations the model does not rule out
-// (predicted within twice 0.9 E) are baked on the pilot, cheapest first, and the first that
-// measures within 0.9 E replaces the choice: measured, not modelled.
+// measure far below E. Then cheaper combinations are baked on the pilot (searchCheaper) and
+// the first that measures within 0.9 E replaces the choice: measured, not modelled.
 void tryCheaper(Pilot& pilot, const KnobErrors& k, const std::vector<int>& sampleCandidates,
                 const std::vector<float>& epsilonCandidates, double maxError, const MaxErrorLog& log,
                 MaxErrorChoice& choice)
 {
     const double chosenCost =
         double(choice.settings.samples) * choice.settings.samples * (k.alpha + k.beta / choice.settings.volumeStep);
-    std::vector<Combination> cheaper;
-    for (const Combination& c : combinations(k, sampleCandidates, epsilonCandidates)) {
-        if (c.predicted <= 2.0 * 0.9 * maxError && c.cost < 0.9 * chosenCost) {
-            cheaper.push_back(c);
-        }
-    }
-    // Cheapest first; at equal cost the smaller epsilon, the likelier to meet E.
-    std::sort(cheaper.begin(), cheaper.end(), [](const Combination& a, const Combination& b) {
-        return a.cost < b.cost || (a.cost == b.cost && a.eps < b.eps);
-    });
-    // Of each (n, h), only its first (smallest) epsilon: epsilon costs little time.
-    std::vector<Combination> tries;
-    for (const Combination& c : cheaper) {
-        if (std::none_of(tries.begin(), tries.end(), [&](const Combination& t) { return t.n == c.n && t.h == c.h; })) {
-            tries.push_back(c);
-        }
-    }
-    for (std::size_t i = 0; i < tries.size() && i < 3; ++i) {
-        MaxErrorChoice candidate = choice;
-        apply(tries[i], candidate);
-        BakeSettings& s = candidate.settings;
-        useFloat32IfEpsilonIsBelowHalfRounding(s);
-        const ErrorStats e = pilot.error(s, nullptr);
-        std::ostringstream line;
-        line << "  cheaper: " << s.samples << "x" << s.samples << " samples";
-        if (choice.hasVolumes) {
-            line << ", step " << s.volumeStep;
-        }
-        line << ", epsilon " << s.epsilon << " measures p99 " << e.p99 << " on the pilot";
-        log(line.str());
-        if (e.p99 <= 0.9 * maxError) {
-            candidate.achievedP99 = e.p99;
-            candidate.achievedMax = e.max;
-            choice = candidate;
-            return;
-        }
+    std::vector<MaxErrorChoice> baked;
+    std::vector<ErrorStats> errors;
+    const CheaperSearch search = searchCheaper(
+        combinations(k, sampleCandidates, epsilonCandidates), chosenCost, maxError, [&](const KnobCombination& c) {
+            MaxErrorChoice candidate = choice;
+            apply(c, candidate);
+            BakeSettings& s = candidate.settings;
+            useFloat32IfEpsilonIsBelowHalfRounding(s);
+            const ErrorStats e = pilot.error(s, nullptr);
+            std::ostringstream line;
+            line << "  cheaper: " << s.samples << "x" << s.samples << " samples";
+            if (choice.hasVolumes) {
+                line << ", step " << s.volumeStep;
+            }
+            line << ", epsilon " << s.epsilon << " measures p99 " << e.p99 << " on the pilot";
+            log(line.str());
+            baked.push_back(candidate);
+            errors.push_back(e);
+            return e.p99;
+        });
+    if (search.accepted >= 0) {
+        const std::size_t i = static_cast<std::size_t>(search.accepted);
+        choice = baked[i];
+        choice.achievedP99 = errors[i].p99;
+        choice.achievedMax = errors[i].max;
     }
 }
 
@@ -502,7 +503,7 @@ MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const Expl
     const KnobErrors knobs = measureKnobs(pilot, base, fixed, choice.hasVolumes, choice.referenceSamples, log);
 
     std::vector<int> sampleCandidates;
-    for (const int n : {1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32}) {
+    for (const int n : {1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 14, 16, 20, 24, 32}) {
         if (n <= std::max(16, choice.referenceSamples / 2)) {
             sampleCandidates.push_back(n);
         }
@@ -520,19 +521,22 @@ MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const Expl
     }
     pickCheapest(knobs, sampleCandidates, epsilonCandidates, maxError, choice);
 
-    // Verify on the pilot, which the full map will have bit for bit; raise the samples if missed.
+    // Verify on the pilot, which the full map will have bit for bit; raise the samples if it
+    // measures above 0.9 E, the margin the model and the cheaper tries keep too: the pilot's
+    // 8 tiles stand for the whole map only to about 10% (the example at E = 0.01: 0.0092 on
+    // the pilot, 0.0101 over the map).
     for (int attempt = 0;; ++attempt) {
         const ErrorStats e = pilot.error(choice.settings, nullptr);
         choice.achievedP99 = e.p99;
         choice.achievedMax = e.max;
         choice.met = e.p99 <= maxError;
         const auto next = std::upper_bound(sampleCandidates.begin(), sampleCandidates.end(), choice.settings.samples);
-        if (choice.met || attempt == 2 || next == sampleCandidates.end()) {
+        if (e.p99 <= 0.9 * maxError || attempt == 2 || next == sampleCandidates.end()) {
             break;
         }
         std::ostringstream line;
         line << "  " << choice.settings.samples << "x" << choice.settings.samples << " samples gave p99 " << e.p99
-             << ", more than " << maxError << ": trying " << *next << "x" << *next;
+             << ", more than 0.9 x " << maxError << ": trying " << *next << "x" << *next;
         log(line.str());
         choice.settings.samples = *next;
     }
@@ -540,6 +544,53 @@ MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const Expl
         tryCheaper(pilot, knobs, sampleCandidates, epsilonCandidates, maxError, log, choice);
     }
     return choice;
+}
+
+CheaperSearch searchCheaper(std::vector<KnobCombination> all, double chosenCost, double maxError,
+                            const std::function<double(const KnobCombination&)>& measureP99)
+{
+    std::vector<KnobCombination> cheaper;
+    for (const KnobCombination& c : all) {
+        if (c.predicted <= 2.0 * 0.9 * maxError && c.cost < 0.9 * chosenCost) {
+            cheaper.push_back(c);
+        }
+    }
+    // Cheapest first; at equal cost the smaller epsilon, the likelier to meet E.
+    std::stable_sort(cheaper.begin(), cheaper.end(), [](const KnobCombination& a, const KnobCombination& b) {
+        return a.cost < b.cost || (a.cost == b.cost && a.eps < b.eps);
+    });
+    CheaperSearch search;
+    for (const KnobCombination& c : cheaper) {
+        if (search.tried.size() == 3) {
+            break;
+        }
+        // No more accurate, by the model, than a cheaper one tried: of each (n, h) only its
+        // smallest epsilon (epsilon costs little time).
+        const bool noMoreAccurate = std::any_of(search.tried.begin(), search.tried.end(), [&](const KnobCombination& t) {
+            return c.predicted >= t.predicted * (1.0 - 1e-9);
+        });
+        // Ruled out by a try of the same samples that missed: its step's error taken out of
+        // what it measured and this one's put in (in quadrature: the two are independent)
+        // still misses. A finer step does not cure the samples' noise.
+        bool ruledOut = false;
+        for (std::size_t i = 0; i < search.tried.size(); ++i) {
+            const KnobCombination& t = search.tried[i];
+            const double m = search.measured[i];
+            const double withThisStep =
+                std::sqrt(std::max(0.0, m * m - t.stepError * t.stepError) + c.stepError * c.stepError);
+            ruledOut = ruledOut || (t.n == c.n && withThisStep > 0.9 * maxError);
+        }
+        if (noMoreAccurate || ruledOut) {
+            continue;
+        }
+        search.tried.push_back(c);
+        search.measured.push_back(measureP99(c));
+        if (search.measured.back() <= 0.9 * maxError) {
+            search.accepted = static_cast<int>(search.tried.size()) - 1;
+            break;
+        }
+    }
+    return search;
 }
 
 } // namespace dsm

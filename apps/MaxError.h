@@ -47,4 +47,32 @@ struct MaxErrorChoice
 MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const ExplicitKnobs& fixed, int threads,
                                  const MaxErrorLog& log);
 
+/// One combination of the knobs the model can predict: its error (samples' + step's +
+/// epsilon, as measured on the pilot) and its cost, n^2 (a + b / h) from the pilot times.
+struct KnobCombination
+{
+    int n;            ///< n x n samples
+    double h;         ///< volume step
+    float eps;        ///< epsilon
+    double stepError; ///< the step's part of predicted
+    double predicted, cost;
+};
+
+/// What searchCheaper baked, what each measured, and which it took (-1: none).
+struct CheaperSearch
+{
+    std::vector<KnobCombination> tried;
+    std::vector<double> measured;
+    int accepted = -1;
+};
+
+/// @brief When the model's choice (of cost @a chosenCost) measured far below @a maxError:
+/// measures (@a measureP99, a pilot bake) up to three cheaper combinations of @a all,
+/// predicted within twice 0.9 maxError and cheaper than 0.9 chosenCost, cheapest first, and
+/// takes the first that measures within 0.9 maxError. Skipped: a combination the model
+/// predicts no more accurate than one tried, and one whose samples were tried and missed by
+/// more than the step's error can make up (a finer step does not cure coverage noise).
+CheaperSearch searchCheaper(std::vector<KnobCombination> all, double chosenCost, double maxError,
+                            const std::function<double(const KnobCombination&)>& measureP99);
+
 } // namespace dsm
