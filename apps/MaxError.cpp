@@ -12,6 +12,8 @@
 #include <map>
 #include <random>
 #include <sstream>
+#include <cerrno>
+#include <csignal>
 #include <unistd.h>
 
 namespace dsm {
@@ -108,6 +110,28 @@ double interpolateLogLog(const std::map<int, double>& measured, int n)
     return std::exp(ea + (std::log(double(n)) - a) / (b - a) * (eb - ea));
 }
 
+// Removes the scratch folders of --max-error runs that are gone: a run killed outright (a
+// second Ctrl-C, SIGKILL, a long pilot bake past the interrupt's grace second) leaves its
+// pilot maps behind, hundreds of MB for a hairy scene. A folder is another run's while its
+// process lives (kill(pid, 0) succeeds, or fails with EPERM: another user's).
+void removeStaleScratchFolders(const fs::path& dir)
+{
+    std::error_code ec;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string name = it->path().filename().string();
+        const std::string prefix = "dsm-max-error-";
+        if (name.rfind(prefix, 0) != 0 || name.size() == prefix.size() ||
+            name.find_first_not_of("0123456789", prefix.size()) != std::string::npos || name.size() > prefix.size() + 9) {
+            continue;
+        }
+        const long pid = std::stol(name.substr(prefix.size()));
+        if (pid > 0 && pid != long(::getpid()) && ::kill(pid_t(pid), 0) != 0 && errno == ESRCH) {
+            std::error_code removeError;
+            fs::remove_all(it->path(), removeError);
+        }
+    }
+}
+
 // Removes a folder and what is in it when it goes out of scope.
 struct ScratchFolder
 {
@@ -157,6 +181,7 @@ public:
         : mScene(scene), mBase(base), mTiles(std::move(tiles)),
           mScratch{fs::temp_directory_path() / ("dsm-max-error-" + std::to_string(::getpid()))}
     {
+        removeStaleScratchFolders(mScratch.path.parent_path());
         std::error_code ec;
         fs::create_directories(mScratch.path, ec);
         if (ec) {

@@ -18,6 +18,7 @@
 using namespace dsm;
 using namespace dsm::test;
 using nlohmann::json;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -371,6 +372,30 @@ TEST_CASE("dsm bake --max-error on the smooth slab: the map is within E of the a
         INFO("max error " << e << ": p99 " << p99(errors));
         CHECK(p99(errors) <= e);
     }
+}
+
+TEST_CASE("dsm bake --max-error removes the pilot folders of runs that are gone, and no other", "[apps][study]")
+{
+    const fs::path dir = tmpPath("stale_scratch");
+    fs::remove_all(dir);
+    // 999999999 is above any pid_max; this test's own process is alive; "abc" is no pid.
+    for (const std::string& name : std::vector<std::string>{"dsm-max-error-999999999",
+                                                            "dsm-max-error-" + std::to_string(::getpid()),
+                                                            "dsm-max-error-abc"}) {
+        fs::create_directories(dir / name);
+        writeText((dir / name / "pilot_0.dtex").string(), "x");
+    }
+    const std::string scene = slabScene(writeStudySlab());
+    const RunResult r = runDsm("bake '" + scene + "' -o '" + tmpPath("stale_scratch.dtex") + "' --max-error 0.05", "",
+                               "TMPDIR='" + dir.string() + "'");
+    INFO(r.err << r.out);
+    REQUIRE(r.code == 0);
+    CHECK_FALSE(fs::exists(dir / "dsm-max-error-999999999"));
+    CHECK(fs::exists(dir / ("dsm-max-error-" + std::to_string(::getpid())) / "pilot_0.dtex"));
+    CHECK(fs::exists(dir / "dsm-max-error-abc" / "pilot_0.dtex"));
+    // Its own folder is gone when it is done.
+    CHECK(std::distance(fs::directory_iterator(dir), fs::directory_iterator()) == 2);
+    fs::remove_all(dir);
 }
 
 TEST_CASE("dsm bake --max-error on thin strands: within E of a 64x64-sample map", "[apps][study]")
