@@ -7,13 +7,13 @@
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <map>
 #include <random>
 #include <sstream>
-#include <cerrno>
-#include <csignal>
 #include <unistd.h>
 
 namespace dsm {
@@ -410,7 +410,7 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
 }
 
 std::vector<KnobCombination> combinations(const KnobErrors& k, const std::vector<int>& sampleCandidates,
-                                      const std::vector<float>& epsilonCandidates)
+                                          const std::vector<float>& epsilonCandidates)
 {
     std::vector<KnobCombination> all;
     for (const int n : sampleCandidates) {
@@ -548,8 +548,8 @@ MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const Expl
 
     // Verify on the pilot, which the full map will have bit for bit; raise the samples if it
     // measures above 0.9 E, the margin the model and the cheaper tries keep too: the pilot's
-    // 8 tiles stand for the whole map only to about 10% (the example at E = 0.01: 0.0092 on
-    // the pilot, 0.0101 over the map).
+    // probes stand for the whole map's only roughly (the example at E = 0.01, 12x12 at step
+    // 0.08: 0.0092 on the pilot, 0.0101 over the map).
     for (int attempt = 0;; ++attempt) {
         const ErrorStats e = pilot.error(choice.settings, nullptr);
         choice.achievedP99 = e.p99;
