@@ -246,17 +246,14 @@ public:
     /// Errors of the reference ladder's other bakes, by their samples.
     const std::map<int, double>& knownSamples() const { return mKnownSamples; }
 
-    // The map error of settings @a s on the pilot (p99 and max over its probes), and the
-    // pilot bake's seconds.
-    ErrorStats error(const BakeSettings& s, double* seconds) { return error(s, seconds, nullptr); }
-
-    // The same, also giving the map's values at the probes.
-    ErrorStats error(const BakeSettings& s, double* seconds, std::vector<std::array<float, 3>>* values)
+    // The map error of settings @a s on the pilot (p99 and max over its probes), the pilot
+    // bake's seconds and, with @a values, the map's values at the probes.
+    ErrorStats error(const BakeSettings& s, double* seconds, std::vector<std::array<float, 3>>* values = nullptr)
     {
         const std::string path = bake(s, seconds);
-        std::vector<std::array<float, 3>> v = lookUp(open(path), mProbes, mLookup, nullptr);
-        const ErrorStats e = errorsAgainst(v, mProbes, false);
+        std::vector<std::array<float, 3>> v = valuesOf(path);
         remove(path);
+        const ErrorStats e = errorsAgainst(v, mProbes, false);
         if (values) {
             *values = std::move(v);
         }
@@ -278,10 +275,12 @@ private:
         fs::remove(path, ec); // the scratch folder goes at the end anyway
     }
 
-    ErrorStats errorOf(const std::string& path) const
+    std::vector<std::array<float, 3>> valuesOf(const std::string& path) const
     {
-        return errorsAgainst(lookUp(open(path), mProbes, mLookup, nullptr), mProbes, false);
+        return lookUp(open(path), mProbes, mLookup, nullptr);
     }
+
+    ErrorStats errorOf(const std::string& path) const { return errorsAgainst(valuesOf(path), mProbes, false); }
 
     // Bakes @a s on the pilot tiles into the scratch folder; returns the map's path.
     std::string bake(BakeSettings s, double* seconds)
@@ -383,13 +382,9 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
         double seconds = 0;
         std::vector<std::array<float, 3>> values;
         const double e = pilot.error(s, &seconds, &values).p99;
-        std::vector<double> stepError(values.size());
-        for (std::size_t i = 0; i < values.size() && i < atFineStep.size(); ++i) {
-            for (int c = 0; c < 3; ++c) {
-                stepError[i] = std::max(stepError[i], double(std::abs(values[i][c] - atFineStep[i][c])));
-            }
-        }
-        const double paired = ErrorStats::of(std::move(stepError)).p99;
+        const double paired = errorsBetween(values, atFineStep).p99;
+        // The difference of p99s stays as a floor: where the step's error does set the p99,
+        // the two agree.
         k.step[f * h0] = std::max({0.0, e - k.samples[stepSamples], paired});
         invH.push_back(1.0 / (f * h0));
         cost.push_back(seconds / (double(stepSamples) * stepSamples));
@@ -465,31 +460,29 @@ void tryCheaper(Pilot& pilot, const KnobErrors& k, const std::vector<int>& sampl
 {
     const double chosenCost =
         double(choice.settings.samples) * choice.settings.samples * (k.alpha + k.beta / choice.settings.volumeStep);
-    std::vector<MaxErrorChoice> baked;
-    std::vector<ErrorStats> errors;
+    // The search stops at the try it takes: the last one baked.
+    MaxErrorChoice last;
+    ErrorStats lastError;
     const CheaperSearch search = searchCheaper(
         combinations(k, sampleCandidates, epsilonCandidates), chosenCost, maxError, [&](const KnobCombination& c) {
-            MaxErrorChoice candidate = choice;
-            apply(c, candidate);
-            BakeSettings& s = candidate.settings;
+            last = choice;
+            apply(c, last);
+            BakeSettings& s = last.settings;
             useFloat32IfEpsilonIsBelowHalfRounding(s);
-            const ErrorStats e = pilot.error(s, nullptr);
+            lastError = pilot.error(s, nullptr);
             std::ostringstream line;
             line << "  cheaper: " << s.samples << "x" << s.samples << " samples";
             if (choice.hasVolumes) {
                 line << ", step " << s.volumeStep;
             }
-            line << ", epsilon " << s.epsilon << " measures p99 " << e.p99 << " on the pilot";
+            line << ", epsilon " << s.epsilon << " measures p99 " << lastError.p99 << " on the pilot";
             log(line.str());
-            baked.push_back(candidate);
-            errors.push_back(e);
-            return e.p99;
+            return lastError.p99;
         });
     if (search.accepted >= 0) {
-        const std::size_t i = static_cast<std::size_t>(search.accepted);
-        choice = baked[i];
-        choice.achievedP99 = errors[i].p99;
-        choice.achievedMax = errors[i].max;
+        choice = last;
+        choice.achievedP99 = lastError.p99;
+        choice.achievedMax = lastError.max;
     }
 }
 

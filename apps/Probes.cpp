@@ -2,6 +2,7 @@
 
 #include "render/Renderer.h"
 #include "render/TracedLight.h"
+#include "core/Error.h"
 #include "core/ProductMerge.h"
 #include "core/SceneBounds.h"
 #include "core/SurfaceTransmittance.h"
@@ -326,6 +327,18 @@ ErrorStats errorsAgainst(const std::vector<std::array<float, 3>>& values, const 
     std::vector<double> e(values.size());
     for (std::size_t i = 0; i < values.size(); ++i) {
         e[i] = largestDifference(values[i], againstTraced ? probes[i].traced : probes[i].reference.data());
+    }
+    return ErrorStats::of(std::move(e));
+}
+
+ErrorStats errorsBetween(const std::vector<std::array<float, 3>>& a, const std::vector<std::array<float, 3>>& b)
+{
+    if (a.size() != b.size()) {
+        DSM_THROW(ValueError, "errorsBetween: " << a.size() << " values against " << b.size());
+    }
+    std::vector<double> e(a.size());
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        e[i] = largestDifference(a[i], b[i].data());
     }
     return ErrorStats::of(std::move(e));
 }

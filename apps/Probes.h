@@ -58,4 +58,8 @@ std::vector<std::array<float, 3>> lookUp(const DeepShadowMap& map, const std::ve
 ErrorStats errorsAgainst(const std::vector<std::array<float, 3>>& values, const std::vector<Probe>& probes,
                          bool againstTraced);
 
+/// Per probe, max over channels of |a - b|, summarised: two maps' values at the same probes.
+/// @throw ValueError if their counts differ
+ErrorStats errorsBetween(const std::vector<std::array<float, 3>>& a, const std::vector<std::array<float, 3>>& b);
+
 } // namespace dsm

@@ -111,6 +111,16 @@ TEST_CASE("ErrorStats: max, mean and the nearest-rank 99th percentile", "[apps][
     CHECK(ErrorStats::of({0.5}).p99 == 0.5);
 }
 
+TEST_CASE("errorsBetween: per probe the largest channel difference of two maps' values", "[apps][study]")
+{
+    const std::vector<std::array<float, 3>> a{{0.5f, 0.5f, 0.5f}, {1.0f, 0.2f, 1.0f}};
+    const std::vector<std::array<float, 3>> b{{0.25f, 0.5f, 0.5f}, {1.0f, 1.0f, 0.5f}};
+    const ErrorStats e = errorsBetween(a, b);
+    CHECK(e.max == Approx(0.8));
+    CHECK(e.mean == Approx((0.25 + 0.8) / 2));
+    CHECK_THROWS(errorsBetween(a, {b[0]}));
+}
+
 TEST_CASE("paretoFront keeps the points nothing beats in both time and error", "[apps][study]")
 {
     //                        0    1    2    3    4    5
