@@ -15,6 +15,7 @@ add_library(dsm_core
   SceneBounds.cpp
   PixelFilter.cpp
   InputFile.cpp
+  Strings.cpp
 )
 add_library(dsm::core ALIAS dsm_core)
 target_include_directories(dsm_core PUBLIC

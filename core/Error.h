@@ -29,6 +29,15 @@ public:
     using Error::Error;
 };
 
+/// A request's arguments contradict each other or the scene (--region with a point light,
+/// --min-samples above --samples): the command line's bad-argument exit (2), a ValueError to
+/// every other caller.
+class ArgumentError : public ValueError
+{
+public:
+    using ValueError::ValueError;
+};
+
 /// A file does not follow its format (bad magic, truncated, corrupt table...).
 class FormatError : public Error
 {

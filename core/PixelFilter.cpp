@@ -1,6 +1,7 @@
 #include "core/PixelFilter.h"
 
 #include "core/Error.h"
+#include "core/Strings.h"
 
 #include <algorithm>
 #include <cctype>
@@ -37,9 +38,7 @@ PixelFilter::PixelFilter(FilterType type, double width, double gaussianAlpha)
 
 PixelFilter PixelFilter::parse(const std::string& name, double width)
 {
-    std::string lower(name);
-    std::transform(lower.begin(), lower.end(), lower.begin(),
-                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    const std::string lower = lowerCase(name);
     if (lower == "box") {
         return PixelFilter(FilterType::Box, width);
     }

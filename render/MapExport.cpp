@@ -1,6 +1,7 @@
 #include "render/MapExport.h"
 
 #include "core/Error.h"
+#include "core/Strings.h"
 #include "io/TemporaryFile.h"
 
 #include <ImfChannelList.h>
@@ -209,8 +210,7 @@ DeepExrStats exportDeepExr(const DeepShadowMap& map, const std::string& path)
 void writeSlice(const DeepShadowMap& map, double depth, const std::string& path, int bits)
 {
     checkPictureSize(map, "a slice");
-    std::string ext = std::filesystem::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    const std::string ext = lowerExtension(path);
     const bool exr = ext == ".exr";
     if (!exr && ext != ".png") {
         DSM_THROW(ValueError, "cannot write the slice '" << path << "': expected a .png or .exr file name");

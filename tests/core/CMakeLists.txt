@@ -15,5 +15,6 @@ dsm_add_test_executable(dsm_core_tests
     TestPixelFilter.cpp
     TestInputFile.cpp
     TestThreads.cpp
+    TestStrings.cpp
   LIBS dsm::core
   LABELS core)

@@ -1,0 +1,39 @@
+#include "core/Strings.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <sstream>
+
+namespace dsm {
+
+std::string lowerCase(std::string text)
+{
+    std::transform(text.begin(), text.end(), text.begin(),
+                   [](unsigned char c) { return c >= 'A' && c <= 'Z' ? char(c - 'A' + 'a') : char(c); });
+    return text;
+}
+
+std::string lowerExtension(const std::string& path)
+{
+    return lowerCase(std::filesystem::path(path).extension().string());
+}
+
+std::string formatBytes(std::uint64_t bytes)
+{
+    std::ostringstream os;
+    os.precision(3);
+    if (bytes >= (1ull << 40)) {
+        os << double(bytes) / double(1ull << 40) << " TiB";
+    } else if (bytes >= (1ull << 30)) {
+        os << double(bytes) / double(1ull << 30) << " GiB";
+    } else if (bytes >= (1ull << 20)) {
+        os << double(bytes) / double(1ull << 20) << " MiB";
+    } else if (bytes >= 1024) {
+        os << double(bytes) / 1024.0 << " KiB";
+    } else {
+        os << bytes << " bytes";
+    }
+    return os.str();
+}
+
+} // namespace dsm

@@ -1,0 +1,31 @@
+#include "core/Strings.h"
+
+#include <catch2/catch.hpp>
+
+using namespace dsm;
+
+TEST_CASE("lowerCase folds ASCII letters only", "[strings]")
+{
+    CHECK(lowerCase("Gaussian BOX tent") == "gaussian box tent");
+    CHECK(lowerCase("\xC3\x89t\xC3\xA9") == "\xC3\x89t\xC3\xA9"); // UTF-8 bytes pass through
+    CHECK(lowerCase("") == "");
+}
+
+TEST_CASE("lowerExtension is the last extension with its dot, lower case", "[strings]")
+{
+    CHECK(lowerExtension("Bunny.PLY") == ".ply");
+    CHECK(lowerExtension("dir.v2/Hair.Tar.GZ") == ".gz");
+    CHECK(lowerExtension("dir.v2/README") == "");
+    CHECK(lowerExtension(".hidden") == "");
+}
+
+TEST_CASE("formatBytes uses binary units with three significant digits", "[strings]")
+{
+    CHECK(formatBytes(0) == "0 bytes");
+    CHECK(formatBytes(1023) == "1023 bytes");
+    CHECK(formatBytes(1024) == "1 KiB");
+    CHECK(formatBytes(1536) == "1.5 KiB");
+    CHECK(formatBytes(18979840) == "18.1 MiB"); // 18.1 x 2^20
+    CHECK(formatBytes(3ull << 30) == "3 GiB");
+    CHECK(formatBytes(5ull << 40) == "5 TiB");
+}
