@@ -1,10 +1,11 @@
 cmake_minimum_required(VERSION 3.20)
 project(dsm VERSION 0.1.0 LANGUAGES CXX)
 
-# Deep shadow map toolkit. Modules and what they may depend on (arrows point toward core):
-#   core    <- io <- bake <- scene <- render <- apps
+# Deep shadow map toolkit. Modules and what they may depend on (arrows point toward core;
+# docs/ARCHITECTURE.md):
+#   core    <- io <- bake <- scene <- render <- tune <- pipeline <- apps (the dsm command line)
 #   core    <- io <- capi (the C API, libdsm_c)
-#   scene, io <- python (import dsm)
+#   pipeline, io <- python (import dsm)
 #   core    <- surface (Embree), volume (OpenVDB) <- scene
 option(DSM_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(DSM_BUILD_BENCH "Build the Google Benchmark programs in bench/" OFF)
@@ -57,6 +58,8 @@ endif()
 if(TARGET dsm_surface AND TARGET dsm_volume)
   add_subdirectory(scene)
   add_subdirectory(render)
+  add_subdirectory(tune)
+  add_subdirectory(pipeline)
   if(DSM_BUILD_APPS)
     add_subdirectory(apps)
   endif()

@@ -16,7 +16,7 @@
 // BVH alone) and 1024^2 with 4x4 samples, beside a one-quad scene (the process's own floor:
 // the libraries).
 
-#include "apps/Example.h"
+#include "scene/Example.h"
 #include "scene/SceneFile.h"
 #include "bake/Bake.h"
 

@@ -28,9 +28,9 @@ if(TARGET dsm_volume)
 endif()
 
 # The whole bake against its trace-only floor, on the built-in example (needs the apps).
-if(TARGET dsm_app)
+if(TARGET dsm_pipeline AND TARGET dsm)
   add_executable(dsm_bench_bake BenchBake.cpp)
-  target_link_libraries(dsm_bench_bake PRIVATE dsm_app dsm_warnings)
+  target_link_libraries(dsm_bench_bake PRIVATE dsm::pipeline dsm_warnings)
   # --memory runs the real command line in child processes.
   target_compile_definitions(dsm_bench_bake PRIVATE DSM_BINARY="$<TARGET_FILE:dsm>")
   add_dependencies(dsm_bench_bake dsm)

@@ -6,6 +6,7 @@
 #include "core/Error.h"
 #include "core/Threads.h"
 #include "io/DeepShadowMap.h"
+#include "io/LookupRequest.h"
 
 #include <array>
 #include <atomic>
@@ -168,14 +169,15 @@ dsm_status dsm_map_recommended_options(const dsm_map* map, dsm_lookup_options* o
 {
     return guarded([&] {
         require(out, "dsm_map_recommended_options: out must not be NULL");
-        const dsm::PixelFilter filter = map ? map->map->recommendedLookupFilter()
-                                            : dsm::PixelFilter(dsm::FilterType::Triangle, 2.0);
+        // The defaults of dsm lookup and Python's Map.visibility (io/LookupRequest.h).
+        const dsm::LookupOptions defaults = dsm::lookupOptionsFor(map ? map->map.get() : nullptr, {});
+        const dsm::PixelFilter& filter = defaults.filter;
         dsm_lookup_options o{};
         o.filter = filter.type() == dsm::FilterType::Box        ? DSM_FILTER_BOX
                    : filter.type() == dsm::FilterType::Triangle ? DSM_FILTER_TRIANGLE
                                                                 : DSM_FILTER_GAUSSIAN;
         o.width = filter.width();
-        o.auto_bias = 1;
+        o.auto_bias = defaults.autoBias ? 1 : 0;
         *out = o;
     });
 }

@@ -17,6 +17,7 @@ add_library(dsm_io
   DtexWriter.cpp
   Half.cpp
   LookupContext.cpp
+  LookupRequest.cpp
   MapMerge.cpp
   MapStitch.cpp
   MipMap.cpp

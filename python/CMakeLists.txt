@@ -14,7 +14,7 @@ if(NOT Python_FOUND OR NOT pybind11_FOUND)
 endif()
 pybind11_add_module(dsm_python MODULE NO_EXTRAS DsmPython.cpp) # NO_EXTRAS: no LTO (its link-time warnings)
 set_target_properties(dsm_python PROPERTIES OUTPUT_NAME dsm LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
-target_link_libraries(dsm_python PRIVATE dsm::scene dsm::io dsm_warnings)
+target_link_libraries(dsm_python PRIVATE dsm::pipeline dsm::scene dsm::io dsm_warnings)
 target_compile_definitions(dsm_python PRIVATE DSM_VERSION_STRING="${PROJECT_VERSION}")
 
 execute_process(COMMAND ${Python_EXECUTABLE} -c

@@ -1,13 +1,15 @@
 // `import dsm`: the reader (dsm.Map: info, vectorised lookups on every core, pixels, slices)
 // and the bake (dsm.bake from a scene file or a dict) for Python and NumPy, with the command
-// line's one-line messages as exceptions under dsm.Error. docs in python/README.md.
+// line's one-line messages as exceptions under dsm.Error. Lookups take their defaults from
+// io/LookupRequest.h and bakes go through pipeline/BakePipeline.h, as the command line's do:
+// the same request gives the same numbers and the same bytes (tests/python/test_parity.py).
 
-#include "bake/Bake.h"
 #include "core/Error.h"
 #include "core/Threads.h"
 #include "io/DeepShadowMap.h"
-#include "io/MipMap.h"
-#include "io/TemporaryFile.h"
+#include "io/LookupRequest.h"
+#include "pipeline/BakePipeline.h"
+#include "pipeline/OutputPath.h"
 #include "scene/SceneFile.h"
 
 #include <pybind11/numpy.h>
@@ -35,23 +37,36 @@ namespace {
 
 using Points = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
-dsm::PixelFilter lookupFilter(const dsm::DeepShadowMap& map, const std::optional<std::string>& filter,
-                              const std::optional<double>& width)
+// A path argument: str, bytes or any os.PathLike (pathlib.Path), as open() takes.
+std::string fspath(const py::object& path)
 {
-    const dsm::PixelFilter recommended = map.recommendedLookupFilter();
-    if (!filter && !width) {
-        return recommended;
+    const py::object p = py::module_::import("os").attr("fspath")(path);
+    if (py::isinstance<py::bytes>(p)) {
+        return p.cast<std::string>();
     }
-    if (!filter) {
-        return dsm::PixelFilter(recommended.type(), *width);
+    return py::str(p);
+}
+
+// The lookup the keywords ask for, with dsm lookup's defaults for what they leave out.
+dsm::LookupOptions lookupOptions(const dsm::DeepShadowMap& map, const std::optional<std::string>& filter,
+                                 const std::optional<double>& width, const std::optional<double>& bias,
+                                 double footprint)
+{
+    dsm::LookupRequest request;
+    request.filter = filter.value_or("");
+    request.width = width.value_or(0.0);
+    if (width && !(*width > 0.0 && std::isfinite(*width))) {
+        throw dsm::ArgumentError("width is " + std::to_string(*width) + "; expected a finite width > 0 in pixels");
     }
-    return dsm::PixelFilter::parse(*filter, width ? *width : (*filter == "box" ? 1.0 : 2.0));
+    request.bias = bias;
+    request.footprint = footprint;
+    return dsm::lookupOptionsFor(&map, request);
 }
 
 class Map
 {
 public:
-    Map(const std::string& path, std::optional<std::size_t> cacheBytes, const py::object& image)
+    Map(const py::object& path, std::optional<std::size_t> cacheBytes, const py::object& image)
     {
         dsm::DeepShadowMapOptions options;
         if (cacheBytes) {
@@ -60,7 +75,7 @@ public:
         if (!image.is_none()) {
             options.image = py::str(image);
         }
-        mMap = std::make_unique<dsm::DeepShadowMap>(path, options);
+        mMap = std::make_unique<dsm::DeepShadowMap>(fspath(path), options);
     }
 
     const dsm::DeepShadowMap& map() const { return *mMap; }
@@ -106,30 +121,43 @@ public:
         return d;
     }
 
-    // (N, 3) world points to (N,) or (N, 3) float32, on every core without the GIL.
-    py::array visibility(const Points& points, const std::optional<std::string>& filter,
-                         const std::optional<double>& width, double bias, bool autoBias, double footprint,
-                         int threads) const
+    // (N, 3) world points (and normals) to (N,) or (N, 3) float32, on every core without the GIL.
+    py::array visibility(const Points& points, const std::optional<Points>& normals,
+                         const std::optional<std::string>& filter, const std::optional<double>& width,
+                         std::optional<double> bias, double footprint, int threads,
+                         const std::optional<bool>& autoBias) const
     {
-        if (points.ndim() != 2 || points.shape(1) != 3) {
+        auto shapeOf = [](const Points& a) {
             std::ostringstream shape;
-            for (py::ssize_t k = 0; k < points.ndim(); ++k) {
-                shape << (k ? ", " : "") << points.shape(k);
+            for (py::ssize_t k = 0; k < a.ndim(); ++k) {
+                shape << (k ? ", " : "") << a.shape(k);
             }
-            throw py::value_error("points: expected an (N, 3) array of world points, got shape (" + shape.str() + ")");
+            return shape.str();
+        };
+        if (points.ndim() != 2 || points.shape(1) != 3) {
+            throw py::value_error("points: expected an (N, 3) array of world points, got shape (" + shapeOf(points) +
+                                  ")");
         }
-        if (!std::isfinite(bias)) {
-            throw py::value_error("bias must be finite");
-        }
-        if (!(footprint >= 0.0) || !std::isfinite(footprint)) {
-            throw py::value_error("footprint must be a finite radius >= 0");
-        }
-        dsm::LookupOptions options;
-        options.filter = lookupFilter(*mMap, filter, width);
-        options.bias = bias;
-        options.autoBias = autoBias;
-        options.footprint = footprint;
         const std::size_t n = static_cast<std::size_t>(points.shape(0));
+        const double* q = nullptr;
+        if (normals) {
+            if (normals->ndim() != 2 || normals->shape(1) != 3 || normals->shape(0) != points.shape(0)) {
+                throw py::value_error("normals: expected an (N, 3) array, one normal per point, got shape (" +
+                                      shapeOf(*normals) + ") for " + std::to_string(n) + " points");
+            }
+            q = normals->data();
+            for (std::size_t k = 0; k < 3 * n; ++k) {
+                if (!std::isfinite(q[k])) {
+                    throw py::value_error("normals: row " + std::to_string(k / 3) + " is not finite");
+                }
+            }
+        }
+        // auto_bias (the module's first keyword for it): True, the map's own bias whatever bias
+        // says; False, a fixed bias (0 unless given).
+        if (autoBias) {
+            bias = *autoBias ? std::nullopt : std::optional<double>(bias.value_or(0.0));
+        }
+        const dsm::LookupOptions options = lookupOptions(*mMap, filter, width, bias, footprint);
         const bool rgb = mMap->channels() == 3;
         py::array_t<float> out = rgb ? py::array_t<float>({py::ssize_t(n), py::ssize_t(3)})
                                      : py::array_t<float>({py::ssize_t(n)});
@@ -137,7 +165,7 @@ public:
         float* o = out.mutable_data();
         {
             py::gil_scoped_release release;
-            lookupAll(options, n, p, rgb, threads, o);
+            lookupAll(options, n, p, q, rgb, threads, o);
         }
         return std::move(out);
     }
@@ -199,12 +227,10 @@ public:
     py::object raster(double x, double y, double depth, const std::optional<std::string>& filter,
                       const std::optional<double>& width, double bias) const
     {
-        if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(depth) || !std::isfinite(bias)) {
-            throw py::value_error("x, y, depth and bias must be finite");
+        if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(depth)) {
+            throw py::value_error("x, y and depth must be finite");
         }
-        dsm::LookupOptions options;
-        options.filter = lookupFilter(*mMap, filter, width);
-        options.bias = bias;
+        const dsm::LookupOptions options = lookupOptions(*mMap, filter, width, bias, 0.0);
         float v[3] = {1, 1, 1};
         dsm::LookupContext context;
         mMap->lookupRaster(x, y, depth, options, context, v);
@@ -215,8 +241,8 @@ public:
     }
 
 private:
-    void lookupAll(const dsm::LookupOptions& options, std::size_t n, const double* p, bool rgb, int threads,
-                   float* o) const
+    void lookupAll(const dsm::LookupOptions& shared, std::size_t n, const double* p, const double* normals, bool rgb,
+                   int threads, float* o) const
     {
         constexpr std::size_t CHUNK = 4096;
         std::atomic<std::size_t> next{0};
@@ -227,9 +253,13 @@ private:
         dsm::runOnThreads(workers, [&] {
             try {
                 dsm::LookupContext context;
+                dsm::LookupOptions options = shared;
                 for (std::size_t begin = next.fetch_add(CHUNK); begin < n; begin = next.fetch_add(CHUNK)) {
                     for (std::size_t k = begin; k < std::min(n, begin + CHUNK); ++k) {
                         const double* q = p + 3 * k;
+                        if (normals) { // a zero normal: a surface at 45 degrees, as without one
+                            options.normal = dsm::Vec3(normals[3 * k], normals[3 * k + 1], normals[3 * k + 2]);
+                        }
                         std::array<float, 3> v = {1.0f, 1.0f, 1.0f}; // a NaN point is lit
                         if (std::isfinite(q[0]) && std::isfinite(q[1]) && std::isfinite(q[2])) {
                             v = mMap->visibilityRgb(dsm::Vec3(q[0], q[1], q[2]), options, context);
@@ -272,7 +302,7 @@ SceneText sceneText(const py::object& scene, py::dict overrides)
         s.name = "scene dict";
         s.folder = std::filesystem::current_path().string();
     } else {
-        const std::string path = py::str(py::module_::import("os").attr("fspath")(scene));
+        const std::string path = fspath(scene);
         std::ifstream in(path);
         if (!in) {
             throw dsm::IoError(path + ": cannot read the scene file: " + std::strerror(errno));
@@ -309,26 +339,41 @@ SceneText sceneText(const py::object& scene, py::dict overrides)
     return s;
 }
 
-py::dict bake(const py::object& scene, const std::string& output, const py::object& progress, int threads,
-              py::kwargs overrides)
+// The map-block keys among Python's keywords that a max_error choice keeps, as the command
+// line keeps the knobs given as flags.
+dsm::ExplicitKnobs knobsIn(const py::dict& overrides)
 {
-    const SceneText text = sceneText(scene, overrides);
-    const dsm::Scene loaded = dsm::parseScene(text.text, text.name, text.folder);
-    if (loaded.maxError > 0) {
-        throw dsm::ValueError(text.name + ": max_error: choosing the knobs from pilot bakes is the command line's "
-                                          "(dsm bake --max-error) for now; give samples, volume_step and epsilon");
+    dsm::ExplicitKnobs k;
+    k.samples = overrides.contains("samples");
+    k.volumeStep = overrides.contains("volume_step");
+    k.epsilon = overrides.contains("epsilon");
+    return k;
+}
+
+py::dict bake(const py::object& scene, const py::object& outputPath, const py::object& progress, int threads,
+              const std::optional<double>& maxError, py::kwargs overrides)
+{
+    const std::string output = fspath(outputPath);
+    if (maxError && !(std::isfinite(*maxError) && *maxError >= 1e-4 && *maxError <= 0.5)) {
+        throw dsm::ArgumentError("max_error is " + std::to_string(*maxError) +
+                                 "; expected a finite map error in [0.0001, 0.5]");
     }
-    dsm::BakeSettings s = loaded.settings;
-    s.threads = threads;
-    s.metadata.emplace_back("scene", py::isinstance<py::dict>(scene)
-                                         ? std::string("scene dict")
-                                         : std::filesystem::path(text.name).filename().string());
-    const dsm::LightDesc light = loaded.lightFor(s.width, s.height);
-    if (loaded.lightFit.any()) {
-        s.metadata.emplace_back("light_fit", dsm::describeFit(light, loaded.lightFit));
-    }
+    dsm::checkOutputPath(output, {".dtex"}, "maps", "output");
+    // A scene file as it is loads as dsm bake loads it (its messages, its folder); a dict, or
+    // a file with keywords merged into its map block, is parsed from the merged text.
+    const bool asFile = !py::isinstance<py::dict>(scene) && overrides.empty();
+    const SceneText text = asFile ? SceneText{"", fspath(scene), ""} : sceneText(scene, overrides);
+    dsm::Scene loaded = asFile ? dsm::loadScene(text.name) : dsm::parseScene(text.text, text.name, text.folder);
+    dsm::BakeRequest request;
+    request.output = output;
+    request.sceneName = py::isinstance<py::dict>(scene) ? std::string("scene dict")
+                        : text.name == "-"             ? std::string("standard input")
+                                                       : std::filesystem::path(text.name).filename().string();
+    request.threads = threads;
+    request.maxError = maxError.value_or(0.0);
+    request.fixedKnobs = knobsIn(overrides);
     std::atomic<bool> cancel{false};
-    s.cancel = &cancel;
+    request.cancel = &cancel;
 
     // The bake runs on its own thread; this one keeps the GIL's turns for Ctrl-C (checked every
     // 20 ms) and calls progress with the latest report, so Python code runs on its own thread.
@@ -337,30 +382,21 @@ py::dict bake(const py::object& scene, const std::string& output, const py::obje
     bool done = false, fresh = false;
     dsm::BakeProgress latest;
     std::exception_ptr error;
-    dsm::BakeSummary summary;
-    std::optional<dsm::MipMapSummary> levels;
+    dsm::BakeOutcome outcome;
+    std::vector<std::string> warnings;
+    dsm::BakeEvents events;
+    events.note = events.warning = [&](const std::string& line) {
+        std::lock_guard<std::mutex> lock(mutex);
+        warnings.push_back(line);
+    };
+    events.progress = [&](const dsm::BakeProgress& p) {
+        std::lock_guard<std::mutex> lock(mutex);
+        latest = p;
+        fresh = true;
+    };
     std::thread worker([&] {
         try {
-            summary = dsm::bake(loaded.bakeScene(), s, output, [&](const dsm::BakeProgress& p) {
-                std::lock_guard<std::mutex> lock(mutex);
-                latest = p;
-                fresh = true;
-            });
-            if (loaded.mipmap) {
-                const std::string temporary = dsm::temporaryPathFor(output);
-                dsm::MipMapOptions mip;
-                mip.threads = threads;
-                mip.compression = s.compression;
-                mip.cancel = &cancel;
-                try {
-                    levels = dsm::writeMipMap(output, temporary, mip);
-                } catch (...) {
-                    std::remove(temporary.c_str());
-                    throw;
-                }
-                dsm::renameIntoPlace(temporary, output);
-                summary.fileBytes = levels->fileBytes;
-            }
+            outcome = dsm::bakeScene(loaded, request, events);
         } catch (...) {
             error = std::current_exception();
         }
@@ -411,33 +447,9 @@ py::dict bake(const py::object& scene, const std::string& output, const py::obje
     if (error) {
         std::rethrow_exception(error);
     }
-    py::dict d;
-    d["output"] = output;
-    d["resolution"] = py::make_tuple(summary.width, summary.height);
-    d["channels"] = summary.channels;
-    d["samples"] = s.samples;
-    d["epsilon"] = s.epsilon;
-    d["rays"] = summary.rays;
-    d["surface_hits"] = summary.surface.hits;
-    d["volume_samples"] = summary.volume.samples;
-    d["nodes_before_compression"] = summary.nodesBeforeCompression;
-    d["nodes_after_compression"] = summary.nodesAfterCompression;
-    d["max_compression_error"] = summary.maxCompressionError;
-    d["file_bytes"] = summary.fileBytes;
-    d["seconds"] = summary.seconds;
-    if (loaded.light.type == dsm::LightType::Point) {
-        d["cube_faces"] = dsm::CUBE_FACES;
-    }
-    if (levels) {
-        d["mipmap_levels"] = levels->sizes.size();
-    }
-    if (loaded.lightFit.any()) {
-        d["light_fit"] = dsm::describeFit(light, loaded.lightFit);
-    }
-    std::vector<std::string> warnings = loaded.notes;
-    for (const std::string& line : loaded.objectsOutsideLight(s.width, s.height)) {
-        warnings.push_back(line);
-    }
+    // dsm bake --json's summary, the same keys and values.
+    py::dict d = py::module_::import("json").attr("loads")(dsm::bakeSummaryJson(outcome));
+    d["resolution"] = py::tuple(d["resolution"]);
     d["warnings"] = warnings;
     return d;
 }
@@ -488,22 +500,26 @@ PYBIND11_MODULE(dsm, m)
     });
 
     py::class_<Map>(m, "Map", "An open deep shadow map (io/DeepShadowMap.h); lookups are thread-safe.")
-        .def(py::init<const std::string&, std::optional<std::size_t>, const py::object&>(), py::arg("path"),
+        .def(py::init<const py::object&, std::optional<std::size_t>, const py::object&>(), py::arg("path"),
              py::arg("cache_bytes") = py::none(), py::arg("image") = py::none(),
-             "Opens and validates the map at path; image: a name or index of an image set (None: the "
+             "Opens and validates the map at path (str or os.PathLike); image: a name or index of an image set (None: the "
              "first, or a point light's cube map).")
         .def_property_readonly("info", &Map::info, "size, channels, encoding, interpretation, epsilon, the light "
                                                    "matrices (4 x 4 arrays), metadata and node statistics")
         .def_property_readonly("width", [](const Map& self) { return self.map().width(); })
         .def_property_readonly("height", [](const Map& self) { return self.map().height(); })
         .def_property_readonly("channels", [](const Map& self) { return self.map().channels(); })
-        .def("visibility", &Map::visibility, py::arg("points"), py::arg("filter") = py::none(),
-             py::arg("width") = py::none(), py::arg("bias") = 0.0, py::arg("auto_bias") = false,
-             py::arg("footprint") = 0.0, py::arg("threads") = 0,
+        .def("visibility", &Map::visibility, py::arg("points"), py::arg("normals") = py::none(),
+             py::arg("filter") = py::none(), py::arg("width") = py::none(), py::arg("bias") = py::none(),
+             py::arg("footprint") = 0.0, py::arg("threads") = 0, py::arg("auto_bias") = py::none(),
              "Filtered visibility at an (N, 3) array of world points: (N,) float32, or (N, 3) for an RGB "
-             "map. filter: 'box', 'triangle' or 'gaussian' (default: the map's lookup filter); width in "
-             "pixels; bias in depth (auto_bias: the map's own per point instead); footprint: a world radius "
-             "for a mip-mapped map. Runs on threads (0: every core) without the GIL. NaN points are lit (1).")
+             "map, with dsm lookup's defaults. normals: an (N, 3) array of surface normals that slope-scale "
+             "the map's own self-shadowing bias (a zero row: a surface at 45 degrees). filter: 'box', "
+             "'triangle' or 'gaussian' (default: the map's lookup filter), width in pixels (default: that "
+             "filter's, or 2 for a named one). bias: a fixed depth bias; None (the default) uses the map's "
+             "own bias per point, as dsm lookup does; pass 0 for points inside volumes. auto_bias=True "
+             "forces the map's bias, False a fixed one. footprint: a world radius for a mip-mapped map. Runs "
+             "on threads (0: every core) without the GIL. NaN points are lit (1).")
         .def("pixel", &Map::pixel, py::arg("i"), py::arg("j"),
              "Pixel (i, j)'s stored function: (depths, values) float32 arrays.")
         .def("slice", &Map::slice, py::arg("depth"), py::arg("threads") = 0,
@@ -519,9 +535,12 @@ PYBIND11_MODULE(dsm, m)
         });
 
     m.def("bake", &bake, py::arg("scene"), py::arg("output"), py::arg("progress") = py::none(),
-          py::arg("threads") = 0,
-          "Bakes scene (a scene file's path, or a dict in its schema) into output. Keyword overrides are "
-          "map-block keys (samples=, epsilon=, volume_step=, resolution=, filter=, ...). progress(done, "
-          "total, seconds) is called on this thread as buckets finish. Ctrl-C stops the bake and leaves no "
-          "file. Returns the summary as a dict.");
+          py::arg("threads") = 0, py::arg("max_error") = py::none(),
+          "Bakes scene (a scene file's path, or a dict in its schema) into output (str or os.PathLike), "
+          "through the same pipeline as dsm bake (automatic volume steps, mip levels, the same bytes). "
+          "Keyword overrides are map-block keys (samples=, epsilon=, volume_step=, resolution=, filter=, "
+          "...). max_error=E chooses samples, volume step and epsilon for a map error E (p99) from pilot "
+          "bakes, as dsm bake --max-error does, keeping the knobs given as keywords. progress(done, total, "
+          "seconds) is called on this thread as buckets finish. Ctrl-C stops the bake and leaves no file. "
+          "Returns dsm bake --json's summary as a dict, with the warnings under 'warnings'.");
 }

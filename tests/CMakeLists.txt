@@ -39,7 +39,7 @@ if(TARGET dsm_python AND TARGET dsm AND NOT DSM_SANITIZE)
   add_test(NAME python_pytest COMMAND ${DSM_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
     ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(python_pytest PROPERTIES LABELS python TIMEOUT 300
-    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;DSM_EXE=$<TARGET_FILE:dsm>")
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;DSM_EXE=$<TARGET_FILE:dsm>;DSM_C_LIBRARY=$<TARGET_FILE:dsm_c>")
   # The pipeline example runs as users run it (its own data, matplotlib's files).
   add_test(NAME python_example COMMAND ${DSM_PYTHON_EXECUTABLE}
     ${PROJECT_SOURCE_DIR}/examples/point_cloud_shadows.py ${CMAKE_CURRENT_BINARY_DIR}/python-example)

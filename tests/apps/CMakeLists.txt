@@ -1,8 +1,9 @@
 # The dsm command line end to end: the real binary, real scene files, real maps.
+find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_package(OpenEXR 3 CONFIG REQUIRED)
 dsm_add_test_executable(dsm_apps_tests
   SOURCES TestCommandLine.cpp TestSceneFile.cpp TestFaults.cpp TestMerge.cpp TestPointLight.cpp TestStitch.cpp TestFrames.cpp TestFarm.cpp TestMotionBlur.cpp
-  LIBS dsm_app OpenEXR::OpenEXR OpenEXR::OpenEXRUtil
+  LIBS dsm::pipeline nlohmann_json::nlohmann_json OpenEXR::OpenEXR OpenEXR::OpenEXRUtil
   LABELS apps)
 target_compile_definitions(dsm_apps_tests PRIVATE DSM_EXE="$<TARGET_FILE:dsm>")
 add_dependencies(dsm_apps_tests dsm)
@@ -10,7 +11,7 @@ add_dependencies(dsm_apps_tests dsm)
 # dsm study: the real binary on an analytic VDB written with the volume tests' grid writer.
 dsm_add_test_executable(dsm_study_tests
   SOURCES TestStudy.cpp StudySlab.cpp
-  LIBS dsm_app dsm_volume_testgrids
+  LIBS dsm::pipeline nlohmann_json::nlohmann_json dsm_volume_testgrids
   LABELS apps)
 target_compile_definitions(dsm_study_tests PRIVATE DSM_EXE="$<TARGET_FILE:dsm>")
 add_dependencies(dsm_study_tests dsm)
@@ -18,7 +19,7 @@ add_dependencies(dsm_study_tests dsm)
 # Embree's own models (Debian's embree-tools) through the real binary.
 dsm_add_test_executable(dsm_apps_realdata_tests
   SOURCES TestEmbreeModels.cpp
-  LIBS dsm_app
+  LIBS dsm::pipeline nlohmann_json::nlohmann_json
   LABELS realdata)
 target_compile_definitions(dsm_apps_realdata_tests PRIVATE DSM_EXE="$<TARGET_FILE:dsm>")
 add_dependencies(dsm_apps_realdata_tests dsm)

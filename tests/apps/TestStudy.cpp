@@ -3,8 +3,8 @@
 
 #include "CliTestUtil.h"
 #include "StudySlab.h"
-#include "apps/MaxError.h"
-#include "apps/Study.h"
+#include "tune/MaxError.h"
+#include "tune/Study.h"
 
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>

@@ -1,4 +1,4 @@
-#include "apps/Python.h"
+#include "tune/PlotScripts.h"
 
 #include <cerrno>
 #include <cstdio>

@@ -1,6 +1,6 @@
-#include "apps/MaxError.h"
+#include "tune/MaxError.h"
 
-#include "apps/Probes.h"
+#include "tune/Probes.h"
 #include "render/TracedLight.h"
 #include "core/Error.h"
 #include "core/SceneBounds.h"

@@ -1,6 +1,6 @@
-#include "apps/Study.h"
+#include "tune/Study.h"
 
-#include "apps/Python.h"
+#include "tune/PlotScripts.h"
 
 #include "core/Error.h"
 

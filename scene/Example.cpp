@@ -1,4 +1,4 @@
-#include "apps/Example.h"
+#include "scene/Example.h"
 
 #include "core/Error.h"
 #include "volume/ProceduralSmoke.h"

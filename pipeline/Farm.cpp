@@ -1,4 +1,4 @@
-#include "apps/Farm.h"
+#include "pipeline/Farm.h"
 
 #include "bake/Bake.h"
 #include "core/Error.h"
@@ -7,6 +7,8 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
+#include <cstdarg>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -190,6 +192,23 @@ std::string submit(const std::string& command)
     return id;
 }
 
+// printf's format onto @a out (the caller's stream: the farm prints nothing itself).
+void report(std::ostream& out, const char* format, ...) __attribute__((format(printf, 2, 3)));
+void report(std::ostream& out, const char* format, ...)
+{
+    va_list args;
+    va_start(args, format);
+    va_list again;
+    va_copy(again, args);
+    const int n = std::vsnprintf(nullptr, 0, format, args);
+    va_end(args);
+    std::string text(static_cast<std::size_t>(std::max(n, 0)) + 1, '\0');
+    std::vsnprintf(text.data(), text.size(), format, again);
+    va_end(again);
+    text.pop_back();
+    out << text;
+}
+
 } // namespace
 
 FarmPlan planFarm(const FarmOptions& o)
@@ -273,16 +292,20 @@ std::string stitchCommand(const FarmOptions& o, const FarmFrame& frame)
     return c + " -o " + quoted(frame.map) + " --remove-parts -q";
 }
 
-int runFarm(const FarmOptions& o)
+int runFarm(const FarmOptions& o, std::ostream& out, const std::function<void(const std::string&)>& tell)
 {
     const FarmPlan plan = planFarm(o);
     const bool stitching = o.regions > 1;
     if (plan.doneTasks > 0 || plan.doneFrames > 0) {
-        std::fprintf(stderr, "dsm farm: already done: %zu of %zu frames' maps, %zu tasks; only the rest is given\n",
-                     plan.doneFrames, plan.doneFrames + plan.frames.size(), plan.doneTasks);
+        std::ostringstream line;
+        report(line, "already done: %zu of %zu frames' maps, %zu tasks; only the rest is given", plan.doneFrames,
+               plan.doneFrames + plan.frames.size(), plan.doneTasks);
+        if (tell) {
+            tell(line.str());
+        }
     }
     if (plan.frames.empty()) {
-        std::printf("nothing to do: every map exists\n");
+        report(out, "nothing to do: every map exists\n");
         return 0;
     }
     if (o.mode == FarmOptions::Mode::Jobs) {
@@ -296,20 +319,20 @@ int runFarm(const FarmOptions& o)
             }
         }
         writeFile(o.jobsFile, lines, false);
-        std::printf("wrote %s: %zu bake commands, then %zu stitch commands\n", o.jobsFile.c_str(), plan.tasks.size(),
+        report(out, "wrote %s: %zu bake commands, then %zu stitch commands\n", o.jobsFile.c_str(), plan.tasks.size(),
                     stitching ? plan.frames.size() : std::size_t(0));
         return 0;
     }
     const std::string arrayPath = plan.folder + "/bake.sbatch";
     if (o.mode == FarmOptions::Mode::DryRun) {
         if (!plan.tasks.empty()) {
-            std::printf("# %s\n%s\n# submitted with:\n%s\n\n", arrayPath.c_str(), arrayScript(o, plan).c_str(),
+            report(out, "# %s\n%s\n# submitted with:\n%s\n\n", arrayPath.c_str(), arrayScript(o, plan).c_str(),
                         sbatchCommand(o, "", arrayPath).c_str());
         }
         for (const FarmFrame& f : plan.frames) {
             if (stitching) {
                 const std::string path = plan.folder + "/stitch-" + frameLabel(f.frame) + ".sbatch";
-                std::printf("# %s\n%s\n# submitted with:\n%s\n\n", path.c_str(),
+                report(out, "# %s\n%s\n# submitted with:\n%s\n\n", path.c_str(),
                             stitchScript(o, plan, f, "BAKE_JOB").c_str(),
                             sbatchCommand(o, dependencyOn("BAKE_JOB", f), path).c_str());
             }
@@ -326,7 +349,7 @@ int runFarm(const FarmOptions& o)
     if (!plan.tasks.empty()) {
         writeFile(arrayPath, arrayScript(o, plan), true);
         arrayJob = submit(sbatchCommand(o, "", arrayPath));
-        std::printf("bake job %s: %zu tasks, logs %s/bake-%s_*.log\n", arrayJob.c_str(), plan.tasks.size(),
+        report(out, "bake job %s: %zu tasks, logs %s/bake-%s_*.log\n", arrayJob.c_str(), plan.tasks.size(),
                     plan.folder.c_str(), arrayJob.c_str());
     }
     for (const FarmFrame& f : plan.frames) {
@@ -336,9 +359,9 @@ int runFarm(const FarmOptions& o)
         const std::string path = plan.folder + "/stitch-" + frameLabel(f.frame) + ".sbatch";
         writeFile(path, stitchScript(o, plan, f, arrayJob), true);
         const std::string job = submit(sbatchCommand(o, dependencyOn(arrayJob, f), path));
-        std::printf("stitch job %s: frame %s into %s\n", job.c_str(), frameLabel(f.frame).c_str(), f.map.c_str());
+        report(out, "stitch job %s: frame %s into %s\n", job.c_str(), frameLabel(f.frame).c_str(), f.map.c_str());
     }
-    std::fflush(stdout);
+    out.flush();
     return 0;
 }
 

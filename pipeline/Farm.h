@@ -5,7 +5,9 @@
 /// submitted to Slurm as a job array and dependent stitch jobs, printed, or written as shell
 /// commands for any other farm manager (docs/FARM.md).
 
+#include <functional>
 #include <optional>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -61,7 +63,10 @@ std::string bakeCommand(const FarmOptions& options, const FarmTask& task, const 
 /// The shell command that stitches @a frame's parts into its map and removes them.
 std::string stitchCommand(const FarmOptions& options, const FarmFrame& frame);
 
-/// Runs `dsm farm`: prints, writes or submits the plan. Returns the exit code.
-int runFarm(const FarmOptions& options);
+/// @brief Runs `dsm farm`: writes the plan's scripts and commands to @a out (DryRun), writes
+/// the job list (Jobs) or submits the jobs (Slurm), saying on @a out what it wrote or
+/// submitted, and on @a tell what was already done. Returns the exit code.
+/// @throw IoError when a file cannot be written or sbatch fails
+int runFarm(const FarmOptions& options, std::ostream& out, const std::function<void(const std::string&)>& tell);
 
 } // namespace dsm

@@ -1,5 +1,5 @@
 #pragma once
-/// @file Python.h
+/// @file PlotScripts.h
 /// @brief The command line's pictures are drawn by matplotlib: finding the project's scripts
 /// and running Debian's Python on them (`dsm study`'s pareto.png, `dsm plot`).
 

@@ -1,4 +1,4 @@
-#include "apps/Probes.h"
+#include "tune/Probes.h"
 
 #include "render/Renderer.h"
 #include "render/TracedLight.h"

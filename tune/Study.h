@@ -4,7 +4,7 @@
 /// time and size and buys in accuracy, measured against a high-quality reference bake at
 /// probe points where shadows matter (docs/ACCURACY.md).
 
-#include "apps/Probes.h"
+#include "tune/Probes.h"
 #include "scene/SceneFile.h"
 #include "io/DeepShadowMap.h"
 

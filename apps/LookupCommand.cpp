@@ -1,0 +1,133 @@
+// dsm lookup: filtered visibility at world points (--world, or x y z lines from --points), with
+// the reader's defaults for what is not given (io/LookupRequest.h).
+
+#include "apps/Command.h"
+#include "apps/Console.h"
+#include "io/DeepShadowMap.h"
+#include "io/LookupRequest.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <sstream>
+
+namespace dsm::cli {
+
+namespace {
+
+using nlohmann::json;
+
+struct LookupArgs
+{
+    std::string map, image, points;
+    std::vector<double> world, normal;
+    std::string filter;         ///< empty: the map's recommended lookup filter
+    double width = -1;          ///< < 0: that filter's width (or 2 for a named filter)
+    std::optional<double> bias; ///< unset: the map's self-shadowing bias for each point
+    double footprint = 0.0;     ///< world radius of the lookup, for mip-mapped maps
+    bool json = false;
+};
+
+int runLookup(const LookupArgs& a)
+{
+    if (a.world.empty() && a.points.empty()) {
+        DSM_USAGE("lookup needs --world X Y Z or --points FILE");
+    }
+    const DeepShadowMap map(a.map, imageOptions(a.image));
+    LookupRequest request;
+    request.filter = a.filter;
+    request.width = a.width;
+    request.bias = a.bias;
+    request.footprint = a.footprint;
+    if (!a.normal.empty()) {
+        request.normal = Vec3(a.normal[0], a.normal[1], a.normal[2]);
+    }
+    const LookupOptions options = lookupOptionsFor(&map, request, "--");
+    LookupContext context;
+    auto print = [&](const Vec3& p) {
+        const auto v = map.visibilityRgb(p, options, context);
+        if (a.json) {
+            json j = {{"point", {p.x, p.y, p.z}}};
+            if (map.channels() == 3) {
+                j["visibility"] = {v[0], v[1], v[2]};
+            } else {
+                j["visibility"] = v[0];
+            }
+            std::cout << j.dump() << "\n";
+        } else if (map.channels() == 3) {
+            std::printf("%.6g %.6g %.6g\n", double(v[0]), double(v[1]), double(v[2]));
+        } else {
+            std::printf("%.6g\n", double(v[0]));
+        }
+    };
+    if (!a.world.empty()) {
+        if (!std::isfinite(a.world[0] + a.world[1] + a.world[2])) {
+            DSM_USAGE("--world is " << a.world[0] << " " << a.world[1] << " " << a.world[2]
+                                    << "; expected three finite numbers");
+        }
+        print({a.world[0], a.world[1], a.world[2]});
+        return 0;
+    }
+    std::ifstream file;
+    std::istream* in = &std::cin;
+    if (a.points != "-") {
+        file.open(a.points);
+        if (!file) {
+            DSM_THROW(IoError, "cannot open points file '" << a.points << "': " << std::strerror(errno));
+        }
+        in = &file;
+    }
+    std::string line;
+    for (int number = 1; std::getline(*in, line); ++number) {
+        if (line.find_first_not_of(" \t\r") == std::string::npos || line[line.find_first_not_of(" \t")] == '#') {
+            continue;
+        }
+        std::istringstream ss(line);
+        double x, y, z;
+        std::string rest;
+        if (!(ss >> x >> y >> z) || (ss >> rest) || !std::isfinite(x + y + z)) {
+            DSM_THROW(ValueError, (a.points == "-" ? std::string("standard input") : a.points)
+                                      << ": line " << number << ": expected three numbers \"x y z\", got \"" << line
+                                      << "\"");
+        }
+        print({x, y, z});
+    }
+    return 0;
+}
+
+} // namespace
+
+Command addLookupCommand(CLI::App& app)
+{
+    auto a = std::make_shared<LookupArgs>();
+    CLI::App* cmd = app.add_subcommand("lookup", "Filtered visibility at world points");
+    cmd->add_option("map", a->map, "a .dtex map")->required();
+    auto* world = cmd->add_option("--world", a->world, "X Y Z: one world point")->expected(3);
+    auto* points = cmd->add_option("--points", a->points, "file of 'x y z' lines, or - for stdin");
+    world->excludes(points);
+    cmd->add_option("--filter", a->filter,
+                    "box, triangle (bilinear) or gaussian (default: the map's lookup_filter, triangle 2)")
+        ->check(filterNames());
+    cmd->add_option("--width", a->width, "filter width in pixels (default: the map's, or 2)")
+        ->check(finiteRange(1e-3, 1024.0));
+    cmd->add_option("--bias", a->bias,
+                    "depth bias against self-shadowing (default: the map's own for each point, for a surface at "
+                    "45 degrees or along --normal; 0 for points inside volumes)");
+    cmd->add_option("--normal", a->normal, "NX NY NZ: the surface normal at the points, for the bias")->expected(3);
+    cmd->add_option("--footprint", a->footprint,
+                    "R: the world radius each lookup stands for; a mip-mapped map (dsm mipmap) reads the "
+                    "levels that fit it")
+        ->check(finiteRange(0.0, 1e30));
+    cmd->add_flag("--json", a->json, "print JSON, one object a line");
+    addImageOption(cmd, a->image);
+    return {cmd, [a] { return runLookup(*a); }};
+}
+
+} // namespace dsm::cli
