@@ -2,17 +2,13 @@
 
 #include "core/Error.h"
 #include "core/InputFile.h"
-#include "surface/HairLoader.h"
-#include "surface/MeshLoader.h"
-#include "surface/Shapes.h"
+#include "scene/detail/SceneObjects.h"
+#include "scene/detail/SceneValue.h"
 
 #include <nlohmann/json.hpp>
 
-#include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <initializer_list>
-#include <sstream>
 
 namespace dsm {
 
@@ -21,167 +17,22 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-std::string describe(const json& j)
-{
-    std::string s = j.dump();
-    return s.size() > 60 ? s.substr(0, 57) + "..." : s;
-}
-
-// A SceneError whose message already names the scene file and the JSON path: passed on
-// as it is, never prefixed again (loading() below).
-class LocatedSceneError : public SceneError
-{
-public:
-    using SceneError::SceneError;
-};
-
-// A JSON value with its path in the file, for messages that say where the problem is.
-class Value
-{
-public:
-    Value(const json& j, std::string where, const std::string& file) : mJ(j), mPath(std::move(where)), mFile(file) {}
-
-    /// Throws "file: path: what", or "file: what" for the top level (whose path is empty).
-    [[noreturn]] void fail(const std::string& what) const
-    {
-        DSM_THROW(LocatedSceneError, mFile << ": " << (mPath.empty() ? "" : mPath + ": ") << what);
-    }
-
-    const json& raw() const { return mJ; }
-    const std::string& path() const { return mPath; }
-
-    void requireObject() const
-    {
-        if (!mJ.is_object()) {
-            fail("expected an object {...}, got " + describe(mJ));
-        }
-    }
-
-    /// Refuses keys not in @a allowed: a typo must not be silently ignored.
-    void onlyKeys(std::initializer_list<const char*> allowed) const
-    {
-        requireObject();
-        for (auto it = mJ.begin(); it != mJ.end(); ++it) {
-            bool known = false;
-            std::string list;
-            for (const char* k : allowed) {
-                known = known || it.key() == k;
-                list += std::string(list.empty() ? "" : ", ") + k;
-            }
-            if (!known) {
-                DSM_THROW(LocatedSceneError,
-                          mFile << ": " << child(it.key()) << ": unknown key; expected one of: " << list);
-            }
-        }
-    }
-
-    bool has(const char* key) const { return mJ.is_object() && mJ.contains(key); }
-
-    Value at(const char* key) const
-    {
-        requireObject();
-        if (!mJ.contains(key)) {
-            fail(std::string("missing key \"") + key + "\"");
-        }
-        return Value(mJ.at(key), child(key), mFile);
-    }
-
-    Value at(std::size_t i) const { return Value(mJ.at(i), mPath + "[" + std::to_string(i) + "]", mFile); }
-
-    double number(double lo = -INFINITY, double hi = INFINITY, const char* range = nullptr) const
-    {
-        if (!mJ.is_number()) {
-            fail("expected a number, got " + describe(mJ));
-        }
-        const double v = mJ.get<double>();
-        if (!std::isfinite(v) || v < lo || v > hi) {
-            std::ostringstream os;
-            os << "expected a finite number" << (range ? std::string(" ") + range : std::string()) << ", got " << v;
-            fail(os.str());
-        }
-        return v;
-    }
-
-    int integer(int lo, int hi) const
-    {
-        if (!mJ.is_number_integer()) {
-            fail("expected a whole number, got " + describe(mJ));
-        }
-        const long long v = mJ.get<long long>();
-        if (v < lo || v > hi) {
-            fail("expected a whole number from " + std::to_string(lo) + " to " + std::to_string(hi) + ", got " +
-                 std::to_string(v));
-        }
-        return static_cast<int>(v);
-    }
-
-    std::string string() const
-    {
-        if (!mJ.is_string()) {
-            fail("expected a string, got " + describe(mJ));
-        }
-        return mJ.get<std::string>();
-    }
-
-    bool boolean() const
-    {
-        if (!mJ.is_boolean()) {
-            fail("expected true or false, got " + describe(mJ));
-        }
-        return mJ.get<bool>();
-    }
-
-    std::vector<double> numbers(std::size_t n) const
-    {
-        if (!mJ.is_array() || mJ.size() != n) {
-            fail("expected an array of " + std::to_string(n) + " numbers, got " + describe(mJ));
-        }
-        std::vector<double> out;
-        for (std::size_t i = 0; i < n; ++i) {
-            out.push_back(at(i).number());
-        }
-        return out;
-    }
-
-    Vec3 vec3() const
-    {
-        const auto v = numbers(3);
-        return {v[0], v[1], v[2]};
-    }
-
-    /// A number, or [r, g, b], each in [lo, hi].
-    Rgb rgb(double lo, double hi, const char* range) const
-    {
-        if (mJ.is_number()) {
-            const float v = static_cast<float>(number(lo, hi, range));
-            return {v, v, v};
-        }
-        if (!mJ.is_array() || mJ.size() != 3) {
-            fail(std::string("expected a number ") + range + " or [r, g, b], got " + describe(mJ));
-        }
-        Rgb c;
-        for (std::size_t i = 0; i < 3; ++i) {
-            c[i] = static_cast<float>(at(i).number(lo, hi, range));
-        }
-        return c;
-    }
-
-    std::string child(const std::string& key) const { return mPath.empty() ? key : mPath + "." + key; }
-
-private:
-    const json& mJ;
-    std::string mPath;
-    const std::string& mFile;
-};
+using detail::describe;
+using detail::loading;
+using detail::ObjectParameters;
+using detail::ObjectParts;
+using detail::ObjectType;
+using detail::resolve;
+using detail::SceneValue;
 
 // A key that may be omitted or "auto": fitted to the scene's objects.
-bool isAuto(const Value& v, const char* key)
+bool isAuto(const SceneValue& v, const char* key)
 {
     return !v.has(key) || (v.at(key).raw().is_string() && v.at(key).raw().get<std::string>() == "auto");
 }
 
 // near and far, omitted or "auto": fitted.
-void parseDepthRange(const Value& v, LightDesc& light, LightFitParts& fit)
+void parseDepthRange(const SceneValue& v, LightDesc& light, LightFitParts& fit)
 {
     fit.nearDepth = isAuto(v, "near");
     fit.farDepth = isAuto(v, "far");
@@ -197,7 +48,7 @@ void parseDepthRange(const Value& v, LightDesc& light, LightFitParts& fit)
 }
 
 // A point light shines every way: a position, a depth range and the faces' overlap.
-LightDesc parsePointLight(const Value& v, LightFitParts& fit)
+LightDesc parsePointLight(const SceneValue& v, LightFitParts& fit)
 {
     v.onlyKeys({"type", "from", "near", "far", "overlap"});
     LightDesc light;
@@ -214,7 +65,7 @@ LightDesc parsePointLight(const Value& v, LightFitParts& fit)
     return light;
 }
 
-LightDesc parseLight(const Value& v, LightFitParts& fit)
+LightDesc parseLight(const SceneValue& v, LightFitParts& fit)
 {
     LightDesc light;
     const std::string type = v.has("type") ? v.at("type").string() : "directional";
@@ -273,7 +124,7 @@ LightDesc parseLight(const Value& v, LightFitParts& fit)
     return light;
 }
 
-CameraDesc parseCamera(const Value& v)
+CameraDesc parseCamera(const SceneValue& v)
 {
     v.onlyKeys({"from", "to", "up", "fov", "resolution"});
     CameraDesc c;
@@ -286,7 +137,7 @@ CameraDesc parseCamera(const Value& v)
         c.fov = v.at("fov").number(1e-6, 179.999, "in (0, 180) degrees");
     }
     if (v.has("resolution")) {
-        const Value r = v.at("resolution");
+        const SceneValue r = v.at("resolution");
         if (!r.raw().is_array() || r.raw().size() != 2) {
             r.fail("expected [width, height], got " + describe(r.raw()));
         }
@@ -299,7 +150,7 @@ CameraDesc parseCamera(const Value& v)
     return c;
 }
 
-void parseMap(const Value& v, Scene& scene)
+void parseMap(const SceneValue& v, Scene& scene)
 {
     BakeSettings& s = scene.settings;
     v.onlyKeys({"resolution", "samples", "filter", "epsilon", "volume_step", "tile_size", "cutoff", "seed",
@@ -323,7 +174,7 @@ void parseMap(const Value& v, Scene& scene)
         scene.maxError = v.at("max_error").number(1e-4, 0.5, "in [0.0001, 0.5]");
     }
     if (v.has("resolution")) {
-        const Value r = v.at("resolution");
+        const SceneValue r = v.at("resolution");
         if (r.raw().is_number()) { // N: N x N (a point light's faces)
             s.width = s.height = r.integer(1, 1 << 16);
         } else {
@@ -335,7 +186,7 @@ void parseMap(const Value& v, Scene& scene)
         }
     }
     if (v.has("samples")) {
-        const Value n = v.at("samples");
+        const SceneValue n = v.at("samples");
         if (n.raw().is_object()) { // adaptive: {"min": m, "max": n, "threshold": t}
             n.onlyKeys({"min", "max", "threshold"});
             if (!n.has("min") || !n.has("max")) {
@@ -351,7 +202,7 @@ void parseMap(const Value& v, Scene& scene)
         }
     }
     if (v.has("filter")) {
-        const Value f = v.at("filter");
+        const SceneValue f = v.at("filter");
         f.onlyKeys({"type", "width"});
         const std::string type = f.has("type") ? f.at("type").string() : "gaussian";
         const double width = f.has("width") ? f.at("width").number(1.0, 64.0, "from 1 to 64 pixels") : 2.0;
@@ -365,7 +216,7 @@ void parseMap(const Value& v, Scene& scene)
         s.epsilon = static_cast<float>(v.at("epsilon").number(0.0, 1.0, "in [0, 1]"));
     }
     if (v.has("volume_step")) {
-        const Value step = v.at("volume_step");
+        const SceneValue step = v.at("volume_step");
         if (step.raw().is_string()) {
             if (step.string() != "auto") {
                 step.fail("expected a number of world units > 0 or \"auto\", got " + describe(step.raw()));
@@ -434,7 +285,7 @@ void parseMap(const Value& v, Scene& scene)
 // "transform": a 4x4 row-major matrix (16 numbers or 4 rows), or
 // {"translate": [x, y, z], "rotate": [degrees, ax, ay, az], "scale": s or [sx, sy, sz]},
 // applied as translate * rotate * scale.
-Matrix4 parseTransform(const Value& v)
+Matrix4 parseTransform(const SceneValue& v)
 {
     Matrix4 m;
     if (v.raw().is_array()) {
@@ -466,7 +317,7 @@ Matrix4 parseTransform(const Value& v)
             r = Matrix4::rotate(a[0], {a[1], a[2], a[3]});
         }
         if (v.has("scale")) {
-            const Value sc = v.at("scale");
+            const SceneValue sc = v.at("scale");
             const Vec3 f = sc.raw().is_number() ? Vec3(sc.number(), sc.number(), sc.number()) : sc.vec3();
             if (f.x == 0.0 || f.y == 0.0 || f.z == 0.0) {
                 sc.fail("a scale of 0 flattens the object");
@@ -483,54 +334,8 @@ Matrix4 parseTransform(const Value& v)
     return m;
 }
 
-// A data file named in the scene, relative to @a folder (the scene file's, or the working
-// folder for a scene from a pipe).
-std::string resolve(const Value& v, const Scene& scene)
-{
-    const std::string& folder = scene.folder;
-    const std::string written = v.string();
-    std::string name = written;
-    std::string frameNote; // ", frame 42" for messages
-    if (namesFrame(written)) {
-        if (!scene.frame) {
-            v.fail("file \"" + written + "\" names a frame ($F); bake it with --frames A-B");
-        }
-        name = substituteFrame(written, *scene.frame);
-        frameNote = "\" at frame " + std::to_string(*scene.frame) + " (\"" + name;
-    }
-    fs::path p(name);
-    if (p.is_relative()) {
-        p = fs::path(folder) / p;
-    }
-    // The error_code form: a name the file system refuses (too long, a loop of links) is a
-    // bad scene, not an exception from std::filesystem (found by dsm_fuzz_scene).
-    std::error_code ec;
-    const bool exists = fs::exists(p, ec);
-    if (ec && ec != std::errc::no_such_file_or_directory) {
-        v.fail("file \"" + name.substr(0, 200) + (name.size() > 200 ? "...\"" : "\"") + " cannot be looked up: " +
-               ec.message());
-    }
-    if (!exists) {
-        v.fail("file \"" + (frameNote.empty() ? name + "\"" : written + frameNote + "\")") + " does not exist (looked for " +
-               p.string() + ")");
-    }
-    return p.string();
-}
-
-// Runs a loader, prefixing its errors with where the object is in the scene file.
-template <class F> auto loading(const Value& v, F&& f) -> decltype(f())
-{
-    try {
-        return f();
-    } catch (const LocatedSceneError&) { // already names the file and the path (a bad key's value)
-        throw;
-    } catch (const Error& e) { // scene, file, format and value errors alike
-        v.fail(e.what());
-    }
-}
-
 // How warnings name an object: its place in the file, and its name or what it is.
-std::string objectLabel(const Value& v, const std::string& type)
+std::string objectLabel(const SceneValue& v, const std::string& type)
 {
     std::string label = v.path();
     if (v.has("name")) {
@@ -601,21 +406,21 @@ LightExtent pointExtent(const LightDesc& light, const PointSet& points)
     return e;
 }
 
-void parseObject(const Value& v, Scene& scene)
+void parseObject(const SceneValue& v, Scene& scene)
 {
     v.requireObject();
     const std::string type = v.at("type").string();
     const std::string label = objectLabel(v, type);
-    auto placed = [&](LightExtent extent) {
-        scene.objectExtents.push_back({label, std::move(extent), type == "quad"});
-    };
+    // An unknown type is refused after the transform and motion are read (their messages
+    // come first, whatever the type).
+    const ObjectType* objectType = detail::findObjectType(type);
     const Matrix4 transform = v.has("transform") ? parseTransform(v.at("transform")) : Matrix4();
     // Motion blur: placements at evenly spaced times over the map's shutter, instead of one
     // transform (surfaces only: the march of a volume does not move).
     Motion motion;
     if (v.has("motion")) {
-        const Value m = v.at("motion");
-        if (type == "box_volume" || type == "vdb") {
+        const SceneValue m = v.at("motion");
+        if (objectType && objectType->volume) {
             m.fail("volumes are not motion-blurred (docs/SCENE.md); give a \"transform\"");
         }
         if (v.has("transform")) {
@@ -634,237 +439,55 @@ void parseObject(const Value& v, Scene& scene)
             motion.push_back(parseTransform(m.at(k)));
         }
     }
-    auto opacity = [&]() {
-        return v.has("opacity") ? v.at("opacity").rgb(0.0, 1.0, "in [0, 1]") : Rgb{1.0f, 1.0f, 1.0f};
-    };
+    if (!objectType) {
+        v.at("type").fail("unknown object type \"" + type + "\"; expected " + detail::objectTypeList());
+    }
+    ObjectParts parts = objectType->parse(ObjectParameters{v, scene, transform, motion});
+
+    // What every type shares: where the object lies in the light's view (every placement
+    // over the shutter), measured before its surfaces are moved into the scene and a
+    // volume's once it is loaded, and the scene's surfaces or volumes, made on first use.
+    LightExtent extent(scene.light);
+    for (const TriangleMesh& mesh : parts.meshes) {
+        extent.merge(meshExtent(scene.light, mesh));
+    }
+    for (const CurveSet& curves : parts.curves) {
+        extent.merge(curveExtent(scene.light, curves));
+    }
+    for (const PointSet& points : parts.points) {
+        extent.merge(pointExtent(scene.light, points));
+    }
     auto surfaces = [&]() -> SurfaceScene& {
         if (!scene.surfaces) {
             scene.surfaces = std::make_unique<SurfaceScene>();
         }
         return *scene.surfaces;
     };
-    auto volumes = [&]() -> VolumeScene& {
+    for (TriangleMesh& mesh : parts.meshes) {
+        loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
+    }
+    for (CurveSet& curves : parts.curves) {
+        loading(v, [&] { surfaces().addCurves(std::move(curves)); });
+    }
+    for (PointSet& points : parts.points) {
+        loading(v, [&] { surfaces().addPoints(std::move(points)); });
+    }
+    if (parts.box || parts.vdb) {
         if (!scene.volumes) {
             scene.volumes = std::make_unique<VolumeScene>();
         }
-        return *scene.volumes;
-    };
-    if (type == "quad") {
-        v.onlyKeys({"type", "center", "normal", "size", "opacity", "transform", "motion", "name"});
-        const auto size = v.at("size").numbers(2);
-        TriangleMesh mesh = loading(v, [&] {
-            return makeQuad(v.at("center").vec3(), v.has("normal") ? v.at("normal").vec3() : Vec3(0, 1, 0),
-                            {size[0], size[1]}, opacity());
-        });
-        mesh.name = v.path();
-        transformMesh(mesh, transform);
-        mesh.motion = motion;
-        placed(meshExtent(scene.light, mesh));
-        loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
-    } else if (type == "sphere") {
-        v.onlyKeys({"type", "center", "radius", "opacity", "transform", "motion", "name"});
-        TriangleMesh mesh = loading(v, [&] {
-            return makeSphere(v.at("center").vec3(), v.at("radius").number(1e-12, INFINITY, "> 0"), 4, opacity());
-        });
-        mesh.name = v.path();
-        transformMesh(mesh, transform);
-        mesh.motion = motion;
-        placed(meshExtent(scene.light, mesh));
-        loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
-    } else if (type == "box") {
-        v.onlyKeys({"type", "min", "max", "opacity", "transform", "motion", "name"});
-        TriangleMesh mesh = loading(v, [&] { return makeBox(v.at("min").vec3(), v.at("max").vec3(), opacity()); });
-        mesh.name = v.path();
-        transformMesh(mesh, transform);
-        mesh.motion = motion;
-        placed(meshExtent(scene.light, mesh));
-        loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
-    } else if (type == "mesh") {
-        v.onlyKeys({"type", "file", "opacity", "transform", "motion", "name"});
-        const std::string path = resolve(v.at("file"), scene);
-        // An Embree XML scene's moving meshes come apart from its still ones, with their motion.
-        std::vector<TriangleMesh> meshes = loading(v, [&] { return loadMeshes(path, transform); });
-        LightExtent extent(scene.light);
-        for (TriangleMesh& mesh : meshes) {
-            mesh.opacity = opacity();
-            if (!motion.empty()) {
-                if (!mesh.motion.empty()) {
-                    v.at("motion").fail("'" + path + "' moves its meshes itself (a <TransformAnimation>)");
-                }
-                mesh.motion = motion;
-            }
-            extent.merge(meshExtent(scene.light, mesh));
-        }
-        placed(extent);
-        for (TriangleMesh& mesh : meshes) {
-            loading(v, [&] { surfaces().addMesh(std::move(mesh)); });
-        }
-    } else if (type == "curves") {
-        v.onlyKeys({"type", "file", "opacity", "transform", "motion", "shape", "basis", "name"});
-        const std::string path = resolve(v.at("file"), scene);
-        // A file may hold several kinds of curves (Bezier and B-spline hair): one set each.
-        // A .hair file's polylines may be read in another basis (the format does not say).
-        std::vector<CurveSet> sets;
-        if (v.has("basis")) {
-            const std::string name = v.at("basis").string();
-            if (isEmbreeXmlPath(path)) {
-                v.at("basis").fail("an Embree XML file gives each curve's basis itself");
-            }
-            if (name != "linear" && name != "bspline" && name != "catmull_rom") {
-                v.at("basis").fail("unknown basis \"" + name + "\" for a .hair file's polylines; expected \"linear\", "
-                                   "\"bspline\" or \"catmull_rom\"");
-            }
-            const CurveBasis basis = name == "linear"    ? CurveBasis::Linear
-                                     : name == "bspline" ? CurveBasis::BSpline
-                                                         : CurveBasis::CatmullRom;
-            sets.push_back(loading(v, [&] { return loadCyHair(path, transform, CurveShape::Flat, basis); }));
-        } else {
-            sets = loading(v, [&] { return loadCurveSets(path, transform); });
-        }
-        LightExtent extent(scene.light);
-        for (CurveSet& curves : sets) {
-            curves.opacity = opacity();
-            if (!motion.empty()) {
-                if (!curves.motion.empty()) {
-                    v.at("motion").fail("'" + path + "' moves its curves itself (a <TransformAnimation>)");
-                }
-                curves.motion = motion;
-            }
-            if (v.has("shape")) {
-                const std::string shape = v.at("shape").string();
-                if (shape == "flat") {
-                    curves.shape = CurveShape::Flat;
-                } else if (shape == "round") {
-                    curves.shape = CurveShape::Round;
-                } else if (shape == "normal_oriented") {
-                    if (curves.normals.empty()) {
-                        v.at("shape").fail("\"normal_oriented\" needs per-vertex normals, which '" + path +
-                                           "' does not give (Embree XML <normals> do)");
-                    }
-                    curves.shape = CurveShape::NormalOriented;
-                } else {
-                    v.at("shape").fail("unknown curve shape \"" + shape +
-                                       "\"; expected \"flat\", \"round\" or \"normal_oriented\"");
-                }
-            }
-            extent.merge(curveExtent(scene.light, curves));
-        }
-        placed(extent);
-        for (CurveSet& curves : sets) {
-            loading(v, [&] { surfaces().addCurves(std::move(curves)); });
-        }
-    } else if (type == "points") {
-        // Particles: a PLY vertex list's or an Embree XML file's Points, or a random cloud in
-        // a box; "radius" multiplies each point's own (a file's) or is every point's (a cloud's),
-        // and "opacity" multiplies each point's own.
-        v.onlyKeys({"type", "file", "random", "radius", "opacity", "shape", "transform", "motion", "name"});
-        if (v.has("file") == v.has("random")) {
-            v.fail("a points object takes a \"file\" (PLY or Embree XML) or a \"random\" cloud, one of the two");
-        }
-        const double radius = v.has("radius") ? v.at("radius").number(0.0, INFINITY, ">= 0") : 1.0;
-        std::vector<PointSet> sets;
-        if (v.has("file")) {
-            const std::string path = resolve(v.at("file"), scene);
-            sets = loading(v, [&] { return loadPoints(path, transform); });
-            for (PointSet& p : sets) {
-                for (std::size_t i = 3; i < p.points.size(); i += 4) {
-                    p.points[i] = static_cast<float>(p.points[i] * radius);
-                }
-            }
-        } else {
-            const Value r = v.at("random");
-            r.onlyKeys({"count", "min", "max", "seed"});
-            const int count = r.at("count").integer(1, 1 << 26);
-            const Vec3 lo = r.at("min").vec3(), hi = r.at("max").vec3();
-            const std::uint64_t seed = r.has("seed") ? static_cast<std::uint64_t>(r.at("seed").integer(0, 1 << 30)) : 0;
-            sets.push_back(loading(v, [&] {
-                PointSet p = makeRandomPoints(static_cast<std::uint64_t>(count), lo, hi, static_cast<float>(radius), seed);
-                transformPoints(p, transform);
-                return p;
-            }));
-        }
-        LightExtent extent(scene.light);
-        for (PointSet& p : sets) {
-            p.opacity = opacity();
-            if (v.has("shape")) {
-                const std::string shape = v.at("shape").string();
-                if (shape == "sphere") {
-                    p.shape = PointShape::Sphere;
-                } else if (shape == "disc") {
-                    p.shape = PointShape::Disc;
-                } else {
-                    v.at("shape").fail("unknown point shape \"" + shape + "\"; expected \"sphere\" or \"disc\"");
-                }
-            }
-            p.motion = motion;
-            extent.merge(pointExtent(scene.light, p));
-        }
-        placed(extent);
-        for (PointSet& p : sets) {
-            loading(v, [&] { surfaces().addPoints(std::move(p)); });
-        }
-    } else if (type == "box_volume") {
-        v.onlyKeys({"type", "min", "max", "density", "transform", "motion", "name"});
-        BoxVolumeDesc box;
-        box.min = v.at("min").vec3();
-        box.max = v.at("max").vec3();
-        box.density = v.at("density").rgb(0.0, INFINITY, ">= 0");
-        box.transform = transform;
-        loading(v, [&] { volumes().addBox(box); });
-        placed(volumeExtent(scene.light, *scene.volumes, scene.volumes->size() - 1));
-    } else if (type == "vdb") {
-        v.onlyKeys({"type", "file", "grid", "density_scale", "color", "shadow_tint", "level_set", "transform", "motion", "name"});
-        VdbVolumeDesc d;
-        d.file = resolve(v.at("file"), scene);
-        // What OpenVDB may allocate reading it: far beyond what a file of its size holds,
-        // short of what one garbage size field in a corrupt file asks for.
-        std::error_code sizeError;
-        const std::uint64_t fileBytes = std::filesystem::file_size(d.file, sizeError);
-        d.readMemoryLimit = (std::uint64_t(1) << 30) + 64 * (sizeError ? 0 : fileBytes);
-        if (v.has("grid")) {
-            d.grid = v.at("grid").string();
-        }
-        if (v.has("density_scale")) {
-            d.densityScale = static_cast<float>(v.at("density_scale").number(0.0, INFINITY, ">= 0"));
-        }
-        if (v.has("color") && v.has("shadow_tint")) {
-            v.at("shadow_tint").fail("give \"color\" (the extinction per channel) or \"shadow_tint\" (the shadow's "
-                                     "colour), not both");
-        }
-        if (v.has("color")) {
-            d.color = v.at("color").rgb(0.0, INFINITY, ">= 0");
-        }
-        if (v.has("shadow_tint")) {
-            // The colour the light takes through an optical depth of 1 of the grey density,
-            // brightest channel unchanged: exp(-m_c) / exp(-1) = tint_c / max(tint), so
-            // m_c = 1 - ln(tint_c / max(tint)). An orange tint gives an orange shadow.
-            const Rgb tint = v.at("shadow_tint").rgb(1e-6, 1.0, "in (0, 1]");
-            const float brightest = std::max({tint[0], tint[1], tint[2]});
-            for (int c = 0; c < 3; ++c) {
-                d.color[c] = 1.0f - std::log(tint[c] / brightest);
-            }
-        }
-        if (v.has("level_set")) {
-            const std::string policy = v.at("level_set").string();
-            if (policy == "refuse") {
-                d.levelSet = LevelSetPolicy::Refuse;
-            } else if (policy == "fog") {
-                d.levelSet = LevelSetPolicy::ConvertToFog;
-            } else {
-                v.at("level_set").fail("unknown level_set policy \"" + policy + "\"; expected \"refuse\" or \"fog\"");
-            }
-        }
-        d.transform = transform;
         std::string note;
-        loading(v, [&] { volumes().addVdb(d, &note); });
-        placed(volumeExtent(scene.light, *scene.volumes, scene.volumes->size() - 1));
+        if (parts.box) {
+            loading(v, [&] { scene.volumes->addBox(*parts.box); });
+        } else {
+            loading(v, [&] { scene.volumes->addVdb(*parts.vdb, &note); });
+        }
+        extent.merge(volumeExtent(scene.light, *scene.volumes, scene.volumes->size() - 1));
         if (!note.empty()) {
             scene.notes.push_back(note);
         }
-    } else {
-        v.at("type").fail("unknown object type \"" + type +
-                          "\"; expected quad, sphere, box, mesh, curves, points, box_volume or vdb");
     }
+    scene.objectExtents.push_back({label, std::move(extent), objectType->planar});
 }
 
 } // namespace
@@ -934,7 +557,8 @@ namespace {
 bool isVolumeType(const json& object)
 {
     const auto type = object.find("type");
-    return type != object.end() && type->is_string() && (*type == "box_volume" || *type == "vdb");
+    const ObjectType* known = type != object.end() && type->is_string() ? detail::findObjectType(*type) : nullptr;
+    return known && known->volume;
 }
 
 // What the surfaces and the volumes of a scene are built from: the light (extents are measured
@@ -998,7 +622,7 @@ Scene parseScene(const std::string& text, const std::string& path, const std::st
     // The frame before's surfaces or volumes, when this frame's are built from the same.
     const bool keepSurfaces = previous && previous->surfaces && previous->surfaceKey == scene.surfaceKey;
     const bool keepVolumes = previous && previous->volumes && previous->volumeKey == scene.volumeKey;
-    const Value top(root, "", scene.path);
+    const SceneValue top(root, "", scene.path);
     top.onlyKeys({"light", "camera", "map", "objects"});
     scene.light = parseLight(top.at("light"), scene.lightFit);
     if (top.has("camera")) {
@@ -1024,7 +648,7 @@ Scene parseScene(const std::string& text, const std::string& path, const std::st
         }
     }
     if (top.has("objects")) {
-        const Value objects = top.at("objects");
+        const SceneValue objects = top.at("objects");
         if (!objects.raw().is_array()) {
             objects.fail("expected an array of objects, got " + describe(objects.raw()));
         }
@@ -1083,16 +707,16 @@ SceneOutline outlineScene(const std::string& path, const std::vector<std::option
     scene.path = path;
     scene.folder = sceneFolder(path);
     const json root = parseJson(readInputFile(path, "scene file", MAX_SCENE_BYTES), path);
-    const Value top(root, "", scene.path);
+    const SceneValue top(root, "", scene.path);
     top.onlyKeys({"light", "camera", "map", "objects"});
     scene.light = parseLight(top.at("light"), scene.lightFit);
     if (top.has("map")) {
         parseMap(top.at("map"), scene);
     }
     if (top.has("objects") && top.at("objects").raw().is_array()) {
-        const Value objects = top.at("objects");
+        const SceneValue objects = top.at("objects");
         for (std::size_t i = 0; i < objects.raw().size(); ++i) {
-            const Value object = objects.at(i);
+            const SceneValue object = objects.at(i);
             if (!object.raw().is_object() || !object.has("file")) {
                 continue;
             }
