@@ -1,7 +1,7 @@
 # The dsm command line end to end: the real binary, real scene files, real maps.
 find_package(OpenEXR 3 CONFIG REQUIRED)
 dsm_add_test_executable(dsm_apps_tests
-  SOURCES TestCommandLine.cpp TestSceneFile.cpp TestFaults.cpp TestMerge.cpp TestPointLight.cpp TestStitch.cpp TestFrames.cpp TestFarm.cpp TestMotionBlur.cpp
+  SOURCES TestCommandLine.cpp TestFaults.cpp TestMerge.cpp TestPointLight.cpp TestStitch.cpp TestFrames.cpp TestFarm.cpp TestMotionBlur.cpp
   LIBS dsm_app OpenEXR::OpenEXR OpenEXR::OpenEXRUtil
   LABELS apps)
 target_compile_definitions(dsm_apps_tests PRIVATE DSM_EXE="$<TARGET_FILE:dsm>")

@@ -15,7 +15,7 @@
 
 using namespace dsm;
 
-TEST_CASE("Scene files: defaults, overrides and transforms", "[apps][scene]")
+TEST_CASE("Scene files: defaults, overrides and transforms", "[scene]")
 {
     const Scene s = parseScene(R"({
       "light": {"type": "spot", "from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "fov": 60},
@@ -53,7 +53,7 @@ TEST_CASE("Scene files: defaults, overrides and transforms", "[apps][scene]")
     CHECK(bare.settings.samples == 4);
 }
 
-TEST_CASE("Scene files: a singular transform and a bad matrix are refused", "[apps][scene][errors]")
+TEST_CASE("Scene files: a singular transform and a bad matrix are refused", "[scene][errors]")
 {
     const std::string head = R"({"light": {"from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [1, 1]},
         "objects": [{"type": "quad", "center": [0, 0, 0], "size": [1, 1], "transform": )";
@@ -65,7 +65,7 @@ TEST_CASE("Scene files: a singular transform and a bad matrix are refused", "[ap
     CHECK_THROWS_AS(parseScene(head + R"({"spin": 3}}]})", "s.json"), SceneError);
 }
 
-TEST_CASE("Scene files: a message names the file and the JSON path once", "[apps][scene][errors]")
+TEST_CASE("Scene files: a message names the file and the JSON path once", "[scene][errors]")
 {
     // The whole message, exactly: the file, then the JSON path, then what is wrong. A bad
     // value inside an object the loader builds (a quad's opacity, a sphere's radius) must not
@@ -90,7 +90,7 @@ TEST_CASE("Scene files: a message names the file and the JSON path once", "[apps
                       "scene.json: light: missing key \"to\"");
 }
 
-TEST_CASE("Scene files: volume_step is a number or \"auto\"", "[apps][scene]")
+TEST_CASE("Scene files: volume_step is a number or \"auto\"", "[scene]")
 {
     const std::string head = R"({"light": {"from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [1, 1]},
         "map": {"volume_step": )";
@@ -105,7 +105,7 @@ TEST_CASE("Scene files: volume_step is a number or \"auto\"", "[apps][scene]")
     CHECK_THROWS_WITH(parseScene(head + R"(-1}})", "s.json"), Catch::Contains("map.volume_step"));
 }
 
-TEST_CASE("Scene files: samples is a number or {\"min\", \"max\"} for adaptive sampling", "[apps][scene]")
+TEST_CASE("Scene files: samples is a number or {\"min\", \"max\"} for adaptive sampling", "[scene]")
 {
     const std::string head = R"({"light": {"from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [1, 1]},
         "map": {"samples": )";
@@ -124,7 +124,7 @@ TEST_CASE("Scene files: samples is a number or {\"min\", \"max\"} for adaptive s
 }
 
 TEST_CASE("Scene files: the default up turns the map smoothly as the light moves near the zenith",
-          "[apps][scene]")
+          "[scene]")
 {
     // Two lights a few degrees apart near the zenith, and two either side of it: their maps'
     // right axes (light camera x in world space) stay within a few degrees of each other.
@@ -146,7 +146,7 @@ TEST_CASE("Scene files: the default up turns the map smoothly as the light moves
 }
 
 TEST_CASE("Scene files: a file name the file system refuses is a scene error, not a filesystem exception",
-          "[apps][scene][errors]")
+          "[scene][errors]")
 {
     // Found by dsm_fuzz_scene: std::filesystem::exists threw filesystem_error (File name too
     // long) out of the loader. fuzz/corpus/scene/crash-name-too-long.json is the reproducer.
@@ -158,7 +158,7 @@ TEST_CASE("Scene files: a file name the file system refuses is a scene error, no
     CHECK_THROWS_AS(parseScene(text, "long.json"), SceneError);
 }
 
-TEST_CASE("Scene files: points objects, a random cloud or an Embree XML file's, and their errors", "[apps][scene]")
+TEST_CASE("Scene files: points objects, a random cloud or an Embree XML file's, and their errors", "[scene]")
 {
     const std::string light = R"("light": {"from": [0, 10, 0], "to": [0, 0, 0], "size": [4, 4], "near": 1, "far": 20})";
     const Scene cloud = parseScene("{" + light + R"(, "objects": [{"type": "points", "radius": 0.05, "opacity": 0.5,
@@ -186,7 +186,7 @@ TEST_CASE("Scene files: points objects, a random cloud or an Embree XML file's, 
     }
 }
 
-TEST_CASE("Scene files: compression_level per compression, and its bounds", "[apps][scene]")
+TEST_CASE("Scene files: compression_level per compression, and its bounds", "[scene]")
 {
     auto scene = [](const std::string& map) {
         return parseScene(R"({"light": {"from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [1, 1]},
@@ -203,7 +203,7 @@ TEST_CASE("Scene files: compression_level per compression, and its bounds", "[ap
 }
 
 TEST_CASE("Scene files: a PLY point cloud's pscale and opacity multiply the object's, and bake to the Poisson answer",
-          "[apps][scene][points]")
+          "[scene][points]")
 {
     // The cloud of tests/bake's Poisson test (50,930 points in an 8 x 1 x 8 slab, n pi r^2 d =
     // 1 at radius 0.02), written as a binary PLY with pscale 0.01 (times the object's radius 2)
@@ -243,7 +243,7 @@ TEST_CASE("Scene files: a PLY point cloud's pscale and opacity multiply the obje
     CHECK(mean == Approx(std::exp(-128.0 / 255.0)).margin(0.03));
 }
 
-TEST_CASE("Scene files: a .hair file's polylines in the basis the object names", "[apps][scene]")
+TEST_CASE("Scene files: a .hair file's polylines in the basis the object names", "[scene]")
 {
     // One strand of 4 points along z at (0, 3), z = -4, -2, 2, 4, thickness 0.1: as a polyline
     // it spans z in [-4, 4], as a Catmull-Rom curve only its middle segment, [-2, 2].
