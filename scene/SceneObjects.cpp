@@ -16,8 +16,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Read where each type reads it (not before its own loading), so that the order of a bad
-// object's messages stays as it was: a file's errors before a bad opacity.
+// Read where each type needs it, after any file it loads: a missing or unreadable file is
+// the first thing a bad object's message names, before a bad opacity.
 Rgb opacity(const SceneValue& v)
 {
     return v.has("opacity") ? v.at("opacity").rgb(0.0, 1.0, "in [0, 1]") : Rgb{1.0f, 1.0f, 1.0f};
