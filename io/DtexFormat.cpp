@@ -1,7 +1,7 @@
 #include "io/DtexFormat.h"
 
+#include "core/ByteOrder.h"
 #include "io/Crc32.h"
-#include "io/LittleEndian.h"
 
 namespace dsm {
 

@@ -2,10 +2,10 @@
 
 #include "core/LightProjection.h"
 
+#include "core/ByteOrder.h"
 #include "core/Error.h"
 #include "io/Crc32.h"
 #include "io/DtexFormat.h"
-#include "io/LittleEndian.h"
 #include "io/TemporaryFile.h"
 #include "io/TileSource.h"
 

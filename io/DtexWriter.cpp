@@ -2,10 +2,10 @@
 
 #include "io/TemporaryFile.h"
 
+#include "core/ByteOrder.h"
 #include "core/Error.h"
 #include "io/Crc32.h"
 #include "io/Half.h"
-#include "io/LittleEndian.h"
 #include "io/TileCodec.h"
 
 #include <fcntl.h>

@@ -1,9 +1,9 @@
 #include "io/TileSource.h"
 
+#include "core/ByteOrder.h"
 #include "core/Error.h"
 #include "io/Crc32.h"
 #include "io/Half.h"
-#include "io/LittleEndian.h"
 #include "io/TileCodec.h"
 
 #include <fcntl.h>

@@ -1,5 +1,6 @@
 #include "surface/HairLoader.h"
 
+#include "core/ByteOrder.h"
 #include "core/Error.h"
 #include "core/InputFile.h"
 #include "surface/MeshLoader.h"
@@ -23,25 +24,6 @@
 namespace dsm {
 
 namespace {
-
-// ---------------------------------------------------------------------------------------------
-// Little-endian decoding (independent of the host's byte order).
-
-std::uint32_t readU32(const unsigned char* p)
-{
-    return std::uint32_t(p[0]) | (std::uint32_t(p[1]) << 8) | (std::uint32_t(p[2]) << 16) |
-           (std::uint32_t(p[3]) << 24);
-}
-
-std::uint16_t readU16(const unsigned char* p) { return static_cast<std::uint16_t>(p[0] | (p[1] << 8)); }
-
-float readF32(const unsigned char* p)
-{
-    const std::uint32_t bits = readU32(p);
-    float f;
-    std::memcpy(&f, &bits, sizeof f);
-    return f;
-}
 
 std::string lowerExtension(const std::string& path)
 {
@@ -1042,9 +1024,9 @@ private:
             out.resize(std::size_t(r.count) * perElement);
             for (std::size_t i = 0; i < out.size(); ++i) {
                 if constexpr (std::is_same_v<T, float>) {
-                    out[i] = readF32(p + 4 * i);
+                    out[i] = detail::getF32(p + 4 * i);
                 } else {
-                    out[i] = readU32(p + 4 * i);
+                    out[i] = detail::getU32(p + 4 * i);
                 }
             }
             return out;
@@ -1150,7 +1132,7 @@ private:
             const unsigned char* p = binaryData(pos, r, 12);
             xyz.resize(std::size_t(r.count) * 3);
             for (std::size_t i = 0; i < xyz.size(); ++i) {
-                xyz[i] = readF32(p + 4 * i);
+                xyz[i] = detail::getF32(p + 4 * i);
             }
         } else {
             xyz = numbers(pos);
@@ -1178,7 +1160,7 @@ private:
             const unsigned char* p = binaryData(faces, r, 4 * corners);
             idx.resize(std::size_t(r.count) * corners);
             for (std::size_t i = 0; i < idx.size(); ++i) {
-                idx[i] = readU32(p + 4 * i);
+                idx[i] = detail::getU32(p + 4 * i);
             }
         } else {
             for (const double v : numbers(faces)) {
@@ -1359,12 +1341,12 @@ CurveSet loadCyHair(const std::string& path, const Matrix4& transform, CurveShap
     if (std::memcmp(h, "HAIR", 4) != 0) {
         DSM_THROW(SceneError, "hair file '" << path << "' does not start with \"HAIR\": not a Cem Yuksel .hair file");
     }
-    const std::uint64_t strands = readU32(h + 4);
-    const std::uint64_t points = readU32(h + 8);
-    const std::uint32_t flags = readU32(h + 12);
-    const std::uint64_t defaultSegments = readU32(h + 16);
-    const float defaultThickness = readF32(h + 20);
-    const float defaultTransparency = readF32(h + 24);
+    const std::uint64_t strands = detail::getU32(h + 4);
+    const std::uint64_t points = detail::getU32(h + 8);
+    const std::uint32_t flags = detail::getU32(h + 12);
+    const std::uint64_t defaultSegments = detail::getU32(h + 16);
+    const float defaultThickness = detail::getF32(h + 20);
+    const float defaultTransparency = detail::getF32(h + 24);
     if (!(flags & HAIR_HAS_POINTS)) {
         DSM_THROW(SceneError, "hair file '" << path << "' has no points array (flags " << flags << ")");
     }
@@ -1392,7 +1374,7 @@ CurveSet loadCyHair(const std::string& path, const Matrix4& transform, CurveShap
     std::uint64_t counted = 0; // stop early once past the point count: strands may be 2^32 - 1
     for (; counted < strands && used <= points; ++counted) {
         const std::uint64_t n =
-            (flags & HAIR_HAS_SEGMENTS) ? readU16(h + segmentsAt + 2 * counted) : defaultSegments;
+            (flags & HAIR_HAS_SEGMENTS) ? detail::getU16(h + segmentsAt + 2 * counted) : defaultSegments;
         used += n + 1;
     }
     if (used != points) {
@@ -1421,15 +1403,15 @@ CurveSet loadCyHair(const std::string& path, const Matrix4& transform, CurveShap
     std::uint64_t first = 0;
     std::uint32_t strandIndex = 0;
     for (std::uint64_t s = 0; s < strands; ++s) {
-        const std::uint64_t n = ((flags & HAIR_HAS_SEGMENTS) ? readU16(h + segmentsAt + 2 * s) : defaultSegments) + 1;
+        const std::uint64_t n = ((flags & HAIR_HAS_SEGMENTS) ? detail::getU16(h + segmentsAt + 2 * s) : defaultSegments) + 1;
         if (n >= span) {
             const std::size_t base = out.vertexCount();
             for (std::uint64_t i = first; i < first + n; ++i) {
                 const unsigned char* p = h + pointsAt + 12 * i;
-                const float thickness = (flags & HAIR_HAS_THICKNESS) ? readF32(h + thicknessAt + 4 * i) : defaultThickness;
-                out.vertices.insert(out.vertices.end(), {readF32(p), readF32(p + 4), readF32(p + 8), 0.5f * thickness});
+                const float thickness = (flags & HAIR_HAS_THICKNESS) ? detail::getF32(h + thicknessAt + 4 * i) : defaultThickness;
+                out.vertices.insert(out.vertices.end(), {detail::getF32(p), detail::getF32(p + 4), detail::getF32(p + 8), 0.5f * thickness});
                 if (hasTransparency) {
-                    out.vertexOpacity.push_back(1.0f - readF32(h + transparencyAt + 4 * i));
+                    out.vertexOpacity.push_back(1.0f - detail::getF32(h + transparencyAt + 4 * i));
                 }
             }
             for (std::uint64_t k = 0; k + span <= n; ++k) {

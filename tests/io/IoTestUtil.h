@@ -1,12 +1,12 @@
 #pragma once
 // Helpers shared by the io tests: random maps, temporary paths, byte-level file surgery.
 
+#include "core/ByteOrder.h"
 #include "core/TransmittanceFunction.h"
 #include "io/Crc32.h"
 #include "io/DtexFormat.h"
 #include "io/DtexWriter.h"
 #include "io/Half.h"
-#include "io/LittleEndian.h"
 
 #include <algorithm>
 #include <cstdint>
