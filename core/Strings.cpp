@@ -18,6 +18,12 @@ std::string lowerExtension(const std::string& path)
     return lowerCase(std::filesystem::path(path).extension().string());
 }
 
+bool hasExtension(const std::string& path, const std::string& extension)
+{
+    return path.size() >= extension.size() &&
+           lowerCase(path.substr(path.size() - extension.size())) == extension;
+}
+
 std::string formatBytes(std::uint64_t bytes)
 {
     std::ostringstream os;

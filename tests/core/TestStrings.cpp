@@ -19,6 +19,17 @@ TEST_CASE("lowerExtension is the last extension with its dot, lower case", "[str
     CHECK(lowerExtension(".hidden") == "");
 }
 
+TEST_CASE("hasExtension is a suffix in any case, the dot included", "[strings]")
+{
+    CHECK(hasExtension("Bunny.PLY", ".ply"));
+    CHECK(hasExtension("fur.XML.gz", ".gz"));
+    CHECK(hasExtension("fur.XML.gz", ".xml.gz"));
+    CHECK_FALSE(hasExtension("fur.xml.gz", ".xml"));
+    CHECK_FALSE(hasExtension("bunnyply", ".ply")); // the dot is part of the extension
+    CHECK_FALSE(hasExtension("ply", ".ply"));
+    CHECK(hasExtension("dir/.ply", ".ply")); // where lowerExtension() sees a hidden file
+}
+
 TEST_CASE("formatBytes uses binary units with three significant digits", "[strings]")
 {
     CHECK(formatBytes(0) == "0 bytes");
