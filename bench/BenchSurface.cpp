@@ -13,7 +13,7 @@
 // The raw baseline talks to Embree directly, which only surface/ and this benchmark do.
 
 #include "core/SurfaceTransmittance.h"
-#include "surface/HairLoader.h"
+#include "surface/EmbreeXmlReader.h"
 #include "surface/Shapes.h"
 #include "surface/SurfaceScene.h"
 

@@ -6,7 +6,7 @@
 // file beside it does not exist, so inputs exercise the XML itself and its inline data.
 
 #include "core/Error.h"
-#include "surface/HairLoader.h"
+#include "surface/EmbreeXmlReader.h"
 #include "surface/SurfaceScene.h"
 
 #include "FuzzUtil.h"

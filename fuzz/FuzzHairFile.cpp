@@ -2,7 +2,7 @@
 // crash or a huge allocation.
 
 #include "core/Error.h"
-#include "surface/HairLoader.h"
+#include "surface/CyHairReader.h"
 
 #include "FuzzUtil.h"
 

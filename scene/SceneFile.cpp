@@ -2,7 +2,9 @@
 
 #include "core/Error.h"
 #include "core/InputFile.h"
-#include "surface/HairLoader.h"
+#include "surface/CurveLoader.h"
+#include "surface/CyHairReader.h"
+#include "surface/EmbreeXmlReader.h"
 #include "surface/MeshLoader.h"
 #include "surface/Shapes.h"
 

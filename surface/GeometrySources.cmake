@@ -10,5 +10,6 @@ find_package(assimp 5.2 REQUIRED CONFIG)
 find_package(tinyxml2 REQUIRED CONFIG)
 find_package(ZLIB REQUIRED)
 
-set(DSM_GEOMETRY_SOURCES Geometry.cpp MeshLoader.cpp PlyReader.cpp HairLoader.cpp Shapes.cpp)
+set(DSM_GEOMETRY_SOURCES Geometry.cpp MeshLoader.cpp PlyReader.cpp EmbreeXmlReader.cpp CyHairReader.cpp
+  CurveLoader.cpp Shapes.cpp)
 set(DSM_GEOMETRY_LIBS assimp::assimp tinyxml2::tinyxml2 ZLIB::ZLIB)

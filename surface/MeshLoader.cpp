@@ -2,7 +2,7 @@
 
 #include "core/Error.h"
 #include "core/InputFile.h"
-#include "surface/HairLoader.h"
+#include "surface/EmbreeXmlReader.h"
 #include "surface/PlyReader.h"
 
 #include <assimp/Importer.hpp>

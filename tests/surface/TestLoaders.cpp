@@ -1,9 +1,11 @@
-// MeshLoader.h and HairLoader.h on small files the tests write themselves.
+// MeshLoader.h, CurveLoader.h, CyHairReader.h and EmbreeXmlReader.h on small files the tests write themselves.
 
 #include "core/Error.h"
 #include "core/Math.h"
+#include "surface/CurveLoader.h"
+#include "surface/CyHairReader.h"
+#include "surface/EmbreeXmlReader.h"
 #include "surface/Geometry.h"
-#include "surface/HairLoader.h"
 #include "surface/MeshLoader.h"
 
 #include "SurfaceTestUtil.h"

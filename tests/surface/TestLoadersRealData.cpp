@@ -3,8 +3,9 @@
 
 #include "core/Error.h"
 #include "core/Math.h"
+#include "surface/CurveLoader.h"
+#include "surface/EmbreeXmlReader.h"
 #include "surface/Geometry.h"
-#include "surface/HairLoader.h"
 #include "surface/MeshLoader.h"
 
 #include <catch2/catch.hpp>
