@@ -2,6 +2,7 @@
 
 #include "core/Error.h"
 #include "core/InputFile.h"
+#include "core/Strings.h"
 #include "surface/EmbreeXmlReader.h"
 #include "surface/PlyReader.h"
 
@@ -11,29 +12,11 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
-#include <algorithm>
-#include <cctype>
-#include <filesystem>
 #include <cerrno>
 #include <cstdio>
-#include <cstring>
 #include <limits>
 
 namespace dsm {
-namespace {
-
-bool hasExtension(const std::string& path, const char* extension)
-{
-    const std::size_t n = std::strlen(extension);
-    if (path.size() < n) {
-        return false;
-    }
-    std::string ext = path.substr(path.size() - n);
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-    return ext == extension;
-}
-
-} // namespace
 
 TriangleMesh loadMesh(const std::string& path, const Matrix4& transform)
 {
@@ -133,8 +116,7 @@ TriangleMesh loadMeshWithAssimp(const std::string& path, const Matrix4& transfor
 
 std::vector<PointSet> loadPoints(const std::string& path, const Matrix4& transform)
 {
-    std::string ext = std::filesystem::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    const std::string ext = lowerExtension(path);
     if (ext == ".ply") {
         PointSet points = readPlyPoints(path);
         transformPoints(points, transform);
