@@ -1,9 +1,9 @@
-// MeshLoader.h, CurveLoader.h, CyHairReader.h and EmbreeXmlReader.h on small files the tests write themselves.
+// EmbreeXmlReader.h (and the dispatch to it in CurveLoader.h and MeshLoader.h) on small scenes
+// the tests write themselves, their binary data beside them plain or gzipped.
 
 #include "core/Error.h"
 #include "core/Math.h"
 #include "surface/CurveLoader.h"
-#include "surface/CyHairReader.h"
 #include "surface/EmbreeXmlReader.h"
 #include "surface/Geometry.h"
 #include "surface/MeshLoader.h"
@@ -17,13 +17,10 @@
 #include <zlib.h>
 
 #include <cmath>
-#include <filesystem>
 #include <cstdint>
-#include <cstdio>
 #include <cstring>
-#include <fstream>
+#include <filesystem>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
 using namespace dsm;
@@ -31,6 +28,7 @@ using dsm::test::throwsWith;
 using dsm::test::TempFiles;
 using dsm::test::tmpPath;
 using dsm::test::writeFile;
+using dsm::test::Bytes;
 
 namespace {
 
@@ -40,125 +38,6 @@ void writeGzip(const std::string& path, const std::string& bytes)
     REQUIRE(gz != nullptr);
     REQUIRE(gzwrite(gz, bytes.data(), static_cast<unsigned>(bytes.size())) == int(bytes.size()));
     REQUIRE(gzclose(gz) == Z_OK);
-}
-
-/// Little-endian byte writer.
-struct Bytes
-{
-    std::string s;
-    Bytes& u32(std::uint32_t v)
-    {
-        for (int i = 0; i < 4; ++i) {
-            s.push_back(char((v >> (8 * i)) & 0xFF));
-        }
-        return *this;
-    }
-    Bytes& u16(std::uint16_t v)
-    {
-        s.push_back(char(v & 0xFF));
-        s.push_back(char(v >> 8));
-        return *this;
-    }
-    Bytes& f32(float f)
-    {
-        std::uint32_t bits;
-        std::memcpy(&bits, &f, 4);
-        return u32(bits);
-    }
-    Bytes& raw(const std::string& r)
-    {
-        s += r;
-        return *this;
-    }
-};
-
-
-/// Throws SceneError or IoError naming @a path: the "one clean error" contract for bad files.
-template <typename F>
-bool failsCleanly(F&& f, const std::string& path)
-{
-    try {
-        f();
-    } catch (const SceneError& e) {
-        return std::string(e.what()).find(path) != std::string::npos;
-    } catch (const IoError& e) {
-        return std::string(e.what()).find(path) != std::string::npos;
-    }
-    return false;
-}
-
-Vec3 meshVertex(const TriangleMesh& m, std::size_t i)
-{
-    return {m.positions[3 * i], m.positions[3 * i + 1], m.positions[3 * i + 2]};
-}
-
-/// The index of the vertex at @a p, or npos.
-std::size_t findVertex(const TriangleMesh& m, const Vec3& p)
-{
-    for (std::size_t i = 0; i < m.vertexCount(); ++i) {
-        if (meshVertex(m, i) == p) {
-            return i;
-        }
-    }
-    return std::string::npos;
-}
-
-// ---------------------------------------------------------------------------------------------
-// .hair files
-
-struct HairSpec
-{
-    std::uint32_t flags = 0x1F; // segments, points, thickness, transparency, colour
-    std::vector<std::uint16_t> segments{2, 1};
-    std::uint32_t defaultSegments = 1;
-    float defaultThickness = 0.2f;
-    float defaultTransparency = 0.0f;
-    std::uint32_t strands = 2;
-    std::uint32_t points = 5;
-};
-
-/// The 128-byte header of a .hair file.
-std::string hairHeader(const HairSpec& h)
-{
-    Bytes b;
-    b.raw("HAIR").u32(h.strands).u32(h.points).u32(h.flags).u32(h.defaultSegments);
-    b.f32(h.defaultThickness).f32(h.defaultTransparency).f32(1).f32(1).f32(1);
-    b.raw(std::string(88, '\0'));
-    REQUIRE(b.s.size() == 128);
-    return b.s;
-}
-
-/// A .hair file; point i is (i, 2i, 3i) with thickness 0.1 (i + 1) and transparency 0.1 i.
-std::string hairBytes(const HairSpec& h)
-{
-    Bytes b;
-    b.raw(hairHeader(h));
-    if (h.flags & 1) {
-        for (std::uint16_t s : h.segments) {
-            b.u16(s);
-        }
-    }
-    if (h.flags & 2) {
-        for (std::uint32_t i = 0; i < h.points; ++i) {
-            b.f32(float(i)).f32(float(2 * i)).f32(float(3 * i));
-        }
-    }
-    if (h.flags & 4) {
-        for (std::uint32_t i = 0; i < h.points; ++i) {
-            b.f32(0.1f * float(i + 1));
-        }
-    }
-    if (h.flags & 8) {
-        for (std::uint32_t i = 0; i < h.points; ++i) {
-            b.f32(0.1f * float(i));
-        }
-    }
-    if (h.flags & 16) {
-        for (std::uint32_t i = 0; i < h.points; ++i) {
-            b.f32(0.5f).f32(0.4f).f32(0.3f);
-        }
-    }
-    return b.s;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -203,240 +82,6 @@ void checkXmlCurves(const CurveSet& c, const std::string& path)
 }
 
 } // namespace
-
-TEST_CASE("loadMesh: an OBJ with a quad and a triangle in two objects", "[surface][loaders]")
-{
-    TempFiles files;
-    const std::string path = files.add("quad_tri.obj");
-    writeFile(path, "# a unit quad facing +z and a triangle\n"
-                    "o quad\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n"
-                    "o tri\nv 2 0 0\nv 3 0 0\nv 2 1 1\nf 5 6 7\n");
-    const TriangleMesh m = loadMesh(path);
-    CHECK(m.name == path);
-    CHECK(m.triangles.size() == 9); // the quad triangulated into 2, plus 1
-    CHECK(m.vertexCount() == 7);
-    CHECK(m.quads.empty());
-    CHECK(m.vertexOpacity.empty());
-    // Triangulation keeps the winding: the quad's triangles face +z.
-    int facingZ = 0;
-    for (std::size_t f = 0; f < m.triangles.size(); f += 3) {
-        const Vec3 a = meshVertex(m, m.triangles[f]), b = meshVertex(m, m.triangles[f + 1]),
-                   c = meshVertex(m, m.triangles[f + 2]);
-        const Vec3 n = cross(b - a, c - a);
-        facingZ += a.z == 0 && b.z == 0 && c.z == 0 && n.z > 0 ? 1 : 0;
-    }
-    CHECK(facingZ == 2);
-
-    // Scaled by 2 then moved by (0, 0, 5): bounds [0, 3]x[0, 1]x[0, 1] -> [0, 6]x[0, 2]x[5, 7].
-    const TriangleMesh t = loadMesh(path, Matrix4::translate({0, 0, 5}) * Matrix4::scale({2, 2, 2}));
-    Vec3 lo, hi;
-    bounds(t, lo, hi);
-    CHECK(lo == Vec3(0, 0, 5));
-    CHECK(hi == Vec3(6, 2, 7));
-}
-
-TEST_CASE("loadMesh: ASCII PLY with and without per-vertex alpha", "[surface][loaders]")
-{
-    TempFiles files;
-    const std::string header = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                               "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
-                               "property uchar alpha\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
-    const std::string translucent = files.add("alpha.ply");
-    writeFile(translucent, header + "0 0 0 255 0 0 255\n1 0 0 0 255 0 51\n0 1 0 0 0 255 0\n3 0 1 2\n");
-    const TriangleMesh m = loadMesh(translucent);
-    CHECK(m.vertexCount() == 3);
-    CHECK(m.triangles.size() == 3);
-    REQUIRE(m.vertexOpacity.size() == 3);
-    // alpha 255 -> 1, 51 -> 0.2, 0 -> 0 (assimp normalises uchar colours by 255)
-    CHECK(m.vertexOpacity[findVertex(m, {0, 0, 0})] == Approx(1.0));
-    CHECK(m.vertexOpacity[findVertex(m, {1, 0, 0})] == Approx(0.2));
-    CHECK(m.vertexOpacity[findVertex(m, {0, 1, 0})] == Approx(0.0));
-
-    // An all-opaque alpha channel says nothing: no per-vertex opacity.
-    const std::string opaque = files.add("opaque.ply");
-    writeFile(opaque, header + "0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n3 0 1 2\n");
-    CHECK(loadMesh(opaque).vertexOpacity.empty());
-
-    // Without colours at all: none either.
-    const std::string plain = files.add("plain.ply");
-    writeFile(plain, "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
-                     "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
-                     "0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n");
-    const TriangleMesh p = loadMesh(plain);
-    CHECK(p.vertexOpacity.empty());
-    CHECK(p.triangles.size() == 6);
-}
-
-TEST_CASE("loadMesh: bad files give one IoError or SceneError naming the file", "[surface][loaders]")
-{
-    TempFiles files;
-    const std::string missing = files.add("missing.ply");
-    CHECK(throwsWith<IoError>([&] { loadMesh(missing); }, "cannot open mesh '" + missing + "': No such file"));
-
-    const std::string empty = files.add("empty.ply");
-    writeFile(empty, "");
-    CHECK(throwsWith<SceneError>([&] { loadMesh(empty); }, empty));
-
-    const std::string garbage = files.add("garbage.xyzzy");
-    const char junk[] = "\x01\x02\x03 this is no mesh \xff\xfe";
-    writeFile(garbage, std::string(junk, sizeof junk - 1));
-    CHECK(throwsWith<SceneError>([&] { loadMesh(garbage); }, garbage));
-
-    // An OBJ with vertices but no faces has no surface.
-    const std::string points = files.add("points.obj");
-    writeFile(points, "v 0 0 0\nv 1 0 0\nv 0 1 0\n");
-    CHECK(throwsWith<SceneError>([&] { loadMesh(points); }, points));
-
-    // A PLY whose face uses vertex 7 of 3.
-    const std::string badIndex = files.add("bad_index.ply");
-    writeFile(badIndex, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-                        "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
-                        "0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n");
-    CHECK(failsCleanly([&] { loadMesh(badIndex); }, badIndex));
-
-    // A PLY that ends in the middle of its vertex list.
-    const std::string truncated = files.add("truncated.ply");
-    writeFile(truncated, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-                         "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0");
-    CHECK(failsCleanly([&] { loadMesh(truncated); }, truncated));
-}
-
-TEST_CASE("loadCyHair: a small file written byte by byte", "[surface][loaders]")
-{
-    TempFiles files;
-    const std::string path = files.add("small.hair");
-    writeFile(path, hairBytes(HairSpec()));
-    const CurveSet c = loadCyHair(path);
-    CHECK(c.name == path);
-    CHECK(c.shape == CurveShape::Flat);
-    CHECK(c.basis == CurveBasis::Linear);
-    REQUIRE(c.vertexCount() == 5);
-    // Strand 0: 2 segments over points 0 1 2; strand 1: 1 segment over points 3 4.
-    CHECK(c.segments == std::vector<std::uint32_t>{0, 1, 3});
-    CHECK(c.segmentStrand == std::vector<std::uint32_t>{0, 0, 1});
-    for (std::size_t i = 0; i < 5; ++i) {
-        CHECK(c.vertices[4 * i] == float(i));
-        CHECK(c.vertices[4 * i + 1] == float(2 * i));
-        CHECK(c.vertices[4 * i + 2] == float(3 * i));
-        // Thickness is a diameter.
-        CHECK(c.vertices[4 * i + 3] == Approx(0.05 * double(i + 1)));
-    }
-    // Opacity = 1 - transparency, per point.
-    REQUIRE(c.vertexOpacity.size() == 5);
-    CHECK(c.vertexOpacity[0] == Approx(1.0));
-    CHECK(c.vertexOpacity[4] == Approx(0.6));
-    CHECK(c.opacity == Rgb{1.0f, 1.0f, 1.0f});
-
-    // Scaled by 2: positions and radii double.
-    const CurveSet s = loadCyHair(path, Matrix4::scale({2, 2, 2}), CurveShape::Round);
-    CHECK(s.shape == CurveShape::Round);
-    CHECK(s.vertices[4 * 4] == Approx(8.0));
-    CHECK(s.vertices[4 * 4 + 3] == Approx(0.5));
-
-    // loadCurves dispatches on the extension.
-    CHECK(loadCurves(path).segments == c.segments);
-}
-
-TEST_CASE("loadCyHair: defaults, B-spline and dropped short strands", "[surface][loaders]")
-{
-    TempFiles files;
-    // No segments, thickness or transparency arrays: 3 strands of the default 1 segment.
-    HairSpec h;
-    h.flags = 2;
-    h.strands = 3;
-    h.points = 6;
-    h.defaultSegments = 1;
-    h.defaultThickness = 0.2f;
-    h.defaultTransparency = 0.25f;
-    const std::string path = files.add("defaults.hair");
-    writeFile(path, hairBytes(h));
-    const CurveSet c = loadCyHair(path);
-    CHECK(c.segments == std::vector<std::uint32_t>{0, 2, 4});
-    CHECK(c.segmentStrand == std::vector<std::uint32_t>{0, 1, 2});
-    CHECK(c.vertices[3] == Approx(0.1));
-    CHECK(c.vertexOpacity.empty());
-    CHECK(c.opacity[0] == Approx(0.75)); // 1 - default transparency
-
-    // As B-splines, a strand needs 4 points: the 3-segment strand stays, the 1-segment one goes.
-    HairSpec b;
-    b.segments = {3, 1};
-    b.points = 6;
-    const std::string bpath = files.add("bspline.hair");
-    writeFile(bpath, hairBytes(b));
-    const CurveSet bs = loadCyHair(bpath, Matrix4::identity(), CurveShape::Flat, CurveBasis::BSpline);
-    CHECK(bs.basis == CurveBasis::BSpline);
-    CHECK(bs.vertexCount() == 4);
-    CHECK(bs.segments == std::vector<std::uint32_t>{0});
-    CHECK(bs.vertexOpacity.size() == 4);
-}
-
-TEST_CASE("loadCyHair: truncated, hostile and wrong files fail cleanly", "[surface][loaders]")
-{
-    TempFiles files;
-    const std::string full = hairBytes(HairSpec());
-    const std::string path = files.add("cut.hair");
-    // Every proper prefix of a valid file is rejected, never read past its end.
-    for (std::size_t n = 0; n < full.size(); ++n) {
-        writeFile(path, full.substr(0, n));
-        INFO("length " << n << " of " << full.size());
-        CHECK(failsCleanly([&] { loadCyHair(path); }, path));
-    }
-
-    // Hostile counts: 4 billion strands and points in a 128-byte file.
-    HairSpec hostile;
-    hostile.strands = 0xFFFFFFFFu;
-    hostile.points = 0xFFFFFFFFu;
-    hostile.flags = 0x1F;
-    writeFile(path, hairHeader(hostile));
-    CHECK(throwsWith<SceneError>([&] { loadCyHair(path); }, "truncated or corrupt"));
-
-    // 4 billion strands of 65535 default segments, no arrays but 1 point: the sum check stops early.
-    HairSpec sums;
-    sums.flags = 2;
-    sums.strands = 0xFFFFFFFFu;
-    sums.points = 1;
-    sums.defaultSegments = 65535;
-    writeFile(path, hairBytes(sums));
-    CHECK(throwsWith<SceneError>([&] { loadCyHair(path); }, "use more than"));
-
-    // Segments that do not add up to the point count.
-    HairSpec mismatch;
-    mismatch.segments = {2, 2};
-    writeFile(path, hairBytes(mismatch));
-    CHECK(throwsWith<SceneError>([&] { loadCyHair(path); }, "strands use 6 points but the header says 5"));
-
-    // No points flag.
-    HairSpec noPoints;
-    noPoints.flags = 1;
-    writeFile(path, hairBytes(noPoints));
-    CHECK(throwsWith<SceneError>([&] { loadCyHair(path); }, "no points array"));
-
-    // Strands of 0 segments only: nothing to draw.
-    HairSpec zero;
-    zero.flags = 2;
-    zero.strands = 2;
-    zero.points = 2;
-    zero.defaultSegments = 0;
-    writeFile(path, hairBytes(zero));
-    CHECK(throwsWith<SceneError>([&] { loadCyHair(path); }, "no curve segments"));
-
-    // Transparency above 1 makes a negative opacity.
-    std::string badT = full;
-    const float t = 3.0f;
-    std::memcpy(&badT[128 + 4 + 60 + 20 + 4], &t, 4); // transparency of point 1
-    writeFile(path, badT);
-    CHECK(throwsWith<SceneError>([&] { loadCyHair(path); }, "vertex opacity of control vertex 1 is -2"));
-
-    std::string badMagic = full;
-    badMagic[0] = 'X';
-    writeFile(path, badMagic);
-    CHECK(throwsWith<SceneError>([&] { loadCyHair(path); }, "does not start with \"HAIR\""));
-
-    const std::string missing = files.add("missing.hair");
-    CHECK(throwsWith<IoError>([&] { loadCyHair(missing); }, "cannot open hair file '" + missing + "'"));
-
-    CHECK(throwsWith<SceneError>([&] { loadCurves(files.add("fur.obj")); }, "unknown extension '.obj'"));
-}
 
 TEST_CASE("loadEmbreeXmlCurves: binary data beside the XML, plain or gzipped", "[surface][loaders]")
 {
