@@ -1,7 +1,9 @@
 #include "scene/detail/SceneObjects.h"
 
 #include "scene/detail/SceneValue.h"
-#include "surface/HairLoader.h"
+#include "surface/CurveLoader.h"
+#include "surface/CyHairReader.h"
+#include "surface/EmbreeXmlReader.h"
 #include "surface/MeshLoader.h"
 #include "surface/Shapes.h"
 
