@@ -1,11 +1,10 @@
-// The cost probes: a few rays through every bucket before a bake, for the progress weights
-// and for estimateBake.
+// The cost probes: a few rays through every bucket before a bake, traced as the bake traces
+// its samples (Baker::traceBatch), for the progress weights and for estimateBake.
 
 #include "bake/detail/Baker.h"
 
 #include "core/Compressor.h"
 #include "core/Error.h"
-#include "core/ProductMerge.h"
 #include "core/VisibilityMerge.h"
 
 #include <algorithm>
@@ -16,36 +15,21 @@ namespace detail {
 
 double Baker::probeCost(const Bucket& b, int grid, Worker& w, ProbeStats* stats, int probePixels) const
 {
+    // The probes' worker bakes no bucket: its sample slots hold the probe rays' functions.
     const int count = grid * grid;
-    w.rays.resize(static_cast<std::size_t>(count));
-    w.surfaces.resize(static_cast<std::size_t>(count), TransmittanceFunction(1));
+    w.samples.resize(static_cast<std::size_t>(count), TransmittanceFunction(1));
     for (int k = 0; k < count; ++k) {
         const double x = b.x0 + (b.x1 - b.x0) * ((k % grid) + 0.5) / grid;
         const double y = b.y0 + (b.y1 - b.y0) * ((k / grid) + 0.5) / grid;
-        w.rays[static_cast<std::size_t>(k)] = lightRay(x, y);
+        w.batch.push_back({x, y, 0.0f, k});
     }
+    // The whole ray is marched: a bucket's cost counts the smoke behind its walls too (it
+    // always has, and the progress weights are calibrated on it).
+    const std::uint64_t surfaceNodes = w.surfaceNodes, volumeNodes = w.volumeNodes;
+    traceBatch(w.samples.data(), w, VolumeMarch::WholeRay);
     double cost = 1.0;
-    for (int first = 0; first < count; first += SurfaceHitTracer::PACKET_SIZE) {
-        const int n = std::min(SurfaceHitTracer::PACKET_SIZE, count - first);
-        if (w.tracer) {
-            w.tracer->traceTransmittance(w.rays.data() + first, n, mSurfaceChannels, mSettings.cutoff,
-                                         w.surfaces.data() + first);
-            for (int k = 0; k < n; ++k) {
-                cost += double(w.surfaces[static_cast<std::size_t>(first + k)].size());
-            }
-        }
-    }
-    for (int k = 0; k < count; ++k) {
-        TransmittanceFunction& surface = w.surfaces[static_cast<std::size_t>(k)];
-        if (!w.tracer) {
-            surface.reset(mSurfaceChannels);
-        }
-        if (w.marcher) {
-            w.marcher->march(w.rays[static_cast<std::size_t>(k)], w.builder);
-            w.builder.finish(w.volume);
-            cost += double(w.volume.size());
-        }
-    }
+    cost += double(w.surfaceNodes - surfaceNodes);
+    cost += double(w.volumeNodes - volumeNodes);
     if (stats && probePixels > 0) {
         const int k = probePixels;
         for (int j = 0; j < k; ++j) {
@@ -66,40 +50,18 @@ void Baker::probePixel(double cx, double cy, Worker& w, ProbeStats& stats) const
     const double footprint = std::max(1.0, mSettings.filter.width());
     // At most 64 x 64 rays: a 64 x 64-sample pixel under a wide filter is sampled sparser.
     const int n = std::clamp(static_cast<int>(std::lround(mSettings.samples * footprint)), 1, 64);
-    std::vector<TransmittanceFunction> samples;
-    samples.reserve(static_cast<std::size_t>(n) * n);
-    w.rays.resize(SurfaceHitTracer::PACKET_SIZE);
-    w.surfaces.resize(SurfaceHitTracer::PACKET_SIZE, TransmittanceFunction(1));
-    for (int first = 0; first < n * n; first += SurfaceHitTracer::PACKET_SIZE) {
-        const int count = std::min(SurfaceHitTracer::PACKET_SIZE, n * n - first);
-        for (int k = 0; k < count; ++k) {
-            const int i = (first + k) % n, j = (first + k) / n;
-            w.rays[static_cast<std::size_t>(k)] =
-                lightRay(cx + footprint * ((i + 0.5) / n - 0.5), cy + footprint * ((j + 0.5) / n - 0.5));
-        }
-        if (w.tracer) {
-            w.tracer->traceTransmittance(w.rays.data(), count, mSurfaceChannels, mSettings.cutoff,
-                                         w.surfaces.data());
-        }
-        for (int k = 0; k < count; ++k) {
-            TransmittanceFunction& surface = w.surfaces[static_cast<std::size_t>(k)];
-            if (!w.tracer) {
-                surface.reset(mSurfaceChannels);
-            }
-            if (w.marcher) {
-                w.marcher->march(w.rays[static_cast<std::size_t>(k)], w.builder);
-                w.builder.finish(w.volume);
-                samples.push_back(multiply(surface, w.volume));
-            } else {
-                samples.push_back(surface);
-            }
-            stats.rays += 1;
-            stats.sampleNodes += double(samples.back().size());
-        }
+    w.samples.resize(static_cast<std::size_t>(n) * n, TransmittanceFunction(1));
+    for (int k = 0; k < n * n; ++k) {
+        const int i = k % n, j = k / n;
+        w.batch.push_back({cx + footprint * ((i + 0.5) / n - 0.5), cy + footprint * ((j + 0.5) / n - 0.5), 0.0f, k});
     }
-    const std::vector<float> weights(samples.size(), 1.0f);
+    const std::uint64_t sampleNodes = w.sampleNodes;
+    traceBatch(w.samples.data(), w, VolumeMarch::WholeRay);
+    stats.rays += double(n) * n;
+    stats.sampleNodes += double(w.sampleNodes - sampleNodes);
+    const std::vector<float> weights(w.samples.size(), 1.0f);
     stats.pixels += 1;
-    stats.storedNodes += double(compress(mergeVisibility(samples, weights), mSettings.epsilon).size());
+    stats.storedNodes += double(compress(mergeVisibility(w.samples, weights), mSettings.epsilon).size());
 }
 
 // 16 rays a bucket (about 16 per 32 x 32 bucket: a thousandth of the bake's rays at 4 x 4

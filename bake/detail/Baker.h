@@ -86,6 +86,9 @@ struct Worker
     std::vector<std::size_t> nextLeft, nextRight;
 
     std::uint64_t raysTraced = 0, sampleNodes = 0, nodesBefore = 0, nodesAfter = 0, pixels = 0, refined = 0;
+    /// Nodes of the surface and of the volume functions traceBatch made, before their product
+    /// (the cost probes count them).
+    std::uint64_t surfaceNodes = 0, volumeNodes = 0;
     double maxError = 0;
 
     /// A worker for @a scene with @a settings, with its own tracer and marcher (Baker.cpp).
@@ -99,6 +102,16 @@ struct Worker
             spare.pop_back();
         }
     }
+};
+
+/// How far traceBatch marches a sample's volumes.
+enum class VolumeMarch
+{
+    /// Up to where the surfaces in front have blocked the light (T <= cutoff): the bake's
+    /// samples, for nothing behind that point matters.
+    UpToOpaqueSurface,
+    /// The whole ray: the cost probes, which count the volume's nodes behind surfaces too.
+    WholeRay,
 };
 
 /// @brief The bake of one image (a spot or directional light, or a point light's cube face):
@@ -144,10 +157,10 @@ public:
     double probeCost(const Bucket& b, int grid, Worker& w, ProbeStats* stats = nullptr, int probePixels = 0) const;
 
     /// @brief The sample functions of the rays w.batch holds, each into out[slot]: their
-    /// surfaces traced 16 rays to a packet, their volumes marched up to where the surfaces
-    /// block the light, and the two multiplied (TraceBatch.cpp). Counts rays and nodes in
-    /// @a w; empties w.batch. Hot path: checks nothing.
-    void traceBatch(TransmittanceFunction* out, Worker& w) const;
+    /// surfaces traced 16 rays to a packet, their volumes marched as @a march says, and the
+    /// two multiplied (TraceBatch.cpp). Counts rays and nodes in @a w; empties w.batch.
+    /// Hot path: checks nothing.
+    void traceBatch(TransmittanceFunction* out, Worker& w, VolumeMarch march = VolumeMarch::UpToOpaqueSurface) const;
 
 private:
     // The bucket kernel (BucketKernel.cpp).
