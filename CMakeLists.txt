@@ -96,17 +96,18 @@ foreach(module core io)
   install(FILES ${module_headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dsm/${module})
 endforeach()
 install(EXPORT dsmTargets NAMESPACE dsm:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dsm)
-# The pipeline's half, for find_package(dsm COMPONENTS scene): scene files, the bake and the
-# preview renderer (dsm::scene, dsm::render) with surface/ and volume/ under them. These are
+# The pipeline's half, for find_package(dsm COMPONENTS pipeline): the bake pipeline, scene
+# files, the bake, the preview renderer and the accuracy tools (dsm::pipeline, dsm::scene,
+# dsm::render, dsm::tune) with surface/ and volume/ under them. These are
 # static libraries, so a consumer also needs their dependencies (Embree, OpenVDB, TBB, ...),
 # which the package config finds only when the component is asked for.
-if(TARGET dsm_scene AND TARGET dsm_render)
-  foreach(module bake surface volume scene render)
+if(TARGET dsm_scene AND TARGET dsm_render AND TARGET dsm_pipeline)
+  foreach(module bake surface volume scene render tune pipeline)
     set_target_properties(dsm_${module} PROPERTIES EXPORT_NAME ${module})
     file(GLOB module_headers ${PROJECT_SOURCE_DIR}/${module}/*.h)
     install(FILES ${module_headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dsm/${module})
   endforeach()
-  install(TARGETS dsm_bake dsm_surface dsm_volume dsm_scene dsm_render EXPORT dsmSceneTargets
+  install(TARGETS dsm_bake dsm_surface dsm_volume dsm_scene dsm_render dsm_tune dsm_pipeline EXPORT dsmSceneTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
   install(EXPORT dsmSceneTargets NAMESPACE dsm:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dsm)
   install(FILES cmake/DsmFindOpenVDB.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dsm)

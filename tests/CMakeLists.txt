@@ -25,7 +25,7 @@ endfunction()
 
 add_subdirectory(core)
 add_subdirectory(capi)
-foreach(module io bake surface volume scene apps)
+foreach(module io bake surface volume scene render tune pipeline apps)
   if(TARGET dsm_${module} OR (module STREQUAL "apps" AND TARGET dsm))
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
       add_subdirectory(${module})

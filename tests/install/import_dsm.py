@@ -7,6 +7,6 @@ import numpy
 import dsm
 
 m = dsm.Map(sys.argv[1])
-v = m.visibility(numpy.array([[-1.5, 1.5, 6.0]]))
+v = m.visibility(numpy.array([[-1.5, 1.5, 6.0]]), bias=0.0)  # the stored value, no self-shadowing bias
 assert abs(v[0] - 0.05) < 1e-6, v
 print("import dsm from the prefix:", dsm.__file__)

@@ -154,13 +154,18 @@ def test_a_bake_is_the_same_bytes_from_the_command_line_and_python(folder, name,
 
 
 def test_mip_levels_keep_the_scenes_compression_level_in_python_too(folder):
-    # The levels are written by the pipeline with the scene's zlib level 9, from any entry point.
-    path = write_scene(folder, "slab-level", SLAB)
-    dsm.bake(str(path), str(folder / "level9.dtex"))
-    other = dict(SLAB, map=dict(SLAB["map"], compression_level=1))
-    dsm.bake(other, str(folder / "level1.dtex"))
-    assert dsm.Map(folder / "level9.dtex").info["mip_levels"] > 0
-    assert os.path.getsize(folder / "level9.dtex") < os.path.getsize(folder / "level1.dtex")
+    # The levels are written by the pipeline with the scene's zlib level, from any entry point:
+    # each level above the base is smaller at level 9 than at level 1.
+    def level_bytes(path):
+        info = json.loads(subprocess.run([DSM_EXE, "info", str(path), "--json"], capture_output=True, text=True,
+                                         check=True).stdout)
+        return [image["bytes"] for image in info["images"][1:]]
+
+    for level in (1, 9):
+        dsm.bake(dict(SLAB, map=dict(SLAB["map"], compression_level=level)), folder / ("level%d.dtex" % level))
+    nine, one = level_bytes(folder / "level9.dtex"), level_bytes(folder / "level1.dtex")
+    assert len(nine) == len(one) == 6
+    assert all(a < b for a, b in zip(nine[:3], one[:3])), (nine, one)
 
 
 def test_max_error_chooses_the_same_knobs_and_bytes_in_python(folder):

@@ -1,8 +1,9 @@
 // Loads a scene from JSON text (a slab of smoke under a directional light, and a camera),
-// bakes its map, looks the map up under the slab, and renders the camera's view. Exit 0 when
-// V = exp(-sigma d) under the slab and the image was written.
-#include "bake/Bake.h"
+// bakes its map through the pipeline (as dsm bake does), looks the map up under the slab, and
+// renders the camera's view. Exit 0 when V = exp(-sigma d) under the slab and the image was
+// written.
 #include "io/DeepShadowMap.h"
+#include "pipeline/BakePipeline.h"
 #include "render/Renderer.h"
 #include "scene/SceneFile.h"
 
@@ -13,7 +14,7 @@
 int main(int argc, char** argv)
 {
     const std::string folder = argc > 1 ? argv[1] : ".";
-    const dsm::Scene scene = dsm::parseScene(R"({
+    dsm::Scene scene = dsm::parseScene(R"({
         "light": {"from": [0, 10, 0], "to": [0, 0, 0], "size": [4, 4], "near": 1, "far": 20},
         "camera": {"from": [3, 2, 3], "to": [0, 0, 0], "resolution": [32, 24]},
         "map": {"resolution": [16, 16], "samples": 2, "epsilon": 0.001},
@@ -21,7 +22,10 @@ int main(int argc, char** argv)
                     {"type": "quad", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [4, 4]}]})",
                                              "pipeline.json", folder);
     const std::string map = folder + "/pipeline.dtex";
-    const dsm::BakeSummary summary = dsm::bake(scene.bakeScene(), scene.settings, map);
+    dsm::BakeRequest request;
+    request.output = map;
+    request.sceneName = "pipeline.json";
+    const dsm::BakeSummary summary = dsm::bakeScene(scene, request, {}).summary;
     const dsm::DeepShadowMap shadows(map);
     dsm::LookupOptions lookup;
     lookup.bias = 0.0;

@@ -1,0 +1,239 @@
+// pipeline/BakePipeline.h through the library, as Python and a C++ pipeline call it: the
+// request applied over the scene, refused when it contradicts itself (nothing written), the
+// events in order, mip levels replacing the map whole, frames, and the summary's JSON.
+
+#include "core/Error.h"
+#include "io/DeepShadowMap.h"
+#include "pipeline/BakePipeline.h"
+#include "scene/SceneFile.h"
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+using namespace dsm;
+namespace fs = std::filesystem;
+
+namespace {
+
+// A slab of extinction 0.7 between y = 1 and 2 over an opaque ground, lit straight down.
+const char* SLAB = R"({
+  "light": {"from": [0, 10, 0], "to": [0, 0, 0], "size": [4, 4], "near": 1, "far": 20},
+  "map": {"resolution": [16, 16], "samples": 2, "epsilon": 0.001},
+  "objects": [{"type": "box_volume", "min": [-1.9, 1, -1.9], "max": [1.9, 2, 1.9], "density": 0.7},
+              {"type": "quad", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [3, 3]}]})";
+
+std::string folder(const std::string& name)
+{
+    const fs::path dir = fs::path(DSM_TEST_TMP_DIR) / name;
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    return dir.string();
+}
+
+BakeRequest requestFor(const std::string& output)
+{
+    BakeRequest r;
+    r.output = output;
+    r.sceneName = "slab.json";
+    r.threads = 2;
+    return r;
+}
+
+std::string withMap(const std::string& mapBlock)
+{
+    std::string s = SLAB;
+    const std::size_t a = s.find("\"map\": {"), b = s.find('}', a);
+    return s.substr(0, a) + "\"map\": {" + mapBlock + s.substr(b);
+}
+
+// The message of what @a f throws as ArgumentError ("" if it throws nothing).
+template <class F>
+std::string argumentError(F f)
+{
+    try {
+        f();
+    } catch (const ArgumentError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+} // namespace
+
+TEST_CASE("bakeScene applies the request over the scene's settings and bakes what it says", "[pipeline]")
+{
+    const std::string dir = folder("request");
+    Scene scene = parseScene(SLAB, "slab.json", dir);
+    BakeRequest r = requestFor(dir + "/slab.dtex");
+    r.resolution = std::array<int, 2>{24, 20};
+    r.samples = 3;
+    r.epsilon = 0.02f;
+    r.seed = 7;
+    const BakeOutcome o = bakeScene(scene, r, {});
+    CHECK(o.baked);
+    CHECK(o.settings.width == 24);
+    CHECK(o.settings.height == 20);
+    CHECK(o.settings.samples == 3);
+    CHECK(o.settings.minSamples == 0); // samples given: uniform
+    CHECK(o.settings.epsilon == 0.02f);
+    CHECK(o.settings.seed == 7u);
+    // The estimate counts rays exactly for a uniform bake; the bake counts what it traced.
+    CHECK(o.summary.rays == o.estimate.rays);
+    CHECK(o.summary.fileBytes == fs::file_size(r.output));
+
+    const DeepShadowMap map(r.output);
+    CHECK(map.width() == 24);
+    CHECK(map.height() == 20);
+    CHECK(map.header().metadataValue("scene", "") == "slab.json");
+    // Under the slab: exp(-sigma d) of a homogeneous slab of depth 1, within the epsilon.
+    LookupOptions lookup;
+    lookup.bias = 0.0;
+    CHECK(std::abs(map.visibility(Vec3(0.2, 0.5, -0.3), lookup) - std::exp(-0.7)) < 0.021);
+    CHECK(map.visibility(Vec3(0.2, 2.5, -0.3), lookup) == Approx(1.0).margin(1e-6));
+}
+
+TEST_CASE("A request that contradicts itself or the scene is an ArgumentError and writes nothing", "[pipeline]")
+{
+    const std::string dir = folder("refused");
+    const std::string out = dir + "/refused.dtex";
+    auto bakeWith = [&](const std::string& text, auto change) {
+        return argumentError([&] {
+            Scene scene = parseScene(text, "slab.json", dir);
+            BakeRequest r = requestFor(out);
+            change(r);
+            bakeScene(scene, r, {});
+        });
+    };
+    CHECK(bakeWith(SLAB, [](BakeRequest& r) { r.minSamples = 2; }) ==
+          "--min-samples is 2 but samples is 2; adaptive sampling refines from fewer samples to more");
+    CHECK(bakeWith(SLAB, [](BakeRequest& r) { r.volumeStep = "fine"; }) ==
+          "--step is 'fine'; expected auto or a number of world units > 0");
+    CHECK(bakeWith(SLAB, [](BakeRequest& r) { r.volumeStep = "-0.1"; }) ==
+          "--step is '-0.1'; expected auto or a number of world units > 0");
+    CHECK(bakeWith(SLAB, [](BakeRequest& r) {
+              r.part = "1/2";
+              r.region = {0, 0, 4, 4};
+          }) == "give --part or --region, not both");
+    CHECK(bakeWith(SLAB, [](BakeRequest& r) { r.part = "3/2"; }) ==
+          "--part 3/2: expected K/N, part K of N (1 <= K <= N <= 65536)");
+    CHECK(bakeWith(SLAB, [](BakeRequest& r) { r.region = {0, 0, 17, 4}; }) ==
+          "--region 0 0 17 4 is not a non-empty rectangle X0 Y0 X1 Y1 (X0 < X1, Y0 < Y1) inside the 16 x 16 map");
+    CHECK(bakeWith(SLAB, [](BakeRequest& r) {
+              r.region = {0, 0, 8, 8};
+              r.maxError = 0.05;
+          }) == "--region with a max_error: each part would choose its own knobs. Bake the whole map with "
+                "--max-error once, or set samples, volume step and epsilon, then bake the parts with them");
+    const std::string point = R"({"light": {"type": "point", "from": [0, 2, 0]}, "map": {"resolution": [32, 32]},
+        "objects": [{"type": "quad", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [4, 4]}]})";
+    CHECK(bakeWith(point, [](BakeRequest& r) { r.region = {0, 0, 4, 4}; }) ==
+          "--region is a rectangle of one image; a point light's map has six cube faces: bake it whole");
+    CHECK(!fs::exists(out));
+    CHECK(fs::is_empty(dir)); // no temporary either
+}
+
+TEST_CASE("The pipeline reports through its events, in order, and estimateOnly bakes nothing", "[pipeline]")
+{
+    const std::string dir = folder("events");
+    // An automatic step on a box volume 5 wide under the 4 x 4 window.
+    std::string text = withMap(R"("resolution": [16, 16], "samples": 2, "volume_step": "auto")");
+    text.replace(text.find("[-1.9, 1, -1.9], \"max\": [1.9, 2, 1.9]"), 37, "[-2.5, 1, -2.5], \"max\": [2.5, 2, 2.5]");
+    Scene scene = parseScene(text, "slab.json", dir);
+    std::vector<std::string> log;
+    BakeEvents events;
+    events.note = [&](const std::string& s) { log.push_back("note: " + s); };
+    events.warning = [&](const std::string& s) { log.push_back("warning: " + s); };
+    events.detail = [&](const std::string& s) { log.push_back("detail: " + s); };
+    int estimates = 0;
+    events.estimated = [&](const BakeEstimate& e) {
+        ++estimates;
+        CHECK(e.pixels == 256);
+        log.push_back("estimate");
+    };
+    BakeRequest r = requestFor(dir + "/estimate.dtex");
+    r.estimateOnly = true;
+    const BakeOutcome o = bakeScene(scene, r, events);
+    CHECK_FALSE(o.baked);
+    CHECK(estimates == 1);
+    CHECK(!fs::exists(r.output));
+    REQUIRE(log.size() == 4);
+    // A box's extinction is constant: any step is exact, and the line says so.
+    CHECK(log[0].rfind("detail: volume step auto: box 0 ", 0) == 0);
+    CHECK(log[0].substr(log[0].size() - 40) == "(constant extinction, exact at any step)");
+    CHECK(log[1].rfind("detail: volume steps chosen in ", 0) == 0);
+    CHECK(log[2] == "warning: objects[0] (box_volume) reaches outside the light's 4 x 4 window (it needs 5 x 5 "
+                    "around the light's axis)");
+    CHECK(log[3] == "estimate");
+}
+
+TEST_CASE("Mip levels are written by the pipeline and replace the map whole", "[pipeline]")
+{
+    const std::string dir = folder("mip");
+    Scene scene = parseScene(withMap(R"("resolution": [16, 16], "samples": 2, "mipmap": true,
+        "compression": "zlib", "compression_level": 9)"),
+                             "slab.json", dir);
+    const BakeRequest r = requestFor(dir + "/mip.dtex");
+    const BakeOutcome o = bakeScene(scene, r, {});
+    REQUIRE(o.levels);
+    // The base and each level halving it, down to 1 x 1.
+    CHECK(o.levels->sizes == std::vector<std::pair<int, int>>{{16, 16}, {8, 8}, {4, 4}, {2, 2}, {1, 1}});
+    CHECK(o.summary.fileBytes == fs::file_size(r.output));
+    CHECK(DeepShadowMap(r.output).mipLevels() == 4);
+    std::vector<std::string> files;
+    for (const auto& e : fs::directory_iterator(dir)) {
+        files.push_back(e.path().filename().string());
+    }
+    CHECK(files == std::vector<std::string>{"mip.dtex"}); // no temporary left
+}
+
+TEST_CASE("bakeSummaryJson is the outcome, key by key", "[pipeline]")
+{
+    const std::string dir = folder("json");
+    Scene scene = parseScene(SLAB, "slab.json", dir);
+    const BakeOutcome o = bakeScene(scene, requestFor(dir + "/slab.dtex"), {});
+    const nlohmann::json j = nlohmann::json::parse(bakeSummaryJson(o));
+    CHECK(j["output"] == dir + "/slab.dtex");
+    CHECK(j["resolution"] == nlohmann::json::array({16, 16}));
+    CHECK(j["samples"] == 2);
+    CHECK(j["min_samples"].is_null());
+    CHECK(j["rays"] == o.summary.rays);
+    CHECK(j["volume_samples"] == o.summary.volume.samples);
+    CHECK(j["file_bytes"] == fs::file_size(dir + "/slab.dtex"));
+    CHECK(j["volume_step"] == o.settings.volumeStep); // the scene has a volume
+    CHECK_FALSE(j.contains("max_error"));
+    CHECK_FALSE(j.contains("mipmap_levels"));
+    CHECK_FALSE(j.contains("cube_faces"));
+    CHECK_FALSE(j.contains("frame"));
+}
+
+TEST_CASE("bakeSceneFile bakes each frame to its own path, checking every output first", "[pipeline]")
+{
+    const std::string dir = folder("frames");
+    const std::string scenePath = dir + "/slab.json";
+    std::ofstream(scenePath) << SLAB;
+    std::vector<std::string> heard;
+    std::vector<int> baked;
+    const auto onFrame = [&](const FrameStart& f) {
+        heard.push_back(std::to_string(f.frame) + (f.reusedSurfaces ? " kept" : "") + " " +
+                        fs::path(f.output).filename().string());
+    };
+    const auto onBaked = [&](const BakeOutcome& o) { baked.push_back(o.frame.value_or(-1)); };
+    bakeSceneFile(scenePath, "2-6:2", requestFor(dir + "/slab.$F2.dtex"), {}, onFrame, onBaked);
+    CHECK(heard == std::vector<std::string>{"2 slab.02.dtex", "4 slab.04.dtex", "4 kept slab.04.dtex",
+                                            "6 slab.06.dtex", "6 kept slab.06.dtex"});
+    CHECK(baked == std::vector<int>{2, 4, 6});
+    CHECK(DeepShadowMap(dir + "/slab.04.dtex").header().metadataValue("scene", "") == "slab.json");
+
+    CHECK(argumentError([&] { bakeSceneFile(scenePath, "1-2", requestFor(dir + "/one.dtex"), {}, {}, {}); }) ==
+          "-o " + dir + "/one.dtex is one file for 2 frames; name each frame's map with $F or $F4 (map.$F4.dtex)");
+    CHECK(argumentError([&] { bakeSceneFile(scenePath, "", requestFor(dir + "/m.$F.dtex"), {}, {}, {}); }) ==
+          "-o " + dir + "/m.$F.dtex names a frame ($F); give the frames with --frames A-B");
+    CHECK(argumentError([&] { bakeSceneFile(scenePath, "", requestFor(dir + "/m.txt"), {}, {}, {}); }) ==
+          "-o " + dir + "/m.txt: maps are written as .dtex files");
+    CHECK_THROWS_AS(bakeSceneFile(scenePath, "", requestFor(dir + "/missing/m.dtex"), {}, {}, {}), IoError);
+}
