@@ -36,15 +36,16 @@ print(f"\nbaked {path}: {summary['resolution']}, {summary['nodes_after_compressi
       f"{summary['seconds']:.2f} s")
 
 m = dsm.Map(path)
-# The point cloud: a grid on the ground (surface points: the map's own bias for a normal
-# facing up) and a ball of points in the smoke (volume points: no bias).
+# The point cloud: a grid on the ground (surface points: the map's own bias, the default,
+# slope-scaled by their normals facing up) and a ball of points in the smoke (volume points:
+# no bias).
 g = np.linspace(-3, 3, 200)
 ground = np.array([[x, 0.0, z] for x in g for z in g])
 rng = np.random.default_rng(0)
 ball = rng.normal(size=(20000, 3))
 ball = 0.6 * ball / np.linalg.norm(ball, axis=1, keepdims=True) * rng.uniform(0, 1, (20000, 1)) ** (1 / 3)
 ball += [0, 2, 0]
-v_ground = m.visibility(ground, auto_bias=True)
+v_ground = m.visibility(ground, normals=np.tile([0.0, 1.0, 0.0], (len(ground), 1)))
 v_ball = m.visibility(ball, bias=0.0)
 print(f"ground: mean visibility {v_ground.mean():.3f}; smoke ball: {v_ball.mean():.3f} "
       f"(from {v_ball.min():.3f} to {v_ball.max():.3f})")
