@@ -6,6 +6,7 @@
 #include "core/Strings.h"
 #include "io/DeepShadowMap.h"
 #include "io/DtexImageSet.h"
+#include "io/MapStatistics.h"
 
 #include <nlohmann/json.hpp>
 
@@ -62,59 +63,16 @@ int runInfo(const std::string& path, const std::string& image, bool asJson)
     const DeepShadowMap map(path, imageOptions(image));
     map.validateAllTiles(); // info promises the whole file is sound
     const DtexHeader& h = map.header();
-    std::uint64_t emptyTiles = 0, nodes = 0, emptyPixels = 0, litPixels = 0, maxNodes = 0;
-    std::uint64_t decodedBytes = 0, storedBytes = 0;
-    std::map<std::string, std::uint32_t> compressions; // tiles per codec, for stored tiles
-    double minDepth = INFINITY, maxDepth = -INFINITY;
-    // Walk the pixels of stored tiles only: an empty tile's pixels are all empty, and a legal
-    // map can have 2^40 of them.
-    for (std::uint32_t t = 0; t < h.tileCount; ++t) {
-        const TileTableEntry& e = map.source().entry(static_cast<int>(t));
-        const int x0 = static_cast<int>(e.tileX * h.tileWidth), y0 = static_cast<int>(e.tileY * h.tileHeight);
-        const int x1 = std::min(map.width(), x0 + static_cast<int>(h.tileWidth));
-        const int y1 = std::min(map.height(), y0 + static_cast<int>(h.tileHeight));
-        nodes += e.nodeCount;
-        if (e.empty()) {
-            ++emptyTiles;
-            const std::uint64_t n = static_cast<std::uint64_t>(x1 - x0) * static_cast<std::uint64_t>(y1 - y0);
-            emptyPixels += n;
-            litPixels += n;
-            continue;
-        }
-        ++compressions[toString(e.compression)];
-        storedBytes += e.storedSize;
-        decodedBytes += e.uncompressedSize;
-        for (int j = y0; j < y1; ++j) {
-            for (int i = x0; i < x1; ++i) {
-                const VisibilityFunction f = map.pixelFunction(i, j);
-                emptyPixels += f.empty();
-                maxNodes = std::max<std::uint64_t>(maxNodes, f.size());
-                // Fully lit: V = 1 at every depth (the deep EXR export's pixels without samples).
-                bool lit = true;
-                for (std::size_t k = 0; k < f.size() && lit; ++k) {
-                    for (int c = 0; c < f.channels(); ++c) {
-                        lit = lit && f.value(k, c) >= 1.0f;
-                    }
-                }
-                litPixels += lit;
-                if (!f.empty()) {
-                    minDepth = std::min(minDepth, double(f.depth(0)));
-                    maxDepth = std::max(maxDepth, double(f.depth(f.size() - 1)));
-                }
-            }
-        }
-    }
+    const MapStatistics st = mapStatistics(map);
+    const std::uint64_t emptyTiles = st.emptyTiles, nodes = st.nodes, emptyPixels = st.emptyPixels;
+    const std::uint64_t litPixels = st.fullyLitPixels, maxNodes = st.maxNodes;
+    const std::uint64_t decodedBytes = st.decodedBytes, storedBytes = st.storedBytes;
+    const std::map<std::string, std::uint32_t>& compressions = st.tilesByCompression;
+    const double minDepth = st.nearestDepth, maxDepth = st.farthestDepth;
     const double pixels = double(h.width) * h.height;
-    // The lookup defaults a reader gets: the recommended filter, and the self-shadowing bias
-    // for a surface at 45 degrees on the light's axis at the nearest and farthest stored depth.
     const PixelFilter lookupFilter = map.recommendedLookupFilter();
-    const bool anyNodes = minDepth <= maxDepth;
-    double biasNear = 0.0, biasFar = 0.0;
-    if (anyNodes) {
-        const Matrix4 lightToWorld = map.worldToLight().inverse();
-        biasNear = map.selfShadowBias(lightToWorld.transformPoint(Vec3(0, 0, minDepth)), nullptr, lookupFilter);
-        biasFar = map.selfShadowBias(lightToWorld.transformPoint(Vec3(0, 0, maxDepth)), nullptr, lookupFilter);
-    }
+    const bool anyNodes = st.anyNodes();
+    const double biasNear = st.biasNearest, biasFar = st.biasFarthest;
     const std::string depthOrigin = h.metadataValue("depth_origin", "0");
     std::string compression;
     for (const auto& [name, count] : compressions) {

@@ -19,6 +19,7 @@ add_library(dsm_io
   LookupContext.cpp
   LookupRequest.cpp
   MapMerge.cpp
+  MapStatistics.cpp
   MapStitch.cpp
   MipMap.cpp
   TileCache.cpp

@@ -12,6 +12,7 @@ dsm_add_test_executable(dsm_io_tests
     TestDtexImageSet.cpp
     TestCubeMap.cpp
     TestMipMap.cpp
+    TestMapStatistics.cpp
   LIBS dsm::io
   LABELS io)
 find_package(Threads REQUIRED)
