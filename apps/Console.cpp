@@ -85,16 +85,4 @@ void ProgressBar::operator()(const BakeProgress& p)
     }
 }
 
-double cleanFloat(float value)
-{
-    char text[32];
-    for (int digits = 6; digits <= 9; ++digits) {
-        std::snprintf(text, sizeof text, "%.*g", digits, double(value));
-        if (std::strtof(text, nullptr) == value) {
-            break;
-        }
-    }
-    return std::strtod(text, nullptr);
-}
-
 } // namespace dsm::cli

@@ -49,7 +49,4 @@ private:
     double mLastLine = 0.0;
 };
 
-/// The shortest decimal that reads back as the same float: 0.01, not 0.009999999776482582.
-double cleanFloat(float value);
-
 } // namespace dsm::cli

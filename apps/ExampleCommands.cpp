@@ -3,63 +3,27 @@
 
 #include "apps/Command.h"
 #include "apps/Console.h"
-#include "core/Compressor.h"
-#include "core/ProductMerge.h"
-#include "core/SurfaceTransmittance.h"
-#include "core/VisibilityMerge.h"
-#include "core/VolumeTransmittance.h"
+#include "core/TransmittanceFunction.h"
 #include "scene/Example.h"
 
-#include <algorithm>
-#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
-#include <vector>
 
 namespace dsm::cli {
 
 namespace {
 
-// One pixel, N x N sample rays: a semi-transparent card covering the left half of the pixel
-// at z = 2, a smoke slab between z = 3 and z = 5 whose density rises across the pixel, and an
-// opaque wall at z = 8 covering the top row of samples. Prints the pixel's visibility before
-// and after compression.
+// Prints the demo pixel's visibility before and after compression (scene/Example.h).
 int runDemo(int samples, float epsilon, float step)
 {
-    std::vector<TransmittanceFunction> rays;
-    std::vector<float> weights;
-    for (int sy = 0; sy < samples; ++sy) {
-        for (int sx = 0; sx < samples; ++sx) {
-            const float u = (static_cast<float>(sx) + 0.5f) / static_cast<float>(samples);
-            const float v = (static_cast<float>(sy) + 0.5f) / static_cast<float>(samples);
-            std::vector<SurfaceHit> hits;
-            if (u < 0.5f) {
-                hits.push_back({2.0f, {0.6f, 0.6f, 0.6f}});
-            }
-            if (sy == 0) {
-                hits.push_back({8.0f, {1.0f, 1.0f, 1.0f}});
-            }
-            const TransmittanceFunction surface = surfaceTransmittance(hits, 1);
-            VolumeTransmittanceBuilder volume(1);
-            volume.beginSegment();
-            const float sigma = 0.2f + 0.6f * v;
-            const int steps = static_cast<int>(std::ceil(2.0f / step));
-            for (int i = 0; i <= steps; ++i) {
-                volume.addSample(std::min(3.0 + i * static_cast<double>(step), 5.0), &sigma);
-            }
-            rays.push_back(multiply(surface, volume.finish()));
-            weights.push_back(1.0f);
-        }
-    }
-    const VisibilityFunction visibility = mergeVisibility(rays, weights);
-    const VisibilityFunction compressed = compress(visibility, epsilon);
+    const DemoPixel pixel = demoPixel(samples, epsilon, step);
     std::cout << "Visibility of one pixel from " << samples * samples << " sample rays (a card of opacity 0.6 over half\n"
               << "the pixel at z = 2, smoke between z = 3 and 5, an opaque wall over one sample row at z = 8).\n\n"
-              << "Before compression: " << visibility << "\n\n"
-              << "After compression with epsilon " << epsilon << ": " << compressed << "\n\n"
-              << "Nodes: " << visibility.size() << " -> " << compressed.size()
-              << ", largest error " << maxAbsDifference(visibility, compressed) << " (bound " << epsilon << ")\n";
+              << "Before compression: " << pixel.visibility << "\n\n"
+              << "After compression with epsilon " << epsilon << ": " << pixel.compressed << "\n\n"
+              << "Nodes: " << pixel.visibility.size() << " -> " << pixel.compressed.size() << ", largest error "
+              << maxAbsDifference(pixel.visibility, pixel.compressed) << " (bound " << epsilon << ")\n";
     return 0;
 }
 

@@ -34,7 +34,7 @@ json headerJson(const DeepShadowMap& map)
     j["channels"] = h.channels;
     j["encoding"] = h.valueEncoding == ValueEncoding::Float16 ? "float16" : "float32";
     j["interpretation"] = toString(h.interpretation);
-    j["epsilon"] = cleanFloat(h.epsilon);
+    j["epsilon"] = shortestDecimal(h.epsilon);
     j["file_size"] = h.fileSize;
     j["data_size"] = h.dataSize;
     json m = json::array();
@@ -121,7 +121,7 @@ int runInfo(const std::string& path, const std::string& image, bool asJson)
     std::printf("%s: DTEX %u.%u, %u x %u pixels, %u channel%s, %s values, %s interpretation, epsilon %g\n",
                 path.c_str(), h.versionMajor, h.versionMinor, h.width, h.height, unsigned(h.channels),
                 h.channels > 1 ? "s" : "", h.valueEncoding == ValueEncoding::Float16 ? "float16" : "float32",
-                toString(h.interpretation), cleanFloat(h.epsilon));
+                toString(h.interpretation), shortestDecimal(h.epsilon));
     std::printf("tiles: %u (%u x %u of %u x %u pixels), %llu empty; compression %s\n", h.tileCount, h.tilesX,
                 h.tilesY, h.tileWidth, h.tileHeight, static_cast<unsigned long long>(emptyTiles), compression.c_str());
     std::printf("nodes: %llu, %.2f per pixel on average, %llu at most\n", static_cast<unsigned long long>(nodes),

@@ -3,8 +3,8 @@
 
 #include "apps/Command.h"
 #include "apps/Console.h"
+#include "core/Strings.h"
 #include "io/DeepShadowMap.h"
-#include "io/TemporaryFile.h"
 #include "pipeline/OutputPath.h"
 #include "tune/PlotScripts.h"
 
@@ -14,10 +14,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <memory>
-#include <sstream>
 
 namespace dsm::cli {
 
@@ -64,8 +62,7 @@ std::array<int, 2> choosePixel(const DeepShadowMap& map, const char* command, co
     return ij;
 }
 
-// dsm plot: the pixel's V(z) drawn by scripts/plot_vz.py (matplotlib), written to a
-// temporary name and renamed into place.
+// dsm plot: the pixel's V(z) drawn by scripts/plot_vz.py (tune/PlotScripts.h).
 int runPlot(const std::string& path, const std::string& image, const std::vector<int>& pixel, const std::vector<double>& world,
             const std::string& output)
 {
@@ -73,59 +70,11 @@ int runPlot(const std::string& path, const std::string& image, const std::vector
     const DeepShadowMap map(path, imageOptions(image));
     RasterPoint at;
     const std::array<int, 2> ij = choosePixel(map, "plot", pixel, world, at);
-    const VisibilityFunction f = map.pixelFunction(ij[0], ij[1]);
-    json j;
-    std::ostringstream title;
-    title << std::filesystem::path(path).filename().string() << ", pixel (" << ij[0] << ", " << ij[1] << "): "
-          << f.size() << " node" << (f.size() == 1 ? "" : "s") << ", " << toString(map.header().interpretation)
-          << ", epsilon " << cleanFloat(map.header().epsilon);
-    j["title"] = title.str();
-    j["interpretation"] = toString(map.header().interpretation);
-    j["channels"] = f.empty() ? map.channels() : f.channels();
-    json depths = json::array(), values = json::array();
-    for (std::size_t k = 0; k < f.size(); ++k) {
-        depths.push_back(f.depth(k));
-        json v = json::array();
-        for (int c = 0; c < f.channels(); ++c) {
-            v.push_back(f.value(k, c));
-        }
-        values.push_back(v);
-    }
-    j["depths"] = depths;
-    j["values"] = values;
-    if (!world.empty()) {
-        float v[3];
-        LookupContext context;
-        map.pixelVisibility(ij[0], ij[1], at.depth, v, context);
-        j["point"] = {{"depth", at.depth}, {"visibility", std::vector<float>(v, v + map.channels())}};
-    }
-    const std::string script = findScript("plot_vz.py", "DSM_PLOT_VZ_SCRIPT");
-    if (script.empty()) {
-        DSM_THROW(IoError, "dsm plot draws with scripts/plot_vz.py, which is not installed beside dsm "
-                           "(share/dsm) nor in the source tree; set DSM_PLOT_VZ_SCRIPT");
-    }
-    const std::string temp = temporaryPathFor(output) + std::filesystem::path(output).extension().string();
-    const std::string data = temporaryPathFor(output) + ".json";
-    {
-        std::ofstream out(data);
-        out << j.dump() << "\n";
-        if (!out) {
-            DSM_THROW(IoError, "cannot write '" << data << "'");
-        }
-    }
-    const int status = runPython(script, {data, temp});
-    std::remove(data.c_str());
-    if (status != 0) {
-        std::remove(temp.c_str());
-        DSM_THROW(IoError, "cannot draw " << output << ": " << script << " exited with status " << status
-                                          << (status == 3 ? " (matplotlib is missing: on Debian, apt-get install "
-                                                            "python3-matplotlib)"
-                                                          : status == 127 ? " (Python 3 did not start; set DSM_PYTHON)"
-                                                                          : ""));
-    }
-    renameIntoPlace(temp, output);
-    std::printf("plotted %s: pixel (%d, %d), %zu node%s\n", output.c_str(), ij[0], ij[1], f.size(),
-                f.size() == 1 ? "" : "s");
+    const std::size_t nodes = map.pixelFunction(ij[0], ij[1]).size();
+    drawPixelPlot(map, std::filesystem::path(path).filename().string(), ij[0], ij[1],
+                  world.empty() ? std::nullopt : std::optional<double>(at.depth), output);
+    std::printf("plotted %s: pixel (%d, %d), %zu node%s\n", output.c_str(), ij[0], ij[1], nodes,
+                nodes == 1 ? "" : "s");
     return 0;
 }
 

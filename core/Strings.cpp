@@ -1,6 +1,8 @@
 #include "core/Strings.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <sstream>
 
@@ -40,6 +42,18 @@ std::string formatBytes(std::uint64_t bytes)
         os << bytes << " bytes";
     }
     return os.str();
+}
+
+double shortestDecimal(float value)
+{
+    char text[32];
+    for (int digits = 6; digits <= 9; ++digits) {
+        std::snprintf(text, sizeof text, "%.*g", digits, double(value));
+        if (std::strtof(text, nullptr) == value) {
+            break;
+        }
+    }
+    return std::strtod(text, nullptr);
 }
 
 } // namespace dsm

@@ -22,4 +22,8 @@ bool hasExtension(const std::string& path, const std::string& extension);
 /// (three significant digits, binary units).
 std::string formatBytes(std::uint64_t bytes);
 
+/// The shortest decimal (6 to 9 significant digits) that reads back as the same float, as a
+/// double: 0.01 for 0.01f, not 0.009999999776482582.
+double shortestDecimal(float value);
+
 } // namespace dsm

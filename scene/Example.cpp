@@ -1,10 +1,17 @@
 #include "scene/Example.h"
 
+#include "core/Compressor.h"
 #include "core/Error.h"
+#include "core/ProductMerge.h"
+#include "core/SurfaceTransmittance.h"
+#include "core/VisibilityMerge.h"
+#include "core/VolumeTransmittance.h"
 #include "volume/ProceduralSmoke.h"
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -57,6 +64,39 @@ std::string writeExample(const std::string& folder, bool withHair, int resolutio
         DSM_THROW(IoError, "cannot write '" << path << "'");
     }
     return path;
+}
+
+DemoPixel demoPixel(int samples, float epsilon, float step)
+{
+    std::vector<TransmittanceFunction> rays;
+    std::vector<float> weights;
+    for (int sy = 0; sy < samples; ++sy) {
+        for (int sx = 0; sx < samples; ++sx) {
+            const float u = (static_cast<float>(sx) + 0.5f) / static_cast<float>(samples);
+            const float v = (static_cast<float>(sy) + 0.5f) / static_cast<float>(samples);
+            std::vector<SurfaceHit> hits;
+            if (u < 0.5f) {
+                hits.push_back({2.0f, {0.6f, 0.6f, 0.6f}});
+            }
+            if (sy == 0) {
+                hits.push_back({8.0f, {1.0f, 1.0f, 1.0f}});
+            }
+            const TransmittanceFunction surface = surfaceTransmittance(hits, 1);
+            VolumeTransmittanceBuilder volume(1);
+            volume.beginSegment();
+            const float sigma = 0.2f + 0.6f * v;
+            const int steps = static_cast<int>(std::ceil(2.0f / step));
+            for (int i = 0; i <= steps; ++i) {
+                volume.addSample(std::min(3.0 + i * static_cast<double>(step), 5.0), &sigma);
+            }
+            rays.push_back(multiply(surface, volume.finish()));
+            weights.push_back(1.0f);
+        }
+    }
+    DemoPixel pixel;
+    pixel.visibility = mergeVisibility(rays, weights);
+    pixel.compressed = compress(pixel.visibility, epsilon);
+    return pixel;
 }
 
 } // namespace dsm

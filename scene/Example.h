@@ -3,6 +3,8 @@
 /// @brief The built-in example: a procedural smoke plume, a ground, a ball and (when Debian's
 /// embree-tools is installed) Embree's furBall_A hair, with a light and a camera.
 
+#include "core/TransmittanceFunction.h"
+
 #include <string>
 
 namespace dsm {
@@ -16,5 +18,17 @@ inline const char* FURBALL_PATH = "/usr/share/doc/embree3/models/furBall_A.xml";
 /// @return the scene file's path
 /// @throw IoError if the folder or a file cannot be written
 std::string writeExample(const std::string& folder, bool withHair = true, int resolution = 512);
+
+/// The demo's pixel, before and after compression.
+struct DemoPixel
+{
+    VisibilityFunction visibility, compressed;
+};
+
+/// @brief One pixel of @a samples x @a samples sample rays: a semi-transparent card covering
+/// the left half of the pixel at z = 2, a smoke slab between z = 3 and z = 5 whose density rises
+/// across the pixel (marched at @a step), and an opaque wall at z = 8 covering the top row of
+/// samples; merged, then compressed within @a epsilon (`dsm demo`).
+DemoPixel demoPixel(int samples, float epsilon, float step);
 
 } // namespace dsm

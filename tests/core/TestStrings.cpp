@@ -2,6 +2,9 @@
 
 #include <catch2/catch.hpp>
 
+#include <cstring>
+#include <random>
+
 using namespace dsm;
 
 TEST_CASE("lowerCase folds ASCII letters only", "[strings]")
@@ -39,4 +42,19 @@ TEST_CASE("formatBytes uses binary units with three significant digits", "[strin
     CHECK(formatBytes(18979840) == "18.1 MiB"); // 18.1 x 2^20
     CHECK(formatBytes(3ull << 30) == "3 GiB");
     CHECK(formatBytes(5ull << 40) == "5 TiB");
+}
+
+TEST_CASE("shortestDecimal reads back as the same float, in as few digits as that takes", "[strings]")
+{
+    CHECK(shortestDecimal(0.01f) == 0.01); // not 0.009999999776482582
+    CHECK(shortestDecimal(0.002f) == 0.002);
+    CHECK(shortestDecimal(1.0f) == 1.0);
+    CHECK(shortestDecimal(0.1f + 0.2f) == 0.3);
+    std::mt19937 rng(3);
+    for (int i = 0; i < 10000; ++i) {
+        std::uint32_t bits = rng() & 0x7f7fffffu; // finite, positive
+        float x;
+        std::memcpy(&x, &bits, 4);
+        CHECK(static_cast<float>(shortestDecimal(x)) == x);
+    }
 }
