@@ -18,7 +18,8 @@ namespace {
 int runDemo(int samples, float epsilon, float step)
 {
     const DemoPixel pixel = demoPixel(samples, epsilon, step);
-    std::cout << "Visibility of one pixel from " << samples * samples << " sample rays (a card of opacity 0.6 over half\n"
+    std::cout << "Visibility of one pixel from " << samples * samples
+              << " sample rays (a card of opacity 0.6 over half\n"
               << "the pixel at z = 2, smoke between z = 3 and 5, an opaque wall over one sample row at z = 8).\n\n"
               << "Before compression: " << pixel.visibility << "\n\n"
               << "After compression with epsilon " << epsilon << ": " << pixel.compressed << "\n\n"

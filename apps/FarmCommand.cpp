@@ -76,8 +76,8 @@ Command addFarmCommand(CLI::App& app, int argc, char** argv)
 {
     auto a = std::make_shared<FarmArgs>();
     FarmOptions& o = a->options;
-    CLI::App* cmd =
-        app.add_subcommand("farm", "Cut a bake into jobs for a farm: Slurm job arrays, or shell commands (docs/FARM.md)");
+    CLI::App* cmd = app.add_subcommand(
+        "farm", "Cut a bake into jobs for a farm: Slurm job arrays, or shell commands (docs/FARM.md)");
     cmd->add_option("scene", o.scene, "scene file, on a file system every node shares")->required();
     cmd->add_option("-o,--output", o.output, "the map ($F or $F4 in it for several frames)")->required();
     cmd->add_option("--frames", o.frames, "A-B[:STEP] or A: the frames to bake");

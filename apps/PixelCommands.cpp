@@ -63,8 +63,8 @@ std::array<int, 2> choosePixel(const DeepShadowMap& map, const char* command, co
 }
 
 // dsm plot: the pixel's V(z) drawn by scripts/plot_vz.py (tune/PlotScripts.h).
-int runPlot(const std::string& path, const std::string& image, const std::vector<int>& pixel, const std::vector<double>& world,
-            const std::string& output)
+int runPlot(const std::string& path, const std::string& image, const std::vector<int>& pixel,
+            const std::vector<double>& world, const std::string& output)
 {
     checkOutputPath(output, {".png", ".pdf", ".svg"}, "plots");
     const DeepShadowMap map(path, imageOptions(image));
@@ -78,7 +78,8 @@ int runPlot(const std::string& path, const std::string& image, const std::vector
     return 0;
 }
 
-int runDump(const std::string& path, const std::string& image, const std::vector<int>& pixel, const std::vector<double>& world, bool asJson)
+int runDump(const std::string& path, const std::string& image, const std::vector<int>& pixel,
+            const std::vector<double>& world, bool asJson)
 {
     const DeepShadowMap map(path, imageOptions(image));
     RasterPoint at;

@@ -50,7 +50,8 @@ Command addStudyCommand(CLI::App& app)
 {
     auto a = std::make_shared<StudyArgs>();
     StudyOptions& o = a->options;
-    CLI::App* cmd = app.add_subcommand("study", "Measure what samples, volume step and epsilon cost and buy on a scene");
+    CLI::App* cmd =
+        app.add_subcommand("study", "Measure what samples, volume step and epsilon cost and buy on a scene");
     cmd->add_option("scene", a->scene, "scene file")->required();
     cmd->add_option("-o,--output", o.outputDir, "folder for study.json, study.csv, pareto.png")->required();
     cmd->add_flag("--quick", o.quick, "each knob alone, no joint grid");

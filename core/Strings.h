@@ -22,6 +22,9 @@ bool hasExtension(const std::string& path, const std::string& extension);
 /// (three significant digits, binary units).
 std::string formatBytes(std::uint64_t bytes);
 
+/// printf's @a format and arguments as a string, of any length.
+std::string formatted(const char* format, ...) __attribute__((format(printf, 1, 2)));
+
 /// The shortest decimal (6 to 9 significant digits) that reads back as the same float, as a
 /// double: 0.01 for 0.01f, not 0.009999999776482582.
 double shortestDecimal(float value);

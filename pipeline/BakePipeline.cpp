@@ -9,7 +9,6 @@
 
 #include <chrono>
 #include <cmath>
-#include <cstdarg>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -27,19 +26,6 @@ void tell(const BakeEvents::Line& line, const std::string& text)
     if (line) {
         line(text);
     }
-}
-
-std::string printed(const char* format, ...) __attribute__((format(printf, 1, 2)));
-
-// One line from printf's format, for the events (the command line's wording and precision).
-std::string printed(const char* format, ...)
-{
-    char text[1024];
-    va_list args;
-    va_start(args, format);
-    std::vsnprintf(text, sizeof text, format, args);
-    va_end(args);
-    return text;
 }
 
 // The volume step: "auto" or a finite number of world units > 0; false for auto.
@@ -61,13 +47,14 @@ void reportVolumeStepChoices(const std::vector<VolumeStepChoice>& choices, doubl
     for (const VolumeStepChoice& c : choices) {
         if (c.rays == 0) {
             tell(events.detail,
-                 printed("volume step auto: %s %.4g (%s)", c.label.c_str(), c.step,
+                 formatted("volume step auto: %s %.4g (%s)", c.label.c_str(), c.step,
                          c.voxelSize > 0 ? "no test ray met its density" : "constant extinction, exact at any step"));
             continue;
         }
-        tell(events.detail, printed("volume step auto: %s %.4g (%.3g voxels), error p99 %.3g on %d rays (budget %g)%s",
-                                    c.label.c_str(), c.step, c.step / c.voxelSize, c.error, c.rays, budget,
-                                    c.withinBudget ? "" : ": NOT within budget even at 1/16 voxel"));
+        tell(events.detail,
+             formatted("volume step auto: %s %.4g (%.3g voxels), error p99 %.3g on %d rays (budget %g)%s",
+                       c.label.c_str(), c.step, c.step / c.voxelSize, c.error, c.rays, budget,
+                       c.withinBudget ? "" : ": NOT within budget even at 1/16 voxel"));
     }
 }
 
@@ -82,7 +69,7 @@ void warnCoarseVolumeSteps(const Scene& scene, const BakeSettings& s, const Bake
         const double voxel = scene.volumes->voxelSize(i);
         const double step = i < s.volumeSteps.size() ? s.volumeSteps[i] : s.volumeStep;
         if (voxel > 0.0 && step > 2.0 * voxel) {
-            tell(events.warning, printed("the volume step %g is %.3g voxels of %s (voxel %g): the map misses the "
+            tell(events.warning, formatted("the volume step %g is %.3g voxels of %s (voxel %g): the map misses the "
                                          "grid's detail; use --step auto or a step <= %g (docs/ACCURACY.md)",
                                          step, step / voxel, scene.volumes->label(i).c_str(), voxel, 0.5 * voxel));
         }
@@ -118,9 +105,9 @@ BakeEstimate estimateAndCheck(const Scene& scene, const BakeSettings& s, const s
     const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
     if (memory > 0 && double(estimate.memoryBytes) > 0.8 * memory) {
         DSM_THROW(ValueError, "cannot bake " << output << ": its working memory is estimated at "
-                                             << formatBytes(estimate.memoryBytes) << ", more than 80% of this machine's "
-                                             << formatBytes(std::uint64_t(memory)) << "; lower the samples, the filter "
-                                             << "width or the threads");
+                                             << formatBytes(estimate.memoryBytes) << ", more than 80% of this "
+                                             << "machine's " << formatBytes(std::uint64_t(memory))
+                                             << "; lower the samples, the filter width or the threads");
     }
     if (!spaceError && double(estimate.fileBytes) / 2.0 > double(space.available)) {
         DSM_THROW(IoError, "cannot bake " << output << ": the map is estimated at " << formatBytes(estimate.fileBytes)
@@ -271,7 +258,7 @@ BakeOutcome bakeScene(Scene& scene, const BakeRequest& request, const BakeEvents
         const auto start = std::chrono::steady_clock::now();
         const std::vector<VolumeStepChoice> steps = resolveAutoVolumeSteps(scene.bakeScene(), s);
         reportVolumeStepChoices(steps, autoVolumeStepBudget(s), events);
-        tell(events.detail, printed("volume steps chosen in %.2f s",
+        tell(events.detail, formatted("volume steps chosen in %.2f s",
                                     std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()));
     }
     if (maxError > 0) {
@@ -292,7 +279,7 @@ BakeOutcome bakeScene(Scene& scene, const BakeRequest& request, const BakeEvents
         tell(events.detail, outcome.choice->describe());
     }
     if (scene.light.type == LightType::Spot && !scene.lightFit.extent && scene.light.fov < 2.0) {
-        tell(events.warning, printed("the spot light's fov is %g degrees: fov is in degrees, not radians",
+        tell(events.warning, formatted("the spot light's fov is %g degrees: fov is in degrees, not radians",
                                      scene.light.fov));
     }
     outcome.light = scene.lightFor(s.width, s.height);
@@ -329,12 +316,12 @@ BakeOutcome bakeScene(Scene& scene, const BakeRequest& request, const BakeEvents
         tell(events.note, "removed " + stale + ", left by a bake that was killed");
     }
     if (outcome.summary.surface.cappedRays > 0) {
-        tell(events.warning, printed("%llu rays reached the cap of %zu hits; raise map.max_hits",
+        tell(events.warning, formatted("%llu rays reached the cap of %zu hits; raise map.max_hits",
                                      static_cast<unsigned long long>(outcome.summary.surface.cappedRays),
                                      s.trace.maxHitsPerRay));
     }
     if (outcome.choice && !outcome.choice->met) {
-        tell(events.warning, printed("the map error %.4g is above the requested %g even at %dx%d samples",
+        tell(events.warning, formatted("the map error %.4g is above the requested %g even at %dx%d samples",
                                      outcome.choice->achievedP99, maxError, s.samples, s.samples));
     }
     outcome.settings = s;

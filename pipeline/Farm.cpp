@@ -2,13 +2,12 @@
 
 #include "bake/Bake.h"
 #include "core/Error.h"
+#include "core/Strings.h"
 #include "io/TemporaryFile.h"
 #include "scene/SceneFile.h"
 
 #include <sys/wait.h>
 
-#include <algorithm>
-#include <cstdarg>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -192,23 +191,6 @@ std::string submit(const std::string& command)
     return id;
 }
 
-// printf's format onto @a out (the caller's stream: the farm prints nothing itself).
-void report(std::ostream& out, const char* format, ...) __attribute__((format(printf, 2, 3)));
-void report(std::ostream& out, const char* format, ...)
-{
-    va_list args;
-    va_start(args, format);
-    va_list again;
-    va_copy(again, args);
-    const int n = std::vsnprintf(nullptr, 0, format, args);
-    va_end(args);
-    std::string text(static_cast<std::size_t>(std::max(n, 0)) + 1, '\0');
-    std::vsnprintf(text.data(), text.size(), format, again);
-    va_end(again);
-    text.pop_back();
-    out << text;
-}
-
 } // namespace
 
 FarmPlan planFarm(const FarmOptions& o)
@@ -297,15 +279,13 @@ int runFarm(const FarmOptions& o, std::ostream& out, const std::function<void(co
     const FarmPlan plan = planFarm(o);
     const bool stitching = o.regions > 1;
     if (plan.doneTasks > 0 || plan.doneFrames > 0) {
-        std::ostringstream line;
-        report(line, "already done: %zu of %zu frames' maps, %zu tasks; only the rest is given", plan.doneFrames,
-               plan.doneFrames + plan.frames.size(), plan.doneTasks);
         if (tell) {
-            tell(line.str());
+            tell(formatted("already done: %zu of %zu frames' maps, %zu tasks; only the rest is given", plan.doneFrames,
+                           plan.doneFrames + plan.frames.size(), plan.doneTasks));
         }
     }
     if (plan.frames.empty()) {
-        report(out, "nothing to do: every map exists\n");
+        out << formatted("nothing to do: every map exists\n");
         return 0;
     }
     if (o.mode == FarmOptions::Mode::Jobs) {
@@ -319,22 +299,22 @@ int runFarm(const FarmOptions& o, std::ostream& out, const std::function<void(co
             }
         }
         writeFile(o.jobsFile, lines, false);
-        report(out, "wrote %s: %zu bake commands, then %zu stitch commands\n", o.jobsFile.c_str(), plan.tasks.size(),
-                    stitching ? plan.frames.size() : std::size_t(0));
+        out << formatted("wrote %s: %zu bake commands, then %zu stitch commands\n", o.jobsFile.c_str(),
+                         plan.tasks.size(), stitching ? plan.frames.size() : std::size_t(0));
         return 0;
     }
     const std::string arrayPath = plan.folder + "/bake.sbatch";
     if (o.mode == FarmOptions::Mode::DryRun) {
         if (!plan.tasks.empty()) {
-            report(out, "# %s\n%s\n# submitted with:\n%s\n\n", arrayPath.c_str(), arrayScript(o, plan).c_str(),
-                        sbatchCommand(o, "", arrayPath).c_str());
+            out << formatted("# %s\n%s\n# submitted with:\n%s\n\n", arrayPath.c_str(), arrayScript(o, plan).c_str(),
+                             sbatchCommand(o, "", arrayPath).c_str());
         }
         for (const FarmFrame& f : plan.frames) {
             if (stitching) {
                 const std::string path = plan.folder + "/stitch-" + frameLabel(f.frame) + ".sbatch";
-                report(out, "# %s\n%s\n# submitted with:\n%s\n\n", path.c_str(),
-                            stitchScript(o, plan, f, "BAKE_JOB").c_str(),
-                            sbatchCommand(o, dependencyOn("BAKE_JOB", f), path).c_str());
+                out << formatted("# %s\n%s\n# submitted with:\n%s\n\n", path.c_str(),
+                                 stitchScript(o, plan, f, "BAKE_JOB").c_str(),
+                                 sbatchCommand(o, dependencyOn("BAKE_JOB", f), path).c_str());
             }
         }
         return 0;
@@ -349,8 +329,8 @@ int runFarm(const FarmOptions& o, std::ostream& out, const std::function<void(co
     if (!plan.tasks.empty()) {
         writeFile(arrayPath, arrayScript(o, plan), true);
         arrayJob = submit(sbatchCommand(o, "", arrayPath));
-        report(out, "bake job %s: %zu tasks, logs %s/bake-%s_*.log\n", arrayJob.c_str(), plan.tasks.size(),
-                    plan.folder.c_str(), arrayJob.c_str());
+        out << formatted("bake job %s: %zu tasks, logs %s/bake-%s_*.log\n", arrayJob.c_str(), plan.tasks.size(),
+                         plan.folder.c_str(), arrayJob.c_str());
     }
     for (const FarmFrame& f : plan.frames) {
         if (!stitching) {
@@ -359,7 +339,7 @@ int runFarm(const FarmOptions& o, std::ostream& out, const std::function<void(co
         const std::string path = plan.folder + "/stitch-" + frameLabel(f.frame) + ".sbatch";
         writeFile(path, stitchScript(o, plan, f, arrayJob), true);
         const std::string job = submit(sbatchCommand(o, dependencyOn(arrayJob, f), path));
-        report(out, "stitch job %s: frame %s into %s\n", job.c_str(), frameLabel(f.frame).c_str(), f.map.c_str());
+        out << formatted("stitch job %s: frame %s into %s\n", job.c_str(), frameLabel(f.frame).c_str(), f.map.c_str());
     }
     out.flush();
     return 0;

@@ -502,7 +502,8 @@ PYBIND11_MODULE(dsm, m)
     py::class_<Map>(m, "Map", "An open deep shadow map (io/DeepShadowMap.h); lookups are thread-safe.")
         .def(py::init<const py::object&, std::optional<std::size_t>, const py::object&>(), py::arg("path"),
              py::arg("cache_bytes") = py::none(), py::arg("image") = py::none(),
-             "Opens and validates the map at path (str or os.PathLike); image: a name or index of an image set (None: the "
+             "Opens and validates the map at path (str or os.PathLike); image: a name or index of an image set "
+             "(None: the "
              "first, or a point light's cube map).")
         .def_property_readonly("info", &Map::info, "size, channels, encoding, interpretation, epsilon, the light "
                                                    "matrices (4 x 4 arrays), metadata and node statistics")

@@ -58,3 +58,10 @@ TEST_CASE("shortestDecimal reads back as the same float, in as few digits as tha
         CHECK(static_cast<float>(shortestDecimal(x)) == x);
     }
 }
+
+TEST_CASE("formatted is printf into a string of any length", "[strings]")
+{
+    CHECK(formatted("%d x %d, %.3g", 3, 4, 0.12345) == "3 x 4, 0.123");
+    CHECK(formatted("%s", std::string(5000, 'a').c_str()) == std::string(5000, 'a'));
+    CHECK(formatted("none").empty() == false);
+}
