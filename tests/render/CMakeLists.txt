@@ -3,6 +3,6 @@
 find_package(OpenEXR 3 CONFIG REQUIRED)
 find_package(PNG REQUIRED)
 dsm_add_test_executable(dsm_render_tests
-  SOURCES TestTracedLight.cpp TestRenderer.cpp
+  SOURCES TestTracedLight.cpp TestRenderer.cpp TestMapExport.cpp
   LIBS dsm::render dsm::io OpenEXR::OpenEXR PNG::PNG
   LABELS render)
