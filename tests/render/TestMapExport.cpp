@@ -325,6 +325,36 @@ TEST_CASE("writeSlice: PNG rounding at 8 and 16 bits, and RGB maps, from hand-wr
     CHECK(std::vector<std::uint16_t>(prgb.samples) == std::vector<std::uint16_t>{51, 128, 255, 0, 191, 32});
 }
 
+TEST_CASE("writeSlice: a PNG slice's colour chunks say its samples are linear", "[render][export][!mayfail]")
+{
+    // MapExport.h: a PNG slice is linear, round(255 V) or round(65535 V), no gamma. A reader
+    // that honours the file's colour chunks (libpng's simplified reader asked for linear
+    // 16-bit grey here, as colour-managed viewers and image libraries do) must then get V
+    // back, within half a step of the file's bit depth. The 16-bit slice is tagged gAMA 1.0
+    // and passes; the 8-bit slice is tagged sRGB (the simplified writer's default for 8-bit
+    // data), so such a reader decodes 128 through the sRGB curve: 0.216 instead of 0.5.
+    const std::string path = scratchPath("chunks.dtex");
+    writeNodes(path, 3, 1, 1, Interpretation::Continuous, {constant(0.25f), constant(0.5f), constant(0.75f)});
+    const DeepShadowMap map(path);
+    for (int bits : {16, 8}) {
+        INFO(bits << "-bit slice");
+        const std::string png = scratchPath("chunks" + std::to_string(bits) + ".png");
+        writeSlice(map, 2.0, png, bits);
+        png_image image{};
+        image.version = PNG_IMAGE_VERSION;
+        REQUIRE(png_image_begin_read_from_file(&image, png.c_str()) != 0);
+        image.format = PNG_FORMAT_LINEAR_Y;
+        std::vector<png_uint_16> linear(3);
+        REQUIRE(png_image_finish_read(&image, nullptr, linear.data(), 0, nullptr) != 0);
+        const double halfStep = 0.5 / ((1 << bits) - 1);
+        const double expected[3] = {0.25, 0.5, 0.75};
+        for (int x = 0; x < 3; ++x) {
+            INFO("pixel " << x);
+            CHECK(linear[x] / 65535.0 == Approx(expected[x]).margin(halfStep + 1.0 / 65535));
+        }
+    }
+}
+
 TEST_CASE("writeSlice: refuses other extensions and bit depths with the whole message, writing nothing",
           "[render][export]")
 {
