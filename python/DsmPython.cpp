@@ -351,7 +351,7 @@ dsm::ExplicitKnobs knobsIn(const py::dict& overrides)
 }
 
 py::dict bake(const py::object& scene, const py::object& outputPath, const py::object& progress, int threads,
-              const std::optional<double>& maxError, py::kwargs overrides)
+              const std::optional<double>& maxError, const py::object& log, py::kwargs overrides)
 {
     const std::string output = fspath(outputPath);
     if (maxError && !(std::isfinite(*maxError) && *maxError >= 1e-4 && *maxError <= 0.5)) {
@@ -383,12 +383,21 @@ py::dict bake(const py::object& scene, const py::object& outputPath, const py::o
     dsm::BakeProgress latest;
     std::exception_ptr error;
     dsm::BakeOutcome outcome;
-    std::vector<std::string> warnings;
+    std::vector<std::string> warnings, lines; // lines: for log, on this thread
     dsm::BakeEvents events;
-    events.note = events.warning = [&](const std::string& line) {
+    auto warned = [&](const char* kind, const std::string& line) {
         std::lock_guard<std::mutex> lock(mutex);
         warnings.push_back(line);
+        lines.push_back(kind + line);
     };
+    events.note = [&](const std::string& line) { warned("note: ", line); };
+    events.warning = [&](const std::string& line) { warned("warning: ", line); };
+    if (!log.is_none()) {
+        events.detail = [&](const std::string& line) {
+            std::lock_guard<std::mutex> lock(mutex);
+            lines.push_back(line);
+        };
+    }
     events.progress = [&](const dsm::BakeProgress& p) {
         std::lock_guard<std::mutex> lock(mutex);
         latest = p;
@@ -409,6 +418,7 @@ py::dict bake(const py::object& scene, const py::object& outputPath, const py::o
     for (;;) {
         dsm::BakeProgress report;
         bool report_ = false, finished = false;
+        std::vector<std::string> said;
         {
             py::gil_scoped_release release;
             std::unique_lock<std::mutex> lock(mutex);
@@ -417,10 +427,19 @@ py::dict bake(const py::object& scene, const py::object& outputPath, const py::o
             report_ = fresh;
             report = latest;
             fresh = false;
+            said.swap(lines);
         }
         if (!interrupted && !callbackError && PyErr_CheckSignals() != 0) {
             interrupted = true; // KeyboardInterrupt is set; stop the bake and raise it after
             cancel = true;
+        }
+        for (std::size_t k = 0; k < said.size() && !log.is_none() && !interrupted && !callbackError; ++k) {
+            try {
+                log(said[k]);
+            } catch (py::error_already_set& e) {
+                callbackError = std::move(e);
+                cancel = true;
+            }
         }
         if (report_ && !progress.is_none() && !interrupted && !callbackError) {
             try {
@@ -536,12 +555,13 @@ PYBIND11_MODULE(dsm, m)
         });
 
     m.def("bake", &bake, py::arg("scene"), py::arg("output"), py::arg("progress") = py::none(),
-          py::arg("threads") = 0, py::arg("max_error") = py::none(),
+          py::arg("threads") = 0, py::arg("max_error") = py::none(), py::arg("log") = py::none(),
           "Bakes scene (a scene file's path, or a dict in its schema) into output (str or os.PathLike), "
           "through the same pipeline as dsm bake (automatic volume steps, mip levels, the same bytes). "
           "Keyword overrides are map-block keys (samples=, epsilon=, volume_step=, resolution=, filter=, "
           "...). max_error=E chooses samples, volume step and epsilon for a map error E (p99) from pilot "
           "bakes, as dsm bake --max-error does, keeping the knobs given as keywords. progress(done, total, "
-          "seconds) is called on this thread as buckets finish. Ctrl-C stops the bake and leaves no file. "
+          "seconds) is called on this thread as buckets finish; log(line) with each line dsm bake prints "
+          "on standard error without its 'dsm: ' (notes, warnings, volume steps, max_error's pilots). Ctrl-C stops the bake and leaves no file. "
           "Returns dsm bake --json's summary as a dict, with the warnings under 'warnings'.");
 }

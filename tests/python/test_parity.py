@@ -7,6 +7,7 @@ import ctypes
 import json
 import os
 import pathlib
+import re
 import subprocess
 
 import numpy as np
@@ -177,6 +178,20 @@ def test_max_error_chooses_the_same_knobs_and_bytes_in_python(folder):
     assert (py_summary["samples"], py_summary["epsilon"]) == (cli_summary["samples"], cli_summary["epsilon"])
     assert cli_map.read_bytes() == py_map.read_bytes()
     assert dsm.Map(py_map).info["metadata"]["max_error"].startswith("requested map error 0.05; ")
+
+
+def test_python_logs_the_lines_the_command_line_prints(folder):
+    # dsm bake's standard error, without its "dsm: " and the progress lines, is log's lines.
+    path = write_scene(folder, "logged", SPHERE)
+    cli = subprocess.run([DSM_EXE, "bake", str(path), "-o", str(folder / "logged-cli.dtex"), "--max-error", "0.05",
+                          "--threads", "2", "--json"], capture_output=True, text=True, check=True)
+    lines = []
+    dsm.bake(path, folder / "logged-py.dtex", max_error=0.05, threads=2, log=lines.append)
+    def untimed_line(line):
+        return re.sub(r"[0-9]+\.[0-9]+ s\b", "T s", line)
+    expected = [untimed_line(l[len("dsm: "):]) for l in cli.stderr.splitlines() if l.startswith("dsm: ")]
+    assert [untimed_line(l) for l in lines] == expected
+    assert any(l.startswith("max error 0.05: ") for l in lines)
 
 
 def test_max_error_keeps_the_knobs_python_gives_as_keywords(folder):
