@@ -31,19 +31,10 @@ int runStitch(const std::vector<std::string>& parts, const std::string& output, 
     MapStitchOptions options;
     options.threads = threads;
     options.cancel = interruptFlag();
+    options.removeParts = removeParts;
     const MapStitchSummary s = stitchMaps(parts, output, options);
-    if (removeParts) { // only once the whole map is in place, and never the map itself
-        std::error_code ec;
-        const std::filesystem::path map = std::filesystem::weakly_canonical(output, ec);
-        for (const std::string& part : parts) {
-            std::error_code partError;
-            if (std::filesystem::weakly_canonical(part, partError) == map) {
-                continue;
-            }
-            if (std::remove(part.c_str()) != 0) {
-                std::fprintf(stderr, "dsm: warning: cannot remove %s: %s\n", part.c_str(), std::strerror(errno));
-            }
-        }
+    for (const std::string& w : s.warnings) {
+        warn(w);
     }
     if (asJson) {
         std::cout << json{{"output", output},

@@ -7,7 +7,9 @@
 #include "io/TemporaryFile.h"
 #include "io/TileSource.h"
 
+#include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <memory>
@@ -308,6 +310,18 @@ MapStitchSummary stitchMaps(const std::vector<std::string>& paths, const std::st
     }
     std::error_code ec;
     summary.fileBytes = std::filesystem::file_size(output, ec);
+    if (options.removeParts) { // only once the whole map is in place, and never the map itself
+        const std::filesystem::path map = std::filesystem::weakly_canonical(output, ec);
+        for (const std::string& part : paths) {
+            std::error_code partError;
+            if (std::filesystem::weakly_canonical(part, partError) == map) {
+                continue;
+            }
+            if (std::remove(part.c_str()) != 0) {
+                summary.warnings.push_back("cannot remove " + part + ": " + std::strerror(errno));
+            }
+        }
+    }
     summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return summary;
 }

@@ -16,6 +16,8 @@ struct MapStitchOptions
     bool durable = true; ///< fsync before the rename
     /// When set and true, the stitch stops before its next tile and throws InterruptedError.
     const std::atomic<bool>* cancel = nullptr;
+    /// Remove the parts once the whole map is in place (never a part that is the map itself).
+    bool removeParts = false;
 };
 
 /// What was written.
@@ -29,6 +31,7 @@ struct MapStitchSummary
     bool mipmapped = false; ///< the parts' bake asked for mip levels, and they were built
     std::uint64_t fileBytes = 0;
     double seconds = 0;
+    std::vector<std::string> warnings; ///< parts removeParts could not remove, and why
 };
 
 /// @brief Writes the map the region bakes @a parts are parts of into @a output.

@@ -222,3 +222,21 @@ TEST_CASE("dsm bake --region: regions outside the map, point lights and max_erro
     CHECK_THAT(r.err, Catch::Contains("six cube faces"));
     CHECK(!std::filesystem::exists(out));
 }
+
+TEST_CASE("dsm stitch --remove-parts removes the parts once the map is written, and only them",
+          "[apps][stitch]")
+{
+    const std::string scene = tmpPath("stitch-remove.json");
+    writeText(scene, stitchScene("", false));
+    const std::string whole = tmpPath("stitch-remove-whole.dtex"), out = tmpPath("stitch-remove.dtex");
+    REQUIRE(runDsm("bake '" + scene + "' -o '" + whole + "' -q --threads 2").code == 0);
+    const std::vector<std::string> parts = {tmpPath("stitch-remove-a.dtex"), tmpPath("stitch-remove-b.dtex")};
+    REQUIRE(runDsm("bake '" + scene + "' -o '" + parts[0] + "' -q --region 0 0 45 20").code == 0);
+    REQUIRE(runDsm("bake '" + scene + "' -o '" + parts[1] + "' -q --region 0 20 45 38").code == 0);
+    const RunResult r = runDsm("stitch '" + parts[0] + "' '" + parts[1] + "' -o '" + out + "' -q --remove-parts");
+    CHECK(r.code == 0);
+    CHECK(r.err.empty());
+    CHECK(fileBytes(out) == fileBytes(whole)); // the map is whole before any part goes
+    CHECK_FALSE(std::filesystem::exists(parts[0]));
+    CHECK_FALSE(std::filesystem::exists(parts[1]));
+}
