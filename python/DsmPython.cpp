@@ -5,6 +5,7 @@
 // the same request gives the same numbers and the same bytes (tests/python/test_parity.py).
 
 #include "core/Error.h"
+#include "core/Strings.h"
 #include "core/Threads.h"
 #include "io/DeepShadowMap.h"
 #include "io/LookupRequest.h"
@@ -56,7 +57,7 @@ dsm::LookupOptions lookupOptions(const dsm::DeepShadowMap& map, const std::optio
     request.filter = filter.value_or("");
     request.width = width.value_or(0.0);
     if (width && !(*width > 0.0 && std::isfinite(*width))) {
-        throw dsm::ArgumentError("width is " + std::to_string(*width) + "; expected a finite width > 0 in pixels");
+        throw dsm::ArgumentError(dsm::formatted("width is %g; expected a finite width > 0 in pixels", *width));
     }
     request.bias = bias;
     request.footprint = footprint;
@@ -355,8 +356,8 @@ py::dict bake(const py::object& scene, const py::object& outputPath, const py::o
 {
     const std::string output = fspath(outputPath);
     if (maxError && !(std::isfinite(*maxError) && *maxError >= 1e-4 && *maxError <= 0.5)) {
-        throw dsm::ArgumentError("max_error is " + std::to_string(*maxError) +
-                                 "; expected a finite map error in [0.0001, 0.5]");
+        throw dsm::ArgumentError(
+            dsm::formatted("max_error is %g; expected a finite map error in [0.0001, 0.5]", *maxError));
     }
     dsm::checkOutputPath(output, {".dtex"}, "maps", "output");
     // A scene file as it is loads as dsm bake loads it (its messages, its folder); a dict, or

@@ -198,3 +198,19 @@ def test_ctrl_c_stops_a_bake_and_leaves_no_file(folder):
     assert time.time() - start < 3.0
     assert not out.exists()
     assert not [p for p in folder.iterdir() if p.name.startswith("interrupted.dtex")]
+
+
+def test_bad_normals_biases_and_widths_are_refused_with_their_names(grey_map):
+    m = dsm.Map(grey_map)
+    points = random_points(4)
+    with pytest.raises(ValueError, match=r"normals: expected an \(N, 3\) array, one normal per point, got shape "
+                                         r"\(3, 3\) for 4 points"):
+        m.visibility(points, normals=np.ones((3, 3)))
+    with pytest.raises(ValueError, match="normals: row 2 is not finite"):
+        m.visibility(points, normals=np.array([[0, 1, 0], [0, 1, 0], [0, np.nan, 0], [0, 1, 0]]))
+    with pytest.raises(dsm.ValueError, match=r"^bias is -1; expected a finite depth >= 0$"):
+        m.visibility(points, bias=-1.0)
+    with pytest.raises(dsm.ValueError, match=r"^width is 0; expected a finite width > 0 in pixels$"):
+        m.visibility(points, width=0.0)
+    # A zero normal is a surface at 45 degrees, as no normal is (C's convention).
+    np.testing.assert_array_equal(m.visibility(points, normals=np.zeros((4, 3))), m.visibility(points))
