@@ -12,6 +12,7 @@
 #include <csignal>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <unistd.h>
@@ -247,10 +248,11 @@ public:
     const std::map<int, double>& knownSamples() const { return mKnownSamples; }
 
     // The map error of settings @a s on the pilot (p99 and max over its probes), the pilot
-    // bake's seconds and, with @a values, the map's values at the probes.
-    ErrorStats error(const BakeSettings& s, double* seconds, std::vector<std::array<float, 3>>* values = nullptr)
+    // bake's summary and, with @a values, the map's values at the probes.
+    ErrorStats error(const BakeSettings& s, BakeSummary* summary,
+                     std::vector<std::array<float, 3>>* values = nullptr)
     {
-        const std::string path = bake(s, seconds);
+        const std::string path = bake(s, summary);
         std::vector<std::array<float, 3>> v = valuesOf(path);
         remove(path);
         const ErrorStats e = errorsAgainst(v, mProbes, false);
@@ -283,14 +285,14 @@ private:
     ErrorStats errorOf(const std::string& path) const { return errorsAgainst(valuesOf(path), mProbes, false); }
 
     // Bakes @a s on the pilot tiles into the scratch folder; returns the map's path.
-    std::string bake(BakeSettings s, double* seconds)
+    std::string bake(BakeSettings s, BakeSummary* summary)
     {
         s.tiles = mTiles;
         useFloat32IfEpsilonIsBelowHalfRounding(s);
         const std::string path = (mScratch.path / ("pilot_" + std::to_string(mCount++) + ".dtex")).string();
-        const BakeSummary summary = dsm::bake(mScene.bakeScene(), s, path);
-        if (seconds) {
-            *seconds = summary.seconds;
+        const BakeSummary baked = dsm::bake(mScene.bakeScene(), s, path);
+        if (summary) {
+            *summary = baked;
         }
         return path;
     }
@@ -310,7 +312,7 @@ struct KnobErrors
 {
     std::map<int, double> samples;    ///< p99 at n x n samples, the reference's step, epsilon 1e-4
     std::map<double, double> step;    ///< added to the samples' error at volume step h
-    double alpha = 0.0, beta = 0.0;   ///< pilot seconds per sample ray: alpha + beta / h
+    double alpha = 0.0, beta = 0.0;   ///< counted cost per sample ray on the pilot: alpha + beta / h
 };
 
 // Samples at the reference's step (a quarter of the scene's), the step at 4x4 samples (or
@@ -342,17 +344,18 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
     }
     const int stepSamples = fixed.samples ? base.samples : 4;
     std::vector<std::array<float, 3>> atFineStep; // the stepSamples run's values at the probes
-    std::vector<double> perSampleCost;            // seconds / n^2 at the fine step
+    std::vector<double> perSampleCost;            // counted cost / n^2 at the fine step
     for (const int n : measured) {
         BakeSettings s = base;
         s.samples = n;
         setVolumeStep(s, fineStep);
         s.epsilon = 1e-4f;
-        double seconds = 0;
-        k.samples[n] = pilot.error(s, &seconds, n == stepSamples ? &atFineStep : nullptr).p99;
-        perSampleCost.push_back(seconds / (double(n) * n));
+        BakeSummary baked;
+        k.samples[n] = pilot.error(s, &baked, n == stepSamples ? &atFineStep : nullptr).p99;
+        perSampleCost.push_back(countedCost(baked) / (double(n) * n));
         std::ostringstream line;
-        line << "  " << n << "x" << n << " samples: error p99 " << k.samples[n] << " (" << seconds << " s)";
+        line << "  " << n << "x" << n << " samples: error p99 " << k.samples[n] << " (cost " << countedCost(baked)
+             << ", " << baked.seconds << " s)";
         log(line.str());
     }
     k.step[fineStep] = 0.0; // the samples' error was measured there
@@ -379,18 +382,18 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
         s.samples = stepSamples;
         setVolumeStep(s, f * h0);
         s.epsilon = 1e-4f;
-        double seconds = 0;
+        BakeSummary baked;
         std::vector<std::array<float, 3>> values;
-        const double e = pilot.error(s, &seconds, &values).p99;
+        const double e = pilot.error(s, &baked, &values).p99;
         const double paired = errorsBetween(values, atFineStep).p99;
         // The difference of p99s stays as a floor: where the step's error does set the p99,
         // the two agree.
         k.step[f * h0] = std::max({0.0, e - k.samples[stepSamples], paired});
         invH.push_back(1.0 / (f * h0));
-        cost.push_back(seconds / (double(stepSamples) * stepSamples));
+        cost.push_back(countedCost(baked) / (double(stepSamples) * stepSamples));
         std::ostringstream line;
         line << "  step " << f * h0 << ": error p99 " << e << ", against the same samples at step " << fineStep
-             << " " << paired << " (" << seconds << " s)";
+             << " " << paired << " (cost " << countedCost(baked) << ", " << baked.seconds << " s)";
         log(line.str());
     }
     // Least squares of cost = alpha + beta / h.
@@ -402,6 +405,19 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
     k.beta = std::max(0.0, (m * sxy - sx * sy) / std::max(1e-300, m * sxx - sx * sx));
     k.alpha = std::max(1e-12, (sy - k.beta * sx) / m);
     return k;
+}
+
+// At equal cost (within rounding) the coarser step, then the fewer samples: a fixed rule, so
+// that a tie never falls to the order of a loop.
+bool cheaperThan(const KnobCombination& a, const KnobCombination& b)
+{
+    if (a.cost < b.cost * (1.0 - 1e-9)) {
+        return true;
+    }
+    if (a.cost > b.cost * (1.0 + 1e-9)) {
+        return false;
+    }
+    return a.h > b.h || (a.h == b.h && a.n < b.n);
 }
 
 std::vector<KnobCombination> combinations(const KnobErrors& k, const std::vector<int>& sampleCandidates,
@@ -432,14 +448,15 @@ void apply(const KnobCombination& c, MaxErrorChoice& choice)
 void pickCheapest(const KnobErrors& k, const std::vector<int>& sampleCandidates,
                   const std::vector<float>& epsilonCandidates, double maxError, MaxErrorChoice& choice)
 {
-    double bestCost = INFINITY;
-    bool found = false;
+    std::optional<KnobCombination> best;
     for (const KnobCombination& c : combinations(k, sampleCandidates, epsilonCandidates)) {
-        if (c.predicted <= 0.9 * maxError && c.cost < bestCost * (1.0 - 1e-9)) {
-            bestCost = c.cost;
-            found = true;
-            apply(c, choice);
+        if (c.predicted <= 0.9 * maxError && (!best || cheaperThan(c, *best))) {
+            best = c;
         }
+    }
+    const bool found = best.has_value();
+    if (found) {
+        apply(*best, choice);
     }
     if (!found) {
         const auto& finest = *k.step.begin();
@@ -562,6 +579,12 @@ MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const Expl
         tryCheaper(pilot, knobs, sampleCandidates, epsilonCandidates, maxError, log, choice);
     }
     return choice;
+}
+
+double countedCost(const BakeSummary& s)
+{
+    return 1e-9 * (RAY_NS * double(s.rays) + VOLUME_SAMPLE_NS * double(s.volume.samples) +
+                   NODE_NS * double(s.nodesBeforeCompression));
 }
 
 CheaperSearch searchCheaper(std::vector<KnobCombination> all, double chosenCost, double maxError,

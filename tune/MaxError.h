@@ -47,8 +47,18 @@ struct MaxErrorChoice
 MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const ExplicitKnobs& fixed, int threads,
                                  const MaxErrorLog& log);
 
+/// @brief A bake's cost in counted work, never read from a clock, so that the same scene gives
+/// the same choice on any machine, at any load and for any thread count: modelled core-seconds,
+/// RAY_NS per sample ray plus VOLUME_SAMPLE_NS per marched volume sample plus NODE_NS per node
+/// of the pixels' functions before compression (surface hits cost through the nodes they make).
+/// The weights were fitted to 14 single-thread bakes of a quad, the furball, a box volume and
+/// procedural smoke, within 20% of their CPU time but for two fine-step boxes (docs/ACCURACY.md).
+double countedCost(const BakeSummary& summary);
+constexpr double RAY_NS = 150.0, VOLUME_SAMPLE_NS = 40.0, NODE_NS = 40.0;
+
 /// One combination of the knobs the model can predict: its error (samples' + step's +
-/// epsilon, as measured on the pilot) and its cost, n^2 (a + b / h) from the pilot times.
+/// epsilon, as measured on the pilot) and its cost, n^2 (a + b / h) from the pilot bakes'
+/// counted cost (countedCost).
 struct KnobCombination
 {
     int n;            ///< n x n samples

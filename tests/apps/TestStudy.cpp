@@ -391,3 +391,36 @@ TEST_CASE("dsm study refuses a scene with nothing to measure, and bad options", 
     const RunResult bad = runDsm("study '" + path + "' -o '" + tmpPath("study_opaque") + "' --reference-samples 0");
     CHECK(bad.code == 2);
 }
+
+TEST_CASE("dsm bake --max-error chooses by counted work: the same bytes on every run and for any thread count",
+          "[apps][study]")
+{
+    // A spot light over a ground, a sphere of opacity 0.7 and a box volume whose error does not
+    // depend on the step (the steps tie on error; the coarser costs less work).
+    const std::string scene = tmpPath("maxerror-repeat.json");
+    writeText(scene, R"({"light": {"type": "spot", "from": [0, 6, 0], "to": [0, 0, 0], "up": [0, 0, 1], "fov": 50,
+                                   "near": 1, "far": 20},
+                         "map": {"resolution": [64, 64]},
+                         "objects": [{"type": "quad", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [8, 8]},
+                                     {"type": "sphere", "center": [0, 1, 0], "radius": 0.6, "opacity": 0.7},
+                                     {"type": "box_volume", "min": [-1, 1.8, -1], "max": [1, 2.4, 1],
+                                      "density": 0.8}]})");
+    std::vector<std::string> maps, summaries;
+    for (const std::string threads : {"2", "2", "2", "1"}) {
+        const std::string map = tmpPath("maxerror-repeat-" + std::to_string(maps.size()) + ".dtex");
+        const RunResult r = runDsm("bake '" + scene + "' -o '" + map + "' --max-error 0.05 --json --threads " + threads);
+        INFO(r.err);
+        REQUIRE(r.code == 0);
+        json j = json::parse(r.out);
+        for (const char* timed : {"seconds", "cpu_seconds", "output"}) {
+            j.erase(timed);
+        }
+        summaries.push_back(j.dump());
+        maps.push_back(readText(map));
+    }
+    for (std::size_t k = 1; k < maps.size(); ++k) {
+        CHECK(maps[k] == maps[0]);
+        CHECK(summaries[k] == summaries[0]);
+    }
+    CHECK(json::parse(summaries[0])["volume_step"] == 0.2); // the coarsest step tried: 4 x the scene's 0.05
+}

@@ -104,3 +104,18 @@ TEST_CASE("searchCheaper: cheapest first, never a try the model or an earlier tr
     const std::map<int, double> loud{{2, 0.08}, {3, 0.07}, {4, 0.06}, {5, 0.05}};
     CHECK(search(en, flat, fiveAt008, loud) == "2@0.08/0.00625 3@0.08/0.00625 4@0.08/0.00625 ");
 }
+
+TEST_CASE("countedCost is the documented weighted count of the bake's work, and reads no clock", "[tune]")
+{
+    BakeSummary s;
+    s.rays = 1000000;
+    s.volume.samples = 2000000;
+    s.nodesBeforeCompression = 3000000;
+    s.surface.hits = 7000000; // hits cost through the nodes they make
+    // 150 ns a ray, 40 a volume sample, 40 a node: 0.15 + 0.08 + 0.12 modelled core-seconds.
+    CHECK(countedCost(s) == Approx(0.35).epsilon(1e-12));
+    for (const double seconds : {0.0, 0.001, 3.7, 1e6}) {
+        s.seconds = seconds;
+        CHECK(countedCost(s) == Approx(0.35).epsilon(1e-12));
+    }
+}
