@@ -2,7 +2,7 @@
 find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_package(OpenEXR 3 CONFIG REQUIRED)
 dsm_add_test_executable(dsm_apps_tests
-  SOURCES TestCommandLine.cpp TestFaults.cpp TestMerge.cpp TestPointLight.cpp TestStitch.cpp TestFrames.cpp TestFarm.cpp TestMotionBlur.cpp
+  SOURCES CliFixtures.cpp TestCommandLine.cpp TestFaults.cpp TestMerge.cpp TestPointLight.cpp TestStitch.cpp TestFrames.cpp TestFarm.cpp TestMotionBlur.cpp
   LIBS dsm::pipeline nlohmann_json::nlohmann_json OpenEXR::OpenEXR OpenEXR::OpenEXRUtil
   LABELS apps)
 target_compile_definitions(dsm_apps_tests PRIVATE DSM_EXE="$<TARGET_FILE:dsm>")

@@ -4,8 +4,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <initializer_list>
 #include <iterator>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <sstream>
 #include <string>
+#include <vector>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -64,6 +69,36 @@ inline int lineCount(const std::string& text)
         n += c == '\n';
     }
     return n + (!text.empty() && text.back() != '\n');
+}
+
+/// @a text split at its newlines (a last line without newline counts; none is empty).
+inline std::vector<std::string> lines(const std::string& text)
+{
+    std::vector<std::string> result;
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);) {
+        result.push_back(line);
+    }
+    return result;
+}
+
+/// @a text with every time in seconds ("0.23 s", "ETA 1.5 s") replaced by "T s": the one part
+/// of dsm's summaries and progress lines that differs from run to run, so a test can compare
+/// the rest of the text whole.
+inline std::string maskTimes(const std::string& text)
+{
+    static const std::regex seconds("[0-9]+\\.[0-9]+ s\\b");
+    return std::regex_replace(text, seconds, "T s");
+}
+
+/// @a object without the members named @a keys (timings, which differ from run to run), so a
+/// test can compare the rest of a --json summary whole.
+inline nlohmann::json withoutKeys(nlohmann::json object, std::initializer_list<const char*> keys)
+{
+    for (const char* key : keys) {
+        object.erase(key);
+    }
+    return object;
 }
 
 } // namespace dsm::test
