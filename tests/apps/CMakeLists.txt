@@ -2,10 +2,13 @@
 find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_package(OpenEXR 3 CONFIG REQUIRED)
 dsm_add_test_executable(dsm_apps_tests
-  SOURCES CliFixtures.cpp TestCommandLine.cpp TestFaults.cpp TestMerge.cpp TestPointLight.cpp TestStitch.cpp TestFrames.cpp TestFarm.cpp TestMotionBlur.cpp
+  SOURCES CliFixtures.cpp TestBakeCommand.cpp TestInfoCommand.cpp TestPixelCommands.cpp TestLookupCommand.cpp
+          TestImageCommands.cpp TestRenderCommand.cpp TestCommandErrors.cpp TestExampleCommand.cpp
+          TestFaults.cpp TestMerge.cpp TestPointLight.cpp TestStitch.cpp TestFrames.cpp TestFarm.cpp TestMotionBlur.cpp
   LIBS dsm::pipeline nlohmann_json::nlohmann_json OpenEXR::OpenEXR OpenEXR::OpenEXRUtil
   LABELS apps)
-target_compile_definitions(dsm_apps_tests PRIVATE DSM_EXE="$<TARGET_FILE:dsm>")
+# DSM_SOURCE_DIR: where dsm finds scripts/plot_vz.py in the build tree, which its messages name.
+target_compile_definitions(dsm_apps_tests PRIVATE DSM_EXE="$<TARGET_FILE:dsm>" DSM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(dsm_apps_tests dsm)
 
 # dsm study: the real binary on an analytic VDB written with the volume tests' grid writer.
