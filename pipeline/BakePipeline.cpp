@@ -203,6 +203,16 @@ void applyOverrides(const BakeRequest& r, double maxError, const Scene& scene, B
     }
 }
 
+// The knobs a max_error choice set.
+void applyChoice(const MaxErrorChoice& choice, BakeSettings& s)
+{
+    s.samples = choice.settings.samples;
+    s.volumeStep = choice.settings.volumeStep;
+    s.volumeSteps = choice.settings.volumeSteps;
+    s.epsilon = choice.settings.epsilon;
+    useFloat32IfEpsilonIsBelowHalfRounding(s);
+}
+
 // The levels go into a new file that replaces the map whole: a kill in between leaves the map
 // without its levels, never a partial file.
 MipMapSummary addMipLevels(const std::string& output, const BakeSettings& s, const std::atomic<bool>* cancel)
@@ -261,7 +271,17 @@ BakeOutcome bakeScene(Scene& scene, const BakeRequest& request, const BakeEvents
         tell(events.detail, formatted("volume steps chosen in %.2f s",
                                     std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()));
     }
-    if (maxError > 0) {
+    if (maxError > 0 && request.choice) {
+        outcome.choice = request.choice;
+        outcome.choiceFrame = request.choiceFrame;
+        applyChoice(*outcome.choice, s);
+        std::string made = outcome.choice->describe();
+        if (request.choiceFrame) {
+            made += "; chosen on frame " + std::to_string(*request.choiceFrame);
+        }
+        s.metadata.emplace_back("max_error", made);
+        tell(events.detail, made);
+    } else if (maxError > 0) {
         // Knobs the caller set keep their values; so do the scene file's when the scene file
         // itself asks for max_error (a request's maxError overrides the file's knobs).
         ExplicitKnobs fixed = request.maxError > 0 ? ExplicitKnobs{} : scene.explicitKnobs;
@@ -270,11 +290,7 @@ BakeOutcome bakeScene(Scene& scene, const BakeRequest& request, const BakeEvents
         fixed.epsilon = fixed.epsilon || request.fixedKnobs.epsilon || request.epsilon.has_value();
         const MaxErrorLog log = [&](const std::string& line) { tell(events.detail, line); };
         outcome.choice = chooseForMaxError(scene, maxError, fixed, s.threads, log);
-        s.samples = outcome.choice->settings.samples;
-        s.volumeStep = outcome.choice->settings.volumeStep;
-        s.volumeSteps = outcome.choice->settings.volumeSteps;
-        s.epsilon = outcome.choice->settings.epsilon;
-        useFloat32IfEpsilonIsBelowHalfRounding(s);
+        applyChoice(*outcome.choice, s);
         s.metadata.emplace_back("max_error", outcome.choice->describe());
         tell(events.detail, outcome.choice->describe());
     }
@@ -385,7 +401,15 @@ void bakeSceneFile(const std::string& scenePath, const std::string& frames, cons
             kept.reusedVolumes = scene.reusedVolumes;
             onFrame(kept);
         }
+        if (r.choice) {
+            frame.choice = r.choice;
+            frame.choiceFrame = r.choiceFrame;
+        }
         const BakeOutcome outcome = bakeScene(scene, frame, events);
+        if (outcome.choice && !r.choice) { // the first frame's choice is every frame's
+            r.choice = outcome.choice;
+            r.choiceFrame = list[k];
+        }
         if (onBaked) {
             onBaked(outcome);
         }
@@ -445,6 +469,9 @@ std::string bakeSummaryJson(const BakeOutcome& o)
                           {"achieved_p99", o.choice->achievedP99},
                           {"achieved_max", o.choice->achievedMax},
                           {"met", o.choice->met}};
+        if (o.choiceFrame) {
+            j["max_error"]["chosen_on_frame"] = *o.choiceFrame; // a sequence's first frame
+        }
     }
     return j.dump();
 }

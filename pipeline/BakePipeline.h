@@ -57,6 +57,10 @@ struct BakeRequest
     ExplicitKnobs fixedKnobs;
     std::vector<int> region; ///< X0 Y0 X1 Y1: only these pixels, a part for dsm stitch
     std::string part;        ///< K/N: part K of the N that mapPart cuts (exclusive with region)
+    /// A max_error choice made before (on a sequence's first frame) to bake with instead of
+    /// choosing again, and the frame it was made on.
+    std::optional<MaxErrorChoice> choice;
+    std::optional<int> choiceFrame;
     bool estimateOnly = false; ///< estimate and check, bake nothing
     const std::atomic<bool>* cancel = nullptr; ///< set to stop between buckets (InterruptedError)
 };
@@ -84,6 +88,7 @@ struct BakeOutcome
     BakeSummary summary;
     std::optional<MipMapSummary> levels;
     std::optional<MaxErrorChoice> choice;
+    std::optional<int> choiceFrame; ///< the frame the choice was made on, when not this one
     double maxError = 0; ///< what was asked for (the request's or the scene's; 0: none)
     /// CPU seconds of every thread: the bake itself, and everything before it (loading, BVH
     /// builds, estimate): what a farm job repeats for each part.
@@ -111,7 +116,9 @@ struct FrameStart
 
 /// @brief Bakes the scene file @a scenePath ("-": standard input) into request.output, or,
 /// with @a frames ("A-B[:STEP]"), each frame into request.output with `$F` replaced, every
-/// output checked before the first is baked. @a onFrame hears of each frame before it is
+/// output checked before the first is baked. A max_error choice is made once, on the first
+/// frame, and every frame bakes with it: an animation's knobs do not change from frame to
+/// frame. @a onFrame hears of each frame before it is
 /// baked, @a onBaked of each outcome once it is.
 /// @throw as bakeScene; ArgumentError for bad frames or outputs that do not name them
 void bakeSceneFile(const std::string& scenePath, const std::string& frames, const BakeRequest& request,

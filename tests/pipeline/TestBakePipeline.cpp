@@ -237,3 +237,38 @@ TEST_CASE("bakeSceneFile bakes each frame to its own path, checking every output
           "-o " + dir + "/m.txt: maps are written as .dtex files");
     CHECK_THROWS_AS(bakeSceneFile(scenePath, "", requestFor(dir + "/missing/m.dtex"), {}, {}, {}), IoError);
 }
+
+TEST_CASE("A sequence with max_error chooses once, on its first frame, and every frame bakes with that choice",
+          "[pipeline]")
+{
+    const std::string dir = folder("frames-max-error");
+    const std::string scenePath = dir + "/slab.json";
+    std::ofstream(scenePath) << withMap(R"("resolution": [24, 24])");
+    BakeRequest r = requestFor(dir + "/slab.$F.dtex");
+    r.maxError = 0.05;
+    std::vector<std::string> pilotLines;
+    BakeEvents events;
+    events.detail = [&](const std::string& line) {
+        if (line.rfind("  1x1 samples: ", 0) == 0) {
+            pilotLines.push_back(line); // the pilot's first knob, once per pilot
+        }
+    };
+    std::vector<BakeOutcome> outcomes;
+    bakeSceneFile(scenePath, "1-3", r, events, {}, [&](const BakeOutcome& o) { outcomes.push_back(o); });
+    REQUIRE(outcomes.size() == 3);
+    CHECK(pilotLines.size() == 1);
+    CHECK_FALSE(outcomes[0].choiceFrame);
+    for (const BakeOutcome& o : outcomes) {
+        REQUIRE(o.choice);
+        CHECK(o.settings.samples == outcomes[0].settings.samples);
+        CHECK(o.settings.epsilon == outcomes[0].settings.epsilon);
+        CHECK(o.settings.volumeStep == outcomes[0].settings.volumeStep);
+        CHECK(o.summary.nodesAfterCompression == outcomes[0].summary.nodesAfterCompression);
+    }
+    CHECK(outcomes[1].choiceFrame == 1);
+    CHECK(outcomes[2].choiceFrame == 1);
+    const std::string recorded = DeepShadowMap(dir + "/slab.3.dtex").header().metadataValue("max_error", "");
+    CHECK(recorded == outcomes[0].choice->describe() + "; chosen on frame 1");
+    CHECK(nlohmann::json::parse(bakeSummaryJson(outcomes[2]))["max_error"]["chosen_on_frame"] == 1);
+    CHECK_FALSE(nlohmann::json::parse(bakeSummaryJson(outcomes[0]))["max_error"].contains("chosen_on_frame"));
+}
