@@ -74,7 +74,7 @@ Command addStudyCommand(CLI::App& app)
     cmd->add_option("--width", a->width, "lookup filter width in pixels")
         ->capture_default_str()
         ->check(finiteRange(1e-3, 64.0));
-    cmd->add_flag("--keep-maps", o.keepMaps, "keep every run's map in DIR/maps");
+    cmd->add_flag("--keep-maps", o.keepMaps, "keep the reference's and every run's map in DIR/maps");
     cmd->add_option("--reference", o.referenceMap,
                     "MAP: measure against this map of the same light instead of baking a reference");
     cmd->add_flag("--scene-only", o.sceneOnly, "one run: the scene's own settings");

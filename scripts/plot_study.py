@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
 """Draws a `dsm study` result: map error (p99) against bake time and against file size,
-the Pareto front of error against time drawn as a line, each point labelled with its knobs.
+the Pareto front of error against time drawn as a line and its points labelled with their
+knobs (the others unlabelled, so that the labels stay readable); a run measured below the
+reference's own error, which the study cannot resolve, drawn hollow.
 
 Usage: plot_study.py STUDY.json OUT.png [DPI]
 Exit status: 0 drawn, 2 bad arguments or input, 3 matplotlib missing."""
@@ -59,11 +61,16 @@ def main(argv):
         scale = 1.0 / 1048576.0 if key == "file_bytes" else 1.0
         xs = [r[key] * scale for r in runs]
         for knob in knobs:
-            idx = [i for i, r in enumerate(runs) if r["knob"] == knob]
+            idx = [i for i, r in enumerate(runs) if r["knob"] == knob and not r.get("below_reference_error")]
             ax.scatter([xs[i] for i in idx], [err[i] for i in idx], c=colours[knob], label=knob, s=28, zorder=3)
-        for i, r in enumerate(runs):
-            ax.annotate(label(r, has_volumes), (xs[i], err[i]), fontsize=6.5, xytext=(3, 3),
-                        textcoords="offset points")
+            hollow = [i for i, r in enumerate(runs) if r["knob"] == knob and r.get("below_reference_error")]
+            if hollow:
+                ax.scatter([xs[i] for i in hollow], [err[i] for i in hollow], facecolors="none",
+                           edgecolors=colours[knob], s=28, zorder=3)
+        # Labels on the front only, alternately above and below its line.
+        for k, i in enumerate(sorted(pareto, key=lambda i: xs[i])):
+            ax.annotate(label(runs[i], has_volumes), (xs[i], err[i]), fontsize=7,
+                        xytext=(4, 5 if k % 2 == 0 else -11), textcoords="offset points")
         if key == "bake_seconds" and pareto:
             front = sorted(pareto, key=lambda i: xs[i])
             ax.plot([xs[i] for i in front], [err[i] for i in front], "k-", lw=1, zorder=2, label="Pareto front")
@@ -74,7 +81,8 @@ def main(argv):
         ax.grid(True, which="both", alpha=0.3)
     if self_error:
         for ax in axes:
-            ax.axhline(max(ref_err, floor), color="grey", ls="--", lw=0.8, label="reference's own error")
+            ax.axhline(max(ref_err, floor), color="grey", ls="--", lw=0.8,
+                       label="reference's own error (hollow: below it, not resolved)")
     axes[0].legend(fontsize=8)
     fig.suptitle("dsm study: %s (%d x %d, %s filter width %g)" % (
         study["scene"], study["base"]["resolution"][0], study["base"]["resolution"][1],

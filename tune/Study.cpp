@@ -320,13 +320,29 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
         log(os.str());
     }
     result.runs = std::move(plan);
-    std::vector<double> seconds, errors;
-    for (const StudyRun& r : result.runs) {
-        seconds.push_back(r.bakeSeconds);
-        errors.push_back(r.mapError.p99);
+    if (result.referenceMap.empty()) {
+        result.referenceOwnError =
+            std::max(result.selfErrorSamples.p99, result.hasVolumes ? result.selfErrorStep.p99 : 0.0);
     }
-    result.pareto = paretoFront(seconds, errors);
+    result.pareto = rankRuns(result.runs, result.referenceOwnError);
+    if (!options.keepMaps) { // the runs' maps went as they were measured
+        if (result.referenceMap.empty()) {
+            fs::remove(refPath, ec);
+        }
+        fs::remove(maps, ec); // only if empty: a folder the user filled stays
+    }
     return result;
+}
+
+std::vector<std::size_t> rankRuns(std::vector<StudyRun>& runs, double referenceOwnError)
+{
+    std::vector<double> seconds, errors;
+    for (StudyRun& r : runs) {
+        r.belowReferenceError = r.mapError.p99 < referenceOwnError;
+        seconds.push_back(r.bakeSeconds);
+        errors.push_back(std::max(r.mapError.p99, referenceOwnError));
+    }
+    return paretoFront(seconds, errors);
 }
 
 void writeStudy(const StudyResult& result, const StudyOptions& options, const StudyLog& log)
@@ -340,13 +356,14 @@ void writeStudy(const StudyResult& result, const StudyOptions& options, const St
         ref = settingsJson(result.reference, result.hasVolumes);
         ref["bake_seconds"] = result.referenceSeconds;
         ref["compression_error"] = result.referenceCompressionError;
+        ref["own_error"] = result.referenceOwnError;
         ref["self_error"] = {{"half_samples", statsJson(result.selfErrorSamples)}};
         ref["self_error"]["half_samples"]["samples"] = result.halfSamples;
         if (result.hasVolumes) {
             ref["self_error"]["double_step"] = statsJson(result.selfErrorStep);
         }
     } else {
-        ref = {{"file", result.referenceMap}, {"self_error", nullptr}};
+        ref = {{"file", result.referenceMap}, {"self_error", nullptr}, {"own_error", nullptr}};
     }
     j["reference"] = ref;
     j["lookup"] = {{"filter", filterJson(options.lookupFilter)}, {"bias", 0.0}};
@@ -367,6 +384,7 @@ void writeStudy(const StudyResult& result, const StudyOptions& options, const St
         run["volume_step"] = result.hasVolumes ? json(r.volumeStep) : json(nullptr);
         run["min_samples"] = r.minSamples > 0 ? json(r.minSamples) : json(nullptr);
         run["refined_pixels"] = r.minSamples > 0 ? json(r.refinedPixels) : json(nullptr);
+        run["below_reference_error"] = r.belowReferenceError;
         runs.push_back(run);
     }
     j["runs"] = runs;
@@ -395,7 +413,7 @@ void writeStudy(const StudyResult& result, const StudyOptions& options, const St
     std::ostringstream csv;
     csv << "run,knob,samples,volume_step,epsilon,width,height,filter,filter_width,bake_seconds,file_bytes,nodes,"
            "lookup_ns,map_error_max,map_error_mean,map_error_p99,shadow_error_max,shadow_error_mean,"
-           "shadow_error_p99,pareto,min_samples,refined_pixels\n";
+           "shadow_error_p99,pareto,min_samples,refined_pixels,below_reference_error\n";
     csv << std::setprecision(9);
     for (std::size_t i = 0; i < result.runs.size(); ++i) {
         const StudyRun& r = result.runs[i];
@@ -414,7 +432,7 @@ void writeStudy(const StudyResult& result, const StudyOptions& options, const St
         } else {
             csv << ",";
         }
-        csv << "\n";
+        csv << "," << (r.belowReferenceError ? 1 : 0) << "\n";
     }
     writeText(dir / "study.csv", csv.str());
 
@@ -453,7 +471,11 @@ std::string studyTable(const StudyResult& r)
         std::snprintf(line, sizeof line, "%3zu %-12s %7s %9s %8.4g %8.2f %9.2f %10llu %8.0f %9.5f %9.5f %9.5f %s\n", i,
                       run.knob.c_str(), samples, step, double(run.epsilon), run.bakeSeconds,
                       double(run.fileBytes) / 1048576.0, static_cast<unsigned long long>(run.nodes), run.lookupNs,
-                      run.mapError.p99, run.mapError.max, run.shadowError.mean, front ? "pareto" : "");
+                      run.mapError.p99, run.mapError.max, run.shadowError.mean,
+                      front && run.belowReferenceError ? "pareto, below the reference's error"
+                      : front                          ? "pareto"
+                      : run.belowReferenceError        ? "below the reference's error"
+                                                       : "");
         os << line;
     }
     if (!r.referenceMap.empty()) {

@@ -27,7 +27,7 @@ struct StudyOptions
     /// the example at 256^2 is 650 MB); 1e-4 is 10 to 100 times below the errors worth reporting.
     float referenceEpsilon = 1e-4f;
     PixelFilter lookupFilter{FilterType::Triangle, 2.0}; ///< how runs and reference are looked up
-    bool keepMaps = false;     ///< keep every run's map in DIR/maps (else only the reference)
+    bool keepMaps = false;     ///< keep the reference's and every run's map in DIR/maps (else none stays)
     /// A map of the same scene, light and resolution to measure against instead of baking a
     /// reference (a kept study reference, a production gold map): its own error is not known
     /// to the study, and is reported as such.
@@ -50,6 +50,9 @@ struct StudyRun
     double lookupNs = 0;     ///< per filtered lookup, one thread, warm cache
     ErrorStats mapError;     ///< |V_run - V_reference|, same lookup
     ErrorStats shadowError;  ///< |V_run - T_traced|
+    /// Its map error measured below the reference's own: the study cannot resolve it, and ranks
+    /// it at the reference's error instead.
+    bool belowReferenceError = false;
 };
 
 struct StudyResult
@@ -67,7 +70,12 @@ struct StudyResult
     bool hasVolumes = false;
     std::size_t cameraProbes = 0, lightProbes = 0;
     std::vector<StudyRun> runs;
-    std::vector<std::size_t> pareto; ///< runs on the front of map_error p99 against bake seconds
+    /// The reference's own error (p99; the larger of its two self-checks), what the study
+    /// resolves; 0 for a given reference, whose error is not known.
+    double referenceOwnError = 0;
+    /// Runs on the front of map error p99 (ranked at referenceOwnError when below it) against
+    /// bake seconds.
+    std::vector<std::size_t> pareto;
 };
 
 /// One line per step, for the user (progress).
@@ -83,6 +91,12 @@ void writeStudy(const StudyResult& result, const StudyOptions& options, const St
 
 /// The printed table: one row per run.
 std::string studyTable(const StudyResult& result);
+
+/// @brief Marks each run measured below @a referenceOwnError (belowReferenceError) and
+/// returns the Pareto front of map error p99 against bake seconds, each run ranked at the
+/// larger of its error and the reference's: the study cannot tell apart what its reference
+/// does not resolve.
+std::vector<std::size_t> rankRuns(std::vector<StudyRun>& runs, double referenceOwnError);
 
 /// Indices of the points (x[i], y[i]) no other point beats in both (ties: the first kept).
 std::vector<std::size_t> paretoFront(const std::vector<double>& x, const std::vector<double>& y);

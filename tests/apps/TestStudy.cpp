@@ -105,7 +105,7 @@ TEST_CASE("dsm study on a smooth slab: the step's error follows the trapezoid ru
     const std::string dir = tmpPath("study_slab");
     std::filesystem::remove_all(dir);
     const RunResult r = runDsm("study '" + scene + "' -o '" + dir +
-                               "' --quick --probes 300 --reference-samples 2 --threads 2");
+                               "' --quick --probes 300 --reference-samples 2 --threads 2 --keep-maps");
     INFO(r.err);
     REQUIRE(r.code == 0);
     CHECK(r.err.find("run 1/") != std::string::npos); // a progress line per run
@@ -134,6 +134,11 @@ TEST_CASE("dsm study on a smooth slab: the step's error follows the trapezoid ru
         const json second = json::parse(readText(again + "/study.json"));
         REQUIRE(second["runs"].size() == 1);
         CHECK(second["reference"]["self_error"].is_null());
+        CHECK(second["reference"]["own_error"].is_null());
+        CHECK(second["runs"][0]["below_reference_error"] == false); // an unknown error resolves nothing
+        // Without --keep-maps no map is left, and the given reference stays where it was.
+        CHECK_FALSE(std::filesystem::exists(again + "/maps"));
+        CHECK(std::filesystem::exists(dir + "/maps/reference.dtex"));
         CHECK(second["reference"]["file"].get<std::string>().find("reference.dtex") != std::string::npos);
         const json& firstScene = study["runs"][0];
         REQUIRE(firstScene["knob"] == "scene");
@@ -221,9 +226,16 @@ TEST_CASE("dsm study on a smooth slab: the step's error follows the trapezoid ru
     if (std::system("/usr/bin/python3 -c 'import matplotlib' 2> /dev/null") == 0) {
         CHECK(std::filesystem::file_size(dir + "/pareto.png") > 1000);
     }
-    // Only the reference is kept.
+    // --keep-maps keeps the reference and every run's map.
     CHECK(std::filesystem::exists(dir + "/maps/reference.dtex"));
-    CHECK(!std::filesystem::exists(dir + "/maps/run_000.dtex"));
+    CHECK(std::filesystem::exists(dir + "/maps/run_000.dtex"));
+    // A run measured below the reference's own error is marked (tests/tune: and ranked at it).
+    const double own = study["reference"]["own_error"].get<double>();
+    CHECK(own == Approx(std::max(study["reference"]["self_error"]["half_samples"]["p99"].get<double>(),
+                                 study["reference"]["self_error"]["double_step"]["p99"].get<double>())));
+    for (const json& run : study["runs"]) {
+        CHECK(run["below_reference_error"] == (run["map_error"]["p99"].get<double>() < own));
+    }
 }
 
 namespace {

@@ -119,3 +119,24 @@ TEST_CASE("countedCost is the documented weighted count of the bake's work, and 
         CHECK(countedCost(s) == Approx(0.35).epsilon(1e-12));
     }
 }
+
+TEST_CASE("rankRuns marks the runs below the reference's own error and ranks them at it", "[tune]")
+{
+    auto run = [](double seconds, double p99) {
+        StudyRun r;
+        r.bakeSeconds = seconds;
+        r.mapError.p99 = p99;
+        return r;
+    };
+    // Each slower run more accurate: all four on the front, measured as they are.
+    std::vector<StudyRun> runs{run(1, 0.05), run(2, 0.01), run(4, 0.002), run(8, 0.001)};
+    CHECK(rankRuns(runs, 0.0) == std::vector<std::size_t>{0, 1, 2, 3});
+    CHECK_FALSE(runs[3].belowReferenceError);
+    // A reference of error 0.005 cannot tell the last two apart: both rank at 0.005, and the
+    // slower is beaten.
+    CHECK(rankRuns(runs, 0.005) == std::vector<std::size_t>{0, 1, 2});
+    CHECK_FALSE(runs[0].belowReferenceError);
+    CHECK_FALSE(runs[1].belowReferenceError);
+    CHECK(runs[2].belowReferenceError);
+    CHECK(runs[3].belowReferenceError);
+}
