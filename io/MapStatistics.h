@@ -1,7 +1,7 @@
 #pragma once
 /// @file MapStatistics.h
-/// @brief What a map holds, counted over its stored tiles: `dsm info`'s numbers and Python's
-/// `Map.info`, from one walk.
+/// @brief What a map holds, counted over its stored tiles and their pixels: `dsm info`'s
+/// numbers, from one walk.
 
 #include "io/DeepShadowMap.h"
 

@@ -261,7 +261,8 @@ BakeOutcome bakeScene(Scene& scene, const BakeRequest& request, const BakeEvents
     const double maxError = request.maxError > 0 ? request.maxError : scene.maxError;
     outcome.maxError = maxError;
     applyOverrides(request, maxError, scene, s);
-    if (s.autoVolumeStep && scene.volumes) {
+    const bool carriedChoice = maxError > 0 && request.choice; // its steps are the choice's
+    if (s.autoVolumeStep && scene.volumes && !carriedChoice) {
         if (maxError > 0 && !(s.autoVolumeStepError > 0)) {
             s.autoVolumeStepError = maxError / 3; // the step's share, as max_error splits it
         }
@@ -271,7 +272,7 @@ BakeOutcome bakeScene(Scene& scene, const BakeRequest& request, const BakeEvents
         tell(events.detail, formatted("volume steps chosen in %.2f s",
                                     std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()));
     }
-    if (maxError > 0 && request.choice) {
+    if (carriedChoice) {
         outcome.choice = request.choice;
         outcome.choiceFrame = request.choiceFrame;
         applyChoice(*outcome.choice, s);

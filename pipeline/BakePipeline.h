@@ -15,6 +15,7 @@
 /// Scene scene = loadScene("smoke.json");
 /// BakeRequest request;
 /// request.output = "smoke.dtex";
+/// request.sceneName = "smoke.json"; // the map's "scene" record
 /// request.maxError = 0.02;
 /// const BakeOutcome outcome = bakeScene(scene, request, {});
 /// std::cout << bakeSummaryJson(outcome) << "\n";

@@ -139,9 +139,23 @@ StudyResult runStudy(const Scene& scene, const StudyOptions& options, const Stud
     };
 
     // 1. The reference: many more samples, a much finer step, a tiny epsilon, float32 values.
+    // Never cheaper than a run it measures: at least the most samples a run has, and a step no
+    // coarser than the finest a run takes (what it still cannot resolve, the runs' marks say).
+    const int mostRunSamples = options.sceneOnly ? base.samples : std::max(base.samples, 8);
+    const int leastDivisor = result.hasVolumes && !options.sceneOnly ? 2 : 1;
     BakeSettings ref = base;
     ref.samples = options.referenceSamples;
-    setVolumeStep(ref, h / options.referenceStepDivisor);
+    int divisor = options.referenceStepDivisor;
+    if (options.referenceMap.empty() && ref.samples < mostRunSamples) {
+        ref.samples = std::min(64, mostRunSamples);
+        log("reference raised to " + std::to_string(ref.samples) + "x" + std::to_string(ref.samples) +
+            " samples: a run has " + std::to_string(mostRunSamples) + "x" + std::to_string(mostRunSamples));
+    }
+    if (options.referenceMap.empty() && result.hasVolumes && divisor < leastDivisor) {
+        divisor = leastDivisor;
+        log("reference step made the scene's / " + std::to_string(divisor) + ": a run takes half the scene's step");
+    }
+    setVolumeStep(ref, h / divisor);
     ref.epsilon = options.referenceEpsilon;
     ref.valueEncoding = ValueEncoding::Float32;
     // Its own jitter, so that a run with as many samples still shows its sampling noise.

@@ -115,6 +115,9 @@ TEST_CASE("dsm study on a smooth slab: the step's error follows the trapezoid ru
     for (const char* key : {"scene", "base", "reference", "lookup", "probes", "runs", "pareto"}) {
         CHECK(study.contains(key));
     }
+    // --reference-samples 2 is cheaper than the 8x8 runs: raised, and said.
+    CHECK(study["reference"]["samples"] == 8);
+    CHECK(lines(r.err)[0] == "study: reference raised to 8x8 samples: a run has 8x8");
     CHECK(study["reference"]["epsilon"].get<double>() == Approx(1e-4));
     CHECK(study["reference"]["compression_error"].get<double>() <= 1e-4);
     CHECK(study["reference"]["volume_step"].get<double>() == Approx(0.1 / 8));

@@ -82,11 +82,12 @@ def test_lookups_equal_the_command_lines_on_the_same_points(grey_map):
 
 def test_values_match_the_analytic_slab(grey_map):
     m = dsm.Map(str(grey_map))
-    under_slab = m.visibility([[-1.5, 0.5, 1.2]])[0]  # beside the ground quad
-    under_both = m.visibility([[0.3, -0.3, 0.1]])[0]
+    # Points in space, not on a surface: no self-shadowing bias.
+    under_slab = m.visibility([[-1.5, 0.5, 1.2]], bias=0.0)[0]  # beside the ground quad
+    under_both = m.visibility([[0.3, -0.3, 0.1]], bias=0.0)[0]
     assert abs(under_slab - math.exp(-0.5)) < 0.002 + 1e-4
     assert abs(under_both - 0.4 * math.exp(-0.5)) < 0.002 + 1e-4
-    assert m.visibility([[0, 3, 0]])[0] == 1.0
+    assert m.visibility([[0, 3, 0]], bias=0.0)[0] == 1.0
 
 
 def test_shapes_dtypes_and_bad_arrays(grey_map, rgb_map):
