@@ -15,6 +15,19 @@
 
 namespace dsm::cli {
 
+namespace {
+
+// A whole-map picture of a point light's map would be of face +x alone: refused, naming the way.
+void refuseCubeMap(const DeepShadowMap& map, const std::string& path, const char* what)
+{
+    if (map.isCubeMap()) {
+        DSM_USAGE(path << " is a point light's six cube faces: " << what
+                       << " one face with --image (+x, -x, +y, -y, +z or -z)");
+    }
+}
+
+} // namespace
+
 Command addSliceCommand(CLI::App& app)
 {
     struct Args
@@ -34,7 +47,9 @@ Command addSliceCommand(CLI::App& app)
     addImageOption(cmd, a->image);
     return {cmd, [a] {
                 checkOutputPath(a->output, {".png", ".exr"}, "slices");
-                writeSlice(DeepShadowMap(a->map, imageOptions(a->image)), a->depth, a->output, a->bits);
+                const DeepShadowMap map(a->map, imageOptions(a->image));
+                refuseCubeMap(map, a->map, "slice");
+                writeSlice(map, a->depth, a->output, a->bits);
                 return 0;
             }};
 }
@@ -55,6 +70,7 @@ Command addExportCommand(CLI::App& app)
     return {cmd, [a] {
                 checkOutputPath(a->output, {".exr"}, "deep images");
                 const DeepShadowMap map(a->map, imageOptions(a->image));
+                refuseCubeMap(map, a->map, "export");
                 const DeepExrStats stats = exportDeepExr(map, a->output);
                 if (a->json) {
                     const std::uint64_t pixels = std::uint64_t(map.width()) * std::uint64_t(map.height());

@@ -3,6 +3,7 @@
 
 #include "apps/Command.h"
 #include "apps/Console.h"
+#include "core/LightProjection.h"
 #include "core/Strings.h"
 #include "io/DeepShadowMap.h"
 #include "pipeline/OutputPath.h"
@@ -31,35 +32,52 @@ struct PixelArgs
     bool json = false;
 };
 
-// The pixel --pixel I J names, or the one world point --world X Y Z falls in (with its
-// raster position and depth in @a at); for dump and plot.
-std::array<int, 2> choosePixel(const DeepShadowMap& map, const char* command, const std::vector<int>& pixel,
-                               const std::vector<double>& world, RasterPoint& at)
+// A pixel and the image it is in: a point light's cube map's face for a world point.
+struct ChosenPixel
+{
+    const DeepShadowMap* image = nullptr;
+    int i = 0, j = 0;
+    RasterPoint at; ///< a world point's raster position and depth (in its face)
+};
+
+// The pixel --pixel I J names, or the one world point --world X Y Z falls in (in the face
+// its lookup reads, for a point light's map); for dump and plot.
+ChosenPixel choosePixel(const DeepShadowMap& map, const std::string& path, const char* command,
+                        const std::vector<int>& pixel, const std::vector<double>& world)
 {
     if (pixel.empty() == world.empty()) {
         DSM_USAGE(command << " needs --pixel I J or --world X Y Z (one of them)");
     }
-    std::array<int, 2> ij{};
+    ChosenPixel c;
+    c.image = &map;
     if (!world.empty()) {
         if (!std::isfinite(world[0] + world[1] + world[2])) {
             DSM_USAGE("--world is " << world[0] << " " << world[1] << " " << world[2]
                                     << "; expected three finite numbers");
         }
-        at = map.worldToRaster(Vec3(world[0], world[1], world[2]));
-        if (!at.valid || !(at.x >= 0 && at.y >= 0 && at.x < map.width() && at.y < map.height())) {
+        c.at = map.worldToRaster(Vec3(world[0], world[1], world[2]));
+        c.image = &map.cubeFace(c.at.face);
+        const DeepShadowMap& image = *c.image;
+        if (!c.at.valid || !(c.at.x >= 0 && c.at.y >= 0 && c.at.x < image.width() && c.at.y < image.height())) {
             DSM_THROW(ValueError, "the point (" << world[0] << ", " << world[1] << ", " << world[2]
-                                                << ") is outside the " << map.width() << " x " << map.height()
-                                                << " map (raster " << at.x << ", " << at.y << ")");
+                                                << ") is outside the " << image.width() << " x " << image.height()
+                                                << " map (raster " << c.at.x << ", " << c.at.y << ")");
         }
-        ij = {static_cast<int>(std::floor(at.x)), static_cast<int>(std::floor(at.y))};
+        c.i = static_cast<int>(std::floor(c.at.x));
+        c.j = static_cast<int>(std::floor(c.at.y));
     } else {
-        ij = {pixel[0], pixel[1]};
+        if (map.isCubeMap()) {
+            DSM_USAGE(path << " is a point light's six cube faces: name the face of --pixel with --image (+x, -x, "
+                              "+y, -y, +z or -z), or give --world X Y Z");
+        }
+        c.i = pixel[0];
+        c.j = pixel[1];
     }
-    if (ij[0] < 0 || ij[1] < 0 || ij[0] >= map.width() || ij[1] >= map.height()) {
-        DSM_THROW(ValueError, "pixel (" << ij[0] << ", " << ij[1] << ") is outside the " << map.width() << " x "
+    if (c.i < 0 || c.j < 0 || c.i >= map.width() || c.j >= map.height()) {
+        DSM_THROW(ValueError, "pixel (" << c.i << ", " << c.j << ") is outside the " << map.width() << " x "
                                         << map.height() << " map");
     }
-    return ij;
+    return c;
 }
 
 // dsm plot: the pixel's V(z) drawn by scripts/plot_vz.py (tune/PlotScripts.h).
@@ -68,11 +86,15 @@ int runPlot(const std::string& path, const std::string& image, const std::vector
 {
     checkOutputPath(output, {".png", ".pdf", ".svg"}, "plots");
     const DeepShadowMap map(path, imageOptions(image));
-    RasterPoint at;
-    const std::array<int, 2> ij = choosePixel(map, "plot", pixel, world, at);
-    const std::size_t nodes = map.pixelFunction(ij[0], ij[1]).size();
-    drawPixelPlot(map, std::filesystem::path(path).filename().string(), ij[0], ij[1],
-                  world.empty() ? std::nullopt : std::optional<double>(at.depth), output);
+    const ChosenPixel c = choosePixel(map, path, "plot", pixel, world);
+    const std::size_t nodes = c.image->pixelFunction(c.i, c.j).size();
+    std::string name = std::filesystem::path(path).filename().string();
+    if (map.isCubeMap()) {
+        name += std::string(" face ") + cubeFaceName(c.at.face);
+    }
+    drawPixelPlot(*c.image, name, c.i, c.j, world.empty() ? std::nullopt : std::optional<double>(c.at.depth),
+                  output);
+    const std::array<int, 2> ij{c.i, c.j};
     std::printf("plotted %s: pixel (%d, %d), %zu node%s\n", output.c_str(), ij[0], ij[1], nodes,
                 nodes == 1 ? "" : "s");
     return 0;
@@ -82,10 +104,10 @@ int runDump(const std::string& path, const std::string& image, const std::vector
             const std::vector<double>& world, bool asJson)
 {
     const DeepShadowMap map(path, imageOptions(image));
-    RasterPoint at;
-    const std::array<int, 2> ij = choosePixel(map, "dump", pixel, world, at);
-    const int i = ij[0], j = ij[1];
-    const VisibilityFunction f = map.pixelFunction(i, j);
+    const ChosenPixel chosen = choosePixel(map, path, "dump", pixel, world);
+    const RasterPoint& at = chosen.at;
+    const int i = chosen.i, j = chosen.j;
+    const VisibilityFunction f = chosen.image->pixelFunction(i, j);
     if (asJson) {
         json nodes = json::array();
         for (std::size_t k = 0; k < f.size(); ++k) {
@@ -98,13 +120,17 @@ int runDump(const std::string& path, const std::string& image, const std::vector
         json j2 = {{"pixel", {i, j}}, {"channels", f.channels()}, {"nodes", nodes}};
         if (!world.empty()) {
             j2["point"] = {{"world", world}, {"raster", {at.x, at.y}}, {"depth", at.depth}};
+            if (map.isCubeMap()) {
+                j2["point"]["face"] = cubeFaceName(at.face); // the raster is this face's
+            }
         }
         std::cout << j2.dump(2) << "\n";
         return 0;
     }
     if (!world.empty()) {
-        std::printf("point (%g, %g, %g): raster (%.6g, %.6g), depth %.9g\n", world[0], world[1], world[2], at.x, at.y,
-                    at.depth);
+        const std::string face = map.isCubeMap() ? std::string("face ") + cubeFaceName(at.face) + ", " : "";
+        std::printf("point (%g, %g, %g): %sraster (%.6g, %.6g), depth %.9g\n", world[0], world[1], world[2],
+                    face.c_str(), at.x, at.y, at.depth);
     }
     std::printf("pixel (%d, %d): %zu node%s%s\n", i, j, f.size(), f.size() == 1 ? "" : "s",
                 f.empty() ? " (fully lit)" : "");

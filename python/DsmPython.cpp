@@ -171,8 +171,19 @@ public:
         return std::move(out);
     }
 
+    // A cube map's per-pixel calls would read face +x alone: refused, naming the way.
+    void refuseCubeMap(const char* what) const
+    {
+        if (mMap->isCubeMap()) {
+            throw dsm::ArgumentError(std::string(what) + ": " + mMap->path() +
+                                     " is a point light's six cube faces: open one face with dsm.Map(path, "
+                                     "image='+x') (or -x, +y, -y, +z, -z)");
+        }
+    }
+
     py::tuple pixel(int i, int j) const
     {
+        refuseCubeMap("pixel");
         const dsm::VisibilityFunction f = mMap->pixelFunction(i, j);
         const int channels = mMap->channels();
         py::array_t<float> depths({py::ssize_t(f.size())});
@@ -195,6 +206,7 @@ public:
         if (!std::isfinite(depth)) {
             throw py::value_error("depth must be finite");
         }
+        refuseCubeMap("slice");
         const int w = mMap->width(), h = mMap->height(), channels = mMap->channels();
         py::array_t<float> out = channels == 1 ? py::array_t<float>({h, w}) : py::array_t<float>({h, w, 3});
         float* o = out.mutable_data();

@@ -334,3 +334,65 @@ TEST_CASE("Point light: dsm render of the built-in smoke example lit by a point 
     CHECK(j["map_tiles"]["tiles"].get<int>() == 6 * 9);
     CHECK(std::filesystem::file_size(dir + "/point.exr") > 10000);
 }
+
+TEST_CASE("Point light: dump --world reads the face the lookup reads, and says which", "[apps][point]")
+{
+    const std::string map = bake("point-dump-world", slabScene());
+    // Below the slab, off the light's axis: the -y face sees it.
+    const Vec3 p(1.6, -0.5, 0.6);
+    const RunResult r = runDsm("dump '" + map + "' --world 1.6 -0.5 0.6 --json");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    const nlohmann::json j = nlohmann::json::parse(r.out);
+    CHECK(j["point"]["face"] == "-y");
+    // The pixel's function at the point's depth is the slab's transmittance along the slanted
+    // path (linear between nodes, the map's interpretation; the pixel's spread is below 0.01).
+    const double depth = j["point"]["depth"].get<double>();
+    const nlohmann::json& nodes = j["nodes"];
+    REQUIRE(nodes.size() >= 2);
+    double v = nodes.back()["v"][0].get<double>();
+    for (std::size_t k = 1; k < nodes.size(); ++k) {
+        const double z0 = nodes[k - 1]["z"].get<double>(), z1 = nodes[k]["z"].get<double>();
+        if (depth >= z0 && depth <= z1) {
+            const double v0 = nodes[k - 1]["v"][0].get<double>(), v1 = nodes[k]["v"][0].get<double>();
+            v = z1 > z0 ? v0 + (v1 - v0) * (depth - z0) / (z1 - z0) : v1;
+            break;
+        }
+    }
+    CHECK(std::abs(v - slabTransmittance(p)) < 0.01);
+    // The same pixel of that face by name.
+    const auto& pixel = j["pixel"];
+    const RunResult named = runDsm("dump '" + map + "' --image -y --pixel " + std::to_string(pixel[0].get<int>()) +
+                                   " " + std::to_string(pixel[1].get<int>()) + " --json");
+    REQUIRE(named.code == 0);
+    CHECK(nlohmann::json::parse(named.out)["nodes"] == nodes);
+    const RunResult text = runDsm("dump '" + map + "' --world 1.6 -0.5 0.6");
+    CHECK(lines(text.out)[0].rfind("point (1.6, -0.5, 0.6): face -y, raster (", 0) == 0);
+}
+
+TEST_CASE("Point light: a pixel, a slice or an export of the whole cube is refused, naming --image",
+          "[apps][point][errors]")
+{
+    const std::string map = bake("point-whole-cube", shellScene(24));
+    const RunResult dump = runDsm("dump '" + map + "' --pixel 3 4");
+    CHECK(dump.code == 2);
+    CHECK(dump.err == "dsm: " + map + " is a point light's six cube faces: name the face of --pixel with --image "
+                                      "(+x, -x, +y, -y, +z or -z), or give --world X Y Z (see dsm dump --help)\n");
+    const std::string png = tmpPath("point-whole-cube.png"), exr = tmpPath("point-whole-cube.exr");
+    std::filesystem::remove(png);
+    std::filesystem::remove(exr);
+    const RunResult slice = runDsm("slice '" + map + "' --depth 1 -o '" + png + "'");
+    CHECK(slice.code == 2);
+    CHECK(slice.err == "dsm: " + map + " is a point light's six cube faces: slice one face with --image (+x, -x, +y, "
+                                       "-y, +z or -z) (see dsm slice --help)\n");
+    const RunResult exported = runDsm("export '" + map + "' -o '" + exr + "'");
+    CHECK(exported.code == 2);
+    CHECK(exported.err == "dsm: " + map + " is a point light's six cube faces: export one face with --image (+x, -x, "
+                                          "+y, -y, +z or -z) (see dsm export --help)\n");
+    CHECK_FALSE(std::filesystem::exists(png));
+    CHECK_FALSE(std::filesystem::exists(exr));
+    // One face by name is a plain perspective map.
+    CHECK(runDsm("dump '" + map + "' --image +z --pixel 3 4").code == 0);
+    CHECK(runDsm("slice '" + map + "' --image -x --depth 1 -o '" + png + "'").code == 0);
+    CHECK(runDsm("export '" + map + "' --image +y -o '" + exr + "'").code == 0);
+}

@@ -285,3 +285,19 @@ def test_paths_may_be_os_pathlike(maps):
     m = dsm.Map(pathlib.Path(maps["slab"]))
     assert m.width == 40
     assert dsm.Map(os.fsencode(str(maps["slab"]))).width == 40
+
+
+def test_a_point_lights_pixels_and_slices_are_read_by_face(maps):
+    # The whole cube has no one pixel grid: refused, naming the way, as the command line does.
+    cube = dsm.Map(maps["point"])
+    with pytest.raises(dsm.ValueError, match=r"^pixel: .* is a point light's six cube faces: open one face with "
+                                             r"dsm.Map\(path, image='\+x'\) \(or -x, \+y, -y, \+z, -z\)$"):
+        cube.pixel(3, 4)
+    with pytest.raises(dsm.ValueError, match=r"^slice: "):
+        cube.slice(1.0)
+    face = dsm.Map(maps["point"], image="-y")
+    depths, values = face.pixel(12, 12)
+    cli = json.loads(subprocess.run([DSM_EXE, "dump", str(maps["point"]), "--image", "-y", "--pixel", "12", "12",
+                                     "--json"], capture_output=True, text=True, check=True).stdout)
+    assert [n["z"] for n in cli["nodes"]] == depths.tolist()
+    assert face.slice(1.0).shape == (24, 24)
