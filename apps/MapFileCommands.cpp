@@ -67,6 +67,7 @@ struct MergeArgs
     float epsilon = -1.0f;
     int threads = 0;
     std::string compression = "zstd";
+    std::string image; ///< of an input that is an image set
     bool quiet = false;
     bool asJson = false;
 };
@@ -81,6 +82,7 @@ int runMerge(const MergeArgs& a)
                           : a.compression == "zlib" ? TileCompression::Zlib
                                                     : TileCompression::Zstd;
     options.cancel = interruptFlag();
+    options.image = a.image;
     const MapMergeSummary s = mergeMaps(a.inputs, a.output, options);
     for (const std::string& w : s.warnings) {
         warn(w);
@@ -99,7 +101,8 @@ int runMerge(const MergeArgs& a)
                           {"nodes", s.nodes},
                           {"file_bytes", s.fileBytes},
                           {"seconds", s.seconds},
-                          {"warnings", s.warnings}}
+                          {"warnings", s.warnings},
+                          {"mipmap_levels", s.mipLevels > 0 ? json(s.mipLevels) : json(nullptr)}}
                          .dump()
                   << "\n";
     } else if (!a.quiet) {
@@ -111,6 +114,9 @@ int runMerge(const MergeArgs& a)
                     static_cast<unsigned long long>(s.nodes), s.epsilon, s.maxError);
         std::printf("within %g of the product of the inputs' exact visibilities (its epsilon plus theirs)\n",
                     s.errorBound);
+        if (s.mipLevels > 0) {
+            std::printf("mip-mapped: %d levels built again, as an input had them\n", s.mipLevels);
+        }
         std::printf("file %llu bytes, %.2f s\n", static_cast<unsigned long long>(s.fileBytes), s.seconds);
     }
     return 0;
@@ -196,6 +202,8 @@ Command addMergeCommand(CLI::App& app)
         ->check(CLI::IsMember({"zstd", "zlib", "none"}));
     cmd->add_flag("-q,--quiet", a->quiet, "print nothing but errors and warnings");
     cmd->add_flag("--json", a->asJson, "print the summary as one JSON object");
+    cmd->add_option("--image", a->image,
+                    "which image of an input that is an image set (dsm pack): its name or index");
     return {cmd, [a] { return runMerge(*a); }, true};
 }
 

@@ -30,6 +30,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         dsm::MapMergeOptions options;
         options.durable = false;
         options.threads = 1;
+        options.refuseRepeatedInputs = false; // the square is what is checked
         const dsm::MapMergeSummary summary = dsm::mergeMaps({path, path}, out, options);
         const dsm::DeepShadowMap input(path), merged(out);
         merged.validateAllTiles();

@@ -9,6 +9,7 @@
 #include "io/DtexImageSet.h"
 #include "io/DtexWriter.h"
 #include "io/Half.h"
+#include "io/MipMap.h"
 #include "io/TemporaryFile.h"
 
 #include <algorithm>
@@ -16,6 +17,7 @@
 #include <cmath>
 #include <exception>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <mutex>
 #include <sstream>
@@ -134,17 +136,51 @@ void checkMergeable(const std::vector<const DeepShadowMap*>& maps, const std::ve
 
 namespace {
 
-// The merge of image @a image (DeepShadowMapOptions::image) of every input.
-MapMergeSummary mergeImage(const std::vector<std::string>& inputs, const std::string& image, const std::string& output,
-                           const MapMergeOptions& options)
+// Whether two files hold the same bytes (one file by two paths, or a copy).
+bool sameBytes(const std::string& a, const std::string& b)
+{
+    std::error_code ea, eb;
+    if (std::filesystem::equivalent(a, b, ea) && !ea) {
+        return true;
+    }
+    const auto sa = std::filesystem::file_size(a, ea), sb = std::filesystem::file_size(b, eb);
+    if (ea || eb || sa != sb) {
+        return false;
+    }
+    std::ifstream fa(a, std::ios::binary), fb(b, std::ios::binary);
+    std::vector<char> ba(1 << 20), bb(1 << 20);
+    while (fa && fb) {
+        fa.read(ba.data(), std::streamsize(ba.size()));
+        fb.read(bb.data(), std::streamsize(bb.size()));
+        if (fa.gcount() != fb.gcount() || !std::equal(ba.begin(), ba.begin() + fa.gcount(), bb.begin())) {
+            return false;
+        }
+    }
+    return fa.eof() && fb.eof();
+}
+
+// A mip-mapped map's images: "level 0", "level 1", ...
+bool isMipMapped(const std::vector<DtexImageEntry>& images)
+{
+    bool levels = images.size() > 1;
+    for (std::size_t k = 0; k < images.size() && levels; ++k) {
+        levels = images[k].name == mipLevelName(static_cast<int>(k));
+    }
+    return levels;
+}
+
+// The merge of image @a images[k] (DeepShadowMapOptions::image) of every input k.
+MapMergeSummary mergeImage(const std::vector<std::string>& inputs, const std::vector<std::string>& images,
+                           const std::string& output, const MapMergeOptions& options)
 {
     const auto start = std::chrono::steady_clock::now();
     std::vector<std::unique_ptr<DeepShadowMap>> owned;
     std::vector<const DeepShadowMap*> maps;
     std::vector<std::string> names;
-    DeepShadowMapOptions open;
-    open.image = image;
-    for (const std::string& path : inputs) {
+    for (std::size_t k = 0; k < inputs.size(); ++k) {
+        const std::string& path = inputs[k];
+        DeepShadowMapOptions open;
+        open.image = images[k];
         owned.push_back(std::make_unique<DeepShadowMap>(path, open));
         maps.push_back(owned.back().get());
         names.push_back(fileName(path));
@@ -310,14 +346,62 @@ MapMergeSummary mergeImage(const std::vector<std::string>& inputs, const std::st
 MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::string& output,
                           const MapMergeOptions& options)
 {
+    for (std::size_t a = 0; a < inputs.size() && options.refuseRepeatedInputs; ++a) {
+        for (std::size_t b = a + 1; b < inputs.size(); ++b) {
+            std::error_code ec;
+            if (std::filesystem::equivalent(inputs[a], inputs[b], ec) && !ec) {
+                DSM_THROW(ValueError, "cannot merge: " << fileName(inputs[a]) << " is given twice (inputs " << a + 1
+                                                       << " and " << b + 1
+                                                       << "): a map merged with itself squares its shadow");
+            }
+            if (sameBytes(inputs[a], inputs[b])) {
+                DSM_THROW(ValueError, "cannot merge: " << fileName(inputs[b]) << " is a copy of "
+                                                       << fileName(inputs[a])
+                                                       << " (the same bytes): a map merged with itself squares its "
+                                                          "shadow");
+            }
+        }
+    }
     // Point lights' maps are merged face by face into a point light's map.
     std::vector<bool> cube;
+    bool mipmapped = false;
+    std::vector<std::string> images; // the image of each input merged
     for (const std::string& path : inputs) {
-        cube.push_back(isCubeMap(readDtexImages(path)));
+        const std::vector<DtexImageEntry> entries = readDtexImages(path);
+        cube.push_back(isCubeMap(entries));
+        mipmapped = mipmapped || isMipMapped(entries);
+        const bool set = entries.size() > 1 && !cube.back() && !isMipMapped(entries);
+        if (set && options.image.empty()) {
+            std::string list;
+            for (const DtexImageEntry& e : entries) {
+                list += (list.empty() ? "" : ", ") + e.name;
+            }
+            DSM_THROW(ValueError, "cannot merge " << fileName(path) << ": it is an image set of " << entries.size()
+                                                  << " images (" << list << "): name the one to merge with --image");
+        }
+        images.push_back(set ? options.image : "");
     }
     const auto cubes = static_cast<std::size_t>(std::count(cube.begin(), cube.end(), true));
+    if (cubes == 0 && !mipmapped) {
+        return mergeImage(inputs, images, output, options);
+    }
     if (cubes == 0) {
-        return mergeImage(inputs, "", output, options);
+        // The merged map, then its levels built again into a file that replaces it whole (as a
+        // bake's are: a kill in between leaves the map without levels, never a partial file).
+        MapMergeSummary s = mergeImage(inputs, images, output, options);
+        MipMapOptions mip;
+        mip.threads = options.threads;
+        mip.compression = options.compression;
+        mip.compressionLevel = options.compressionLevel;
+        mip.durable = options.durable;
+        mip.cancel = options.cancel;
+        TemporaryFiles temporaries;
+        const std::string levelled = temporaries.add(output);
+        const MipMapSummary levels = writeMipMap(output, levelled, mip);
+        renameIntoPlace(levelled, output);
+        s.mipLevels = static_cast<int>(levels.sizes.size()) - 1;
+        s.fileBytes = levels.fileBytes;
+        return s;
     }
     if (cubes != inputs.size()) {
         const std::size_t plain = static_cast<std::size_t>(std::find(cube.begin(), cube.end(), false) - cube.begin());
@@ -336,7 +420,8 @@ MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::str
         faceOptions.durable = false; // the image set is made durable
         MapMergeSummary s;
         try {
-            s = mergeImage(inputs, cubeFaceName(f), faces.back().second, faceOptions);
+            s = mergeImage(inputs, std::vector<std::string>(inputs.size(), cubeFaceName(f)), faces.back().second,
+                           faceOptions);
         } catch (const ValueError& e) {
             DSM_THROW(ValueError, "face " << cubeFaceName(f) << ": " << e.what());
         }

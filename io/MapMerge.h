@@ -26,6 +26,12 @@ struct MapMergeOptions
     /// When set and true, the merge stops before its next tile and throws InterruptedError
     /// (no file is left).
     const std::atomic<bool>* cancel = nullptr;
+    /// Refuse an input given twice, by another path or as a copy (the same bytes): a map merged
+    /// with itself squares its shadow. Off only to check that square (the fuzz target).
+    bool refuseRepeatedInputs = true;
+    /// Which image (name or index) of each input that is an image set (`dsm pack`) to merge;
+    /// a point light's and a mip-mapped map are merged whole whatever it says.
+    std::string image;
 };
 
 /// What a merge did.
@@ -49,6 +55,7 @@ struct MapMergeSummary
     std::uint64_t fileBytes = 0;
     double seconds = 0.0;
     std::vector<std::string> warnings; ///< one line each (e.g. different bake filters)
+    int mipLevels = 0; ///< levels rebuilt above the merged map, when an input had them
 };
 
 /// @brief Refuses maps that cannot be merged into one, naming the map and what differs:
@@ -68,6 +75,10 @@ void checkMergeable(const std::vector<const DeepShadowMap*>& maps, const std::ve
 /// so the file is the same for any thread count. Multiplying pixel functions is exact for
 /// what each map stores, but not the same as baking everything together when occluders of
 /// different maps correlate inside a pixel (docs/MERGE.md).
+///
+/// An input given twice, by another path or as a copy (the same bytes), is refused
+/// (options.refuseRepeatedInputs): a map merged with itself squares its shadow. An image set of `dsm pack` needs options.image;
+/// when any input is mip-mapped, the merged map gets its levels again (io/MipMap.h).
 /// @throw ValueError as checkMergeable; FormatError or IoError from reading the inputs or
 ///        writing the output (nothing is left at @a output); InterruptedError on cancel
 MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::string& output,

@@ -252,3 +252,71 @@ TEST_CASE("dsm render of a distant furball's shadow with a mip-mapped map is les
     CHECK(shadowed > 100);          // the shadow is in the picture
     CHECK(rmsLevels < 0.7 * rmsBase); // less noisy
 }
+
+TEST_CASE("dsm merge refuses a map given twice, by its path or as a copy, and writes nothing", "[apps][merge][errors]")
+{
+    const std::string scene = tmpPath("merge-twice.json"), map = tmpPath("merge-twice.dtex");
+    writeText(scene, sceneWith(SURFACES));
+    REQUIRE(runDsm("bake '" + scene + "' -o '" + map + "' -q").code == 0);
+    const std::string copy = tmpPath("merge-twice-copy.dtex"), out = tmpPath("merge-twice-out.dtex");
+    std::filesystem::copy_file(map, copy, std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::remove(out);
+    const RunResult same = runDsm("merge '" + map + "' '" + map + "' -o '" + out + "'");
+    CHECK(same.code == 1);
+    CHECK(same.err == "dsm: cannot merge: merge-twice.dtex is given twice (inputs 1 and 2): a map merged with itself "
+                      "squares its shadow\n");
+    const RunResult copied = runDsm("merge '" + map + "' '" + copy + "' -o '" + out + "'");
+    CHECK(copied.code == 1);
+    CHECK(copied.err == "dsm: cannot merge: merge-twice-copy.dtex is a copy of merge-twice.dtex (the same bytes): a "
+                        "map merged with itself squares its shadow\n");
+    CHECK_FALSE(std::filesystem::exists(out));
+}
+
+TEST_CASE("dsm merge: an image set needs --image, which picks the image merged", "[apps][merge][imageset]")
+{
+    const std::string surfaces = tmpPath("merge-set-surfaces.dtex"), slab = tmpPath("merge-set-slab.dtex");
+    const std::string other = tmpPath("merge-set-other.dtex"), set = tmpPath("merge-set.dtex");
+    for (const auto& [path, objects] : {std::pair<std::string, std::string>{surfaces, SURFACES}, {slab, SLAB}}) {
+        writeText(path + ".json", sceneWith(objects));
+        REQUIRE(runDsm("bake '" + path + ".json' -o '" + path + "' -q").code == 0);
+    }
+    writeText(other + ".json", sceneWith(std::string(SURFACES) + ", " + SLAB));
+    REQUIRE(runDsm("bake '" + other + ".json' -o '" + other + "' -q").code == 0);
+    REQUIRE(runDsm("pack '" + surfaces + "' '" + other + "' -o '" + set + "' --names surfaces other").code == 0);
+    const std::string out = tmpPath("merge-set-out.dtex"), direct = tmpPath("merge-set-direct.dtex");
+    std::filesystem::remove(out);
+    const RunResult refused = runDsm("merge '" + set + "' '" + slab + "' -o '" + out + "'");
+    CHECK(refused.code == 1);
+    CHECK(refused.err == "dsm: cannot merge merge-set.dtex: it is an image set of 2 images (surfaces, other): name "
+                         "the one to merge with --image\n");
+    CHECK_FALSE(std::filesystem::exists(out));
+    // --image surfaces merges the set's first image: the same pixels as merging its own file.
+    REQUIRE(runDsm("merge '" + set + "' '" + slab + "' -o '" + out + "' --image surfaces -q").code == 0);
+    REQUIRE(runDsm("merge '" + surfaces + "' '" + slab + "' -o '" + direct + "' -q").code == 0);
+    const dsm::DeepShadowMap a(out), b(direct);
+    for (int j = 0; j < a.height(); ++j) {
+        for (int i = 0; i < a.width(); ++i) {
+            INFO("pixel " << i << ", " << j);
+            REQUIRE(a.pixelFunction(i, j) == b.pixelFunction(i, j));
+        }
+    }
+}
+
+TEST_CASE("dsm merge of a mip-mapped map builds the merged map's levels again", "[apps][merge][mipmap]")
+{
+    const std::string surfaces = tmpPath("merge-mip-surfaces.dtex"), slab = tmpPath("merge-mip-slab.dtex");
+    const std::string levelled = tmpPath("merge-mip-levelled.dtex");
+    for (const auto& [path, objects] : {std::pair<std::string, std::string>{surfaces, SURFACES}, {slab, SLAB}}) {
+        writeText(path + ".json", sceneWith(objects));
+        REQUIRE(runDsm("bake '" + path + ".json' -o '" + path + "' -q").code == 0);
+    }
+    REQUIRE(runDsm("mipmap '" + surfaces + "' -o '" + levelled + "'").code == 0);
+    const std::string out = tmpPath("merge-mip-out.dtex");
+    const RunResult r = runDsm("merge '" + levelled + "' '" + slab + "' -o '" + out + "' --json");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK(nlohmann::json::parse(r.out)["mipmap_levels"] == 5); // 32 x 32 down to 1 x 1
+    const dsm::DeepShadowMap merged(out);
+    CHECK(merged.mipLevels() == 5);
+    CHECK(merged.width() == 32);
+}
