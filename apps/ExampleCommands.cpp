@@ -48,11 +48,17 @@ Command addDemoCommand(CLI::App& app)
 
 Command addExampleCommand(CLI::App& app)
 {
-    auto folder = std::make_shared<std::string>("example");
+    struct Args
+    {
+        std::string folder = "example";
+        bool force = false;
+    };
+    auto a = std::make_shared<Args>();
     CLI::App* cmd = app.add_subcommand("example", "Write the built-in example scene (procedural smoke)");
-    cmd->add_option("-o,--output", *folder, "folder to write it into");
-    return {cmd, [folder] {
-                const std::string scene = writeExample(*folder);
+    cmd->add_option("-o,--output", a->folder, "folder to write it into");
+    cmd->add_flag("--force", a->force, "replace a scene.json or smoke.vdb there that differs from the example's");
+    return {cmd, [a] {
+                const std::string scene = writeExample(a->folder, true, 512, a->force);
                 std::printf("wrote the example scene %s\n", scene.c_str());
                 return 0;
             }};

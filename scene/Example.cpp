@@ -2,6 +2,7 @@
 
 #include "core/Compressor.h"
 #include "core/Error.h"
+#include "io/TemporaryFile.h"
 #include "core/ProductMerge.h"
 #include "core/SurfaceTransmittance.h"
 #include "core/VisibilityMerge.h"
@@ -13,11 +14,34 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <cstdio>
 #include <fstream>
+#include <sstream>
 
 namespace dsm {
 
-std::string writeExample(const std::string& folder, bool withHair, int resolution)
+namespace {
+
+std::string fileText(const std::string& path)
+{
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream text;
+    text << in.rdbuf();
+    return text.str();
+}
+
+// The same VDB but for the UUID OpenVDB writes into every file's header (36 characters after
+// the 8-byte magic, the 4-byte file version, the 8-byte library version and a flag byte).
+bool sameVdb(const std::string& a, const std::string& b)
+{
+    constexpr std::size_t UUID_BEGIN = 21, UUID_END = 57;
+    return a.size() == b.size() && a.size() > UUID_END && a.compare(0, UUID_BEGIN, b, 0, UUID_BEGIN) == 0 &&
+           a.compare(UUID_END, std::string::npos, b, UUID_END, std::string::npos) == 0;
+}
+
+} // namespace
+
+std::string writeExample(const std::string& folder, bool withHair, int resolution, bool overwrite)
 {
     namespace fs = std::filesystem;
     std::error_code ec;
@@ -25,11 +49,20 @@ std::string writeExample(const std::string& folder, bool withHair, int resolutio
     if (ec) {
         DSM_THROW(IoError, "cannot create the folder '" << folder << "': " << ec.message());
     }
+    // Written beside their names first: a file there that differs (an edited scene) is kept
+    // unless overwrite says otherwise, and then nothing is written.
     ProceduralSmokeDesc smoke;
     smoke.base = {0, 0, 0};
     smoke.height = 3.0;
     smoke.radius = 0.4;
-    writeProceduralSmoke((fs::path(folder) / "smoke.vdb").string(), smoke);
+    const std::string smokePath = (fs::path(folder) / "smoke.vdb").string();
+    const std::string smokeNew = temporaryPathFor(smokePath) + ".vdb";
+    struct Remove
+    {
+        std::string path;
+        ~Remove() { std::remove(path.c_str()); }
+    } removeSmoke{smokeNew};
+    writeProceduralSmoke(smokeNew, smoke);
 
     using nlohmann::json;
     json objects = json::array();
@@ -58,11 +91,27 @@ std::string writeExample(const std::string& folder, bool withHair, int resolutio
           {"compression", "zstd"}}},
         {"objects", objects}};
     const std::string path = (fs::path(folder) / "scene.json").string();
-    std::ofstream out(path);
-    out << scene.dump(2) << "\n";
-    if (!out) {
-        DSM_THROW(IoError, "cannot write '" << path << "'");
+    const std::string text = scene.dump(2) + "\n";
+    if (!overwrite) {
+        const bool sceneDiffers = fs::exists(path, ec) && fileText(path) != text;
+        const bool smokeDiffers = fs::exists(smokePath, ec) && !sameVdb(fileText(smokePath), fileText(smokeNew));
+        if (sceneDiffers || smokeDiffers) {
+            DSM_THROW(IoError, (sceneDiffers ? path : smokePath)
+                                   << " exists and differs from the example's (edited?): keep it and write the "
+                                      "example elsewhere, or pass --force to replace it");
+        }
     }
+    renameIntoPlace(smokeNew, smokePath);
+    const std::string sceneNew = temporaryPathFor(path);
+    {
+        std::ofstream out(sceneNew);
+        out << text;
+        if (!out.flush()) {
+            std::remove(sceneNew.c_str());
+            DSM_THROW(IoError, "cannot write '" << path << "'");
+        }
+    }
+    renameIntoPlace(sceneNew, path);
     return path;
 }
 

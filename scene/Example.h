@@ -16,8 +16,12 @@ inline const char* FURBALL_PATH = "/usr/share/doc/embree3/models/furBall_A.xml";
 /// @param withHair include the furball if it is installed
 /// @param resolution the map resolution written into the scene
 /// @return the scene file's path
-/// @throw IoError if the folder or a file cannot be written
-std::string writeExample(const std::string& folder, bool withHair = true, int resolution = 512);
+/// @param overwrite replace a `scene.json` or `smoke.vdb` that differs from the example's (an
+///        edited copy); without it such a file is refused and nothing is written
+/// @throw IoError if the folder or a file cannot be written, or a file differs and
+///        @a overwrite is false
+std::string writeExample(const std::string& folder, bool withHair = true, int resolution = 512,
+                         bool overwrite = true);
 
 /// The demo's pixel, before and after compression.
 struct DemoPixel

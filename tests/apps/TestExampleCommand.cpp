@@ -99,3 +99,23 @@ TEST_CASE("A scene from standard input names standard input and the working fold
     CHECK(r.err ==
           "dsm: standard input: objects[1].file: file \"smoke.vdb\" does not exist (looked for ./smoke.vdb)\n");
 }
+
+TEST_CASE("dsm example keeps an edited scene unless --force, and writes the same example again freely",
+          "[apps][example]")
+{
+    const std::string dir = tmpPath("example-edited");
+    std::filesystem::remove_all(dir);
+    REQUIRE(runDsm("example -o '" + dir + "'").code == 0);
+    CHECK(runDsm("example -o '" + dir + "'").code == 0); // unchanged files: written again
+    const std::string scene = dir + "/scene.json";
+    const std::string edited = readText(scene) + "\n";
+    writeText(scene, edited);
+    const RunResult refused = runDsm("example -o '" + dir + "'");
+    CHECK(refused.code == 1);
+    CHECK(refused.err == "dsm: " + scene + " exists and differs from the example's (edited?): keep it and write the "
+                                           "example elsewhere, or pass --force to replace it\n");
+    CHECK(readText(scene) == edited);
+    const RunResult forced = runDsm("example -o '" + dir + "' --force");
+    CHECK(forced.code == 0);
+    CHECK(readText(scene) != edited);
+}
