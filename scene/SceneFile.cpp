@@ -2,6 +2,7 @@
 
 #include "core/Error.h"
 #include "core/InputFile.h"
+#include "scene/detail/DuplicateKeys.h"
 #include "scene/detail/SceneObjects.h"
 #include "scene/detail/SceneValue.h"
 
@@ -587,7 +588,9 @@ void groupKeys(const json& root, std::optional<int> frame, std::string& surfaceK
 json parseJson(const std::string& text, const std::string& path)
 {
     try {
-        return json::parse(text);
+        json root = json::parse(text);
+        detail::refuseDuplicateKeys(text, path);
+        return root;
     } catch (const json::exception& e) {
         // nlohmann's message names the line and column ("[json.exception.parse_error.101]
         // parse error at line 3, column 5: syntax error ..."); drop its bracketed prefix.

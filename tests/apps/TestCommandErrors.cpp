@@ -272,3 +272,15 @@ TEST_CASE("dsm --help lists the commands", "[apps][help]")
                    "  example                     Write the built-in example scene (procedural smoke)\n"
                    "\n");
 }
+
+TEST_CASE("dsm bake refuses a scene that gives a key twice, naming it and both lines", "[apps][errors]")
+{
+    const std::string scene = tmpPath("duplicate-key.json");
+    writeText(scene, "{\"light\": {\"from\": [0, 10, 0], \"to\": [0, 0, 0]},\n"
+                     " \"map\": {\"resolution\": 64,\n"
+                     "         \"resolution\": 128}}\n");
+    const RunResult r = runDsm("bake '" + scene + "' -o '" + tmpPath("duplicate-key.dtex") + "'");
+    CHECK(r.code == 1);
+    CHECK(r.err == "dsm: " + scene + ": map.resolution is given twice, at lines 2 and 3: a JSON object's keys must be "
+                                     "unique\n");
+}

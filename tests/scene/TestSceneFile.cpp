@@ -277,3 +277,31 @@ TEST_CASE("Scene files: a .hair file's polylines in the basis the object names",
         "objects": [{"type": "curves", "file": ")" + xml + R"(", "basis": "linear"}]})", "s.json"),
                       Catch::Contains("gives each curve's basis itself"));
 }
+
+TEST_CASE("Scene files: a key given twice in one object is refused, naming its path and both lines",
+          "[scene][errors]")
+{
+    auto message = [](const std::string& text) {
+        try {
+            parseScene(text, "dup.json");
+        } catch (const SceneError& e) {
+            return std::string(e.what());
+        }
+        return std::string();
+    };
+    CHECK(message("{\"light\": {\"from\": [0, 10, 0], \"to\": [0, 0, 0]},\n"
+                  " \"map\": {\"resolution\": 64,\n"
+                  "   \"samples\": 2, \"resolution\": 128}}") ==
+          "dup.json: map.resolution is given twice, at lines 2 and 3: a JSON object's keys must be unique");
+    CHECK(message("{\"light\": {\"from\": [0, 10, 0], \"to\": [0, 0, 0]}, \"objects\": [\n"
+                  " {\"type\": \"quad\", \"center\": [0, 0, 0], \"size\": [2, 2]},\n"
+                  " {\"type\": \"sphere\", \"center\": [0, 1, 0], \"note\": \"a, b: \\\"radius\\\"\",\n"
+                  "  \"radius\": 1, \"radius\": 2}]}") ==
+          "dup.json: objects[1].radius is given twice, at lines 4 and 4: a JSON object's keys must be unique");
+    // The same key in two objects, or a key's name inside a string, is no repetition.
+    CHECK(message("{\"light\": {\"from\": [0, 10, 0], \"to\": [0, 0, 0], \"size\": [4, 4]},\n"
+                  " \"map\": {\"resolution\": 8},\n"
+                  " \"objects\": [{\"type\": \"sphere\", \"center\": [0, 1, 0], \"radius\": 1},\n"
+                  "             {\"type\": \"sphere\", \"center\": [1, 1, 0], \"radius\": 0.5}]}")
+              .empty());
+}
