@@ -3,6 +3,7 @@
 
 #include "apps/Command.h"
 #include "apps/Console.h"
+#include "core/Strings.h"
 #include "pipeline/Farm.h"
 #include "pipeline/OutputPath.h"
 #include "scene/SceneFile.h"
@@ -24,12 +25,13 @@ struct FarmArgs
     bool slurm = false, dryRun = false;
 };
 
-// This command as a shell line anyone can paste again, from this folder.
-std::string commandLine(int argc, char** argv)
+// This command as a shell line anyone can paste again, from this folder, to submit what is
+// missing: the binary the jobs run, and --slurm for a --dry-run (whose scripts it prints).
+std::string commandLine(int argc, char** argv, const std::string& dsm)
 {
     std::string line;
     for (int i = 0; i < argc; ++i) {
-        std::string a = i == 0 ? std::string("dsm") : std::string(argv[i]);
+        std::string a = i == 0 ? dsm : std::string(argv[i]) == "--dry-run" ? std::string("--slurm") : argv[i];
         const bool plain = !a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
                                                              "0123456789-_./=:,+") == std::string::npos;
         std::string word = "'";
@@ -58,13 +60,21 @@ int runFarmCommand(FarmArgs& a, int argc, char** argv)
     if (ec || o.dsm.empty()) {
         o.dsm = std::filesystem::absolute(argv[0]).string();
     }
-    o.commandLine = commandLine(argc, argv);
+    o.commandLine = commandLine(argc, argv, o.dsm);
     if (!o.jobsFile.empty()) {
         checkOutputPath(o.jobsFile, {".sh", ".txt", ".jobs"}, "job lists");
     }
-    // The maps' folder, now rather than in every task.
-    checkOutputPath(o.frames.empty() ? o.output : substituteFrame(o.output, parseFrameRange(o.frames).first),
-                    {".dtex"}, "maps");
+    // The maps' folder, now rather than in every task; a dry run writes nothing, so only the
+    // name is checked then (the folder may be made before the real run).
+    const std::string firstMap =
+        o.frames.empty() ? o.output : substituteFrame(o.output, parseFrameRange(o.frames).first);
+    if (o.mode == FarmOptions::Mode::DryRun) {
+        if (lowerExtension(firstMap) != ".dtex") {
+            DSM_USAGE("-o " << firstMap << ": maps are written as .dtex files");
+        }
+    } else {
+        checkOutputPath(firstMap, {".dtex"}, "maps");
+    }
     return runFarm(o, std::cout, [](const std::string& line) {
         std::fprintf(stderr, "dsm farm: %s\n", line.c_str());
     });

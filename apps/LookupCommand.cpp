@@ -50,6 +50,12 @@ int runLookup(const LookupArgs& a)
         request.normal = Vec3(a.normal[0], a.normal[1], a.normal[2]);
     }
     const LookupOptions options = lookupOptionsFor(&map, request, "--");
+    if (a.footprint > 0 && map.mipLevels() == 0) {
+        warn("--footprint is ignored: " + a.map + " has no mip levels (dsm mipmap adds them)");
+    }
+    if (a.bias && !a.normal.empty()) {
+        warn("--normal is ignored with --bias: a normal scales the map's own bias, which --bias replaces");
+    }
     LookupContext context;
     auto print = [&](const Vec3& p) {
         const auto v = map.visibilityRgb(p, options, context);

@@ -380,6 +380,10 @@ void bakeSceneFile(const std::string& scenePath, const std::string& frames, cons
         checkOutputPath(substituteFrame(r.output, f), {".dtex"}, "maps");
     }
     SceneSequence sequence(scenePath);
+    if (list.size() > 1 && !sequence.animated() && events.warning) {
+        events.warning(formatted("the scene names no frame ($F) in its data paths: the %zu frames are the same map",
+                                 list.size()));
+    }
     for (std::size_t k = 0; k < list.size(); ++k) {
         BakeRequest frame = r;
         frame.output = substituteFrame(r.output, list[k]);

@@ -299,8 +299,9 @@ int runFarm(const FarmOptions& o, std::ostream& out, const std::function<void(co
             }
         }
         writeFile(o.jobsFile, lines, false);
-        out << formatted("wrote %s: %zu bake commands, then %zu stitch commands\n", o.jobsFile.c_str(),
-                         plan.tasks.size(), stitching ? plan.frames.size() : std::size_t(0));
+        const std::size_t stitches = stitching ? plan.frames.size() : 0;
+        out << formatted("wrote %s: %zu bake command%s, then %zu stitch command%s\n", o.jobsFile.c_str(),
+                         plan.tasks.size(), plan.tasks.size() == 1 ? "" : "s", stitches, stitches == 1 ? "" : "s");
         return 0;
     }
     const std::string arrayPath = plan.folder + "/bake.sbatch";

@@ -76,8 +76,12 @@ RenderOutcome renderScene(const RenderRequest& a, const std::function<void(const
             DSM_THROW(ArgumentError, "--save-diff keeps what --compare renders; add --compare");
         }
         std::error_code ec;
-        if (!std::filesystem::is_directory(a.saveDiff, ec)) {
-            DSM_THROW(IoError, "cannot save the difference into '" << a.saveDiff << "': not a folder");
+        if (std::filesystem::exists(a.saveDiff, ec) && !std::filesystem::is_directory(a.saveDiff, ec)) {
+            DSM_THROW(IoError, "cannot save the difference into '" << a.saveDiff << "': it is a file, not a folder");
+        }
+        std::filesystem::create_directories(a.saveDiff, ec); // as mkdir -p: a new folder for the images
+        if (ec) {
+            DSM_THROW(IoError, "cannot create the folder '" << a.saveDiff << "' for the difference: " << ec.message());
         }
     }
     Scene scene = loadScene(a.scene);

@@ -169,3 +169,38 @@ TEST_CASE("dsm farm refuses, before submitting anything, what its tasks could no
     }
     CHECK(!std::filesystem::exists(folder + "/map.farm"));
 }
+
+TEST_CASE("dsm farm --dry-run writes nothing, so a map folder not made yet is no error; its scripts' recovery line is "
+          "the --slurm command with the jobs' dsm",
+          "[apps][farm]")
+{
+    const std::string folder = tmpPath("farm-dry-later");
+    std::filesystem::remove_all(folder);
+    std::filesystem::create_directories(folder);
+    writeCard(folder + "/card.ply", 1.5);
+    writeText(folder + "/scene.json", farmScene("card.ply"));
+    const RunResult r = runDsm("farm '" + folder + "/scene.json' -o '" + folder + "/maps/map.dtex' --regions 2 "
+                               "--dry-run");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK_FALSE(std::filesystem::exists(folder + "/maps"));
+    // The line a failed stitch prints: the same farm command with --slurm, run by the jobs' binary.
+    const std::string dsm = std::filesystem::canonical(DSM_EXE).string();
+    CHECK_THAT(r.out, Catch::Contains(dsm + " farm " + folder + "/scene.json -o " + folder +
+                                      "/maps/map.dtex --regions 2 --slurm' >&2"));
+    CHECK_THAT(r.out, !Catch::Contains("--dry-run' >&2"));
+}
+
+TEST_CASE("dsm farm --jobs says one command, not one commands", "[apps][farm]")
+{
+    const std::string folder = tmpPath("farm-one-job");
+    std::filesystem::remove_all(folder);
+    std::filesystem::create_directories(folder);
+    writeCard(folder + "/card.ply", 1.5);
+    writeText(folder + "/scene.json", farmScene("card.ply"));
+    const RunResult r = runDsm("farm '" + folder + "/scene.json' -o '" + folder + "/map.dtex' --jobs '" + folder +
+                               "/jobs.sh'");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK(r.out == "wrote " + folder + "/jobs.sh: 1 bake command, then 0 stitch commands\n");
+}

@@ -161,3 +161,14 @@ TEST_CASE("dsm bake --frames: a missing frame names the frame and the path, and 
     CHECK(r.code == 2);
     CHECK_THAT(r.err, Catch::Contains("--frames 2-1: the last frame is before the first"));
 }
+
+TEST_CASE("dsm bake --frames on a scene that names no frame says every frame is the same map", "[apps][frames]")
+{
+    const std::string scene = tmpPath("frames-static.json");
+    writeText(scene, R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "size": [4, 4], "near": 1, "far": 20},
+                        "map": {"resolution": [8, 8], "samples": 1},
+                        "objects": [{"type": "quad", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [2, 2]}]})");
+    const RunResult r = runDsm("bake '" + scene + "' -o '" + tmpPath("frames-static.$F.dtex") + "' --frames 1-3 -q");
+    CHECK(r.code == 0);
+    CHECK(r.err == "dsm: warning: the scene names no frame ($F) in its data paths: the 3 frames are the same map\n");
+}

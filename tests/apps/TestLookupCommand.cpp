@@ -124,3 +124,18 @@ TEST_CASE("dsm lookup refuses an unknown filter, naming the ones it knows", "[ap
     CHECK(r.code == 2);
     CHECK(r.err == "dsm: --filter: gauss not in {box,triangle,gaussian} (see dsm lookup --help)\n");
 }
+
+TEST_CASE("dsm lookup warns of what it ignores: --footprint without mip levels, --normal beside --bias",
+          "[apps][lookup]")
+{
+    const std::string map = bakedSlabMap();
+    const RunResult footprint = runDsm("lookup '" + map + "' --world 0 0 0 --footprint 0.5");
+    CHECK(footprint.code == 0);
+    CHECK(footprint.err == "dsm: warning: --footprint is ignored: " + map + " has no mip levels (dsm mipmap adds "
+                                                                            "them)\n");
+    const RunResult normal = runDsm("lookup '" + map + "' --world 0 0 0 --bias 0.01 --normal 0 1 0");
+    CHECK(normal.code == 0);
+    CHECK(normal.err == "dsm: warning: --normal is ignored with --bias: a normal scales the map's own bias, which "
+                        "--bias replaces\n");
+    CHECK(runDsm("lookup '" + map + "' --world 0 0 0 --normal 0 1 0").err.empty());
+}

@@ -441,3 +441,22 @@ TEST_CASE("dsm render at its defaults: no shadow acne on a slanted ground and a 
     CHECK(fixedRms > 0.03);
 }
 
+
+TEST_CASE("dsm render --save-diff makes its folder when there is none, and refuses a file", "[apps][render]")
+{
+    const std::string dir = tmpPath("render-new-diff/deeper");
+    std::filesystem::remove_all(tmpPath("render-new-diff"));
+    const RunResult r = renderSlab("--map '" + bakedSlabMap() + "' -o '" + tmpPath("render-new-diff.exr") +
+                                   "' --resolution 12 8 --compare --save-diff '" + dir + "'");
+    INFO(r.err);
+    CHECK(r.code == 0);
+    for (const char* name : {"/raytrace.exr", "/difference.exr", "/difference.png"}) {
+        CHECK(std::filesystem::exists(dir + name));
+    }
+    const std::string file = tmpPath("render-diff-file");
+    writeText(file, "not a folder");
+    const RunResult refused = renderSlab("--map '" + bakedSlabMap() + "' -o '" + tmpPath("render-new-diff.exr") +
+                                         "' --resolution 12 8 --compare --save-diff '" + file + "'");
+    CHECK(refused.code == 1);
+    CHECK(refused.err == "dsm: cannot save the difference into '" + file + "': it is a file, not a folder\n");
+}

@@ -19,11 +19,16 @@ namespace {
 // map is 45 x 38 pixels in tiles of 8: edge tiles are partial, and the regions below cut tiles.
 std::string stitchScene(const std::string& mapExtras, bool coloured)
 {
+    // The extras replace the map block's keys they name (a key given twice is refused).
+    nlohmann::json map = nlohmann::json::parse(
+        R"({"resolution": [45, 38], "samples": 3, "epsilon": 0.005, "volume_step": 0.05, "tile_size": 8})");
+    if (!mapExtras.empty()) {
+        map.update(nlohmann::json::parse("{" + mapExtras.substr(mapExtras.find(',') + 1) + "}"));
+    }
     return R"({"light": {"type": "directional", "from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1],
                          "size": [4, 4], "near": 5, "far": 15},
-               "map": {"resolution": [45, 38], "samples": 3, "epsilon": 0.005, "volume_step": 0.05,
-                       "tile_size": 8)" +
-           mapExtras + R"(},
+               "map": )" +
+           map.dump() + R"(,
                "objects": [
                  {"type": "quad", "center": [0.3, 2, 0.1], "normal": [0, 1, 0], "size": [2, 2.5],
                   "opacity": )" +
