@@ -158,7 +158,9 @@ TEST_CASE("dsm farm refuses, before submitting anything, what its tasks could no
         {scene + out + " --frames 1 --dry-run --slurm", "needs one of --slurm, --dry-run or --jobs FILE"},
         {"'" + folder + "/point.json' -o '" + folder + "/p.dtex' --regions 2 --dry-run", "six cube faces"},
         {scene + out + " --frames 2-1 --dry-run", "the last frame is before the first"},
-        {scene + " -o '" + folder + "/no-such-folder/map.$F.dtex' --frames 1 --dry-run", "does not exist"},
+        // A run that writes checks the maps' folder (a dry run writes nothing: tested below).
+        {scene + " -o '" + folder + "/no-such-folder/map.$F.dtex' --frames 1 --jobs '" + folder + "/jobs.sh'",
+         "does not exist"},
     };
     for (const Case& c : cases) {
         INFO(c.args);
