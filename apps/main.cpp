@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <exception>
+#include <iostream>
 #include <vector>
 
 namespace {
@@ -36,31 +37,72 @@ std::size_t editDistance(const std::string& a, const std::string& b)
     return row[b.size()];
 }
 
-// "dsm bak": the unknown command and the nearest known one, instead of CLI11's "A subcommand
-// is required". Empty when argv[1] is an option or a known command.
-std::string unknownCommandMessage(const CLI::App& app, int argc, char** argv)
+// The name of @a names nearest @a given, if near enough to be what a typo meant ("" if none).
+std::string nearestName(const std::string& given, const std::vector<std::string>& names)
 {
-    if (argc < 2 || argv[1][0] == '-') {
-        return "";
-    }
-    const std::string given = argv[1];
     std::string nearest;
     std::size_t best = SIZE_MAX;
-    for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
-        if (sub->get_name() == given) {
-            return "";
-        }
-        const std::size_t d = editDistance(given, sub->get_name());
+    for (const std::string& name : names) {
+        const std::size_t d = editDistance(given, name);
         if (d < best) {
             best = d;
-            nearest = sub->get_name();
+            nearest = name;
         }
     }
-    std::string message = "unknown command '" + given + "'";
-    if (best <= std::max<std::size_t>(2, given.size() / 3)) {
-        message += "; did you mean '" + nearest + "'?";
+    return best <= std::max<std::size_t>(2, given.size() / 3) ? nearest : "";
+}
+
+std::vector<std::string> commandNames(const CLI::App& app)
+{
+    std::vector<std::string> names;
+    for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+        names.push_back(sub->get_name());
     }
-    return message;
+    return names;
+}
+
+// "dsm bak": the unknown command and the nearest known one; "dsm --nope": an option before
+// any command. Instead of CLI11's "A subcommand is required". Empty when argv[1] is a known
+// command or the program's own --help or --version.
+std::string unknownCommandMessage(const CLI::App& app, const std::string& given)
+{
+    if (given == "-h" || given == "--help" || given == "--version") {
+        return "";
+    }
+    if (!given.empty() && given[0] == '-') {
+        return "unknown option '" + given + "'; a command comes first: dsm COMMAND [OPTIONS]";
+    }
+    const std::vector<std::string> names = commandNames(app);
+    if (std::find(names.begin(), names.end(), given) != names.end()) {
+        return "";
+    }
+    const std::string nearest = nearestName(given, names);
+    return "unknown command '" + given + "'" + (nearest.empty() ? "" : "; did you mean '" + nearest + "'?");
+}
+
+// "dsm bake ... --sample 2": the first option @a command does not have, and the nearest one it
+// does; empty if every option is known.
+std::string unknownOptionMessage(const CLI::App& command, int argc, char** argv)
+{
+    std::vector<std::string> names;
+    for (const CLI::Option* o : command.get_options()) {
+        for (const std::string& n : o->get_lnames()) {
+            names.push_back("--" + n);
+        }
+    }
+    for (int i = 2; i < argc; ++i) {
+        const std::string word = argv[i];
+        if (word.size() < 3 || word.compare(0, 2, "--") != 0) {
+            continue;
+        }
+        const std::string name = word.substr(0, word.find('='));
+        if (std::find(names.begin(), names.end(), name) == names.end()) {
+            const std::string nearest = nearestName(name, names);
+            return "unknown option '" + name + "' for dsm " + command.get_name() +
+                   (nearest.empty() ? "" : "; did you mean '" + nearest + "'?");
+        }
+    }
+    return "";
 }
 
 // The command the arguments name, for pointing at its own --help ("see dsm bake --help").
@@ -80,7 +122,7 @@ std::string helpHint(const CLI::App& app, int argc, char** argv)
 
 int main(int argc, char** argv)
 {
-    CLI::App app{"dsm: bake, inspect and look up deep shadow maps"};
+    CLI::App app{"dsm: bake, inspect and look up deep shadow maps", "dsm"}; // usage says dsm, not a path
     app.require_subcommand(1);
     app.set_version_flag("--version", "dsm 0.1.0");
     const std::vector<Command> commands = {
@@ -89,7 +131,21 @@ int main(int argc, char** argv)
         addExportCommand(app), addMipmapCommand(app), addPackCommand(app),       addMergeCommand(app),
         addStitchCommand(app), addFarmCommand(app, argc, argv), addStudyCommand(app), addExampleCommand(app)};
 
-    if (const std::string unknown = unknownCommandMessage(app, argc, argv); !unknown.empty()) {
+    // dsm help [COMMAND]: the same help as --help.
+    if (argc >= 2 && std::string(argv[1]) == "help") {
+        if (argc == 2) {
+            std::cout << app.help();
+            return 0;
+        }
+        if (const std::string unknown = unknownCommandMessage(app, argv[2]); !unknown.empty() || argc > 3) {
+            std::fprintf(stderr, "dsm: %s (see dsm --help)\n",
+                         unknown.empty() ? "dsm help takes one command" : unknown.c_str());
+            return 2;
+        }
+        std::cout << app.get_subcommand(argv[2])->help("dsm");
+        return 0;
+    }
+    if (const std::string unknown = argc >= 2 ? unknownCommandMessage(app, argv[1]) : ""; !unknown.empty()) {
         std::fprintf(stderr, "dsm: %s (see dsm --help)\n", unknown.c_str());
         return 2;
     }
@@ -102,6 +158,11 @@ int main(int argc, char** argv)
         return app.exit(e);
     } catch (const CLI::CallForVersion& e) {
         return app.exit(e);
+    } catch (const CLI::ExtrasError& e) {
+        const CLI::App* command = argc >= 2 ? app.get_subcommand_ptr(argv[1]).get() : nullptr;
+        const std::string unknown = command ? unknownOptionMessage(*command, argc, argv) : "";
+        std::fprintf(stderr, "dsm: %s (%s)\n", unknown.empty() ? e.what() : unknown.c_str(), hint.c_str());
+        return 2;
     } catch (const CLI::ParseError& e) {
         std::fprintf(stderr, "dsm: %s (%s)\n", e.what(), hint.c_str());
         return 2;

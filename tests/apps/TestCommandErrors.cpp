@@ -243,7 +243,7 @@ TEST_CASE("dsm --help lists the commands", "[apps][help]")
     CHECK(r.code == 0);
     CHECK(r.err.empty());
     CHECK(r.out == "dsm: bake, inspect and look up deep shadow maps\n"
-                   "Usage: " + std::string(DSM_EXE) + " [OPTIONS] SUBCOMMAND\n"
+                   "Usage: dsm [OPTIONS] SUBCOMMAND\n" // the program's name, not its path
                    "\n"
                    "Options:\n"
                    "  -h,--help                   Print this help message and exit\n"
@@ -283,4 +283,32 @@ TEST_CASE("dsm bake refuses a scene that gives a key twice, naming it and both l
     CHECK(r.code == 1);
     CHECK(r.err == "dsm: " + scene + ": map.resolution is given twice, at lines 2 and 3: a JSON object's keys must be "
                                      "unique\n");
+}
+
+TEST_CASE("dsm help and dsm help COMMAND are --help", "[apps][help]")
+{
+    const RunResult help = runDsm("help");
+    CHECK(help.code == 0);
+    CHECK(help.out == runDsm("--help").out);
+    const RunResult bake = runDsm("help bake");
+    CHECK(bake.code == 0);
+    CHECK(bake.out == runDsm("bake --help").out);
+    CHECK(lines(bake.out)[1] == "Usage: dsm bake [OPTIONS] scene");
+    const RunResult typo = runDsm("help bak");
+    CHECK(typo.code == 2);
+    CHECK(typo.err == "dsm: unknown command 'bak'; did you mean 'bake'? (see dsm --help)\n");
+}
+
+TEST_CASE("An unknown option names the nearest one, and an option before any command says a command comes first",
+          "[apps][help][errors]")
+{
+    const RunResult typo = runDsm("bake x.json -o y.dtex --sample 2");
+    CHECK(typo.code == 2);
+    CHECK(typo.err == "dsm: unknown option '--sample' for dsm bake; did you mean '--samples'? (see dsm bake --help)\n");
+    const RunResult far = runDsm("lookup m.dtex --world 0 0 0 --frobnicate");
+    CHECK(far.code == 2);
+    CHECK(far.err == "dsm: unknown option '--frobnicate' for dsm lookup (see dsm lookup --help)\n");
+    const RunResult first = runDsm("--nope");
+    CHECK(first.code == 2);
+    CHECK(first.err == "dsm: unknown option '--nope'; a command comes first: dsm COMMAND [OPTIONS] (see dsm --help)\n");
 }
