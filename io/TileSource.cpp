@@ -151,8 +151,8 @@ void TileSource::readHeader()
     }
     h.featureFlags = getU32(fixed + dtexoffset::FEATURE_FLAGS);
     if (h.featureFlags & DTEX_FEATURE_IMAGE_TABLE) {
-        DSM_THROW(FormatError, f << ": an image set (DTEX 1.1 with an image table), not one image: open one of "
-                                    "its images (readDtexImages, DeepShadowMapOptions::image)");
+        DSM_THROW(FormatError, f << ": an image set (DTEX 1.1, several images in one file) where one map is "
+                                    "expected: use one of its images (dsm info lists them)");
     }
     const std::uint32_t unknown = h.featureFlags & DTEX_REQUIRED_FEATURES_MASK & ~DTEX_KNOWN_REQUIRED_FEATURES;
     if (unknown != 0) {

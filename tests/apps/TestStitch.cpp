@@ -245,3 +245,17 @@ TEST_CASE("dsm stitch --remove-parts removes the parts once the map is written, 
     CHECK_FALSE(std::filesystem::exists(parts[0]));
     CHECK_FALSE(std::filesystem::exists(parts[1]));
 }
+
+TEST_CASE("dsm stitch of an image set says what the file is, in words", "[apps][stitch][errors]")
+{
+    const std::string scene = tmpPath("stitch-set.json"), a = tmpPath("stitch-set-a.dtex"), b = tmpPath("stitch-set-b.dtex");
+    writeText(scene, stitchScene("", false));
+    REQUIRE(runDsm("bake '" + scene + "' -o '" + a + "' -q --region 0 0 45 20").code == 0);
+    REQUIRE(runDsm("bake '" + scene + "' -o '" + b + "' -q --region 0 20 45 38").code == 0);
+    const std::string set = tmpPath("stitch-set.dtex");
+    REQUIRE(runDsm("pack '" + a + "' '" + b + "' -o '" + set + "'").code == 0);
+    const RunResult r = runDsm("stitch '" + set + "' -o '" + tmpPath("stitch-set-out.dtex") + "'");
+    CHECK(r.code == 1);
+    CHECK(r.err == "dsm: " + set + ": an image set (DTEX 1.1, several images in one file) where one map is expected: "
+                                   "use one of its images (dsm info lists them)\n");
+}
