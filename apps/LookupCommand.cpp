@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -17,6 +18,7 @@
 #include <memory>
 #include <optional>
 #include <sstream>
+#include <vector>
 
 namespace dsm::cli {
 
@@ -57,8 +59,8 @@ int runLookup(const LookupArgs& a)
         warn("--normal is ignored with --bias: a normal scales the map's own bias, which --bias replaces");
     }
     LookupContext context;
-    auto print = [&](const Vec3& p) {
-        const auto v = map.visibilityRgb(p, options, context);
+    auto print = [&](const Vec3& p, const LookupOptions& at) {
+        const auto v = map.visibilityRgb(p, at, context);
         if (a.json) {
             json j = {{"point", {p.x, p.y, p.z}}};
             if (map.channels() == 3) {
@@ -78,7 +80,7 @@ int runLookup(const LookupArgs& a)
             DSM_USAGE("--world is " << a.world[0] << " " << a.world[1] << " " << a.world[2]
                                     << "; expected three finite numbers");
         }
-        print({a.world[0], a.world[1], a.world[2]});
+        print({a.world[0], a.world[1], a.world[2]}, options);
         return 0;
     }
     std::ifstream file;
@@ -90,20 +92,45 @@ int runLookup(const LookupArgs& a)
         }
         in = &file;
     }
+    // One output line per input line, so that the two paste side by side: a comment or a blank
+    // line is printed back as it is (--json: as {"line": N, "text": ...}).
     std::string line;
     for (int number = 1; std::getline(*in, line); ++number) {
-        if (line.find_first_not_of(" \t\r") == std::string::npos || line[line.find_first_not_of(" \t")] == '#') {
+        if (!line.empty() && line.back() == '\r') {
+            line.pop_back();
+        }
+        const std::size_t first = line.find_first_not_of(" \t");
+        if (first == std::string::npos || line[first] == '#') {
+            if (a.json) {
+                std::cout << json{{"line", number}, {"text", line}}.dump() << "\n";
+            } else {
+                std::printf("%s\n", line.c_str());
+            }
             continue;
         }
-        std::istringstream ss(line);
-        double x, y, z;
-        std::string rest;
-        if (!(ss >> x >> y >> z) || (ss >> rest) || !std::isfinite(x + y + z)) {
-            DSM_THROW(ValueError, (a.points == "-" ? std::string("standard input") : a.points)
-                                      << ": line " << number << ": expected three numbers \"x y z\", got \"" << line
-                                      << "\"");
+        std::string fields = line;
+        std::replace(fields.begin(), fields.end(), ',', ' '); // CSV too
+        std::istringstream ss(fields);
+        std::vector<double> v;
+        for (double x; ss >> x;) {
+            v.push_back(x);
         }
-        print({x, y, z});
+        std::string rest;
+        ss.clear();
+        bool finite = true;
+        for (const double x : v) {
+            finite = finite && std::isfinite(x);
+        }
+        if ((v.size() != 3 && v.size() != 6) || (ss >> rest) || !finite) {
+            DSM_THROW(ValueError, (a.points == "-" ? std::string("standard input") : a.points)
+                                      << ": line " << number << ": expected \"x y z\" or \"x y z nx ny nz\" (finite "
+                                      << "numbers, separated by spaces or commas), got \"" << line << "\"");
+        }
+        LookupOptions at = options;
+        if (v.size() == 6 && !a.bias) {
+            at.normal = Vec3(v[3], v[4], v[5]); // this point's own normal slope-scales its bias
+        }
+        print({v[0], v[1], v[2]}, at);
     }
     return 0;
 }
@@ -116,7 +143,8 @@ Command addLookupCommand(CLI::App& app)
     CLI::App* cmd = app.add_subcommand("lookup", "Filtered visibility at world points");
     cmd->add_option("map", a->map, "a .dtex map")->required();
     auto* world = cmd->add_option("--world", a->world, "X Y Z: one world point")->expected(3);
-    auto* points = cmd->add_option("--points", a->points, "file of 'x y z' lines, or - for stdin");
+    auto* points = cmd->add_option("--points", a->points,
+                                   "file of 'x y z' or 'x y z nx ny nz' lines (spaces or commas), or - for stdin");
     world->excludes(points);
     cmd->add_option("--filter", a->filter,
                     "box, triangle (bilinear) or gaussian (default: the map's lookup_filter, triangle 2)")

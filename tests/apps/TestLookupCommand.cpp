@@ -77,16 +77,16 @@ TEST_CASE("dsm lookup refuses a negative or NaN bias and a zero or NaN normal", 
     }
 }
 
-TEST_CASE("dsm lookup --points reads x y z lines, skipping comments and blank lines", "[apps][lookup]")
+TEST_CASE("dsm lookup --points reads x y z lines, printing comments and blank lines back", "[apps][lookup]")
 {
     // Between the quad and the slab, and in the middle of the slab: points in a volume, where
     // no surface can shadow itself, take no bias.
     writeText(tmpPath("points.txt"), "0.3 4 0.2\n# a comment\n\n-1 2 1\n1.5 0 -1.5\n");
     const RunResult r = lookup("--points '" + tmpPath("points.txt") + "' --bias 0");
     REQUIRE(r.code == 0);
-    CHECK(r.out == "0.5\n0.303265\n0.18394\n");
+    CHECK(r.out == "0.5\n# a comment\n\n0.303265\n0.18394\n"); // a line out for each line in
     double a, b, c;
-    REQUIRE(std::sscanf(r.out.c_str(), "%lf\n%lf\n%lf", &a, &b, &c) == 3);
+    REQUIRE(std::sscanf(r.out.c_str(), "%lf\n# a comment\n\n%lf\n%lf", &a, &b, &c) == 3);
     CHECK(a == Approx(0.5).margin(1e-4));
     CHECK(b == Approx(0.5 * std::exp(-0.5)).margin(1e-4));
     CHECK(c == Approx(BEHIND_BOTH).margin(1e-4));
@@ -107,7 +107,8 @@ TEST_CASE("dsm lookup refuses a points line that is not three numbers, naming th
     // Bad input exits 1, as the README says.
     const RunResult r = lookup("--points -", "1 2\n");
     CHECK(r.code == 1);
-    CHECK(r.err == "dsm: standard input: line 1: expected three numbers \"x y z\", got \"1 2\"\n");
+    CHECK(r.err == "dsm: standard input: line 1: expected \"x y z\" or \"x y z nx ny nz\" (finite numbers, "
+                   "separated by spaces or commas), got \"1 2\"\n");
 }
 
 TEST_CASE("dsm lookup needs --world or --points", "[apps][lookup][errors]")
@@ -138,4 +139,27 @@ TEST_CASE("dsm lookup warns of what it ignores: --footprint without mip levels, 
     CHECK(normal.err == "dsm: warning: --normal is ignored with --bias: a normal scales the map's own bias, which "
                         "--bias replaces\n");
     CHECK(runDsm("lookup '" + map + "' --world 0 0 0 --normal 0 1 0").err.empty());
+}
+
+TEST_CASE("dsm lookup --points reads CSV and per-point normals, as --normal does for each", "[apps][lookup]")
+{
+    const std::string map = bakedSlabMap();
+    auto run = [&](const std::string& args, const std::string& input) {
+        const RunResult r = runDsm("lookup '" + map + "' --points - " + args, input);
+        INFO(r.err);
+        REQUIRE(r.code == 0);
+        return r.out;
+    };
+    // Points just under the quad (depth 5): the 45-degree bias of no normal pulls them in front
+    // of it (lit); a normal facing the light needs almost none (behind its 0.5).
+    CHECK(run("", "0.2 4.99 0.1\n-1 0 1.2\n") == "1\n0.18394\n");
+    CHECK(run("", "0.2, 4.99, 0.1\n-1,0,1.2\n") == "1\n0.18394\n");
+    CHECK(run("--normal 0 1 0", "0.2 4.99 0.1\n") == "0.5\n");
+    CHECK(run("", "0.2 4.99 0.1 0 1 0\n-1,0,1.2,0,1,0\n") == "0.5\n0.18394\n");
+    const RunResult asJson = runDsm("lookup '" + map + "' --points - --json", "# header\n0.2 -0.5 0.1\n");
+    CHECK(lines(asJson.out)[0] == R"({"line":1,"text":"# header"})");
+    const RunResult nan = runDsm("lookup '" + map + "' --points -", "0.2 nan 0.1\n");
+    CHECK(nan.code == 1);
+    CHECK(nan.err == "dsm: standard input: line 1: expected \"x y z\" or \"x y z nx ny nz\" (finite numbers, "
+                     "separated by spaces or commas), got \"0.2 nan 0.1\"\n");
 }
