@@ -45,8 +45,8 @@ endif()
 separate_arguments(flags UNIX_COMMAND "${flags}")
 run("compiling the C test with pkg-config's flags (${flags})"
     ${CC} -std=c11 ${SOURCE_DIR}/tests/capi/TestCapi.c ${flags} -lm -o ${WORK_DIR}/c_pkgconfig)
-run("the C test built with pkg-config"
-    ${CMAKE_COMMAND} -E env LD_LIBRARY_PATH=${WORK_DIR}/prefix/lib ${WORK_DIR}/c_pkgconfig ${WORK_DIR})
+# Run as it was built, with no LD_LIBRARY_PATH: pkg-config's flags carry the library's rpath.
+run("the C test built with pkg-config" ${CMAKE_COMMAND} -E env --unset=LD_LIBRARY_PATH ${WORK_DIR}/c_pkgconfig ${WORK_DIR})
 
 # import dsm from the installed prefix's site-packages, with one PYTHONPATH.
 if(PYTHON AND PYTHON_DIR)
