@@ -48,5 +48,7 @@ Command addStitchCommand(CLI::App& app);  // MapFileCommands.cpp
 Command addFarmCommand(CLI::App& app, int argc, char** argv); // FarmCommand.cpp
 Command addStudyCommand(CLI::App& app);   // StudyCommand.cpp
 Command addExampleCommand(CLI::App& app); // ExampleCommands.cpp
+Command addCompletionCommand(CLI::App& app); // ManualCommands.cpp
+Command addManCommand(CLI::App& app);        // ManualCommands.cpp (hidden)
 
 } // namespace dsm::cli

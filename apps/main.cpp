@@ -129,7 +129,8 @@ int main(int argc, char** argv)
         addDemoCommand(app),   addBakeCommand(app),   addInfoCommand(app),       addDumpCommand(app),
         addPlotCommand(app),   addLookupCommand(app), addRenderCommand(app),     addSliceCommand(app),
         addExportCommand(app), addMipmapCommand(app), addPackCommand(app),       addMergeCommand(app),
-        addStitchCommand(app), addFarmCommand(app, argc, argv), addStudyCommand(app), addExampleCommand(app)};
+        addStitchCommand(app), addFarmCommand(app, argc, argv), addStudyCommand(app), addExampleCommand(app),
+        addCompletionCommand(app), addManCommand(app)};
 
     // dsm help [COMMAND]: the same help as --help.
     if (argc >= 2 && std::string(argv[1]) == "help") {

@@ -18,6 +18,7 @@ PACKAGES=(
   python3-dev pybind11-dev python3-numpy python3-pytest  # import dsm (python/) and its tests
   openimageio-tools                      # tests read dsm export's deep EXRs with an independent reader
   slurm-wlm munge                        # dsm farm's test runs a one-node Slurm (tests/farm)
+  man-db                                 # the man page's test renders it (man -l)
 )
 
 missing=()

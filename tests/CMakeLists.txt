@@ -47,6 +47,13 @@ if(TARGET dsm_python AND TARGET dsm AND NOT DSM_SANITIZE)
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
 endif()
 
+# dsm's man page (man -l) and bash completion, as the build generated them.
+if(TARGET dsm AND NOT DSM_SANITIZE)
+  add_test(NAME dsm_man_page_and_bash_completion COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/manual_test.sh
+           $<TARGET_FILE:dsm> ${PROJECT_BINARY_DIR}/apps)
+  set_tests_properties(dsm_man_page_and_bash_completion PROPERTIES LABELS apps TIMEOUT 120)
+endif()
+
 # dsm farm on a real Slurm started for the test (needs root and slurm-wlm; skipped otherwise).
 if(TARGET dsm AND NOT DSM_SANITIZE)
   add_test(NAME slurm_farm COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/slurm_farm_test.sh $<TARGET_FILE:dsm>

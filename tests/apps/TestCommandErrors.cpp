@@ -270,6 +270,7 @@ TEST_CASE("dsm --help lists the commands", "[apps][help]")
                    "  study                       Measure what samples, volume step and epsilon cost and buy on a "
                    "scene\n"
                    "  example                     Write the built-in example scene (procedural smoke)\n"
+                   "  completion                  Print a shell completion script: dsm completion bash\n"
                    "\n");
 }
 

@@ -1,5 +1,5 @@
 # Installs the build into a scratch prefix, builds tests/install/consumer (dsm::io alone),
-# tests/install/pipeline (COMPONENTS scene render) and the C API's test program (dsm::c, and
+# tests/install/pipeline (COMPONENTS pipeline render) and the C API's test program (dsm::c, and
 # again with the C compiler and pkg-config alone) against it, and runs them. Arguments:
 # BUILD_DIR, SOURCE_DIR, WORK_DIR.
 file(REMOVE_RECURSE ${WORK_DIR})
@@ -8,6 +8,12 @@ execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_
 if(rc)
   message(FATAL_ERROR "cmake --install failed: ${rc}")
 endif()
+# The command line's manual and completion, where man and bash-completion look for them.
+foreach(installed share/man/man1/dsm.1 share/bash-completion/completions/dsm)
+  if(NOT EXISTS ${WORK_DIR}/prefix/${installed})
+    message(FATAL_ERROR "cmake --install did not install ${installed}")
+  endif()
+endforeach()
 # Runs a command; a non-zero exit fails the test with @a what.
 function(run what)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc)
