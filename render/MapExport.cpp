@@ -24,6 +24,8 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <cerrno>
 #include <filesystem>
 #include <unistd.h>
 
@@ -207,6 +209,50 @@ DeepExrStats exportDeepExr(const DeepShadowMap& map, const std::string& path)
     return stats;
 }
 
+namespace {
+
+// An 8-bit PNG of linear samples, tagged as such (gAMA 1.0). libpng's simplified writer tags
+// 8-bit data sRGB, so colour-managed readers would decode 128 as 0.216 instead of 0.5. Returns
+// libpng's message on failure, "" on success.
+std::string writeLinearPng8(const std::string& path, int width, int height, int channels,
+                            const std::vector<unsigned char>& bytes)
+{
+    std::FILE* file = std::fopen(path.c_str(), "wb");
+    if (!file) {
+        return std::strerror(errno);
+    }
+    static thread_local char message[256];
+    message[0] = 0;
+    png_structp png = png_create_write_struct(
+        PNG_LIBPNG_VER_STRING, nullptr,
+        [](png_structp p, png_const_charp m) {
+            std::snprintf(message, sizeof message, "%s", m);
+            png_longjmp(p, 1);
+        },
+        nullptr);
+    png_infop info = png ? png_create_info_struct(png) : nullptr;
+    if (!png || !info || setjmp(png_jmpbuf(png))) {
+        png_destroy_write_struct(&png, &info);
+        std::fclose(file);
+        return message[0] ? message : "libpng failed";
+    }
+    png_init_io(png, file);
+    png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8,
+                 channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_set_gAMA(png, info, 1.0);
+    png_write_info(png, info);
+    const std::size_t stride = static_cast<std::size_t>(width) * static_cast<std::size_t>(channels);
+    for (int y = 0; y < height; ++y) {
+        png_write_row(png, bytes.data() + static_cast<std::size_t>(y) * stride);
+    }
+    png_write_end(png, nullptr);
+    png_destroy_write_struct(&png, &info);
+    return std::fclose(file) == 0 ? "" : std::strerror(errno);
+}
+
+} // namespace
+
 void writeSlice(const DeepShadowMap& map, double depth, const std::string& path, int bits)
 {
     checkPictureSize(map, "a slice");
@@ -270,7 +316,11 @@ void writeSlice(const DeepShadowMap& map, double depth, const std::string& path,
                 for (std::size_t i = 0; i < n; ++i) {
                     bytes[i] = static_cast<unsigned char>(std::lround(values[i] * 255.0f));
                 }
-                written = png_image_write_to_file(&png, temp.c_str(), 0, bytes.data(), 0, nullptr) != 0;
+                const std::string failed = writeLinearPng8(temp, w, h, channels, bytes);
+                if (!failed.empty()) {
+                    DSM_THROW(IoError, "cannot write PNG '" << path << "': " << failed);
+                }
+                written = true;
             }
             if (!written) {
                 DSM_THROW(IoError, "cannot write PNG '" << path << "': " << png.message);

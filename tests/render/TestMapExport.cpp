@@ -325,14 +325,13 @@ TEST_CASE("writeSlice: PNG rounding at 8 and 16 bits, and RGB maps, from hand-wr
     CHECK(std::vector<std::uint16_t>(prgb.samples) == std::vector<std::uint16_t>{51, 128, 255, 0, 191, 32});
 }
 
-TEST_CASE("writeSlice: a PNG slice's colour chunks say its samples are linear", "[render][export][!mayfail]")
+TEST_CASE("writeSlice: a PNG slice's colour chunks say its samples are linear", "[render][export]")
 {
     // MapExport.h: a PNG slice is linear, round(255 V) or round(65535 V), no gamma. A reader
     // that honours the file's colour chunks (libpng's simplified reader asked for linear
     // 16-bit grey here, as colour-managed viewers and image libraries do) must then get V
-    // back, within half a step of the file's bit depth. The 16-bit slice is tagged gAMA 1.0
-    // and passes; the 8-bit slice is tagged sRGB (the simplified writer's default for 8-bit
-    // data), so such a reader decodes 128 through the sRGB curve: 0.216 instead of 0.5.
+    // back, within half a step of the file's bit depth. Both are tagged gAMA 1.0 (libpng's
+    // simplified writer tagged 8-bit data sRGB: such a reader decoded 128 as 0.216, not 0.5).
     const std::string path = scratchPath("chunks.dtex");
     writeNodes(path, 3, 1, 1, Interpretation::Continuous, {constant(0.25f), constant(0.5f), constant(0.75f)});
     const DeepShadowMap map(path);
