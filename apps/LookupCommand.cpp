@@ -12,6 +12,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iostream>
@@ -95,40 +96,63 @@ int runLookup(const LookupArgs& a)
     // One output line per input line, so that the two paste side by side: a comment or a blank
     // line is printed back as it is (--json: as {"line": N, "text": ...}).
     std::string line;
+    bool warnedNormals = false;
     for (int number = 1; std::getline(*in, line); ++number) {
         if (!line.empty() && line.back() == '\r') {
             line.pop_back();
         }
         const std::size_t first = line.find_first_not_of(" \t");
         if (first == std::string::npos || line[first] == '#') {
-            if (a.json) {
-                std::cout << json{{"line", number}, {"text", line}}.dump() << "\n";
+            if (a.json) { // a comment in another encoding than UTF-8 is kept, its bad bytes replaced
+                std::cout << json{{"line", number}, {"text", line}}.dump(-1, ' ', false,
+                                                                         json::error_handler_t::replace)
+                          << "\n";
             } else {
                 std::printf("%s\n", line.c_str());
             }
             continue;
         }
-        std::string fields = line;
-        std::replace(fields.begin(), fields.end(), ',', ' '); // CSV too
-        std::istringstream ss(fields);
+        // Fields split at commas (CSV) or else at spaces; each a whole finite number.
+        std::vector<std::string> fields;
+        if (line.find(',') != std::string::npos) {
+            std::istringstream ss(line);
+            for (std::string field; std::getline(ss, field, ',');) {
+                fields.push_back(field);
+            }
+            if (line.back() == ',') {
+                fields.emplace_back();
+            }
+        } else {
+            std::istringstream ss(line);
+            for (std::string field; ss >> field;) {
+                fields.push_back(field);
+            }
+        }
         std::vector<double> v;
-        for (double x; ss >> x;) {
+        bool numbers = true;
+        for (const std::string& field : fields) {
+            const std::size_t b = field.find_first_not_of(" \t"), e = field.find_last_not_of(" \t");
+            const std::string text = b == std::string::npos ? "" : field.substr(b, e - b + 1);
+            char* end = nullptr;
+            const double x = std::strtod(text.c_str(), &end);
+            numbers = numbers && !text.empty() && end == text.c_str() + text.size() && std::isfinite(x);
             v.push_back(x);
         }
-        std::string rest;
-        ss.clear();
-        bool finite = true;
-        for (const double x : v) {
-            finite = finite && std::isfinite(x);
-        }
-        if ((v.size() != 3 && v.size() != 6) || (ss >> rest) || !finite) {
+        const bool normalOk = v.size() != 6 || (numbers && std::isfinite(length(Vec3(v[3], v[4], v[5]))) &&
+                                                length(Vec3(v[3], v[4], v[5])) > 0.0);
+        if ((v.size() != 3 && v.size() != 6) || !numbers || !normalOk) {
             DSM_THROW(ValueError, (a.points == "-" ? std::string("standard input") : a.points)
                                       << ": line " << number << ": expected \"x y z\" or \"x y z nx ny nz\" (finite "
-                                      << "numbers, separated by spaces or commas), got \"" << line << "\"");
+                                      << "numbers, separated by spaces or commas; a non-zero normal), got \"" << line
+                                      << "\"");
         }
         LookupOptions at = options;
         if (v.size() == 6 && !a.bias) {
             at.normal = Vec3(v[3], v[4], v[5]); // this point's own normal slope-scales its bias
+        } else if (v.size() == 6 && !warnedNormals) {
+            warn("the points' normals are ignored with --bias: a normal scales the map's own bias, which --bias "
+                 "replaces");
+            warnedNormals = true;
         }
         print({v[0], v[1], v[2]}, at);
     }

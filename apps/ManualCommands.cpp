@@ -92,7 +92,7 @@ std::string roff(const std::string& text)
 std::string manPage(const CLI::App& app)
 {
     std::ostringstream os;
-    os << ".TH DSM 1 \"\" \"dsm 0.1.0\" \"User Commands\"\n"
+    os << ".TH DSM 1 \"\" \"" << roff(app.version()) << "\" \"User Commands\"\n"
        << ".SH NAME\ndsm \\- bake, inspect and look up deep shadow maps\n"
        << ".SH SYNOPSIS\n.B dsm\n.I COMMAND\n[\\fIOPTIONS\\fR]\n.br\n.B dsm help\n[\\fICOMMAND\\fR]\n"
        << ".SH DESCRIPTION\n"
@@ -133,7 +133,7 @@ Command addCompletionCommand(CLI::App& app)
     auto shell = std::make_shared<std::string>();
     CLI::App* cmd = app.add_subcommand("completion", "Print a shell completion script: dsm completion bash");
     cmd->add_option("shell", *shell, "the shell (bash)")->required()->check(CLI::IsMember({"bash"}));
-    return {cmd, [&app] {
+    return {cmd, [&app, shell] { // shell: the option's storage lives as long as the command
                 std::cout << bashCompletion(app);
                 return 0;
             }};

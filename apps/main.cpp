@@ -138,9 +138,14 @@ int main(int argc, char** argv)
             std::cout << app.help();
             return 0;
         }
-        if (const std::string unknown = unknownCommandMessage(app, argv[2]); !unknown.empty() || argc > 3) {
-            std::fprintf(stderr, "dsm: %s (see dsm --help)\n",
-                         unknown.empty() ? "dsm help takes one command" : unknown.c_str());
+        const std::vector<std::string> names = commandNames(app);
+        if (argc > 3 || std::find(names.begin(), names.end(), argv[2]) == names.end()) {
+            const std::string given = argv[2];
+            const std::string nearest = nearestName(given, names);
+            const std::string what = argc > 3 ? "help takes one command"
+                                              : "unknown command '" + given + "'" +
+                                                    (nearest.empty() ? "" : "; did you mean '" + nearest + "'?");
+            std::fprintf(stderr, "dsm: %s (see dsm --help)\n", what.c_str());
             return 2;
         }
         std::cout << app.get_subcommand(argv[2])->help("dsm");

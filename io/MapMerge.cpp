@@ -350,9 +350,10 @@ MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::str
         for (std::size_t b = a + 1; b < inputs.size(); ++b) {
             std::error_code ec;
             if (std::filesystem::equivalent(inputs[a], inputs[b], ec) && !ec) {
-                DSM_THROW(ValueError, "cannot merge: " << fileName(inputs[a]) << " is given twice (inputs " << a + 1
-                                                       << " and " << b + 1
-                                                       << "): a map merged with itself squares its shadow");
+                const std::string names = inputs[a] == inputs[b] ? fileName(inputs[a])
+                                                                  : fileName(inputs[a]) + " (as " + inputs[b] + ")";
+                DSM_THROW(ValueError, "cannot merge: " << names << " is given twice (inputs " << a + 1 << " and "
+                                                       << b + 1 << "): a map merged with itself squares its shadow");
             }
             if (sameBytes(inputs[a], inputs[b])) {
                 DSM_THROW(ValueError, "cannot merge: " << fileName(inputs[b]) << " is a copy of "
@@ -386,21 +387,26 @@ MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::str
         return mergeImage(inputs, images, output, options);
     }
     if (cubes == 0) {
-        // The merged map, then its levels built again into a file that replaces it whole (as a
-        // bake's are: a kill in between leaves the map without levels, never a partial file).
-        MapMergeSummary s = mergeImage(inputs, images, output, options);
+        // The merged map into a temporary, its levels built again beside it, and only then the
+        // whole renamed into place: a failure or Ctrl-C leaves nothing at the output.
+        const auto start = std::chrono::steady_clock::now();
+        TemporaryFiles temporaries;
+        const std::string base = temporaries.add(output), levelled = temporaries.add(output);
+        MapMergeOptions baseOptions = options;
+        baseOptions.durable = false;
+        MapMergeSummary s = mergeImage(inputs, images, base, baseOptions);
         MipMapOptions mip;
         mip.threads = options.threads;
         mip.compression = options.compression;
         mip.compressionLevel = options.compressionLevel;
         mip.durable = options.durable;
         mip.cancel = options.cancel;
-        TemporaryFiles temporaries;
-        const std::string levelled = temporaries.add(output);
-        const MipMapSummary levels = writeMipMap(output, levelled, mip);
+        mip.sourceName = fileName(output);
+        const MipMapSummary levels = writeMipMap(base, levelled, mip);
         renameIntoPlace(levelled, output);
         s.mipLevels = static_cast<int>(levels.sizes.size()) - 1;
         s.fileBytes = levels.fileBytes;
+        s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         return s;
     }
     if (cubes != inputs.size()) {

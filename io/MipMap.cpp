@@ -96,7 +96,9 @@ MipMapSummary writeMipMap(const std::string& input, const std::string& output, c
                 ws.metadata.emplace_back(key, value);
             }
         }
-        ws.metadata.emplace_back("mipmap_level", std::to_string(level) + " of " + std::filesystem::path(input).filename().string());
+        const std::string source =
+            options.sourceName.empty() ? std::filesystem::path(input).filename().string() : options.sourceName;
+        ws.metadata.emplace_back("mipmap_level", std::to_string(level) + " of " + source);
         levels.paths.push_back(temporaryPathFor(output) + ".level" + std::to_string(level));
         DtexWriter writer(levels.paths.back(), ws);
 

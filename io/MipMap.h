@@ -23,6 +23,8 @@ struct MipMapOptions
     bool durable = true; ///< fsync before the rename
     /// When set and true, the work stops before its next tile and throws InterruptedError.
     const std::atomic<bool>* cancel = nullptr;
+    /// The map's name in the levels' "mipmap_level" records; empty: the input's file name.
+    std::string sourceName;
 };
 
 /// What was written.

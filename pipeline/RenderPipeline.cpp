@@ -79,10 +79,7 @@ RenderOutcome renderScene(const RenderRequest& a, const std::function<void(const
         if (std::filesystem::exists(a.saveDiff, ec) && !std::filesystem::is_directory(a.saveDiff, ec)) {
             DSM_THROW(IoError, "cannot save the difference into '" << a.saveDiff << "': it is a file, not a folder");
         }
-        std::filesystem::create_directories(a.saveDiff, ec); // as mkdir -p: a new folder for the images
-        if (ec) {
-            DSM_THROW(IoError, "cannot create the folder '" << a.saveDiff << "' for the difference: " << ec.message());
-        }
+
     }
     Scene scene = loadScene(a.scene);
     if (a.resolution) {
@@ -151,7 +148,14 @@ RenderOutcome renderScene(const RenderRequest& a, const std::function<void(const
         c.dsmSeconds = (a.shadows == ShadowMode::Dsm ? o.stats : other).seconds;
         c.raytraceSeconds = (a.shadows == ShadowMode::Dsm ? other : o.stats).seconds;
         if (!a.saveDiff.empty()) {
-            // The other render, and the map's difference from the traced one.
+            // The other render, and the map's difference from the traced one, into a folder made
+            // for them if there is none (as mkdir -p), once there is something to write.
+            std::error_code ec;
+            std::filesystem::create_directories(a.saveDiff, ec);
+            if (ec) {
+                DSM_THROW(IoError, "cannot create the folder '" << a.saveDiff << "' for the difference: "
+                                                                << ec.message());
+            }
             const std::string otherPath = a.saveDiff + "/" + shadowName(otherMode) + ".exr";
             writeImage(second, otherPath);
             const bool dsmFirst = a.shadows == ShadowMode::Dsm;

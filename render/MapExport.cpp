@@ -229,12 +229,17 @@ std::string writeLinearPng8(const std::string& path, int width, int height, int 
             std::snprintf(message, sizeof message, "%s", m);
             png_longjmp(p, 1);
         },
-        nullptr);
+        [](png_structp, png_const_charp) {}); // warnings: nothing for a user to act on
     png_infop info = png ? png_create_info_struct(png) : nullptr;
-    if (!png || !info || setjmp(png_jmpbuf(png))) {
+    if (!png || !info) {
         png_destroy_write_struct(&png, &info);
         std::fclose(file);
-        return message[0] ? message : "libpng failed";
+        return "libpng cannot start a PNG";
+    }
+    if (setjmp(png_jmpbuf(png))) { // a libpng error: nothing with a destructor is live here
+        png_destroy_write_struct(&png, &info);
+        std::fclose(file);
+        return message;
     }
     png_init_io(png, file);
     png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8,

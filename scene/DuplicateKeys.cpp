@@ -68,6 +68,10 @@ void refuseDuplicateKeys(const std::string& text, const std::string& path)
                 const auto [seen, fresh] = object.keys.emplace(word, line);
                 object.key = word;
                 if (!fresh) {
+                    if (seen->second == line) {
+                        DSM_THROW(SceneError, path << ": " << pathOf(frames) << " is given twice on line " << line
+                                                   << ": a JSON object's keys must be unique");
+                    }
                     DSM_THROW(SceneError, path << ": " << pathOf(frames) << " is given twice, at lines "
                                                << seen->second << " and " << line
                                                << ": a JSON object's keys must be unique");

@@ -51,7 +51,7 @@ endif()
 if(TARGET dsm AND NOT DSM_SANITIZE)
   add_test(NAME dsm_man_page_and_bash_completion COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/manual_test.sh
            $<TARGET_FILE:dsm> ${PROJECT_BINARY_DIR}/apps)
-  set_tests_properties(dsm_man_page_and_bash_completion PROPERTIES LABELS apps TIMEOUT 120)
+  set_tests_properties(dsm_man_page_and_bash_completion PROPERTIES LABELS apps TIMEOUT 120 SKIP_RETURN_CODE 77)
 endif()
 
 # dsm farm on a real Slurm started for the test (needs root and slurm-wlm; skipped otherwise).

@@ -295,6 +295,11 @@ TEST_CASE("dsm help and dsm help COMMAND are --help", "[apps][help]")
     CHECK(bake.code == 0);
     CHECK(bake.out == runDsm("bake --help").out);
     CHECK(lines(bake.out)[1] == "Usage: dsm bake [OPTIONS] scene");
+    for (const char* flag : {"-h", "--help", "--nope"}) { // not a command: refused, never a crash
+        const RunResult r = runDsm(std::string("help ") + flag);
+        CHECK(r.code == 2);
+        CHECK(r.err == std::string("dsm: unknown command '") + flag + "' (see dsm --help)\n");
+    }
     const RunResult typo = runDsm("help bak");
     CHECK(typo.code == 2);
     CHECK(typo.err == "dsm: unknown command 'bak'; did you mean 'bake'? (see dsm --help)\n");

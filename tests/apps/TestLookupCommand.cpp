@@ -108,7 +108,7 @@ TEST_CASE("dsm lookup refuses a points line that is not three numbers, naming th
     const RunResult r = lookup("--points -", "1 2\n");
     CHECK(r.code == 1);
     CHECK(r.err == "dsm: standard input: line 1: expected \"x y z\" or \"x y z nx ny nz\" (finite numbers, "
-                   "separated by spaces or commas), got \"1 2\"\n");
+                   "separated by spaces or commas; a non-zero normal), got \"1 2\"\n");
 }
 
 TEST_CASE("dsm lookup needs --world or --points", "[apps][lookup][errors]")
@@ -161,5 +161,10 @@ TEST_CASE("dsm lookup --points reads CSV and per-point normals, as --normal does
     const RunResult nan = runDsm("lookup '" + map + "' --points -", "0.2 nan 0.1\n");
     CHECK(nan.code == 1);
     CHECK(nan.err == "dsm: standard input: line 1: expected \"x y z\" or \"x y z nx ny nz\" (finite numbers, "
-                     "separated by spaces or commas), got \"0.2 nan 0.1\"\n");
+                     "separated by spaces or commas; a non-zero normal), got \"0.2 nan 0.1\"\n");
+    // An overflowing field, an empty one and a zero normal are refused too, not dropped.
+    for (const char* bad : {"1 2 3 1e999 0 1\n", "1,,2,3\n", "1 2 3 0 0 0\n", "1,2,3,\n"}) {
+        INFO(bad);
+        CHECK(runDsm("lookup '" + map + "' --points -", bad).code == 1);
+    }
 }

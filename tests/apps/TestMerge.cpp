@@ -319,4 +319,11 @@ TEST_CASE("dsm merge of a mip-mapped map builds the merged map's levels again", 
     const dsm::DeepShadowMap merged(out);
     CHECK(merged.mipLevels() == 5);
     CHECK(merged.width() == 32);
+    dsm::DeepShadowMapOptions level;
+    level.image = "level 1";
+    CHECK(dsm::DeepShadowMap(out, level).header().metadataValue("mipmap_level", "") == "1 of merge-mip-out.dtex");
+    for (const auto& e : std::filesystem::directory_iterator(tmpPath(""))) {
+        INFO(e.path().string());
+        CHECK(e.path().filename().string().rfind("merge-mip-out.dtex.partial", 0) != 0); // no temporary left
+    }
 }

@@ -6,6 +6,7 @@ set -euo pipefail
 dsm=$1
 dir=$2
 fail() { echo "manual_test: $*" >&2; exit 1; }
+command -v man > /dev/null || { echo "manual_test: no man here (Debian: man-db): skipped"; exit 77; }
 
 page=$(MANWIDTH=120 LC_ALL=C man -l "$dir/dsm.1" 2>&1) || fail "man -l $dir/dsm.1 failed: $page"
 commands=$("$dsm" --help | sed -n '/^Subcommands:/,$p' | awk 'NR > 1 && NF {print $1}')
@@ -15,7 +16,7 @@ for c in $commands; do
     # The command's own section: from its heading to the next one.
     section=$(awk -v c="   $c" '$0 == c {on = 1; next} on && /^   [a-z]+$/ {exit} on' <<< "$page")
     for option in $("$dsm" help "$c" | grep -o -- '--[a-z][a-z-]*' | sort -u); do
-        grep -q -- "$option" <<< "$section" || fail "the man page does not document $c's $option"
+        grep -qE -- "${option}([^a-z-]|\$)" <<< "$section" || fail "the man page does not document $c's $option"
     done
 done
 grep -q -- "--max-error FLOAT" <<< "$page" || fail "the man page does not give --max-error's value"

@@ -297,7 +297,7 @@ TEST_CASE("Scene files: a key given twice in one object is refused, naming its p
                   " {\"type\": \"quad\", \"center\": [0, 0, 0], \"size\": [2, 2]},\n"
                   " {\"type\": \"sphere\", \"center\": [0, 1, 0], \"note\": \"a, b: \\\"radius\\\"\",\n"
                   "  \"radius\": 1, \"radius\": 2}]}") ==
-          "dup.json: objects[1].radius is given twice, at lines 4 and 4: a JSON object's keys must be unique");
+          "dup.json: objects[1].radius is given twice on line 4: a JSON object's keys must be unique");
     // The same key in two objects, or a key's name inside a string, is no repetition.
     CHECK(message("{\"light\": {\"from\": [0, 10, 0], \"to\": [0, 0, 0], \"size\": [4, 4]},\n"
                   " \"map\": {\"resolution\": 8},\n"
