@@ -367,6 +367,7 @@ MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::str
     std::vector<bool> cube;
     bool mipmapped = false;
     std::vector<std::string> images; // the image of each input merged
+    std::vector<std::string> unusedImage; // inputs merged whole although options.image names one
     for (const std::string& path : inputs) {
         const std::vector<DtexImageEntry> entries = readDtexImages(path);
         cube.push_back(isCubeMap(entries));
@@ -381,10 +382,21 @@ MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::str
                                                   << " images (" << list << "): name the one to merge with --image");
         }
         images.push_back(set ? options.image : "");
+        if (!set && !options.image.empty() && entries.size() > 1) {
+            unusedImage.push_back(fileName(path) + (cube.back() ? " (a point light's map, merged face by face)"
+                                                                : " (a mip-mapped map, merged whole)"));
+        }
     }
+    const auto warnUnused = [&](MapMergeSummary& s) {
+        for (const std::string& what : unusedImage) {
+            s.warnings.push_back("--image " + options.image + " is not used for " + what);
+        }
+    };
     const auto cubes = static_cast<std::size_t>(std::count(cube.begin(), cube.end(), true));
     if (cubes == 0 && !mipmapped) {
-        return mergeImage(inputs, images, output, options);
+        MapMergeSummary s = mergeImage(inputs, images, output, options);
+        warnUnused(s);
+        return s;
     }
     if (cubes == 0) {
         // The merged map into a temporary, its levels built again beside it, and only then the
@@ -407,6 +419,7 @@ MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::str
         s.mipLevels = static_cast<int>(levels.sizes.size()) - 1;
         s.fileBytes = levels.fileBytes;
         s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        warnUnused(s);
         return s;
     }
     if (cubes != inputs.size()) {
@@ -442,6 +455,7 @@ MapMergeSummary mergeMaps(const std::vector<std::string>& inputs, const std::str
             total.nodes += s.nodes;
         }
     }
+    warnUnused(total);
     writeDtexImageSet(output, faces, options.durable);
     std::error_code ec;
     total.fileBytes = std::filesystem::file_size(output, ec);

@@ -316,6 +316,11 @@ TEST_CASE("dsm merge of a mip-mapped map builds the merged map's levels again", 
     INFO(r.err);
     REQUIRE(r.code == 0);
     CHECK(nlohmann::json::parse(r.out)["mipmap_levels"] == 5); // 32 x 32 down to 1 x 1
+    // --image names an image of a set: said to be unused for a mip-mapped map.
+    const RunResult named = runDsm("merge '" + levelled + "' '" + slab + "' -o '" + out + "' -q --image 1");
+    CHECK(named.code == 0);
+    CHECK(named.err == "dsm: warning: --image 1 is not used for merge-mip-levelled.dtex (a mip-mapped map, merged "
+                       "whole)\n");
     const dsm::DeepShadowMap merged(out);
     CHECK(merged.mipLevels() == 5);
     CHECK(merged.width() == 32);
