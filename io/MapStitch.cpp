@@ -4,7 +4,6 @@
 #include "io/DeepTile.h"
 #include "io/DtexWriter.h"
 #include "io/MipMap.h"
-#include "io/TemporaryFile.h"
 #include "io/TileSource.h"
 
 #include <cerrno>
@@ -292,20 +291,13 @@ MapStitchSummary stitchMaps(const std::vector<std::string>& paths, const std::st
     writer.finish();
     if (mipmap) {
         // As dsm bake does: the levels go into a new file that replaces the base whole.
-        const std::string temporary = temporaryPathFor(output);
         MipMapOptions mip;
         mip.threads = options.threads;
         mip.compression = ws.compression;
         mip.compressionLevel = ws.compressionLevel;
         mip.durable = options.durable;
         mip.cancel = options.cancel;
-        try {
-            writeMipMap(output, temporary, mip);
-        } catch (...) {
-            std::remove(temporary.c_str());
-            throw;
-        }
-        renameIntoPlace(temporary, output);
+        addMipLevels(output, mip);
         summary.mipmapped = true;
     }
     std::error_code ec;

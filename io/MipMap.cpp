@@ -177,4 +177,18 @@ MipMapSummary writeMipMap(const std::string& input, const std::string& output, c
     return summary;
 }
 
+MipMapSummary addMipLevels(const std::string& path, const MipMapOptions& options)
+{
+    const std::string temporary = temporaryPathFor(path);
+    MipMapSummary levels;
+    try {
+        levels = writeMipMap(path, temporary, options);
+    } catch (...) {
+        std::remove(temporary.c_str());
+        throw;
+    }
+    renameIntoPlace(temporary, path);
+    return levels;
+}
+
 } // namespace dsm

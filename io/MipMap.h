@@ -52,6 +52,12 @@ struct MipMapSummary
 ///        tolerance float16 values cannot hold; InterruptedError on cancel
 MipMapSummary writeMipMap(const std::string& input, const std::string& output, const MipMapOptions& options = {});
 
+/// @brief Adds mip levels to the map at @a path in place (writeMipMap): into a temporary beside
+/// it that then replaces it whole, so a failure or a kill leaves the map as it was, without
+/// levels, never a partial file. What a bake and a stitch of a "mipmap" scene do.
+/// @throw as writeMipMap (the temporary removed)
+MipMapSummary addMipLevels(const std::string& path, const MipMapOptions& options = {});
+
 /// The name of level @a level's image in a mip-mapped file: "level 0", "level 1", ...
 std::string mipLevelName(int level);
 

@@ -2,7 +2,6 @@
 
 #include "core/Error.h"
 #include "core/Strings.h"
-#include "io/TemporaryFile.h"
 #include "pipeline/OutputPath.h"
 
 #include <nlohmann/json.hpp>
@@ -213,27 +212,6 @@ void applyChoice(const MaxErrorChoice& choice, BakeSettings& s)
     useFloat32IfEpsilonIsBelowHalfRounding(s);
 }
 
-// The levels go into a new file that replaces the map whole: a kill in between leaves the map
-// without its levels, never a partial file.
-MipMapSummary addMipLevels(const std::string& output, const BakeSettings& s, const std::atomic<bool>* cancel)
-{
-    const std::string temporary = temporaryPathFor(output);
-    MipMapOptions mipOptions;
-    mipOptions.threads = s.threads;
-    mipOptions.compression = s.compression;
-    mipOptions.compressionLevel = s.compressionLevel;
-    mipOptions.cancel = cancel;
-    MipMapSummary levels;
-    try {
-        levels = writeMipMap(output, temporary, mipOptions);
-    } catch (...) {
-        std::remove(temporary.c_str());
-        throw;
-    }
-    renameIntoPlace(temporary, output);
-    return levels;
-}
-
 } // namespace
 
 double processCpuSeconds()
@@ -321,7 +299,13 @@ BakeOutcome bakeScene(Scene& scene, const BakeRequest& request, const BakeEvents
     outcome.cpuOfBake = processCpuSeconds() - outcome.cpuBeforeBake;
     outcome.baked = true;
     if (scene.mipmap && s.region.empty()) {
-        outcome.levels = addMipLevels(request.output, s, request.cancel);
+        // The levels replace the map whole (io/MipMap.h): a kill in between leaves it without them.
+        MipMapOptions mip;
+        mip.threads = s.threads;
+        mip.compression = s.compression;
+        mip.compressionLevel = s.compressionLevel;
+        mip.cancel = request.cancel;
+        outcome.levels = addMipLevels(request.output, mip);
         outcome.summary.fileBytes = outcome.levels->fileBytes;
     }
     if (outcome.summary.surface.hits == 0 && outcome.summary.volume.samples == 0 && (scene.surfaces || scene.volumes)) {

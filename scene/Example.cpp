@@ -2,6 +2,7 @@
 
 #include "core/Compressor.h"
 #include "core/Error.h"
+#include "core/InputFile.h"
 #include "io/TemporaryFile.h"
 #include "core/ProductMerge.h"
 #include "core/SurfaceTransmittance.h"
@@ -16,19 +17,13 @@
 #include <filesystem>
 #include <cstdio>
 #include <fstream>
-#include <sstream>
 
 namespace dsm {
 
 namespace {
 
-std::string fileText(const std::string& path)
-{
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream text;
-    text << in.rdbuf();
-    return text.str();
-}
+// The example's own files are small; anything far larger is not one of them.
+std::string fileText(const std::string& path) { return readInputFile(path, "example file", 64u << 20); }
 
 // The same VDB but for the UUID OpenVDB writes into every file's header (36 characters after
 // the 8-byte magic, the 4-byte file version, the 8-byte library version and a flag byte).
