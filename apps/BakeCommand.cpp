@@ -73,6 +73,9 @@ void printSummary(const BakeOutcome& o)
 
 int runBake(const BakeArgs& a)
 {
+    if (a.output.empty() && !a.estimateOnly) {
+        DSM_USAGE("--output is required");
+    }
     BakeRequest request;
     request.output = a.output;
     if (!a.resolution.empty()) {
@@ -128,7 +131,8 @@ int runBake(const BakeArgs& a)
                                                                                                  : "volumes");
             return;
         }
-        std::printf("frame %d (%zu of %zu): %s\n", f.frame, f.index + 1, f.count, f.output.c_str());
+        std::printf("frame %d (%zu of %zu)%s%s\n", f.frame, f.index + 1, f.count, f.output.empty() ? "" : ": ",
+                    f.output.c_str());
         std::fflush(stdout);
     };
     const auto onBaked = [&](const BakeOutcome& o) {
@@ -155,7 +159,7 @@ Command addBakeCommand(CLI::App& app)
     auto a = std::make_shared<BakeArgs>();
     CLI::App* cmd = app.add_subcommand("bake", "Bake a scene's deep shadow map");
     cmd->add_option("scene", a->scene, "scene file (JSON, see docs/SCENE.md), or - for standard input")->required();
-    cmd->add_option("-o,--output", a->output, "the map to write (.dtex)")->required();
+    cmd->add_option("-o,--output", a->output, "the map to write (.dtex; not needed with --estimate)");
     cmd->add_option("--resolution", a->resolution, "W H: map resolution (default: the scene's, or 512 512)")
         ->expected(2)
         ->check(CLI::Range(1, 65536));

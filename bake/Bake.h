@@ -62,7 +62,7 @@ struct BakeSettings
     int threads = 0;               ///< 0: all hardware threads
     SurfaceTraceSettings trace;
     ValueEncoding valueEncoding = ValueEncoding::Float32;
-    TileCompression compression = TileCompression::None;
+    TileCompression compression = TileCompression::Zstd; ///< docs/FORMAT.md says what it costs
     int compressionLevel = 0;      ///< zlib 1-9, zstd 1-19; 0: the writer's default (zlib 6, zstd 1)
     Interpretation interpretation = Interpretation::Continuous;
     DtexMetadata metadata;         ///< extra records for the file (bake settings are added)

@@ -41,27 +41,50 @@ double Baker::probeCost(const Bucket& b, int grid, Worker& w, ProbeStats* stats,
     return cost;
 }
 
-// For estimates: the pixel around raster (cx, cy), its samples traced on a regular grid over
-// the filter's footprint (samples x width per side) and merged with equal weights, as its
-// stored function merges the samples it reaches; its sample and compressed nodes added to
-// @a stats.
+// For estimates: the pixel holding raster (cx, cy), filtered as the bake filters it: the
+// samples of its own and its neighbours' patterns that its filter weighs (at most about
+// 4096 rays: beyond that every k-th sample of each pixel), merged with their filter weights.
+// Its sample and stored nodes are added to @a stats and its stored function kept there, so
+// the estimate's nodes and its compressed bytes see the bake's own jitter and weights.
 void Baker::probePixel(double cx, double cy, Worker& w, ProbeStats& stats) const
 {
-    const double footprint = std::max(1.0, mSettings.filter.width());
-    // At most 64 x 64 rays: a 64 x 64-sample pixel under a wide filter is sampled sparser.
-    const int n = std::clamp(static_cast<int>(std::lround(mSettings.samples * footprint)), 1, 64);
-    w.samples.resize(static_cast<std::size_t>(n) * n, TransmittanceFunction(1));
-    for (int k = 0; k < n * n; ++k) {
-        const int i = k % n, j = k / n;
-        w.batch.push_back({cx + footprint * ((i + 0.5) / n - 0.5), cy + footprint * ((j + 0.5) / n - 0.5), 0.0f, k});
+    const int px = static_cast<int>(std::floor(cx)), py = static_cast<int>(std::floor(cy));
+    const PixelFilter& filter = mSettings.filter;
+    const double r = filter.radius();
+    const int m = mMargin;
+    const int spp = mPattern.samplesPerPixel();
+    const int neighbours = (2 * m + 1) * (2 * m + 1);
+    const int stride = std::max(1, (spp * neighbours + 4095) / 4096);
+    std::vector<float> weights;
+    w.samples.clear();
+    for (int qy = py - m; qy <= py + m; ++qy) {
+        for (int qx = px - m; qx <= px + m; ++qx) {
+            for (int k = 0; k < spp; k += stride) {
+                double u = 0.0, v = 0.0;
+                mPattern.offset(qx, qy, k, u, v);
+                const double dx = qx + u - (px + 0.5), dy = qy + v - (py + 0.5);
+                if (std::abs(dx) > r || std::abs(dy) > r) {
+                    continue;
+                }
+                const double weight = filter.weight(dx, dy);
+                if (weight <= 0.0) {
+                    continue;
+                }
+                const float time = mMoving ? static_cast<float>(mPattern.time(qx, qy, k)) : 0.0f;
+                w.batch.push_back({qx + u, qy + v, time, static_cast<int>(weights.size())});
+                weights.push_back(static_cast<float>(weight));
+            }
+        }
     }
+    w.samples.resize(weights.size(), TransmittanceFunction(1));
     const std::uint64_t sampleNodes = w.sampleNodes;
     traceBatch(w.samples.data(), w, VolumeMarch::WholeRay);
-    stats.rays += double(n) * n;
+    stats.rays += double(weights.size());
     stats.sampleNodes += double(w.sampleNodes - sampleNodes);
-    const std::vector<float> weights(w.samples.size(), 1.0f);
     stats.pixels += 1;
-    stats.storedNodes += double(compress(mergeVisibility(w.samples, weights), mSettings.epsilon).size());
+    stats.stored.push_back(weights.empty() ? VisibilityFunction(1)
+                                           : compress(mergeVisibility(w.samples, weights), mCompression));
+    stats.storedNodes += double(stats.stored.back().size());
 }
 
 // 16 rays a bucket (about 16 per 32 x 32 bucket: a thousandth of the bake's rays at 4 x 4

@@ -4,12 +4,48 @@
 #include "bake/detail/Baker.h"
 
 #include "core/Threads.h"
+#include "io/DtexWriter.h"
+#include "io/TileCodec.h"
 
 #include <algorithm>
 #include <cmath>
 
 namespace dsm {
 namespace detail {
+namespace {
+
+// What the tiles' compression leaves of their bytes: the probe pixels' stored functions
+// encoded as the writer encodes tiles (tileSize^2 pixels each, in probe order) and
+// compressed with the bake's codec and level, each tile kept raw where that is smaller, as
+// the writer keeps it. The probe pixels lie apart, so their tiles compress a little worse
+// than the map's neighbouring pixels do: the estimate errs large.
+double compressedFraction(const std::vector<VisibilityFunction>& stored, const BakeSettings& settings, int channels)
+{
+    if (stored.empty()) {
+        return 1.0;
+    }
+    const std::size_t perTile = static_cast<std::size_t>(settings.tileSize) * settings.tileSize;
+    const int level = compressionLevelUsed(settings.compression, settings.compressionLevel);
+    double raw = 0.0, kept = 0.0;
+    for (std::size_t first = 0; first < stored.size(); first += perTile) {
+        const std::size_t count = std::min(perTile, stored.size() - first);
+        const std::vector<std::uint8_t> bytes = encodeRawTile(stored.data() + first, static_cast<std::uint32_t>(count),
+                                                              1, channels, settings.valueEncoding);
+        const std::vector<std::uint8_t> packed =
+            settings.compression == TileCompression::None
+                ? bytes
+                : compressBytes(settings.compression, level, bytes.data(), bytes.size());
+        raw += double(bytes.size());
+        bool empty = true; // a tile of empty pixels is stored as no bytes at all
+        for (std::size_t i = first; i < first + count && empty; ++i) {
+            empty = stored[i].size() == 0;
+        }
+        kept += empty ? 0.0 : double(std::min(bytes.size(), packed.size()));
+    }
+    return kept / raw;
+}
+
+} // namespace
 
 BakeEstimate estimateImage(const BakeScene& scene, const BakeSettings& requested)
 {
@@ -54,9 +90,11 @@ BakeEstimate estimateImage(const BakeScene& scene, const BakeSettings& requested
     const double tiles = std::ceil(double(settings.width) / settings.tileSize) *
                          std::ceil(double(settings.height) / settings.tileSize);
     // docs/FORMAT.md: per pixel an 8-byte offset and a 4-byte count, per tile 16 bytes of
-    // header and 48 of table entry; tile compression (zlib, zstd) only makes it smaller.
-    e.fileBytes = static_cast<std::uint64_t>(e.storedNodes * nodeBytes + double(e.pixels) * 12.0 + tiles * 64.0 +
-                                             4096.0);
+    // header (these are the tiles' bytes) and 48 of table entry.
+    const double rawTileBytes = e.storedNodes * nodeBytes + double(e.pixels) * 12.0 + tiles * 16.0;
+    const double ratio = compressedFraction(probes.stored, settings, e.channels);
+    // About 1 KiB of header and metadata (bake settings, light, scene name).
+    e.fileBytes = static_cast<std::uint64_t>(rawTileBytes * ratio + tiles * 48.0 + 1024.0);
     // Working memory: each worker's sample functions of its largest bucket (16 bytes a node
     // with the vectors' overhead), and tiles waiting in the writer (about two rows of them).
     const int threads = threadsFor(settings.threads);

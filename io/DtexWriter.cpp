@@ -388,6 +388,49 @@ void DtexWriter::encodeAndQueue(std::unique_lock<std::mutex>& lock, int tileInde
     flushReadyTiles();
 }
 
+std::vector<std::uint8_t> encodeRawTile(const VisibilityFunction* pixelFunctions, std::uint32_t w, std::uint32_t h,
+                                        int channelCount, ValueEncoding encoding)
+{
+    const std::size_t pixels = static_cast<std::size_t>(w) * h;
+    std::uint64_t nodes = 0;
+    for (std::size_t i = 0; i < pixels; ++i) {
+        nodes += pixelFunctions[i].size();
+    }
+    const std::uint32_t channels = static_cast<std::uint32_t>(channelCount);
+    std::vector<std::uint8_t> raw(tileBytes(pixels, nodes, channels, encoding));
+    std::uint8_t* p = raw.data();
+    putU64(p, nodes);
+    putU32(p + 8, w);
+    putU32(p + 12, h);
+    std::uint64_t pos = DTEX_TILE_HEADER_SIZE + 8u * pixels;
+    const bool half = encoding == ValueEncoding::Float16;
+    for (std::size_t i = 0; i < pixels; ++i) {
+        const VisibilityFunction& f = pixelFunctions[i];
+        putU64(p + DTEX_TILE_HEADER_SIZE + 8u * i, pos);
+        const std::size_t n = f.size();
+        putU32(p + pos, static_cast<std::uint32_t>(n));
+        pos += 4;
+        for (float z : f.depths()) {
+            putF32(p + pos, z);
+            pos += 4;
+        }
+        // A grey function in an RGB file stores its value in every channel.
+        const int copies = f.channels() == 1 ? static_cast<int>(channels) : 1;
+        for (float v : f.valueData()) {
+            for (int c = 0; c < copies; ++c) {
+                if (half) {
+                    putU16(p + pos, floatToHalf(v));
+                    pos += 2;
+                } else {
+                    putF32(p + pos, v);
+                    pos += 4;
+                }
+            }
+        }
+    }
+    return raw;
+}
+
 DtexWriter::EncodedTile DtexWriter::encodeTile(int tileIndex, const VisibilityFunction* pixelFunctions) const
 {
     const DtexWriterSettings& s = mSettings;
@@ -416,37 +459,7 @@ DtexWriter::EncodedTile DtexWriter::encodeTile(int tileIndex, const VisibilityFu
                                     << " bytes), more than the format's " << DTEX_MAX_TILE_BYTES
                                     << "-byte limit per tile; use smaller tiles or a larger compression tolerance");
     }
-    std::vector<std::uint8_t> raw(rawSize);
-    std::uint8_t* p = raw.data();
-    putU64(p, nodes);
-    putU32(p + 8, w);
-    putU32(p + 12, h);
-    std::uint64_t pos = DTEX_TILE_HEADER_SIZE + 8u * pixels;
-    const bool half = s.valueEncoding == ValueEncoding::Float16;
-    for (std::size_t i = 0; i < pixels; ++i) {
-        const VisibilityFunction& f = pixelFunctions[i];
-        putU64(p + DTEX_TILE_HEADER_SIZE + 8u * i, pos);
-        const std::size_t n = f.size();
-        putU32(p + pos, static_cast<std::uint32_t>(n));
-        pos += 4;
-        for (float z : f.depths()) {
-            putF32(p + pos, z);
-            pos += 4;
-        }
-        // A grey function in an RGB file stores its value in every channel.
-        const int copies = f.channels() == 1 ? static_cast<int>(channels) : 1;
-        for (float v : f.valueData()) {
-            for (int c = 0; c < copies; ++c) {
-                if (half) {
-                    putU16(p + pos, floatToHalf(v));
-                    pos += 2;
-                } else {
-                    putF32(p + pos, v);
-                    pos += 4;
-                }
-            }
-        }
-    }
+    std::vector<std::uint8_t> raw = encodeRawTile(pixelFunctions, w, h, s.channels, s.valueEncoding);
     out.rawBytes = rawSize;
     out.entry.nodeCount = nodes;
     out.entry.uncompressedSize = rawSize;

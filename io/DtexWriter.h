@@ -49,6 +49,12 @@ struct DtexWriterSettings
 /// 0 for TileCompression::None.
 int compressionLevelUsed(TileCompression compression, int level);
 
+/// @brief The bytes of a tile of @a width x @a height pixels before compression (docs/
+/// FORMAT.md: header, pixel offsets, each pixel's count, depths and values), row-major
+/// @a pixels. The writer stores them; the bake's estimate compresses a sample of them.
+std::vector<std::uint8_t> encodeRawTile(const VisibilityFunction* pixels, std::uint32_t width, std::uint32_t height,
+                                        int channels, ValueEncoding encoding);
+
 /// @brief Writes a deep shadow map, one pixel (or bucket) at a time, in any order.
 ///
 /// The single entry point for the baker: it tiles, encodes, compresses and checksums the

@@ -79,6 +79,9 @@ void warnCoarseVolumeSteps(const Scene& scene, const BakeSettings& s, const Bake
 // docs/FORMAT.md) against the output's disk, so that a hostile resolution is refused at once.
 void checkSmallestFileFits(const BakeSettings& s, const std::string& output)
 {
+    if (output.empty()) { // an estimate only
+        return;
+    }
     const std::filesystem::path folder = outputFolder(output);
     std::error_code spaceError;
     const std::filesystem::space_info space = std::filesystem::space(folder, spaceError);
@@ -97,13 +100,26 @@ void checkSmallestFileFits(const BakeSettings& s, const std::string& output)
 BakeEstimate estimateAndCheck(const Scene& scene, const BakeSettings& s, const std::string& output,
                               const BakeEvents& events)
 {
-    const std::filesystem::path folder = outputFolder(output);
+    const std::filesystem::path folder = outputFolder(output.empty() ? std::string(".") : output);
     std::error_code spaceError;
-    const std::filesystem::space_info space = std::filesystem::space(folder, spaceError);
-    const BakeEstimate estimate = estimateBake(scene.bakeScene(), s);
+    std::filesystem::space_info space = std::filesystem::space(folder, spaceError);
+    if (output.empty()) { // an estimate with no output: no disk to check
+        spaceError = std::make_error_code(std::errc::no_such_file_or_directory);
+    }
+    const std::string name = output.empty() ? std::string("the map") : output;
+    BakeEstimate estimate = estimateBake(scene.bakeScene(), s);
+    if (scene.mipmap && s.region.empty()) {
+        // The levels hold a quarter of the pixels each, with about as many nodes per pixel:
+        // a third more in all (measured 1.15 to 1.5 times the base map), and a header each.
+        int levels = 0;
+        for (int w = std::max(s.width, s.height); w > 1; w = (w + 1) / 2) {
+            ++levels;
+        }
+        estimate.fileBytes = estimate.fileBytes * 4 / 3 + std::uint64_t(levels) * 1024;
+    }
     const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
     if (memory > 0 && double(estimate.memoryBytes) > 0.8 * memory) {
-        DSM_THROW(ValueError, "cannot bake " << output << ": its working memory is estimated at "
+        DSM_THROW(ValueError, "cannot bake " << name << ": its working memory is estimated at "
                                              << formatBytes(estimate.memoryBytes) << ", more than 80% of this "
                                              << "machine's " << formatBytes(std::uint64_t(memory))
                                              << "; lower the samples, the filter width or the threads");
@@ -337,11 +353,17 @@ void bakeSceneFile(const std::string& scenePath, const std::string& frames, cons
     if (r.sceneName.empty()) {
         r.sceneName = scenePath == "-" ? "standard input" : std::filesystem::path(scenePath).filename().string();
     }
+    if (r.output.empty() && !r.estimateOnly) {
+        DSM_THROW(ArgumentError, "no output map given");
+    }
+    const bool checkOutput = !r.output.empty(); // an estimate may go without
     if (frames.empty()) {
         if (namesFrame(r.output)) {
             DSM_THROW(ArgumentError, "-o " << r.output << " names a frame ($F); give the frames with --frames A-B");
         }
-        checkOutputPath(r.output, {".dtex"}, "maps");
+        if (checkOutput) {
+            checkOutputPath(r.output, {".dtex"}, "maps");
+        }
         Scene scene = loadScene(scenePath);
         const BakeOutcome outcome = bakeScene(scene, r, events);
         if (onBaked) {
@@ -356,12 +378,14 @@ void bakeSceneFile(const std::string& scenePath, const std::string& frames, cons
         throw ArgumentError(e.what());
     }
     const std::vector<int> list = range.frames();
-    if (list.size() > 1 && !namesFrame(r.output)) {
+    if (checkOutput && list.size() > 1 && !namesFrame(r.output)) {
         DSM_THROW(ArgumentError, "-o " << r.output << " is one file for " << list.size()
                                        << " frames; name each frame's map with $F or $F4 (map.$F4.dtex)");
     }
     for (const int f : list) { // every frame's output checked before the first is baked
-        checkOutputPath(substituteFrame(r.output, f), {".dtex"}, "maps");
+        if (checkOutput) {
+            checkOutputPath(substituteFrame(r.output, f), {".dtex"}, "maps");
+        }
     }
     SceneSequence sequence(scenePath);
     if (list.size() > 1 && !sequence.animated() && events.warning) {

@@ -266,7 +266,7 @@ void parseMap(const SceneValue& v, Scene& scene)
     }
     if (v.has("compression_level")) {
         if (s.compression == TileCompression::None) {
-            v.at("compression_level").fail("a level needs a \"compression\" (\"zlib\" or \"zstd\")");
+            v.at("compression_level").fail("a level needs \"zlib\" or \"zstd\" compression, not \"none\"");
         }
         s.compressionLevel = s.compression == TileCompression::Zlib ? v.at("compression_level").integer(1, 9)
                                                                    : v.at("compression_level").integer(1, 19);

@@ -49,6 +49,7 @@ struct ProbeStats
 {
     double rays = 0, sampleNodes = 0;   ///< of the probe pixels' samples
     double pixels = 0, storedNodes = 0; ///< probe pixels, and their merged functions compressed
+    std::vector<VisibilityFunction> stored; ///< those functions, in probe order (for the file's compression)
 };
 
 /// One thread's tracing state and scratch buffers, reused bucket after bucket.

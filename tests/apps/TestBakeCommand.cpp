@@ -55,12 +55,13 @@ TEST_CASE("dsm bake prints a summary of the map it wrote", "[apps][bake]")
     INFO(r.err);
     REQUIRE(r.code == 0);
     // 16 x 16 pixels x 2 x 2 samples; the slab's 2 units at step 0.01 give 200 samples a ray.
+    // Tiles are zstd-compressed by default: 414 KiB of evenly spaced nodes become 7.5 KiB.
     CHECK(maskTimes(r.out) == "baked " + map + ": 16 x 16, 1 channel\n"
                               "volume box 0: homogeneous box (-3, 1, -3) to (3, 3, 3), extinction 0.5\n"
                               "rays 1024, surface hits 2048, volume samples 205824\n"
                               "nodes 52480 before compression, 52480 after (100.0%), largest compression error 0 "
                               "(epsilon 0)\n"
-                              "file 414 KiB, time T s\n");
+                              "file 7.5 KiB, time T s\n");
 }
 
 TEST_CASE("dsm bake says its estimate, then its progress in lines when standard error is not a terminal",
@@ -71,7 +72,7 @@ TEST_CASE("dsm bake says its estimate, then its progress in lines when standard 
     // The estimate comes before the bake: 1024 rays.
     CHECK(maskTimes(r.err) == SLAB_WARNINGS +
                                   "dsm: estimate: 0.00102 M rays, 0.21 M sample nodes, 0.0525 M stored nodes, file "
-                                  "about 417 KiB, bake memory about 1.23 MiB\n" +
+                                  "about 8.03 KiB, bake memory about 1.23 MiB\n" +
                                   FOUR_BUCKETS);
 }
 
@@ -108,13 +109,65 @@ TEST_CASE("dsm bake --estimate prints the estimate and bakes nothing", "[apps][b
     const RunResult r = bakeSlab(map, "--estimate --json");
     REQUIRE(r.code == 0);
     // 1024 rays of 205 nodes each before the filter merges the 4 samples of a pixel.
-    CHECK(json::parse(r.out) == json{{"file_bytes", 427264},
-                                     {"memory_bytes", 1293312},
-                                     {"pixels", 256},
-                                     {"rays", 1024},
-                                     {"sample_nodes", 209920.0},
-                                     {"stored_nodes", 52480.0}});
+    const json estimate = json::parse(r.out);
+    CHECK(withoutKeys(estimate, {"file_bytes"}) == json{{"memory_bytes", 1293312},
+                                                         {"pixels", 256},
+                                                         {"rays", 1024},
+                                                         {"sample_nodes", 209920.0},
+                                                         {"stored_nodes", 52480.0}});
     CHECK(!std::filesystem::exists(map));
+    // The file it estimates, against the file baked (within the 20% the estimate promises).
+    REQUIRE(bakeSlab(map, "-q").code == 0);
+    CHECK(double(estimate["file_bytes"]) == Approx(double(std::filesystem::file_size(map))).epsilon(0.2));
+    // No output is needed for an estimate, and none is written; a bake without one is refused.
+    const RunResult bare = runDsm("bake '" + slabScene() + "' --estimate --json");
+    CHECK(bare.code == 0);
+    CHECK(json::parse(bare.out) == estimate);
+    const RunResult none = runDsm("bake '" + slabScene() + "' -q");
+    CHECK(none.code == 2);
+    CHECK(none.err == "dsm: --output is required (see dsm bake --help)\n");
+}
+
+TEST_CASE("dsm bake --estimate's file is within 20% of the map baked, compressed or not, for surfaces, smoke, "
+          "hair, point lights and mip levels",
+          "[apps][bake][json]")
+{
+    // Each scene's map block and objects, under a light from above; the 20% is the promise
+    // docs/BAKE.md makes, checked against the file the same command then writes.
+    const std::string light = R"("light": {"from": [0.4, 6, 0.3], "to": [0, 0, 0], "up": [0, 0, 1]})";
+    const std::string ground = R"({"type": "quad", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [8, 8]})";
+    const std::string ball = R"({"type": "sphere", "center": [0, 1, 0], "radius": 0.6, "opacity": 0.7})";
+    const std::string smoke = R"({"type": "box_volume", "min": [-1.5, 0.2, -1.5], "max": [1.5, 2.5, 1.5], "density": 2})";
+    const std::vector<std::pair<std::string, std::string>> scenes = {
+        {"zstd", "{" + light + R"(, "map": {"resolution": 128}, "objects": [)" + ground + "," + ball + "," + smoke + "]}"},
+        {"none", "{" + light + R"(, "map": {"resolution": 128, "compression": "none"}, "objects": [)" + ground + "," +
+                     ball + "," + smoke + "]}"},
+        {"zlib", "{" + light + R"(, "map": {"resolution": 96, "compression": "zlib", "epsilon": 0.002}, "objects": [)" +
+                     ground + "," + ball + "]}"},
+        {"mip", "{" + light + R"(, "map": {"resolution": 64, "mipmap": true, "samples": 2}, "objects": [)" + ground +
+                    "," + smoke + "]}"},
+        {"point", R"({"light": {"type": "point", "from": [0, 2, 0], "near": 0.05, "far": 20},
+                      "map": {"resolution": 48, "samples": 2}, "objects": [)" +
+                      ground + "," + ball + "]}"},
+        {"particles", "{" + light + R"(, "map": {"resolution": 96}, "objects": [)" + ground +
+                          R"(, {"type": "points", "radius": 0.03, "opacity": 0.3,
+                                "random": {"count": 3000, "min": [-1, 0.5, -1], "max": [1, 1.5, 1], "seed": 2}}]})"}};
+    for (const auto& [name, text] : scenes) {
+        INFO(name);
+        const std::string scene = tmpPath("estimate-" + name + ".json");
+        const std::string map = tmpPath("estimate-" + name + ".dtex");
+        writeText(scene, text);
+        const RunResult e = runDsm("bake '" + scene + "' --estimate --json");
+        INFO(e.err);
+        REQUIRE(e.code == 0);
+        const RunResult b = runDsm("bake '" + scene + "' -o '" + map + "' -q");
+        INFO(b.err);
+        REQUIRE(b.code == 0);
+        const double estimated = json::parse(e.out)["file_bytes"].get<double>();
+        const double actual = double(std::filesystem::file_size(map));
+        CHECK(estimated >= 0.8 * actual);
+        CHECK(estimated <= 1.2 * actual);
+    }
 }
 
 TEST_CASE("dsm bake --quiet prints only warnings", "[apps][bake]")
@@ -145,7 +198,7 @@ TEST_CASE("dsm bake --step auto says each volume's step", "[apps][bake][step]")
                               "dsm: volume steps chosen in T s\n" +
                                   SLAB_WARNINGS +
                                   "dsm: estimate: 0.00102 M rays, 0.00614 M sample nodes, 0.00154 M stored nodes, "
-                                  "file about 19.2 KiB, bake memory about 69 KiB\n" +
+                                  "file about 2.04 KiB, bake memory about 69 KiB\n" +
                                   FOUR_BUCKETS);
 }
 
@@ -197,7 +250,7 @@ TEST_CASE("dsm bake --min-samples says in the summary how many pixels it refined
                               "adaptive samples 1x1 to 4x4: 0 of 256 pixels refined (0.0%)\n"
                               "nodes 52480 before compression, 52480 after (100.0%), largest compression error 0 "
                               "(epsilon 0)\n"
-                              "file 414 KiB, time T s\n");
+                              "file 7.52 KiB, time T s\n");
 }
 
 TEST_CASE("dsm bake --min-samples: the map is exact where nothing needed refining", "[apps][bake][adaptive]")

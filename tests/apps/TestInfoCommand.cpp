@@ -31,13 +31,13 @@ TEST_CASE("dsm info describes the map in lines", "[apps][info]")
     // 4 tiles of 8 x 8; 205 nodes in every pixel (the quad's step, 200 volume steps, the
     // ground); the card at depth 5 is the nearest node, the ground at 10.5 the farthest.
     CHECK(r.out == map + ": DTEX 1.0, 16 x 16 pixels, 1 channel, float32 values, continuous interpretation, epsilon 0\n"
-                         "tiles: 4 (2 x 2 of 8 x 8 pixels), 0 empty; compression none (4 tiles)\n"
+                         "tiles: 4 (2 x 2 of 8 x 8 pixels), 0 empty; compression zstd (4 tiles)\n"
                          "nodes: 52480, 205.00 per pixel on average, 205 at most\n"
                          "pixels: 0 empty (no nodes), 0 fully lit (V = 1 at every depth, as in the deep EXR export)\n"
                          "depths: 5 to 10.5\n"
                          "lookup defaults: triangle 2 filter, self-shadowing bias 0.375 (a surface at 45 degrees; a "
                          "surface normal scales it)\n"
-                         "size: 414 KiB (deep data 413 KiB, 413 KiB decoded)\n"
+                         "size: 7.5 KiB (deep data 6.67 KiB, 413 KiB decoded)\n"
                          "scene: slab.json\n"
                          "bake: samples 2x2, filter box 1, epsilon 0, volume step 0.01, cutoff 0, seed 0\n"
                          "filter: box 1\n"
@@ -58,8 +58,8 @@ TEST_CASE("dsm info --json describes the map as one object", "[apps][info][json]
     // (1 pixel and half a pixel of 0.25 units) for a slope of 1, one value per axis.
     const json expected = {
         {"channels", 1},
-        {"compression", {{"decoded_bytes", 422976}, {"stored_bytes", 422976}, {"tiles", {{"none", 4}}}}},
-        {"data_size", 422976},
+        {"compression", {{"decoded_bytes", 422976}, {"stored_bytes", 6832}, {"tiles", {{"zstd", 4}}}}},
+        {"data_size", 6832},
         {"depth_origin", 0.0},
         {"depth_range", {5.0, 10.5}},
         {"empty_pixels", 0},
@@ -120,13 +120,13 @@ TEST_CASE("dsm info says a map's fully lit pixels and its depths in lines, witho
     REQUIRE(r.code == 0);
     CHECK(r.out ==
           map + ": DTEX 1.0, 16 x 16 pixels, 1 channel, float16 values, continuous interpretation, epsilon 0.001\n"
-                "tiles: 1 (1 x 1 of 32 x 32 pixels), 0 empty; compression none (1 tiles)\n"
+                "tiles: 1 (1 x 1 of 32 x 32 pixels), 0 empty; compression zstd (1 tiles)\n"
                 "nodes: 400, 1.56 per pixel on average, 2 at most\n"
                 "pixels: 0 empty (no nodes), 112 fully lit (V = 1 at every depth, as in the deep EXR export)\n"
                 "depths: 8 to 8\n"
                 "lookup defaults: triangle 2 filter, self-shadowing bias 0.5 (a surface at 45 degrees; a surface "
                 "normal scales it)\n"
-                "size: 6.1 KiB (deep data 5.36 KiB, 5.36 KiB decoded)\n"
+                "size: 1.23 KiB (deep data 504 bytes, 5.36 KiB decoded)\n"
                 "scene: faint.json\n"
                 "light_fit: near 7.8, far 8.2\n"
                 "bake: samples 2x2, filter gaussian 2, epsilon 0.001, volume step 0.05, cutoff 0, seed 0\n"
@@ -153,13 +153,13 @@ TEST_CASE("dsm info gives a far light's map's depths from its depth origin", "[a
     const RunResult r = runDsm("info '" + map + "'");
     REQUIRE(r.code == 0);
     CHECK(r.out == map + ": DTEX 1.0, 16 x 16 pixels, 1 channel, float32 values, continuous interpretation, epsilon 0\n"
-                         "tiles: 4 (2 x 2 of 8 x 8 pixels), 0 empty; compression none (4 tiles)\n"
+                         "tiles: 4 (2 x 2 of 8 x 8 pixels), 0 empty; compression zstd (4 tiles)\n"
                          "nodes: 52480, 205.00 per pixel on average, 205 at most\n"
                          "pixels: 0 empty (no nodes), 0 fully lit (V = 1 at every depth, as in the deep EXR export)\n"
                          "depths: 1.019624 to 6.519624 from the depth origin 999993.9803755756\n"
                          "lookup defaults: triangle 2 filter, self-shadowing bias 0.375 (a surface at 45 degrees; a "
                          "surface normal scales it)\n"
-                         "size: 414 KiB (deep data 413 KiB, 413 KiB decoded)\n"
+                         "size: 7.63 KiB (deep data 6.74 KiB, 413 KiB decoded)\n"
                          "scene: far-slab.json\n"
                          "bake: samples 2x2, filter box 1, epsilon 0, volume step 0.01, cutoff 0, seed 0\n"
                          "filter: box 1\n"

@@ -198,8 +198,11 @@ TEST_CASE("Scene files: compression_level per compression, and its bounds", "[sc
     CHECK(scene(R"({"compression": "zlib", "compression_level": 9})").settings.compressionLevel == 9);
     CHECK_THROWS_WITH(scene(R"({"compression": "zlib", "compression_level": 12})"),
                       Catch::Contains("map.compression_level: expected a whole number from 1 to 9, got 12"));
-    CHECK_THROWS_WITH(scene(R"({"compression_level": 3})"),
-                      Catch::Contains("map.compression_level: a level needs a \"compression\""));
+    const Scene byDefault = scene(R"({"compression_level": 3})"); // zstd, the default
+    CHECK(byDefault.settings.compression == TileCompression::Zstd);
+    CHECK(byDefault.settings.compressionLevel == 3);
+    CHECK_THROWS_WITH(scene(R"({"compression": "none", "compression_level": 3})"),
+                      Catch::Contains("map.compression_level: a level needs \"zlib\" or \"zstd\" compression, not \"none\""));
 }
 
 TEST_CASE("Scene files: a PLY point cloud's pscale and opacity multiply the object's, and bake to the Poisson answer",
