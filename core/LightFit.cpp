@@ -100,6 +100,15 @@ void LightExtent::updatePointMinDepth()
     mMinDepth = std::max({gap(mBoxLo.x, mBoxHi.x), gap(mBoxLo.y, mBoxHi.y), gap(mBoxLo.z, mBoxHi.z)});
 }
 
+LightExtent LightExtent::deeperBy(double by) const
+{
+    LightExtent e = *this;
+    e.mMinDepth += by;
+    e.mMaxDepth += by;
+    e.mMinPointDepth += by;
+    return e;
+}
+
 LightDesc fitLight(const LightDesc& light, const LightFitParts& parts, const LightExtent& extent, int width,
                    int height)
 {
@@ -152,16 +161,27 @@ LightDesc fitLight(const LightDesc& light, const LightFitParts& parts, const Lig
                                   ? 2.0 * std::max(hw, hh)
                                   : 2.0 * std::max(hw, hh) * std::max(extent.maxDepth(), 0.0);
         const double pad = MARGIN * std::max(depthSpan, across) + 1e-6 * std::abs(extent.maxDepth());
+        // A directional light's depths are measured from `from`, whose plane only says where
+        // depth 0 is: objects behind it (a tilted light over a large ground) move it back
+        // along the light's direction, to where near = 0 takes them in. The map is the same
+        // but for that depth origin.
+        double shift = 0.0;
         if (parts.nearDepth) {
             const double nearest = extent.minDepth() - pad;
             if (light.type == LightType::Spot) {
                 fitted.nearDepth = nearest > 0.0 ? nearest : std::max(0.5 * extent.minDepth(), 1e-6 * extent.maxDepth());
+            } else if (nearest < 0.0) {
+                shift = -nearest;
+                fitted.from = light.from - normalize(light.to - light.from) * shift;
+                fitted.nearDepth = 0.0;
             } else {
-                fitted.nearDepth = std::max(0.0, nearest);
+                fitted.nearDepth = nearest;
             }
         }
         if (parts.farDepth) {
-            fitted.farDepth = std::max(extent.maxDepth() + pad, fitted.nearDepth + std::max(pad, 1e-6));
+            fitted.farDepth = std::max(extent.maxDepth() + shift + pad, fitted.nearDepth + std::max(pad, 1e-6));
+        } else {
+            fitted.farDepth += shift; // the same plane, from the moved origin
         }
     }
     return fitted;
@@ -188,6 +208,21 @@ void windowHalf(const LightProjection& light, double half[2])
 }
 
 } // namespace
+
+void pixelsCovered(const LightProjection& light, const LightExtent& extent, double pixels[2])
+{
+    pixels[0] = pixels[1] = 0.0;
+    if (light.desc().type == LightType::Point || extent.points() == extent.behind()) {
+        return;
+    }
+    double half[2];
+    windowHalf(light, half);
+    const double size[2] = {double(light.width()), double(light.height())};
+    for (int a = 0; a < 2; ++a) {
+        const double across = std::min(extent.upper(a), half[a]) - std::max(extent.lower(a), -half[a]);
+        pixels[a] = std::max(0.0, across) / (2.0 * half[a]) * size[a];
+    }
+}
 
 WindowCover windowCover(const LightProjection& light, const LightExtent& extent)
 {
@@ -257,7 +292,7 @@ std::string describeOutside(const LightProjection& light, const LightExtent& ext
     return os.str();
 }
 
-std::string describeFit(const LightDesc& light, const LightFitParts& parts)
+std::string describeFit(const LightDesc& light, const LightFitParts& parts, const LightDesc& given)
 {
     std::ostringstream os;
     os.precision(5);
@@ -279,6 +314,11 @@ std::string describeFit(const LightDesc& light, const LightFitParts& parts)
     }
     if (parts.farDepth) {
         add("far ", light.farDepth);
+    }
+    const double moved = length(light.from - given.from);
+    if (moved > 0.0) {
+        add("from moved ", moved, " back along the light's direction to (", light.from.x, ", ", light.from.y, ", ",
+            light.from.z, ")");
     }
     return os.str();
 }

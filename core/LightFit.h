@@ -58,6 +58,9 @@ public:
     /// shell around it), the nearest point's. Where an object surely starts.
     double minPointDepth() const { return mType == LightType::Point ? mMinPointDepth : mMinDepth; }
     double maxDepth() const { return mMaxDepth; }
+    /// The extent seen from a light @a by further back along the same axis (fitLight moves a
+    /// directional light's `from` so): every depth @a by larger.
+    LightExtent deeperBy(double by) const;
 
 private:
     LightType mType;
@@ -78,7 +81,9 @@ private:
 /// - A spot fov takes in every point in front of the light, 5% wider in tangent, at most 170
 ///   degrees (points behind the light cannot be taken in; describeOutside() says so).
 /// - near and far take in every depth with a margin of 5% of the scene's larger extent
-///   (across or in depth); near stays >= 0 (a spot's > 0). A point light's near is divided
+///   (across or in depth); near stays >= 0 (a spot's > 0). A directional light with objects
+///   behind its `from` has `from` moved back along its direction until near 0 takes them in
+///   (a given far then keeps its plane). A point light's near is divided
 ///   by its faces' tangent (cubeFaceTangent), for the overlap where a face sees its
 ///   neighbour's objects at smaller depths.
 /// @throw ValueError if the extent is empty, or fitting the window or fov finds no extent
@@ -97,8 +102,12 @@ WindowCover windowCover(const LightProjection& light, const LightExtent& extent)
 std::string describeOutside(const LightProjection& light, const LightExtent& extent,
                             bool partlyOutsideMatters = true);
 
+/// The map pixels @a extent covers across @a light (x and y, clipped to the window): how
+/// many pixels its shadow is drawn with. 0 for a point light, whose extents have no width.
+void pixelsCovered(const LightProjection& light, const LightExtent& extent, double pixels[2]);
+
 /// The fitted parts of @a light as a phrase for summaries and metadata ("size 4.4 x 4.4,
 /// near 3.1, far 7.9").
-std::string describeFit(const LightDesc& light, const LightFitParts& parts);
+std::string describeFit(const LightDesc& light, const LightFitParts& parts, const LightDesc& given);
 
 } // namespace dsm

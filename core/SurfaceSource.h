@@ -31,6 +31,9 @@ struct SurfaceTraceSettings
     /// A curve crossing is one hit: hits of one strand within this many radii along the ray
     /// (a round curve's entry and exit, two segments meeting at a joint) are merged.
     double curveCrossingRadii = 2.5;
+    /// Also hit the objects that only receive shadows (`"casts_shadows": false`): for camera
+    /// rays. Light rays (the default) see the shadow casters alone.
+    bool receivers = false;
 };
 
 /// Counters of one tracer; summed over threads for the bake's summary.

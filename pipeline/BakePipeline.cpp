@@ -295,10 +295,13 @@ BakeOutcome bakeScene(Scene& scene, const BakeRequest& request, const BakeEvents
     }
     outcome.light = scene.lightFor(s.width, s.height);
     if (scene.lightFit.any()) {
-        outcome.lightFit = describeFit(outcome.light, scene.lightFit);
+        outcome.lightFit = describeFit(outcome.light, scene.lightFit, scene.light);
         s.metadata.emplace_back("light_fit", outcome.lightFit);
     }
     for (const std::string& line : scene.objectsOutsideLight(s.width, s.height)) {
+        tell(events.warning, line);
+    }
+    for (const std::string& line : scene.objectsTooSmall(s.width, s.height)) {
         tell(events.warning, line);
     }
     warnCoarseVolumeSteps(scene, s, events);

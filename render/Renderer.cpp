@@ -58,7 +58,8 @@ const double BACKGROUND[3] = {0.03, 0.035, 0.045};
 // One thread's state: its own tracers, marchers and lookup context.
 struct RenderWorker
 {
-    std::unique_ptr<SurfaceTracer> tracer;
+    std::unique_ptr<SurfaceTracer> tracer;      // camera rays: every surface, receivers too
+    std::unique_ptr<SurfaceTracer> lightTracer; // traced shadows: the shadow casters, as the map
     std::unique_ptr<VolumeMarcher> marcher;
     VolumeTransmittanceBuilder builder{3};
     LookupContext context;
@@ -132,7 +133,7 @@ public:
             return;
         }
         float v[3];
-        mTraced.visibility(rx, ry, depth, mSettings.raytraceBias, w.tracer.get(), w.marcher.get(), w.builder, w.shadow,
+        mTraced.visibility(rx, ry, depth, mSettings.raytraceBias, w.lightTracer.get(), w.marcher.get(), w.builder, w.shadow,
                            v, face);
         for (int c = 0; c < 3; ++c) {
             out[c] = v[c];
@@ -249,7 +250,10 @@ Image render(const Scene& scene, const DeepShadowMap* map, const RenderSettings&
         try {
             RenderWorker w;
             if (scene.surfaces) {
-                w.tracer = scene.surfaces->makeSurfaceTracer();
+                SurfaceTraceSettings camera;
+                camera.receivers = true;
+                w.tracer = scene.surfaces->makeSurfaceTracer(camera);
+                w.lightTracer = scene.surfaces->makeSurfaceTracer();
             }
             if (scene.volumes) {
                 w.marcher = scene.volumes->makeMarcher(settings.volumeStep);

@@ -2,6 +2,7 @@
 
 #include "core/Error.h"
 #include "core/InputFile.h"
+#include "core/Strings.h"
 #include "scene/detail/DuplicateKeys.h"
 #include "scene/detail/SceneObjects.h"
 #include "scene/detail/SceneValue.h"
@@ -443,7 +444,26 @@ void parseObject(const SceneValue& v, Scene& scene)
     if (!objectType) {
         v.at("type").fail("unknown object type \"" + type + "\"; expected " + detail::objectTypeList());
     }
+    // "casts_shadows": false, a receiver only: in no map, not fitted, not warned of; dsm
+    // render still sees it.
+    bool castsShadows = true;
+    if (v.has("casts_shadows")) {
+        if (objectType->volume) {
+            v.at("casts_shadows").fail("a volume always casts its shadow here (it is marched from the light); "
+                                       "leave the key out");
+        }
+        castsShadows = v.at("casts_shadows").boolean();
+    }
     ObjectParts parts = objectType->parse(ObjectParameters{v, scene, transform, motion});
+    for (TriangleMesh& mesh : parts.meshes) {
+        mesh.castsShadows = castsShadows;
+    }
+    for (CurveSet& curves : parts.curves) {
+        curves.castsShadows = castsShadows;
+    }
+    for (PointSet& points : parts.points) {
+        points.castsShadows = castsShadows;
+    }
 
     // What every type shares: where the object lies in the light's view (every placement
     // over the shutter), measured before its surfaces are moved into the scene and a
@@ -488,7 +508,7 @@ void parseObject(const SceneValue& v, Scene& scene)
             scene.notes.push_back(note);
         }
     }
-    scene.objectExtents.push_back({label, std::move(extent), objectType->planar});
+    scene.objectExtents.push_back({label, std::move(extent), objectType->planar, castsShadows});
 }
 
 } // namespace
@@ -497,7 +517,9 @@ LightExtent Scene::objectsExtent() const
 {
     LightExtent all(light);
     for (const ObjectExtent& o : objectExtents) {
-        all.merge(o.extent);
+        if (o.castsShadows) {
+            all.merge(o.extent);
+        }
     }
     return all;
 }
@@ -526,20 +548,59 @@ std::vector<std::string> Scene::objectsOutsideLight(int width, int height) const
     const LightDesc fitted = lightFor(width, height);
     const LightProjection projection(fitted.type == LightType::Point ? cubeFaceLight(fitted, 0, width) : fitted, width,
                                      height);
+    // The extents were measured from the light as given; a fit may have moved a directional
+    // light's `from` back along its axis.
+    const double deeper = fitted.type == LightType::Directional
+                              ? dot(light.from - fitted.from, normalize(light.to - light.from))
+                              : 0.0;
     std::vector<bool> partly;
     for (const ObjectExtent& o : objectExtents) {
-        partly.push_back(windowCover(projection, o.extent) == WindowCover::Partly);
+        partly.push_back(o.castsShadows && windowCover(projection, o.extent) == WindowCover::Partly);
     }
     for (std::size_t i = 0; i < objectExtents.size(); ++i) {
         const ObjectExtent& o = objectExtents[i];
+        if (!o.castsShadows) {
+            continue; // in no map: the light need not take it in
+        }
         bool matters = !o.planar;
         for (std::size_t k = 0; k < objectExtents.size() && !matters; ++k) {
             matters = k != i && partly[k] && objectExtents[k].extent.maxDepth() > o.extent.minDepth();
         }
-        const std::string outside = describeOutside(projection, o.extent, matters);
+        const std::string outside = describeOutside(projection, o.extent.deeperBy(deeper), matters);
         if (!outside.empty()) {
             lines.push_back(o.label + " " + outside);
         }
+    }
+    return lines;
+}
+
+std::vector<std::string> Scene::objectsTooSmall(int width, int height) const
+{
+    std::vector<std::string> lines;
+    const LightDesc fitted = lightFor(width, height);
+    if (fitted.type == LightType::Point) {
+        return lines; // every direction: no window to be small in
+    }
+    const LightProjection projection(fitted, width, height);
+    for (const ObjectExtent& o : objectExtents) {
+        if (!o.castsShadows || o.extent.empty() || windowCover(projection, o.extent) == WindowCover::Outside) {
+            continue;
+        }
+        double pixels[2];
+        pixelsCovered(projection, o.extent, pixels);
+        const double larger = std::max(pixels[0], pixels[1]);
+        if (larger >= 4.0) {
+            continue;
+        }
+        const double needed = std::ceil(16.0 / std::max(larger, 1e-9) * std::max(width, height) / 64.0) * 64.0;
+        const std::string resolution = needed > 65536.0 ? "more than 65536" : formatted("%.0f", needed);
+        const std::string other = lightFit.extent ? "\"casts_shadows\": false on what only receives (a large "
+                                                    "ground), which the fit then leaves out"
+                                  : fitted.type == LightType::Spot ? "a narrower fov"
+                                                                   : "a smaller light size";
+        lines.push_back(o.label + formatted(" covers %.3g x %.3g of the map's %d x %d pixels, too few for its shadow; "
+                                            "a resolution of %s gives it 16, or %s",
+                                            pixels[0], pixels[1], width, height, resolution.c_str(), other.c_str()));
     }
     return lines;
 }
@@ -676,14 +737,16 @@ Scene parseScene(const std::string& text, const std::string& path, const std::st
         scene.notes.insert(scene.notes.end(), previous->notes.begin(), previous->notes.end()); // the volumes' notes
     }
     if (scene.lightFit.extent) {
-        bool anything = false;
+        bool anything = false, receivers = false;
         for (const ObjectExtent& o : scene.objectExtents) {
-            anything = anything || !o.extent.empty();
+            anything = anything || (o.castsShadows && !o.extent.empty());
+            receivers = receivers || !o.castsShadows;
         }
         if (!anything) {
             const char* key = scene.light.type == LightType::Spot ? "fov" : "size";
             DSM_THROW(SceneError, path << ": light." << key << ": omitted or \"auto\", so fitted to the objects, "
-                                       << "but the scene has no objects to fit; give the light's " << key);
+                                       << "but the scene has no " << (receivers ? "shadow-casting " : "")
+                                       << "objects to fit; give the light's " << key);
         }
     }
     return scene;

@@ -38,6 +38,7 @@ struct ObjectExtent
     std::string label; ///< for messages: "objects[2] \"ground\"", "objects[0] (vdb smoke.vdb)"
     LightExtent extent;
     bool planar = false; ///< a quad: it cannot shadow itself
+    bool castsShadows = true; ///< false: a receiver only (`"casts_shadows": false`), in no map
 };
 
 /// A scene file, loaded: surfaces committed, volumes loaded, settings filled in.
@@ -77,6 +78,10 @@ struct Scene
     /// not mentioned unless an object partly outside the window lies deeper than its nearest
     /// point, which its shadow might fall on: a quad does not shadow itself.
     std::vector<std::string> objectsOutsideLight(int width, int height) const;
+    /// @brief One line per shadow-casting object that covers fewer than 4 pixels of a width x
+    /// height map across its larger side (its shadow is lost in the filter), naming the
+    /// resolution that would give it 16.
+    std::vector<std::string> objectsTooSmall(int width, int height) const;
 };
 
 /// @brief @a text with `$F` replaced by @a frame and `$F2` ... `$F9` by @a frame padded

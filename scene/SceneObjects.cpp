@@ -40,7 +40,7 @@ ObjectParts builtInShape(TriangleMesh mesh, const ObjectParameters& p)
 ObjectParts parseQuad(const ObjectParameters& p)
 {
     const SceneValue& v = p.object;
-    v.onlyKeys({"type", "center", "normal", "size", "opacity", "transform", "motion", "name"});
+    v.onlyKeys({"type", "center", "normal", "size", "opacity", "transform", "motion", "name", "casts_shadows"});
     const auto size = v.at("size").numbers(2);
     TriangleMesh mesh = loading(v, [&] {
         return makeQuad(v.at("center").vec3(), v.has("normal") ? v.at("normal").vec3() : Vec3(0, 1, 0),
@@ -52,7 +52,7 @@ ObjectParts parseQuad(const ObjectParameters& p)
 ObjectParts parseSphere(const ObjectParameters& p)
 {
     const SceneValue& v = p.object;
-    v.onlyKeys({"type", "center", "radius", "opacity", "transform", "motion", "name"});
+    v.onlyKeys({"type", "center", "radius", "opacity", "transform", "motion", "name", "casts_shadows"});
     TriangleMesh mesh = loading(v, [&] {
         return makeSphere(v.at("center").vec3(), v.at("radius").number(1e-12, INFINITY, "> 0"), 4, opacity(v));
     });
@@ -62,7 +62,7 @@ ObjectParts parseSphere(const ObjectParameters& p)
 ObjectParts parseBox(const ObjectParameters& p)
 {
     const SceneValue& v = p.object;
-    v.onlyKeys({"type", "min", "max", "opacity", "transform", "motion", "name"});
+    v.onlyKeys({"type", "min", "max", "opacity", "transform", "motion", "name", "casts_shadows"});
     TriangleMesh mesh = loading(v, [&] { return makeBox(v.at("min").vec3(), v.at("max").vec3(), opacity(v)); });
     return builtInShape(std::move(mesh), p);
 }
@@ -70,7 +70,7 @@ ObjectParts parseBox(const ObjectParameters& p)
 ObjectParts parseMesh(const ObjectParameters& p)
 {
     const SceneValue& v = p.object;
-    v.onlyKeys({"type", "file", "opacity", "transform", "motion", "name"});
+    v.onlyKeys({"type", "file", "opacity", "transform", "motion", "name", "casts_shadows"});
     const std::string path = resolve(v.at("file"), p.scene);
     // An Embree XML scene's moving meshes come apart from its still ones, with their motion.
     ObjectParts parts;
@@ -90,7 +90,7 @@ ObjectParts parseMesh(const ObjectParameters& p)
 ObjectParts parseCurves(const ObjectParameters& p)
 {
     const SceneValue& v = p.object;
-    v.onlyKeys({"type", "file", "opacity", "transform", "motion", "shape", "basis", "name"});
+    v.onlyKeys({"type", "file", "opacity", "transform", "motion", "shape", "basis", "name", "casts_shadows"});
     const std::string path = resolve(v.at("file"), p.scene);
     // A file may hold several kinds of curves (Bezier and B-spline hair): one set each.
     // A .hair file's polylines may be read in another basis (the format does not say).
@@ -147,7 +147,7 @@ ObjectParts parseCurves(const ObjectParameters& p)
 ObjectParts parsePoints(const ObjectParameters& p)
 {
     const SceneValue& v = p.object;
-    v.onlyKeys({"type", "file", "random", "radius", "opacity", "shape", "transform", "motion", "name"});
+    v.onlyKeys({"type", "file", "random", "radius", "opacity", "shape", "transform", "motion", "name", "casts_shadows"});
     if (v.has("file") == v.has("random")) {
         v.fail("a points object takes a \"file\" (PLY or Embree XML) or a \"random\" cloud, one of the two");
     }

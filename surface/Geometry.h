@@ -70,6 +70,9 @@ struct TriangleMesh
     std::vector<std::uint32_t> triangles; ///< 3 vertex indices per triangle
     std::vector<std::uint32_t> quads;     ///< 4 vertex indices per quad (planar or not)
     Rgb opacity{1.0f, 1.0f, 1.0f};        ///< the object's opacity
+    /// false: the object only receives shadows. Light rays pass it (it is in no map and no
+    /// shadow); camera rays (SurfaceTraceSettings::receivers) still see it.
+    bool castsShadows = true;
     /// Optional, one value per vertex in [0, 1], multiplying the object's opacity
     /// (interpolated across each face with its barycentric coordinates).
     std::vector<float> vertexOpacity;
@@ -128,6 +131,9 @@ struct CurveSet
     std::vector<std::uint32_t> segments;      ///< first control vertex of each segment
     std::vector<std::uint32_t> segmentStrand; ///< strand index of each segment
     Rgb opacity{1.0f, 1.0f, 1.0f};            ///< the object's opacity
+    /// false: the object only receives shadows. Light rays pass it (it is in no map and no
+    /// shadow); camera rays (SurfaceTraceSettings::receivers) still see it.
+    bool castsShadows = true;
     /// Optional, one value per strand in [0, 1], multiplying the object's opacity.
     std::vector<float> strandOpacity;
     /// Optional, one value per control vertex in [0, 1], multiplying the object's opacity
@@ -167,6 +173,9 @@ struct PointSet
     PointShape shape = PointShape::Sphere;
     std::vector<float> points;     ///< x y z radius per point
     Rgb opacity{1.0f, 1.0f, 1.0f}; ///< the object's opacity
+    /// false: the object only receives shadows. Light rays pass it (it is in no map and no
+    /// shadow); camera rays (SurfaceTraceSettings::receivers) still see it.
+    bool castsShadows = true;
     /// Optional, one value per point in [0, 1], multiplying the object's opacity.
     std::vector<float> pointOpacity;
     /// OrientedDisc: x y z per point, each disc's normal (non-zero).

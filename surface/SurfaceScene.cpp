@@ -40,7 +40,11 @@ struct GeometryInfo
     // mesh->subdivision.indices (faceStarts, one more than the faces).
     const std::vector<std::uint32_t>* faceStarts = nullptr;
     unsigned object = 0; // the scene object: a mesh's triangles and quads share it
+    bool castsShadows = true; // false: only camera rays see it (its Embree mask)
 };
+
+// Embree geometry masks: light rays carry CASTERS, camera rays both bits.
+constexpr unsigned CASTERS = 1u, RECEIVERS = 2u;
 
 struct RawHit
 {
@@ -541,7 +545,7 @@ struct SurfaceTracer::Impl
             packet.ray.tnear[k] = static_cast<float>(r.tMin);
             packet.ray.tfar[k] = static_cast<float>(std::min(r.tMax, double(std::numeric_limits<float>::max())));
             packet.ray.time[k] = r.time;
-            packet.ray.mask[k] = 0xFFFFFFFFu;
+            packet.ray.mask[k] = settings.receivers ? CASTERS | RECEIVERS : CASTERS;
             packet.ray.id[k] = static_cast<unsigned>(k);
             packet.ray.flags[k] = 0;
             packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
@@ -683,6 +687,7 @@ void SurfaceScene::Impl::attachGeometry(RTCGeometry geom, const GeometryInfo& in
     if (!info.opaque) {
         rtcSetGeometryIntersectFilterFunction(geom, &SurfaceTracer::Impl::filter);
     }
+    rtcSetGeometryMask(geom, info.castsShadows ? CASTERS | RECEIVERS : RECEIVERS);
     rtcCommitGeometry(geom);
     rtcAttachGeometryByID(scene, geom, id);
     rtcReleaseGeometry(geom); // the scene holds it
@@ -707,7 +712,7 @@ void SurfaceScene::addMesh(TriangleMesh mesh)
     dsm::bounds(m, lo, hi);
     impl.grow(lo, hi);
     impl.primitives += m.faceCount();
-    if (!isGrey(m.opacity)) {
+    if (!isGrey(m.opacity) && m.castsShadows) { // a map needs colour only for coloured shadows
         impl.channels = 3;
     }
 }
@@ -800,6 +805,7 @@ void SurfaceScene::Impl::buildMesh(TriangleMesh& m, unsigned object)
         info.geometry = geom;
         info.object = object;
         info.mesh = &m; // world positions, for face normals and the duplicate test
+        info.castsShadows = m.castsShadows;
         info.quads = quads;
         info.opacity = m.opacity;
         info.vertexOpacity = setVertexOpacity(geom, m.vertexOpacity);
@@ -869,6 +875,7 @@ void SurfaceScene::Impl::buildSubdivision(const TriangleMesh& m, const std::vect
     info.geometry = geom;
     info.object = object;
     info.mesh = &m;
+    info.castsShadows = m.castsShadows;
     info.faceStarts = &starts;
     info.opacity = m.opacity;
     info.opaque = m.opacity == Rgb{1, 1, 1};
@@ -898,7 +905,7 @@ void SurfaceScene::addCurves(CurveSet curves)
         impl.growByRadii(lo, hi, placedAt(c, step).vertices);
     }
     impl.primitives += c.segmentCount();
-    if (!isGrey(c.opacity)) {
+    if (!isGrey(c.opacity) && c.castsShadows) {
         impl.channels = 3;
     }
 }
@@ -980,6 +987,7 @@ void SurfaceScene::Impl::buildCurves(CurveSet& c, unsigned object)
     info.object = object;
     info.isCurve = true;
     info.curves = &c;
+    info.castsShadows = c.castsShadows;
     info.curveVertices = curveSpan(c.basis);
     info.geometry = geom;
     info.opacity = c.opacity;
@@ -1013,7 +1021,7 @@ void SurfaceScene::addPoints(PointSet points)
         impl.growByRadii(lo, hi, placedAt(p, step).points);
     }
     impl.primitives += p.count();
-    if (!isGrey(p.opacity)) {
+    if (!isGrey(p.opacity) && p.castsShadows) {
         impl.channels = 3;
     }
 }
@@ -1046,6 +1054,7 @@ void SurfaceScene::Impl::buildPoints(PointSet& p, unsigned object)
     GeometryInfo info;
     info.object = object;
     info.points = &p;
+    info.castsShadows = p.castsShadows;
     info.geometry = geom;
     info.opacity = p.opacity;
     // A sphere's entry and exit must be merged before Embree picks a nearest hit.

@@ -71,6 +71,9 @@ public:
         mLookup.filter = lookupFilter;
         if (scene.surfaces) {
             mTracer = scene.surfaces->makeSurfaceTracer();
+            SurfaceTraceSettings camera;
+            camera.receivers = true; // the camera sees the receivers the map leaves out
+            mCameraTracer = scene.surfaces->makeSurfaceTracer(camera);
         }
         if (scene.volumes) {
             mMarcher = scene.volumes->makeMarcher(fineStep);
@@ -161,8 +164,8 @@ private:
         for (std::size_t attempt = 0; attempt < 50 * wanted && found < wanted; ++attempt) {
             const Ray ray = camera.ray(unit(mRng) * camera.width, unit(mRng) * camera.height);
             TransmittanceFunction seen(3);
-            if (mTracer) {
-                mTracer->trace(&ray, 1, &hits);
+            if (mCameraTracer) {
+                mCameraTracer->trace(&ray, 1, &hits);
                 seen = surfaceTransmittance(hits, 3);
             }
             if (mMarcher) {
@@ -275,7 +278,8 @@ private:
     std::mt19937_64 mRng;
     LookupOptions mLookup;
     LookupContext mContext;
-    std::unique_ptr<SurfaceTracer> mTracer;
+    std::unique_ptr<SurfaceTracer> mTracer;       // light rays: the shadow casters
+    std::unique_ptr<SurfaceTracer> mCameraTracer; // camera rays: receivers too
     std::unique_ptr<VolumeMarcher> mMarcher;
     VolumeTransmittanceBuilder mBuilder{3};
     TransmittanceFunction mScratch{3};

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <regex>
 #include <sstream>
 
 using namespace dsm::test;
@@ -302,7 +303,7 @@ TEST_CASE("dsm bake warns of nothing when the light sees its scene whole", "[app
     const std::string scene = tmpPath("fits-quiet.json");
     writeText(scene, R"({"light": {"type": "spot", "from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "fov": 40,
                                    "near": 1, "far": 10},
-                         "map": {"resolution": [8, 8]},
+                         "map": {"resolution": [32, 32]},
                          "objects": [{"type": "quad", "center": [0, 0, 0], "size": [1, 1]},
                                      {"type": "box_volume", "min": [-1, 1, -1], "max": [1, 2, 1], "density": 1}]})");
     const RunResult r = runDsm("bake '" + scene + "' -o '" + tmpPath("fits-quiet.dtex") + "' -q");
@@ -317,7 +318,7 @@ TEST_CASE("dsm bake warns of an object reaching beyond far and of one outside th
     const std::string scene = tmpPath("cut.json");
     writeText(scene, R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [4, 4],
                                    "near": 1, "far": 9.75},
-                         "map": {"resolution": [8, 8], "volume_step": 0.01},
+                         "map": {"resolution": [32, 32], "volume_step": 0.01},
                          "objects": [{"type": "box_volume", "min": [-1, 0, -1], "max": [1, 0.5, 1], "density": 1,
                                       "name": "slab"},
                                      {"type": "quad", "center": [5, 1, 0], "size": [1, 1]},
@@ -333,7 +334,7 @@ TEST_CASE("dsm bake warns of a volume step of many voxels through a grid", "[app
     // A step of 1 through the built-in example's smoke, whose voxels are 0.04 wide.
     const std::string dir = exampleFolder();
     const RunResult r = runDsm("bake '" + dir + "/scene.json' -o '" + tmpPath("coarse.dtex") +
-                               "' -q --resolution 8 8 --samples 1 --step 1");
+                               "' -q --resolution 32 32 --samples 1 --step 1");
     CHECK(r.code == 0);
     CHECK(r.err == "dsm: warning: the volume step 1 is 25 voxels of " + dir +
                        "/smoke.vdb:density (voxel 0.04): the map misses the grid's detail; use --step auto or a step "
@@ -344,7 +345,7 @@ TEST_CASE("dsm bake at the example's own volume step warns of nothing", "[apps][
 {
     const std::string dir = exampleFolder();
     const RunResult r = runDsm("bake '" + dir + "/scene.json' -o '" + tmpPath("coarse.dtex") +
-                               "' -q --resolution 8 8 --samples 1");
+                               "' -q --resolution 32 32 --samples 1");
     CHECK(r.code == 0);
     CHECK(r.err.empty());
 }
@@ -559,4 +560,134 @@ TEST_CASE("dsm bake refuses a shadow_tint of 0", "[apps][bake][color]")
     const RunResult r = runDsm("bake '" + scene + "' -o '" + exampleFolder() + "/bad.dtex'");
     CHECK(r.code == 1);
     CHECK(r.err == "dsm: " + scene + ": objects[0].shadow_tint[1]: expected a finite number in (0, 1], got 0\n");
+}
+
+namespace {
+
+// A ball of radius 0.5 at height 1 over a 200 x 200 ground at height 0, under a fitted light
+// straight down from (0, 10, 0); @a ground is the ground's extra keys.
+std::string ballOverGround(const std::string& ground, const std::string& map = R"({"resolution": 256})")
+{
+    return R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1]}, "map": )" + map +
+           R"(, "objects": [{"type": "quad", "center": [0, 0, 0], "size": [200, 200])" + ground + R"(},
+                            {"type": "sphere", "center": [0, 1, 0], "radius": 0.5, "name": "ball"}]})";
+}
+
+} // namespace
+
+TEST_CASE("dsm bake: an object with \"casts_shadows\": false is left out of the map and of the fit, and not warned of",
+          "[apps][bake][fit][receivers]")
+{
+    const std::string scene = tmpPath("receiver.json"), map = tmpPath("receiver.dtex");
+    writeText(scene, ballOverGround(R"(, "casts_shadows": false, "opacity": [1, 0.5, 0.2])"));
+    const RunResult r = runDsm("bake '" + scene + "' -o '" + map + "' --json");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK(r.err.empty()); // the ground lies beyond the fitted far: a receiver is not warned of
+    const json summary = json::parse(r.out);
+    // Fitted to the ball alone (5% margins): half-size 0.5 + 0.025, depths 8.5 - 0.05 to 9.5 +
+    // 0.05. The ground's colour makes no RGB map: its shadow is not in it.
+    CHECK(summary["light_fit"] == "size 1.05 x 1.05, near 8.45, far 9.55");
+    CHECK(summary["channels"] == 1);
+    // Below the ball's middle, on the ground (beyond the map's far): the ball's full shadow.
+    // Beside the ball in the window, just under the ground: lit, as no ground is in the map.
+    CHECK(lookupBox1(map, "0 0 0") == Approx(0.0).margin(1e-6));
+    CHECK(lookupBox1(map, "0.48 -0.01 0.48") == 1.0);
+    // Under a light given whole (the ground within its depths), the light's rays pass the
+    // receiver: lit under it, but for the ball's shadow; a casting ground is dark under.
+    const std::string given = R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [4, 4],
+                                            "near": 1, "far": 20}, "map": {"resolution": 64},
+                                  "objects": [{"type": "quad", "center": [0, 0, 0], "size": [200, 200])";
+    for (const bool casts : {false, true}) {
+        INFO("casts: " << casts);
+        writeText(scene, given + (casts ? "" : R"(, "casts_shadows": false)") + R"(},
+                 {"type": "sphere", "center": [0, 1, 0], "radius": 0.5}]})");
+        REQUIRE(runDsm("bake '" + scene + "' -o '" + map + "' -q").code == 0);
+        CHECK(lookupBox1(map, "1.5 -0.5 1.5") == Approx(casts ? 0.0 : 1.0).margin(1e-6));
+        CHECK(lookupBox1(map, "0 -0.5 0") == Approx(0.0).margin(1e-6));
+    }
+}
+
+TEST_CASE("dsm bake warns of a shadow-casting object that covers too few map pixels, with the resolution it needs",
+          "[apps][bake][fit][warnings]")
+{
+    // Fitted to the 200 x 200 ground, the window is 210 wide: the ball's width of 1 is
+    // 256 / 210 = 1.22 pixels, and 16 pixels take 256 x 16 / 1.22 = 3360, rounded up to a
+    // multiple of 64: 3392.
+    const std::string scene = tmpPath("small-ball.json");
+    writeText(scene, ballOverGround(""));
+    const RunResult r = runDsm("bake '" + scene + "' -o '" + tmpPath("small-ball.dtex") + "' -q");
+    CHECK(r.code == 0);
+    CHECK(r.err == "dsm: warning: objects[1] \"ball\" covers 1.22 x 1.22 of the map's 256 x 256 pixels, too few for "
+                   "its shadow; a resolution of 3392 gives it 16, or \"casts_shadows\": false on what only receives "
+                   "(a large ground), which the fit then leaves out\n");
+    // With the window given (20 wide: 12.8 pixels), nothing to say.
+    writeText(scene, R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [20, 20],
+                                   "near": 1, "far": 20},
+                         "map": {"resolution": 256},
+                         "objects": [{"type": "sphere", "center": [0, 1, 0], "radius": 0.5}]})");
+    CHECK(runDsm("bake '" + scene + "' -o '" + tmpPath("small-ball.dtex") + "' -q").err.empty());
+    // A given window too large: the hint is the light's size.
+    writeText(scene, R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [400, 400],
+                                   "near": 1, "far": 20},
+                         "map": {"resolution": 256},
+                         "objects": [{"type": "sphere", "center": [0, 1, 0], "radius": 0.5}]})");
+    CHECK(runDsm("bake '" + scene + "' -o '" + tmpPath("small-ball.dtex") + "' -q").err ==
+          "dsm: warning: objects[0] (sphere) covers 0.64 x 0.64 of the map's 256 x 256 pixels, too few for its "
+          "shadow; a resolution of 6400 gives it 16, or a smaller light size\n");
+}
+
+TEST_CASE("dsm bake: a fitted directional light moves back along its direction to take in what rises above it",
+          "[apps][bake][fit]")
+{
+    // Tilted over the 200 x 200 ground, the light at (3, 10, 2) has the ground's far corners
+    // behind its plane; near cannot go below 0, so the fit moves `from` back, says so, and
+    // warns of nothing it chose itself.
+    const std::string scene = tmpPath("tilted.json"), map = tmpPath("tilted.dtex");
+    writeText(scene, R"({"light": {"from": [3, 10, 2], "to": [0, 0, 0]}, "map": {"resolution": 64},
+                         "objects": [{"type": "quad", "center": [0, 0, 0], "size": [200, 200]}]})");
+    const RunResult r = runDsm("bake '" + scene + "' -o '" + map + "' --json");
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK(r.err.empty());
+    const std::string fit = json::parse(r.out)["light_fit"];
+    CHECK(fit.find("near 0, ") != std::string::npos);
+    CHECK(fit.find("from moved ") != std::string::npos);
+    // Every corner of the ground is in the map: 3 under each, dark; 3 over, lit (the ground
+    // is slanted to the light, so its pixels span several units of depth: no bias). Before,
+    // the corner at (90, 90) was cut off by near and lit underneath.
+    for (const std::string corner : {"90 Y 90", "-90 Y 90", "90 Y -90", "-90 Y -90"}) {
+        INFO(corner);
+        const std::string under = std::regex_replace(corner, std::regex("Y"), "-3");
+        const std::string over = std::regex_replace(corner, std::regex("Y"), "3");
+        const RunResult dark = runDsm("lookup '" + map + "' --world " + under + " --filter box --width 1 --bias 0");
+        const RunResult lit = runDsm("lookup '" + map + "' --world " + over + " --filter box --width 1 --bias 0");
+        REQUIRE(dark.code == 0);
+        REQUIRE(lit.code == 0);
+        CHECK(std::stod(dark.out) < 1e-6);
+        CHECK(std::stod(lit.out) == 1.0);
+    }
+}
+
+TEST_CASE("dsm bake refuses \"casts_shadows\" on a volume, one that is not a boolean, and a fit to receivers only",
+          "[apps][bake][errors][receivers]")
+{
+    const std::string scene = tmpPath("receiver-bad.json");
+    const std::string light = R"({"light": {"from": [0, 10, 0], "to": [0, 0, 0], "up": [0, 0, 1]}, "objects": [)";
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {R"({"type": "box_volume", "min": [0, 0, 0], "max": [1, 1, 1], "density": 1, "casts_shadows": false})",
+         "objects[0].casts_shadows: a volume always casts its shadow here (it is marched from the light); leave the "
+         "key out"},
+        {R"({"type": "sphere", "center": [0, 0, 0], "radius": 1, "casts_shadows": "no"})",
+         "objects[0].casts_shadows: expected true or false, got \"no\""},
+        {R"({"type": "sphere", "center": [0, 0, 0], "radius": 1, "casts_shadows": false})",
+         "light.size: omitted or \"auto\", so fitted to the objects, but the scene has no shadow-casting objects to "
+         "fit; give the light's size"}};
+    for (const auto& [object, message] : cases) {
+        INFO(object);
+        writeText(scene, light + object + "]}");
+        const RunResult r = runDsm("bake '" + scene + "' -o '" + tmpPath("receiver-bad.dtex") + "' -q");
+        CHECK(r.code == 1);
+        CHECK(r.err == "dsm: " + scene + ": " + message + "\n");
+    }
 }

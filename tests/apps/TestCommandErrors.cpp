@@ -44,7 +44,7 @@ TEST_CASE("dsm refuses bad scenes with one line naming the file and the JSON pat
          "input; expected string literal"},
         {"unknown key", sceneWith(R"({"type": "quad", "center": [0, 1, 0], "size": [1, 1], "opactiy": 0.5})"),
          "objects[0].opactiy: unknown key; expected one of: type, center, normal, size, opacity, transform, motion, "
-         "name"},
+         "name, casts_shadows"},
         {"unknown type", sceneWith(R"({"type": "teapot"})"),
          "objects[0].type: unknown object type \"teapot\"; expected quad, sphere, box, mesh, curves, points, "
          "box_volume or vdb"},

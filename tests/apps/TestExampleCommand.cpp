@@ -83,7 +83,7 @@ TEST_CASE("A scene from standard input takes its relative paths from the working
         const std::string map = folder + "/stdin.dtex";
         std::filesystem::remove(map);
         const RunResult r =
-            runDsm(std::string("bake ") + source.path + " -o '" + map + "' --resolution 16 16 --samples 1 -q", text);
+            runDsm(std::string("bake ") + source.path + " -o '" + map + "' --resolution 32 32 --samples 1 -q", text);
         INFO(r.err);
         CHECK(r.code == 0);
         CHECK(r.err.empty());

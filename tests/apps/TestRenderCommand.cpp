@@ -460,3 +460,53 @@ TEST_CASE("dsm render --save-diff makes its folder when there is none, and refus
     CHECK(refused.code == 1);
     CHECK(refused.err == "dsm: cannot save the difference into '" + file + "': it is a file, not a folder\n");
 }
+
+namespace {
+
+// Issue 32's scene: a 200 x 200 ground and a ball of radius 0.5 under a fitted directional
+// light, tilted. Fitted to both, the map's 256 pixels span 200 units and the ball's shadow
+// falls in about one of them; with the ground a receiver only, the light is fitted to the
+// ball.
+std::string groundAndBall(bool groundCasts)
+{
+    return std::string(R"({"light": {"from": [3, 10, 2], "to": [0, 0, 0]},
+        "camera": {"from": [4, 3, 4], "to": [0, 0.5, 0], "fov": 40, "resolution": [80, 60]},
+        "map": {"resolution": 256},
+        "objects": [{"type": "quad", "center": [0, 0, 0], "size": [200, 200])") +
+           (groundCasts ? "" : R"(, "casts_shadows": false)") + R"(},
+                    {"type": "sphere", "center": [0, 1, 0], "radius": 0.5}]})";
+}
+
+} // namespace
+
+TEST_CASE("dsm render: a ground that only receives keeps the ball's shadow, and the camera still sees it",
+          "[apps][render][receivers]")
+{
+    for (const bool groundCasts : {true, false}) {
+        INFO("ground casts shadows: " << groundCasts);
+        const std::string name = groundCasts ? "ground-casts" : "ground-receives";
+        const std::string scene = tmpPath(name + ".json"), map = tmpPath(name + ".dtex");
+        const std::string image = tmpPath(name + ".exr");
+        writeText(scene, groundAndBall(groundCasts));
+        REQUIRE(runDsm("bake '" + scene + "' -o '" + map + "' -q").code == 0);
+        const RunResult r = runDsm("render '" + scene + "' --map '" + map + "' -o '" + image + "' --compare --json");
+        INFO(r.err);
+        REQUIRE(r.code == 0);
+        const double rms = json::parse(r.out)["compare"]["difference_rms"].get<double>();
+        if (groundCasts) {
+            CHECK(rms > 0.04); // the shadow lost in the map (issue 32: rms 0.0875)
+            continue;
+        }
+        CHECK(rms < 0.02);
+        // The camera sees the ground that the light passes: nearly every pixel of the view
+        // below the horizon is lit ground, not the background (0.03, 0.035, 0.045).
+        const RgbImage rendered = readExr(image);
+        int ground = 0;
+        for (int y = rendered.height / 2; y < rendered.height; ++y) {
+            for (int x = 0; x < rendered.width; ++x) {
+                ground += std::abs(rendered.at(x, y, 0) - 0.03f) > 0.02f;
+            }
+        }
+        CHECK(ground > rendered.width * (rendered.height / 2) * 9 / 10);
+    }
+}

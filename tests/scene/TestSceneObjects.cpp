@@ -21,12 +21,12 @@ Scene sceneWith(const std::string& object)
 // Each type's keys, in the order its unknown-key message lists them (the file's schema:
 // docs/SCENE.md's table of object types, plus the keys every object takes).
 const std::map<std::string, std::string> KEYS = {
-    {"quad", "type, center, normal, size, opacity, transform, motion, name"},
-    {"sphere", "type, center, radius, opacity, transform, motion, name"},
-    {"box", "type, min, max, opacity, transform, motion, name"},
-    {"mesh", "type, file, opacity, transform, motion, name"},
-    {"curves", "type, file, opacity, transform, motion, shape, basis, name"},
-    {"points", "type, file, random, radius, opacity, shape, transform, motion, name"},
+    {"quad", "type, center, normal, size, opacity, transform, motion, name, casts_shadows"},
+    {"sphere", "type, center, radius, opacity, transform, motion, name, casts_shadows"},
+    {"box", "type, min, max, opacity, transform, motion, name, casts_shadows"},
+    {"mesh", "type, file, opacity, transform, motion, name, casts_shadows"},
+    {"curves", "type, file, opacity, transform, motion, shape, basis, name, casts_shadows"},
+    {"points", "type, file, random, radius, opacity, shape, transform, motion, name, casts_shadows"},
     {"box_volume", "type, min, max, density, transform, motion, name"},
     {"vdb", "type, file, grid, density_scale, color, shadow_tint, level_set, transform, motion, name"},
 };
