@@ -197,6 +197,7 @@ dsm_status dsm_visibility(const dsm_map* map, dsm_context* context, const dsm_lo
 {
     return guarded([&] {
         require(map && context && p && out, "dsm_visibility: map, context, p and out must not be NULL");
+        require(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]), "dsm_visibility: p is not finite");
         const dsm::LookupOptions lookup = toLookup(*map, options, normal);
         const auto rgb = map->map->visibilityRgb(dsm::Vec3(p[0], p[1], p[2]), lookup, context->context);
         for (int c = 0; c < map->map->channels(); ++c) {
@@ -211,6 +212,13 @@ dsm_status dsm_visibility_array(const dsm_map* map, const dsm_lookup_options* op
     return guarded([&] {
         require(map && (count == 0 || (points && out)), "dsm_visibility_array: map, points and out must not be NULL");
         const dsm::LookupOptions lookup = toLookup(*map, options, nullptr);
+        // A NaN point is a caller's bug (an uninitialised buffer, a division by zero), not a
+        // lit point: refused before any lookup, naming it.
+        for (std::size_t k = 0; k < 3 * count; ++k) {
+            if (!std::isfinite(points[k])) {
+                DSM_THROW(ValueError, "dsm_visibility_array: point " << k / 3 << " is not finite");
+            }
+        }
         // Chunks of 4096 points handed out in order; each thread its own context.
         constexpr std::size_t CHUNK = 4096;
         std::atomic<std::size_t> next{0};
@@ -225,10 +233,8 @@ dsm_status dsm_visibility_array(const dsm_map* map, const dsm_lookup_options* op
                     const std::size_t end = std::min(count, begin + CHUNK);
                     for (std::size_t k = begin; k < end; ++k) {
                         const double* p = points + 3 * k;
-                        std::array<float, 3> v = {1.0f, 1.0f, 1.0f};
-                        if (std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2])) {
-                            v = map->map->visibilityRgb(dsm::Vec3(p[0], p[1], p[2]), lookup, context);
-                        }
+                        const std::array<float, 3> v =
+                            map->map->visibilityRgb(dsm::Vec3(p[0], p[1], p[2]), lookup, context);
                         if (rgb) {
                             out[3 * k] = v[0];
                             out[3 * k + 1] = v[1];

@@ -163,6 +163,11 @@ public:
         py::array_t<float> out = rgb ? py::array_t<float>({py::ssize_t(n), py::ssize_t(3)})
                                      : py::array_t<float>({py::ssize_t(n)});
         const double* p = points.data();
+        for (std::size_t k = 0; k < 3 * n; ++k) { // a NaN point is a bug upstream, not a lit point
+            if (!std::isfinite(p[k])) {
+                throw py::value_error("points: row " + std::to_string(k / 3) + " is not finite");
+            }
+        }
         float* o = out.mutable_data();
         {
             py::gil_scoped_release release;
@@ -273,10 +278,8 @@ private:
                         if (normals) { // a zero normal: a surface at 45 degrees, as without one
                             options.normal = dsm::Vec3(normals[3 * k], normals[3 * k + 1], normals[3 * k + 2]);
                         }
-                        std::array<float, 3> v = {1.0f, 1.0f, 1.0f}; // a NaN point is lit
-                        if (std::isfinite(q[0]) && std::isfinite(q[1]) && std::isfinite(q[2])) {
-                            v = mMap->visibilityRgb(dsm::Vec3(q[0], q[1], q[2]), options, context);
-                        }
+                        const std::array<float, 3> v =
+                            mMap->visibilityRgb(dsm::Vec3(q[0], q[1], q[2]), options, context);
                         if (rgb) {
                             o[3 * k] = v[0], o[3 * k + 1] = v[1], o[3 * k + 2] = v[2];
                         } else {
@@ -552,7 +555,7 @@ PYBIND11_MODULE(dsm, m)
              "filter's, or 2 for a named one). bias: a fixed depth bias; None (the default) uses the map's "
              "own bias per point, as dsm lookup does; pass 0 for points inside volumes. auto_bias=True "
              "forces the map's bias, False a fixed one. footprint: a world radius for a mip-mapped map. Runs "
-             "on threads (0: every core) without the GIL. NaN points are lit (1).")
+             "on threads (0: every core) without the GIL. A non-finite point is a ValueError naming its row.")
         .def("pixel", &Map::pixel, py::arg("i"), py::arg("j"),
              "Pixel (i, j)'s stored function: (depths, values) float32 arrays.")
         .def("slice", &Map::slice, py::arg("depth"), py::arg("threads") = 0,

@@ -122,12 +122,13 @@ DSM_C_EXPORT void dsm_context_destroy(dsm_context* context);
 
 /* Filtered visibility at world point p[0..2] into out[0 .. channels-1] (1: lit, 0: in
  * shadow). @options NULL: the map's recommended ones. @normal overrides options->normal when
- * not NULL. */
+ * not NULL. A non-finite p is DSM_ERROR_VALUE. */
 DSM_C_EXPORT dsm_status dsm_visibility(const dsm_map* map, dsm_context* context, const dsm_lookup_options* options,
                                        const double p[3], const double normal[3], float* out);
 /* Grey or RGB visibility of @count points (points[3 k .. 3 k + 2]) into out[k] (@rgb 0: the
  * channels' mean) or out[3 k .. 3 k + 2] (@rgb 1), on @threads threads (0: every core), each
- * with its own context. Non-finite points give 1. */
+ * with its own context. A non-finite coordinate is DSM_ERROR_VALUE naming the point, and
+ * nothing is written. */
 DSM_C_EXPORT dsm_status dsm_visibility_array(const dsm_map* map, const dsm_lookup_options* options, size_t count,
                                              const double* points, int rgb, int threads, float* out);
 /* Filtered visibility at raster (x, y) and light-space depth @depth, for renderers that

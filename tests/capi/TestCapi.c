@@ -105,7 +105,8 @@ int main(int argc, char** argv)
     CHECK(dsm_visibility(map, context, &recommended, far, NULL, &byRecommended) == DSM_OK);
     CHECK(byDefault == byRecommended && byDefault < 0.5f);
 
-    /* Arrays on two threads: the single lookups' values, point for point; NaN points lit. */
+    /* Arrays on two threads: the single lookups' values, point for point. A NaN point is an
+       error naming it, before any value is written. */
     enum { COUNT = 20000 };
     double* points = malloc(sizeof(double) * 3 * COUNT);
     float* values = malloc(sizeof(float) * COUNT);
@@ -115,18 +116,23 @@ int main(int argc, char** argv)
         points[3 * k + 1] = 5.0 * rand() / RAND_MAX - 2.5;
         points[3 * k + 2] = 10.0 * rand() / RAND_MAX;
     }
-    points[3 * 17] = NAN;
     CHECK(dsm_visibility_array(map, &tent, COUNT, points, 0, 2, values) == DSM_OK);
     int same = 1;
     for (int k = 0; k < COUNT; ++k) {
-        float one = 1.0f;
-        if (k != 17) {
-            dsm_visibility(map, context, &tent, points + 3 * k, NULL, &one);
-        }
+        float one = -1.0f;
+        dsm_visibility(map, context, &tent, points + 3 * k, NULL, &one);
         same = same && one == values[k];
     }
     CHECK(same);
-    CHECK(values[17] == 1.0f);
+    points[3 * 17 + 1] = NAN;
+    values[0] = -1.0f;
+    CHECK(dsm_visibility_array(map, &tent, COUNT, points, 0, 2, values) == DSM_ERROR_VALUE);
+    CHECK(strcmp(dsm_last_error(), "dsm_visibility_array: point 17 is not finite") == 0);
+    CHECK(values[0] == -1.0f);
+    float untouched = -1.0f;
+    CHECK(dsm_visibility(map, context, &tent, points + 3 * 17, NULL, &untouched) == DSM_ERROR_VALUE);
+    CHECK(strcmp(dsm_last_error(), "dsm_visibility: p is not finite") == 0);
+    CHECK(untouched == -1.0f);
     CHECK(dsm_visibility_array(map, &tent, 0, NULL, 0, 2, NULL) == DSM_OK);
 
     /* A pixel's function: the count first, then the nodes. */

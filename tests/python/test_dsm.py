@@ -101,12 +101,14 @@ def test_shapes_dtypes_and_bad_arrays(grey_map, rgb_map):
     np.testing.assert_array_equal(m.visibility(np.asfortranarray(points)), reference)
     np.testing.assert_array_equal(m.visibility(points[:3].tolist()), reference[:3])
     assert m.visibility(np.zeros((0, 3))).shape == (0,)
-    # NaN and infinite points are lit.
+    # NaN and infinite points are errors naming the first such row, as dsm lookup's are.
     bad = points[:4].copy()
-    bad[1, 0] = np.nan
     bad[2, 2] = np.inf
-    v = m.visibility(bad)
-    assert v[1] == 1.0 and v[2] == 1.0 and v[0] == reference[0]
+    with pytest.raises(ValueError, match="^points: row 2 is not finite$"):
+        m.visibility(bad)
+    bad[1, 0] = np.nan
+    with pytest.raises(ValueError, match="^points: row 1 is not finite$"):
+        m.visibility(bad)
     for shape in ((10, 2), (3,), (2, 3, 3)):
         with pytest.raises(ValueError, match="expected an \\(N, 3\\) array"):
             m.visibility(np.zeros(shape))
