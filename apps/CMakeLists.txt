@@ -6,7 +6,7 @@ find_package(nlohmann_json 3 CONFIG REQUIRED)
 
 add_executable(dsm main.cpp Console.cpp Options.cpp BakeCommand.cpp InfoCommand.cpp PixelCommands.cpp
   LookupCommand.cpp RenderCommand.cpp ImageCommands.cpp MapFileCommands.cpp FarmCommand.cpp StudyCommand.cpp
-  ExampleCommands.cpp ManualCommands.cpp)
+  ExampleCommands.cpp ManualCommands.cpp HelpFormatter.cpp)
 target_include_directories(dsm PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(dsm PRIVATE dsm::pipeline dsm::tune dsm::render dsm::scene dsm::io CLI11::CLI11
   nlohmann_json::nlohmann_json dsm_warnings)

@@ -3,6 +3,7 @@
 
 #include "apps/Command.h"
 #include "apps/Console.h"
+#include "apps/HelpFormatter.h"
 
 #include <cstdio>
 #include <iostream>
@@ -105,18 +106,17 @@ std::string manPage(const CLI::App& app)
     for (const CLI::App* c : commandsOf(app)) {
         os << ".SS \"" << c->get_name() << "\"\n" << roff(c->get_description()) << "\n";
         for (const CLI::Option* o : c->get_options()) {
+            // The value and the description as --help words them (apps/HelpFormatter.h).
+            const std::string value = optionValueText(*o);
             if (o->get_lnames().empty() && o->get_snames().empty()) { // a positional argument
-                os << ".TP\n.I " << roff(o->get_name()) << "\n" << roff(o->get_description()) << "\n";
+                os << ".TP\n.I " << roff(o->get_name()) << "\n" << roff(optionDescriptionText(*o)) << "\n";
                 continue;
             }
             os << ".TP\n.B " << roff(optionNames(*o));
-            // The value's kind as --help names it, without the range a check adds ("INT:INT in
-            // [1 - 64]" is "INT"); flags take none.
-            const std::string type = o->get_type_name().substr(0, o->get_type_name().find(':'));
-            if (o->get_type_size() != 0 && !type.empty()) {
-                os << " \\fI" << roff(type) << "\\fR";
+            if (!value.empty()) {
+                os << " \\fI" << roff(value.substr(1)) << "\\fR";
             }
-            os << "\n" << roff(o->get_description()) << "\n";
+            os << "\n" << roff(optionDescriptionText(*o)) << "\n";
         }
     }
     os << ".SH EXIT STATUS\n0 on success, 1 for bad input (a file, a scene), 2 for bad arguments, "

@@ -4,6 +4,7 @@
 
 #include "apps/Command.h"
 #include "apps/Console.h"
+#include "apps/HelpFormatter.h"
 #include "core/Error.h"
 
 #include <algorithm>
@@ -123,6 +124,7 @@ std::string helpHint(const CLI::App& app, int argc, char** argv)
 int main(int argc, char** argv)
 {
     CLI::App app{"dsm: bake, inspect and look up deep shadow maps", "dsm"}; // usage says dsm, not a path
+    app.formatter(std::make_shared<HelpFormatter>()); // before the commands, which inherit it
     app.require_subcommand(1);
     app.set_version_flag("--version", "dsm 0.1.0");
     const std::vector<Command> commands = {

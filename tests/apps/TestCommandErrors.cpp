@@ -7,6 +7,8 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+
 #include <filesystem>
 
 using namespace dsm::test;
@@ -303,6 +305,40 @@ TEST_CASE("dsm help and dsm help COMMAND are --help", "[apps][help]")
     const RunResult typo = runDsm("help bak");
     CHECK(typo.code == 2);
     CHECK(typo.err == "dsm: unknown command 'bak'; did you mean 'bake'? (see dsm --help)\n");
+}
+
+TEST_CASE("Every command's help words its values: metavariables, ranges and counts, not CLI11's notation",
+          "[apps][help]")
+{
+    // Whole lines of a few commands' help, then no CLI11 notation in any command's.
+    const std::string merge = runDsm("merge --help").out;
+    CHECK(lines(merge)[1] == "Usage: dsm merge [OPTIONS] maps...");
+    CHECK(lines(merge)[4] == "  maps TEXT ... (two or more, required)");
+    const std::vector<std::string> bake = lines(runDsm("bake --help").out);
+    for (const char* line :
+         {"  --resolution W H (1 to 65536)", "  --samples N (1 to 64)       N x N samples per pixel (default: the "
+                                             "scene's, or 4)",
+          "  --epsilon FLOAT (0 to 1)    compression tolerance (default: the scene's, or 0.01)",
+          "  scene TEXT (required)       scene file (JSON, see docs/SCENE.md), or - for standard input"}) {
+        INFO(line);
+        CHECK(std::count(bake.begin(), bake.end(), std::string(line)) == 1);
+    }
+    const std::vector<std::string> dump = lines(runDsm("dump --help").out);
+    CHECK(std::count(dump.begin(), dump.end(), "  --pixel I J (not with --world)") == 1);
+    CHECK(std::count(dump.begin(), dump.end(), "  --world X Y Z (not with --pixel)") == 1);
+    const std::vector<std::string> render = lines(runDsm("render --help").out);
+    CHECK(std::count(render.begin(), render.end(), "  --shadows (dsm or raytrace) dsm (map lookups, the default) or "
+                                                   "raytrace (trace every shadow ray)") == 1);
+    for (const char* command : {"demo", "bake", "info", "dump", "plot", "lookup", "render", "slice", "export",
+                                "mipmap", "pack", "merge", "stitch", "farm", "study", "example", "completion"}) {
+        INFO(command);
+        const std::string help = runDsm(std::string(command) + " --help").out;
+        for (const char* notation : {"REQUIRED", "Excludes", " x 2", " x 3", " x 4", "(2x)", "INT:", "FLOAT:",
+                                     "TEXT:", ":NUMBER", "Needs:"}) {
+            INFO(notation);
+            CHECK(help.find(notation) == std::string::npos);
+        }
+    }
 }
 
 TEST_CASE("An unknown option names the nearest one, and an option before any command says a command comes first",
