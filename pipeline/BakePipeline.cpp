@@ -3,6 +3,7 @@
 #include "core/Error.h"
 #include "core/Strings.h"
 #include "pipeline/OutputPath.h"
+#include "tune/MaxErrorCache.h"
 
 #include <nlohmann/json.hpp>
 
@@ -140,7 +141,7 @@ BakeEstimate estimateAndCheck(const Scene& scene, const BakeSettings& s, const s
 }
 
 // The request's overrides on the scene's settings; the region of a --region or --part.
-void applyOverrides(const BakeRequest& r, double maxError, const Scene& scene, BakeSettings& s)
+void applyOverrides(const BakeRequest& r, const Scene& scene, BakeSettings& s)
 {
     if (r.resolution) {
         s.width = (*r.resolution)[0];
@@ -206,11 +207,6 @@ void applyOverrides(const BakeRequest& r, double maxError, const Scene& scene, B
             DSM_THROW(ArgumentError, "--region is a rectangle of one image; a point light's map has six cube faces: "
                                      "bake it whole");
         }
-        if (maxError > 0) {
-            DSM_THROW(ArgumentError, "--region with a max_error: each part would choose its own knobs. Bake the whole "
-                                     "map with --max-error once, or set samples, volume step and epsilon, then bake "
-                                     "the parts with them");
-        }
         s.region = rect;
         if (scene.mipmap) {
             s.metadata.emplace_back("region_mipmap", "yes"); // dsm stitch builds the levels
@@ -254,7 +250,7 @@ BakeOutcome bakeScene(Scene& scene, const BakeRequest& request, const BakeEvents
     s.cancel = request.cancel;
     const double maxError = request.maxError > 0 ? request.maxError : scene.maxError;
     outcome.maxError = maxError;
-    applyOverrides(request, maxError, scene, s);
+    applyOverrides(request, scene, s);
     const bool carriedChoice = maxError > 0 && request.choice; // its steps are the choice's
     if (s.autoVolumeStep && scene.volumes && !carriedChoice) {
         if (maxError > 0 && !(s.autoVolumeStepError > 0)) {
@@ -284,7 +280,25 @@ BakeOutcome bakeScene(Scene& scene, const BakeRequest& request, const BakeEvents
         fixed.volumeStep = fixed.volumeStep || request.fixedKnobs.volumeStep || request.volumeStep.has_value();
         fixed.epsilon = fixed.epsilon || request.fixedKnobs.epsilon || request.epsilon.has_value();
         const MaxErrorLog log = [&](const std::string& line) { tell(events.detail, line); };
-        outcome.choice = chooseForMaxError(scene, maxError, fixed, s.threads, log);
+        // A run with the same key made this choice before (a rerun, another part of the map):
+        // the same choice a pilot would make, read beside the output instead.
+        const std::string cacheFolder = request.output.empty() ? "" : outputFolder(request.output).string();
+        const std::string key = maxErrorKey(scene, maxError, fixed);
+        std::optional<MaxErrorChoice> cached;
+        if (!request.output.empty()) {
+            cached = readCachedChoice(cacheFolder, key, s);
+        }
+        if (cached) {
+            outcome.choice = *cached;
+            outcome.choiceCached = true;
+            tell(events.detail, formatted("max error %g", maxError) + ": the choice of an earlier run of this scene "
+                                "and binary (" + maxErrorCachePath(cacheFolder, key) + ")");
+        } else {
+            outcome.choice = chooseForMaxError(scene, maxError, fixed, s.threads, log);
+            if (!request.output.empty() && !request.estimateOnly) {
+                writeCachedChoice(cacheFolder, key, *outcome.choice);
+            }
+        }
         applyChoice(*outcome.choice, s);
         s.metadata.emplace_back("max_error", outcome.choice->describe());
         tell(events.detail, outcome.choice->describe());
@@ -487,6 +501,9 @@ std::string bakeSummaryJson(const BakeOutcome& o)
                           {"met", o.choice->met}};
         if (o.choiceFrame) {
             j["max_error"]["chosen_on_frame"] = *o.choiceFrame; // a sequence's first frame
+        }
+        if (o.choiceCached) {
+            j["max_error"]["cached"] = true; // an earlier run's choice, read beside the output
         }
     }
     return j.dump();

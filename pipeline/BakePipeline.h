@@ -90,6 +90,7 @@ struct BakeOutcome
     std::optional<MipMapSummary> levels;
     std::optional<MaxErrorChoice> choice;
     std::optional<int> choiceFrame; ///< the frame the choice was made on, when not this one
+    bool choiceCached = false;      ///< the choice was an earlier run's (tune/MaxErrorCache.h)
     double maxError = 0; ///< what was asked for (the request's or the scene's; 0: none)
     /// CPU seconds of every thread: the bake itself, and everything before it (loading, BVH
     /// builds, estimate): what a farm job repeats for each part.

@@ -4,6 +4,7 @@
 #include "render/TracedLight.h"
 #include "core/Error.h"
 #include "core/SceneBounds.h"
+#include "core/Strings.h"
 
 #include <algorithm>
 #include <array>
@@ -26,7 +27,8 @@ namespace {
 // Up to PILOT_TILES tiles drawn without replacement in proportion to how many random points
 // of the light's view in them are partly shadowed (traced transmittance between 0.01 and
 // 0.99): probes uniform in them then follow the distribution `dsm study`'s light probes have
-// over the whole map. Empty if no point is partly shadowed.
+// over the whole map. Empty if no point is partly shadowed. A sixteenth of the map's tiles at
+// most (at least 2), so that the pilot stays a small part of a small map's bake too.
 constexpr int PILOT_TILES = 8;
 
 std::vector<int> pilotTiles(const Scene& scene, const BakeSettings& base)
@@ -34,7 +36,8 @@ std::vector<int> pilotTiles(const Scene& scene, const BakeSettings& base)
     const TracedLight traced(scene, base.width, base.height);
     const LightProjection& light = traced.light();
     std::unique_ptr<SurfaceTracer> tracer = scene.surfaces ? scene.surfaces->makeSurfaceTracer() : nullptr;
-    std::unique_ptr<VolumeMarcher> marcher = scene.volumes ? scene.volumes->makeMarcher(base.volumeStep / 2) : nullptr;
+    // Twice the scene's step: the points are only sorted into partly shadowed or not.
+    std::unique_ptr<VolumeMarcher> marcher = scene.volumes ? scene.volumes->makeMarcher(2.0 * base.volumeStep) : nullptr;
     VolumeTransmittanceBuilder builder(3);
     TransmittanceFunction scratch(3);
     Vec3 lo, hi;
@@ -44,7 +47,7 @@ std::vector<int> pilotTiles(const Scene& scene, const BakeSettings& base)
     std::vector<double> partial(static_cast<std::size_t>(tilesX) * tilesY, 0.0);
     std::mt19937_64 rng(12345);
     std::uniform_real_distribution<double> unit(0.0, 1.0);
-    const std::size_t points = std::min<std::size_t>(20000, 16 * partial.size());
+    const std::size_t points = std::min<std::size_t>(8192, 8 * partial.size());
     for (std::size_t i = 0; i < points; ++i) {
         const double x = unit(rng) * base.width, y = unit(rng) * base.height;
         Ray ray = light.ray(x, y);
@@ -63,7 +66,8 @@ std::vector<int> pilotTiles(const Scene& scene, const BakeSettings& base)
         }
     }
     std::vector<int> tiles;
-    for (int k = 0; k < PILOT_TILES; ++k) {
+    const int wanted = std::clamp(static_cast<int>(partial.size() / 16), 2, PILOT_TILES);
+    for (int k = 0; k < wanted; ++k) {
         double total = 0.0;
         for (const double p : partial) {
             total += p;
@@ -166,15 +170,17 @@ std::string MaxErrorChoice::describe() const
         return os.str();
     }
     os << "; predicted " << predicted << ", achieved p99 " << achievedP99 << " (max " << achievedMax << ") over "
-       << probes << " probe points in " << pilotTiles.size() << " tiles against a " << referenceSamples << "x"
-       << referenceSamples
-       << "-sample reference (its own error p99 " << referenceSelfError << ")" << (met ? "" : ": NOT MET");
+       << probes << " probe points (" << cameraProbes << " seen by the camera) in " << pilotTiles.size()
+       << " pilot tiles: noise from two seeds, the step against half steps, plus epsilon"
+       << (met ? "" : ": NOT MET");
     return os.str();
 }
 
 namespace {
 
-// Bakes and measures on the pilot tiles, in a scratch folder removed at the end.
+// Bakes and measures on the pilot tiles, in a scratch folder removed at the end. Nothing is
+// measured against a reference: every error is a difference of two cheap bakes (docs/
+// ACCURACY.md, "How --max-error measures").
 class Pilot
 {
 public:
@@ -191,74 +197,50 @@ public:
         mLookup.filter = PixelFilter(FilterType::Triangle, 2.0); // as `dsm study` and `dsm render` look up
     }
 
-    // The pilot's reference and probe points. The reference's own noise (against one of about
-    // half its rays) must stay below a third of the target, so that what is measured is the
-    // runs' error: 16x16 samples, then 32x32 and 64x64 while it does not.
-    void makeReference(double maxError, const MaxErrorLog& log, MaxErrorChoice& choice)
+    // The probe points: where a bake of @a s shows the light partly blocked, in the pilot
+    // tiles (light points), and points the scene's camera sees there (camera points, as
+    // `dsm study` has). The map only places them; no error is measured against it.
+    void makeProbePoints(const BakeSettings& s)
     {
         const int t = mBase.tileSize, tilesX = (mBase.width + t - 1) / t;
         ProbeRequest request;
         request.lookupFilter = mLookup.filter;
         request.lightWanted = 600;
+        request.cameraWanted = mScene.camera ? 300 : 0;
+        request.fineStep = s.volumeStep;
         for (const int tile : mTiles) {
             const int x0 = tile % tilesX * t, y0 = tile / tilesX * t;
             request.rects.push_back({x0, y0, std::min(mBase.width, x0 + t), std::min(mBase.height, y0 + t)});
         }
-        // The rungs below the last and each rung's half-ray check, as files: a reference of
-        // a hairy scene decodes to hundreds of MB, so one map is open at a time.
-        std::vector<std::pair<int, std::string>> lower;
-        std::string referencePath;
-        for (const int r : {16, 32, 64}) {
-            if (!referencePath.empty()) {
-                lower.emplace_back(choice.referenceSamples, referencePath);
-            }
-            BakeSettings ref = mBase;
-            ref.samples = choice.referenceSamples = r;
-            setVolumeStep(ref, mBase.volumeStep / 4);
-            ref.epsilon = 1e-4f;
-            ref.valueEncoding = ValueEncoding::Float32;
-            ref.seed = mBase.seed + 1;
-            referencePath = bake(ref, nullptr);
-            request.fineStep = ref.volumeStep;
-            std::size_t unusedCamera = 0;
-            mProbes = makeProbes(mScene, open(referencePath), request, unusedCamera); // they keep its values
-            BakeSettings half = ref;
-            half.samples = static_cast<int>(std::lround(r / std::sqrt(2.0))); // about half the rays
-            lower.emplace_back(half.samples, bake(half, nullptr));
-            choice.referenceSelfError = errorOf(lower.back().second).p99;
-            std::ostringstream line;
-            line << "max error " << maxError << ": a " << r << "x" << r << "-sample reference on " << mTiles.size()
-                 << " tiles, " << mProbes.size() << " probe points: its own error p99 " << choice.referenceSelfError;
-            log(line.str());
-            if (choice.referenceSelfError <= maxError / 3) {
-                break;
-            }
-        }
-        choice.probes = mProbes.size();
-        // Those bakes are sample runs too (at a quarter of the step, a negligible epsilon):
-        // their errors against the last reference cost no more bakes.
-        for (const auto& [samples, path] : lower) {
-            mKnownSamples[samples] = errorOf(path).p99;
-            remove(path);
-        }
-        remove(referencePath);
+        const std::string path = bake(s, nullptr);
+        mProbes = makeProbes(mScene, open(path), request, mCameraProbes);
+        remove(path);
     }
 
-    /// Errors of the reference ladder's other bakes, by their samples.
-    const std::map<int, double>& knownSamples() const { return mKnownSamples; }
+    std::size_t probes() const { return mProbes.size(); }
+    std::size_t cameraProbes() const { return mCameraProbes; }
 
-    // The map error of settings @a s on the pilot (p99 and max over its probes), the pilot
-    // bake's summary and, with @a values, the map's values at the probes.
-    ErrorStats error(const BakeSettings& s, BakeSummary* summary,
-                     std::vector<std::array<float, 3>>* values = nullptr)
+    // The map's values at the probes for settings @a s, and its bake's summary.
+    std::vector<std::array<float, 3>> values(const BakeSettings& s, BakeSummary* summary)
     {
         const std::string path = bake(s, summary);
-        std::vector<std::array<float, 3>> v = valuesOf(path);
+        std::vector<std::array<float, 3>> v = lookUp(open(path), mProbes, mLookup, nullptr);
         remove(path);
-        const ErrorStats e = errorsAgainst(v, mProbes, false);
-        if (values) {
-            *values = std::move(v);
-        }
+        return v;
+    }
+
+    // The coverage noise of @a s: two bakes with other seeds, independent draws of the same
+    // pixels' samples; their difference has sqrt(2) times the noise of either. p99 and max
+    // over the probes; @a summary receives the first bake's.
+    ErrorStats noise(BakeSettings s, BakeSummary* summary)
+    {
+        s.seed = mBase.seed + 1;
+        const std::vector<std::array<float, 3>> a = values(s, summary);
+        s.seed = mBase.seed + 2;
+        const std::vector<std::array<float, 3>> b = values(s, nullptr);
+        ErrorStats e = errorsBetween(a, b);
+        e.p99 /= std::sqrt(2.0);
+        e.max /= std::sqrt(2.0);
         return e;
     }
 
@@ -276,13 +258,6 @@ private:
         std::error_code ec;
         fs::remove(path, ec); // the scratch folder goes at the end anyway
     }
-
-    std::vector<std::array<float, 3>> valuesOf(const std::string& path) const
-    {
-        return lookUp(open(path), mProbes, mLookup, nullptr);
-    }
-
-    ErrorStats errorOf(const std::string& path) const { return errorsAgainst(valuesOf(path), mProbes, false); }
 
     // Bakes @a s on the pilot tiles into the scratch folder; returns the map's path.
     std::string bake(BakeSettings s, BakeSummary* summary)
@@ -304,96 +279,113 @@ private:
     int mCount = 0;
     LookupOptions mLookup;
     std::vector<Probe> mProbes;
-    std::map<int, double> mKnownSamples;
+    std::size_t mCameraProbes = 0;
 };
 
 // Each knob's error on the pilot, one at a time, and the cost model.
 struct KnobErrors
 {
-    std::map<int, double> samples;    ///< p99 at n x n samples, the reference's step, epsilon 1e-4
-    std::map<double, double> step;    ///< added to the samples' error at volume step h
-    double alpha = 0.0, beta = 0.0;   ///< counted cost per sample ray on the pilot: alpha + beta / h
+    std::map<int, double> samples;  ///< coverage noise (p99) at n x n samples
+    std::map<double, double> step;  ///< the step's error (p99) at volume step h
+    double alpha = 0.0, beta = 0.0; ///< counted cost per sample ray on the pilot: alpha + beta / h
 };
 
-// Samples at the reference's step (a quarter of the scene's), the step at 4x4 samples (or
-// the fixed samples), both with a negligible epsilon.
+// The knobs one at a time, each from differences of cheap bakes:
+// - samples: two seeds at n x n (n = 1, 2, 4, ... until the noise is under half of E,
+//   at most 32), at the coarsest step tried: noise does not depend on the step;
+// - step: one seed at 2x2 samples (or the fixed samples) and steps 4h, 2h, h (and h/2 when
+//   h's error is above a third of E): the same rays, so the noise cancels and V_h - V_h/2 is
+//   the step's alone. The error at a step is the sum of the differences below it, the one
+//   past the finest extrapolated from the last two's ratio (at most 3/4: the h^2 law gives
+//   1/4, a first-order march 1/2).
 KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKnobs& fixed, bool volumes,
-                        int referenceSamples, const MaxErrorLog& log)
+                        double maxError, const MaxErrorLog& log)
 {
     KnobErrors k;
     const double h0 = base.volumeStep;
-    // The reference's step, so that the reference ladder's bakes are sample runs like these.
-    const double fineStep = volumes && !fixed.volumeStep ? h0 / 4 : h0;
-    const bool ladderCounts = !volumes || !fixed.volumeStep;
-    std::vector<int> measured{1, 2, 4, 8};
-    if (!fixed.samples && ladderCounts) {
-        // The reference ladder's bakes (16x16, 11x11, 23x23...) count as measured; 16x16 and
-        // above are baked only if the ladder did not give them.
-        k.samples = pilot.knownSamples();
-        for (int n = 16; n <= referenceSamples / 2; n *= 2) {
-            if (!k.samples.count(n)) {
-                measured.push_back(n);
-            }
-        }
-    } else if (fixed.samples) {
-        measured = {base.samples};
+    const bool steps = volumes && !fixed.volumeStep;
+    const double noiseStep = steps ? 4.0 * h0 : h0;
+    std::vector<double> perSampleCost; // counted cost / n^2 at the noise step
+    std::vector<int> ladder;
+    if (fixed.samples) {
+        ladder = {base.samples};
     } else {
-        for (int n = 16; n <= referenceSamples / 2; n *= 2) {
-            measured.push_back(n);
+        for (int n = 1; n <= 32; n *= 2) {
+            ladder.push_back(n);
         }
     }
-    const int stepSamples = fixed.samples ? base.samples : 4;
-    std::vector<std::array<float, 3>> atFineStep; // the stepSamples run's values at the probes
-    std::vector<double> perSampleCost;            // counted cost / n^2 at the fine step
-    for (const int n : measured) {
+    for (const int n : ladder) {
         BakeSettings s = base;
         s.samples = n;
-        setVolumeStep(s, fineStep);
+        setVolumeStep(s, noiseStep);
         s.epsilon = 1e-4f;
         BakeSummary baked;
-        k.samples[n] = pilot.error(s, &baked, n == stepSamples ? &atFineStep : nullptr).p99;
+        k.samples[n] = pilot.noise(s, &baked).p99;
         perSampleCost.push_back(countedCost(baked) / (double(n) * n));
         std::ostringstream line;
-        line << "  " << n << "x" << n << " samples: error p99 " << k.samples[n] << " (cost " << countedCost(baked)
-             << ", " << baked.seconds << " s)";
+        line << "  " << n << "x" << n << " samples: noise p99 " << k.samples[n] << " (two seeds; cost "
+             << countedCost(baked) << " each)";
         log(line.str());
+        if (k.samples[n] <= maxError / 2 && n >= 2) {
+            break;
+        }
     }
-    k.step[fineStep] = 0.0; // the samples' error was measured there
-    if (!volumes || fixed.volumeStep) {
+    if (!steps) {
+        k.step[h0] = 0.0;
         std::sort(perSampleCost.begin(), perSampleCost.end());
         k.alpha = std::max(1e-12, perSampleCost[perSampleCost.size() / 2]);
         return k;
     }
-    for (const auto& [n, e] : k.samples) {
-        if (std::find(measured.begin(), measured.end(), n) == measured.end()) {
-            std::ostringstream line;
-            line << "  " << n << "x" << n << " samples: error p99 " << e << " (a bake of the reference's)";
-            log(line.str());
-        }
-    }
-    // The step's error is measured against the same samples at the fine step, probe by probe:
-    // the same rays, so their coverage noise cancels. The difference of the two runs' p99s
-    // would not do: at 4x4 the hair's noise sets the p99 and the step's error, on other
-    // probes, hides under it (the example: 0.039 at every step, while at 20x20 step 0.08
-    // measured 0.009 for a model of 0.004).
+    const int stepSamples = fixed.samples ? base.samples : 2;
+    std::vector<double> hs = {4.0 * h0, 2.0 * h0, h0};
+    std::vector<std::vector<std::array<float, 3>>> atStep;
     std::vector<double> invH, cost;
-    for (const double f : {4.0, 2.0, 1.0}) {
+    auto bakeStep = [&](double h) {
         BakeSettings s = base;
         s.samples = stepSamples;
-        setVolumeStep(s, f * h0);
+        s.seed = base.seed + 1;
+        setVolumeStep(s, h);
         s.epsilon = 1e-4f;
         BakeSummary baked;
-        std::vector<std::array<float, 3>> values;
-        const double e = pilot.error(s, &baked, &values).p99;
-        const double paired = errorsBetween(values, atFineStep).p99;
-        // The difference of p99s stays as a floor: where the step's error does set the p99,
-        // the two agree.
-        k.step[f * h0] = std::max({0.0, e - k.samples[stepSamples], paired});
-        invH.push_back(1.0 / (f * h0));
+        atStep.push_back(pilot.values(s, &baked));
+        invH.push_back(1.0 / h);
         cost.push_back(countedCost(baked) / (double(stepSamples) * stepSamples));
+    };
+    for (const double h : hs) {
+        bakeStep(h);
+    }
+    // d[i] = p99 |V_h - V_h/2| for h = hs[i]; the error at the finest rung is extrapolated
+    // from the last two's ratio (at most 3/4). Half the scene's step is baked only when that
+    // leaves h0 above a third of E: the finer rung's cost is paid where it can be chosen.
+    std::vector<double> d;
+    auto sumDown = [&]() {
+        d.clear();
+        for (std::size_t i = 0; i + 1 < atStep.size(); ++i) {
+            d.push_back(errorsBetween(atStep[i], atStep[i + 1]).p99);
+        }
+        const std::size_t last = d.size() - 1;
+        const double ratio = last > 0 && d[last - 1] > 0.0 ? std::clamp(d[last] / d[last - 1], 0.0, 0.75) : 0.25;
+        double below = d[last] * ratio / (1.0 - ratio); // past the finest rung
+        k.step.clear();
+        k.step[hs.back()] = below;
+        for (std::size_t i = d.size(); i-- > 0;) {
+            below += d[i];
+            k.step[hs[i]] = below;
+        }
+    };
+    sumDown();
+    if (k.step[h0] > maxError / 3) {
+        hs.push_back(0.5 * h0);
+        bakeStep(0.5 * h0);
+        sumDown();
+    }
+    for (const double h : hs) {
         std::ostringstream line;
-        line << "  step " << f * h0 << ": error p99 " << e << ", against the same samples at step " << fineStep
-             << " " << paired << " (cost " << countedCost(baked) << ", " << baked.seconds << " s)";
+        line << "  step " << h << ": error p99 " << k.step[h] << " (" << stepSamples << "x" << stepSamples
+             << " samples, one seed, "
+             << (h == hs.back() ? std::string("extrapolated from the steps above")
+                                : formatted("against step %g and finer", h / 2))
+             << ")";
         log(line.str());
     }
     // Least squares of cost = alpha + beta / h.
@@ -468,6 +460,21 @@ void pickCheapest(const KnobErrors& k, const std::vector<int>& sampleCandidates,
     }
 }
 
+// What the pilot measures of settings @a s: its coverage noise from two seeds (with a
+// negligible epsilon), plus the step's error the ladder measured at its step, plus epsilon
+// (the compression's bound: every stored V is within it).
+ErrorStats measured(Pilot& pilot, const KnobErrors& k, BakeSettings s)
+{
+    const float epsilon = s.epsilon;
+    s.epsilon = 1e-4f;
+    ErrorStats e = pilot.noise(s, nullptr);
+    const auto step = k.step.find(s.volumeStep);
+    const double added = (step == k.step.end() ? 0.0 : step->second) + double(epsilon);
+    e.p99 += added;
+    e.max += added;
+    return e;
+}
+
 // The model adds the knobs' p99s, which peak at different probes, so a choice it makes can
 // measure far below E. Then cheaper combinations are baked on the pilot (searchCheaper) and
 // the first that measures within 0.9 E replaces the choice: measured, not modelled.
@@ -486,7 +493,7 @@ void tryCheaper(Pilot& pilot, const KnobErrors& k, const std::vector<int>& sampl
             apply(c, last);
             BakeSettings& s = last.settings;
             useFloat32IfEpsilonIsBelowHalfRounding(s);
-            lastError = pilot.error(s, nullptr);
+            lastError = measured(pilot, k, s);
             std::ostringstream line;
             line << "  cheaper: " << s.samples << "x" << s.samples << " samples";
             if (choice.hasVolumes) {
@@ -534,14 +541,28 @@ MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const Expl
         return choice;
     }
     Pilot pilot(scene, base, choice.pilotTiles);
-    pilot.makeReference(maxError, log, choice);
-    const KnobErrors knobs = measureKnobs(pilot, base, fixed, choice.hasVolumes, choice.referenceSamples, log);
+    {
+        BakeSettings placing = base; // 2x2 at twice the scene's step: where the shadows are partial
+        placing.samples = 2;
+        placing.seed = base.seed + 1;
+        if (choice.hasVolumes && !fixed.volumeStep) {
+            setVolumeStep(placing, 2.0 * base.volumeStep);
+        }
+        pilot.makeProbePoints(placing);
+    }
+    choice.probes = pilot.probes();
+    choice.cameraProbes = pilot.cameraProbes();
+    {
+        std::ostringstream line;
+        line << "max error " << maxError << ": " << choice.pilotTiles.size() << " pilot tiles, " << choice.probes
+             << " probe points (" << choice.cameraProbes << " the camera sees)";
+        log(line.str());
+    }
+    const KnobErrors knobs = measureKnobs(pilot, base, fixed, choice.hasVolumes, maxError, log);
 
     std::vector<int> sampleCandidates;
     for (const int n : {1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 14, 16, 20, 24, 32}) {
-        if (n <= std::max(16, choice.referenceSamples / 2)) {
-            sampleCandidates.push_back(n);
-        }
+        sampleCandidates.push_back(n);
     }
     if (fixed.samples) {
         sampleCandidates = {base.samples};
@@ -561,7 +582,7 @@ MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const Expl
     // probes stand for the whole map's only roughly (the example at E = 0.01, 12x12 at step
     // 0.08: 0.0092 on the pilot, 0.0101 over the map).
     for (int attempt = 0;; ++attempt) {
-        const ErrorStats e = pilot.error(choice.settings, nullptr);
+        const ErrorStats e = measured(pilot, knobs, choice.settings);
         choice.achievedP99 = e.p99;
         choice.achievedMax = e.max;
         choice.met = e.p99 <= maxError;

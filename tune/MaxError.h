@@ -21,10 +21,10 @@ struct MaxErrorChoice
     BakeSettings settings;         ///< the scene's, with the chosen samples, step and epsilon
     std::vector<int> pilotTiles;   ///< the tiles measured (none: nothing to measure)
     std::size_t probes = 0;
-    int referenceSamples = 0;
-    double referenceSelfError = 0; ///< the pilot reference against one of half its rays (p99)
+    std::size_t cameraProbes = 0;  ///< of the probes, those the scene's camera sees
     double predicted = 0;          ///< samples' + step's + epsilon, as measured on the pilot
-    double achievedP99 = 0, achievedMax = 0; ///< the chosen settings' own pilot bake
+    /// The chosen settings on the pilot: their noise (two seeds), the step's error and epsilon.
+    double achievedP99 = 0, achievedMax = 0;
     bool met = false;
     bool hasVolumes = false;
     /// One line for the map's metadata and the summary.
@@ -32,16 +32,18 @@ struct MaxErrorChoice
 };
 
 /// @brief Picks the cheapest samples, volume step and epsilon whose map error (p99 of
-/// |V - V_reference| over probe points, as `dsm study` measures it) is predicted to stay
-/// within @a maxError. On 8 pilot tiles drawn in proportion to how often the light is partly
-/// blocked in them (so their probes follow `dsm study`'s), it bakes a reference at a quarter
-/// of the step (16x16 samples, 32x32 or 64x64 while its own noise exceeds maxError / 3) and
-/// the knobs one at a time (samples 1, 2, 4, 8 and the ladder's other bakes at the
-/// reference's step; steps 4h, 2h, h at 4x4), models the error as samples' + step's +
-/// epsilon and the cost as n^2 (a + b / h) from the pilot times, then bakes the choice on the
-/// pilot (the same pixels the full map will have) and measures it, raising the samples if it
-/// missed, or trying up to three cheaper combinations if it measured under 0.75 maxError
-/// (the first within 0.9 maxError wins). Knobs in @a fixed keep the scene's values.
+/// |V - V_exact| over probe points, as `dsm study` measures it) is predicted to stay within
+/// @a maxError, from differences of cheap bakes on pilot tiles, never a high-sample reference.
+/// The tiles (8, at most a sixteenth of the map's) are drawn in proportion to how often the
+/// light is partly blocked in them; the probes are the light points a 4x4 bake shows partly
+/// shadowed there and the points the camera sees there. Coverage noise at n x n is measured
+/// from two seeds (their difference is sqrt(2) times either's noise) for n = 1, 2, 4, ... until
+/// it is under half of maxError; the step's error from one seed at steps 4h, 2h, h (and h/2
+/// when h's is above maxError / 3; the same rays: the noise cancels), summed down the ladder; epsilon is the compression's
+/// exact bound. The model adds the three, the cost is n^2 (a + b / h) in counted work; the
+/// choice is then measured on the pilot (its noise from two seeds), its samples raised if it
+/// missed, or up to three cheaper combinations tried if it measured under 0.75 maxError (the
+/// first within 0.9 maxError wins). Knobs in @a fixed keep the scene's values.
 /// docs/ACCURACY.md.
 /// @throw as bake
 MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const ExplicitKnobs& fixed, int threads,

@@ -204,7 +204,7 @@ TEST_CASE("dsm stitch: missing, overlapping, foreign and corrupt parts are refus
     }
 }
 
-TEST_CASE("dsm bake --region: regions outside the map, point lights and max_error are refused", "[apps][stitch][errors]")
+TEST_CASE("dsm bake --region: regions outside the map and point lights are refused", "[apps][stitch][errors]")
 {
     const std::string scene = tmpPath("stitch-region-args.json");
     writeText(scene, stitchScene("", false));
@@ -215,14 +215,11 @@ TEST_CASE("dsm bake --region: regions outside the map, point lights and max_erro
         CHECK(r.code == 2);
         CHECK_THAT(r.err, Catch::Contains("inside the 45 x 38 map"));
     }
-    RunResult r = runDsm("bake '" + scene + "' -o '" + out + "' --region 0 0 10 10 --max-error 0.05");
-    CHECK(r.code == 2);
-    CHECK_THAT(r.err, Catch::Contains("--region with a max_error"));
     const std::string point = tmpPath("stitch-region-point.json");
     writeText(point, R"({"light": {"type": "point", "from": [0, 5, 0], "near": 0.5, "far": 20},
                          "map": {"resolution": 32},
                          "objects": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "opacity": 0.5}]})");
-    r = runDsm("bake '" + point + "' -o '" + out + "' --region 0 0 8 8");
+    RunResult r = runDsm("bake '" + point + "' -o '" + out + "' --region 0 0 8 8");
     CHECK(r.code == 2);
     CHECK_THAT(r.err, Catch::Contains("six cube faces"));
     CHECK(!std::filesystem::exists(out));
@@ -258,4 +255,36 @@ TEST_CASE("dsm stitch of an image set says what the file is, in words", "[apps][
     CHECK(r.code == 1);
     CHECK(r.err == "dsm: " + set + ": an image set (DTEX 1.1, several images in one file) where one map is expected: "
                                    "use one of its images (dsm info lists them)\n");
+}
+
+TEST_CASE("dsm bake --part with --max-error: every part makes the whole map's choice, and the parts stitch into its "
+          "bytes",
+          "[apps][stitch][study]")
+{
+    // The choice is made for the whole map (counted work, no clock), so each part's is the
+    // same; the first part's is kept beside the output and the second reads it.
+    const std::string scene = tmpPath("stitch-max-error.json");
+    writeText(scene, stitchScene("", false));
+    const std::string wholeDir = tmpPath("stitch-max-error-whole"), partsDir = tmpPath("stitch-max-error-parts");
+    for (const std::string& dir : {wholeDir, partsDir}) {
+        std::filesystem::remove_all(dir);
+        std::filesystem::create_directories(dir);
+    }
+    const RunResult whole = runDsm("bake '" + scene + "' -o '" + wholeDir + "/map.dtex' --max-error 0.05 -q");
+    INFO(whole.err);
+    REQUIRE(whole.code == 0);
+    std::vector<std::string> parts;
+    for (const char* part : {"1/2", "2/2"}) {
+        const std::string out = partsDir + "/part" + std::string(1, part[0]) + ".dtex";
+        const RunResult r = runDsm("bake '" + scene + "' -o '" + out + "' --part " + part + " --max-error 0.05 --json");
+        INFO(r.err);
+        REQUIRE(r.code == 0);
+        CHECK(nlohmann::json::parse(r.out)["max_error"].value("cached", false) == (part[0] == '2'));
+        parts.push_back("'" + out + "'");
+    }
+    const RunResult stitched =
+        runDsm("stitch " + parts[0] + " " + parts[1] + " -o '" + partsDir + "/map.dtex' -q");
+    INFO(stitched.err);
+    REQUIRE(stitched.code == 0);
+    CHECK(fileBytes(partsDir + "/map.dtex") == fileBytes(wholeDir + "/map.dtex"));
 }

@@ -420,8 +420,17 @@ TEST_CASE("dsm bake --max-error chooses by counted work: the same bytes on every
                                      {"type": "sphere", "center": [0, 1, 0], "radius": 0.6, "opacity": 0.7},
                                      {"type": "box_volume", "min": [-1, 1.8, -1], "max": [1, 2.4, 1],
                                       "density": 0.8}]})");
+    // Each run measures again: the choice an earlier run kept beside the output is removed.
+    auto removeCachedChoices = [] {
+        for (const auto& entry : fs::directory_iterator(tmpPath(""))) {
+            if (entry.path().filename().string().rfind(".dsm-max-error-", 0) == 0) {
+                fs::remove(entry.path());
+            }
+        }
+    };
     std::vector<std::string> maps, summaries;
     for (const std::string threads : {"2", "2", "2", "1"}) {
+        removeCachedChoices();
         const std::string map = tmpPath("maxerror-repeat-" + std::to_string(maps.size()) + ".dtex");
         const RunResult r = runDsm("bake '" + scene + "' -o '" + map + "' --max-error 0.05 --json --threads " + threads);
         INFO(r.err);
@@ -438,4 +447,11 @@ TEST_CASE("dsm bake --max-error chooses by counted work: the same bytes on every
         CHECK(summaries[k] == summaries[0]);
     }
     CHECK(json::parse(summaries[0])["volume_step"] == 0.2); // the coarsest step tried: 4 x the scene's 0.05
+    // With the last run's choice kept: no pilot, the same bytes, and the summary says so.
+    const std::string map = tmpPath("maxerror-repeat-cached.dtex");
+    const RunResult r = runDsm("bake '" + scene + "' -o '" + map + "' --max-error 0.05 --json");
+    REQUIRE(r.code == 0);
+    CHECK(readText(map) == maps[0]);
+    CHECK(json::parse(r.out)["max_error"]["cached"] == true);
+    CHECK(r.err.find("noise p99") == std::string::npos); // no pilot bake said its measure
 }

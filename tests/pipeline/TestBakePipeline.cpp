@@ -124,11 +124,6 @@ TEST_CASE("A request that contradicts itself or the scene is an ArgumentError an
           "--part 3/2: expected K/N, part K of N (1 <= K <= N <= 65536)");
     CHECK(bakeWith(SLAB, [](BakeRequest& r) { r.region = {0, 0, 17, 4}; }) ==
           "--region 0 0 17 4 is not a non-empty rectangle X0 Y0 X1 Y1 (X0 < X1, Y0 < Y1) inside the 16 x 16 map");
-    CHECK(bakeWith(SLAB, [](BakeRequest& r) {
-              r.region = {0, 0, 8, 8};
-              r.maxError = 0.05;
-          }) == "--region with a max_error: each part would choose its own knobs. Bake the whole map with "
-                "--max-error once, or set samples, volume step and epsilon, then bake the parts with them");
     const std::string point = R"({"light": {"type": "point", "from": [0, 2, 0]}, "map": {"resolution": [32, 32]},
         "objects": [{"type": "quad", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [4, 4]}]})";
     CHECK(bakeWith(point, [](BakeRequest& r) { r.region = {0, 0, 4, 4}; }) ==
