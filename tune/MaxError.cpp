@@ -29,7 +29,7 @@ namespace {
 // 0.99): probes uniform in them then follow the distribution `dsm study`'s light probes have
 // over the whole map. Empty if no point is partly shadowed. A sixteenth of the map's tiles at
 // most (at least 2), so that the pilot stays a small part of a small map's bake too.
-constexpr int PILOT_TILES = 8;
+constexpr int PILOT_TILES = 16;
 
 std::vector<int> pilotTiles(const Scene& scene, const BakeSettings& base)
 {
@@ -304,7 +304,7 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
     KnobErrors k;
     const double h0 = base.volumeStep;
     const bool steps = volumes && !fixed.volumeStep;
-    const double noiseStep = steps ? 4.0 * h0 : h0;
+    const double noiseStep = h0;
     std::vector<double> perSampleCost; // counted cost / n^2 at the noise step
     std::vector<int> ladder;
     if (fixed.samples) {
@@ -326,7 +326,7 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
         line << "  " << n << "x" << n << " samples: noise p99 " << k.samples[n] << " (two seeds; cost "
              << countedCost(baked) << " each)";
         log(line.str());
-        if (k.samples[n] <= maxError / 2 && n >= 2) {
+        if (k.samples[n] <= 0.6 * maxError && n >= 2) {
             break;
         }
     }
@@ -609,11 +609,11 @@ double countedCost(const BakeSummary& s)
 }
 
 CheaperSearch searchCheaper(std::vector<KnobCombination> all, double chosenCost, double maxError,
-                            const std::function<double(const KnobCombination&)>& measureP99)
+                            const std::function<double(const KnobCombination&)>& measureP99, double window)
 {
     std::vector<KnobCombination> cheaper;
     for (const KnobCombination& c : all) {
-        if (c.predicted <= 2.0 * 0.9 * maxError && c.cost < 0.9 * chosenCost) {
+        if (c.predicted <= window * 0.9 * maxError && c.cost < 0.9 * chosenCost) {
             cheaper.push_back(c);
         }
     }

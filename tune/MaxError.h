@@ -80,11 +80,15 @@ struct CheaperSearch
 
 /// @brief When the model's choice (of cost @a chosenCost) measured far below @a maxError:
 /// measures (@a measureP99, a pilot bake) up to three cheaper combinations of @a all,
-/// predicted within twice 0.9 maxError and cheaper than 0.9 chosenCost, cheapest first, and
-/// takes the first that measures within 0.9 maxError. Skipped: a combination the model
+/// predicted within @a window x 0.9 maxError and cheaper than 0.9 chosenCost, cheapest first,
+/// and takes the first that measures within 0.9 maxError. Skipped: a combination the model
 /// predicts no more accurate than one tried, and one whose samples were tried and missed by
-/// more than the step's error can make up (a finer step does not cure coverage noise).
+/// more than the step's error can make up (a finer step does not cure coverage noise). The
+/// window is CHEAPER_WINDOW: the model's terms are measured directly (noise from two seeds),
+/// so a combination it predicts far above E does not meet it.
+constexpr double CHEAPER_WINDOW = 1.25;
 CheaperSearch searchCheaper(std::vector<KnobCombination> all, double chosenCost, double maxError,
-                            const std::function<double(const KnobCombination&)>& measureP99);
+                            const std::function<double(const KnobCombination&)>& measureP99,
+                            double window = CHEAPER_WINDOW);
 
 } // namespace dsm

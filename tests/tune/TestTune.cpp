@@ -64,11 +64,13 @@ TEST_CASE("searchCheaper: cheapest first, never a try the model or an earlier tr
         }
         return c;
     };
+    // The rules below with a window of 2 (the model's prediction up to twice 0.9 E); the
+    // default window, last.
     auto search = [&](const std::map<int, double>& en, const std::map<double, double>& eh, double chosenCost,
-                      const std::map<int, double>& noise) {
-        const CheaperSearch s = searchCheaper(all(en, eh), chosenCost, 0.05, [&](const KnobCombination& c) {
-            return std::hypot(noise.at(c.n), c.stepError);
-        });
+                      const std::map<int, double>& noise, double window = 2.0) {
+        const CheaperSearch s = searchCheaper(
+            all(en, eh), chosenCost, 0.05,
+            [&](const KnobCombination& c) { return std::hypot(noise.at(c.n), c.stepError); }, window);
         std::ostringstream os;
         for (std::size_t i = 0; i < s.tried.size(); ++i) {
             os << s.tried[i].n << "@" << s.tried[i].h << "/" << s.tried[i].eps << (int(i) == s.accepted ? "*" : "") << " ";
@@ -103,6 +105,10 @@ TEST_CASE("searchCheaper: cheapest first, never a try the model or an earlier tr
     // At most three tries, none taken when all miss.
     const std::map<int, double> loud{{2, 0.08}, {3, 0.07}, {4, 0.06}, {5, 0.05}};
     CHECK(search(en, flat, fiveAt008, loud) == "2@0.08/0.00625 3@0.08/0.00625 4@0.08/0.00625 ");
+    // The default window, 1.25 x 0.9 E = 0.05625: 2x2 (0.0719 + epsilon) and 3x3 (0.053 +
+    // 0.00625 = 0.0593) are predicted too far above E to try; 4x4 is tried and meets.
+    CHECK(CHEAPER_WINDOW == 1.25);
+    CHECK(search(en, flat, fiveAt008, noise, CHEAPER_WINDOW) == "4@0.08/0.00625* ");
 }
 
 TEST_CASE("countedCost is the documented weighted count of the bake's work, and reads no clock", "[tune]")
