@@ -88,7 +88,8 @@ std::vector<int> pilotTiles(const Scene& scene, const BakeSettings& base)
 }
 
 // e(n) between measured sample counts: linear in log-log (errors fall as a power of n);
-// beyond the largest, the power of the last two (at least 1/2, at most 2), never below 0.
+// beyond the largest, the power of the last two (at least 1/2, at most 3/2), or 1 when only
+// one count was measured; never below 0.
 double interpolateLogLog(const std::map<int, double>& measured, int n)
 {
     auto hi = measured.lower_bound(n);
@@ -100,13 +101,13 @@ double interpolateLogLog(const std::map<int, double>& measured, int n)
     }
     if (hi == measured.end()) {
         const auto last = std::prev(hi);
-        if (last == measured.begin()) {
-            return last->second;
+        if (last == measured.begin()) { // one count measured: coverage noise's 1/n (measured 1/n^1.3 to 1/n^1.7)
+            return last->second * double(last->first) / double(n);
         }
         const auto before = std::prev(last);
         double power = std::log(std::max(before->second, 1e-9) / std::max(last->second, 1e-9)) /
                        std::log(double(last->first) / double(before->first));
-        power = std::clamp(power, 0.5, 2.0);
+        power = std::clamp(power, 0.5, 1.5); // coverage noise falls as 1/n^1.3 to 1/n^1.7: no faster than this
         return last->second * std::pow(double(last->first) / double(n), power);
     }
     const auto lo = std::prev(hi);
@@ -212,21 +213,39 @@ public:
             const int x0 = tile % tilesX * t, y0 = tile / tilesX * t;
             request.rects.push_back({x0, y0, std::min(mBase.width, x0 + t), std::min(mBase.height, y0 + t)});
         }
-        const std::string path = bake(s, nullptr);
-        mProbes = makeProbes(mScene, open(path), request, mCameraProbes);
+        Known placed;
+        const std::string path = bake(s, &placed.summary);
+        {
+            const DeepShadowMap map = open(path);
+            mProbes = makeProbes(mScene, map, request, mCameraProbes);
+            placed.values = lookUp(map, mProbes, mLookup, nullptr);
+        }
         remove(path);
+        mKnown.emplace(knobs(s), std::move(placed));
     }
 
     std::size_t probes() const { return mProbes.size(); }
     std::size_t cameraProbes() const { return mCameraProbes; }
 
     // The map's values at the probes for settings @a s, and its bake's summary.
+    // A bake the pilot made before with the same knobs and seed is not made again (the
+    // step ladder's 2x2 at the scene's step is a noise pair's first bake; the placing bake is
+    // the ladder's 2x2 at twice the step).
     std::vector<std::array<float, 3>> values(const BakeSettings& s, BakeSummary* summary)
     {
-        const std::string path = bake(s, summary);
-        std::vector<std::array<float, 3>> v = lookUp(open(path), mProbes, mLookup, nullptr);
-        remove(path);
-        return v;
+        const std::string key = knobs(s);
+        auto known = mKnown.find(key);
+        if (known == mKnown.end()) {
+            Known k;
+            const std::string path = bake(s, &k.summary);
+            k.values = lookUp(open(path), mProbes, mLookup, nullptr);
+            remove(path);
+            known = mKnown.emplace(key, std::move(k)).first;
+        }
+        if (summary) {
+            *summary = known->second.summary;
+        }
+        return known->second.values;
     }
 
     // The coverage noise of @a s: two bakes with other seeds, independent draws of the same
@@ -272,9 +291,28 @@ private:
         return path;
     }
 
+    // What makes two pilot bakes the same: the knobs the pilot varies.
+    static std::string knobs(const BakeSettings& s)
+    {
+        std::ostringstream os;
+        os.precision(17);
+        os << s.samples << " " << s.seed << " " << s.epsilon << " " << s.volumeStep;
+        for (const double h : s.volumeSteps) {
+            os << " " << h;
+        }
+        return os.str();
+    }
+
+    struct Known
+    {
+        BakeSummary summary;
+        std::vector<std::array<float, 3>> values;
+    };
+
     const Scene& mScene;
     const BakeSettings& mBase;
     std::vector<int> mTiles;
+    std::map<std::string, Known> mKnown;
     ScratchFolder mScratch;
     int mCount = 0;
     LookupOptions mLookup;
@@ -291,8 +329,9 @@ struct KnobErrors
 };
 
 // The knobs one at a time, each from differences of cheap bakes:
-// - samples: two seeds at n x n (n = 1, 2, 4, ... until the noise is under half of E,
-//   at most 32), at the coarsest step tried: noise does not depend on the step;
+// - samples: two seeds at n x n (n = 1, 2, 4, ... until the noise, or its extrapolation to
+//   the next rung, is under 0.6 E; at most 32), at the scene's step (at 4h the smoke is smoother than at h, and its noise read 2x
+//   low on the Houdini smoke);
 // - step: one seed at 2x2 samples (or the fixed samples) and steps 4h, 2h, h (and h/2 when
 //   h's error is above a third of E): the same rays, so the noise cancels and V_h - V_h/2 is
 //   the step's alone. The error at a step is the sum of the differences below it, the one
@@ -326,7 +365,10 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
         line << "  " << n << "x" << n << " samples: noise p99 " << k.samples[n] << " (two seeds; cost "
              << countedCost(baked) << " each)";
         log(line.str());
-        if (k.samples[n] <= 0.6 * maxError && n >= 2) {
+        // Beyond the last rung e(n) is extrapolated, and the choice is measured after: the
+        // ladder stops once the next rung's extrapolation is under 0.6 E, so that its most
+        // expensive bakes are made only where the choice needs them.
+        if (k.samples[n] <= 0.6 * maxError || interpolateLogLog(k.samples, 2 * n) <= 0.6 * maxError) {
             break;
         }
     }
@@ -545,6 +587,7 @@ MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const Expl
         BakeSettings placing = base; // 2x2 at twice the scene's step: where the shadows are partial
         placing.samples = 2;
         placing.seed = base.seed + 1;
+        placing.epsilon = 1e-4f; // the step ladder's bake at that step: measured once
         if (choice.hasVolumes && !fixed.volumeStep) {
             setVolumeStep(placing, 2.0 * base.volumeStep);
         }

@@ -34,17 +34,18 @@ struct MaxErrorChoice
 /// @brief Picks the cheapest samples, volume step and epsilon whose map error (p99 of
 /// |V - V_exact| over probe points, as `dsm study` measures it) is predicted to stay within
 /// @a maxError, from differences of cheap bakes on pilot tiles, never a high-sample reference.
-/// The tiles (8, at most a sixteenth of the map's) are drawn in proportion to how often the
-/// light is partly blocked in them; the probes are the light points a 4x4 bake shows partly
-/// shadowed there and the points the camera sees there. Coverage noise at n x n is measured
-/// from two seeds (their difference is sqrt(2) times either's noise) for n = 1, 2, 4, ... until
-/// it is under half of maxError; the step's error from one seed at steps 4h, 2h, h (and h/2
-/// when h's is above maxError / 3; the same rays: the noise cancels), summed down the ladder; epsilon is the compression's
-/// exact bound. The model adds the three, the cost is n^2 (a + b / h) in counted work; the
-/// choice is then measured on the pilot (its noise from two seeds), its samples raised if it
-/// missed, or up to three cheaper combinations tried if it measured under 0.75 maxError (the
-/// first within 0.9 maxError wins). Knobs in @a fixed keep the scene's values.
-/// docs/ACCURACY.md.
+/// - The tiles (16, at most a sixteenth of the map's) are drawn in proportion to how often
+///   the light is partly blocked in them; the probes are the light points a 2x2 bake shows
+///   partly shadowed there and the points the scene's camera sees there.
+/// - Coverage noise at n x n: two seeds' difference (sqrt(2) times either's noise), for n = 1,
+///   2, 4, ... until it, or its extrapolation to the next count, is under 0.6 maxError.
+/// - The step's error: one seed at steps 4h, 2h, h (and h/2 when h's is above maxError / 3;
+///   the same rays, so the noise cancels), summed down the ladder.
+/// - Epsilon: the compression's exact bound.
+/// The model adds the three; the cost is n^2 (a + b / h) in counted work. The choice is then
+/// measured on the pilot (its own noise from two seeds), its samples raised if it missed, or
+/// up to three cheaper combinations tried if it measured under 0.75 maxError (the first
+/// within 0.9 maxError wins). Knobs in @a fixed keep the scene's values. docs/ACCURACY.md.
 /// @throw as bake
 MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const ExplicitKnobs& fixed, int threads,
                                  const MaxErrorLog& log);
