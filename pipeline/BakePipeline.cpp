@@ -264,11 +264,15 @@ BakeOutcome bakeScene(Scene& scene, const BakeRequest& request, const BakeEvents
     }
     if (carriedChoice) {
         outcome.choice = request.choice;
-        outcome.choiceFrame = request.choiceFrame;
+        outcome.choiceFrames = request.choiceFrames;
         applyChoice(*outcome.choice, s);
         std::string made = outcome.choice->describe();
-        if (request.choiceFrame) {
-            made += "; chosen on frame " + std::to_string(*request.choiceFrame);
+        if (!request.choiceFrames.empty()) {
+            made += "; chosen on frame" + std::string(request.choiceFrames.size() > 1 ? "s" : "");
+            for (std::size_t i = 0; i < request.choiceFrames.size(); ++i) {
+                made += (i == 0 ? " " : i + 1 == request.choiceFrames.size() ? " and " : ", ") +
+                        std::to_string(request.choiceFrames[i]);
+            }
         }
         s.metadata.emplace_back("max_error", made);
         tell(events.detail, made);
@@ -295,7 +299,7 @@ BakeOutcome bakeScene(Scene& scene, const BakeRequest& request, const BakeEvents
                                 "and binary (" + maxErrorCachePath(cacheFolder, key) + ")");
         } else {
             outcome.choice = chooseForMaxError(scene, maxError, fixed, s.threads, log);
-            if (!request.output.empty() && !request.estimateOnly) {
+            if (!request.output.empty()) {
                 writeCachedChoice(cacheFolder, key, *outcome.choice);
             }
         }
@@ -409,6 +413,32 @@ void bakeSceneFile(const std::string& scenePath, const std::string& frames, cons
         events.warning(formatted("the scene names no frame ($F) in its data paths: the %zu frames are the same map",
                                  list.size()));
     }
+    // An animated sequence with a max_error chooses once, from its first, middle and last
+    // frames: each one's pilot (an estimate pass of bakeScene, which is where the choice is
+    // made), combined into knobs that meet E on all three (combineChoices). Every frame then
+    // bakes with them: an animation's knobs do not change from frame to frame.
+    if (list.size() > 2 && sequence.animated() && !r.choice) {
+        const std::vector<int> sampled = {list.front(), list[list.size() / 2], list.back()};
+        std::vector<MaxErrorChoice> choices;
+        for (const int f : sampled) {
+            BakeRequest pass = r;
+            pass.estimateOnly = true;
+            pass.output = substituteFrame(r.output, f);
+            BakeEvents said;
+            if (events.detail) {
+                said.detail = [&events, f](const std::string& line) { events.detail(formatted("frame %d: ", f) + line); };
+            }
+            const BakeOutcome o = bakeScene(sequence.load(f), pass, said);
+            if (!o.choice) {
+                break; // no max_error: nothing to choose
+            }
+            choices.push_back(*o.choice);
+        }
+        if (choices.size() == sampled.size()) {
+            r.choice = combineChoices(choices);
+            r.choiceFrames = sampled;
+        }
+    }
     for (std::size_t k = 0; k < list.size(); ++k) {
         BakeRequest frame = r;
         frame.output = substituteFrame(r.output, list[k]);
@@ -433,12 +463,12 @@ void bakeSceneFile(const std::string& scenePath, const std::string& frames, cons
         }
         if (r.choice) {
             frame.choice = r.choice;
-            frame.choiceFrame = r.choiceFrame;
+            frame.choiceFrames = r.choiceFrames;
         }
         const BakeOutcome outcome = bakeScene(scene, frame, events);
-        if (outcome.choice && !r.choice) { // the first frame's choice is every frame's
+        if (outcome.choice && !r.choice) { // a still sequence: the first frame's choice is every frame's
             r.choice = outcome.choice;
-            r.choiceFrame = list[k];
+            r.choiceFrames = {list[k]};
         }
         if (onBaked) {
             onBaked(outcome);
@@ -496,11 +526,15 @@ std::string bakeSummaryJson(const BakeOutcome& o)
     }
     if (o.choice) {
         j["max_error"] = {{"requested", o.maxError},
+                          {"predicted", o.choice->predicted},
                           {"achieved_p99", o.choice->achievedP99},
                           {"achieved_max", o.choice->achievedMax},
-                          {"met", o.choice->met}};
-        if (o.choiceFrame) {
-            j["max_error"]["chosen_on_frame"] = *o.choiceFrame; // a sequence's first frame
+                          {"met", o.choice->met},
+                          {"pilot_tiles", o.choice->pilotTiles.size()},
+                          {"probes", o.choice->probes},
+                          {"camera_probes", o.choice->cameraProbes}};
+        if (!o.choiceFrames.empty()) {
+            j["max_error"]["chosen_on_frames"] = o.choiceFrames; // a sequence's sampled frames
         }
         if (o.choiceCached) {
             j["max_error"]["cached"] = true; // an earlier run's choice, read beside the output

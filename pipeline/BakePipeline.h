@@ -58,10 +58,10 @@ struct BakeRequest
     ExplicitKnobs fixedKnobs;
     std::vector<int> region; ///< X0 Y0 X1 Y1: only these pixels, a part for dsm stitch
     std::string part;        ///< K/N: part K of the N that mapPart cuts (exclusive with region)
-    /// A max_error choice made before (on a sequence's first frame) to bake with instead of
-    /// choosing again, and the frame it was made on.
+    /// A max_error choice made before (over a sequence's sampled frames) to bake with instead
+    /// of choosing again, and the frames it was measured on.
     std::optional<MaxErrorChoice> choice;
-    std::optional<int> choiceFrame;
+    std::vector<int> choiceFrames;
     bool estimateOnly = false; ///< estimate and check, bake nothing
     const std::atomic<bool>* cancel = nullptr; ///< set to stop between buckets (InterruptedError)
 };
@@ -89,7 +89,7 @@ struct BakeOutcome
     BakeSummary summary;
     std::optional<MipMapSummary> levels;
     std::optional<MaxErrorChoice> choice;
-    std::optional<int> choiceFrame; ///< the frame the choice was made on, when not this one
+    std::vector<int> choiceFrames; ///< the frames a carried choice was measured on (empty: this one)
     bool choiceCached = false;      ///< the choice was an earlier run's (tune/MaxErrorCache.h)
     double maxError = 0; ///< what was asked for (the request's or the scene's; 0: none)
     /// CPU seconds of every thread: the bake itself, and everything before it (loading, BVH

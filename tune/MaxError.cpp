@@ -645,6 +645,33 @@ MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const Expl
     return choice;
 }
 
+MaxErrorChoice combineChoices(const std::vector<MaxErrorChoice>& choices)
+{
+    if (choices.empty()) {
+        DSM_THROW(ValueError, "no max_error choices to combine");
+    }
+    MaxErrorChoice c = choices.front();
+    for (std::size_t k = 1; k < choices.size(); ++k) {
+        const MaxErrorChoice& o = choices[k];
+        c.settings.samples = std::max(c.settings.samples, o.settings.samples);
+        c.settings.epsilon = std::min(c.settings.epsilon, o.settings.epsilon);
+        c.settings.volumeStep = std::min(c.settings.volumeStep, o.settings.volumeStep);
+        if (c.settings.volumeSteps.size() == o.settings.volumeSteps.size()) {
+            for (std::size_t i = 0; i < c.settings.volumeSteps.size(); ++i) {
+                c.settings.volumeSteps[i] = std::min(c.settings.volumeSteps[i], o.settings.volumeSteps[i]);
+            }
+        } else {
+            c.settings.volumeSteps.clear(); // different volumes: one step, the finest
+        }
+        c.predicted = std::max(c.predicted, o.predicted);
+        c.achievedP99 = std::max(c.achievedP99, o.achievedP99);
+        c.achievedMax = std::max(c.achievedMax, o.achievedMax);
+        c.met = c.met && o.met;
+        c.hasVolumes = c.hasVolumes || o.hasVolumes;
+    }
+    return c;
+}
+
 double countedCost(const BakeSummary& s)
 {
     return 1e-9 * (RAY_NS * double(s.rays) + VOLUME_SAMPLE_NS * double(s.volume.samples) +

@@ -50,6 +50,13 @@ struct MaxErrorChoice
 MaxErrorChoice chooseForMaxError(const Scene& scene, double maxError, const ExplicitKnobs& fixed, int threads,
                                  const MaxErrorLog& log);
 
+/// @brief Knobs that meet the error on every frame @a choices was made on (a sequence's
+/// sampled frames): the most samples, the finest step (per volume where the choices have the
+/// same volumes) and the smallest epsilon of them; predicted and achieved are the largest,
+/// met only if every frame's was. The first choice's pilot is described.
+/// @throw ValueError if @a choices is empty
+MaxErrorChoice combineChoices(const std::vector<MaxErrorChoice>& choices);
+
 /// @brief A bake's cost in counted work, never read from a clock, so that the same scene gives
 /// the same choice on any machine, at any load and for any thread count: modelled core-seconds,
 /// RAY_NS per sample ray plus VOLUME_SAMPLE_NS per marched volume sample plus NODE_NS per node

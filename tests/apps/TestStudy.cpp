@@ -345,8 +345,10 @@ TEST_CASE("dsm bake --max-error on thin strands: within E of a 64x64-sample map"
                            {"transform", {{"rotate", {25, 0, 1, 0}}}}});
     }
     objects.push_back({{"type", "quad"}, {"center", {0, 0, 0}}, {"normal", {0, 1, 0}}, {"size", {3, 3}}, {"opacity", 1.0}});
+    // A camera looking down at the ground: the pilot's probes include points it sees.
     json scene = {{"light", {{"type", "directional"}, {"from", {0, 5, 0}}, {"to", {0, 0, 0}}, {"up", {0, 0, 1}},
                              {"size", {1, 1}}, {"near", 0.1}, {"far", 20}}},
+                  {"camera", {{"from", {0.3, 3, 1.2}}, {"to", {0, 0, 0}}, {"fov", 30}, {"resolution", {64, 48}}}},
                   {"map", {{"resolution", {48, 48}}, {"tile_size", 16}}},
                   {"objects", objects}};
     const std::string path = tmpPath("strands.json");
@@ -370,9 +372,12 @@ TEST_CASE("dsm bake --max-error on thin strands: within E of a 64x64-sample map"
     CHECK(truthError < 0.003);
     for (const double e : {0.02, 0.005}) {
         const std::string map = tmpPath("strands_max_error.dtex");
-        const RunResult r = runDsm("bake '" + path + "' -o '" + map + "' --max-error " + std::to_string(e));
+        const RunResult r = runDsm("bake '" + path + "' -o '" + map + "' --max-error " + std::to_string(e) + " --json");
         INFO(r.err << r.out);
         REQUIRE(r.code == 0);
+        const json choice = json::parse(r.out)["max_error"];
+        CHECK(choice["camera_probes"].get<int>() > 0); // points the camera sees were measured too
+        CHECK(choice["met"] == true);
         const std::vector<double> got = lookUpPoints(map, points);
         std::vector<double> errors;
         int partial = 0;
@@ -384,8 +389,7 @@ TEST_CASE("dsm bake --max-error on thin strands: within E of a 64x64-sample map"
         INFO("max error " << e << ": p99 " << p99(errors) << " against the 64x64-sample map (its own error "
                            << truthError << ")");
         CHECK(p99(errors) <= e + truthError);
-        CHECK(r.out.find("NOT met") == std::string::npos);
-        CHECK(metadataOf(map).find("chose") != std::string::npos);
+        CHECK(metadataOf(map).find("seen by the camera") != std::string::npos);
     }
 }
 

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -252,7 +253,7 @@ TEST_CASE("A sequence with max_error chooses once, on its first frame, and every
     bakeSceneFile(scenePath, "1-3", r, events, {}, [&](const BakeOutcome& o) { outcomes.push_back(o); });
     REQUIRE(outcomes.size() == 3);
     CHECK(pilotLines.size() == 1);
-    CHECK_FALSE(outcomes[0].choiceFrame);
+    CHECK(outcomes[0].choiceFrames.empty());
     for (const BakeOutcome& o : outcomes) {
         REQUIRE(o.choice);
         CHECK(o.settings.samples == outcomes[0].settings.samples);
@@ -260,10 +261,97 @@ TEST_CASE("A sequence with max_error chooses once, on its first frame, and every
         CHECK(o.settings.volumeStep == outcomes[0].settings.volumeStep);
         CHECK(o.summary.nodesAfterCompression == outcomes[0].summary.nodesAfterCompression);
     }
-    CHECK(outcomes[1].choiceFrame == 1);
-    CHECK(outcomes[2].choiceFrame == 1);
+    CHECK(outcomes[1].choiceFrames == std::vector<int>{1});
+    CHECK(outcomes[2].choiceFrames == std::vector<int>{1});
     const std::string recorded = DeepShadowMap(dir + "/slab.3.dtex").header().metadataValue("max_error", "");
     CHECK(recorded == outcomes[0].choice->describe() + "; chosen on frame 1");
-    CHECK(nlohmann::json::parse(bakeSummaryJson(outcomes[2]))["max_error"]["chosen_on_frame"] == 1);
-    CHECK_FALSE(nlohmann::json::parse(bakeSummaryJson(outcomes[0]))["max_error"].contains("chosen_on_frame"));
+    CHECK(nlohmann::json::parse(bakeSummaryJson(outcomes[2]))["max_error"]["chosen_on_frames"] ==
+          nlohmann::json::array({1}));
+    CHECK_FALSE(nlohmann::json::parse(bakeSummaryJson(outcomes[0]))["max_error"].contains("chosen_on_frames"));
+}
+
+namespace {
+
+// An ASCII PLY of unit-high quads in the plane y = 1: @a strips of them, each @a width wide
+// along x, evenly spread over [-0.8, 0.8], 1.6 long in z.
+void writeStrips(const std::string& path, int strips, double width)
+{
+    std::ofstream out(path);
+    out << "ply\nformat ascii 1.0\nelement vertex " << 4 * strips
+        << "\nproperty float x\nproperty float y\nproperty float z\nelement face " << strips
+        << "\nproperty list uchar int vertex_indices\nend_header\n";
+    for (int i = 0; i < strips; ++i) {
+        const double x = strips == 1 ? -0.5 * width : -0.8 + 1.6 * (i + 0.5) / strips - 0.5 * width;
+        out << x << " 1 -0.8\n" << x + width << " 1 -0.8\n" << x + width << " 1 0.8\n" << x << " 1 0.8\n";
+    }
+    for (int i = 0; i < strips; ++i) {
+        out << "4 " << 4 * i << " " << 4 * i + 1 << " " << 4 * i + 2 << " " << 4 * i + 3 << "\n";
+    }
+}
+
+} // namespace
+
+TEST_CASE("An animated sequence with max_error measures its first, middle and last frames and bakes every frame with "
+          "knobs that meet E on all three",
+          "[pipeline]")
+{
+    // Frames 1 to 5 of a mesh per frame: a wide card, then ever more and thinner strips
+    // (frame 5: 24 strips a third of a map pixel wide), whose coverage needs more samples.
+    const std::string dir = folder("frames-max-error-animated");
+    for (int f = 1; f <= 5; ++f) {
+        writeStrips(dir + "/strips." + std::to_string(f) + ".ply", f == 1 ? 1 : 6 * (f - 1), f == 1 ? 1.0 : 0.08 / f);
+    }
+    const std::string scenePath = dir + "/strips.json";
+    std::ofstream(scenePath) << R"({"light": {"from": [0, 5, 0], "to": [0, 0, 0], "up": [0, 0, 1], "size": [2, 2],
+                                              "near": 1, "far": 10},
+                                    "map": {"resolution": [48, 48], "tile_size": 8},
+                                    "objects": [{"type": "mesh", "file": "strips.$F.ply", "opacity": 0.8},
+                                                {"type": "quad", "center": [0, 0, 0], "normal": [0, 1, 0],
+                                                 "size": [3, 3]}]})";
+    // Each sampled frame alone, as a one-frame sequence: its own choice.
+    std::map<int, MaxErrorChoice> alone;
+    for (const int f : {1, 3, 5}) {
+        BakeRequest r = requestFor(dir + "/alone." + std::to_string(f) + ".dtex");
+        r.maxError = 0.05;
+        bakeSceneFile(scenePath, std::to_string(f), r, {}, {}, [&](const BakeOutcome& o) { alone[f] = *o.choice; });
+    }
+    REQUIRE(alone.size() == 3);
+    // The choices those runs kept beside their maps would be read instead of measured.
+    for (const auto& entry : fs::directory_iterator(dir)) {
+        if (entry.path().filename().string().rfind(".dsm-max-error-", 0) == 0) {
+            fs::remove(entry.path());
+        }
+    }
+    BakeRequest r = requestFor(dir + "/strips.$F.dtex");
+    r.maxError = 0.05;
+    std::vector<std::string> pilots;
+    BakeEvents events;
+    events.detail = [&](const std::string& line) {
+        if (line.find("1x1 samples: noise") != std::string::npos) {
+            pilots.push_back(line.substr(0, line.find(':'))); // "frame 3"
+        }
+    };
+    std::vector<BakeOutcome> outcomes;
+    bakeSceneFile(scenePath, "1-5", r, events, {}, [&](const BakeOutcome& o) { outcomes.push_back(o); });
+    REQUIRE(outcomes.size() == 5);
+    CHECK(pilots == std::vector<std::string>{"frame 1", "frame 3", "frame 5"});
+    int samples = 0;
+    float epsilon = 1.0f;
+    for (const auto& [f, c] : alone) {
+        samples = std::max(samples, c.settings.samples);
+        epsilon = std::min(epsilon, c.settings.epsilon);
+    }
+    CHECK(samples > alone[1].settings.samples); // the strips ask for more than the card
+    for (const BakeOutcome& o : outcomes) {
+        INFO("frame " << *o.frame);
+        REQUIRE(o.choice);
+        CHECK(o.settings.samples == samples);
+        CHECK(o.settings.epsilon == epsilon);
+        CHECK(o.choiceFrames == std::vector<int>{1, 3, 5});
+        CHECK(o.choice->met == (alone[1].met && alone[3].met && alone[5].met));
+    }
+    const std::string recorded = DeepShadowMap(dir + "/strips.2.dtex").header().metadataValue("max_error", "");
+    CHECK(recorded.size() > std::string("; chosen on frames 1, 3 and 5").size());
+    CHECK(recorded.substr(recorded.size() - std::string("; chosen on frames 1, 3 and 5").size()) ==
+          "; chosen on frames 1, 3 and 5");
 }
