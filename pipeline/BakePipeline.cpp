@@ -417,7 +417,7 @@ void bakeSceneFile(const std::string& scenePath, const std::string& frames, cons
     // frames: each one's pilot (an estimate pass of bakeScene, which is where the choice is
     // made), combined into knobs that meet E on all three (combineChoices). Every frame then
     // bakes with them: an animation's knobs do not change from frame to frame.
-    if (list.size() > 2 && sequence.animated() && !r.choice) {
+    if (list.size() > 2 && sequence.animated() && !r.choice && (r.maxError > 0 || sequence.asksForMaxError())) {
         const std::vector<int> sampled = {list.front(), list[list.size() / 2], list.back()};
         std::vector<MaxErrorChoice> choices;
         for (const int f : sampled) {
@@ -438,6 +438,7 @@ void bakeSceneFile(const std::string& scenePath, const std::string& frames, cons
             r.choice = combineChoices(choices);
             r.choiceFrames = sampled;
         }
+        sequence.forget(); // the first frame loads as if nothing came before
     }
     for (std::size_t k = 0; k < list.size(); ++k) {
         BakeRequest frame = r;

@@ -893,9 +893,13 @@ SceneSequence::SceneSequence(const std::string& path) : mPath(path)
                                           namesFrame(file->get<std::string>()));
             }
         }
+        const auto map = root.find("map");
+        mAsksForMaxError = map != root.end() && map->is_object() && map->contains("max_error");
     } catch (const json::exception&) {
     }
 }
+
+void SceneSequence::forget() { mScene.reset(); }
 
 Scene& SceneSequence::load(int frame)
 {

@@ -129,10 +129,14 @@ public:
     Scene& load(int frame);
     /// Whether any of the scene's data paths names a frame.
     bool animated() const { return mAnimated; }
+    /// Whether the scene file's map block gives a `max_error`.
+    bool asksForMaxError() const { return mAsksForMaxError; }
+    /// Drops what the last load kept: the next load builds every surface and volume anew.
+    void forget();
 
 private:
     std::string mPath, mText, mFolder;
-    bool mAnimated = false;
+    bool mAnimated = false, mAsksForMaxError = false;
     std::unique_ptr<Scene> mScene;
 };
 
