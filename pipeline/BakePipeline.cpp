@@ -426,7 +426,9 @@ void bakeSceneFile(const std::string& scenePath, const std::string& frames, cons
             pass.output = substituteFrame(r.output, f);
             BakeEvents said;
             if (events.detail) {
-                said.detail = [&events, f](const std::string& line) { events.detail(formatted("frame %d: ", f) + line); };
+                said.detail = [&events, f](const std::string& line) {
+                    events.detail(formatted("frame %d: ", f) + line);
+                };
             }
             const BakeOutcome o = bakeScene(sequence.load(f), pass, said);
             if (!o.choice) {

@@ -37,7 +37,8 @@ std::vector<int> pilotTiles(const Scene& scene, const BakeSettings& base)
     const LightProjection& light = traced.light();
     std::unique_ptr<SurfaceTracer> tracer = scene.surfaces ? scene.surfaces->makeSurfaceTracer() : nullptr;
     // Twice the scene's step: the points are only sorted into partly shadowed or not.
-    std::unique_ptr<VolumeMarcher> marcher = scene.volumes ? scene.volumes->makeMarcher(2.0 * base.volumeStep) : nullptr;
+    std::unique_ptr<VolumeMarcher> marcher =
+        scene.volumes ? scene.volumes->makeMarcher(2.0 * base.volumeStep) : nullptr;
     VolumeTransmittanceBuilder builder(3);
     TransmittanceFunction scratch(3);
     Vec3 lo, hi;
@@ -330,8 +331,8 @@ struct KnobErrors
 
 // The knobs one at a time, each from differences of cheap bakes:
 // - samples: two seeds at n x n (n = 1, 2, 4, ... until the noise, or its extrapolation to
-//   the next rung, is under 0.6 E; at most 32), at the scene's step (at 4h the smoke is smoother than at h, and its noise read 2x
-//   low on the Houdini smoke);
+//   the next rung, is under 0.6 E; at most 32), at the scene's step (at 4h the smoke is
+//   smoother than at h, and its noise read 2x low on the Houdini smoke);
 // - step: one seed at 2x2 samples (or the fixed samples) and steps 4h, 2h, h (and h/2 when
 //   h's error is above a third of E): the same rays, so the noise cancels and V_h - V_h/2 is
 //   the step's alone. The error at a step is the sum of the differences below it, the one
@@ -343,8 +344,7 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
     KnobErrors k;
     const double h0 = base.volumeStep;
     const bool steps = volumes && !fixed.volumeStep;
-    const double noiseStep = h0;
-    std::vector<double> perSampleCost; // counted cost / n^2 at the noise step
+    std::vector<double> perSampleCost; // counted cost / n^2 at the scene's step
     std::vector<int> ladder;
     if (fixed.samples) {
         ladder = {base.samples};
@@ -356,7 +356,7 @@ KnobErrors measureKnobs(Pilot& pilot, const BakeSettings& base, const ExplicitKn
     for (const int n : ladder) {
         BakeSettings s = base;
         s.samples = n;
-        setVolumeStep(s, noiseStep);
+        setVolumeStep(s, h0);
         s.epsilon = 1e-4f;
         BakeSummary baked;
         k.samples[n] = pilot.noise(s, &baked).p99;
