@@ -424,9 +424,13 @@ TEST_CASE("dsm bake --max-error chooses by counted work: the same bytes on every
                                      {"type": "sphere", "center": [0, 1, 0], "radius": 0.6, "opacity": 0.7},
                                      {"type": "box_volume", "min": [-1, 1.8, -1], "max": [1, 2.4, 1],
                                       "density": 0.8}]})");
-    // Each run measures again: the choice an earlier run kept beside the output is removed.
-    auto removeCachedChoices = [] {
-        for (const auto& entry : fs::directory_iterator(tmpPath(""))) {
+    // Each run measures again: the choice an earlier run kept beside the output is removed
+    // (the maps have a folder of their own, so no other test's choice is).
+    const std::string dir = tmpPath("maxerror-repeat");
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    auto removeCachedChoices = [&dir] {
+        for (const auto& entry : fs::directory_iterator(dir)) {
             if (entry.path().filename().string().rfind(".dsm-max-error-", 0) == 0) {
                 fs::remove(entry.path());
             }
@@ -435,7 +439,7 @@ TEST_CASE("dsm bake --max-error chooses by counted work: the same bytes on every
     std::vector<std::string> maps, summaries;
     for (const std::string threads : {"2", "2", "2", "1"}) {
         removeCachedChoices();
-        const std::string map = tmpPath("maxerror-repeat-" + std::to_string(maps.size()) + ".dtex");
+        const std::string map = dir + "/repeat-" + std::to_string(maps.size()) + ".dtex";
         const RunResult r = runDsm("bake '" + scene + "' -o '" + map + "' --max-error 0.05 --json --threads " + threads);
         INFO(r.err);
         REQUIRE(r.code == 0);
@@ -452,10 +456,24 @@ TEST_CASE("dsm bake --max-error chooses by counted work: the same bytes on every
     }
     CHECK(json::parse(summaries[0])["volume_step"] == 0.2); // the coarsest step tried: 4 x the scene's 0.05
     // With the last run's choice kept: no pilot, the same bytes, and the summary says so.
-    const std::string map = tmpPath("maxerror-repeat-cached.dtex");
+    const std::string map = dir + "/repeat-cached.dtex";
     const RunResult r = runDsm("bake '" + scene + "' -o '" + map + "' --max-error 0.05 --json");
     REQUIRE(r.code == 0);
     CHECK(readText(map) == maps[0]);
     CHECK(json::parse(r.out)["max_error"]["cached"] == true);
     CHECK(r.err.find("noise p99") == std::string::npos); // no pilot bake said its measure
+    // A damaged kept choice is measured again and replaced, never trusted or an error.
+    std::string kept;
+    for (const auto& entry : fs::directory_iterator(dir)) {
+        if (entry.path().filename().string().rfind(".dsm-max-error-", 0) == 0) {
+            kept = entry.path().string();
+        }
+    }
+    REQUIRE(!kept.empty());
+    writeText(kept, "{\"key\": \"0123\", \"samples\": 9999");
+    const RunResult damaged = runDsm("bake '" + scene + "' -o '" + map + "' --max-error 0.05 --json");
+    REQUIRE(damaged.code == 0);
+    CHECK_FALSE(json::parse(damaged.out)["max_error"].contains("cached"));
+    CHECK(readText(map) == maps[0]);
+    CHECK(json::parse(readText(kept))["samples"] == json::parse(summaries[0])["samples"]);
 }
