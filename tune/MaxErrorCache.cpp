@@ -1,11 +1,12 @@
 #include "tune/MaxErrorCache.h"
 
+#include "core/Error.h"
 #include "core/Strings.h"
+#include "io/TemporaryFile.h"
 
 #include <nlohmann/json.hpp>
 
 #include <dlfcn.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cstdint>
@@ -149,7 +150,9 @@ void writeCachedChoice(const std::string& folder, const std::string& key, const 
                     {"achieved_max", c.achievedMax},
                     {"met", c.met},
                     {"has_volumes", c.hasVolumes}};
-    const std::string temporary = path + ".partial-" + std::to_string(::getpid());
+    // The writers' temporaries (io/TemporaryFile.h): a killed run's is removed by the next.
+    removeStaleTemporaries(path);
+    const std::string temporary = temporaryPathFor(path);
     {
         std::ofstream out(temporary);
         out << j.dump(1) << "\n";
@@ -159,10 +162,10 @@ void writeCachedChoice(const std::string& folder, const std::string& key, const 
             return;
         }
     }
-    std::error_code ec;
-    fs::rename(temporary, path, ec);
-    if (ec) {
-        fs::remove(temporary, ec);
+    try {
+        renameIntoPlace(temporary, path);
+    } catch (const IoError&) {
+        // not kept: the cache is an optimisation
     }
 }
 
